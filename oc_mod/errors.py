@@ -1,0 +1,26 @@
+"""Exceptions raised by oc_mod.
+
+Every error caused by user input is an :class:`OcModInputError` whose message names the
+offending parameter, so that the command line can print it as one readable line.
+"""
+
+from __future__ import annotations
+
+__all__ = ["OcModInputError"]
+
+
+class OcModInputError(ValueError):
+    """Invalid user input: the message names the parameter and what is wrong with it.
+
+    Parameters
+    ----------
+    parameter : str
+        Name of the offending parameter, as the user spells it (``"Am"``, ``"nu"``...).
+    problem : str
+        What is wrong, in a short sentence fragment.
+    """
+
+    def __init__(self, parameter: str, problem: str) -> None:
+        self.parameter = parameter
+        self.problem = problem
+        super().__init__(f"{parameter}: {problem}")

@@ -1,0 +1,43 @@
+"""Output folders that belong to oc_mod, and the rule for writing into them.
+
+A folder written by oc_mod carries a marker file. Such a folder may be rewritten; any
+other non-empty folder is the user's and is never written into without ``force``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from oc_mod.errors import OcModInputError
+
+__all__ = ["MARKER", "prepare_output_dir"]
+
+MARKER = ".oc-mod-output"
+
+
+def prepare_output_dir(path: str | Path, *, force: bool = False, parameter: str = "out") -> Path:
+    """Create ``path`` for output, refusing to write into a folder oc_mod did not make.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    force : bool, optional
+        Write even into a non-empty folder without the marker.
+    parameter : str, optional
+        Name used in the error message.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder, existing and marked.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OcModInputError(parameter, f"{path} exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists() and not force:
+        raise OcModInputError(parameter, f"{path} is a non-empty folder not written by oc-mod; "
+                              "choose another folder or pass --force to write into it")
+    path.mkdir(parents=True, exist_ok=True)
+    (path / MARKER).write_text("Written by oc-mod; it may overwrite the files in this folder.\n")
+    return path

@@ -1,0 +1,22 @@
+"""The symbolic layer: the paper's equations, derived once, as named CasADi Functions.
+
+Nothing in this package depends on the rest of ``oc_mod``.
+"""
+
+from oc_mod.symbolic.fast_adaptation import FastLimit, derive_fast_limit
+from oc_mod.symbolic.laws import LAW_NAMES, LAW_PARAMETER, law_function
+from oc_mod.symbolic.lyapunov import Theorem1, derive_theorem1
+from oc_mod.symbolic.optimal_control import Dims, OCMDerivation, derive_ocm
+
+__all__ = [
+    "LAW_NAMES",
+    "LAW_PARAMETER",
+    "Dims",
+    "FastLimit",
+    "OCMDerivation",
+    "Theorem1",
+    "derive_fast_limit",
+    "derive_ocm",
+    "derive_theorem1",
+    "law_function",
+]

@@ -1,0 +1,79 @@
+"""The command line: analyze --json, derive --check, reproduce."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from oc_mod.cli import main
+from oc_mod.report import MARKER
+
+
+def test_analyze_json_keys_default(capsys):
+    assert main(["analyze", "--nu", "0.1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for key in ("P", "S", "Am_inv", "BtPAinvB", "nu", "fast_limit_matrix",
+                "fast_limit_eigenvalues", "theorem2_poles", "theorem2_holds"):
+        assert key in d, key
+    assert d["nu"] == 0.1 and d["system"] == "gtm_rate_loop"
+    assert np.shape(d["P"]) == (6, 6) and np.shape(d["S"]) == (6, 3)
+    assert np.shape(d["fast_limit_eigenvalues"]) == (6, 2)
+    assert d["theorem2_holds"] is False
+
+
+def test_analyze_readable(capsys):
+    assert main(["analyze"]) == 0
+    out = capsys.readouterr().out
+    assert "Theorem 2 pole statement holds: no" in out and "P (eq. 23)" in out
+
+
+def test_console_script_entry_point():
+    r = subprocess.run([sys.executable, "-m", "oc_mod.cli", "analyze", "--json"],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    assert "theorem2_poles" in json.loads(r.stdout)
+
+
+def test_derive_check_passes_on_committed_documents(root, capsys):
+    rc = main(["derive", "--check", "--out", str(root / "derivations")])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+
+
+def test_derive_check_detects_an_edit(root, tmp_path, capsys):
+    import shutil
+
+    d = tmp_path / "derivations"
+    shutil.copytree(root / "derivations", d)
+    f = d / "01_proposition1.md"
+    f.write_text(f.read_text().replace("adjoint equation", "adjoint equaton"))
+    assert main(["derive", "--check", "--out", str(d)]) == 1
+    assert "differs: 01_proposition1.md" in capsys.readouterr().out
+    (d / "05_gtm_rate_loop.md").unlink()
+    assert main(["derive", "--check", "--out", str(d)]) == 1
+
+
+def test_derive_refuses_to_overwrite_foreign_files(tmp_path, capsys):
+    (tmp_path / "README.md").write_text("my notes")
+    assert main(["derive", "--out", str(tmp_path)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "README.md").read_text() == "my notes"
+    assert main(["derive", "--out", str(tmp_path), "--force"]) == 0
+    assert main(["derive", "--check", "--out", str(tmp_path)]) == 0
+
+
+def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["reproduce", "--out", str(out)]) == 0
+    assert (out / MARKER).exists()
+    a = json.loads((out / "analysis.json").read_text())
+    assert [x["nu"] for x in a] == [1.0, 0.1]
+    assert (out / "derivations" / "README.md").exists()
+    assert main(["reproduce", "--out", str(out)]) == 0  # its own folder: rewritten
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("x")
+    assert main(["reproduce", "--out", str(mine)]) == 2
+    assert not (mine / "analysis.json").exists()
+    capsys.readouterr()

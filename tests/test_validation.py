@@ -1,0 +1,120 @@
+"""Bad input gets an error naming the parameter, in the API and on the command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+from oc_mod import AdaptiveLaw, OcModInputError, ReferenceModel, analyze
+from oc_mod.cli import main
+
+AM = [[0.0, 1.0], [-2.0, -3.0]]
+B = [[0.0], [1.0]]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "param", "words"),
+    [
+        ({"Am": [[0.0, 1.0, 2.0], [1.0, 2.0, 3.0]], "B": B}, "Am", "square"),
+        ({"Am": [[0.0, 1.0], [2.0, 3.0]], "B": B}, "Am", "Hurwitz"),
+        ({"Am": [[1.0, 0.0], [0.0, -1.0]], "B": B}, "Am", "Hurwitz"),
+        ({"Am": AM, "B": [[1.0, 2.0], [2.0, 4.0]]}, "B", "rank"),
+        ({"Am": AM, "B": [[0.0], [1.0], [2.0]]}, "B", "shape"),
+        ({"Am": AM, "B": B, "Q": [[1.0, 0.5], [0.0, 1.0]]}, "Q", "symmetric"),
+        ({"Am": AM, "B": B, "Q": [[1.0, 0.0], [0.0, -1.0]]}, "Q", "positive definite"),
+        ({"Am": AM, "B": B, "Q": np.eye(3)}, "Q", "shape"),
+        ({"Am": [[np.nan, 0.0], [0.0, -1.0]], "B": B}, "Am", "NaN"),
+        ({"Am": [1.0, 2.0], "B": B}, "Am", "2-D"),
+    ],
+)
+def test_reference_model_errors(kwargs, param, words):
+    with pytest.raises(OcModInputError) as info:
+        ReferenceModel(**kwargs)
+    assert info.value.parameter == param
+    assert words in str(info.value)
+
+
+@pytest.mark.parametrize("nu", [0.0, -1.0, float("nan"), float("inf")])
+def test_nu_must_be_positive(nu):
+    with pytest.raises(OcModInputError, match=r"^nu: "):
+        analyze(nu=nu)
+
+
+@pytest.mark.parametrize(
+    ("args", "param"),
+    [
+        (("ocm", [[1.0, 2.0], [0.0, 1.0]], 0.1), "Gamma"),
+        (("ocm", [[1.0, 0.0], [0.0, -1.0]], 0.1), "Gamma"),
+        (("ocm", -5.0, 0.1), "Gamma"),
+        (("ocm", 5.0, 0.0), "nu"),
+        (("sigma", 5.0, -1.0), "sigma"),
+        (("emod", 5.0), "mu"),
+        (("mrac", 5.0, 1.0), "k"),
+        (("lms", 5.0, 1.0), "law"),
+    ],
+)
+def test_adaptive_law_errors(args, param):
+    with pytest.raises(OcModInputError) as info:
+        AdaptiveLaw(*args)
+    assert info.value.parameter == param
+
+
+def _cli(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+@pytest.mark.parametrize(
+    ("content", "param"),
+    [
+        ('{"Am": [[0, 1], [2, 3]], "B": [[0], [1]]}', "Am"),
+        ('{"Am": [[0, 1], [-2, -3]], "B": [[0, 0], [1, 1]]}', "B"),
+        ('{"Am": [[0, 1], [-2, -3]], "B": [[0], [1]], "Q": [[1, 2], [2, 1]]}', "Q"),
+        ('{"Am": [[0, 1], [-2, -3]], "B": [[0], [1]], "Q": [[1]]}', "Q"),
+        ('{"Am": [[0, 1], [-2, -3]]}', "B"),
+        ('{"Am": [[0, 1], [-2, -3]], "B": [[0], [1]], "C": 1}', "system"),
+        ('{"Am": [[0, 1], [-2, -3]], "B": [[0], [1]]', "system"),
+        ("[1, 2]", "system"),
+        ('{"Am": "abc", "B": [[0], [1]]}', "Am"),
+    ],
+)
+def test_cli_bad_system_file(tmp_path, capsys, content, param):
+    f = tmp_path / "sys.json"
+    f.write_text(content)
+    rc, out, err = _cli(capsys, "analyze", "--system", str(f), "--json")
+    assert rc == 2
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    assert f"error: {param}:" in lines[0]
+
+
+def test_cli_missing_file(tmp_path, capsys):
+    rc, _, err = _cli(capsys, "analyze", "--system", str(tmp_path / "nope.json"))
+    assert rc == 2 and "system: cannot read" in err
+
+
+@pytest.mark.parametrize("nu", ["0", "-0.5", "abc"])
+def test_cli_bad_nu(capsys, nu):
+    with pytest.raises(SystemExit) as info:  # argparse errors exit through SystemExit
+        rc = main(["analyze", f"--nu={nu}"])
+        raise SystemExit(rc)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "nu" in err
+
+
+def test_cli_analyze_json_custom_system(tmp_path, capsys):
+    f = tmp_path / "sys.json"
+    f.write_text(json.dumps({"Am": [[-1.0, 0.0], [0.0, -2.0]], "B": [[1.0, 0.0], [0.0, 1.0]],
+                             "Q": [[2.0, 0.0], [0.0, 2.0]]}))
+    rc, out, _ = _cli(capsys, "analyze", "--system", str(f), "--nu", "0.5", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["nu"] == 0.5 and d["theorem2_holds"] is True
+    # diagonal, square B: P = diag(1, 1/2); limit (42) eigenvalues -(1 + 1/nu) * (Q/2P)...
+    np.testing.assert_allclose(d["P"], [[1.0, 0.0], [0.0, 0.5]], atol=1e-14)
+    # A_f = A_m + (1/nu) P^-1 A_m' P = (1 + 1/nu) A_m for diagonal A_m
+    eig = sorted(re for re, _ in d["fast_limit_eigenvalues"])
+    np.testing.assert_allclose(eig, [-6.0, -3.0], rtol=1e-12)
