@@ -1,0 +1,368 @@
+"""The damaged-GTM flight-control loop of Section III, assembled symbolically.
+
+Controller, plant, actuators, delay buffer and integrator are one CasADi graph:
+
+* reference model (82), ``x_m_dot = -K_p x_m - K_i int(x_m) + G r`` with ``G = K_i``;
+* PI + dynamic inversion (83) on the *design* model,
+  ``u_c = B1^-1 [-(K_p + K_i/s) x + G r - A11 x - A12 z - Theta' Phi]``;
+* actuators (84), ``u_dot = Lambda (sat(u_c) - u)``, position-limited;
+* an input delay ``tau`` between actuators and the *truth* plant (92)-(93);
+* the weight update from the Table 1 Function of the chosen law, on the error
+  ``e = [int(x_m - x); x_m - x]`` with ``A_m, B`` of (86)-(87) and ``P`` from (23);
+* ``J_dot = ||x_m - x||^2`` for the tracking-error L2 norm of Fig. 8.
+
+A fixed-step explicit Runge-Kutta step (RK4 by default) is folded over the horizon with
+nested ``mapaccum`` into one Function, so one call runs a whole simulation.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import pickle
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from oc_mod._np import to_np
+from oc_mod.errors import OcModInputError
+from oc_mod.models.basis import BASIS_SIZE, QbarScaling, sigma_pi_basis
+from oc_mod.models.command import PitchDoublets
+from oc_mod.models.gtm import Actuators, AircraftModel, Trim, damaged_gtm, symmetric_part
+from oc_mod.models.reference import GTM_OMEGA, GTM_ZETA, ReferenceModel, gtm_rate_loop
+from oc_mod.symbolic import derive_ocm, law_function
+from oc_mod.validation import check_positive
+
+__all__ = ["METHODS", "OUTPUTS", "STATE", "GTMLoop", "LoopFunctions", "build_loop",
+           "delay_weights"]
+
+LawKind = Literal["baseline", "mrac", "sigma", "emod", "ocm"]
+Method = Literal["rk4", "heun", "euler"]
+
+#: Butcher tableaux (c, A, b) of the explicit methods offered.
+METHODS: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]] = {
+    "rk4": ((0.0, 0.5, 0.5, 1.0), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
+            (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
+    "heun": ((0.0, 1.0), ((), (1.0,)), (0.5, 0.5)),
+    "euler": ((0.0,), ((),), (1.0,)),
+}
+#: Real-axis stability limit |lambda dt| of each method (for the actuator-step check).
+STABILITY_LIMIT = {"rk4": 2.785, "heun": 2.0, "euler": 2.0}
+
+M_BASIS, P_IN = BASIS_SIZE, 3
+#: Continuous state layout: name -> length.
+STATE: dict[str, int] = {"x": 3, "z": 6, "u": 3, "xm": 3, "ixm": 3, "ix": 3,
+                         "Theta": M_BASIS * P_IN, "J": 1}
+#: Per-step output layout: name -> length.
+OUTPUTS: dict[str, int] = {"x": 3, "xm": 3, "ixm": 3, "ix": 3, "z": 6, "u": 3, "uc": 3,
+                           "theta_norm": 1, "J": 1}
+
+
+def _offsets(layout: dict[str, int]) -> dict[str, slice]:
+    out, i = {}, 0
+    for k, n in layout.items():
+        out[k] = slice(i, i + n)
+        i += n
+    return out
+
+
+STATE_SLICES = _offsets(STATE)
+OUTPUT_SLICES = _offsets(OUTPUTS)
+N_STATE = sum(STATE.values())
+N_OUT = sum(OUTPUTS.values())
+
+
+@dataclass(frozen=True)
+class GTMLoop:
+    """Everything about the loop except the adaptive law and the run settings.
+
+    Parameters
+    ----------
+    truth : AircraftModel
+        Plant simulated: the damaged GTM (92)-(93) by default.
+    design : AircraftModel or None
+        Model the dynamic inversion (83) uses; ``None`` takes the symmetric part of
+        ``truth`` (PAPER_NOTES default).
+    trim : Trim
+        Trim condition.
+    actuators : Actuators
+        Rates and absolute position limits.
+    omega, zeta : tuple of float
+        Reference-model natural frequencies (rad/s) and damping, roll/pitch/yaw.
+    q : float
+        ``Q = q I`` in eq. (12).
+    qbar_scaling : {"normalized", "raw", "none"}
+        Dynamic-pressure factor of the basis (see :func:`sigma_pi_basis`).
+    command : PitchDoublets
+        Pilot command.
+    saturation : bool
+        Apply the actuator position limits.
+    """
+
+    truth: AircraftModel = field(default_factory=damaged_gtm)
+    design: AircraftModel | None = None
+    trim: Trim = field(default_factory=Trim)
+    actuators: Actuators = field(default_factory=Actuators)
+    omega: tuple[float, float, float] = GTM_OMEGA
+    zeta: tuple[float, float, float] = GTM_ZETA
+    q: float = 2.0
+    qbar_scaling: QbarScaling = "normalized"
+    command: PitchDoublets = field(default_factory=PitchDoublets)
+    saturation: bool = True
+
+    def __post_init__(self) -> None:
+        if self.design is None:
+            object.__setattr__(self, "design", symmetric_part(self.truth))
+        if self.qbar_scaling not in ("normalized", "raw", "none"):
+            raise OcModInputError("qbar_scaling", "must be normalized, raw or none, got "
+                                  f"{self.qbar_scaling!r}")
+        self.reference_model  # noqa: B018 - validates omega, zeta, q now
+        self.actuators.perturbation_limits(self.trim)
+
+    @cached_property
+    def reference_model(self) -> ReferenceModel:
+        """The error model ``(A_m, B, Q)`` of eqs. (86)-(87)."""
+        return gtm_rate_loop(self.omega, self.zeta, self.q)
+
+    @cached_property
+    def P(self) -> np.ndarray:
+        """``P`` of eq. (23) for the rate loop, from the derived Function."""
+        rm = self.reference_model
+        P = to_np(derive_ocm(rm.n, 1, rm.p).steady_P(rm.Am, rm.Q))
+        return 0.5 * (P + P.T)
+
+    def digest(self) -> str:
+        """A hash of every parameter: two loops with equal digests build the same graph."""
+        return hashlib.sha256(pickle.dumps((self.truth, self.design, self.trim, self.actuators,
+                                            self.omega, self.zeta, self.q, self.qbar_scaling,
+                                            self.saturation))).hexdigest()[:16]
+
+
+def delay_weights(tau: float, dt: float, n_buffer: int, stages: tuple[float, ...]) -> np.ndarray:
+    """Linear-interpolation weights of the delayed actuator position at each stage time.
+
+    At a stage time ``t_k + c dt`` the plant sees ``u(t_k + c dt - tau)``. The nodes
+    available are the stage's own actuator position (offset 0), ``u_k`` (offset ``c dt``)
+    and the buffer ``u_{k-1} .. u_{k-n}`` (offsets ``c dt + j dt``); the value at offset
+    ``tau`` is interpolated linearly between the two nodes around it (second order in
+    ``dt``; exact when ``tau`` is a multiple of ``dt``).
+
+    Parameters
+    ----------
+    tau : float
+        Delay, s, ``0 <= tau <= n_buffer dt``.
+    dt : float
+        Step, s.
+    n_buffer : int
+        Past samples kept.
+    stages : tuple of float
+        Distinct stage fractions ``c``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_buffer + 2, len(stages))
+        Column ``i`` weighs ``[u_stage, u_k, u_{k-1}, ..., u_{k-n}]`` for stage ``i``.
+    """
+    W = np.zeros((n_buffer + 2, len(stages)))
+    for i, c in enumerate(stages):
+        off = np.concatenate([[0.0], c * dt + dt * np.arange(n_buffer + 1)])
+        if tau > off[-1] + 1e-12 * dt:
+            raise OcModInputError("delay", f"{tau:g} s exceeds the buffer ({off[-1]:g} s)")
+        if tau <= 0.0:
+            W[0, i] = 1.0
+            continue
+        j = int(np.searchsorted(off, tau, side="left")) - 1
+        j = max(j, 0)
+        while off[j + 1] - off[j] <= 0.0:  # c = 0: u_stage and u_k coincide
+            j += 1
+        f = min(max((tau - off[j]) / (off[j + 1] - off[j]), 0.0), 1.0)
+        W[j, i], W[j + 1, i] = 1.0 - f, f
+    return W
+
+
+@dataclass(frozen=True)
+class LoopFunctions:
+    """The compiled-graph pieces of one loop configuration.
+
+    Attributes
+    ----------
+    rhs : casadi.Function
+        ``(y, r, u_p, gamma, k) -> (y_dot, uc)``: the continuous closed loop with the
+        plant input ``u_p`` given (so a delay, or none, can be put in front of it).
+    step : casadi.Function
+        ``(s, R) -> (s_next, out)``: one integrator step on the carried state
+        ``s = [y; vec(buffer); gamma; k; vec(W)]``; ``R`` holds the command at each
+        distinct stage time (``3 x len(stages)``, stacked).
+    horizon : casadi.Function
+        ``step`` folded over ``n_padded`` steps (two nested folds): ``(s0, R[all]) ->
+        (s_final, OUT)``.
+    n_steps, n_padded : int
+        Steps asked for and steps the nested fold runs (the tail is discarded).
+    n_buffer : int
+        Delay samples kept.
+    stages : tuple of float
+        Distinct stage fractions of the method (rows of ``R`` per step, columns of ``W``).
+    """
+
+    rhs: ca.Function
+    step: ca.Function
+    horizon: ca.Function
+    n_steps: int
+    n_padded: int
+    n_buffer: int
+    stages: tuple[float, ...]
+
+
+def _rhs(loop: GTMLoop, law: str) -> ca.Function:
+    y, r, u_p = ca.SX.sym("y", N_STATE), ca.SX.sym("r", 3), ca.SX.sym("u_p", 3)
+    gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
+    S = {name: y[sl] for name, sl in STATE_SLICES.items()}
+    x, z, u, xm, ixm, ix = S["x"], S["z"], S["u"], S["xm"], S["ixm"], S["ix"]
+    Theta = ca.reshape(S["Theta"], M_BASIS, P_IN)
+    rm = loop.reference_model
+    Kp, Ki = -rm.Am[3:, 3:], -rm.Am[3:, :3]
+    G = Ki  # PAPER_NOTES: stick input = steady reference attitude
+    d, t = loop.design, loop.truth
+
+    Phi = sigma_pi_basis(x, z, u, loop.trim, loop.qbar_scaling)  # eqs. (74)-(77)
+    u_ad = Theta.T @ Phi if law != "baseline" else ca.SX.zeros(3)  # eq. (9)
+    nu_dot_des = -Kp @ x - Ki @ ix + G @ r - d.A11 @ x - d.A12 @ z - u_ad
+    uc = ca.solve(ca.DM(d.B1), nu_dot_des)  # eq. (83)
+    if loop.saturation:
+        lo, hi = loop.actuators.perturbation_limits(loop.trim)
+        uc_sat = ca.fmin(ca.fmax(uc, ca.DM(lo)), ca.DM(hi))
+    else:
+        uc_sat = uc
+    u_dot = ca.DM(np.diag(loop.actuators.rate)) @ (uc_sat - u)  # eq. (84)
+    x_dot = t.A11 @ x + t.A12 @ z + t.B1 @ u_p  # eq. (92)
+    z_dot = t.A21 @ x + t.A22 @ z + t.B2 @ u_p  # eq. (93)
+    xm_dot = -Kp @ xm - Ki @ ixm + G @ r  # eq. (82)
+    e = ca.vertcat(ixm - ix, xm - x)  # e = [int(x_m - x); x_m - x]
+    if law == "baseline":
+        Theta_dot = ca.SX.zeros(M_BASIS, P_IN)
+    else:
+        f = law_function(law, 6, M_BASIS, P_IN)  # Table 1, eq. (91) for OCM
+        Theta_dot = f(e, Phi, Theta, gamma * ca.SX.eye(M_BASIS), loop.P, rm.B, rm.Am, k)
+    J_dot = ca.sumsqr(xm - x)
+    y_dot = ca.vertcat(x_dot, z_dot, u_dot, xm_dot, xm, x, ca.vec(Theta_dot), J_dot)
+    return ca.Function("gtm_rhs", [y, r, u_p, gamma, k], [y_dot, uc],
+                       ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc"])
+
+
+def _step(loop: GTMLoop, law: str, dt: float, n_buffer: int,
+          method: str) -> tuple[ca.Function, tuple[float, ...]]:
+    c, A, b = METHODS[method]
+    stages = tuple(sorted(set(c)))
+    rhs = _rhs(loop, law)
+    n_w = (n_buffer + 2) * len(stages)
+    # Carried state s = [y; vec(buffer); gamma; k; vec(W)]: the run's constants ride along
+    # so that the folded Function's inputs stay one column (no per-step broadcast copies).
+    s = ca.SX.sym("s", N_STATE + 3 * n_buffer + 2 + n_w)
+    R = ca.SX.sym("R", 3, len(stages))
+    y = s[:N_STATE]
+    buf = ca.reshape(s[N_STATE:N_STATE + 3 * n_buffer], 3, n_buffer) if n_buffer \
+        else ca.SX(3, 0)
+    params = s[N_STATE + 3 * n_buffer:]
+    gamma, k = params[0], params[1]
+    W = ca.reshape(params[2:], n_buffer + 2, len(stages))
+    u_sl = STATE_SLICES["u"]
+    u_k = y[u_sl]
+    ks = []
+    for i, ci in enumerate(c):
+        yi = y + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(N_STATE))
+        col = stages.index(ci)
+        u_p = ca.horzcat(yi[u_sl], u_k, buf) @ W[:, col]  # delayed position (delay_weights)
+        ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
+    y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(N_STATE))
+    buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(3, 0)
+    s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
+    # outputs at t_{k+1}, with the command at the step's last stage time
+    _, uc = rhs(y_next, R[:, -1], y_next[u_sl], gamma, k)
+    Yn = {name: y_next[sl] for name, sl in STATE_SLICES.items()}
+    out = ca.vertcat(Yn["x"], Yn["xm"], Yn["ixm"], Yn["ix"], Yn["z"], Yn["u"], uc,
+                     ca.norm_fro(Yn["Theta"]), Yn["J"])
+    f = ca.Function("gtm_step", [s, ca.vec(R)], [s_next, out], ["s", "R"], ["s_next", "out"])
+    return f, stages
+
+
+def _fold_last(f: ca.Function, n: int, name: str) -> ca.Function:
+    """``f`` folded ``n`` times, returning the last carried state and every step's output."""
+    acc = f.mapaccum(f"{name}_acc", n)
+    s = ca.MX.sym("s", f.size1_in(0))
+    R = ca.MX.sym("R", f.size1_in(1), f.size2_in(1) * n)
+    S, O = acc(s, R)
+    return ca.Function(name, [s, R], [S[:, -1], O], ["s", "R"], ["s_next", "out"])
+
+
+def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
+    """``n`` calls of ``f`` in sequence. For a Function that is itself a fold, an explicit
+    chain builds several times faster and in a fifth of the memory of ``mapaccum``
+    (measured: 0.12 s and 39 MB against 0.6 s and 224 MB for 200 x 200 steps)."""
+    s0 = ca.MX.sym("s", f.size1_in(0))
+    w = f.size2_in(1)
+    R = ca.MX.sym("R", f.size1_in(1), w * n)
+    s, outs = s0, []
+    for j in range(n):
+        s, o = f(s, R[:, j * w:(j + 1) * w])
+        outs.append(o)
+    return ca.Function(name, [s0, R], [s, ca.horzcat(*outs)], ["s", "R"], ["s_next", "out"])
+
+
+_CACHE: dict[tuple, LoopFunctions] = {}
+
+
+def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, n_buffer: int = 0,
+               method: str = "rk4") -> LoopFunctions:
+    """Build (or fetch from the in-process cache) the Functions of one loop configuration.
+
+    Parameters
+    ----------
+    loop : GTMLoop
+        Models and settings.
+    law : {"baseline", "mrac", "sigma", "emod", "ocm"}
+        Adaptive law (``"baseline"``: no adaptation).
+    dt : float
+        Fixed step, s.
+    n_steps : int
+        Number of steps of the whole-horizon Function.
+    n_buffer : int, optional
+        Past actuator samples kept for the delay (0: no delay possible).
+    method : {"rk4", "heun", "euler"}, optional
+        Explicit Runge-Kutta method.
+
+    Returns
+    -------
+    LoopFunctions
+    """
+    if law not in ("baseline", "mrac", "sigma", "emod", "ocm"):
+        raise OcModInputError("law", f"must be baseline, mrac, sigma, emod or ocm, got {law!r}")
+    if method not in METHODS:
+        raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
+    dt = check_positive("dt", dt)
+    lam = max(loop.actuators.rate)
+    if lam * dt > STABILITY_LIMIT[method]:
+        raise OcModInputError(
+            "dt", f"{dt:g} s is larger than the actuators allow: {method} on a {lam:g} /s "
+            f"actuator is unstable above {STABILITY_LIMIT[method] / lam:.4g} s")
+    if n_steps < 1:
+        raise OcModInputError("tf", "must cover at least one step")
+    key = (loop.digest(), law, float(dt), int(n_steps), int(n_buffer), method)
+    if key in _CACHE:
+        return _CACHE[key]
+    step, stages = _step(loop, law, dt, n_buffer, method)
+    rhs = _rhs(loop, law)
+    # Nest two folds of about sqrt(n) steps: memory and build time stay small (a flat
+    # mapaccum of 40 000 steps costs about 500 MB).
+    n1 = max(1, math.isqrt(n_steps))
+    n2 = -(-n_steps // n1)
+    inner = _fold_last(step, n1, "gtm_inner")
+    horizon = _chain(inner, n2, "gtm_horizon")
+    fns = LoopFunctions(rhs=rhs, step=step, horizon=horizon, n_steps=n_steps,
+                        n_padded=n1 * n2, n_buffer=n_buffer, stages=stages)
+    if len(_CACHE) > 32:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = fns
+    return fns
