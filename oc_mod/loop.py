@@ -190,8 +190,9 @@ class LoopFunctions:
     Attributes
     ----------
     rhs : casadi.Function
-        ``(y, r, u_p, gamma, k) -> (y_dot, uc)``: the continuous closed loop with the
-        plant input ``u_p`` given (so a delay, or none, can be put in front of it).
+        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``: the continuous closed loop with
+        the plant input ``u_p`` given (so a delay, or none, can be put in front of it);
+        ``uc`` is the unsaturated command, ``u_out`` what the actuators deliver.
     step : casadi.Function
         ``(s, R) -> (s_next, out)``: one integrator step on the carried state
         ``s = [y; vec(buffer); gamma; k; vec(W)]``; ``R`` holds the command at each
@@ -248,8 +249,9 @@ def _rhs(loop: GTMLoop, law: str) -> ca.Function:
         Theta_dot = f(e, Phi, Theta, gamma * ca.SX.eye(M_BASIS), loop.P, rm.B, rm.Am, k)
     J_dot = ca.sumsqr(xm - x)
     y_dot = ca.vertcat(x_dot, z_dot, u_dot, xm_dot, xm, x, ca.vec(Theta_dot), J_dot)
-    return ca.Function("gtm_rhs", [y, r, u_p, gamma, k], [y_dot, uc],
-                       ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc"])
+    u_out = uc_sat if loop.actuators.ideal else u  # what the actuators deliver to the plant
+    return ca.Function("gtm_rhs", [y, r, u_p, gamma, k], [y_dot, uc, u_out],
+                       ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
 
 
 def _step(loop: GTMLoop, law: str, dt: float, n_buffer: int,
@@ -269,18 +271,19 @@ def _step(loop: GTMLoop, law: str, dt: float, n_buffer: int,
     gamma, k = params[0], params[1]
     W = ca.reshape(params[2:], n_buffer + 2, len(stages))
     u_sl = STATE_SLICES["u"]
-    u_k = y[u_sl]
+    u_k = rhs(y, R[:, 0], y[u_sl], gamma, k)[2]  # actuator output at t_k
     ks = []
     for i, ci in enumerate(c):
         yi = y + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(N_STATE))
         col = stages.index(ci)
-        u_p = ca.horzcat(yi[u_sl], u_k, buf) @ W[:, col]  # delayed position (delay_weights)
+        u_i = rhs(yi, R[:, col], yi[u_sl], gamma, k)[2]
+        u_p = ca.horzcat(u_i, u_k, buf) @ W[:, col]  # delayed output (delay_weights)
         ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
     y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(N_STATE))
     buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(3, 0)
     s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
     # outputs at t_{k+1}, with the command at the step's last stage time
-    _, uc = rhs(y_next, R[:, -1], y_next[u_sl], gamma, k)
+    _, uc, _ = rhs(y_next, R[:, -1], y_next[u_sl], gamma, k)
     Yn = {name: y_next[sl] for name, sl in STATE_SLICES.items()}
     out = ca.vertcat(Yn["x"], Yn["xm"], Yn["ixm"], Yn["ix"], Yn["z"], Yn["u"], uc,
                      ca.norm_fro(Yn["Theta"]), Yn["J"])

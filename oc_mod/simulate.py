@@ -256,6 +256,8 @@ def simulate(
     delay: float = 0.0,
     method: str = "rk4",
     limits: DivergenceLimits | None = None,
+    x0: object = None,
+    z0: object = None,
 ) -> SimulationResult:
     """Simulate the damaged-GTM loop under one adaptive law.
 
@@ -276,6 +278,10 @@ def simulate(
         Integrator.
     limits : DivergenceLimits, optional
         When a run counts as diverged.
+    x0 : array_like, shape (3,), optional
+        Initial rates ``[p q r]`` (rad/s); trim (zero) by default.
+    z0 : array_like, shape (6,), optional
+        Initial ``[dphi dalpha dbeta dV/V dh/h dtheta]``; trim by default.
 
     Returns
     -------
@@ -293,17 +299,27 @@ def simulate(
     fns = build_loop(loop, kind, dt, n_steps, n_buffer=n_buffer, method=method)
     build_s = time.perf_counter() - t0
     W = delay_weights(delay, dt, n_buffer, fns.stages)
-    s0 = np.concatenate([np.zeros(N_STATE + 3 * n_buffer), [gamma, k], W.ravel(order="F")])
+    y0 = np.zeros(N_STATE)
+    for name, v in (("x0", x0), ("z0", z0)):
+        if v is not None:
+            sl = STATE_SLICES[name[0]]
+            arr = np.asarray(v, dtype=float)
+            if np.shape(arr) not in ((sl.stop - sl.start,), (sl.stop - sl.start, 1)) or \
+                    not np.all(np.isfinite(arr)):
+                raise OcModInputError(name, f"must be {sl.stop - sl.start} finite numbers, got "
+                                      f"shape {np.shape(v)}")
+            y0[sl] = arr.ravel()
+    s0 = np.concatenate([y0, np.zeros(3 * n_buffer), [gamma, k], W.ravel(order="F")])
     tk = dt * np.arange(fns.n_padded)
     R = np.concatenate([loop.command(tk + c * dt) for c in fns.stages], axis=0)
     t1 = time.perf_counter()
     _, out_dm = fns.horizon(s0, R)
     out = out_dm.full()[:, :n_steps]
     run_s = time.perf_counter() - t1
-    # prepend the initial sample (trim, the command at t = 0)
-    y0 = np.zeros(N_STATE)
+    # prepend the initial sample
+    uc0 = np.asarray(fns.rhs(y0, loop.command(0.0), y0[STATE_SLICES["u"]], gamma, k)[1]).ravel()
     out0 = np.concatenate([y0[STATE_SLICES[n]] for n in ("x", "xm", "ixm", "ix", "z", "u")]
-                          + [np.zeros(3), [0.0, 0.0]])
+                          + [uc0, [np.linalg.norm(y0[STATE_SLICES["Theta"]]), 0.0]])
     out = np.column_stack([out0, out])
     t = dt * np.arange(n_steps + 1)
     first, reason = _first_divergence(out, limits)

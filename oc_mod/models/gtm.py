@@ -251,11 +251,16 @@ class Actuators:
         Absolute position limits per surface, degrees: +-35 aileron and elevator, +-10
         rudder. The model's ``u`` is the perturbation from trim, so its limits are these
         minus the trim deflection (the aileron has 7.68 deg left upward).
+    ideal : bool
+        Ideal actuators, ``u = sat(u_c)`` (the paper's ``u ~ u_c`` when the actuators are
+        fast). The actuator state is still integrated at ``rate`` and feeds the basis C3,
+        which keeps ``Theta' Phi`` free of an algebraic loop.
     """
 
     rate: tuple[float, float, float] = (50.0, 50.0, 50.0)
     limits_deg: tuple[tuple[float, float], ...] = field(
         default=((-35.0, 35.0), (-35.0, 35.0), (-10.0, 10.0)))
+    ideal: bool = False
 
     def __post_init__(self) -> None:
         if len(self.rate) != 3 or len(self.limits_deg) != 3:
