@@ -101,6 +101,67 @@ def _cmd_derive(args: argparse.Namespace) -> int:
     return 0
 
 
+_DEFAULT_GAMMA = {"mrac": 60.0, "sigma": 60.0, "emod": 800.0, "ocm": 2580.0}
+
+
+def _law_from_args(args: argparse.Namespace):
+    from oc_mod.laws import AdaptiveLaw
+
+    if args.law == "baseline":
+        return None
+    gamma = _DEFAULT_GAMMA[args.law] if args.gamma is None else args.gamma
+    k = {"mrac": 0.0, "sigma": args.sigma, "emod": args.mu, "ocm": args.nu}[args.law]
+    return AdaptiveLaw(args.law, gamma, k)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from oc_mod.report import prepare_output_dir
+    from oc_mod.simulate import simulate
+
+    law = _law_from_args(args)
+    out_path = None
+    if args.out:
+        out_path = Path(args.out if args.out.endswith(".npz") else args.out + ".npz")
+        if out_path.exists() and not args.force:
+            raise OcModInputError("out", f"{out_path} exists; pass --force to overwrite it")
+    plot_dir = prepare_output_dir(args.plot, force=args.force, parameter="plot") \
+        if args.plot else None
+    res = simulate(law, tf=args.tf, dt=args.dt, delay=args.delay, method=args.method)
+    if out_path is not None:
+        res.save(out_path, overwrite=True)
+    if plot_dir is not None:
+        from oc_mod.plotting import save_figures
+
+        save_figures([res], plot_dir)
+    m = res.metrics()
+    if args.json:
+        print(json.dumps([m], indent=2))
+        return 0
+    from oc_mod.compare import summary_markdown
+
+    print(summary_markdown([m]))
+    status = "stable" if res.stable else \
+        f"DIVERGED at {res.diverged_at:g} s ({res.divergence_reason})"
+    print(f"\n{status}; build {res.build_s:.3f} s, run {res.run_s:.3f} s"
+          + (f"; saved {out_path}" if out_path else "") + (f"; figures in {plot_dir}/"
+                                                            if plot_dir else ""))
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from oc_mod.reproduce import run_comparison
+
+    rows, out = run_comparison(args.out, tf=args.tf, dt=args.dt, force=args.force)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        from oc_mod.compare import summary_markdown
+
+        print(summary_markdown(rows))
+        print(f"\nfigures and summary in {out}/")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from oc_mod.reproduce import reproduce
 
@@ -127,6 +188,32 @@ def _parser() -> argparse.ArgumentParser:
                    help="regenerate into a temporary folder and compare with --out")
     d.add_argument("--force", action="store_true", help="overwrite files not written by oc-mod")
     d.set_defaults(func=_cmd_derive)
+
+    s = sub.add_parser("simulate", help="simulate the damaged GTM loop under one adaptive law")
+    s.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
+    s.add_argument("--gamma", type=_positive_float, default=None,
+                   help="adaptive gain (default: Section IV's, 60 MRAC and sigma, 800 eps1, "
+                   "2580 OCM)")
+    s.add_argument("--nu", type=_positive_float, default=0.1, help="OCM weight (0.1)")
+    s.add_argument("--mu", type=_positive_float, default=0.1, help="eps1-mod. mu (0.1)")
+    s.add_argument("--sigma", type=_positive_float, default=0.1, help="sigma-mod. sigma (0.1)")
+    s.add_argument("--delay", type=_positive_float, default=0.0, help="input delay, s (0)")
+    s.add_argument("--tf", type=_positive_float, default=40.0, help="horizon, s (40)")
+    s.add_argument("--dt", type=_positive_float, default=0.005, help="step, s (0.005)")
+    s.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
+    s.add_argument("--out", metavar="FILE.npz", help="save the result")
+    s.add_argument("--plot", metavar="DIR", help="write the Figs. 5-15 analogues as PNG")
+    s.add_argument("--force", action="store_true", help="overwrite --out / write into --plot")
+    s.add_argument("--json", action="store_true", help="print a JSON list of one object")
+    s.set_defaults(func=_cmd_simulate)
+
+    c = sub.add_parser("compare", help="Section IV's four controllers, figures and table")
+    c.add_argument("--out", default="oc_mod_compare", help="folder (default: oc_mod_compare)")
+    c.add_argument("--tf", type=_positive_float, default=40.0, help="horizon, s (40)")
+    c.add_argument("--dt", type=_positive_float, default=0.005, help="step, s (0.005)")
+    c.add_argument("--force", action="store_true", help="write into a folder not made by oc-mod")
+    c.add_argument("--json", action="store_true", help="print a JSON list, one object per run")
+    c.set_defaults(func=_cmd_compare)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")
     r.add_argument("--out", default="oc_mod_report", help="report folder (default: oc_mod_report)")

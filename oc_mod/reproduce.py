@@ -11,7 +11,7 @@ from oc_mod.derivations import write_documents
 from oc_mod.report import prepare_output_dir
 from oc_mod.symbolic.checks import run_checks
 
-__all__ = ["ReproduceSummary", "reproduce"]
+__all__ = ["ReproduceSummary", "reproduce", "run_comparison"]
 
 #: Modification weights analysed: Theorem 2's nu = 1 and Section IV's nu = 0.1.
 ANALYSIS_NUS = (1.0, 0.1)
@@ -34,6 +34,38 @@ class ReproduceSummary:
     ok: bool
     out: Path
     text: str
+
+
+def run_comparison(out: str | Path, *, tf: float = 40.0, dt: float = 0.005,
+                   force: bool = False) -> tuple[list[dict[str, object]], Path]:
+    """Section IV's comparison: four runs, the Figs. 5-15 analogues and a summary table.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Folder (created, or rewritten if oc-mod made it).
+    tf, dt : float, optional
+        Horizon and step, s.
+    force : bool, optional
+        Write into a non-empty folder oc-mod did not make.
+
+    Returns
+    -------
+    (rows, out) : tuple of (list of dict, pathlib.Path)
+        The metrics of each run and the folder.
+    """
+    from oc_mod.compare import compare, summary_markdown
+    from oc_mod.plotting import save_figures
+
+    out = prepare_output_dir(out, force=force)
+    results = compare(tf=tf, dt=dt)
+    rows = [r.metrics() for r in results]
+    save_figures(results, out)
+    (out / "summary.json").write_text(json.dumps(rows, indent=2))
+    (out / "summary.md").write_text(
+        f"# Section IV comparison (tf = {tf:g} s, dt = {dt:g} s, RK4)\n\n"
+        + summary_markdown(rows) + "\n")
+    return rows, out
 
 
 def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> ReproduceSummary:
@@ -73,6 +105,10 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
               f"{'yes' if a1['theorem2_real_negative'] else 'no'}; equal to -lambda(P^-1 Q): "
               f"{'yes' if a1['theorem2_holds'] else 'no'}; (sI + P^-1 Q)^-1 SPR: "
               f"{'yes' if a1['spr'] else 'no'}.", ""]
+    rows, _ = run_comparison(out / "compare", force=True)
+    from oc_mod.compare import summary_markdown
+
+    lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows), ""]
     text = "\n".join(lines)
     (out / "README.md").write_text(text + "\n")
     return ReproduceSummary(ok=not failed, out=out, text=text + f"\nReport written to {out}/")

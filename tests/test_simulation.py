@@ -39,7 +39,8 @@ def _exact_linear(loop: GTMLoop, tf: float) -> np.ndarray:
     y = ca.SX.sym("y", N_STATE)
     ydot = f(y, ca.DM.zeros(3), y[STATE_SLICES["u"]], 0, 0)[0]
     keep = np.r_[0:STATE_SLICES["Theta"].start]  # every state but the weights (zero) and J
-    A = np.array(ca.Function("A", [y], [ca.jacobian(ydot, y)])(np.zeros(N_STATE)))[np.ix_(keep, keep)]
+    jac = ca.Function("A", [y], [ca.jacobian(ydot, y)])
+    A = np.array(jac(np.zeros(N_STATE)))[np.ix_(keep, keep)]
     y0 = np.zeros(keep.size)
     y0[:3] = X0
     yT = sla.expm(A * tf) @ y0

@@ -132,7 +132,9 @@ class Trim:
 
 @dataclass(frozen=True)
 class AircraftModel:
-    """Linear aircraft model (71)-(72): ``x_dot = A11 x + A12 z + B1 u``, ``z_dot = A21 x + A22 z + B2 u``.
+    """Linear aircraft model (71)-(72).
+
+    ``x_dot = A11 x + A12 z + B1 u``, ``z_dot = A21 x + A22 z + B2 u``.
 
     Parameters
     ----------

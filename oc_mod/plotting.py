@@ -1,0 +1,100 @@
+"""Figures of simulation results (the analogues of the paper's Figs. 5-15). Computes nothing."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt
+
+from oc_mod.simulate import SIGNAL_UNITS, SimulationResult
+
+__all__ = ["FIGURES", "plot_figure", "save_figures"]
+
+#: (file stem, paper figure, title, signal, reference signal or None)
+FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
+    ("fig05_pitch_rate", "Fig. 5", "Pitch rate", "q", "q_m"),
+    ("fig06_roll_rate", "Fig. 6", "Roll rate", "p", "p_m"),
+    ("fig07_yaw_rate", "Fig. 7", "Yaw rate", "r", "r_m"),
+    ("fig08_tracking_error_norm", "Fig. 8", "Tracking-error L2 norm of the rates",
+     "tracking_error_l2", None),
+    ("fig09_pitch_angle", "Fig. 9", "Pitch angle", "theta", "theta_m"),
+    ("fig10_bank_angle", "Fig. 10", "Bank angle", "phi", None),
+    ("fig11_angle_of_attack", "Fig. 11", "Angle of attack", "alpha", None),
+    ("fig12_sideslip", "Fig. 12", "Sideslip angle", "beta", None),
+    ("fig13_aileron", "Fig. 13", "Aileron deflection", "delta_a", None),
+    ("fig14_elevator", "Fig. 14", "Elevator deflection", "delta_e", None),
+    ("fig15_rudder", "Fig. 15", "Rudder deflection", "delta_r", None),
+)
+
+
+def _label(r: SimulationResult) -> str:
+    from oc_mod.compare import LABELS
+
+    name = LABELS.get(r.law, r.law)
+    if r.law == "baseline":
+        return name
+    extra = {"sigma": "sigma", "emod": "mu", "ocm": "nu"}.get(r.law)
+    return f"{name}, Gamma = {r.gamma:g}" + (f", {extra} = {r.k:g}" if extra else "")
+
+
+def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
+                reference: str | None = None, quantity: str | None = None) -> plt.Figure:
+    """One signal of several runs against time, with the reference model's if given.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        The runs.
+    signal : str
+        Signal name (see :data:`oc_mod.simulate.SIGNAL_UNITS`).
+    title : str
+        Figure title.
+    reference : str, optional
+        Reference signal drawn once, dashed (from the first run).
+    quantity : str, optional
+        Axis label before the unit; the title by default.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+    if reference is not None and results:
+        ax.plot(results[0].t, results[0][reference], "k--", lw=1.2, label="reference model")
+    for r in results:
+        ax.plot(r.t, r[signal], lw=1.1, label=_label(r) + ("" if r.stable else " (diverged)"))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"{quantity or title} ({SIGNAL_UNITS[signal]})")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[Path]:
+    """Write the Figs. 5-15 analogues of ``results`` as PNG files into ``out``.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        The runs (one or several).
+    out : str or pathlib.Path
+        Existing folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    out = Path(out)
+    paths = []
+    for stem, fig_no, title, sig, ref in FIGURES:
+        fig = plot_figure(results, sig, f"{title} ({fig_no} analogue)", ref, quantity=title)
+        path = out / f"{stem}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
