@@ -77,3 +77,47 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     assert main(["reproduce", "--out", str(mine)]) == 2
     assert not (mine / "analysis.json").exists()
     capsys.readouterr()
+
+
+SIM_KEYS = ("law", "gamma", "stable", "peak_roll_rate_deg_s", "peak_yaw_rate_deg_s",
+            "pitch_rate_rms_error_deg_s", "tracking_error_l2", "bank_angle_min_deg",
+            "bank_angle_max_deg", "peak_sideslip_deg", "aileron_saturated_fraction",
+            "build_s", "run_s")
+
+
+def test_simulate_json_save_and_plot(tmp_path, capsys):
+    out = tmp_path / "run.npz"
+    assert main(["simulate", "--law", "ocm", "--tf", "5", "--json", "--out", str(out),
+                 "--plot", str(tmp_path / "figs")]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert isinstance(rows, list) and len(rows) == 1
+    for key in SIM_KEYS:
+        assert key in rows[0], key
+    assert rows[0]["law"] == "ocm" and rows[0]["gamma"] == 2580.0 and rows[0]["k"] == 0.1
+    assert out.exists() and len(list((tmp_path / "figs").glob("fig*.png"))) == 11
+    assert main(["simulate", "--tf", "1", "--out", str(out)]) == 2  # exists: not overwritten
+    assert "--force" in capsys.readouterr().err
+
+
+def test_simulate_bad_arguments(capsys):
+    for argv in (["simulate", "--law", "lms"], ["simulate", "--delay", "-1"],
+                 ["simulate", "--dt", "0.1", "--tf", "1"], ["simulate", "--nu", "0", "--tf", "1"]):
+        try:
+            rc = main(argv)
+        except SystemExit as exc:  # argparse's own errors
+            rc = exc.code
+        assert rc == 2, argv
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_compare_json_and_files(tmp_path, capsys):
+    assert main(["compare", "--out", str(tmp_path / "c"), "--tf", "4", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["law"] for r in rows] == ["baseline", "mrac", "emod", "ocm"]
+    assert [r["gamma"] for r in rows] == [0.0, 60.0, 800.0, 2580.0]
+    for r in rows:
+        for key in SIM_KEYS:
+            assert key in r
+    files = {p.name for p in (tmp_path / "c").iterdir()}
+    assert {"summary.md", "summary.json", "fig05_pitch_rate.png", "fig15_rudder.png"} <= files
