@@ -18,7 +18,6 @@ nested ``mapaccum`` into one Function, so one call runs a whole simulation.
 from __future__ import annotations
 
 import hashlib
-import math
 import pickle
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -29,6 +28,7 @@ import numpy as np
 
 from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
+from oc_mod.integrate import METHODS, STABILITY_LIMIT, Horizon, build_horizon, delay_weights
 from oc_mod.models.basis import BASIS_SIZE, QbarScaling, sigma_pi_basis
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import Actuators, AircraftModel, Trim, damaged_gtm, symmetric_part
@@ -37,20 +37,10 @@ from oc_mod.symbolic import derive_ocm, law_function
 from oc_mod.validation import check_positive
 
 __all__ = ["METHODS", "OUTPUTS", "STATE", "GTMLoop", "LoopFunctions", "build_loop",
-           "delay_weights"]
+           "delay_weights"]  # METHODS and delay_weights re-exported from oc_mod.integrate
 
 LawKind = Literal["baseline", "mrac", "sigma", "emod", "ocm"]
 Method = Literal["rk4", "heun", "euler"]
-
-#: Butcher tableaux (c, A, b) of the explicit methods offered.
-METHODS: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]] = {
-    "rk4": ((0.0, 0.5, 0.5, 1.0), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
-            (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
-    "heun": ((0.0, 1.0), ((), (1.0,)), (0.5, 0.5)),
-    "euler": ((0.0,), ((),), (1.0,)),
-}
-#: Real-axis stability limit |lambda dt| of each method (for the actuator-step check).
-STABILITY_LIMIT = {"rk4": 2.785, "heun": 2.0, "euler": 2.0}
 
 M_BASIS, P_IN = BASIS_SIZE, 3
 #: Continuous state layout: name -> length.
@@ -141,48 +131,6 @@ class GTMLoop:
                                             self.saturation))).hexdigest()[:16]
 
 
-def delay_weights(tau: float, dt: float, n_buffer: int, stages: tuple[float, ...]) -> np.ndarray:
-    """Linear-interpolation weights of the delayed actuator position at each stage time.
-
-    At a stage time ``t_k + c dt`` the plant sees ``u(t_k + c dt - tau)``. The nodes
-    available are the stage's own actuator position (offset 0), ``u_k`` (offset ``c dt``)
-    and the buffer ``u_{k-1} .. u_{k-n}`` (offsets ``c dt + j dt``); the value at offset
-    ``tau`` is interpolated linearly between the two nodes around it (second order in
-    ``dt``; exact when ``tau`` is a multiple of ``dt``).
-
-    Parameters
-    ----------
-    tau : float
-        Delay, s, ``0 <= tau <= n_buffer dt``.
-    dt : float
-        Step, s.
-    n_buffer : int
-        Past samples kept.
-    stages : tuple of float
-        Distinct stage fractions ``c``.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n_buffer + 2, len(stages))
-        Column ``i`` weighs ``[u_stage, u_k, u_{k-1}, ..., u_{k-n}]`` for stage ``i``.
-    """
-    W = np.zeros((n_buffer + 2, len(stages)))
-    for i, c in enumerate(stages):
-        off = np.concatenate([[0.0], c * dt + dt * np.arange(n_buffer + 1)])
-        if tau > off[-1] + 1e-12 * dt:
-            raise OcModInputError("delay", f"{tau:g} s exceeds the buffer ({off[-1]:g} s)")
-        if tau <= 0.0:
-            W[0, i] = 1.0
-            continue
-        j = int(np.searchsorted(off, tau, side="left")) - 1
-        j = max(j, 0)
-        while off[j + 1] - off[j] <= 0.0:  # c = 0: u_stage and u_k coincide
-            j += 1
-        f = min(max((tau - off[j]) / (off[j + 1] - off[j]), 0.0), 1.0)
-        W[j, i], W[j + 1, i] = 1.0 - f, f
-    return W
-
-
 @dataclass(frozen=True)
 class LoopFunctions:
     """The compiled-graph pieces of one loop configuration.
@@ -206,6 +154,8 @@ class LoopFunctions:
         Delay samples kept.
     stages : tuple of float
         Distinct stage fractions of the method (rows of ``R`` per step, columns of ``W``).
+    h : Horizon
+        The generic horizon object (:mod:`oc_mod.integrate`).
     """
 
     rhs: ca.Function
@@ -215,6 +165,7 @@ class LoopFunctions:
     n_padded: int
     n_buffer: int
     stages: tuple[float, ...]
+    h: Horizon
 
 
 def _rhs(loop: GTMLoop, law: str) -> ca.Function:
@@ -254,64 +205,14 @@ def _rhs(loop: GTMLoop, law: str) -> ca.Function:
                        ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
 
 
-def _step(loop: GTMLoop, law: str, dt: float, n_buffer: int,
-          method: str) -> tuple[ca.Function, tuple[float, ...]]:
-    c, A, b = METHODS[method]
-    stages = tuple(sorted(set(c)))
-    rhs = _rhs(loop, law)
-    n_w = (n_buffer + 2) * len(stages)
-    # Carried state s = [y; vec(buffer); gamma; k; vec(W)]: the run's constants ride along
-    # so that the folded Function's inputs stay one column (no per-step broadcast copies).
-    s = ca.SX.sym("s", N_STATE + 3 * n_buffer + 2 + n_w)
-    R = ca.SX.sym("R", 3, len(stages))
-    y = s[:N_STATE]
-    buf = ca.reshape(s[N_STATE:N_STATE + 3 * n_buffer], 3, n_buffer) if n_buffer \
-        else ca.SX(3, 0)
-    params = s[N_STATE + 3 * n_buffer:]
-    gamma, k = params[0], params[1]
-    W = ca.reshape(params[2:], n_buffer + 2, len(stages))
-    u_sl = STATE_SLICES["u"]
-    u_k = rhs(y, R[:, 0], y[u_sl], gamma, k)[2]  # actuator output at t_k
-    ks = []
-    for i, ci in enumerate(c):
-        yi = y + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(N_STATE))
-        col = stages.index(ci)
-        u_i = rhs(yi, R[:, col], yi[u_sl], gamma, k)[2]
-        u_p = ca.horzcat(u_i, u_k, buf) @ W[:, col]  # delayed output (delay_weights)
-        ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
-    y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(N_STATE))
-    buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(3, 0)
-    s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
-    # outputs at t_{k+1}, with the command at the step's last stage time
-    _, uc, _ = rhs(y_next, R[:, -1], y_next[u_sl], gamma, k)
-    Yn = {name: y_next[sl] for name, sl in STATE_SLICES.items()}
-    out = ca.vertcat(Yn["x"], Yn["xm"], Yn["ixm"], Yn["ix"], Yn["z"], Yn["u"], uc,
-                     ca.norm_fro(Yn["Theta"]), Yn["J"])
-    f = ca.Function("gtm_step", [s, ca.vec(R)], [s_next, out], ["s", "R"], ["s_next", "out"])
-    return f, stages
-
-
-def _fold_last(f: ca.Function, n: int, name: str) -> ca.Function:
-    """``f`` folded ``n`` times, returning the last carried state and every step's output."""
-    acc = f.mapaccum(f"{name}_acc", n)
-    s = ca.MX.sym("s", f.size1_in(0))
-    R = ca.MX.sym("R", f.size1_in(1), f.size2_in(1) * n)
-    S, O = acc(s, R)
-    return ca.Function(name, [s, R], [S[:, -1], O], ["s", "R"], ["s_next", "out"])
-
-
-def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
-    """``n`` calls of ``f`` in sequence. For a Function that is itself a fold, an explicit
-    chain builds several times faster and in a fifth of the memory of ``mapaccum``
-    (measured: 0.12 s and 39 MB against 0.6 s and 224 MB for 200 x 200 steps)."""
-    s0 = ca.MX.sym("s", f.size1_in(0))
-    w = f.size2_in(1)
-    R = ca.MX.sym("R", f.size1_in(1), w * n)
-    s, outs = s0, []
-    for j in range(n):
-        s, o = f(s, R[:, j * w:(j + 1) * w])
-        outs.append(o)
-    return ca.Function(name, [s0, R], [s, ca.horzcat(*outs)], ["s", "R"], ["s_next", "out"])
+def _out(loop: GTMLoop, rhs: ca.Function) -> ca.Function:
+    y, r = ca.SX.sym("y", N_STATE), ca.SX.sym("r", 3)
+    gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
+    _, uc, _ = rhs(y, r, y[STATE_SLICES["u"]], gamma, k)
+    Y = {name: y[sl] for name, sl in STATE_SLICES.items()}
+    sig = ca.vertcat(Y["x"], Y["xm"], Y["ixm"], Y["ix"], Y["z"], Y["u"], uc,
+                     ca.norm_fro(Y["Theta"]), Y["J"])
+    return ca.Function("gtm_out", [y, r, gamma, k], [sig], ["y", "r", "gamma", "k"], ["out"])
 
 
 _CACHE: dict[tuple, LoopFunctions] = {}
@@ -355,16 +256,13 @@ def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, n_buffer: in
     key = (loop.digest(), law, float(dt), int(n_steps), int(n_buffer), method)
     if key in _CACHE:
         return _CACHE[key]
-    step, stages = _step(loop, law, dt, n_buffer, method)
     rhs = _rhs(loop, law)
-    # Nest two folds of about sqrt(n) steps: memory and build time stay small (a flat
+    # Two nested folds of about sqrt(n) steps: memory and build time stay small (a flat
     # mapaccum of 40 000 steps costs about 500 MB).
-    n1 = max(1, math.isqrt(n_steps))
-    n2 = -(-n_steps // n1)
-    inner = _fold_last(step, n1, "gtm_inner")
-    horizon = _chain(inner, n2, "gtm_horizon")
-    fns = LoopFunctions(rhs=rhs, step=step, horizon=horizon, n_steps=n_steps,
-                        n_padded=n1 * n2, n_buffer=n_buffer, stages=stages)
+    h = build_horizon(rhs, _out(loop, rhs), dt, n_steps, n_buffer=n_buffer, method=method,
+                      name="gtm")
+    fns = LoopFunctions(rhs=rhs, step=h.step, horizon=h.horizon, n_steps=n_steps,
+                        n_padded=h.n_padded, n_buffer=n_buffer, stages=h.stages, h=h)
     if len(_CACHE) > 32:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = fns

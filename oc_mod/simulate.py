@@ -16,15 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.integrate import buffer_size, run_horizon
 from oc_mod.laws import AdaptiveLaw
-from oc_mod.loop import (
-    N_STATE,
-    OUTPUT_SLICES,
-    STATE_SLICES,
-    GTMLoop,
-    build_loop,
-    delay_weights,
-)
+from oc_mod.loop import N_STATE, OUTPUT_SLICES, STATE_SLICES, GTMLoop, build_loop
 from oc_mod.validation import check_positive
 
 __all__ = ["SIGNAL_UNITS", "DivergenceLimits", "SimulationResult", "simulate"]
@@ -294,11 +288,10 @@ def simulate(
     dt = check_positive("dt", dt)
     delay = check_positive("delay", delay, allow_zero=True)
     n_steps = max(1, math.ceil(tf / dt - 1e-9))
-    n_buffer = math.ceil(delay / dt - 1e-9) + 1 if delay > 0 else 0
+    n_buffer = buffer_size(delay, dt)
     t0 = time.perf_counter()
     fns = build_loop(loop, kind, dt, n_steps, n_buffer=n_buffer, method=method)
     build_s = time.perf_counter() - t0
-    W = delay_weights(delay, dt, n_buffer, fns.stages)
     y0 = np.zeros(N_STATE)
     for name, v in (("x0", x0), ("z0", z0)):
         if v is not None:
@@ -309,12 +302,10 @@ def simulate(
                 raise OcModInputError(name, f"must be {sl.stop - sl.start} finite numbers, got "
                                       f"shape {np.shape(v)}")
             y0[sl] = arr.ravel()
-    s0 = np.concatenate([y0, np.zeros(3 * n_buffer), [gamma, k], W.ravel(order="F")])
     tk = dt * np.arange(fns.n_padded)
     R = np.concatenate([loop.command(tk + c * dt) for c in fns.stages], axis=0)
     t1 = time.perf_counter()
-    _, out_dm = fns.horizon(s0, R)
-    out = out_dm.full()[:, :n_steps]
+    out = run_horizon(fns.h, y0, R, gamma, k, delay, dt)
     run_s = time.perf_counter() - t1
     # prepend the initial sample
     uc0 = np.asarray(fns.rhs(y0, loop.command(0.0), y0[STATE_SLICES["u"]], gamma, k)[1]).ravel()
