@@ -33,7 +33,7 @@ from oc_mod.models.basis import BASIS_SIZE, QbarScaling, sigma_pi_basis
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import Actuators, AircraftModel, Trim, damaged_gtm, symmetric_part
 from oc_mod.models.reference import GTM_OMEGA, GTM_ZETA, ReferenceModel, gtm_rate_loop
-from oc_mod.symbolic import derive_ocm, law_function
+from oc_mod.symbolic import derive_fast_limit, derive_ocm, law_function
 from oc_mod.validation import check_positive
 
 __all__ = ["METHODS", "OUTPUTS", "STATE", "GTMLoop", "LoopFunctions", "build_loop",
@@ -180,7 +180,13 @@ def _rhs(loop: GTMLoop, law: str) -> ca.Function:
     d, t = loop.design, loop.truth
 
     Phi = sigma_pi_basis(x, z, u, loop.trim, loop.qbar_scaling)  # eqs. (74)-(77)
-    u_ad = Theta.T @ Phi if law != "baseline" else ca.SX.zeros(3)  # eq. (9)
+    e = ca.vertcat(ixm - ix, xm - x)  # e = [int(x_m - x); x_m - x]
+    if law == "baseline":
+        u_ad = ca.SX.zeros(3)
+    elif law == "fast_limit":  # OCM as Gamma -> inf: Theta' Phi at its limit (41), nu = k
+        u_ad = derive_fast_limit(6, P_IN).w_limit(e, loop.P, rm.B, rm.Am, k)
+    else:
+        u_ad = Theta.T @ Phi  # eq. (9)
     nu_dot_des = -Kp @ x - Ki @ ix + G @ r - d.A11 @ x - d.A12 @ z - u_ad
     uc = ca.solve(ca.DM(d.B1), nu_dot_des)  # eq. (83)
     if loop.saturation:
@@ -192,8 +198,7 @@ def _rhs(loop: GTMLoop, law: str) -> ca.Function:
     x_dot = t.A11 @ x + t.A12 @ z + t.B1 @ u_p  # eq. (92)
     z_dot = t.A21 @ x + t.A22 @ z + t.B2 @ u_p  # eq. (93)
     xm_dot = -Kp @ xm - Ki @ ixm + G @ r  # eq. (82)
-    e = ca.vertcat(ixm - ix, xm - x)  # e = [int(x_m - x); x_m - x]
-    if law == "baseline":
+    if law in ("baseline", "fast_limit"):
         Theta_dot = ca.SX.zeros(M_BASIS, P_IN)
     else:
         f = law_function(law, 6, M_BASIS, P_IN)  # Table 1, eq. (91) for OCM
@@ -241,7 +246,7 @@ def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, n_buffer: in
     -------
     LoopFunctions
     """
-    if law not in ("baseline", "mrac", "sigma", "emod", "ocm"):
+    if law not in ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit"):
         raise OcModInputError("law", f"must be baseline, mrac, sigma, emod or ocm, got {law!r}")
     if method not in METHODS:
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")

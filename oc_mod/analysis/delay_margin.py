@@ -1,0 +1,490 @@
+"""Time-delay margins: exact for linear time-invariant delay systems, and by simulation.
+
+**Exact.** A loop ``y_dot = A0 y + A1 y(t - tau)`` (a uniform delay on the plant input,
+``A1 = B_p C_u``) loses stability at the smallest ``tau`` for which the characteristic
+equation ``det(s I - A0 - A1 e^{-s tau}) = 0`` has a root ``s = j w``. With
+``M(w) = (j w I - A0)^-1 A1`` that is ``e^{j w tau} = mu`` for an eigenvalue ``mu`` of
+``M(w)`` with ``|mu| = 1``; the sorted moduli of the eigenvalues are continuous in ``w``,
+so the crossings are found on a grid and refined by ``brentq``, and
+``tau = (arg mu mod 2 pi) / w``. For the scalar ``x_dot = alpha x + beta x(t - tau)`` this
+is ``arccos(-alpha/beta) / sqrt(beta^2 - alpha^2)``.
+
+**Linear theory (Gamma -> inf).** The optimal control modification's fast-adaptation
+limit replaces ``Theta' Phi`` by a linear function of ``e`` (eq. 41, general ``B``): the
+loop with a delay becomes such an LTI delay system (Nguyen, "On Time Delay Margin
+Estimation for Adaptive Control and Optimal Control Modification", AIAA GNC 2011).
+
+**By simulation** (the paper's Fig. 16 method). A probe runs the loop at a delay and
+judges it with :class:`~oc_mod.analysis.stability.OscillationCriterion`; the margin is
+bracketed by doubling and bisected to a stated resolution.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import brentq
+
+from oc_mod.analysis.stability import OscillationCriterion, Verdict
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import AdaptiveLaw
+from oc_mod.validation import check_positive
+
+__all__ = [
+    "GTMProbe",
+    "LTIDelayMargin",
+    "ProblemProbe",
+    "TDMResult",
+    "TDMTask",
+    "delay_margin",
+    "gtm_fast_limit_margin",
+    "loop_delay_matrices",
+    "lti_delay_margin",
+    "problem_fast_limit_margin",
+    "scalar_delay_margin",
+    "tdm_curve",
+    "tdm_task",
+]
+
+
+@dataclass(frozen=True)
+class LTIDelayMargin:
+    """Exact delay margin of an LTI delay system.
+
+    Attributes
+    ----------
+    tau : float
+        Margin, s (``inf``: stable for every delay; 0: unstable without delay).
+    omega : float
+        Crossing frequency, rad/s (``nan`` when there is none).
+    slow_unstable : tuple of complex
+        Unstable eigenvalues at ``tau = 0`` slower than ``omega_min`` (not counted).
+    """
+
+    tau: float
+    omega: float
+    slow_unstable: tuple[complex, ...] = ()
+
+
+def lti_delay_margin(A0: np.ndarray, A1: np.ndarray, *, omega_min: float = 0.0,
+                     n_grid: int = 4000) -> LTIDelayMargin:
+    """Exact margin of ``y_dot = A0 y + A1 y(t - tau)`` (see the module text).
+
+    Parameters
+    ----------
+    A0, A1 : numpy.ndarray, shape (n, n)
+        Undelayed and delayed parts.
+    omega_min : float, optional
+        Only modes of modulus at least ``omega_min`` (rad/s) count, at ``tau = 0`` and
+        as crossings: slow modes that no delay creates (the GTM's, see
+        :mod:`oc_mod.analysis.stability`) are reported in ``slow_unstable`` instead.
+    n_grid : int, optional
+        Frequencies of the search grid (log-spaced).
+
+    Returns
+    -------
+    LTIDelayMargin
+    """
+    A0, A1 = np.atleast_2d(np.asarray(A0, float)), np.atleast_2d(np.asarray(A1, float))
+    n = A0.shape[0]
+    ev = np.linalg.eigvals(A0 + A1)
+    slow = ev[(np.abs(ev) < omega_min) & (ev.real > 1e-12)]
+    if np.any((ev.real >= 0) & (np.abs(ev) >= max(omega_min, 1e-12))):
+        return LTIDelayMargin(0.0, float("nan"), tuple(complex(z) for z in slow))
+    w_max = 10.0 * (np.linalg.norm(A0, 2) + np.linalg.norm(A1, 2)) + 1.0
+    grid = np.logspace(np.log10(omega_min) if omega_min > 0 else -5, np.log10(w_max), n_grid)
+    eye = np.eye(n)
+
+    def mus(w: float) -> np.ndarray:
+        return np.linalg.eigvals(np.linalg.solve(1j * w * eye - A0, A1))
+
+    def g(w: float, k: int) -> float:
+        return float(np.sort(np.abs(mus(w)))[::-1][k] - 1.0)
+
+    mods = np.array([np.sort(np.abs(mus(w)))[::-1] for w in grid])
+    best = LTIDelayMargin(math.inf, float("nan"), tuple(complex(z) for z in slow))
+    for k in range(n):
+        f = mods[:, k] - 1.0
+        for i in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0):
+            w = brentq(g, grid[i], grid[i + 1], args=(k,), xtol=1e-14, rtol=1e-13)
+            mu = mus(w)
+            j = int(np.argmin(np.abs(np.abs(mu) - 1.0)))
+            tau = float(np.mod(np.angle(mu[j]), 2 * np.pi) / w)
+            if tau < best.tau:
+                best = LTIDelayMargin(tau, float(w), best.slow_unstable)
+    return best
+
+
+def scalar_delay_margin(alpha: float, beta: float) -> float:
+    """Closed-form margin of ``x_dot = alpha x + beta x(t - tau)``.
+
+    Parameters
+    ----------
+    alpha, beta : float
+        Coefficients.
+
+    Returns
+    -------
+    float
+        0 if unstable at ``tau = 0`` (``alpha + beta >= 0``); ``inf`` if stable for every
+        delay (``|beta| <= -alpha``); else ``arccos(-alpha/beta) / sqrt(beta^2 - alpha^2)``.
+    """
+    if alpha + beta >= 0:
+        return 0.0
+    if abs(beta) <= -alpha:
+        return math.inf
+    return math.acos(-alpha / beta) / math.sqrt(beta**2 - alpha**2)
+
+
+def loop_delay_matrices(rhs: ca.Function, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``A0``, ``A1`` of a linear loop ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
+
+    ``A0 = d y_dot / d y`` with ``u_p`` held, ``A1 = d y_dot / d u_p  d u_out / d y``,
+    both restricted to the states ``keep``, at ``y = 0``, ``r = 0`` (and ``k`` as given
+    when the Function is called through :func:`gtm_fast_limit_margin` and
+    :func:`problem_fast_limit_margin`).
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        The loop.
+    keep : numpy.ndarray of int
+        State indices that form the linear system.
+
+    Returns
+    -------
+    (A0, A1) : tuple of numpy.ndarray
+    """
+    y = ca.SX.sym("y", rhs.size1_in(0))
+    u = ca.SX.sym("u", rhs.size1_in(2))
+    k = ca.SX.sym("k")
+    ydot, _, uout = rhs(y, ca.DM.zeros(rhs.size1_in(1)), u, 0.0, k)
+    J = ca.Function("J", [y, u, k], [ca.jacobian(ydot, y), ca.jacobian(ydot, u),
+                                      ca.jacobian(uout, y)])
+    return J, keep  # type: ignore[return-value]
+
+
+def _matrices(rhs: ca.Function, keep: np.ndarray, nu: float) -> tuple[np.ndarray, np.ndarray]:
+    J, _ = loop_delay_matrices(rhs, keep)
+    z_y, z_u = np.zeros(rhs.size1_in(0)), np.zeros(rhs.size1_in(2))
+    Jy, Ju, Jo = (np.array(M) for M in J(z_y, z_u, nu))
+    A0 = Jy[np.ix_(keep, keep)]
+    A1 = (Ju @ Jo)[np.ix_(keep, keep)]
+    return A0, A1
+
+
+def gtm_fast_limit_margin(nu: float, loop: object = None,
+                          omega_min: float = 0.1) -> LTIDelayMargin:
+    """Linear-theory margin of the GTM loop: OCM at ``Gamma -> inf``, no saturation.
+
+    Parameters
+    ----------
+    nu : float
+        Modification weight, > 0.
+    loop : GTMLoop, optional
+        The loop (its position limits are ignored: the limit system is linear).
+    omega_min : float, optional
+        Modes slower than this (rad/s) are left out (the GTM's slow modes, reported in
+        ``slow_unstable``).
+
+    Returns
+    -------
+    LTIDelayMargin
+    """
+    import dataclasses
+
+    from oc_mod.loop import STATE_SLICES, GTMLoop, build_loop
+
+    nu = check_positive("nu", nu)
+    loop = GTMLoop() if loop is None else loop
+    loop = dataclasses.replace(loop, saturation=False)
+    rhs = build_loop(loop, "fast_limit", 0.01, 1).rhs
+    keep = np.r_[0:STATE_SLICES["Theta"].start]  # all but the weights and J
+    return lti_delay_margin(*_matrices(rhs, keep, nu), omega_min=omega_min)
+
+
+def problem_fast_limit_margin(problem: object, nu: float) -> LTIDelayMargin:
+    """Linear-theory margin of a benchmark problem: OCM at ``Gamma -> inf``.
+
+    Parameters
+    ----------
+    problem : MRACProblem
+        The benchmark (its uncertainty must be linear in ``x`` for the limit to be an LTI
+        system: ``basis="linear"``, no ``eps``).
+    nu : float
+        Modification weight, > 0.
+
+    Returns
+    -------
+    LTIDelayMargin
+    """
+    from oc_mod.mrac_loop import _build
+
+    nu = check_positive("nu", nu)
+    if problem.basis != "linear" or problem.eps_amplitude != 0:
+        raise OcModInputError("problem", "the linear-theory margin needs a linear uncertainty "
+                              "(basis 'linear', eps_amplitude 0)")
+    rhs = _build(problem, "fast_limit").rhs
+    keep = np.arange(2 * problem.n)  # x and x_m
+    return lti_delay_margin(*_matrices(rhs, keep, nu))
+
+
+@dataclass(frozen=True)
+class TDMResult:
+    """A delay margin found by simulation.
+
+    Attributes
+    ----------
+    tdm_s : float
+        Largest delay found stable, s (the lower end of the final bracket).
+    upper_s : float
+        Smallest delay found unstable (``inf`` if none up to ``tau_max``).
+    resolution : float
+        Bisection resolution, s.
+    evaluations : int
+        Simulations run.
+    verdict_at_upper : str
+        Why the run at ``upper_s`` was judged unstable.
+    """
+
+    tdm_s: float
+    upper_s: float
+    resolution: float
+    evaluations: int
+    verdict_at_upper: str = ""
+
+
+def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
+                 tau_max: float = 2.0, tau_start: float = 0.02) -> TDMResult:
+    """Bracket and bisect the largest stable delay.
+
+    Parameters
+    ----------
+    probe : callable
+        ``probe(tau) -> Verdict``; one simulation.
+    resolution : float, optional
+        Width of the final bracket, s.
+    tau_max : float, optional
+        Largest delay tried; the margin is reported as ``>= tau_max`` beyond.
+    tau_start : float, optional
+        First delay of the doubling bracket search.
+
+    Returns
+    -------
+    TDMResult
+    """
+    resolution = check_positive("resolution", resolution)
+    tau_max = check_positive("tau_max", tau_max)
+    check_positive("tau_start", tau_start)
+    n = 1
+    v0 = probe(0.0)
+    if not v0.stable:
+        return TDMResult(0.0, 0.0, resolution, n, v0.reason)
+    lo, hi = 0.0, min(tau_start, tau_max)
+    while True:
+        v = probe(hi)
+        n += 1
+        if not v.stable:
+            why = v.reason
+            break
+        lo = hi
+        if hi >= tau_max:
+            return TDMResult(lo, math.inf, resolution, n, "")
+        hi = min(2 * hi, tau_max)
+    while hi - lo > resolution:
+        mid = 0.5 * (lo + hi)
+        v = probe(mid)
+        n += 1
+        if v.stable:
+            lo = mid
+        else:
+            hi, why = mid, v.reason
+    return TDMResult(lo, hi, resolution, n, why)
+
+
+def _gtm_tdm_loop():
+    from oc_mod.loop import GTMLoop
+    from oc_mod.models.command import PitchDoublets
+
+    return GTMLoop(command=PitchDoublets(count=1))
+
+
+@dataclass(frozen=True)
+class GTMProbe:
+    """Run the GTM loop at a delay and judge its quiet tail (picklable, for sweeps).
+
+    Default scenario: one ramp doublet (over by 14 s), 30 s horizon, the last 10 s judged.
+
+    Parameters
+    ----------
+    law : AdaptiveLaw or None
+        The law (``None``: baseline).
+    dt : float
+        Step, s.
+    tf : float
+        Horizon, s.
+    loop : GTMLoop or None
+        The loop; one doublet of Section IV's command by default.
+    criterion : OscillationCriterion
+        The instability test (error in deg/s).
+    """
+
+    law: AdaptiveLaw | None
+    dt: float = 0.005
+    tf: float = 30.0
+    loop: object = None
+    criterion: OscillationCriterion = field(
+        default_factory=lambda: OscillationCriterion(tail=10.0, floor=1e-6))
+
+    def __call__(self, tau: float) -> Verdict:
+        """Judge one run at delay ``tau``."""
+        from oc_mod.simulate import simulate
+
+        loop = self.loop if self.loop is not None else _gtm_tdm_loop()
+        res = simulate(self.law, loop=loop, tf=self.tf, dt=self.dt, delay=tau)
+        err = np.vstack([res[f"{a}_m"] - res[a] for a in "pqr"])
+        lo, hi = (np.degrees(v) + np.degrees(loop.trim.surfaces)
+                  for v in loop.actuators.perturbation_limits(loop.trim))
+        cmd = np.vstack([res[f"delta_{s}_cmd"] for s in "aer"])
+        sat = np.any((cmd <= lo[:, None] + 1e-9) | (cmd >= hi[:, None] - 1e-9), axis=0) \
+            if loop.saturation else None
+        return self.criterion.assess(res.t, err, self.tf, res.diverged_at, sat)
+
+
+@dataclass(frozen=True)
+class ProblemProbe:
+    """Run a benchmark problem at a delay and judge its quiet tail (picklable).
+
+    Parameters
+    ----------
+    problem : MRACProblem
+        The benchmark; its command must end before ``tf - tail``.
+    law : AdaptiveLaw, "baseline", "fast_limit" or None
+        The law.
+    nu : float or None
+        ``nu`` of the fast limit.
+    dt, tf : float
+        Step and horizon, s.
+    criterion : OscillationCriterion
+        The instability test.
+    """
+
+    problem: object
+    law: object = None
+    nu: float | None = None
+    dt: float = 0.001
+    tf: float = 30.0
+    criterion: OscillationCriterion = field(default_factory=OscillationCriterion)
+
+    def __call__(self, tau: float) -> Verdict:
+        """Judge one run at delay ``tau``."""
+        from oc_mod.mrac_loop import simulate_problem
+
+        res = simulate_problem(self.problem, self.law, tf=self.tf, dt=self.dt, delay=tau,
+                               nu=self.nu)
+        return self.criterion.assess(res.t, res["e"], self.tf, res.diverged_at)
+
+
+_PARAM_NAME = {"ocm": "nu", "emod": "mu", "sigma": "sigma", "mrac": None, "baseline": None}
+
+
+@dataclass(frozen=True)
+class TDMTask:
+    """One delay margin to find by simulation (a picklable unit of a sweep).
+
+    Parameters
+    ----------
+    law : str
+        ``baseline``, ``mrac``, ``sigma``, ``emod`` or ``ocm``.
+    gamma : float
+        Adaptive gain.
+    k : float
+        The law's parameter (``nu``, ``mu`` or ``sigma``; 0 for MRAC and baseline).
+    dt : float
+        Step, s.
+    resolution : float
+        Bisection resolution, s.
+    tau_max : float
+        Largest delay tried, s.
+    problem : MRACProblem or None
+        A benchmark problem instead of the GTM loop.
+    tf : float or None
+        Horizon (default: 30 s for the GTM probe and for benchmark problems).
+    """
+
+    law: str
+    gamma: float
+    k: float = 0.0
+    dt: float = 0.005
+    resolution: float = 1e-3
+    tau_max: float = 2.0
+    problem: object = None
+    tf: float | None = None
+
+
+def tdm_task(task: TDMTask) -> dict[str, object]:
+    """Find one delay margin; the row of a Fig. 16 table.
+
+    Parameters
+    ----------
+    task : TDMTask
+        What to find.
+
+    Returns
+    -------
+    dict
+        ``law``, ``gamma``, the law's parameter by name (``nu``...), ``tdm_s``,
+        ``upper_s``, ``resolution_s``, ``evaluations``, ``verdict_at_upper``, ``dt``.
+    """
+    law = None if task.law == "baseline" else AdaptiveLaw(task.law, task.gamma, task.k)
+    if task.problem is None:
+        probe: Callable[[float], Verdict] = GTMProbe(law, dt=task.dt, tf=task.tf or 30.0)
+    else:
+        probe = ProblemProbe(task.problem, law or "baseline", dt=task.dt, tf=task.tf or 30.0)
+    r = delay_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
+    row: dict[str, object] = {"law": task.law, "gamma": task.gamma}
+    pname = _PARAM_NAME[task.law]
+    if pname:
+        row[pname] = task.k
+    row.update(tdm_s=r.tdm_s, upper_s=r.upper_s, resolution_s=r.resolution,
+               evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper, dt=task.dt)
+    return row
+
+
+def tdm_curve(law: str, gamma: float, values: list[float], *, executor: object = "process",
+              workers: int | None = None, progress: bool = True, **kw: object
+              ) -> list[dict[str, object]]:
+    """Delay margin against the law's parameter (Fig. 16 for ``law="ocm"``), in parallel.
+
+    Parameters
+    ----------
+    law : str
+        The law.
+    gamma : float
+        Adaptive gain.
+    values : list of float
+        The law's parameter values (``nu`` for OCM); ignored for MRAC and the baseline.
+    executor : Executor, "process" or "serial", optional
+        See :func:`oc_mod.analysis.sweep.run_sweep`.
+    workers : int, optional
+        Process-pool size.
+    progress : bool, optional
+        Progress bar.
+    **kw
+        Further :class:`TDMTask` fields (``dt``, ``resolution``, ``tau_max``, ``problem``).
+
+    Returns
+    -------
+    list of dict
+    """
+    from oc_mod.analysis.sweep import run_sweep
+
+    if _PARAM_NAME.get(law, "?") is None:
+        values = [0.0]
+    tasks = [TDMTask(law, float(gamma), float(v), **kw) for v in values]  # type: ignore[arg-type]
+    return run_sweep(tdm_task, tasks, executor=executor, workers=workers, progress=progress,
+                     desc=f"TDM {law}")

@@ -1,0 +1,154 @@
+"""One sweep runner for every grid: delay-margin curves, gain limits, theorem grids.
+
+Tasks are independent; they run on any :class:`concurrent.futures.Executor`: a process
+pool on this machine by default, or a ``dask.distributed`` cluster through
+``Client.get_executor()`` when one machine is not enough. Results come back in task
+order whatever the executor, with a progress bar on long sweeps, and are written as CSV
+and JSON.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from tqdm.auto import tqdm
+
+from oc_mod.errors import OcModInputError
+
+__all__ = ["parse_grid", "run_sweep", "write_table"]
+
+
+def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
+              executor: Executor | str | None = "process", workers: int | None = None,
+              progress: bool = True, desc: str = "sweep") -> list[Any]:
+    """Apply ``fn`` to every task, in parallel, results in task order.
+
+    Parameters
+    ----------
+    fn : callable
+        Module-level function (picklable), one task in, one result out.
+    tasks : sequence
+        The tasks (picklable).
+    executor : Executor, "process", "serial" or None, optional
+        Where to run: an executor you own (left open), a new process pool of ``workers``
+        processes (``"process"``, default), or in this process (``"serial"`` or None).
+    workers : int, optional
+        Size of the default process pool (all cores by default).
+    progress : bool, optional
+        Show a progress bar (tqdm).
+    desc : str, optional
+        Progress-bar label.
+
+    Returns
+    -------
+    list
+    """
+    tasks = list(tasks)
+    if not tasks:
+        raise OcModInputError("grid", "is empty: nothing to sweep")
+    bar = tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False)
+    try:
+        if executor in (None, "serial"):
+            out = []
+            for t in tasks:
+                out.append(fn(t))
+                bar.update()
+            return out
+        own = isinstance(executor, str)
+        if own and executor != "process":
+            raise OcModInputError("executor", f"must be an Executor, 'process' or 'serial', got "
+                                  f"{executor!r}")
+        ex = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) if own else executor
+        try:
+            futures = {ex.submit(fn, t): i for i, t in enumerate(tasks)}
+            results: list[Any] = [None] * len(tasks)
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update()
+            return results
+        finally:
+            if own:
+                ex.shutdown()
+    finally:
+        bar.close()
+
+
+def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path, Path]:
+    """Write ``rows`` as ``stem.csv`` and ``stem.json``.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        One dict per row; the CSV's columns are the union of their keys, in first-seen
+        order.
+    stem : str or pathlib.Path
+        Path without extension.
+
+    Returns
+    -------
+    (csv_path, json_path)
+    """
+    stem = Path(stem)
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    csv_path, json_path = stem.with_suffix(".csv"), stem.with_suffix(".json")
+    with csv_path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in cols})
+    json_path.write_text(json.dumps(list(rows), indent=2))
+    return csv_path, json_path
+
+
+def parse_grid(text: str, name: str, *, positive: bool = True) -> list[float]:
+    """Parse ``"0.1,0.2,0.5"`` or an arithmetic range ``"0.1,0.2,...,1"``.
+
+    Parameters
+    ----------
+    text : str
+        The grid.
+    name : str
+        Parameter name for errors.
+    positive : bool, optional
+        Require every value > 0 (else >= 0).
+
+    Returns
+    -------
+    list of float
+    """
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise OcModInputError(name, "grid is empty")
+    if "..." in parts:
+        i = parts.index("...")
+        if i != 2 or len(parts) != 4:
+            raise OcModInputError(name, f"range must read 'a,b,...,c', got {text!r}")
+        try:
+            a, b, c = float(parts[0]), float(parts[1]), float(parts[3])
+        except ValueError:
+            raise OcModInputError(name, f"not numbers in {text!r}") from None
+        step = b - a
+        if step <= 0 or c < a:
+            raise OcModInputError(name, f"range {text!r} must increase")
+        n = math.floor((c - a) / step + 1e-9)
+        values = [round(a + j * step, 12) for j in range(n + 1)]
+    else:
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            raise OcModInputError(name, f"not numbers in {text!r}") from None
+    for v in values:
+        if not math.isfinite(v) or (v <= 0 if positive else v < 0):
+            raise OcModInputError(name, f"every value must be {'> 0' if positive else '>= 0'}, "
+                                  f"got {v:g}" + (" (nu = 0 is MRAC: use --law mrac)"
+                                                  if name == "nu" and v == 0 else ""))
+    return values
