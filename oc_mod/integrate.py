@@ -18,8 +18,8 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["METHODS", "STABILITY_LIMIT", "Horizon", "build_horizon", "delay_weights",
-           "run_horizon"]
+__all__ = ["METHODS", "STABILITY_LIMIT", "Horizon", "buffer_size", "build_horizon",
+           "delay_weights", "run_horizon"]
 
 #: Butcher tableaux (c, A, b) of the explicit methods offered.
 METHODS: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]] = {
@@ -80,12 +80,14 @@ class Horizon:
     Attributes
     ----------
     step : casadi.Function
-        ``(s, R) -> (s_next, out)`` on the carried state ``s = [y; vec(buffer); gamma; k;
-        vec(W)]``; ``R`` stacks the command at each distinct stage time.
+        ``(s, R) -> (s_next, out)`` on the carried state ``s = [y; vec(buffer); gamma;
+        k]``; ``R`` stacks the command at each distinct stage time.
     horizon : casadi.Function
         ``step`` folded over ``n_padded`` steps: ``(s0, R[all]) -> (s_final, OUT)``.
     n_steps, n_padded : int
         Steps asked for and steps the fold runs (the tail is discarded).
+    delay : float
+        The input delay built in, s.
     n_buffer : int
         Delay samples kept.
     stages : tuple of float
@@ -98,6 +100,7 @@ class Horizon:
     horizon: ca.Function
     n_steps: int
     n_padded: int
+    delay: float
     n_buffer: int
     stages: tuple[float, ...]
     n_state: int
@@ -105,37 +108,40 @@ class Horizon:
     n_command: int
 
 
-def _step(rhs: ca.Function, out: ca.Function, dt: float, n_buffer: int,
-          method: str) -> tuple[ca.Function, tuple[float, ...]]:
+def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float,
+          method: str) -> tuple[ca.Function, tuple[float, ...], int]:
     c, A, b = METHODS[method]
     stages = tuple(sorted(set(c)))
     n_y, n_r, n_u = rhs.size1_in(0), rhs.size1_in(1), rhs.size1_in(2)
-    n_w = (n_buffer + 2) * len(stages)
-    # The run's constants (gamma, k, delay weights) ride in the carried state, so the
-    # folded Function's inputs stay one column: no per-step broadcast copies.
-    s = ca.SX.sym("s", n_y + n_u * n_buffer + 2 + n_w)
+    n_buffer = buffer_size(delay, dt)
+    # The delay is fixed at build time: each stage reads two buffer nodes with constant
+    # weights (a runtime delay would cost a dot product over the whole buffer per stage).
+    W = delay_weights(delay, dt, n_buffer, stages)
+    # gamma and k ride in the carried state, so the folded Function's inputs stay one
+    # column: no per-step broadcast copies.
+    s = ca.SX.sym("s", n_y + n_u * n_buffer + 2)
     R = ca.SX.sym("R", n_r, len(stages))
     y = s[:n_y]
     buf = ca.reshape(s[n_y:n_y + n_u * n_buffer], n_u, n_buffer) if n_buffer \
         else ca.SX(n_u, 0)
     params = s[n_y + n_u * n_buffer:]
     gamma, k = params[0], params[1]
-    W = ca.reshape(params[2:], n_buffer + 2, len(stages))
     zero_u = ca.SX.zeros(n_u)
     u_k = rhs(y, R[:, 0], zero_u, gamma, k)[2]  # delivered input at t_k
     ks = []
     for i, ci in enumerate(c):
         yi = y + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_y))
         col = stages.index(ci)
-        u_i = rhs(yi, R[:, col], zero_u, gamma, k)[2]
-        u_p = ca.horzcat(u_i, u_k, buf) @ W[:, col]  # delayed input (delay_weights)
+        nodes = [rhs(yi, R[:, col], zero_u, gamma, k)[2], u_k] + \
+            [buf[:, j] for j in range(n_buffer)]
+        u_p = sum((W[j, col] * nodes[j] for j in np.flatnonzero(W[:, col])), ca.SX.zeros(n_u))
         ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
     y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
     buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(n_u, 0)
     s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
     sig = out(y_next, R[:, -1], gamma, k)  # signals at t_{k+1}
     f = ca.Function("step", [s, ca.vec(R)], [s_next, sig], ["s", "R"], ["s_next", "out"])
-    return f, stages
+    return f, stages, n_buffer
 
 
 def _fold_last(f: ca.Function, n: int, name: str) -> ca.Function:
@@ -162,7 +168,7 @@ def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
 
 
 def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *,
-                  n_buffer: int = 0, method: str = "rk4", name: str = "loop") -> Horizon:
+                  delay: float = 0.0, method: str = "rk4", name: str = "loop") -> Horizon:
     """Step ``rhs`` with ``method`` and fold it over ``n_steps`` steps.
 
     Parameters
@@ -175,8 +181,8 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
         Step, s.
     n_steps : int
         Steps.
-    n_buffer : int, optional
-        Past delivered inputs kept for the delay.
+    delay : float, optional
+        Input delay, s (any value >= 0; the buffer holds ``ceil(delay/dt) + 1`` samples).
     method : {"rk4", "heun", "euler"}, optional
         Explicit Runge-Kutta method.
     name : str, optional
@@ -188,18 +194,18 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
     """
     if method not in METHODS:
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
-    step, stages = _step(rhs, out, dt, n_buffer, method)
+    step, stages, n_buffer = _step(rhs, out, dt, delay, method)
     n1 = max(1, math.isqrt(n_steps))
     n2 = -(-n_steps // n1)
     inner = _fold_last(step, n1, f"{name}_inner")
     horizon = _chain(inner, n2, f"{name}_horizon")
     return Horizon(step=step, horizon=horizon, n_steps=n_steps, n_padded=n1 * n2,
-                   n_buffer=n_buffer, stages=stages, n_state=rhs.size1_in(0),
+                   delay=delay, n_buffer=n_buffer, stages=stages, n_state=rhs.size1_in(0),
                    n_input=rhs.size1_in(2), n_command=rhs.size1_in(1))
 
 
-def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float,
-                tau: float, dt: float) -> np.ndarray:
+def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float,
+                k: float) -> np.ndarray:
     """Run a whole horizon; return the recorded signals of the ``n_steps`` steps.
 
     Parameters
@@ -212,25 +218,18 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
         Command at each stage time of each step, stages stacked.
     gamma, k : float
         Adaptive gain and law parameter.
-    tau : float
-        Delay, s.
-    dt : float
-        Step, s (for the delay weights).
 
     Returns
     -------
     numpy.ndarray, shape (n_signals, n_steps)
     """
-    W = delay_weights(tau, dt, h.n_buffer, h.stages)
-    s0 = np.concatenate([np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), [gamma, k],
-                         W.ravel(order="F")])
+    s0 = np.concatenate([np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), [gamma, k]])
     _, out = h.horizon(s0, R)
     return out.full()[:, : h.n_steps]
 
 
 def buffer_size(delay: float, dt: float) -> int:
-    """Buffer length for ``delay``, rounded up to a power of two so that a bisection over
-    delays reuses one built Function for many values.
+    """Buffer length for ``delay``: the samples the interpolation can reach.
 
     Parameters
     ----------
@@ -245,5 +244,4 @@ def buffer_size(delay: float, dt: float) -> int:
     """
     if delay <= 0:
         return 0
-    need = math.ceil(delay / dt - 1e-9) + 1
-    return 1 << (need - 1).bit_length()
+    return math.ceil(delay / dt - 1e-9) + 1

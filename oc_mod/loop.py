@@ -223,7 +223,7 @@ def _out(loop: GTMLoop, rhs: ca.Function) -> ca.Function:
 _CACHE: dict[tuple, LoopFunctions] = {}
 
 
-def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, n_buffer: int = 0,
+def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
                method: str = "rk4") -> LoopFunctions:
     """Build (or fetch from the in-process cache) the Functions of one loop configuration.
 
@@ -237,8 +237,8 @@ def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, n_buffer: in
         Fixed step, s.
     n_steps : int
         Number of steps of the whole-horizon Function.
-    n_buffer : int, optional
-        Past actuator samples kept for the delay (0: no delay possible).
+    delay : float, optional
+        Input delay between actuators and plant, s (built into the Function).
     method : {"rk4", "heun", "euler"}, optional
         Explicit Runge-Kutta method.
 
@@ -258,17 +258,18 @@ def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, n_buffer: in
             f"actuator is unstable above {STABILITY_LIMIT[method] / lam:.4g} s")
     if n_steps < 1:
         raise OcModInputError("tf", "must cover at least one step")
-    key = (loop.digest(), law, float(dt), int(n_steps), int(n_buffer), method)
+    delay = check_positive("delay", delay, allow_zero=True)
+    key = (loop.digest(), law, float(dt), int(n_steps), float(delay), method)
     if key in _CACHE:
         return _CACHE[key]
     rhs = _rhs(loop, law)
     # Two nested folds of about sqrt(n) steps: memory and build time stay small (a flat
     # mapaccum of 40 000 steps costs about 500 MB).
-    h = build_horizon(rhs, _out(loop, rhs), dt, n_steps, n_buffer=n_buffer, method=method,
+    h = build_horizon(rhs, _out(loop, rhs), dt, n_steps, delay=delay, method=method,
                       name="gtm")
     fns = LoopFunctions(rhs=rhs, step=h.step, horizon=h.horizon, n_steps=n_steps,
-                        n_padded=h.n_padded, n_buffer=n_buffer, stages=h.stages, h=h)
-    if len(_CACHE) > 32:
+                        n_padded=h.n_padded, n_buffer=h.n_buffer, stages=h.stages, h=h)
+    if len(_CACHE) > 24:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = fns
     return fns

@@ -19,7 +19,7 @@ import numpy as np
 
 from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
-from oc_mod.integrate import STABILITY_LIMIT, Horizon, buffer_size, build_horizon, run_horizon
+from oc_mod.integrate import STABILITY_LIMIT, Horizon, build_horizon, run_horizon
 from oc_mod.laws import AdaptiveLaw
 from oc_mod.models.benchmarks import MRACProblem
 from oc_mod.symbolic import derive_fast_limit, derive_ocm, law_function
@@ -81,7 +81,7 @@ _CACHE: dict[tuple, tuple[Horizon, _Fns]] = {}
 
 
 def benchmark_functions(problem: MRACProblem, law: str, dt: float, n_steps: int,
-                        n_buffer: int, method: str = "rk4") -> tuple[Horizon, _Fns]:
+                        delay: float, method: str = "rk4") -> tuple[Horizon, _Fns]:
     """Build (cached) the horizon of ``problem`` under ``law``.
 
     Parameters
@@ -94,8 +94,8 @@ def benchmark_functions(problem: MRACProblem, law: str, dt: float, n_steps: int,
         Step, s.
     n_steps : int
         Steps.
-    n_buffer : int
-        Delay samples kept.
+    delay : float
+        Input delay, s.
     method : str, optional
         Integrator.
 
@@ -103,10 +103,10 @@ def benchmark_functions(problem: MRACProblem, law: str, dt: float, n_steps: int,
     -------
     (Horizon, functions)
     """
-    key = (problem.digest(), law, dt, n_steps, n_buffer, method)
+    key = (problem.digest(), law, dt, n_steps, delay, method)
     if key not in _CACHE:
         fns = _build(problem, law)
-        h = build_horizon(fns.rhs, fns.out, dt, n_steps, n_buffer=n_buffer, method=method,
+        h = build_horizon(fns.rhs, fns.out, dt, n_steps, delay=delay, method=method,
                           name=f"{problem.name}_{law}")
         if len(_CACHE) > 64:
             _CACHE.pop(next(iter(_CACHE)))
@@ -187,13 +187,12 @@ def simulate_problem(problem: MRACProblem, law: AdaptiveLaw | str | None = None,
     tf, dt = check_positive("tf", tf), check_positive("dt", dt)
     delay = check_positive("delay", delay, allow_zero=True)
     n_steps = max(1, math.ceil(tf / dt - 1e-9))
-    h, fns = benchmark_functions(problem, kind, float(dt), n_steps, buffer_size(delay, dt),
-                                 method)
+    h, fns = benchmark_functions(problem, kind, float(dt), n_steps, float(delay), method)
     tk = dt * np.arange(h.n_padded)
     R = np.concatenate([problem.command(tk + c * dt, problem.p) for c in h.stages], axis=0)
     y0 = np.zeros(h.n_state)
     t0 = time.perf_counter()
-    out = run_horizon(h, y0, R, gamma, k, delay, dt)
+    out = run_horizon(h, y0, R, gamma, k)
     run_s = time.perf_counter() - t0
     out0 = np.asarray(fns.out(y0, problem.command(0.0, problem.p)[:, 0], gamma, k)).ravel()
     out = np.column_stack([out0, out])

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.integrate import buffer_size, run_horizon
+from oc_mod.integrate import run_horizon
 from oc_mod.laws import AdaptiveLaw
 from oc_mod.loop import N_STATE, OUTPUT_SLICES, STATE_SLICES, GTMLoop, build_loop
 from oc_mod.validation import check_positive
@@ -288,9 +288,8 @@ def simulate(
     dt = check_positive("dt", dt)
     delay = check_positive("delay", delay, allow_zero=True)
     n_steps = max(1, math.ceil(tf / dt - 1e-9))
-    n_buffer = buffer_size(delay, dt)
     t0 = time.perf_counter()
-    fns = build_loop(loop, kind, dt, n_steps, n_buffer=n_buffer, method=method)
+    fns = build_loop(loop, kind, dt, n_steps, delay=delay, method=method)
     build_s = time.perf_counter() - t0
     y0 = np.zeros(N_STATE)
     for name, v in (("x0", x0), ("z0", z0)):
@@ -305,7 +304,7 @@ def simulate(
     tk = dt * np.arange(fns.n_padded)
     R = np.concatenate([loop.command(tk + c * dt) for c in fns.stages], axis=0)
     t1 = time.perf_counter()
-    out = run_horizon(fns.h, y0, R, gamma, k, delay, dt)
+    out = run_horizon(fns.h, y0, R, gamma, k)
     run_s = time.perf_counter() - t1
     # prepend the initial sample
     uc0 = np.asarray(fns.rhs(y0, loop.command(0.0), y0[STATE_SLICES["u"]], gamma, k)[1]).ravel()

@@ -370,7 +370,8 @@ class ProblemProbe:
     dt, tf : float
         Step and horizon, s.
     criterion : OscillationCriterion
-        The instability test.
+        The instability test: a 15 s tail, no detrending (the benchmarks have no slow
+        modes).
     """
 
     problem: object
@@ -378,7 +379,8 @@ class ProblemProbe:
     nu: float | None = None
     dt: float = 0.001
     tf: float = 30.0
-    criterion: OscillationCriterion = field(default_factory=OscillationCriterion)
+    criterion: OscillationCriterion = field(
+        default_factory=lambda: OscillationCriterion(tail=15.0, detrend=-1))
 
     def __call__(self, tau: float) -> Verdict:
         """Judge one run at delay ``tau``."""

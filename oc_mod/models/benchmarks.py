@@ -211,7 +211,7 @@ class MRACProblem:
 def scalar_problem(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: float = -1.0,
                    *, basis: Basis = "linear", eps_amplitude: float = 0.0,
                    command: SineBurst | None = None) -> MRACProblem:
-    """The scalar plant ``x_dot = a x + b (u + theta* x)`` with reference ``x_m_dot = a_m x_m + b_m r``.
+    """The scalar plant ``x_dot = a x + b (u + theta* x)``, reference ``x_m_dot = a_m x_m + b_m r``.
 
     ``b_m = -a_m`` (unit steady-state gain). With ``basis="tanh_bias"`` the uncertainty
     is ``theta*' [tanh x; 1]`` (``theta_star`` then sets both weights).
