@@ -214,7 +214,9 @@ def problem_fast_limit_margin(problem: object, nu: float) -> LTIDelayMargin:
     ----------
     problem : MRACProblem
         The benchmark (its uncertainty must be linear in ``x`` for the limit to be an LTI
-        system: ``basis="linear"``, no ``eps``).
+        system: ``basis`` ``"linear"`` or ``"linear_bias"``, no ``eps``). The limit holds
+        while ``Phi' Gamma Phi`` is large: with ``"linear_bias"`` it stays at least
+        ``Gamma`` after the command ends, with ``"linear"`` it vanishes with ``x``.
     nu : float
         Modification weight, > 0.
 
@@ -225,9 +227,9 @@ def problem_fast_limit_margin(problem: object, nu: float) -> LTIDelayMargin:
     from oc_mod.mrac_loop import _build
 
     nu = check_positive("nu", nu)
-    if problem.basis != "linear" or problem.eps_amplitude != 0:
-        raise OcModInputError("problem", "the linear-theory margin needs a linear uncertainty "
-                              "(basis 'linear', eps_amplitude 0)")
+    if problem.basis not in ("linear", "linear_bias") or problem.eps_amplitude != 0:
+        raise OcModInputError("problem", "the linear-theory margin needs an uncertainty linear "
+                              "in x (basis 'linear' or 'linear_bias', eps_amplitude 0)")
     rhs = _build(problem, "fast_limit").rhs
     keep = np.arange(2 * problem.n)  # x and x_m
     return lti_delay_margin(*_matrices(rhs, keep, nu))

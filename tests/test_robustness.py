@@ -1,0 +1,187 @@
+"""Delay margins (exact, linear theory, by simulation), the instability criterion, gain
+limits and the sweep runner."""
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+import pytest
+
+from oc_mod import AdaptiveLaw, OcModInputError
+from oc_mod.analysis.delay_margin import (
+    ProblemProbe,
+    TDMTask,
+    delay_margin,
+    gtm_fast_limit_margin,
+    lti_delay_margin,
+    problem_fast_limit_margin,
+    scalar_delay_margin,
+    tdm_curve,
+    tdm_task,
+)
+from oc_mod.analysis.gain_limit import gain_limit
+from oc_mod.analysis.stability import OscillationCriterion
+from oc_mod.analysis.sweep import parse_grid, run_sweep, write_table
+from oc_mod.models.benchmarks import SineBurst, scalar_problem, two_state_problem
+
+SCALAR = scalar_problem(a=1.0, b=1.0, theta_star=0.5, am=-1.0, command=SineBurst(t_off=10.0))
+
+
+def test_simulated_margin_of_lti_loop_equals_phase_margin_over_crossover():
+    # Baseline (no adaptation): x_dot = 1.5 x + u(t - tau), u = -2 x: L(s) = 2 / (s - 1.5).
+    L = control.tf([-SCALAR.Kx.item() * SCALAR.B.item()],
+                   [1.0, -(SCALAR.A.item() + SCALAR.B.item() * SCALAR.Theta_star.item())])
+    _, pm, _, wc = control.margin(L)
+    exact = math.radians(pm) / wc
+    res = 1e-3
+    r = delay_margin(ProblemProbe(SCALAR, "baseline"), resolution=res)
+    assert r.upper_s - r.tdm_s <= res
+    assert r.tdm_s - res <= exact <= r.upper_s + res  # within the bisection resolution
+    assert abs(0.5 * (r.tdm_s + r.upper_s) - exact) <= res
+
+
+def test_two_state_lti_margin_by_simulation_and_by_the_characteristic_equation():
+    p = two_state_problem(command=SineBurst(t_off=10.0))
+    # baseline: x_dot = (A + B Theta*') x + B Kx x(t - tau)
+    A0 = p.A + p.B @ p.Theta_star.T
+    A1 = p.B @ p.Kx
+    exact = lti_delay_margin(A0, A1).tau
+    # python-control: loop broken at the plant input, L = -Kx (sI - A0)^-1 B
+    L = control.ss(A0, p.B, -p.Kx, 0)
+    _, pm, _, wc = control.margin(L)
+    assert math.isclose(exact, math.radians(pm) / wc, rel_tol=1e-6)
+    r = delay_margin(ProblemProbe(p, "baseline"), resolution=1e-3)
+    assert r.tdm_s - 1e-3 <= exact <= r.upper_s + 1e-3
+
+
+@pytest.mark.parametrize(("alpha", "beta"), [(-1.0, -3.0), (1.5, -2.0), (0.0, -1.0), (-0.2, -5.0)])
+def test_scalar_delay_margin_closed_form_and_sweep(alpha, beta):
+    closed = scalar_delay_margin(alpha, beta)
+    swept = lti_delay_margin([[alpha]], [[beta]])
+    assert math.isclose(closed, swept.tau, rel_tol=1e-9)
+    # at the margin, s = j w solves s = alpha + beta exp(-s tau)
+    s = 1j * swept.omega
+    assert abs(s - alpha - beta * np.exp(-s * closed)) < 1e-9
+
+
+def test_scalar_delay_margin_special_cases():
+    assert scalar_delay_margin(1.0, -0.5) == 0.0  # unstable without delay
+    assert math.isinf(scalar_delay_margin(-2.0, -1.0))  # |beta| <= -alpha: any delay
+    assert math.isinf(lti_delay_margin([[-2.0]], [[-1.0]]).tau)
+
+
+@pytest.mark.parametrize("nu", [0.2, 0.5, 1.0])
+def test_linear_theory_margin_of_the_scalar_plant(nu):
+    a, b, ts, am = 1.0, 1.0, 0.5, -1.0
+    # Gamma -> inf: Theta' Phi -> a_m e / (nu b), so x_dot = (a + b theta*) x
+    #   + ((a_m - a) + a_m / nu) x(t - tau) + (terms in x_m, r)
+    closed = scalar_delay_margin(a + b * ts, (am - a) + am / nu)
+    assert math.isclose(problem_fast_limit_margin(SCALAR, nu).tau, closed, rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("nu", [0.2, 0.5])
+def test_simulated_margins_approach_the_linear_limit(nu):
+    # A bias in the basis keeps Phi' Gamma Phi >= Gamma after the command ends, so the
+    # fast-adaptation limit holds in the quiet tail the criterion judges.
+    p = dataclasses.replace(scalar_problem(basis="linear_bias", command=SineBurst(t_off=10.0)),
+                            Theta_star=[[0.5], [0.0]])
+    limit = problem_fast_limit_margin(p, nu).tau
+    assert math.isclose(limit, problem_fast_limit_margin(SCALAR, nu).tau, rel_tol=1e-12)
+    gaps = {g: abs(delay_margin(ProblemProbe(p, AdaptiveLaw("ocm", g, nu)),
+                                resolution=1e-3).tdm_s - limit) for g in (3.0, 100.0)}
+    # measured: nu = 0.2: 0.091 -> 0.0001 s; nu = 0.5: 0.0051 -> 0.0005 s
+    assert gaps[100.0] <= 2e-3
+    assert gaps[3.0] > 5 * gaps[100.0]
+
+
+def test_gtm_linear_theory_margin_grows_with_nu():
+    taus = [gtm_fast_limit_margin(nu).tau for nu in (0.1, 0.5, 1.0)]
+    assert 0 < taus[0] < taus[1] < taus[2] < 1.0
+
+
+def _t(n=4000, dt=0.005):
+    return dt * np.arange(n)
+
+
+def test_criterion_on_synthetic_signals():
+    t = _t()
+    c = OscillationCriterion(tail=10.0, detrend=-1, floor=1e-9)
+    grow = np.exp(0.05 * t) * np.sin(3 * t)
+    decay = np.exp(-0.05 * t) * np.sin(3 * t)
+    assert not c.assess(t, grow[None], t[-1]).stable
+    assert c.assess(t, decay[None], t[-1]).stable
+    assert c.assess(t, 0 * t[None], t[-1]).reason == "settled"
+    assert c.assess(t, decay[None], t[-1], diverged_at=3.0).reason == "diverged"
+    # constant-amplitude oscillation on a stop: a limit cycle, whatever its fitted slope
+    sat = np.abs(np.sin(3 * t)) > 0.95
+    assert c.assess(t, np.sin(3 * t)[None], t[-1], saturated=sat).reason == \
+        "saturated oscillation"
+    # a drift onto a stop with the oscillation gone is not an oscillation
+    drift_sat = t > 15.0
+    quiet = np.where(t < 5, np.sin(3 * t), 1e-12)
+    assert c.assess(t, quiet[None], t[-1], saturated=drift_sat).stable
+    # a slow real mode does not count once detrended (the GTM's), a growing oscillation does
+    c2 = OscillationCriterion(tail=10.0, detrend=2, floor=1e-9)
+    slow = 1e-3 * np.exp(0.03 * t) + np.exp(-0.5 * t) * np.sin(3 * t)
+    assert c2.assess(t, slow[None], t[-1]).stable
+    assert not c2.assess(t, (slow + 1e-2 * grow)[None], t[-1]).stable
+
+
+def test_gain_limits_at_5ms_and_their_step_dependence():
+    mrac, ocm = gain_limit("mrac"), gain_limit("ocm")
+    assert 10 < mrac.gamma_max < 200 and "oscillation" in mrac.reason
+    assert ocm.gamma_max > 20 * mrac.gamma_max
+    assert ocm.gamma_fail / ocm.gamma_max - 1 <= 0.01
+    # the numerical limit of OCM falls as the step grows (RK4's stability bound)
+    assert gain_limit("ocm", dt=0.01).gamma_max < 0.7 * ocm.gamma_max
+
+
+def test_sweep_same_results_serial_process_and_dask():
+    distributed = pytest.importorskip("distributed")
+    tasks = [TDMTask("ocm", 20.0, nu, dt=0.002, resolution=5e-3, problem=SCALAR)
+             for nu in (0.3, 0.6, 1.0)]
+    serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
+    pool = run_sweep(tdm_task, tasks, executor="process", workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        dask = run_sweep(tdm_task, tasks, executor=client.get_executor(), progress=False)
+    assert serial == pool == dask
+    assert [r["nu"] for r in dask] == [0.3, 0.6, 1.0]
+    assert serial[0]["tdm_s"] < serial[2]["tdm_s"]
+
+
+def test_write_table(tmp_path):
+    rows = [{"law": "ocm", "nu": 0.1, "tdm_s": 0.05}, {"law": "mrac", "tdm_s": 0.0}]
+    csv_path, json_path = write_table(rows, tmp_path / "t")
+    assert csv_path.read_text().splitlines()[0] == "law,nu,tdm_s"
+    import json
+
+    assert json.loads(json_path.read_text()) == rows
+
+
+@pytest.mark.parametrize(("text", "name", "words"), [
+    ("", "nu", "empty"), (" , ", "nu", "empty"), ("0,0.5", "nu", "MRAC"),
+    ("-0.1", "nu", "> 0"), ("a,b", "nu", "not numbers"), ("1,0.5,...,2", "nu", "increase"),
+    ("0.1,...,1", "nu", "range"),
+])
+def test_bad_grids(text, name, words):
+    with pytest.raises(OcModInputError, match=words):
+        parse_grid(text, name)
+
+
+def test_grid_ranges():
+    assert parse_grid("0.1,0.2,...,1", "nu") == pytest.approx([0.1 * i for i in range(1, 11)])
+    assert parse_grid("0.5, 1, 2", "nu") == [0.5, 1.0, 2.0]
+
+
+def test_bad_sweep_inputs():
+    with pytest.raises(OcModInputError, match="empty"):
+        run_sweep(tdm_task, [])
+    with pytest.raises(OcModInputError, match="delay"):
+        ProblemProbe(SCALAR)(-0.1)
+    with pytest.raises(OcModInputError, match="nu"):
+        tdm_curve("ocm", 10.0, [0.0], executor="serial", progress=False)
+    with pytest.raises(OcModInputError, match="resolution"):
+        delay_margin(ProblemProbe(SCALAR), resolution=0.0)
