@@ -162,6 +162,111 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_rows(rows: list[dict], keys: list[str]) -> None:
+    print(" | ".join(keys))
+    for r in rows:
+        print(" | ".join("-" if r.get(k) is None else (f"{r[k]:.6g}" if isinstance(r[k], float)
+                                                         else str(r[k])) for k in keys))
+
+
+def _executor(args: argparse.Namespace):
+    return "serial" if args.workers == 1 else "process"
+
+
+def _cmd_tdm(args: argparse.Namespace) -> int:
+    from oc_mod.analysis import delay_margin as dm
+    from oc_mod.analysis.sweep import parse_grid, write_table
+
+    if args.plant == "scalar":
+        from oc_mod.models.benchmarks import SineBurst, scalar_problem
+
+        prob = scalar_problem(args.a, args.b, args.theta_star, args.am,
+                              command=SineBurst(t_off=10.0))
+        nus = parse_grid("0.5" if args.nu is None else args.nu, "nu")
+        if len(nus) != 1:
+            raise OcModInputError("nu", "the scalar plant takes one value")
+        if args.linear:
+            lin = dm.problem_fast_limit_margin(prob, nus[0])
+            out = {"plant": "scalar", "nu": nus[0], "gamma": None, "tdm_s": lin.tau,
+                   "omega_rad_s": lin.omega, "method": "linear theory, Gamma -> inf"}
+        else:
+            if args.gamma is None:
+                raise OcModInputError("gamma", "the scalar plant by simulation needs --gamma "
+                                      "(or --linear)")
+            row = dm.tdm_task(dm.TDMTask("ocm", args.gamma, nus[0], dt=args.dt or 0.001,
+                                         resolution=args.resolution, tau_max=args.tau_max,
+                                         problem=prob))
+            out = {"plant": "scalar", **row, "method": "simulation"}
+        print(json.dumps(out, indent=2) if args.json else
+              f"scalar plant, nu = {nus[0]:g}: time-delay margin {out['tdm_s']:.6g} s "
+              f"({out['method']})")
+        return 0
+    if args.linear:
+        nus = parse_grid("0.1,0.2,...,1" if args.nu is None else args.nu, "nu")
+        rows = []
+        for nu in nus:
+            lin = dm.gtm_fast_limit_margin(nu)
+            rows.append({"law": "ocm", "gamma": None, "nu": nu, "tdm_s": lin.tau,
+                         "omega_rad_s": lin.omega, "method": "linear theory, Gamma -> inf",
+                         "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
+    else:
+        law = args.law
+        gamma = args.gamma if args.gamma is not None else 60.0
+        grid_arg = {"ocm": args.nu, "emod": args.mu, "sigma": args.sigma}.get(law)
+        default = {"ocm": "0.1,0.2,...,1", "emod": "0.1", "sigma": "0.1"}.get(law, "0")
+        values = parse_grid(default if grid_arg is None else grid_arg, {"ocm": "nu", "emod": "mu",
+                                                  "sigma": "sigma"}.get(law, "k"),
+                            positive=law not in ("mrac", "baseline"))
+        rows = dm.tdm_curve(law, gamma, values, executor=_executor(args), workers=args.workers,
+                            progress=not args.json, dt=args.dt or 0.005,
+                            resolution=args.resolution, tau_max=args.tau_max)
+    if args.out:
+        write_table(rows, Path(args.out))
+    if args.plot:
+        from oc_mod.plotting import plot_tdm_curve
+
+        fig = plot_tdm_curve([] if args.linear else rows, linear=rows if args.linear else None)
+        fig.savefig(args.plot, dpi=110)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        _print_rows(rows, [k for k in ("law", "gamma", "nu", "mu", "sigma", "tdm_s", "upper_s",
+                                       "verdict_at_upper", "method") if any(k in r for r in rows)])
+    return 0
+
+
+def _cmd_gain_limit(args: argparse.Namespace) -> int:
+    from oc_mod.analysis.gain_limit import gain_limit
+
+    r = gain_limit(args.law, k=args.k, dt=args.dt, method=args.method)
+    row = {"law": r.law, "dt": r.dt, "gamma_max": r.gamma_max, "method": r.method,
+           "k": args.k, "gamma_fail": r.gamma_fail, "reason": r.reason,
+           "evaluations": r.evaluations}
+    if args.json:
+        print(json.dumps(row, indent=2))
+    else:
+        print(f"{r.law} at dt = {r.dt:g} s ({r.method}): largest gain {r.gamma_max:.4g} "
+              f"(fails at {r.gamma_fail:.4g}: {r.reason})")
+    return 0
+
+
+def _cmd_theorems(args: argparse.Namespace) -> int:
+    from oc_mod.analysis.sweep import parse_grid, write_table
+    from oc_mod.analysis.theorems import theorem_grid
+
+    rows = theorem_grid(args.problem or None, tuple(parse_grid(args.gamma, "gamma")),
+                        tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
+                        progress=not args.json)
+    if args.out:
+        write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
+                    Path(args.out))
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        _print_rows(rows, ["problem", "theorem", "gamma", "nu", "bound", "observed", "holds"])
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from oc_mod.reproduce import reproduce
 
@@ -214,6 +319,50 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--force", action="store_true", help="write into a folder not made by oc-mod")
     c.add_argument("--json", action="store_true", help="print a JSON list, one object per run")
     c.set_defaults(func=_cmd_compare)
+
+    t = sub.add_parser("tdm", help="time-delay margins: Fig. 16, linear theory, scalar plant")
+    t.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
+    t.add_argument("--gamma", type=_positive_float, default=None, help="adaptive gain (60)")
+    t.add_argument("--nu", help="OCM grid, e.g. 0.1,0.2,...,1 (default) or 0.1,0.5")
+    t.add_argument("--mu", help="eps1-mod. grid (0.1)")
+    t.add_argument("--sigma", help="sigma-mod. grid (0.1)")
+    t.add_argument("--linear", action="store_true",
+                   help="the Gamma -> inf linear-theory margin instead of simulation")
+    t.add_argument("--plant", choices=["gtm", "scalar"], default="gtm")
+    t.add_argument("--a", type=float, default=1.0, help="scalar plant a (1)")
+    t.add_argument("--b", type=float, default=1.0, help="scalar plant b (1)")
+    t.add_argument("--theta-star", type=float, default=0.5, help="scalar plant theta* (0.5)")
+    t.add_argument("--am", type=float, default=-1.0, help="scalar reference pole (-1)")
+    t.add_argument("--dt", type=_positive_float, default=None,
+                   help="step, s (GTM 0.005, scalar 0.001)")
+    t.add_argument("--resolution", type=_positive_float, default=1e-3,
+                   help="bisection resolution, s (0.001)")
+    t.add_argument("--tau-max", type=_positive_float, default=2.0, help="largest delay, s (2)")
+    t.add_argument("--workers", type=int, default=None, help="processes (all cores; 1: serial)")
+    t.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
+    t.add_argument("--plot", metavar="FILE.png", help="plot the curve")
+    t.add_argument("--json", action="store_true", help="print JSON")
+    t.set_defaults(func=_cmd_tdm)
+
+    g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on the GTM loop")
+    g.add_argument("--law", choices=["mrac", "sigma", "emod", "ocm"], required=True)
+    g.add_argument("--k", type=_positive_float, default=None,
+                   help="the law's parameter (nu, mu, sigma; 0.1)")
+    g.add_argument("--dt", type=_positive_float, default=0.005, help="step, s (0.005)")
+    g.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
+    g.add_argument("--json", action="store_true", help="print JSON")
+    g.set_defaults(func=_cmd_gain_limit)
+
+    h = sub.add_parser("theorems", help="Theorems 1-3 against simulation on benchmarks")
+    h.add_argument("--problem", action="append",
+                   choices=["scalar_linear", "scalar_tanh", "two_state_linear", "two_state_tanh",
+                            "gtm"], help="repeatable; all by default")
+    h.add_argument("--gamma", default="10,100,1000", help="grid (10,100,1000)")
+    h.add_argument("--nu", default="0.1,0.5,1", help="grid (0.1,0.5,1)")
+    h.add_argument("--workers", type=int, default=None, help="processes (1: serial)")
+    h.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
+    h.add_argument("--json", action="store_true", help="print JSON")
+    h.set_defaults(func=_cmd_theorems)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")
     r.add_argument("--out", default="oc_mod_report", help="report folder (default: oc_mod_report)")

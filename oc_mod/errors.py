@@ -24,3 +24,7 @@ class OcModInputError(ValueError):
         self.parameter = parameter
         self.problem = problem
         super().__init__(f"{parameter}: {problem}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        # picklable, so that an error raised in a sweep's worker process reaches the caller
+        return (type(self), (self.parameter, self.problem))

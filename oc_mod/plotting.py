@@ -98,3 +98,37 @@ def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[P
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None,
+                   title: str = "Estimated time-delay margin (Fig. 16 analogue)") -> plt.Figure:
+    """Delay margin against ``nu`` (Fig. 16), with the linear-theory limit if given.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows of :func:`oc_mod.analysis.delay_margin.tdm_curve` (keys ``nu``, ``tdm_s``,
+        ``gamma``).
+    linear : sequence of dict, optional
+        Rows with ``nu`` and ``tdm_s`` of the ``Gamma -> inf`` limit.
+    title : str, optional
+        Title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = plt.subplots(figsize=(7, 4.2), layout="constrained")
+    if rows:
+        nu = [r["nu"] for r in rows]
+        ax.plot(nu, [r["tdm_s"] for r in rows], "o-", label=f"simulation, Gamma = "
+                f"{rows[0]['gamma']:g}")
+    if linear:
+        ax.plot([r["nu"] for r in linear], [r["tdm_s"] for r in linear], "s--",
+                label="linear theory, Gamma -> inf")
+    ax.set_xlabel("nu")
+    ax.set_ylabel("time-delay margin (s)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig

@@ -68,6 +68,59 @@ def run_comparison(out: str | Path, *, tf: float = 40.0, dt: float = 0.005,
     return rows, out
 
 
+def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
+    """Fig. 16 (simulation and linear theory), the gain limits and the theorem table.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Folder (created or rewritten).
+    executor : Executor, "process" or "serial", optional
+        Where the sweeps run.
+
+    Returns
+    -------
+    list of str
+        Markdown lines summarising what was written.
+    """
+    from oc_mod.analysis.delay_margin import gtm_fast_limit_margin, tdm_curve
+    from oc_mod.analysis.gain_limit import gain_limit
+    from oc_mod.analysis.sweep import write_table
+    from oc_mod.analysis.theorems import theorem_grid
+    from oc_mod.plotting import plot_tdm_curve
+
+    out = prepare_output_dir(out, force=True)
+    nus = [round(0.1 * i, 10) for i in range(1, 11)]
+    fig16 = tdm_curve("ocm", 60.0, nus, executor=executor, progress=False)
+    mrac = tdm_curve("mrac", 60.0, [0.0], executor="serial", progress=False)
+    linear = [{"law": "ocm", "nu": nu, "tdm_s": gtm_fast_limit_margin(nu).tau} for nu in nus]
+    write_table(fig16 + mrac, out / "fig16_tdm")
+    write_table(linear, out / "fig16_linear_theory")
+    plot_tdm_curve(fig16, linear=linear).savefig(out / "fig16_tdm.png", dpi=110)
+    limits = []
+    for law in ("mrac", "sigma", "emod", "ocm"):
+        g = gain_limit(law)
+        limits.append({"law": law, "dt": g.dt, "method": g.method, "gamma_max": g.gamma_max,
+                       "gamma_fail": g.gamma_fail, "reason": g.reason})
+    write_table(limits, out / "gain_limits")
+    thm = theorem_grid(executor=executor, progress=False)
+    write_table([{k: v for k, v in r.items() if k != "constants"} for r in thm],
+                out / "theorems")
+    judged = [r for r in thm if r["holds"] is not None]
+    lines = ["## Robustness (files in robustness/)", "",
+             "Fig. 16, OCM at Gamma = 60 (RK4, dt = 0.005 s): "
+             + ", ".join(f"nu {r['nu']:g}: {r['tdm_s']:.4f} s" for r in fig16)
+             + f"; MRAC at Gamma = 60: {mrac[0]['tdm_s']:.4f} s.", "",
+             "Linear theory (Gamma -> inf): "
+             + ", ".join(f"nu {r['nu']:g}: {r['tdm_s']:.4f} s" for r in linear) + ".", "",
+             "Gain limits at dt = 0.005 s (RK4): "
+             + ", ".join(f"{r['law']} {r['gamma_max']:.4g}" for r in limits) + ".", "",
+             f"Theorem checks: {len(thm)} rows, {sum(bool(r['holds']) for r in judged)} hold, "
+             f"{sum(r['holds'] is False for r in judged)} violated, "
+             f"{len(thm) - len(judged)} without a derivable bound.", ""]
+    return lines
+
+
 def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> ReproduceSummary:
     """Check the derivation, analyse the GTM rate loop, and write a report folder.
 
@@ -109,6 +162,7 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
     from oc_mod.compare import summary_markdown
 
     lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows), ""]
+    lines += run_robustness(out / "robustness")
     text = "\n".join(lines)
     (out / "README.md").write_text(text + "\n")
     return ReproduceSummary(ok=not failed, out=out, text=text + f"\nReport written to {out}/")

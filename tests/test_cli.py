@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from oc_mod.cli import main
 from oc_mod.report import MARKER
@@ -70,7 +71,20 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     a = json.loads((out / "analysis.json").read_text())
     assert [x["nu"] for x in a] == [1.0, 0.1]
     assert (out / "derivations" / "README.md").exists()
-    assert main(["reproduce", "--out", str(out)]) == 0  # its own folder: rewritten
+    for f in ("fig16_tdm.csv", "fig16_tdm.json", "fig16_tdm.png", "gain_limits.json",
+              "theorems.csv", "theorems.json", "fig16_linear_theory.json"):
+        assert (out / "robustness" / f).exists(), f
+    fig16 = json.loads((out / "robustness" / "fig16_tdm.json").read_text())
+    ocm = [r for r in fig16 if r["law"] == "ocm"]
+    assert [round(r["nu"], 6) for r in ocm] == [round(0.1 * i, 6) for i in range(1, 11)]
+    assert ocm[-1]["tdm_s"] > ocm[0]["tdm_s"]  # Fig. 16: the margin grows with nu
+    assert (out / "compare" / "summary.json").exists()
+    text = (out / "README.md").read_text()
+    assert "Fig. 16" in text and "Gain limits" in text and "Theorem checks" in text
+    # its own folder may be rewritten; a user's is not
+    from oc_mod.report import prepare_output_dir
+
+    assert prepare_output_dir(out) == out
     mine = tmp_path / "mine"
     mine.mkdir()
     (mine / "thesis.tex").write_text("x")
@@ -121,3 +135,46 @@ def test_compare_json_and_files(tmp_path, capsys):
             assert key in r
     files = {p.name for p in (tmp_path / "c").iterdir()}
     assert {"summary.md", "summary.json", "fig05_pitch_rate.png", "fig15_rudder.png"} <= files
+
+
+def test_tdm_scalar_linear_json(capsys):
+    from oc_mod.analysis.delay_margin import scalar_delay_margin
+
+    assert main(["tdm", "--plant", "scalar", "--a", "1", "--b", "1", "--theta-star", "0.5",
+                 "--am", "-1", "--nu", "0.5", "--linear", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["tdm_s"] == pytest.approx(scalar_delay_margin(1.5, -2.0 - 2.0), rel=1e-9)
+
+
+def test_tdm_gtm_curve_json(capsys):
+    assert main(["tdm", "--law", "ocm", "--gamma", "60", "--nu", "0.5,1", "--workers", "1",
+                 "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["nu"] for r in rows] == [0.5, 1.0]
+    for r in rows:
+        assert {"law", "gamma", "nu", "tdm_s"} <= set(r)
+    assert 0 < rows[0]["tdm_s"] < rows[1]["tdm_s"]
+
+
+def test_gain_limit_and_theorems_json(capsys):
+    assert main(["gain-limit", "--law", "mrac", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {"law", "dt", "gamma_max"} <= set(d) and d["law"] == "mrac" and d["dt"] == 0.005
+    assert main(["theorems", "--problem", "scalar_tanh", "--gamma", "100", "--nu", "1",
+                 "--workers", "1", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    for r in rows:
+        assert {"problem", "theorem", "gamma", "nu", "bound", "observed", "holds"} <= set(r)
+
+
+@pytest.mark.parametrize("argv", [["tdm", "--nu", ""], ["tdm", "--nu", "0,0.5"],
+                                  ["tdm", "--nu", "-1"], ["tdm", "--tau-max", "-1"],
+                                  ["theorems", "--gamma", ""]])
+def test_tdm_bad_grids(capsys, argv):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:
+        rc = exc.code
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

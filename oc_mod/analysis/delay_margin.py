@@ -429,6 +429,17 @@ class TDMTask:
     problem: object = None
     tf: float | None = None
 
+    def __post_init__(self) -> None:
+        check_positive("gamma", self.gamma, allow_zero=self.law == "baseline")
+        check_positive("dt", self.dt)
+        check_positive("resolution", self.resolution)
+        check_positive("tau_max", self.tau_max)
+        if self.law not in _PARAM_NAME:
+            raise OcModInputError("law", f"must be one of {', '.join(_PARAM_NAME)}, got "
+                                  f"{self.law!r}")
+        if _PARAM_NAME[self.law]:
+            check_positive(_PARAM_NAME[self.law], self.k)
+
 
 def tdm_task(task: TDMTask) -> dict[str, object]:
     """Find one delay margin; the row of a Fig. 16 table.

@@ -1,0 +1,91 @@
+"""Theorems 1-3 against simulation: constants, the proven statement, the reported rows."""
+
+import math
+
+import numpy as np
+import pytest
+
+from oc_mod.analysis.theorems import (
+    BENCHMARKS,
+    TheoremTask,
+    constants,
+    structural_constants,
+    theorem_grid,
+    theorem_rows,
+)
+from oc_mod.laws import AdaptiveLaw
+from oc_mod.mrac_loop import simulate_problem
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return theorem_grid(["scalar_linear", "scalar_tanh", "two_state_tanh", "gtm"],
+                        (10.0, 1000.0), (0.5, 1.0), executor="serial", progress=False)
+
+
+def test_every_row_has_the_reported_keys(grid):
+    for r in grid:
+        for key in ("problem", "theorem", "gamma", "nu", "bound", "observed", "holds"):
+            assert key in r
+
+
+def test_the_proven_statement_of_theorem1_holds_everywhere(grid):
+    rows = [r for r in grid if r["theorem"].startswith("1: V decreases")]
+    assert len(rows) == 12  # 3 benchmarks x 2 gains x 2 weights
+    assert all(r["holds"] for r in rows)
+
+
+def test_theorem3_only_where_derived(grid):
+    for r in grid:
+        if r["theorem"].startswith("3:") and r["problem"].startswith("two_state"):
+            assert r["bound"] is None and r["holds"] is None and "n > p" in r["note"]
+        if r["theorem"].startswith("3: limsup |e|") and r["problem"].startswith("scalar"):
+            assert r["bound"] is not None and r["holds"] is not None
+
+
+def test_gtm_rows_give_no_bound(grid):
+    rows = [r for r in grid if r["problem"] == "gtm"]
+    assert rows and all(r["bound"] is None and r["holds"] is None for r in rows)
+    assert all("unknown" in r["note"] for r in rows)
+    assert rows[0]["constants"]["lambda_min_Q"] == pytest.approx(2.0)
+
+
+def test_fast_limit_reached_at_large_gain(grid):
+    r = next(r for r in grid if r["problem"] == "scalar_tanh" and r["gamma"] == 1000.0
+             and r["nu"] == 1.0 and r["theorem"].startswith("2:"))
+    assert r["holds"] and r["observed"] < 0.01
+
+
+def test_scalar_constants_against_closed_forms():
+    # scalar: Q = 1, P = -1/(2 am) = 0.5; c2 = b^2 q / am^2; B'PA^-1B = b^2 p / am
+    prob = BENCHMARKS["scalar_linear"]
+    c = structural_constants(prob, 0.5)
+    am, b = prob.Am.item(), prob.B.item()
+    p = -1 / (2 * am)
+    assert c["lambda_max_P"] == pytest.approx(p, rel=1e-12)
+    assert c["c2"] == pytest.approx(b**2 / am**2, rel=1e-12)
+    assert c["sigma_BPAinvB"] == pytest.approx(abs(b**2 * p / am), rel=1e-12)
+    # A_m' P + nu P A_m = (1 + nu) am p
+    assert c["sigma_min_AtP_nuPA"] == pytest.approx(abs(1.5 * am * p), rel=1e-12)
+
+
+def test_measured_constants_against_the_run():
+    prob = BENCHMARKS["scalar_linear"]
+    gamma, nu, T0 = 10.0, 0.5, 2 * math.pi
+    res = simulate_problem(prob, AdaptiveLaw("ocm", gamma, nu), tf=20.0, dt=0.001)
+    c = constants(prob, res, gamma, nu, T0)
+    x = res["x"][0]
+    # varphi = sup |theta* x|, gamma = inf of the T0-window mean of Gamma x^2
+    assert c["varphi"] == pytest.approx(np.max(np.abs(prob.Theta_star.item() * x)), rel=1e-12)
+    n = round(T0 / res.dt)
+    means = [np.mean(gamma * x[i:i + n] ** 2) for i in range(0, x.size - n, 97)]
+    assert min(means) >= c["gamma"] - 1e-9
+    assert c["delta_eps"] == 0.0 and c["Delta_1"] == 0.0
+    assert c["Delta_2"] == pytest.approx(c["sigma_BPAinvB"] * c["varphi"] / c["c2"], rel=1e-12)
+    # e_W = sqrt(nu c2 / lambda_min(Q)) Delta_2 when Delta_1 = 0
+    assert c["e_W"] == pytest.approx(math.sqrt(nu * c["c2"]) * c["Delta_2"], rel=1e-12)
+
+
+def test_a_numerically_diverging_run_is_reported():
+    rows = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0, dt=0.01))
+    assert rows[0]["holds"] is False and "numerical" in rows[0]["note"]
