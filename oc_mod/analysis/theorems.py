@@ -131,11 +131,10 @@ def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
     """
     c = structural_constants(problem, nu)
     m, p = problem.m, problem.p
-    t, Phi, eps = res.t, res["Phi"], res["eps"]
+    Phi, eps = res["Phi"], res["eps"]
     Theta = res["Theta"].reshape(m, p, -1, order="F")
     w = np.einsum("mpt,mt->pt", Theta, Phi)  # Theta' Phi
     w_star = problem.Theta_star.T @ Phi
-    w_t = w - w_star
     dt = res.dt
     c["delta_eps"] = _norm(np.max(np.abs(eps), axis=1))
     c["varphi"] = _norm(np.max(np.abs(w_star), axis=1))
@@ -144,7 +143,7 @@ def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
     Theta_t = Theta - problem.Theta_star[:, :, None]
     c["beta"] = _norm(np.max(np.abs(np.einsum("mpt,mt->pt", Theta_t, Phi_dot)), axis=1))
     pgp = gamma * np.sum(Phi**2, axis=0)  # Phi' Gamma Phi, Gamma = gamma I
-    n_w = max(1, int(round(T0 / dt)))
+    n_w = max(1, round(T0 / dt))
     if pgp.size > n_w:
         avg = np.convolve(pgp, np.ones(n_w) / n_w, mode="valid")
         c["gamma"] = float(np.min(avg))
