@@ -27,13 +27,14 @@ import casadi as ca
 import numpy as np
 
 from oc_mod._np import to_np
+from oc_mod.controller import controller_function, controller_params
 from oc_mod.errors import OcModInputError
 from oc_mod.integrate import METHODS, STABILITY_LIMIT, Horizon, build_horizon, delay_weights
-from oc_mod.models.basis import BASIS_SIZE, QbarScaling, sigma_pi_basis
+from oc_mod.models.basis import BASIS_SIZE, QbarScaling
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import Actuators, AircraftModel, Trim, damaged_gtm, symmetric_part
 from oc_mod.models.reference import GTM_OMEGA, GTM_ZETA, ReferenceModel, gtm_rate_loop
-from oc_mod.symbolic import derive_fast_limit, derive_ocm, law_function
+from oc_mod.symbolic import derive_ocm
 from oc_mod.validation import check_positive
 
 __all__ = ["METHODS", "OUTPUTS", "STATE", "GTMLoop", "LoopFunctions", "build_loop",
@@ -172,39 +173,19 @@ def _rhs(loop: GTMLoop, law: str) -> ca.Function:
     y, r, u_p = ca.SX.sym("y", N_STATE), ca.SX.sym("r", 3), ca.SX.sym("u_p", 3)
     gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
     S = {name: y[sl] for name, sl in STATE_SLICES.items()}
-    x, z, u, xm, ixm, ix = S["x"], S["z"], S["u"], S["xm"], S["ixm"], S["ix"]
-    Theta = ca.reshape(S["Theta"], M_BASIS, P_IN)
-    rm = loop.reference_model
-    Kp, Ki = -rm.Am[3:, 3:], -rm.Am[3:, :3]
-    G = Ki  # PAPER_NOTES: stick input = steady reference attitude
-    d, t = loop.design, loop.truth
-
-    Phi = sigma_pi_basis(x, z, u, loop.trim, loop.qbar_scaling)  # eqs. (74)-(77)
-    e = ca.vertcat(ixm - ix, xm - x)  # e = [int(x_m - x); x_m - x]
-    if law == "baseline":
-        u_ad = ca.SX.zeros(3)
-    elif law == "fast_limit":  # OCM as Gamma -> inf: Theta' Phi at its limit (41), nu = k
-        u_ad = derive_fast_limit(6, P_IN).w_limit(e, loop.P, rm.B, rm.Am, k)
-    else:
-        u_ad = Theta.T @ Phi  # eq. (9)
-    nu_dot_des = -Kp @ x - Ki @ ix + G @ r - d.A11 @ x - d.A12 @ z - u_ad
-    uc = ca.solve(ca.DM(d.B1), nu_dot_des)  # eq. (83)
-    if loop.saturation:
-        lo, hi = loop.actuators.perturbation_limits(loop.trim)
-        uc_sat = ca.fmin(ca.fmax(uc, ca.DM(lo)), ca.DM(hi))
-    else:
-        uc_sat = uc
+    x, z, u = S["x"], S["z"], S["u"]
+    xc = y[STATE_SLICES["xm"].start:STATE_SLICES["Theta"].stop]  # [x_m; int x_m; int x; Theta]
+    # The controller is the parametric Function the generated C comes from; its numeric
+    # parameters fold into constants here.
+    p_num = controller_params(loop, 0.0, 0.0)
+    p = ca.vertcat(ca.DM(p_num[:-2]), gamma, k)
+    uc, uc_sat, xc_dot = controller_function(law)(xc, x, z, u, r, p)
+    t = loop.truth
     u_dot = ca.DM(np.diag(loop.actuators.rate)) @ (uc_sat - u)  # eq. (84)
     x_dot = t.A11 @ x + t.A12 @ z + t.B1 @ u_p  # eq. (92)
     z_dot = t.A21 @ x + t.A22 @ z + t.B2 @ u_p  # eq. (93)
-    xm_dot = -Kp @ xm - Ki @ ixm + G @ r  # eq. (82)
-    if law in ("baseline", "fast_limit"):
-        Theta_dot = ca.SX.zeros(M_BASIS, P_IN)
-    else:
-        f = law_function(law, 6, M_BASIS, P_IN)  # Table 1, eq. (91) for OCM
-        Theta_dot = f(e, Phi, Theta, gamma * ca.SX.eye(M_BASIS), loop.P, rm.B, rm.Am, k)
-    J_dot = ca.sumsqr(xm - x)
-    y_dot = ca.vertcat(x_dot, z_dot, u_dot, xm_dot, xm, x, ca.vec(Theta_dot), J_dot)
+    J_dot = ca.sumsqr(S["xm"] - x)
+    y_dot = ca.vertcat(x_dot, z_dot, u_dot, xc_dot, J_dot)
     u_out = uc_sat if loop.actuators.ideal else u  # what the actuators deliver to the plant
     return ca.Function("gtm_rhs", [y, r, u_p, gamma, k], [y_dot, uc, u_out],
                        ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
