@@ -87,7 +87,9 @@ class Horizon:
     n_steps, n_padded : int
         Steps asked for and steps the fold runs (the tail is discarded).
     delay : float
-        The input delay built in, s.
+        The input delay built in, s (``delay_max`` is not None: set at run time).
+    delay_max : float or None
+        Largest run-time delay, for a Function built with run-time delay weights.
     n_buffer : int
         Delay samples kept.
     stages : tuple of float
@@ -101,6 +103,7 @@ class Horizon:
     n_steps: int
     n_padded: int
     delay: float
+    delay_max: float | None
     n_buffer: int
     stages: tuple[float, ...]
     n_state: int
@@ -108,33 +111,44 @@ class Horizon:
     n_command: int
 
 
-def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float,
-          method: str) -> tuple[ca.Function, tuple[float, ...], int]:
+def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: str,
+          delay_max: float | None = None) -> tuple[ca.Function, tuple[float, ...], int]:
     c, A, b = METHODS[method]
     stages = tuple(sorted(set(c)))
     n_y, n_r, n_u = rhs.size1_in(0), rhs.size1_in(1), rhs.size1_in(2)
-    n_buffer = buffer_size(delay, dt)
-    # The delay is fixed at build time: each stage reads two buffer nodes with constant
-    # weights (a runtime delay would cost a dot product over the whole buffer per stage).
-    W = delay_weights(delay, dt, n_buffer, stages)
-    # gamma and k ride in the carried state, so the folded Function's inputs stay one
-    # column: no per-step broadcast copies.
-    s = ca.SX.sym("s", n_y + n_u * n_buffer + 2)
+    runtime = delay_max is not None
+    n_buffer = buffer_size(delay_max if runtime else delay, dt)
+    n_w = (n_buffer + 2) * len(stages) if runtime else 0
+    # Fixed delay: each stage reads two buffer nodes with constant weights. Runtime delay
+    # (delay_max given): the weights ride in the carried state and every node is weighed,
+    # a dot product over the buffer that compiled code does cheaply; one Function then
+    # serves every delay up to delay_max (a delay-margin bisection).
+    # gamma and k ride in the carried state too: the folded Function's inputs stay one
+    # column, with no per-step broadcast copies.
+    s = ca.SX.sym("s", n_y + n_u * n_buffer + 2 + n_w)
     R = ca.SX.sym("R", n_r, len(stages))
     y = s[:n_y]
     buf = ca.reshape(s[n_y:n_y + n_u * n_buffer], n_u, n_buffer) if n_buffer \
         else ca.SX(n_u, 0)
     params = s[n_y + n_u * n_buffer:]
     gamma, k = params[0], params[1]
+    if runtime:
+        W = ca.reshape(params[2:], n_buffer + 2, len(stages))
+    else:
+        W = delay_weights(delay, dt, n_buffer, stages)
     zero_u = ca.SX.zeros(n_u)
     u_k = rhs(y, R[:, 0], zero_u, gamma, k)[2]  # delivered input at t_k
     ks = []
     for i, ci in enumerate(c):
         yi = y + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_y))
         col = stages.index(ci)
-        nodes = [rhs(yi, R[:, col], zero_u, gamma, k)[2], u_k] + \
-            [buf[:, j] for j in range(n_buffer)]
-        u_p = sum((W[j, col] * nodes[j] for j in np.flatnonzero(W[:, col])), ca.SX.zeros(n_u))
+        u_i = rhs(yi, R[:, col], zero_u, gamma, k)[2]
+        if runtime:
+            u_p = ca.horzcat(u_i, u_k, buf) @ W[:, col]
+        else:
+            nodes = [u_i, u_k] + [buf[:, j] for j in range(n_buffer)]
+            u_p = sum((W[j, col] * nodes[j] for j in np.flatnonzero(W[:, col])),
+                      ca.SX.zeros(n_u))
         ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
     y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
     buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(n_u, 0)
@@ -168,7 +182,8 @@ def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
 
 
 def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *,
-                  delay: float = 0.0, method: str = "rk4", name: str = "loop") -> Horizon:
+                  delay: float = 0.0, method: str = "rk4", name: str = "loop",
+                  delay_max: float | None = None) -> Horizon:
     """Step ``rhs`` with ``method`` and fold it over ``n_steps`` steps.
 
     Parameters
@@ -187,6 +202,8 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
         Explicit Runge-Kutta method.
     name : str, optional
         Function name prefix.
+    delay_max : float, optional
+        Build with run-time delay weights for any delay up to this (``delay`` ignored).
 
     Returns
     -------
@@ -194,18 +211,20 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
     """
     if method not in METHODS:
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
-    step, stages, n_buffer = _step(rhs, out, dt, delay, method)
+    step, stages, n_buffer = _step(rhs, out, dt, delay, method, delay_max)
     n1 = max(1, math.isqrt(n_steps))
     n2 = -(-n_steps // n1)
     inner = _fold_last(step, n1, f"{name}_inner")
     horizon = _chain(inner, n2, f"{name}_horizon")
     return Horizon(step=step, horizon=horizon, n_steps=n_steps, n_padded=n1 * n2,
-                   delay=delay, n_buffer=n_buffer, stages=stages, n_state=rhs.size1_in(0),
-                   n_input=rhs.size1_in(2), n_command=rhs.size1_in(1))
+                   delay=delay, delay_max=delay_max, n_buffer=n_buffer, stages=stages,
+                   n_state=rhs.size1_in(0), n_input=rhs.size1_in(2),
+                   n_command=rhs.size1_in(1))
 
 
-def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float,
-                k: float) -> np.ndarray:
+def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,
+                delay: float | None = None, dt: float | None = None,
+                backend: str = "vm") -> np.ndarray:
     """Run a whole horizon; return the recorded signals of the ``n_steps`` steps.
 
     Parameters
@@ -218,13 +237,29 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float,
         Command at each stage time of each step, stages stacked.
     gamma, k : float
         Adaptive gain and law parameter.
+    delay, dt : float, optional
+        The delay and step, for a Horizon built with run-time delay weights.
+    backend : {"vm", "compiled"}, optional
+        CasADi's virtual machine, or the Function compiled to C (cached by its hash).
 
     Returns
     -------
     numpy.ndarray, shape (n_signals, n_steps)
     """
-    s0 = np.concatenate([np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), [gamma, k]])
-    _, out = h.horizon(s0, R)
+    parts = [np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), np.array([gamma, k])]
+    if h.delay_max is not None:
+        if delay is None or dt is None:
+            raise OcModInputError("delay", "a run-time-delay Function needs delay and dt")
+        parts.append(delay_weights(delay, dt, h.n_buffer, h.stages).ravel(order="F"))
+    s0 = np.concatenate(parts)
+    f = h.horizon
+    if backend == "compiled":
+        from oc_mod.codegen.compiled import compiled_cached
+
+        f = compiled_cached(f)
+    elif backend != "vm":
+        raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
+    _, out = f(s0, R)
     return out.full()[:, : h.n_steps]
 
 

@@ -205,7 +205,7 @@ _CACHE: dict[tuple, LoopFunctions] = {}
 
 
 def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
-               method: str = "rk4") -> LoopFunctions:
+               method: str = "rk4", delay_max: float | None = None) -> LoopFunctions:
     """Build (or fetch from the in-process cache) the Functions of one loop configuration.
 
     Parameters
@@ -220,6 +220,8 @@ def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, delay: float
         Number of steps of the whole-horizon Function.
     delay : float, optional
         Input delay between actuators and plant, s (built into the Function).
+    delay_max : float, optional
+        Build with run-time delay weights instead, for any delay up to this.
     method : {"rk4", "heun", "euler"}, optional
         Explicit Runge-Kutta method.
 
@@ -240,14 +242,14 @@ def build_loop(loop: GTMLoop, law: str, dt: float, n_steps: int, *, delay: float
     if n_steps < 1:
         raise OcModInputError("tf", "must cover at least one step")
     delay = check_positive("delay", delay, allow_zero=True)
-    key = (loop.digest(), law, float(dt), int(n_steps), float(delay), method)
+    key = (loop.digest(), law, float(dt), int(n_steps), float(delay), method, delay_max)
     if key in _CACHE:
         return _CACHE[key]
     rhs = _rhs(loop, law)
     # Two nested folds of about sqrt(n) steps: memory and build time stay small (a flat
     # mapaccum of 40 000 steps costs about 500 MB).
     h = build_horizon(rhs, _out(loop, rhs), dt, n_steps, delay=delay, method=method,
-                      name="gtm")
+                      name="gtm", delay_max=delay_max)
     fns = LoopFunctions(rhs=rhs, step=h.step, horizon=h.horizon, n_steps=n_steps,
                         n_padded=h.n_padded, n_buffer=h.n_buffer, stages=h.stages, h=h)
     if len(_CACHE) > 24:

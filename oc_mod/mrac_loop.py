@@ -81,7 +81,8 @@ _CACHE: dict[tuple, tuple[Horizon, _Fns]] = {}
 
 
 def benchmark_functions(problem: MRACProblem, law: str, dt: float, n_steps: int,
-                        delay: float, method: str = "rk4") -> tuple[Horizon, _Fns]:
+                        delay: float, method: str = "rk4",
+                        delay_max: float | None = None) -> tuple[Horizon, _Fns]:
     """Build (cached) the horizon of ``problem`` under ``law``.
 
     Parameters
@@ -98,16 +99,18 @@ def benchmark_functions(problem: MRACProblem, law: str, dt: float, n_steps: int,
         Input delay, s.
     method : str, optional
         Integrator.
+    delay_max : float, optional
+        Run-time delay weights up to this delay.
 
     Returns
     -------
     (Horizon, functions)
     """
-    key = (problem.digest(), law, dt, n_steps, delay, method)
+    key = (problem.digest(), law, dt, n_steps, delay, method, delay_max)
     if key not in _CACHE:
         fns = _build(problem, law)
         h = build_horizon(fns.rhs, fns.out, dt, n_steps, delay=delay, method=method,
-                          name=f"{problem.name}_{law}")
+                          name=f"{problem.name}_{law}", delay_max=delay_max)
         if len(_CACHE) > 64:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = (h, fns)
@@ -150,7 +153,8 @@ class BenchmarkResult:
 def simulate_problem(problem: MRACProblem, law: AdaptiveLaw | str | None = None, *,
                      tf: float = 20.0, dt: float = 0.001, delay: float = 0.0,
                      nu: float | None = None, method: str = "rk4",
-                     limit: float = 1e6) -> BenchmarkResult:
+                     limit: float = 1e6, backend: str = "vm",
+                     delay_max: float | None = None) -> BenchmarkResult:
     """Simulate ``problem`` under ``law``.
 
     Parameters
@@ -168,6 +172,10 @@ def simulate_problem(problem: MRACProblem, law: AdaptiveLaw | str | None = None,
         Integrator.
     limit : float, optional
         Largest ``|x|`` or ``|Theta|`` before the run counts as diverged.
+    backend : {"vm", "compiled", "auto"}, optional
+        Virtual machine or compiled C (see :func:`oc_mod.simulate.simulate`).
+    delay_max : float, optional
+        Run-time delay weights up to this delay (one Function for a bisection).
 
     Returns
     -------
@@ -187,12 +195,17 @@ def simulate_problem(problem: MRACProblem, law: AdaptiveLaw | str | None = None,
     tf, dt = check_positive("tf", tf), check_positive("dt", dt)
     delay = check_positive("delay", delay, allow_zero=True)
     n_steps = max(1, math.ceil(tf / dt - 1e-9))
-    h, fns = benchmark_functions(problem, kind, float(dt), n_steps, float(delay), method)
+    from oc_mod.codegen.compiled import resolve_backend
+
+    backend = resolve_backend(backend)
+    h, fns = benchmark_functions(problem, kind, float(dt), n_steps,
+                                 0.0 if delay_max is not None else float(delay), method,
+                                 delay_max)
     tk = dt * np.arange(h.n_padded)
     R = np.concatenate([problem.command(tk + c * dt, problem.p) for c in h.stages], axis=0)
     y0 = np.zeros(h.n_state)
     t0 = time.perf_counter()
-    out = run_horizon(h, y0, R, gamma, k)
+    out = run_horizon(h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
     run_s = time.perf_counter() - t0
     out0 = np.asarray(fns.out(y0, problem.command(0.0, problem.p)[:, 0], gamma, k)).ravel()
     out = np.column_stack([out0, out])

@@ -252,6 +252,8 @@ def simulate(
     limits: DivergenceLimits | None = None,
     x0: object = None,
     z0: object = None,
+    backend: str = "vm",
+    delay_max: float | None = None,
 ) -> SimulationResult:
     """Simulate the damaged-GTM loop under one adaptive law.
 
@@ -276,6 +278,12 @@ def simulate(
         Initial rates ``[p q r]`` (rad/s); trim (zero) by default.
     z0 : array_like, shape (6,), optional
         Initial ``[dphi dalpha dbeta dV/V dh/h dtheta]``; trim by default.
+    backend : {"vm", "compiled", "auto"}, optional
+        CasADi's virtual machine, the whole-horizon Function compiled to C and cached
+        (:mod:`oc_mod.codegen.compiled`), or compiled when a compiler is present.
+    delay_max : float, optional
+        Build with run-time delay weights serving any delay up to this (one Function, and
+        one compiled library, for a whole delay-margin bisection).
 
     Returns
     -------
@@ -289,7 +297,13 @@ def simulate(
     delay = check_positive("delay", delay, allow_zero=True)
     n_steps = max(1, math.ceil(tf / dt - 1e-9))
     t0 = time.perf_counter()
-    fns = build_loop(loop, kind, dt, n_steps, delay=delay, method=method)
+    from oc_mod.codegen.compiled import resolve_backend
+
+    backend = resolve_backend(backend)
+    if delay_max is not None and delay > delay_max:
+        raise OcModInputError("delay", f"{delay:g} s exceeds delay_max {delay_max:g} s")
+    fns = build_loop(loop, kind, dt, n_steps, delay=0.0 if delay_max is not None else delay,
+                     method=method, delay_max=delay_max)
     build_s = time.perf_counter() - t0
     y0 = np.zeros(N_STATE)
     for name, v in (("x0", x0), ("z0", z0)):
@@ -304,7 +318,7 @@ def simulate(
     tk = dt * np.arange(fns.n_padded)
     R = np.concatenate([loop.command(tk + c * dt) for c in fns.stages], axis=0)
     t1 = time.perf_counter()
-    out = run_horizon(fns.h, y0, R, gamma, k)
+    out = run_horizon(fns.h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
     run_s = time.perf_counter() - t1
     # prepend the initial sample
     uc0 = np.asarray(fns.rhs(y0, loop.command(0.0), y0[STATE_SLICES["u"]], gamma, k)[1]).ravel()
@@ -319,5 +333,5 @@ def simulate(
         t=t, signals=_signals(out, t, loop), law=kind, gamma=gamma, k=k, delay=delay, dt=dt,
         tf=tf, method=method, stable=first is None,
         diverged_at=None if first is None else float(dt * first), divergence_reason=reason,
-        build_s=build_s, run_s=run_s,
+        build_s=build_s, run_s=run_s, meta={"backend": backend},
     )

@@ -308,6 +308,14 @@ def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
     return TDMResult(lo, hi, resolution, n, why)
 
 
+def _backend_args(backend: str, tau: float, delay_max: float) -> dict[str, object]:
+    from oc_mod.codegen.compiled import resolve_backend
+
+    if resolve_backend(backend) == "compiled" and tau <= delay_max:
+        return {"backend": "compiled", "delay_max": delay_max}
+    return {"backend": "vm"}
+
+
 def _gtm_tdm_loop():
     from oc_mod.loop import GTMLoop
     from oc_mod.models.command import PitchDoublets
@@ -333,6 +341,11 @@ class GTMProbe:
         The loop; one doublet of Section IV's command by default.
     criterion : OscillationCriterion
         The instability test (error in deg/s).
+    backend : {"auto", "vm", "compiled"}
+        ``auto``: compiled C when a compiler is present (one library with run-time delay
+        weights serves every delay up to ``delay_max``), else the virtual machine.
+    delay_max : float
+        Largest delay of the compiled library; longer delays run on the virtual machine.
     """
 
     law: AdaptiveLaw | None
@@ -341,13 +354,16 @@ class GTMProbe:
     loop: object = None
     criterion: OscillationCriterion = field(
         default_factory=lambda: OscillationCriterion(tail=10.0, floor=1e-6))
+    backend: str = "auto"
+    delay_max: float = 0.64
 
     def __call__(self, tau: float) -> Verdict:
         """Judge one run at delay ``tau``."""
         from oc_mod.simulate import simulate
 
         loop = self.loop if self.loop is not None else _gtm_tdm_loop()
-        res = simulate(self.law, loop=loop, tf=self.tf, dt=self.dt, delay=tau)
+        res = simulate(self.law, loop=loop, tf=self.tf, dt=self.dt, delay=tau,
+                       **_backend_args(self.backend, tau, self.delay_max))
         err = np.vstack([res[f"{a}_m"] - res[a] for a in "pqr"])
         lo, hi = (np.degrees(v) + np.degrees(loop.trim.surfaces)
                   for v in loop.actuators.perturbation_limits(loop.trim))
@@ -374,6 +390,10 @@ class ProblemProbe:
     criterion : OscillationCriterion
         The instability test: a 15 s tail, no detrending (the benchmarks have no slow
         modes).
+    backend : {"auto", "vm", "compiled"}
+        As for :class:`GTMProbe`.
+    delay_max : float
+        As for :class:`GTMProbe`.
     """
 
     problem: object
@@ -383,13 +403,15 @@ class ProblemProbe:
     tf: float = 30.0
     criterion: OscillationCriterion = field(
         default_factory=lambda: OscillationCriterion(tail=15.0, detrend=-1))
+    backend: str = "auto"
+    delay_max: float = 0.64
 
     def __call__(self, tau: float) -> Verdict:
         """Judge one run at delay ``tau``."""
         from oc_mod.mrac_loop import simulate_problem
 
         res = simulate_problem(self.problem, self.law, tf=self.tf, dt=self.dt, delay=tau,
-                               nu=self.nu)
+                               nu=self.nu, **_backend_args(self.backend, tau, self.delay_max))
         return self.criterion.assess(res.t, res["e"], self.tf, res.diverged_at)
 
 
@@ -418,6 +440,8 @@ class TDMTask:
         A benchmark problem instead of the GTM loop.
     tf : float or None
         Horizon (default: 30 s for the GTM probe and for benchmark problems).
+    backend : {"auto", "vm", "compiled"}
+        Where the simulations run (see :class:`GTMProbe`).
     """
 
     law: str
@@ -428,6 +452,7 @@ class TDMTask:
     tau_max: float = 2.0
     problem: object = None
     tf: float | None = None
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         check_positive("gamma", self.gamma, allow_zero=self.law == "baseline")
@@ -453,20 +478,27 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
     -------
     dict
         ``law``, ``gamma``, the law's parameter by name (``nu``...), ``tdm_s``,
-        ``upper_s``, ``resolution_s``, ``evaluations``, ``verdict_at_upper``, ``dt``.
+        ``upper_s``, ``resolution_s``, ``evaluations``, ``verdict_at_upper``, ``dt``,
+        ``backend`` (where the simulations ran).
     """
     law = None if task.law == "baseline" else AdaptiveLaw(task.law, task.gamma, task.k)
+    from oc_mod.codegen.compiled import resolve_backend
+
+    backend = resolve_backend(task.backend)
     if task.problem is None:
-        probe: Callable[[float], Verdict] = GTMProbe(law, dt=task.dt, tf=task.tf or 30.0)
+        probe: Callable[[float], Verdict] = GTMProbe(law, dt=task.dt, tf=task.tf or 30.0,
+                                                     backend=backend)
     else:
-        probe = ProblemProbe(task.problem, law or "baseline", dt=task.dt, tf=task.tf or 30.0)
+        probe = ProblemProbe(task.problem, law or "baseline", dt=task.dt, tf=task.tf or 30.0,
+                             backend=backend)
     r = delay_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
     row: dict[str, object] = {"law": task.law, "gamma": task.gamma}
     pname = _PARAM_NAME[task.law]
     if pname:
         row[pname] = task.k
     row.update(tdm_s=r.tdm_s, upper_s=r.upper_s, resolution_s=r.resolution,
-               evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper, dt=task.dt)
+               evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper, dt=task.dt,
+               backend=backend)
     return row
 
 

@@ -95,6 +95,8 @@ class GainLimit:
         Why ``gamma_fail`` failed.
     evaluations : int
         Simulations run.
+    backend : str
+        Where they ran (``vm`` or ``compiled``).
     """
 
     law: str
@@ -104,6 +106,7 @@ class GainLimit:
     gamma_fail: float
     reason: str
     evaluations: int
+    backend: str = "vm"
 
 
 @dataclass(frozen=True)
@@ -115,12 +118,13 @@ class _Run:
     criterion: GainCriterion
     loop: object = None
     tf: float = 40.0
+    backend: str = "vm"
 
     def __call__(self, gamma: float) -> tuple[bool, str]:
         from oc_mod.simulate import simulate
 
         res = simulate(AdaptiveLaw(self.kind, gamma, self.k), loop=self.loop, tf=self.tf,
-                       dt=self.dt, method=self.method)
+                       dt=self.dt, method=self.method, backend=self.backend)
         if not res.stable:
             return False, f"diverged at {res.diverged_at:g} s ({res.divergence_reason})"
         from oc_mod.loop import GTMLoop
@@ -135,7 +139,7 @@ class _Run:
 def gain_limit(law: str, *, k: float | None = None, dt: float = 0.005, method: str = "rk4",
                criterion: GainCriterion | None = None,
                gamma_start: float = 1.0, gamma_cap: float = 1e7, rel_resolution: float = 0.01,
-               loop: object = None) -> GainLimit:
+               loop: object = None, backend: str = "auto") -> GainLimit:
     """Largest ``Gamma`` for which ``law`` passes :class:`GainCriterion` on the GTM loop.
 
     Parameters
@@ -158,6 +162,8 @@ def gain_limit(law: str, *, k: float | None = None, dt: float = 0.005, method: s
         Final ``gamma_fail / gamma_max - 1``.
     loop : GTMLoop, optional
         The loop; Section IV's by default.
+    backend : {"auto", "vm", "compiled"}, optional
+        ``auto``: compiled C (one library for every gain) when a compiler is present.
 
     Returns
     -------
@@ -166,11 +172,14 @@ def gain_limit(law: str, *, k: float | None = None, dt: float = 0.005, method: s
     criterion = GainCriterion() if criterion is None else criterion
     k = {"mrac": 0.0, "sigma": 0.1, "emod": 0.1, "ocm": 0.1}[law] if k is None else k
     check_positive("rel_resolution", rel_resolution)
-    run = _Run(law, float(k), check_positive("dt", dt), method, criterion, loop)
+    from oc_mod.codegen.compiled import resolve_backend
+
+    b = resolve_backend(backend)
+    run = _Run(law, float(k), check_positive("dt", dt), method, criterion, loop, backend=b)
     n = 1
     ok, why = run(gamma_start)
     if not ok:
-        return GainLimit(law, dt, method, 0.0, gamma_start, why, n)
+        return GainLimit(law, dt, method, 0.0, gamma_start, why, n, b)
     lo, hi = gamma_start, 2 * gamma_start
     while True:
         ok, why = run(hi)
@@ -179,7 +188,7 @@ def gain_limit(law: str, *, k: float | None = None, dt: float = 0.005, method: s
             break
         lo = hi
         if hi >= gamma_cap:
-            return GainLimit(law, dt, method, lo, math.inf, "", n)
+            return GainLimit(law, dt, method, lo, math.inf, "", n, b)
         hi = min(2 * hi, gamma_cap)
     reason = why
     while hi / lo - 1 > rel_resolution:
@@ -190,4 +199,4 @@ def gain_limit(law: str, *, k: float | None = None, dt: float = 0.005, method: s
             lo = mid
         else:
             hi, reason = mid, why
-    return GainLimit(law, dt, method, lo, hi, reason, n)
+    return GainLimit(law, dt, method, lo, hi, reason, n, b)

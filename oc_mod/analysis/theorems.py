@@ -197,6 +197,8 @@ class TheoremTask:
         larger step is numerical).
     T0 : float
         Persistent-excitation window, s.
+    backend : {"auto", "vm", "compiled"}
+        Where the runs go (compiled C when a compiler is present, by default).
     """
 
     problem: str
@@ -205,6 +207,7 @@ class TheoremTask:
     tf: float = 40.0
     dt: float | None = None
     T0: float = 2 * math.pi
+    backend: str = "auto"
 
     @property
     def step(self) -> float:
@@ -231,10 +234,15 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
 
     if task.problem == "gtm":
         return gtm_rows(task)
+    from oc_mod.codegen.compiled import resolve_backend
+
     problem = BENCHMARKS[task.problem]
     dt = task.step
-    res = simulate_problem(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt)
-    base = {"problem": task.problem, "gamma": task.gamma, "nu": task.nu, "dt": dt}
+    backend = resolve_backend(task.backend)
+    res = simulate_problem(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt,
+                           backend=backend)
+    base = {"problem": task.problem, "gamma": task.gamma, "nu": task.nu, "dt": dt,
+            "backend": backend}
     if res.diverged_at is not None:
         return [{**base, "theorem": "all", "bound": None, "observed": None, "margin": None,
                  "holds": False, "note": f"run diverged at {res.diverged_at:g} s (numerical at "
@@ -265,7 +273,8 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         "the paper's reading of Theorem 1; not implied by its argument")
     row("1: ultimately |Theta~' Phi| <= w_W", c["w_W"], float(np.max(w_norm[late])),
         "the paper's reading of Theorem 1; not implied by its argument")
-    lim = simulate_problem(problem, "fast_limit", nu=task.nu, tf=task.tf, dt=dt)
+    lim = simulate_problem(problem, "fast_limit", nu=task.nu, tf=task.tf, dt=dt,
+                           backend=backend)
     if lim.diverged_at is None:
         diff = float(np.max(np.abs(res["e"] - lim["e"])) / max(np.max(np.abs(lim["e"])), 1e-12))
         row("2: limit reached", 0.1, diff, "max|e - e_limit| / max|e_limit|, a Gamma -> inf "
