@@ -267,6 +267,16 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from oc_mod.codegen import write_controller
+
+    files = write_controller(args.out, law=args.law, dt=args.dt, method=args.method,
+                             gamma=args.gamma, k=args.k, force=args.force)
+    print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
+    print(f"build the example: make -C {args.out} && {args.out}/controller_demo")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from oc_mod.reproduce import reproduce
 
@@ -363,6 +373,19 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     h.add_argument("--json", action="store_true", help="print JSON")
     h.set_defaults(func=_cmd_theorems)
+
+    cg = sub.add_parser("codegen", help="the controller as embeddable C99 (CasADi-generated)")
+    cg.add_argument("--out", required=True, help="folder (must not exist or be empty)")
+    cg.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
+    cg.add_argument("--dt", type=_positive_float, default=0.005, help="sample time, s (0.005)")
+    cg.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4",
+                    help="integrator of the controller state over a sample (rk4)")
+    cg.add_argument("--gamma", type=_positive_float, default=None,
+                    help="adaptive gain in the parameter header (Section IV's)")
+    cg.add_argument("--k", type=_positive_float, default=None,
+                    help="nu / mu / sigma in the parameter header (0.1)")
+    cg.add_argument("--force", action="store_true", help="write into a non-empty folder")
+    cg.set_defaults(func=_cmd_codegen)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")
     r.add_argument("--out", default="oc_mod_report", help="report folder (default: oc_mod_report)")

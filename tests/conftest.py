@@ -11,3 +11,10 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_compile_cache(tmp_path_factory):
+    """Compiled libraries of a test session go to a fresh folder, not the user's cache."""
+    os.environ["OC_MOD_CACHE"] = str(tmp_path_factory.mktemp("oc_mod_cache"))
+    yield

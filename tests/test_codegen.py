@@ -1,0 +1,125 @@
+"""Generated C: the embeddable controller and the compiled simulation."""
+
+import dataclasses
+import shutil
+import subprocess
+import warnings
+
+import numpy as np
+import pytest
+
+from oc_mod import AdaptiveLaw, OcModInputError
+from oc_mod.cli import main
+from oc_mod.codegen import compiled as cc
+from oc_mod.codegen import write_controller
+from oc_mod.controller import N_XC, controller_params, controller_step
+from oc_mod.loop import GTMLoop, build_loop
+from oc_mod.models.gtm import Trim
+from oc_mod.simulate import simulate
+
+needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+STRICT = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
+
+
+def _python_controller(law, dt, sensors, p):
+    f = controller_step(law, dt)
+    xc = np.zeros(N_XC)
+    outs = []
+    for s in sensors:
+        uc, uc_sat, xn = (np.asarray(v).ravel() for v in f(xc, s[:3], s[3:9], s[9:12],
+                                                            s[12:15], p))
+        outs.append(np.concatenate([uc, uc_sat]))
+        xc = xn
+    return np.array(outs), xc
+
+
+@needs_cc
+@pytest.mark.parametrize(("law", "gamma", "k"), [("ocm", 2580.0, 0.1), ("mrac", 60.0, 0.0),
+                                                 ("emod", 800.0, 0.1), ("baseline", 0.0, 0.0)])
+def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law, gamma, k):
+    out = tmp_path / "ctrl"
+    write_controller(out, law=law, dt=0.005, gamma=gamma, k=k)
+    r = subprocess.run(["make", "-C", str(out), "CC=gcc", f"CFLAGS={STRICT}"],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rng = np.random.default_rng(4)
+    n = 300
+    t = 0.005 * np.arange(n)
+    sensors = np.zeros((n, 15))
+    sensors[:, :3] = 0.05 * np.sin(np.outer(t, [1.0, 1.7, 0.6])) + 0.005 * rng.normal(size=(n, 3))
+    sensors[:, 3:9] = 0.02 * np.sin(np.outer(t, [0.3, 0.5, 0.4, 0.2, 0.1, 0.7]))
+    sensors[:, 9:12] = 0.03 * np.cos(np.outer(t, [2.0, 1.0, 1.5]))
+    sensors[:, 13] = np.radians(3.81) * np.sin(0.5 * t)
+    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in sensors)
+    run = subprocess.run([str(out / "controller_demo"), str(n)], input=text, capture_output=True,
+                         text=True, check=True)
+    lines = run.stdout.strip().splitlines()
+    got = np.array([[float(v) for v in line.split()] for line in lines[:-1]])
+    xc_c = np.array([float(v) for v in lines[-1].split()])
+    p = controller_params(GTMLoop(), gamma, k)
+    want, xc_py = _python_controller(law, 0.005, sensors, p)
+    assert got.shape == want.shape == (n, 6)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(xc_c, xc_py, rtol=1e-12, atol=1e-15)
+    if law != "baseline":
+        assert np.max(np.abs(xc_py[9:])) > 0  # the weights moved: the law was exercised
+
+
+def test_codegen_refuses_a_user_folder(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["codegen", "--out", str(tmp_path)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["codegen", "--out", str(tmp_path), "--force"]) == 0
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+    assert (tmp_path / "oc_mod_controller.h").exists()
+    with pytest.raises(OcModInputError, match="law"):
+        write_controller(tmp_path / "x", law="lms")
+
+
+@needs_cc
+@pytest.mark.parametrize("law", [None, AdaptiveLaw("mrac", 60.0), AdaptiveLaw("sigma", 60.0, 0.1),
+                                 AdaptiveLaw("emod", 800.0, 0.1), AdaptiveLaw("ocm", 2580.0, 0.1)],
+                         ids=["baseline", "mrac", "sigma", "emod", "ocm"])
+def test_compiled_simulation_matches_the_virtual_machine(law):
+    vm = simulate(law, tf=10.0, delay=0.02)
+    c = simulate(law, tf=10.0, delay=0.02, backend="compiled")
+    assert c.meta["backend"] == "compiled"
+    for name, v in vm.signals.items():
+        scale = max(1.0, float(np.max(np.abs(v))))
+        assert np.max(np.abs(c[name] - v)) <= 1e-12 * scale, name
+
+
+@needs_cc
+def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
+    f1 = build_loop(GTMLoop(), "ocm", 0.005, 50).horizon
+    _, built = cc.compile_function(f1)
+    _, again = cc.compile_function(f1)
+    f1b = build_loop(GTMLoop(), "ocm", 0.005, 50).horizon  # same model, rebuilt Function
+    _, same = cc.compile_function(f1b)
+    changed = dataclasses.replace(GTMLoop(), trim=Trim(alpha_deg=6.0))
+    f2 = build_loop(changed, "ocm", 0.005, 50).horizon
+    _, rebuilt = cc.compile_function(f2)
+    _, flags = cc.compile_function(f1, flags=(*cc.DEFAULT_FLAGS, "-O1"))
+    assert built and not again and not same and rebuilt and flags
+    paths = {cc.library_path(f, cc.find_compiler(), cc.DEFAULT_FLAGS) for f in (f1, f1b, f2)}
+    assert len(paths) == 2
+
+
+def test_missing_compiler_error_and_fallback(monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-oc-mod")
+    with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
+        cc.find_compiler()
+    with pytest.raises(cc.CompilerNotFoundError):
+        simulate(None, tf=1.0, backend="compiled")
+    monkeypatch.setattr(cc, "_WARNED", False)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        assert cc.resolve_backend("auto") == "vm"
+        assert cc.resolve_backend("auto") == "vm"
+        res = simulate(None, tf=1.0, backend="auto")
+    assert res.meta["backend"] == "vm"
+    msgs = [str(x.message) for x in w if issubclass(x.category, RuntimeWarning)]
+    assert len(msgs) == 1 and "virtual machine" in msgs[0]
+    from oc_mod.analysis.gain_limit import gain_limit
+
+    assert gain_limit("ocm", gamma_cap=4.0).backend == "vm"
