@@ -96,7 +96,7 @@ def main() -> None:
         t_plain, yT = plain_loop(loop, dt, max(args.repeat, 5))
         pqr = np.radians([cres["p"][-1], cres["q"][-1], cres["r"][-1]])
         diff = float(np.max(np.abs(yT - pqr)))
-        from benchmarks_scipy import scipy_run  # noqa: PLC0415 - local helper below
+        from benchmarks_scipy import scipy_run
         t_sp, _ = best(lambda: scipy_run(loop), 1)
         rows.append((dt, t_sp, t_vm, vm.run_s, t_c, cres.run_s, t_plain, diff))
     print("One 40 s OCM simulation (Gamma 2580, nu 0.1), best of "
