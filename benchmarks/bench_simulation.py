@@ -15,10 +15,10 @@ import os
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from benchmarks_scipy import scipy_run
 
 from oc_mod import AdaptiveLaw
-from oc_mod.loop import _CACHE, N_STATE, STATE_SLICES, GTMLoop, build_loop
+from oc_mod.loop import _CACHE, STATE_SLICES, GTMLoop, build_loop
 from oc_mod.simulate import simulate
 
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
@@ -37,18 +37,6 @@ def best_of(fn, repeat: int) -> tuple[float, object]:
         out = fn()
         best = min(best, time.perf_counter() - t0)
     return best, out
-
-
-def scipy_run(loop: GTMLoop, rtol: float, atol: float):
-    f = build_loop(loop, "ocm", 0.01, 1).rhs
-    u_sl = STATE_SLICES["u"]
-    t_eval = np.arange(0.0, TF + 1e-9, 0.005)
-
-    def rhs(t, y):
-        return f(y, loop.command(t), y[u_sl], LAW.gamma, LAW.k)[0].full().ravel()
-
-    return solve_ivp(rhs, (0.0, TF), np.zeros(N_STATE), method="RK45", rtol=rtol, atol=atol,
-                     t_eval=t_eval)
 
 
 def main() -> None:
@@ -76,7 +64,7 @@ def main() -> None:
         rows.append((f"CasADi VM, RK4 dt {dt:g}", build, mem, run, round(TF / dt) * 4, err))
 
     for rtol, atol in ((1e-3, 1e-6), (1e-6, 1e-9)):
-        run, sol = best_of(lambda r=rtol, a=atol: scipy_run(loop, r, a), args.repeat)
+        run, sol = best_of(lambda r=rtol, a=atol: scipy_run(loop, rtol=r, atol=a), args.repeat)
         rates = np.degrees(sol.y[STATE_SLICES["x"]])
         err = float(np.max(np.abs(rates - ref_rates)))
         rows.append((f"solve_ivp RK45 rtol {rtol:g}", 0.0, 0.0, run, sol.nfev, err))

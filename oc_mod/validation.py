@@ -20,6 +20,7 @@ __all__ = [
     "check_positive",
     "check_spd",
     "check_square",
+    "frozen",
 ]
 
 # Relative tolerance for symmetry: a JSON round trip must not make a symmetric matrix fail.
@@ -202,3 +203,20 @@ def _fmt_complex(z: complex) -> str:
     if abs(z.imag) < 1e-12:
         return f"{z.real:.6g}"
     return f"{z.real:.6g}{z.imag:+.6g}j"
+
+
+def frozen(a: object) -> np.ndarray:
+    """A read-only float copy of ``a`` (the arrays of frozen parameter objects).
+
+    Parameters
+    ----------
+    a : array_like
+        The values.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    arr = np.array(a, dtype=float)
+    arr.flags.writeable = False
+    return arr

@@ -16,7 +16,7 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.models.reference import ReferenceModel
-from oc_mod.validation import as_matrix, check_full_column_rank, check_positive
+from oc_mod.validation import as_matrix, check_full_column_rank, check_positive, frozen
 
 __all__ = ["BASES", "MRACProblem", "SineBurst", "scalar_problem", "two_state_problem"]
 
@@ -24,12 +24,6 @@ Basis = Literal["linear", "linear_bias", "tanh_bias"]
 #: ``linear``: Phi = x (grows with the state); ``linear_bias``: [x; 1];
 #: ``tanh_bias``: [tanh(x); 1] (bounded, Lipschitz with constant 1).
 BASES: tuple[str, ...] = ("linear", "linear_bias", "tanh_bias")
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True)
@@ -128,14 +122,14 @@ class MRACProblem:
             raise OcModInputError("basis", f"must be one of {', '.join(BASES)}, got "
                                   f"{self.basis!r}")
         m = n + (self.basis != "linear")
-        object.__setattr__(self, "Theta_star", _frozen(as_matrix("Theta_star", self.Theta_star,
+        object.__setattr__(self, "Theta_star", frozen(as_matrix("Theta_star", self.Theta_star,
                                                                  (m, p))))
-        object.__setattr__(self, "Kr", _frozen(as_matrix("Kr", self.Kr, (p, p))))
-        object.__setattr__(self, "A", _frozen(A))
+        object.__setattr__(self, "Kr", frozen(as_matrix("Kr", self.Kr, (p, p))))
+        object.__setattr__(self, "A", frozen(A))
         object.__setattr__(self, "B", rm.B)
         object.__setattr__(self, "Am", rm.Am)
         object.__setattr__(self, "Q", rm.Q)
-        object.__setattr__(self, "_Kx", _frozen(Kx))
+        object.__setattr__(self, "_Kx", frozen(Kx))
         check_positive("eps_amplitude", self.eps_amplitude, allow_zero=True)
 
     def digest(self) -> str:

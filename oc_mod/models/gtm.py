@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.validation import as_matrix, check_positive
+from oc_mod.validation import as_matrix, check_positive, frozen
 
 __all__ = [
     "Actuators",
@@ -49,9 +49,7 @@ def standard_atmosphere(h_m: float) -> tuple[float, float]:
 
 
 def _frozen(name: str, a: object, shape: tuple[int, int]) -> np.ndarray:
-    arr = as_matrix(name, a, shape)
-    arr.flags.writeable = False
-    return arr
+    return frozen(as_matrix(name, a, shape))
 
 
 @dataclass(frozen=True)

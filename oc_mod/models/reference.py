@@ -15,7 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.validation import check_full_column_rank, check_hurwitz, check_positive, check_spd
+from oc_mod.validation import (
+    check_full_column_rank,
+    check_hurwitz,
+    check_positive,
+    check_spd,
+    frozen,
+)
 
 __all__ = ["GTM_OMEGA", "GTM_ZETA", "ReferenceModel", "gtm_rate_loop", "rate_loop_gains"]
 
@@ -23,12 +29,6 @@ __all__ = ["GTM_OMEGA", "GTM_ZETA", "ReferenceModel", "gtm_rate_loop", "rate_loo
 GTM_OMEGA: tuple[float, float, float] = (2.0, 1.5, 1.0)
 #: Section IV: damping ratios of the roll, pitch and yaw reference models.
 GTM_ZETA: tuple[float, float, float] = (2**-0.5, 2**-0.5, 2**-0.5)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True)
@@ -66,9 +66,9 @@ class ReferenceModel:
         if Q.shape != (n, n):
             raise OcModInputError("Q", f"has shape {Q.shape[0]}x{Q.shape[1]}, expected {n}x{n} "
                                   "to match Am")
-        object.__setattr__(self, "Am", _frozen(Am))
-        object.__setattr__(self, "B", _frozen(B))
-        object.__setattr__(self, "Q", _frozen(Q))
+        object.__setattr__(self, "Am", frozen(Am))
+        object.__setattr__(self, "B", frozen(B))
+        object.__setattr__(self, "Q", frozen(Q))
 
     @property
     def n(self) -> int:
