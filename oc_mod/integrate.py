@@ -81,11 +81,13 @@ class Horizon:
     ----------
     step : casadi.Function
         ``(s, R) -> (s_next, out)`` on the carried state ``s = [y; vec(buffer); gamma;
-        k]``; ``R`` stacks the command at each distinct stage time.
+        k]``; ``R`` stacks the command at each distinct stage time; ``out`` holds the
+        signals at the start of the step.
     horizon : casadi.Function
         ``step`` folded over ``n_padded`` steps: ``(s0, R[all]) -> (s_final, OUT)``.
     n_steps, n_padded : int
-        Steps asked for and steps the fold runs (the tail is discarded).
+        Steps asked for and steps the fold runs (at least one more: the tail is
+        discarded).
     delay : float
         The input delay built in, s (``delay_max`` is not None: set at run time).
     delay_max : float or None
@@ -153,7 +155,7 @@ def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: s
     y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
     buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(n_u, 0)
     s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
-    sig = out(y_next, R[:, -1], gamma, k)  # signals at t_{k+1}
+    sig = out(y, R[:, 0], gamma, k)  # signals at t_k: they share the first stage's work
     # Common subexpressions (Theta' Phi appears in the command and in the law, the basis in
     # every stage's pieces) are shared: 14 % fewer instructions on the GTM step.
     both = ca.cse(ca.vertcat(s_next, sig))
@@ -216,8 +218,9 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
     if method not in METHODS:
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
     step, stages, n_buffer = _step(rhs, out, dt, delay, method, delay_max)
-    n1 = max(1, math.isqrt(n_steps))
-    n2 = -(-n_steps // n1)
+    # one step more than asked: its recorded signals are those of the final sample t_N
+    n1 = max(1, math.isqrt(n_steps + 1))
+    n2 = -(-(n_steps + 1) // n1)
     inner = _fold_last(step, n1, f"{name}_inner")
     horizon = _chain(inner, n2, f"{name}_horizon")
     return Horizon(step=step, horizon=horizon, n_steps=n_steps, n_padded=n1 * n2,
@@ -248,7 +251,8 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
 
     Returns
     -------
-    numpy.ndarray, shape (n_signals, n_steps)
+    numpy.ndarray, shape (n_signals, n_steps + 1)
+        The signals at ``t_0 .. t_N``.
     """
     parts = [np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), np.array([gamma, k])]
     if h.delay_max is not None:
@@ -264,7 +268,7 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
     elif backend != "vm":
         raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
     _, out = f(s0, R)
-    return out.full()[:, : h.n_steps]
+    return out.full()[:, : h.n_steps + 1]
 
 
 def buffer_size(delay: float, dt: float) -> int:

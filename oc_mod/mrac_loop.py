@@ -207,8 +207,6 @@ def simulate_problem(problem: MRACProblem, law: AdaptiveLaw | str | None = None,
     t0 = time.perf_counter()
     out = run_horizon(h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
     run_s = time.perf_counter() - t0
-    out0 = np.asarray(fns.out(y0, problem.command(0.0, problem.p)[:, 0], gamma, k)).ravel()
-    out = np.column_stack([out0, out])
     t = dt * np.arange(n_steps + 1)
     with np.errstate(invalid="ignore"):
         bad = ~np.all(np.isfinite(out), axis=0) | (np.max(np.abs(out), axis=0) > limit)

@@ -320,11 +320,6 @@ def simulate(
     t1 = time.perf_counter()
     out = run_horizon(fns.h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
     run_s = time.perf_counter() - t1
-    # prepend the initial sample
-    uc0 = np.asarray(fns.rhs(y0, loop.command(0.0), y0[STATE_SLICES["u"]], gamma, k)[1]).ravel()
-    out0 = np.concatenate([y0[STATE_SLICES[n]] for n in ("x", "xm", "ixm", "ix", "z", "u")]
-                          + [uc0, [np.linalg.norm(y0[STATE_SLICES["Theta"]]), 0.0]])
-    out = np.column_stack([out0, out])
     t = dt * np.arange(n_steps + 1)
     first, reason = _first_divergence(out, limits)
     if first is not None:
