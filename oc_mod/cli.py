@@ -169,6 +169,12 @@ def _print_rows(rows: list[dict], keys: list[str]) -> None:
                                                          else str(r[k])) for k in keys))
 
 
+def _refuse_overwrite(args: argparse.Namespace, *paths: Path) -> None:
+    for path in paths:
+        if path.exists() and not args.force:
+            raise OcModInputError("out", f"{path} exists; pass --force to overwrite it")
+
+
 def _executor(args: argparse.Namespace):
     return "serial" if args.workers == 1 else "process"
 
@@ -176,6 +182,9 @@ def _executor(args: argparse.Namespace):
 def _cmd_tdm(args: argparse.Namespace) -> int:
     from oc_mod.analysis import delay_margin as dm
     from oc_mod.analysis.sweep import parse_grid, write_table
+
+    stems = [Path(args.out).with_suffix(x) for x in (".csv", ".json")] if args.out else []
+    _refuse_overwrite(args, *stems, *([Path(args.plot)] if args.plot else []))
 
     if args.plant == "scalar":
         from oc_mod.models.benchmarks import SineBurst, scalar_problem
@@ -225,6 +234,7 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     if args.plot:
         from oc_mod.plotting import plot_tdm_curve
 
+
         fig = plot_tdm_curve([] if args.linear else rows, linear=rows if args.linear else None)
         fig.savefig(args.plot, dpi=110)
     if args.json:
@@ -254,6 +264,8 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
     from oc_mod.analysis.sweep import parse_grid, write_table
     from oc_mod.analysis.theorems import theorem_grid
 
+    if args.out:
+        _refuse_overwrite(args, *(Path(args.out).with_suffix(x) for x in (".csv", ".json")))
     rows = theorem_grid(args.problem or None, tuple(parse_grid(args.gamma, "gamma")),
                         tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
                         progress=not args.json)
@@ -352,6 +364,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     t.add_argument("--plot", metavar="FILE.png", help="plot the curve")
     t.add_argument("--json", action="store_true", help="print JSON")
+    t.add_argument("--force", action="store_true", help="overwrite --out / --plot files")
     t.set_defaults(func=_cmd_tdm)
 
     g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on the GTM loop")
@@ -372,6 +385,7 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--workers", type=int, default=None, help="processes (1: serial)")
     h.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     h.add_argument("--json", action="store_true", help="print JSON")
+    h.add_argument("--force", action="store_true", help="overwrite --out files")
     h.set_defaults(func=_cmd_theorems)
 
     cg = sub.add_parser("codegen", help="the controller as embeddable C99 (CasADi-generated)")

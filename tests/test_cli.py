@@ -178,3 +178,13 @@ def test_tdm_bad_grids(capsys, argv):
     assert rc == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_tdm_does_not_overwrite_user_files(tmp_path, capsys):
+    plot = tmp_path / "fig.png"
+    plot.write_text("mine")
+    args = ["tdm", "--linear", "--nu", "0.5", "--plot", str(plot)]
+    assert main(args) == 2
+    assert plot.read_text() == "mine" and "--force" in capsys.readouterr().err
+    assert main([*args, "--force"]) == 0
+    assert plot.read_bytes()[:4] == b"\x89PNG"

@@ -174,7 +174,9 @@ def compiled_cached(f: ca.Function) -> ca.Function:
     if hit is None:
         hit, _ = compile_function(f)
         if len(_LOADED) > 64:
-            _LOADED.pop(next(iter(_LOADED)))
+            old = next(iter(_LOADED))
+            _LOADED.pop(old)
+            _KEEP.pop(old, None)
         _LOADED[key] = hit
         _KEEP[key] = f  # keep f alive so that its id is not reused
     return hit
