@@ -267,8 +267,20 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
         f = compiled_cached(f)
     elif backend != "vm":
         raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
-    _, out = f(s0, R)
-    return out.full()[:, : h.n_steps + 1]
+    # Zero-copy evaluation: numpy buffers in and out (column-major), no DM conversion,
+    # which costs more than the compiled simulation itself (0.08 s of DM -> numpy against
+    # 0.05 s of evaluation for 40 000 steps).
+    buf, evaluate = f.buffer()
+    s0 = np.ascontiguousarray(s0, dtype=float)
+    Rc = np.ascontiguousarray(np.asarray(R, dtype=float).T)
+    s_end = np.empty(f.size1_out(0))
+    out = np.empty((f.size2_out(1), f.size1_out(1)))
+    buf.set_arg(0, memoryview(s0))
+    buf.set_arg(1, memoryview(Rc))
+    buf.set_res(0, memoryview(s_end))
+    buf.set_res(1, memoryview(out))
+    evaluate()
+    return out.T[:, : h.n_steps + 1]
 
 
 def buffer_size(delay: float, dt: float) -> int:
