@@ -304,6 +304,10 @@ def simulate(
         raise OcModInputError("delay", f"{delay:g} s exceeds delay_max {delay_max:g} s")
     fns = build_loop(loop, kind, dt, n_steps, delay=0.0 if delay_max is not None else delay,
                      method=method, delay_max=delay_max)
+    if backend == "compiled":  # compiling or loading the library counts as building
+        from oc_mod.codegen.compiled import compiled_cached
+
+        compiled_cached(fns.horizon)
     build_s = time.perf_counter() - t0
     y0 = np.zeros(N_STATE)
     for name, v in (("x0", x0), ("z0", z0)):
