@@ -22,7 +22,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def _positive_float(text: str) -> float:
+def _number(text: str) -> float:
+    # only parses: ranges are checked where the value is used, with the parameter's name
     try:
         return float(text)
     except ValueError:
@@ -303,7 +304,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     a = sub.add_parser("analyze", help="fast-adaptation analysis of a reference model")
-    a.add_argument("--nu", type=_positive_float, default=1.0, help="modification weight nu > 0")
+    a.add_argument("--nu", type=_number, default=1.0, help="modification weight nu > 0")
     a.add_argument("--system", metavar="FILE.json",
                    help='{"Am": [[...]], "B": [[...]], "Q": [[...]]}; default: GTM rate loop')
     a.add_argument("--json", action="store_true", help="print one JSON object")
@@ -318,15 +319,15 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="simulate the damaged GTM loop under one adaptive law")
     s.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    s.add_argument("--gamma", type=_positive_float, default=None,
+    s.add_argument("--gamma", type=_number, default=None,
                    help="adaptive gain (default: Section IV's, 60 MRAC and sigma, 800 eps1, "
                    "2580 OCM)")
-    s.add_argument("--nu", type=_positive_float, default=0.1, help="OCM weight (0.1)")
-    s.add_argument("--mu", type=_positive_float, default=0.1, help="eps1-mod. mu (0.1)")
-    s.add_argument("--sigma", type=_positive_float, default=0.1, help="sigma-mod. sigma (0.1)")
-    s.add_argument("--delay", type=_positive_float, default=0.0, help="input delay, s (0)")
-    s.add_argument("--tf", type=_positive_float, default=40.0, help="horizon, s (40)")
-    s.add_argument("--dt", type=_positive_float, default=0.005, help="step, s (0.005)")
+    s.add_argument("--nu", type=_number, default=0.1, help="OCM weight (0.1)")
+    s.add_argument("--mu", type=_number, default=0.1, help="eps1-mod. mu (0.1)")
+    s.add_argument("--sigma", type=_number, default=0.1, help="sigma-mod. sigma (0.1)")
+    s.add_argument("--delay", type=_number, default=0.0, help="input delay, s (0)")
+    s.add_argument("--tf", type=_number, default=40.0, help="horizon, s (40)")
+    s.add_argument("--dt", type=_number, default=0.005, help="step, s (0.005)")
     s.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
     s.add_argument("--out", metavar="FILE.npz", help="save the result")
     s.add_argument("--plot", metavar="DIR", help="write the Figs. 5-15 analogues as PNG")
@@ -336,15 +337,15 @@ def _parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("compare", help="Section IV's four controllers, figures and table")
     c.add_argument("--out", default="oc_mod_compare", help="folder (default: oc_mod_compare)")
-    c.add_argument("--tf", type=_positive_float, default=40.0, help="horizon, s (40)")
-    c.add_argument("--dt", type=_positive_float, default=0.005, help="step, s (0.005)")
+    c.add_argument("--tf", type=_number, default=40.0, help="horizon, s (40)")
+    c.add_argument("--dt", type=_number, default=0.005, help="step, s (0.005)")
     c.add_argument("--force", action="store_true", help="write into a folder not made by oc-mod")
     c.add_argument("--json", action="store_true", help="print a JSON list, one object per run")
     c.set_defaults(func=_cmd_compare)
 
     t = sub.add_parser("tdm", help="time-delay margins: Fig. 16, linear theory, scalar plant")
     t.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    t.add_argument("--gamma", type=_positive_float, default=None, help="adaptive gain (60)")
+    t.add_argument("--gamma", type=_number, default=None, help="adaptive gain (60)")
     t.add_argument("--nu", help="OCM grid, e.g. 0.1,0.2,...,1 (default) or 0.1,0.5")
     t.add_argument("--mu", help="eps1-mod. grid (0.1)")
     t.add_argument("--sigma", help="sigma-mod. grid (0.1)")
@@ -355,11 +356,11 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--b", type=float, default=1.0, help="scalar plant b (1)")
     t.add_argument("--theta-star", type=float, default=0.5, help="scalar plant theta* (0.5)")
     t.add_argument("--am", type=float, default=-1.0, help="scalar reference pole (-1)")
-    t.add_argument("--dt", type=_positive_float, default=None,
+    t.add_argument("--dt", type=_number, default=None,
                    help="step, s (GTM 0.005, scalar 0.001)")
-    t.add_argument("--resolution", type=_positive_float, default=1e-3,
+    t.add_argument("--resolution", type=_number, default=1e-3,
                    help="bisection resolution, s (0.001)")
-    t.add_argument("--tau-max", type=_positive_float, default=2.0, help="largest delay, s (2)")
+    t.add_argument("--tau-max", type=_number, default=2.0, help="largest delay, s (2)")
     t.add_argument("--workers", type=int, default=None, help="processes (all cores; 1: serial)")
     t.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     t.add_argument("--plot", metavar="FILE.png", help="plot the curve")
@@ -369,9 +370,9 @@ def _parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on the GTM loop")
     g.add_argument("--law", choices=["mrac", "sigma", "emod", "ocm"], required=True)
-    g.add_argument("--k", type=_positive_float, default=None,
+    g.add_argument("--k", type=_number, default=None,
                    help="the law's parameter (nu, mu, sigma; 0.1)")
-    g.add_argument("--dt", type=_positive_float, default=0.005, help="step, s (0.005)")
+    g.add_argument("--dt", type=_number, default=0.005, help="step, s (0.005)")
     g.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
     g.add_argument("--json", action="store_true", help="print JSON")
     g.set_defaults(func=_cmd_gain_limit)
@@ -391,12 +392,12 @@ def _parser() -> argparse.ArgumentParser:
     cg = sub.add_parser("codegen", help="the controller as embeddable C99 (CasADi-generated)")
     cg.add_argument("--out", required=True, help="folder (must not exist or be empty)")
     cg.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    cg.add_argument("--dt", type=_positive_float, default=0.005, help="sample time, s (0.005)")
+    cg.add_argument("--dt", type=_number, default=0.005, help="sample time, s (0.005)")
     cg.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4",
                     help="integrator of the controller state over a sample (rk4)")
-    cg.add_argument("--gamma", type=_positive_float, default=None,
+    cg.add_argument("--gamma", type=_number, default=None,
                     help="adaptive gain in the parameter header (Section IV's)")
-    cg.add_argument("--k", type=_positive_float, default=None,
+    cg.add_argument("--k", type=_number, default=None,
                     help="nu / mu / sigma in the parameter header (0.1)")
     cg.add_argument("--force", action="store_true", help="write into a non-empty folder")
     cg.set_defaults(func=_cmd_codegen)

@@ -26,7 +26,6 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from oc_mod._np import to_np
 from oc_mod.controller import controller_function, controller_params
 from oc_mod.errors import OcModInputError
 from oc_mod.integrate import METHODS, STABILITY_LIMIT, Horizon, build_horizon, delay_weights
@@ -34,7 +33,6 @@ from oc_mod.models.basis import BASIS_SIZE, QbarScaling
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import Actuators, AircraftModel, Trim, damaged_gtm, symmetric_part
 from oc_mod.models.reference import GTM_OMEGA, GTM_ZETA, ReferenceModel, gtm_rate_loop
-from oc_mod.symbolic import derive_ocm
 from oc_mod.validation import check_positive
 
 __all__ = ["METHODS", "OUTPUTS", "STATE", "GTMLoop", "LoopFunctions", "build_loop",
@@ -121,9 +119,7 @@ class GTMLoop:
     @cached_property
     def P(self) -> np.ndarray:
         """``P`` of eq. (23) for the rate loop, from the derived Function."""
-        rm = self.reference_model
-        P = to_np(derive_ocm(rm.n, 1, rm.p).steady_P(rm.Am, rm.Q))
-        return 0.5 * (P + P.T)
+        return self.reference_model.P
 
     def digest(self) -> str:
         """A hash of every parameter: two loops with equal digests build the same graph."""

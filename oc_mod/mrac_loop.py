@@ -17,12 +17,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
-from oc_mod.integrate import STABILITY_LIMIT, Horizon, build_horizon, run_horizon
+from oc_mod.integrate import Horizon, build_horizon, run_horizon
 from oc_mod.laws import AdaptiveLaw
 from oc_mod.models.benchmarks import MRACProblem
-from oc_mod.symbolic import derive_fast_limit, derive_ocm, law_function
+from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.validation import check_positive
 
 __all__ = ["LOOP_LAWS", "BenchmarkResult", "benchmark_functions", "simulate_problem"]
@@ -31,9 +30,7 @@ LOOP_LAWS = ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit")
 
 
 def _P(problem: MRACProblem) -> np.ndarray:
-    d = derive_ocm(problem.n, 1, problem.p)
-    P = to_np(d.steady_P(problem.Am, problem.Q))
-    return 0.5 * (P + P.T)
+    return problem.reference_model.P
 
 
 @dataclass(frozen=True)
@@ -222,21 +219,3 @@ def simulate_problem(problem: MRACProblem, law: AdaptiveLaw | str | None = None,
     return BenchmarkResult(t=t, signals=sig, law=kind, gamma=gamma, k=k, delay=delay, dt=dt,
                            diverged_at=None if first is None else float(dt * first),
                            run_s=run_s)
-
-
-def max_stable_dt(problem: MRACProblem, method: str = "rk4") -> float:
-    """Largest step for which ``method`` is stable on the reference model's fastest pole.
-
-    Parameters
-    ----------
-    problem : MRACProblem
-        The benchmark.
-    method : str, optional
-        Integrator.
-
-    Returns
-    -------
-    float
-    """
-    lam = float(np.max(np.abs(np.linalg.eigvals(problem.Am))))
-    return STABILITY_LIMIT[method] / lam

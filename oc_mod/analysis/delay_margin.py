@@ -140,13 +140,12 @@ def scalar_delay_margin(alpha: float, beta: float) -> float:
     return math.acos(-alpha / beta) / math.sqrt(beta**2 - alpha**2)
 
 
-def loop_delay_matrices(rhs: ca.Function, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def loop_delay_matrices(rhs: ca.Function, keep: np.ndarray,
+                        k: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """``A0``, ``A1`` of a linear loop ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
 
     ``A0 = d y_dot / d y`` with ``u_p`` held, ``A1 = d y_dot / d u_p  d u_out / d y``,
-    both restricted to the states ``keep``, at ``y = 0``, ``r = 0`` (and ``k`` as given
-    when the Function is called through :func:`gtm_fast_limit_margin` and
-    :func:`problem_fast_limit_margin`).
+    both restricted to the states ``keep``, at ``y = 0``, ``r = 0``.
 
     Parameters
     ----------
@@ -154,6 +153,8 @@ def loop_delay_matrices(rhs: ca.Function, keep: np.ndarray) -> tuple[np.ndarray,
         The loop.
     keep : numpy.ndarray of int
         State indices that form the linear system.
+    k : float, optional
+        The law's parameter (``nu`` of the fast limit).
 
     Returns
     -------
@@ -161,20 +162,11 @@ def loop_delay_matrices(rhs: ca.Function, keep: np.ndarray) -> tuple[np.ndarray,
     """
     y = ca.SX.sym("y", rhs.size1_in(0))
     u = ca.SX.sym("u", rhs.size1_in(2))
-    k = ca.SX.sym("k")
     ydot, _, uout = rhs(y, ca.DM.zeros(rhs.size1_in(1)), u, 0.0, k)
-    J = ca.Function("J", [y, u, k], [ca.jacobian(ydot, y), ca.jacobian(ydot, u),
-                                      ca.jacobian(uout, y)])
-    return J, keep  # type: ignore[return-value]
-
-
-def _matrices(rhs: ca.Function, keep: np.ndarray, nu: float) -> tuple[np.ndarray, np.ndarray]:
-    J, _ = loop_delay_matrices(rhs, keep)
-    z_y, z_u = np.zeros(rhs.size1_in(0)), np.zeros(rhs.size1_in(2))
-    Jy, Ju, Jo = (np.array(M) for M in J(z_y, z_u, nu))
-    A0 = Jy[np.ix_(keep, keep)]
-    A1 = (Ju @ Jo)[np.ix_(keep, keep)]
-    return A0, A1
+    J = ca.Function("J", [y, u], [ca.jacobian(ydot, y), ca.jacobian(ydot, u),
+                                   ca.jacobian(uout, y)])
+    Jy, Ju, Jo = (np.array(M) for M in J(np.zeros(rhs.size1_in(0)), np.zeros(rhs.size1_in(2))))
+    return Jy[np.ix_(keep, keep)], (Ju @ Jo)[np.ix_(keep, keep)]
 
 
 def gtm_fast_limit_margin(nu: float, loop: object = None,
@@ -204,7 +196,7 @@ def gtm_fast_limit_margin(nu: float, loop: object = None,
     loop = dataclasses.replace(loop, saturation=False)
     rhs = build_loop(loop, "fast_limit", 0.01, 1).rhs
     keep = np.r_[0:STATE_SLICES["Theta"].start]  # all but the weights and J
-    return lti_delay_margin(*_matrices(rhs, keep, nu), omega_min=omega_min)
+    return lti_delay_margin(*loop_delay_matrices(rhs, keep, nu), omega_min=omega_min)
 
 
 def problem_fast_limit_margin(problem: object, nu: float) -> LTIDelayMargin:
@@ -232,7 +224,7 @@ def problem_fast_limit_margin(problem: object, nu: float) -> LTIDelayMargin:
                               "in x (basis 'linear' or 'linear_bias', eps_amplitude 0)")
     rhs = _build(problem, "fast_limit").rhs
     keep = np.arange(2 * problem.n)  # x and x_m
-    return lti_delay_margin(*_matrices(rhs, keep, nu))
+    return lti_delay_margin(*loop_delay_matrices(rhs, keep, nu))
 
 
 @dataclass(frozen=True)

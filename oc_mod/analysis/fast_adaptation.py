@@ -143,10 +143,8 @@ def analyze(model: ReferenceModel | None = None, nu: float = 1.0) -> FastAdaptat
     nu = check_positive("nu", nu)
     n, p = model.n, model.p
     Am, B, Q = model.Am, model.B, model.Q
-    d = derive_ocm(n, 1, p)
-    P = to_np(d.steady_P(Am, Q))
-    P = 0.5 * (P + P.T) + 0.0  # symmetric by construction; remove round-off asymmetry
-    S = to_np(d.steady_S(Am, B, P))
+    P = np.array(model.P) + 0.0
+    S = to_np(derive_ocm(n, 1, p).steady_S(Am, B, P))
     Am_inv = np.linalg.inv(Am) + 0.0
     fl = derive_fast_limit(n, p)
     A_f = to_np(fl.A_f(P, B, Am, nu))

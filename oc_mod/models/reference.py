@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +70,15 @@ class ReferenceModel:
         object.__setattr__(self, "Am", frozen(Am))
         object.__setattr__(self, "B", frozen(B))
         object.__setattr__(self, "Q", frozen(Q))
+
+    @cached_property
+    def P(self) -> np.ndarray:
+        """``P`` of eq. (12)/(23), from the derived steady state (symmetrised round-off)."""
+        from oc_mod._np import to_np
+        from oc_mod.symbolic import derive_ocm
+
+        P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, self.Q))
+        return frozen(0.5 * (P + P.T))
 
     @property
     def n(self) -> int:
