@@ -19,7 +19,7 @@ import numpy as np
 from oc_mod.errors import OcModInputError
 
 __all__ = ["METHODS", "STABILITY_LIMIT", "Horizon", "buffer_size", "build_horizon",
-           "delay_weights", "run_horizon"]
+           "carried_state", "delay_weights", "run_horizon"]
 
 #: Butcher tableaux (c, A, b) of the explicit methods offered.
 METHODS: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]] = {
@@ -254,12 +254,7 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
     numpy.ndarray, shape (n_signals, n_steps + 1)
         The signals at ``t_0 .. t_N``.
     """
-    parts = [np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), np.array([gamma, k])]
-    if h.delay_max is not None:
-        if delay is None or dt is None:
-            raise OcModInputError("delay", "a run-time-delay Function needs delay and dt")
-        parts.append(delay_weights(delay, dt, h.n_buffer, h.stages).ravel(order="F"))
-    s0 = np.concatenate(parts)
+    s0 = carried_state(h, y0, gamma, k, delay=delay, dt=dt)
     f = h.horizon
     if backend == "compiled":
         from oc_mod.codegen.compiled import compiled_cached
@@ -281,6 +276,33 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
     buf.set_res(1, memoryview(out))
     evaluate()
     return out.T[:, : h.n_steps + 1]
+
+
+def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float, *,
+                  delay: float | None = None, dt: float | None = None) -> np.ndarray:
+    """The step's carried state at ``t_0``: ``[y0; delay history 0; gamma; k; weights]``.
+
+    Parameters
+    ----------
+    h : Horizon
+        From :func:`build_horizon`.
+    y0 : numpy.ndarray
+        Initial state.
+    gamma, k : float
+        Adaptive gain and law parameter.
+    delay, dt : float, optional
+        The delay and step, for a Horizon built with run-time delay weights.
+
+    Returns
+    -------
+    numpy.ndarray, shape (h.step.size1_in(0),)
+    """
+    parts = [np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), np.array([gamma, k])]
+    if h.delay_max is not None:
+        if delay is None or dt is None:
+            raise OcModInputError("delay", "a run-time-delay Function needs delay and dt")
+        parts.append(delay_weights(delay, dt, h.n_buffer, h.stages).ravel(order="F"))
+    return np.concatenate(parts)
 
 
 def buffer_size(delay: float, dt: float) -> int:

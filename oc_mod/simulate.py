@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -21,9 +25,10 @@ from oc_mod.laws import AdaptiveLaw
 from oc_mod.loop import N_STATE, OUTPUT_SLICES, STATE_SLICES, GTMLoop, build_loop
 from oc_mod.validation import check_positive
 
-__all__ = ["SIGNAL_UNITS", "DivergenceLimits", "SimulationResult", "simulate"]
+__all__ = ["SIGNAL_UNITS", "DivergenceLimits", "SimulationResult", "simulate", "simulate_batch"]
 
 DEG = 180.0 / math.pi
+T = TypeVar("T")
 
 #: Every signal of a result and its unit. Angles and surfaces are absolute (trim added).
 SIGNAL_UNITS: dict[str, str] = {
@@ -201,41 +206,68 @@ def _law_of(law: AdaptiveLaw | str | None) -> tuple[str, float, float]:
     return law.kind, float(law.gamma), float(law.k)
 
 
-def _signals(out: np.ndarray, t: np.ndarray, loop: GTMLoop) -> dict[str, np.ndarray]:
+def _signals(out: np.ndarray, loop: GTMLoop) -> dict[str, np.ndarray]:
+    """The signals of a result: ``out``'s rows converted *in place* and returned as views.
+
+    ``out`` belongs to the result from here on. Converting in place allocates nothing,
+    which matters for batches of thousands of runs; each formula performs the operations
+    a fresh-array version would, in the same order.
+    """
     o = {k: out[sl] for k, sl in OUTPUT_SLICES.items()}
     ang = loop.trim.angles
     trim_u = np.degrees(loop.trim.surfaces)[:, None]
-    u, uc = o["u"] * DEG + trim_u, o["uc"] * DEG + trim_u
-    z = o["z"]
+    for name in ("x", "xm", "u", "uc"):
+        o[name] *= DEG
+    o["u"] += trim_u
+    o["uc"] += trim_u
+    z, ixm = o["z"], o["ixm"]
+    for row, angle in ((z[0], "phi"), (z[5], "theta"), (z[1], "alpha"), (z[2], "beta")):
+        row += ang[angle]
+        row *= DEG
+    ixm[0] += ang["phi"]
+    ixm[1] += ang["theta"]
+    ixm *= DEG
+    z[3] += 1.0
+    z[3] *= loop.trim.speed
+    z[4] += 1.0
+    z[4] *= loop.trim.altitude_m
+    J = o["J"][0]
+    np.maximum(J, 0.0, out=J)
+    np.sqrt(J, out=J)
+    J *= DEG
+    u, uc, x, xm = o["u"], o["uc"], o["x"], o["xm"]
     return {
-        "p": o["x"][0] * DEG, "q": o["x"][1] * DEG, "r": o["x"][2] * DEG,
-        "p_m": o["xm"][0] * DEG, "q_m": o["xm"][1] * DEG, "r_m": o["xm"][2] * DEG,
-        "phi": (ang["phi"] + z[0]) * DEG, "theta": (ang["theta"] + z[5]) * DEG,
-        "alpha": (ang["alpha"] + z[1]) * DEG, "beta": (ang["beta"] + z[2]) * DEG,
-        "phi_m": (ang["phi"] + o["ixm"][0]) * DEG, "theta_m": (ang["theta"] + o["ixm"][1]) * DEG,
-        "psi_m": o["ixm"][2] * DEG,
-        "V": loop.trim.speed * (1 + z[3]), "h": loop.trim.altitude_m * (1 + z[4]),
+        "p": x[0], "q": x[1], "r": x[2], "p_m": xm[0], "q_m": xm[1], "r_m": xm[2],
+        "phi": z[0], "theta": z[5], "alpha": z[1], "beta": z[2],
+        "phi_m": ixm[0], "theta_m": ixm[1], "psi_m": ixm[2],
+        "V": z[3], "h": z[4],
         "delta_a": u[0], "delta_e": u[1], "delta_r": u[2],
         "delta_a_cmd": uc[0], "delta_e_cmd": uc[1], "delta_r_cmd": uc[2],
-        "theta_norm": o["theta_norm"][0],
-        "tracking_error_l2": np.sqrt(np.maximum(o["J"][0], 0.0)) * DEG,
+        "theta_norm": o["theta_norm"][0], "tracking_error_l2": J,
     }
 
 
 def _first_divergence(out: np.ndarray, limits: DivergenceLimits) -> tuple[int | None, str | None]:
     o = {k: out[sl] for k, sl in OUTPUT_SLICES.items()}
-    checks = [
-        ("non-finite value", ~np.all(np.isfinite(out), axis=0)),
-        (f"rate beyond {limits.rate_deg_s:g} deg/s",
-         np.max(np.abs(o["x"]), axis=0) * DEG > limits.rate_deg_s),
-        (f"alpha or beta perturbation beyond {limits.angle_deg:g} deg",
-         np.max(np.abs(o["z"][1:3]), axis=0) * DEG > limits.angle_deg),
-        (f"weight norm beyond {limits.weight_norm:g}", o["theta_norm"][0] > limits.weight_norm),
+    checks = [  # (why, signals, scale to the limit's unit, limit)
+        (f"rate beyond {limits.rate_deg_s:g} deg/s", o["x"], DEG, limits.rate_deg_s),
+        (f"alpha or beta perturbation beyond {limits.angle_deg:g} deg", o["z"][1:3], DEG,
+         limits.angle_deg),
+        (f"weight norm beyond {limits.weight_norm:g}", o["theta_norm"], 1.0, limits.weight_norm),
     ]
+    # A NaN or inf anywhere makes the sum non-finite. Without one, each limit is first
+    # tested on the largest value only (scaling is monotone): a few reductions for a run
+    # that stays in range, most runs of a sweep.
+    finite = bool(np.isfinite(out.sum()))
     first, reason = None, None
-    for why, bad in checks:
+    if not finite:
+        idx = np.flatnonzero(~np.all(np.isfinite(out), axis=0))
+        first, reason = int(idx[0]), "non-finite value"
+    for why, sig, scale, lim in checks:
+        if finite and not np.max(np.abs(sig)) * scale > lim:
+            continue
         with np.errstate(invalid="ignore"):
-            idx = np.flatnonzero(bad)
+            idx = np.flatnonzero(np.max(np.abs(sig), axis=0) * scale > lim)
         if idx.size and (first is None or idx[0] < first):
             first, reason = int(idx[0]), why
     return first, reason
@@ -309,28 +341,214 @@ def simulate(
 
         compiled_cached(fns.horizon)
     build_s = time.perf_counter() - t0
+    y0 = _initial_state(x0, z0)
+    R = _stage_command(loop, fns, dt)
+    t1 = time.perf_counter()
+    out = run_horizon(fns.h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
+    run_s = time.perf_counter() - t1
+    return _result(out, loop, limits, law=kind, gamma=gamma, k=k, delay=delay, dt=dt, tf=tf,
+                   method=method, build_s=build_s, run_s=run_s, meta={"backend": backend})
+
+
+def _initial_state(x0: object, z0: object, index: int | None = None) -> np.ndarray:
+    """The loop's state at t = 0 from ``x0`` and ``z0`` (trim where omitted)."""
     y0 = np.zeros(N_STATE)
     for name, v in (("x0", x0), ("z0", z0)):
         if v is not None:
             sl = STATE_SLICES[name[0]]
             arr = np.asarray(v, dtype=float)
+            where = name if index is None else f"{name}[{index}]"
             if np.shape(arr) not in ((sl.stop - sl.start,), (sl.stop - sl.start, 1)) or \
                     not np.all(np.isfinite(arr)):
-                raise OcModInputError(name, f"must be {sl.stop - sl.start} finite numbers, got "
-                                      f"shape {np.shape(v)}")
+                raise OcModInputError(where, f"must be {sl.stop - sl.start} finite numbers, "
+                                      f"got shape {np.shape(v)}")
             y0[sl] = arr.ravel()
+    return y0
+
+
+def _stage_command(loop: GTMLoop, fns: object, dt: float) -> np.ndarray:
+    """The command at every stage time of every step, stages stacked (rows)."""
     tk = dt * np.arange(fns.n_padded)
-    R = np.concatenate([loop.command(tk + c * dt) for c in fns.stages], axis=0)
-    t1 = time.perf_counter()
-    out = run_horizon(fns.h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
-    run_s = time.perf_counter() - t1
-    t = dt * np.arange(n_steps + 1)
+    return np.concatenate([loop.command(tk + c * dt) for c in fns.stages], axis=0)
+
+
+def _result(out: np.ndarray, loop: GTMLoop, limits: DivergenceLimits, *, law: str,
+            gamma: float, k: float, delay: float, dt: float, tf: float, method: str,
+            build_s: float, run_s: float, meta: dict) -> SimulationResult:
+    """Cut ``out`` (signals x samples t_0..t_N) at its first divergence; wrap it up."""
+    t = dt * np.arange(out.shape[1])
     first, reason = _first_divergence(out, limits)
     if first is not None:
         out, t = out[:, :first], t[:first]
     return SimulationResult(
-        t=t, signals=_signals(out, t, loop), law=kind, gamma=gamma, k=k, delay=delay, dt=dt,
+        t=t, signals=_signals(out, loop), law=law, gamma=gamma, k=k, delay=delay, dt=dt,
         tf=tf, method=method, stable=first is None,
         diverged_at=None if first is None else float(dt * first), divergence_reason=reason,
-        build_s=build_s, run_s=run_s, meta={"backend": backend},
+        build_s=build_s, run_s=run_s, meta=meta,
     )
+
+
+def _per_run(name: str, value: object, n_runs: int, size: int | None) -> list[object]:
+    """``value`` shared by every run, or one per run (a sequence of ``n_runs``)."""
+    if value is None:
+        return [None] * n_runs
+    arr = np.asarray(value, dtype=float)
+    shared_ndim = 0 if size is None else 1
+    if arr.ndim == shared_ndim:
+        return [value] * n_runs
+    if arr.shape[0] != n_runs:
+        raise OcModInputError(name, f"give one value for every run or one per run ({n_runs}), "
+                              f"got {arr.shape[0]}")
+    return list(arr)
+
+
+def simulate_batch(
+    laws: Sequence[AdaptiveLaw | None],
+    *,
+    loop: GTMLoop | None = None,
+    tf: float = 40.0,
+    dt: float = 0.005,
+    delay: float | Sequence[float] = 0.0,
+    method: str = "rk4",
+    limits: DivergenceLimits | None = None,
+    x0: object = None,
+    z0: object = None,
+    delay_max: float | None = None,
+    width: int = 8,
+    threads: int | None = None,
+    summarize: Callable[[SimulationResult], T] | None = None,
+    backend: str = "auto",
+) -> list[SimulationResult] | list[T]:
+    """Simulate many runs of the GTM loop in lock-step groups of compiled C.
+
+    Runs of one law kind share one step Function; :mod:`oc_mod.codegen.batch` compiles it
+    once per hash into a library advancing ``width`` runs per vector operation, and
+    ``threads`` groups run at once (the library releases the GIL). Each run's result is
+    what :func:`simulate` with ``backend="compiled"`` (and the same ``delay_max``) returns.
+
+    Parameters
+    ----------
+    laws : sequence of AdaptiveLaw or None
+        One law per run (kinds may be mixed; ``None`` is the baseline).
+    loop : GTMLoop, optional
+        Shared by every run, with its command.
+    tf, dt : float, optional
+        Horizon and step, s.
+    delay : float or sequence of float, optional
+        Input delay of every run, or one per run, s.
+    method : {"rk4", "heun", "euler"}, optional
+        Integrator.
+    limits : DivergenceLimits, optional
+        When a run counts as diverged.
+    x0, z0 : array_like, optional
+        Initial rates (3,) and ``z`` (6,), shared, or one row per run ``(n_runs, 3)``.
+    delay_max : float, optional
+        Run-time delay weights up to this. Default: a delay built in when every run has
+        the same delay, else the largest delay.
+    width : int, optional
+        Runs per lock-step group (a power of two; 8 fills an AVX-512 register).
+    threads : int, optional
+        Groups run concurrently; the number of CPUs by default.
+    summarize : callable, optional
+        ``summarize(result)`` is returned instead of each result, computed in the worker
+        thread as soon as its group is done; the signal buffers are then reused from group
+        to group, so a campaign of thousands of runs holds only their summaries. What it
+        returns must not keep views of the result's signals.
+    backend : {"auto", "batch", "vm"}, optional
+        ``batch``: lock-step compiled C (a compiler is required). ``vm``: one
+        :func:`simulate` on CasADi's virtual machine per run. ``auto``: ``batch`` when a
+        C compiler is present, else ``vm`` with one warning.
+
+    Returns
+    -------
+    list of SimulationResult, or of what ``summarize`` returns
+        In the order of ``laws``; ``meta["backend"]`` is ``"batch"``, ``run_s`` the
+        group's wall time shared out over its runs.
+
+    Raises
+    ------
+    oc_mod.codegen.compiled.CompilerNotFoundError
+        ``backend="batch"`` and no C compiler.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.integrate import carried_state
+
+    loop = GTMLoop() if loop is None else loop
+    limits = DivergenceLimits() if limits is None else limits
+    runs = [_law_of(law) for law in laws]
+    n = len(runs)
+    if n == 0:
+        raise OcModInputError("laws", "give at least one run")
+    tf = check_positive("tf", tf)
+    dt = check_positive("dt", dt)
+    delays = [check_positive(f"delay[{i}]", d, allow_zero=True)
+              for i, d in enumerate(_per_run("delay", delay, n, None))]
+    x0s, z0s = _per_run("x0", x0, n, 3), _per_run("z0", z0, n, 6)
+    if delay_max is None and len(set(delays)) > 1:
+        delay_max = max(delays)
+    if delay_max is not None:
+        delay_max = check_positive("delay_max", delay_max)
+        if max(delays) > delay_max:
+            raise OcModInputError("delay", f"{max(delays):g} s exceeds delay_max "
+                                  f"{delay_max:g} s")
+    threads = (os.cpu_count() or 1) if threads is None else int(threads)
+    if threads < 1:
+        raise OcModInputError("threads", f"must be at least 1, got {threads}")
+    if backend not in ("auto", "batch", "vm"):
+        raise OcModInputError("backend", f"must be auto, batch or vm, got {backend!r}")
+    if backend != "vm":
+        from oc_mod.codegen.compiled import resolve_backend
+
+        backend = "batch" if resolve_backend(
+            "compiled" if backend == "batch" else "auto") == "compiled" else "vm"
+    if backend == "vm":
+        out_vm = []
+        for i, law in enumerate(laws):
+            res = simulate(law, loop=loop, tf=tf, dt=dt, delay=delays[i], method=method,
+                           limits=limits, x0=x0s[i], z0=z0s[i], delay_max=delay_max)
+            out_vm.append(res if summarize is None else summarize(res))
+        return out_vm
+    n_steps = max(1, math.ceil(tf / dt - 1e-9))
+    by_kind: dict[str, list[int]] = {}
+    for i, (kind, _, _) in enumerate(runs):
+        by_kind.setdefault(kind, []).append(i)
+    results: list = [None] * n
+    local = threading.local()  # each worker thread's reused signal buffer (summarize)
+    jobs = []  # (runs of one group, their carried states, command, stepper, build time)
+    for kind, idx in by_kind.items():
+        t0 = time.perf_counter()
+        fns = build_loop(loop, kind, dt, n_steps,
+                         delay=0.0 if delay_max is not None else delays[0], method=method,
+                         delay_max=delay_max)
+        stepper = batch_stepper(fns.step, width)
+        build_s = time.perf_counter() - t0
+        R = np.ascontiguousarray(_stage_command(loop, fns, dt)[:, : n_steps + 1].T)
+        S = np.stack([carried_state(fns.h, _initial_state(x0s[i], z0s[i], i), runs[i][1],
+                                    runs[i][2], delay=delays[i], dt=dt) for i in idx], axis=1)
+        jobs += [(idx[j:j + width], S[:, j:j + width], R, stepper, build_s)
+                 for j in range(0, len(idx), width)]
+
+    def advance(job: tuple) -> None:
+        members, cols, R, stepper, build_s = job
+        pad = np.repeat(cols[:, :1], width - cols.shape[1], axis=1)  # discarded lanes
+        buf = None
+        if summarize is not None:
+            buf = getattr(local, "out", None)
+            if buf is None or buf.shape != (width, stepper.n_out, R.shape[0]):
+                buf = local.out = np.empty((width, stepper.n_out, R.shape[0]))
+        t1 = time.perf_counter()
+        _, out = stepper.run(np.hstack([cols, pad]), R, out=buf)
+        wall = time.perf_counter() - t1
+        for lane, i in enumerate(members):
+            kind_i, gamma, k = runs[i]
+            res = _result(
+                out[lane], loop, limits, law=kind_i, gamma=gamma, k=k, delay=delays[i],
+                dt=dt, tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
+                meta={"backend": "batch", "width": width, "delay_max": delay_max})
+            results[i] = res if summarize is None else summarize(res)
+
+    with ThreadPoolExecutor(max_workers=min(threads, len(jobs))) as pool:
+        list(pool.map(advance, jobs))  # list(): re-raises a worker's exception
+    return results

@@ -1,0 +1,339 @@
+"""Lock-step batches: one compiled step advances several runs at once.
+
+CasADi's generated C is scalar straight-line code, one run per call. Here C is emitted
+from the *same* step Function's SX algorithm (``Function.instruction_*``), every work
+variable a GCC vector of ``width`` runs (``__attribute__((vector_size))``, understood by
+gcc and clang), so each operation of the step is one SIMD instruction over the runs and
+the work variables stay in registers. The runs share the command ``R``; everything that
+differs between them (gains, initial state, delay weights) rides in the carried state.
+
+The operations and their order are those of the scalar Function and floating-point
+contraction is off, so each lane computes what the single compiled run computes:
+the tests compare them to 1e-12 and ``benchmarks/bench_batch.py`` prints the
+difference (0.0 on this machine). The libraries are cached like
+:mod:`oc_mod.codegen.compiled`'s, by a hash of the emitted source, the compiler, its
+flags and, because of ``-march=native``, the processor.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from oc_mod.codegen.compiled import cache_dir, find_compiler
+from oc_mod.errors import OcModInputError
+
+__all__ = ["BATCH_FLAGS", "BatchStepper", "batch_source", "batch_stepper"]
+
+#: Flags of batch libraries: ``-march=native`` for the widest vectors the processor has,
+#: no FMA contraction (the lanes then equal the scalar Function exactly).
+BATCH_FLAGS: tuple[str, ...] = ("-O2", "-march=native", "-ffp-contract=off", "-fPIC",
+                                "-shared", "-Wno-psabi")
+
+_BIN = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
+# element-wise through libm (few in a step: the vector ops dominate)
+_LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
+          ca.OP_TAN: "tan", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs",
+          ca.OP_ATAN: "atan", ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_SINH: "sinh",
+          ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf"}
+_LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
+_CMP = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
+
+_PRELUDE = """\
+#include <math.h>
+#include <string.h>
+#define W {width}
+typedef double vd __attribute__((vector_size(W * sizeof(double))));
+typedef double vu __attribute__((vector_size(W * sizeof(double)), aligned(8)));
+typedef long long vm __attribute__((vector_size(W * sizeof(double))));
+static inline vd splat(double x) {{ vd r; int b; for (b = 0; b < W; ++b) r[b] = x; return r; }}
+static inline vd sel(vm m, vd x, vd y) {{ return (vd)((m & (vm)x) | (~m & (vm)y)); }}
+static inline vd vmin(vd x, vd y) {{ return sel(x < y, x, y); }}
+static inline vd vmax(vd x, vd y) {{ return sel(x > y, x, y); }}
+static inline vd truth(vm m) {{ return sel(m, splat(1.0), splat(0.0)); }}
+"""
+
+
+def _lane_helper(name: str, nargs: int) -> str:
+    if nargs == 1:
+        return (f"static inline vd v_{name}(vd x) {{ vd r; int b; "
+                f"for (b = 0; b < W; ++b) r[b] = {name}(x[b]); return r; }}\n")
+    return (f"static inline vd v_{name}(vd x, vd y) {{ vd r; int b; "
+            f"for (b = 0; b < W; ++b) r[b] = {name}(x[b], y[b]); return r; }}\n")
+
+
+def batch_source(step: ca.Function, width: int) -> str:
+    """C source advancing ``width`` runs of ``step`` in lock-step.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        An SX Function ``(s, R) -> (s_next, out)`` (dense column vectors), such as
+        :attr:`oc_mod.integrate.Horizon.step`.
+    width : int
+        Runs per vector operation (a power of two).
+
+    Returns
+    -------
+    str
+        C defining ``void run(double* s, double* s2, const double* R, double* out, long
+        n)``: ``n`` steps from ``s`` (``[element][run]``, overwritten by the final state;
+        ``s2`` is scratch of the same size), ``R`` the shared command of each step
+        (``[step][element]``), ``out`` the recorded signals (``[run][signal][step]``).
+
+    Raises
+    ------
+    OcModInputError
+        ``width`` is not a power of two, or ``step`` is not an SX Function of two
+        vector inputs and two vector outputs.
+    """
+    if not (isinstance(width, int) and width >= 1 and width & (width - 1) == 0):
+        raise OcModInputError("width", f"must be a power of two, got {width!r}")
+    if not step.is_a("SXFunction") or step.n_in() != 2 or step.n_out() != 2 or any(
+            step.size2_in(i) != 1 or step.size2_out(i) != 1 for i in range(2)):
+        raise OcModInputError("step", "must be an SX Function (s, R) -> (s_next, out) of "
+                              "column vectors")
+    helpers: dict[str, int] = {}
+    lines = []
+    for k in range(step.n_instructions()):
+        op, i, o = step.instruction_id(k), step.instruction_input(k), step.instruction_output(k)
+        if op == ca.OP_INPUT:
+            src = f"s[{i[1]}]" if i[0] == 0 else f"splat(R[{i[1]}])"
+            lines.append(f"a{o[0]} = {src};")
+        elif op == ca.OP_OUTPUT:
+            if o[0] == 0:
+                lines.append(f"sn[{o[1]}] = a{i[0]};")
+            else:
+                lines.append(f"out[{o[1]}] = a{i[0]};")
+        elif op == ca.OP_CONST:
+            lines.append(f"a{o[0]} = splat({float(step.instruction_constant(k))!r});")
+        elif op in _BIN:
+            lines.append(f"a{o[0]} = a{i[0]} {_BIN[op]} a{i[1]};")
+        elif op == ca.OP_SQ:
+            lines.append(f"a{o[0]} = a{i[0]} * a{i[0]};")
+        elif op == ca.OP_NEG:
+            lines.append(f"a{o[0]} = -a{i[0]};")
+        elif op == ca.OP_ASSIGN:
+            lines.append(f"a{o[0]} = a{i[0]};")
+        elif op == ca.OP_INV:
+            lines.append(f"a{o[0]} = splat(1.0) / a{i[0]};")
+        elif op == ca.OP_TWICE:
+            lines.append(f"a{o[0]} = a{i[0]} + a{i[0]};")
+        elif op == ca.OP_FMIN:
+            lines.append(f"a{o[0]} = vmin(a{i[0]}, a{i[1]});")
+        elif op == ca.OP_FMAX:
+            lines.append(f"a{o[0]} = vmax(a{i[0]}, a{i[1]});")
+        elif op in _CMP:
+            lines.append(f"a{o[0]} = truth(a{i[0]} {_CMP[op]} a{i[1]});")
+        elif op == ca.OP_NOT:
+            lines.append(f"a{o[0]} = truth(a{i[0]} == splat(0.0));")
+        elif op in (ca.OP_AND, ca.OP_OR):
+            both = "&" if op == ca.OP_AND else "|"
+            lines.append(f"a{o[0]} = truth((a{i[0]} != splat(0.0)) {both} "
+                         f"(a{i[1]} != splat(0.0)));")
+        elif op == ca.OP_IF_ELSE_ZERO:
+            lines.append(f"a{o[0]} = sel(a{i[0]} != splat(0.0), a{i[1]}, splat(0.0));")
+        elif op in _LANE1:
+            helpers[_LANE1[op]] = 1
+            lines.append(f"a{o[0]} = v_{_LANE1[op]}(a{i[0]});")
+        elif op in _LANE2:
+            helpers[_LANE2[op]] = 2
+            lines.append(f"a{o[0]} = v_{_LANE2[op]}(a{i[0]}, a{i[1]});")
+        else:
+            name = next((n for n, v in vars(ca).items() if n.startswith("OP_") and v == op), op)
+            raise OcModInputError("step", f"operation {name} has no batch translation")
+    ns, nr, no = step.size1_in(0), step.size1_in(1), step.size1_out(1)
+    decl = ", ".join(f"a{j}" for j in range(step.sz_w()))
+    body = "\n  ".join(lines)
+    tile = max(1, 524288 // (8 * width * no))  # 512 KiB: in L2 (measured best here)
+    return (_PRELUDE.format(width=width) + "".join(_lane_helper(n, a) for n, a in helpers.items())
+            + f"""
+/* {step.name()}: {step.n_instructions()} instructions, {step.sz_w()} work vectors */
+static inline void step(const vu* restrict s, const double* restrict R, vu* restrict sn,
+                        vd* restrict out) {{
+  vd {decl};
+  {body}
+}}
+
+/* Signals are recorded step-major in a tile that stays in cache, then transposed into
+   [run][signal][step]: each run's signals contiguous, as numpy wants them (a direct
+   strided store touches a page per signal per step, and costs more than the step). */
+#define TILE {tile}
+void run(double* s_, double* s2_, const double* R, double* out, long n) {{
+  static _Thread_local vd tile[TILE * {no}];
+  vu* s = (vu*)s_;
+  vu* s2 = (vu*)s2_;
+  vu* t;
+  long k0, k, kn, j;
+  int b;
+  for (k0 = 0; k0 < n; k0 += TILE) {{
+    kn = n - k0 < TILE ? n - k0 : TILE;
+    for (k = 0; k < kn; ++k) {{
+      step(s, R + (k0 + k) * {nr}, s2, tile + k * {no});
+      t = s; s = s2; s2 = t;
+    }}
+    for (j = 0; j < {no}; ++j)
+      for (k = 0; k < kn; ++k) {{
+        vd v = tile[k * {no} + j];
+        double* d = out + j * n + k0 + k;
+        for (b = 0; b < W; ++b) d[b * {no} * n] = v[b];
+      }}
+  }}
+  if (n % 2) memcpy(s_, s2_, sizeof(vu) * {ns});  /* the final state lands in s_ */
+}}
+
+int width(void) {{ return W; }}
+""")
+
+
+def _processor() -> str:
+    """What ``-march=native`` depends on: the CPU model and its feature flags."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            info = [ln for ln in fh if ln.startswith(("model name", "flags", "Features"))]
+        return "".join(sorted(set(info)))
+    except OSError:
+        return platform.processor() + platform.machine()
+
+
+@dataclass
+class BatchStepper:
+    """A loaded batch library: ``width`` runs of one step Function per call.
+
+    Attributes
+    ----------
+    library : pathlib.Path
+        The cached shared library.
+    width : int
+        Runs per lock-step group.
+    n_state, n_command, n_out : int
+        Sizes of the step's carried state, command and recorded signals.
+    built : bool
+        Whether the library was compiled now (False: from the cache).
+    """
+
+    library: Path
+    width: int
+    n_state: int
+    n_command: int
+    n_out: int
+    built: bool
+
+    def __post_init__(self) -> None:
+        self._lib = ctypes.CDLL(str(self.library))
+        self._lib.run.restype = None
+        self._lib.run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_long]
+        if self._lib.width() != self.width:
+            raise RuntimeError(f"{self.library} was built for another width")
+
+    def run(self, S: np.ndarray, R: np.ndarray, out: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """Advance ``width`` runs over ``R.shape[0]`` steps.
+
+        The call releases the GIL (ctypes), so threads run groups on several cores.
+
+        Parameters
+        ----------
+        S : numpy.ndarray, shape (n_state, width)
+            Initial carried state of each run (a column per run).
+        R : numpy.ndarray, shape (n_steps, n_command)
+            The command of each step, shared by the runs.
+        out : numpy.ndarray, shape (width, n_out, n_steps), optional
+            Where to record the signals (C-contiguous float64), reused across calls to
+            spare the allocation; a new array by default.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            The final states, shape ``(n_state, width)``, and the recorded signals,
+            shape ``(width, n_out, n_steps)``.
+        """
+        if np.shape(S) != (self.n_state, self.width):
+            raise OcModInputError("S", f"must have shape ({self.n_state}, {self.width}), got "
+                                  f"{np.shape(S)}")
+        if np.ndim(R) != 2 or np.shape(R)[1] != self.n_command:
+            raise OcModInputError("R", f"must have shape (n_steps, {self.n_command}), got "
+                                  f"{np.shape(R)}")
+        s = np.array(S, dtype=float, order="C")
+        s2 = np.empty_like(s)
+        Rc = np.ascontiguousarray(R, dtype=float)
+        shape = (self.width, self.n_out, Rc.shape[0])
+        if out is None:
+            out = np.empty(shape)
+        elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous \
+                or not out.flags.writeable:
+            raise OcModInputError("out", f"must be a writeable C-contiguous float64 array of "
+                                  f"shape {shape}, got {out.dtype} {out.shape}")
+        self._lib.run(s.ctypes.data, s2.ctypes.data, Rc.ctypes.data, out.ctypes.data,
+                      Rc.shape[0])
+        return s, out
+
+
+def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] = BATCH_FLAGS,
+                  compiler: str | None = None) -> BatchStepper:
+    """Compile (once per hash) and load the batch library of ``step``.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        ``(s, R) -> (s_next, out)``, see :func:`batch_source`.
+    width : int, optional
+        Runs per group; 8 fills one AVX-512 register (measured fastest here, see
+        ``benchmarks/bench_batch.py``).
+    flags : tuple of str, optional
+        Compiler flags (part of the hash).
+    compiler : str, optional
+        A gcc-compatible compiler; :func:`oc_mod.codegen.compiled.find_compiler` by default.
+
+    Returns
+    -------
+    BatchStepper
+
+    Raises
+    ------
+    oc_mod.codegen.compiled.CompilerNotFoundError
+        No C compiler.
+    RuntimeError
+        The compiler failed (its messages attached).
+    """
+    cc = compiler or find_compiler()  # a clear error first, even for a loaded library
+    key = (id(step), width, flags, cc)
+    hit = _LOADED.get(key)
+    if hit is not None:
+        return hit[1]
+    src = batch_source(step, width)
+    h = hashlib.sha256()
+    for part in (src, Path(cc).name, " ".join(flags), _processor()):
+        h.update(part.encode())
+        h.update(b"\0")
+    lib = cache_dir() / f"batch_{step.name()}_w{width}_{h.hexdigest()[:20]}.so"
+    built = False
+    if not lib.exists():
+        with tempfile.TemporaryDirectory(dir=cache_dir(), prefix="build-") as tmp:
+            c_file, out = Path(tmp) / "batch.c", Path(tmp) / lib.name
+            c_file.write_text(src)
+            proc = subprocess.run([cc, *flags, str(c_file), "-o", str(out), "-lm"],
+                                  capture_output=True, text=True, check=False)
+            if proc.returncode != 0:
+                raise RuntimeError(f"compiling the batch library of {step.name()} failed:\n"
+                                   f"{proc.stderr[-4000:]}")
+            os.replace(out, lib)  # atomic: concurrent processes see all of it or none
+        built = True
+    stepper = BatchStepper(lib, width, step.size1_in(0), step.size1_in(1), step.size1_out(1),
+                           built)
+    if len(_LOADED) > 32:
+        _LOADED.pop(next(iter(_LOADED)))
+    _LOADED[key] = (step, stepper)  # step kept alive: its id is not reused
+    return stepper
+
+
+_LOADED: dict[tuple, tuple[ca.Function, BatchStepper]] = {}

@@ -1,0 +1,167 @@
+"""Lock-step batches of compiled runs (issue 5's throughput path)."""
+
+import dataclasses
+import shutil
+import warnings
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from oc_mod import AdaptiveLaw, OcModInputError
+from oc_mod.codegen import batch as cb
+from oc_mod.codegen import compiled as cc
+from oc_mod.loop import GTMLoop, build_loop
+from oc_mod.models.gtm import Trim
+from oc_mod.simulate import simulate, simulate_batch
+
+needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+
+LAWS = [None, AdaptiveLaw("mrac", 60.0), AdaptiveLaw("sigma", 60.0, 0.1),
+        AdaptiveLaw("emod", 800.0, 0.1), AdaptiveLaw("ocm", 2580.0, 0.1)]
+
+
+def _same(a, b, rtol=1e-12):
+    """Every signal of two results equal to ``rtol`` of its scale (measured: 0.0)."""
+    assert a.t.shape == b.t.shape and a.stable == b.stable
+    assert a.diverged_at == b.diverged_at and a.divergence_reason == b.divergence_reason
+    for name, v in a.signals.items():
+        scale = max(1.0, float(np.max(np.abs(v)))) if v.size else 1.0
+        assert np.max(np.abs(b[name] - v), initial=0.0) <= rtol * scale, name
+
+
+@needs_cc
+def test_every_lane_equals_its_single_compiled_run():
+    # 5 kinds mixed in one call, 11 OCM runs: a full group of 8 and a padded one of 3
+    gammas = np.linspace(400.0, 2580.0, 11)
+    laws = LAWS + [AdaptiveLaw("ocm", float(g), 0.1 + 0.05 * i) for i, g in enumerate(gammas)]
+    batch = simulate_batch(laws, tf=8.0, delay=0.02)
+    assert all(r.meta["backend"] == "batch" for r in batch)
+    for law, res in zip(laws, batch, strict=True):
+        _same(simulate(law, tf=8.0, delay=0.02, backend="compiled"), res)
+
+
+@needs_cc
+def test_per_run_delays_and_initial_states():
+    delays = [0.0, 0.013, 0.05, 0.1, 0.1205]
+    x0 = np.array([[0.01 * i, 0.0, -0.005 * i] for i in range(5)])
+    law = AdaptiveLaw("ocm", 60.0, 0.5)
+    batch = simulate_batch([law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
+    for i, res in enumerate(batch):
+        # run-time delay weights up to the largest delay, as simulate builds them
+        ref = simulate(law, tf=6.0, delay=delays[i], x0=x0[i], backend="compiled",
+                       delay_max=max(delays))
+        _same(ref, res)
+        assert res.delay == delays[i] and res.meta["delay_max"] == max(delays)
+    assert batch[1]["p"][0] == pytest.approx(np.degrees(0.01))
+
+
+@needs_cc
+def test_a_diverging_lane_is_cut_and_leaves_the_others_alone():
+    # without position limits MRAC at Gamma = 1e5 leaves the model's range at 1.2 s
+    loop = dataclasses.replace(GTMLoop(), saturation=False)
+    laws = [AdaptiveLaw("mrac", 100.0), AdaptiveLaw("mrac", 1e5), AdaptiveLaw("mrac", 30.0)]
+    batch = simulate_batch(laws, loop=loop, tf=20.0, width=4)
+    assert batch[0].stable and batch[2].stable
+    assert not batch[1].stable and 1.0 < batch[1].diverged_at < 1.5
+    for law, res in zip(laws, batch, strict=True):
+        _same(simulate(law, loop=loop, tf=20.0, backend="compiled"), res)
+        for v in res.signals.values():
+            assert np.all(np.isfinite(v))
+
+
+@needs_cc
+def test_summaries_reuse_buffers_without_mixing_runs():
+    laws = [AdaptiveLaw("ocm", float(g), 0.1) for g in np.linspace(300.0, 3000.0, 10)]
+
+    def summary(res):
+        return float(np.max(np.abs(res["p"]))), float(res["tracking_error_l2"][-1])
+
+    full = simulate_batch(laws, tf=5.0, width=4, threads=2)
+    short = simulate_batch(laws, tf=5.0, width=4, threads=2, summarize=summary)
+    assert short == [summary(r) for r in full]
+    assert len(set(short)) == len(laws)
+
+
+def test_bad_batch_inputs_are_named():
+    law = AdaptiveLaw("ocm", 60.0, 0.1)
+    with pytest.raises(OcModInputError, match="delay"):
+        simulate_batch([law] * 3, delay=[0.0, 0.1])
+    with pytest.raises(OcModInputError, match=r"x0\[1\]"):
+        simulate_batch([law] * 2, x0=[[0.0, 0.0, 0.0], [0.0, np.nan, 0.0]])
+    with pytest.raises(OcModInputError, match="laws"):
+        simulate_batch([])
+    with pytest.raises(OcModInputError, match="threads"):
+        simulate_batch([law], threads=0)
+    with pytest.raises(OcModInputError, match="delay_max"):
+        simulate_batch([law] * 2, delay=[0.0, 0.3], delay_max=0.2)
+    with pytest.raises(OcModInputError, match="backend"):
+        simulate_batch([law], backend="gpu")
+    f = build_loop(GTMLoop(), "ocm", 0.005, 2).step
+    with pytest.raises(OcModInputError, match="width"):
+        cb.batch_source(f, 6)
+    with pytest.raises(OcModInputError, match="step"):
+        cb.batch_source(build_loop(GTMLoop(), "ocm", 0.005, 2).horizon, 8)
+
+
+def _toy_step():
+    """A step using every kind of operation the emitter translates."""
+    s, R = ca.SX.sym("s", 3), ca.SX.sym("R", 2)
+    a, b, c = s[0], s[1], s[2]
+    nxt = ca.vertcat(
+        0.5 * a + ca.sin(b) * R[0] - ca.fmin(c, 0.3) / (2 + ca.cos(a)),
+        ca.fmax(b, -0.2) * ca.tanh(c) + ca.sqrt(1 + a ** 2) - ca.exp(-ca.fabs(c)) + a ** 3,
+        ca.if_else(ca.logic_and(a < b, ca.logic_or(c > 0.1, R[0] != 0)), 0.9 * c + R[1], -0.5 * c)
+        + ca.log(2 + b ** 2) + (b <= c) + ca.logic_not(a == b)
+        + ca.atan2(a, 1 + c ** 2) + ca.power(1.5 + ca.sin(a), b),
+    )
+    return ca.Function("toy", [s, R], [nxt, ca.vertcat(a * b, -c)], ["s", "R"],
+                       ["s_next", "out"])
+
+
+@needs_cc
+@pytest.mark.parametrize("width", [1, 2, 4, 8, 16])
+def test_emitted_c_matches_the_function_on_every_operation(width):
+    f = _toy_step()
+    stepper = cb.batch_stepper(f, width)
+    rng = np.random.default_rng(width)
+    S = rng.uniform(-1.0, 1.0, (3, width))
+    R = rng.uniform(-1.0, 1.0, (7, 2))
+    s_end, out = stepper.run(S, R)
+    for lane in range(width):
+        s = S[:, lane]
+        for k in range(R.shape[0]):
+            sn, o = (np.asarray(v).ravel() for v in f(s, R[k]))
+            np.testing.assert_allclose(out[lane, :, k], o, rtol=1e-15, atol=1e-15)
+            s = sn
+        np.testing.assert_allclose(s_end[:, lane], s, rtol=1e-13, atol=1e-13)
+
+
+@needs_cc
+def test_batch_library_cache_rebuilds_when_the_model_changes_and_not_otherwise():
+    def fresh(loop, flags=cb.BATCH_FLAGS):
+        cb._LOADED.clear()  # forget loaded libraries: only the disk cache remains
+        return cb.batch_stepper(build_loop(loop, "ocm", 0.005, 3).step, 4, flags=flags)
+
+    first = fresh(GTMLoop())
+    same = fresh(GTMLoop())
+    changed = fresh(dataclasses.replace(GTMLoop(), trim=Trim(alpha_deg=6.0)))
+    flagged = fresh(GTMLoop(), (*cb.BATCH_FLAGS, "-O1"))
+    assert not same.built and same.library == first.library
+    assert changed.built and changed.library != first.library
+    assert flagged.built and flagged.library not in (first.library, changed.library)
+
+
+def test_missing_compiler_error_and_fallback(monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-oc-mod")
+    law = AdaptiveLaw("ocm", 60.0, 0.1)
+    with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
+        simulate_batch([law], tf=1.0, backend="batch")
+    with pytest.raises(cc.CompilerNotFoundError):
+        cb.batch_stepper(_toy_step(), 4)
+    monkeypatch.setattr(cc, "_WARNED", False)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        res = simulate_batch([law, None], tf=1.0)
+    assert [r.meta["backend"] for r in res] == ["vm", "vm"]
+    assert sum(issubclass(x.category, RuntimeWarning) for x in w) == 1
