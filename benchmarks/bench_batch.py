@@ -1,124 +1,133 @@
-"""Exploration for issue 5's throughput goal: several runs advanced in lock-step.
+"""Benchmark: issue 5's throughput goal, lock-step batches against one run per call.
 
-CasADi's generated C is scalar straight-line code, one run per call. This script emits C
-from the *same* step Function's SX algorithm (``Function.instruction_*``), with every
-work variable widened to an array of B runs and every operation a loop over them, which
-the compiler vectorises; all runs share the pilot command and differ in their gains. It
-prints the time per 40 s OCM run (dt 0.005) and checks one run against the compiled
-single-run simulation, which it must equal exactly (same operations, same order, no FMA).
+One 40 s OCM simulation (dt 0.005, RK4) per run, ``--runs`` runs over a range of adaptive
+gains, timed side by side in one process (best of ``--repeat``):
 
-    python benchmarks/bench_batch.py [--batch 16]
+* CasADi's ``map`` with its thread parallelisation (2 threads), one run per map slot, on
+  the virtual-machine horizon and on the compiled horizon (DM conversion included, as a
+  user calls it);
+* one compiled run per call (``simulate(backend="compiled")``), serially;
+* the lock-step library (:mod:`oc_mod.codegen.batch`), stepping only, 1 and 2 threads;
+* ``simulate_batch`` end to end (results out, divergence checked), 1 and 2 threads, with
+  full results and with a ``summarize`` hook;
 
-Measured on this 2-core machine, one process (compile time 29-59 s, not counted):
-B = 8: 6.5 ms per run; B = 16: 4.8-6.3 ms per run over three sessions of the script,
-against 12.5 ms for one compiled run; differences from the single runs 0.0. Not yet in
-the package: the goal is 1.5 ms per run on 2 cores.
+then one Fig. 16 curve (Gamma = 60, nu = 0.1 .. 1) serially compiled, on a 2-process pool
+and in lock-step. Compiling happens before the timing and is reported apart. Each lane
+is checked against its single compiled run.
+
+    python benchmarks/bench_batch.py [--runs 64] [--repeat 5] [--width 8]
 """
 
 from __future__ import annotations
 
 import argparse
-import ctypes
-import subprocess
-import tempfile
+import math
 import time
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from oc_mod import AdaptiveLaw
-from oc_mod.codegen.compiled import find_compiler
+from oc_mod.analysis.delay_margin import tdm_curve
+from oc_mod.codegen.batch import batch_stepper
+from oc_mod.codegen.compiled import compiled_cached
+from oc_mod.integrate import carried_state
 from oc_mod.loop import GTMLoop, build_loop
-from oc_mod.simulate import simulate
-
-_BIN = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
-_FUN2 = {ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax", ca.OP_CONSTPOW: "pow", ca.OP_POW: "pow"}
-_FUN1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
-         ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs"}
+from oc_mod.simulate import _stage_command, simulate, simulate_batch
 
 
-def batched_c(f: ca.Function) -> str:
-    """C for ``f(s, R) -> (s_next, out)`` over B runs: ``s``, ``s_next``, ``out`` are
-    ``[element][run]``; ``R`` (the command) is shared by every run."""
-    lines = []
-    for k in range(f.n_instructions()):
-        op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
-        loop = "for (b = 0; b < B; ++b) "
-        if op == ca.OP_INPUT:
-            src = f"s[{i[1]} * B + b]" if i[0] == 0 else f"R[{i[1]}]"
-            lines.append(f"{loop}w[{o[0]}][b] = {src};")
-        elif op == ca.OP_OUTPUT:
-            dst = f"sn[{o[1]} * B + b]" if o[0] == 0 else f"out[{o[1]} * B + b]"
-            lines.append(f"{loop}{dst} = w[{i[0]}][b];")
-        elif op == ca.OP_CONST:
-            lines.append(f"{loop}w[{o[0]}][b] = {f.instruction_constant(k)!r};")
-        elif op in _BIN:
-            lines.append(f"{loop}w[{o[0]}][b] = w[{i[0]}][b] {_BIN[op]} w[{i[1]}][b];")
-        elif op in _FUN2:
-            lines.append(f"{loop}w[{o[0]}][b] = {_FUN2[op]}(w[{i[0]}][b], w[{i[1]}][b]);")
-        elif op == ca.OP_SQ:
-            lines.append(f"{loop}w[{o[0]}][b] = w[{i[0]}][b] * w[{i[0]}][b];")
-        elif op == ca.OP_NEG:
-            lines.append(f"{loop}w[{o[0]}][b] = -w[{i[0]}][b];")
-        elif op in _FUN1:
-            lines.append(f"{loop}w[{o[0]}][b] = {_FUN1[op]}(w[{i[0]}][b]);")
-        else:
-            raise NotImplementedError(f"operation {op}")
-    ns, nr, no = f.size1_in(0), f.size1_in(1), f.size1_out(1)
-    body = "\n  ".join(lines)
-    return f"""#include <math.h>
-static void step(const double* s, const double* R, double* sn, double* out) {{
-  static double w[{f.sz_w()}][B];
-  int b;
-  {body}
-}}
-void run(double* s, double* s2, const double* Rall, double* outall, long n) {{
-  long k, i;
-  for (k = 0; k < n; ++k) {{
-    step(s, Rall + k * {nr}, s2, outall + k * {no} * B);
-    for (i = 0; i < {ns} * B; ++i) s[i] = s2[i];
-  }}
-}}
-"""
+def best(fn, repeat):
+    b, out = math.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        b = min(b, time.perf_counter() - t0)
+    return b, out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--runs", type=int, default=64)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--width", type=int, default=8)
     args = ap.parse_args()
-    B, dt, loop = args.batch, 0.005, GTMLoop()
-    fl = build_loop(loop, "ocm", dt, round(40.0 / dt))
-    f = fl.step
-    with tempfile.TemporaryDirectory() as tmp:
-        src, lib = Path(tmp) / "batch.c", Path(tmp) / "batch.so"
-        src.write_text(batched_c(f))
-        t0 = time.perf_counter()
-        subprocess.run([find_compiler(), f"-DB={B}", "-O3", "-march=native", "-ffp-contract=off",
-                        "-fPIC", "-shared", str(src), "-o", str(lib), "-lm"], check=True)
-        t_compile = time.perf_counter() - t0
-        so = ctypes.CDLL(str(lib))
-        gammas = np.linspace(500.0, 2580.0, B)
-        S = np.zeros((f.size1_in(0), B))
-        S[-2], S[-1] = gammas, 0.1
-        tk = dt * np.arange(fl.n_padded)
-        R = np.ascontiguousarray(np.concatenate([loop.command(tk + c * dt) for c in fl.stages]).T)
-        out = np.zeros((fl.n_padded, f.size1_out(1), B))
-        ptr = ctypes.POINTER(ctypes.c_double)
-        best = np.inf
-        for _ in range(3):
-            s0, s2 = S.copy(), np.zeros_like(S)
-            t0 = time.perf_counter()
-            so.run(s0.ctypes.data_as(ptr), s2.ctypes.data_as(ptr), R.ctypes.data_as(ptr),
-                   out.ctypes.data_as(ptr), ctypes.c_long(fl.n_padded))
-            best = min(best, time.perf_counter() - t0)
-    law = AdaptiveLaw("ocm", float(gammas[3]), 0.1)
-    simulate(law, dt=dt, backend="compiled")  # compile and load outside the timing
-    single = simulate(law, dt=dt, backend="compiled")
-    diff = float(np.max(np.abs(np.degrees(out[: single.t.size, 0, 3]) - single["p"])))
-    print(f"B = {B}: {best * 1e3 / B:.2f} ms per 40 s run (batch {best:.3f} s, one process; "
-          f"compile {t_compile:.0f} s); one compiled single run {single.run_s * 1e3:.1f} ms; "
-          f"max |p| difference from the single run {diff:.1e} deg/s")
+    n, W, dt, loop = args.runs, args.width, 0.005, GTMLoop()
+    laws = [AdaptiveLaw("ocm", float(g), 0.1) for g in np.linspace(500.0, 2580.0, n)]
+    fns = build_loop(loop, "ocm", dt, round(40.0 / dt))
+
+    t0 = time.perf_counter()
+    stepper = batch_stepper(fns.step, W)
+    t_batch_build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    compiled = compiled_cached(fns.horizon)
+    t_single_build = time.perf_counter() - t0
+
+    rows: list[tuple[str, float]] = []  # (what, seconds per run)
+    # CasADi map, thread parallelisation, one run per slot
+    Rst = _stage_command(loop, fns, dt)
+    S = np.stack([carried_state(fns.h, np.zeros(fns.h.n_state), law.gamma, law.k)
+                  for law in laws], axis=1)
+    m = 16
+    for label, f in (("VM", fns.horizon), ("compiled", compiled)):
+        F = f.map(m, "thread", 2)
+        Rm = ca.DM(np.tile(Rst, (1, m)))
+        t, _ = best(lambda F=F, Rm=Rm: np.asarray(F(ca.DM(S[:, :m]), Rm)[1]), args.repeat)
+        rows.append((f"CasADi map, 2 threads, {m} runs per call ({label} horizon)", t / m))
+    # one compiled run per call
+    t, _ = best(lambda: [simulate(law, dt=dt, backend="compiled") for law in laws[:8]],
+                args.repeat)
+    rows.append(("one compiled run per call, serial", t / 8))
+    # lock-step stepping only, reused output buffers
+    from concurrent.futures import ThreadPoolExecutor
+
+    R = np.ascontiguousarray(Rst[:, : fns.n_steps + 1].T)
+    groups = [S[:, j:j + W] for j in range(0, n - n % W, W)]
+    for threads in (1, 2):
+        bufs = [np.empty((W, stepper.n_out, R.shape[0])) for _ in range(threads)]
+
+        def step_all(threads=threads, bufs=bufs):
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(lambda j: stepper.run(groups[j], R, out=bufs[j % threads]),
+                              range(len(groups))))
+
+        t, _ = best(step_all, args.repeat)
+        rows.append((f"lock-step library, width {W}, {threads} thread(s), stepping only",
+                     t / (len(groups) * W)))
+    # simulate_batch end to end
+    for threads in (1, 2):
+        for summ, what in ((None, "full results"), (lambda r: r.stable, "summarize")):
+            t, _ = best(lambda threads=threads, summ=summ: simulate_batch(
+                laws, dt=dt, width=W, threads=threads, summarize=summ), args.repeat)
+            rows.append((f"simulate_batch, {threads} thread(s), {what}", t / n))
+
+    batch = simulate_batch(laws[:W], dt=dt, width=W)
+    diff = max(float(np.max(np.abs(simulate(law, dt=dt, backend="compiled")[k] - res[k])))
+               for law, res in zip(laws[:W], batch, strict=True) for k in res.signals)
+
+    ref = rows[0][1]
+    print(f"one 40 s OCM run, dt {dt}, RK4; {n} runs; best of {args.repeat}\n")
+    print(f"| {'':<68} | ms per run | vs CasADi map (VM) |")
+    print(f"|{'-' * 70}|-----------:|-------------------:|")
+    for what, t in rows:
+        print(f"| {what:<68} | {t * 1e3:10.3f} | {ref / t:17.1f}x |")
+    print(f"\nbuild: lock-step library {t_batch_build:.2f} s, single-run library "
+          f"{t_single_build:.2f} s (0 when cached); max |lane - single compiled run| over "
+          f"every signal of {W} runs: {diff:.1e}")
+
+    nus = [round(0.1 * i, 10) for i in range(1, 11)]
+    tdm_curve("ocm", 60.0, nus[:1], executor="lockstep", progress=False)  # build outside
+    curve = []
+    for ex, kw in (("serial", {"backend": "compiled"}), ("process", {"workers": 2}),
+                   ("lockstep", {"workers": 2})):
+        t, r = best(lambda ex=ex, kw=kw: tdm_curve("ocm", 60.0, nus, executor=ex,
+                                                   progress=False, **kw), max(1, args.repeat // 2))
+        curve.append((ex, t, [row["tdm_s"] for row in r], sum(row["evaluations"] for row in r)))
+    print(f"\nFig. 16 curve (Gamma 60, nu 0.1..1), best of {max(1, args.repeat // 2)}:")
+    print("| executor | s | vs serial | simulations |\n|---|---:|---:|---:|")
+    for ex, t, _, ev in curve:
+        print(f"| {ex} | {t:.2f} | {curve[0][1] / t:.2f}x | {ev} |")
+    same = all(c[2] == curve[0][2] for c in curve)
+    print(f"margins identical across executors: {same}")
 
 
 if __name__ == "__main__":

@@ -187,6 +187,10 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     stems = [Path(args.out).with_suffix(x) for x in (".csv", ".json")] if args.out else []
     _refuse_overwrite(args, *stems, *([Path(args.plot)] if args.plot else []))
 
+    if args.lockstep and (args.plant == "scalar" or args.linear):
+        raise OcModInputError("lockstep", "batches simulations of the GTM loop; it does not "
+                              "apply to " + ("--plant scalar" if args.plant == "scalar"
+                                             else "--linear"))
     if args.plant == "scalar":
         from oc_mod.models.benchmarks import SineBurst, scalar_problem
 
@@ -227,7 +231,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         values = parse_grid(default if grid_arg is None else grid_arg, {"ocm": "nu", "emod": "mu",
                                                   "sigma": "sigma"}.get(law, "k"),
                             positive=law not in ("mrac", "baseline"))
-        rows = dm.tdm_curve(law, gamma, values, executor=_executor(args), workers=args.workers,
+        executor = "lockstep" if args.lockstep else _executor(args)
+        rows = dm.tdm_curve(law, gamma, values, executor=executor, workers=args.workers,
                             progress=not args.json, dt=args.dt or 0.005,
                             resolution=args.resolution, tau_max=args.tau_max)
     if args.out:
@@ -362,6 +367,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="bisection resolution, s (0.001)")
     t.add_argument("--tau-max", type=_number, default=2.0, help="largest delay, s (2)")
     t.add_argument("--workers", type=int, default=None, help="processes (all cores; 1: serial)")
+    t.add_argument("--lockstep", action="store_true",
+                   help="GTM: advance every search together in compiled lock-step batches "
+                        "(--workers threads); same margins, several times faster")
     t.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     t.add_argument("--plot", metavar="FILE.png", help="plot the curve")
     t.add_argument("--json", action="store_true", help="print JSON")

@@ -165,3 +165,50 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
         res = simulate_batch([law, None], tf=1.0)
     assert [r.meta["backend"] for r in res] == ["vm", "vm"]
     assert sum(issubclass(x.category, RuntimeWarning) for x in w) == 1
+
+
+def test_lockstep_searches_equal_one_at_a_time_searches():
+    from oc_mod.analysis.delay_margin import (delay_margin, delay_search,
+                                              lockstep_delay_margins)
+    from oc_mod.analysis.stability import Verdict
+
+    thresholds = [0.0, 0.0137, 0.05, 0.3, 1.7, 5.0]  # unstable at tau >= threshold
+
+    def verdict(i, tau):
+        return Verdict(tau < thresholds[i], float("nan"), "settled" if tau < thresholds[i]
+                       else "growing oscillation")
+
+    calls = []
+
+    def many(ids, taus):
+        calls.append(len(ids))
+        return [verdict(i, tau) for i, tau in zip(ids, taus, strict=True)]
+
+    searches = [delay_search(resolution=1e-3, tau_max=2.0) for _ in thresholds]
+    together = lockstep_delay_margins(searches, many)
+    alone = [delay_margin(lambda tau, i=i: verdict(i, tau), resolution=1e-3, tau_max=2.0)
+             for i in range(len(thresholds))]
+    assert together == alone
+    assert sum(calls) == sum(r.evaluations for r in alone) and calls[0] == len(thresholds)
+    for th, r in zip(thresholds, together, strict=True):
+        if th == 0.0:
+            assert r.tdm_s == 0.0
+        elif th > 2.0:
+            assert r.tdm_s == 2.0 and r.upper_s == float("inf")
+        else:
+            assert r.tdm_s < th <= r.upper_s and r.upper_s - r.tdm_s <= 1e-3
+
+
+@needs_cc
+def test_lockstep_fig16_curve_equals_the_serial_compiled_curve():
+    from oc_mod.analysis.delay_margin import tdm_curve
+
+    kw = {"resolution": 4e-3, "progress": False}
+    lock = tdm_curve("ocm", 60.0, [0.2, 0.6, 1.0], executor="lockstep", **kw)
+    serial = tdm_curve("ocm", 60.0, [0.2, 0.6, 1.0], executor="serial", backend="compiled",
+                       **kw)
+    assert [r["backend"] for r in lock] == ["batch"] * 3
+    for a, b in zip(lock, serial, strict=True):
+        assert {k: v for k, v in a.items() if k != "backend"} == \
+            {k: v for k, v in b.items() if k != "backend"}
+    assert lock[0]["tdm_s"] < lock[1]["tdm_s"] < lock[2]["tdm_s"]

@@ -1,6 +1,7 @@
 """The command line: analyze --json, derive --check, reproduce."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -154,6 +155,13 @@ def test_tdm_gtm_curve_json(capsys):
     for r in rows:
         assert {"law", "gamma", "nu", "tdm_s"} <= set(r)
     assert 0 < rows[0]["tdm_s"] < rows[1]["tdm_s"]
+    if shutil.which("gcc"):
+        assert main(["tdm", "--law", "ocm", "--gamma", "60", "--nu", "0.5,1", "--lockstep",
+                     "--json"]) == 0
+        lock = json.loads(capsys.readouterr().out)
+        keys = ("nu", "tdm_s", "upper_s", "evaluations", "verdict_at_upper")
+        assert [[r[k] for k in keys] for r in lock] == [[r[k] for k in keys] for r in rows]
+        assert {r["backend"] for r in lock} == {"batch"}
 
 
 def test_gain_limit_and_theorems_json(capsys):
@@ -169,7 +177,9 @@ def test_gain_limit_and_theorems_json(capsys):
 
 @pytest.mark.parametrize("argv", [["tdm", "--nu", ""], ["tdm", "--nu", "0,0.5"],
                                   ["tdm", "--nu", "-1"], ["tdm", "--tau-max", "-1"],
-                                  ["theorems", "--gamma", ""]])
+                                  ["theorems", "--gamma", ""],
+                                  ["tdm", "--plant", "scalar", "--gamma", "10", "--lockstep"],
+                                  ["tdm", "--linear", "--lockstep"]])
 def test_tdm_bad_grids(capsys, argv):
     try:
         rc = main(argv)

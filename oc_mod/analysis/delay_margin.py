@@ -21,9 +21,10 @@ bracketed by doubling and bisected to a stated resolution.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -41,7 +42,9 @@ __all__ = [
     "TDMResult",
     "TDMTask",
     "delay_margin",
+    "delay_search",
     "gtm_fast_limit_margin",
+    "lockstep_delay_margins",
     "loop_delay_matrices",
     "lti_delay_margin",
     "problem_fast_limit_margin",
@@ -252,6 +255,58 @@ class TDMResult:
     verdict_at_upper: str = ""
 
 
+def delay_search(*, resolution: float = 1e-3, tau_max: float = 2.0, tau_start: float = 0.02
+                 ) -> Generator[float, Verdict, TDMResult]:
+    """The margin search as a generator: it yields each delay to try, is sent the verdict,
+    and returns the :class:`TDMResult` (``StopIteration.value``).
+
+    One algorithm serves :func:`delay_margin` (one probe at a time) and
+    :func:`lockstep_delay_margins` (many searches advanced together, one batch of runs
+    per round). Bracket by doubling from ``tau_start``, then bisect.
+
+    Parameters
+    ----------
+    resolution, tau_max, tau_start : float, optional
+        As for :func:`delay_margin`.
+
+    Returns
+    -------
+    generator
+    """
+    resolution = check_positive("resolution", resolution)
+    tau_max = check_positive("tau_max", tau_max)
+    check_positive("tau_start", tau_start)
+    return _search(resolution, tau_max, tau_start)
+
+
+def _search(resolution: float, tau_max: float, tau_start: float
+            ) -> Generator[float, Verdict, TDMResult]:
+    n = 1
+    v0 = yield 0.0
+    if not v0.stable:
+        return TDMResult(0.0, 0.0, resolution, n, v0.reason)
+    lo, hi = 0.0, min(tau_start, tau_max)
+    while True:
+        v = yield hi
+        n += 1
+        if not v.stable:
+            why = v.reason
+            break
+        lo = hi
+        if hi >= tau_max:
+            return TDMResult(lo, math.inf, resolution, n, "")
+        hi = min(2 * hi, tau_max)
+    while hi - lo > resolution:
+        mid = 0.5 * (lo + hi)
+        v = yield mid
+        n += 1
+        if v.stable:
+            lo = mid
+        else:
+            hi, why = mid, v.reason
+    return TDMResult(lo, hi, resolution, n, why)
+
+
 def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
                  tau_max: float = 2.0, tau_start: float = 0.02) -> TDMResult:
     """Bracket and bisect the largest stable delay.
@@ -271,33 +326,53 @@ def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
     -------
     TDMResult
     """
-    resolution = check_positive("resolution", resolution)
-    tau_max = check_positive("tau_max", tau_max)
-    check_positive("tau_start", tau_start)
-    n = 1
-    v0 = probe(0.0)
-    if not v0.stable:
-        return TDMResult(0.0, 0.0, resolution, n, v0.reason)
-    lo, hi = 0.0, min(tau_start, tau_max)
-    while True:
-        v = probe(hi)
-        n += 1
-        if not v.stable:
-            why = v.reason
-            break
-        lo = hi
-        if hi >= tau_max:
-            return TDMResult(lo, math.inf, resolution, n, "")
-        hi = min(2 * hi, tau_max)
-    while hi - lo > resolution:
-        mid = 0.5 * (lo + hi)
-        v = probe(mid)
-        n += 1
-        if v.stable:
-            lo = mid
-        else:
-            hi, why = mid, v.reason
-    return TDMResult(lo, hi, resolution, n, why)
+    search = delay_search(resolution=resolution, tau_max=tau_max, tau_start=tau_start)
+    try:
+        tau = next(search)
+        while True:
+            tau = search.send(probe(tau))
+    except StopIteration as stop:
+        return stop.value
+
+
+def lockstep_delay_margins(searches: Sequence[Generator[float, Verdict, TDMResult]],
+                           probe_many: Callable[[list[int], list[float]], list[Verdict]],
+                           on_done: Callable[[int], None] | None = None) -> list[TDMResult]:
+    """Advance several :func:`delay_search` searches together, one batch per round.
+
+    Each round collects the next delay of every unfinished search and judges them all
+    in one call, so the runs of a whole Fig. 16 curve go through
+    :func:`oc_mod.simulate.simulate_batch` together. Each search sees the verdicts it
+    would see on its own: the margins equal those of :func:`delay_margin`.
+
+    Parameters
+    ----------
+    searches : sequence of generator
+        From :func:`delay_search`.
+    probe_many : callable
+        ``probe_many(ids, taus) -> verdicts``: judge search ``ids[i]`` at ``taus[i]``.
+    on_done : callable, optional
+        Called with a search's index when it finishes (a progress bar).
+
+    Returns
+    -------
+    list of TDMResult
+        In the order of ``searches``.
+    """
+    pending = {i: next(s) for i, s in enumerate(searches)}
+    done: dict[int, TDMResult] = {}
+    while pending:
+        ids = list(pending)
+        verdicts = probe_many(ids, [pending[i] for i in ids])
+        for i, v in zip(ids, verdicts, strict=True):
+            try:
+                pending[i] = searches[i].send(v)
+            except StopIteration as stop:
+                done[i] = stop.value
+                del pending[i]
+                if on_done is not None:
+                    on_done(i)
+    return [done[i] for i in range(len(searches))]
 
 
 def _backend_args(backend: str, tau: float, delay_max: float) -> dict[str, object]:
@@ -308,6 +383,7 @@ def _backend_args(backend: str, tau: float, delay_max: float) -> dict[str, objec
     return {"backend": "vm"}
 
 
+@functools.cache
 def _gtm_tdm_loop():
     from oc_mod.loop import GTMLoop
     from oc_mod.models.command import PitchDoublets
@@ -353,9 +429,64 @@ class GTMProbe:
         """Judge one run at delay ``tau``."""
         from oc_mod.simulate import simulate
 
-        loop = self.loop if self.loop is not None else _gtm_tdm_loop()
-        res = simulate(self.law, loop=loop, tf=self.tf, dt=self.dt, delay=tau,
+        res = simulate(self.law, loop=self._loop(), tf=self.tf, dt=self.dt, delay=tau,
                        **_backend_args(self.backend, tau, self.delay_max))
+        return self.judge(res)
+
+    def _loop(self):
+        return self.loop if self.loop is not None else _gtm_tdm_loop()
+
+    def many(self, laws: Sequence[AdaptiveLaw | None], taus: Sequence[float], *,
+             threads: int | None = None) -> list[Verdict]:
+        """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
+
+        The runs up to ``delay_max`` go through one
+        :func:`oc_mod.simulate.simulate_batch` (the run-time-delay library
+        :meth:`__call__` uses, so each verdict is the one :meth:`__call__` gives); longer
+        delays run one by one as :meth:`__call__` runs them.
+
+        Parameters
+        ----------
+        laws : sequence of AdaptiveLaw or None
+            One law per run.
+        taus : sequence of float
+            One delay per run, s.
+        threads : int, optional
+            Groups run at once (all CPUs by default).
+
+        Returns
+        -------
+        list of Verdict
+        """
+        from oc_mod.simulate import simulate_batch
+
+        inside = [i for i, tau in enumerate(taus) if tau <= self.delay_max]
+        verdicts: list[Verdict | None] = [None] * len(taus)
+        if inside:
+            batch = simulate_batch([laws[i] for i in inside], loop=self._loop(), tf=self.tf,
+                                   dt=self.dt, delay=[taus[i] for i in inside],
+                                   delay_max=self.delay_max, threads=threads,
+                                   summarize=self.judge, backend="batch")
+            for i, v in zip(inside, batch, strict=True):
+                verdicts[i] = v
+        for i, tau in enumerate(taus):
+            if verdicts[i] is None:
+                verdicts[i] = replace(self, law=laws[i])(tau)
+        return verdicts  # type: ignore[return-value]
+
+    def judge(self, res: object) -> Verdict:
+        """The verdict on one GTM result: tracking error on the quiet tail, saturation.
+
+        Parameters
+        ----------
+        res : SimulationResult
+            A run of :attr:`loop`.
+
+        Returns
+        -------
+        Verdict
+        """
+        loop = self._loop()
         err = np.vstack([res[f"{a}_m"] - res[a] for a in "pqr"])
         lo, hi = (np.degrees(v) + np.degrees(loop.trim.surfaces)
                   for v in loop.actuators.perturbation_limits(loop.trim))
@@ -484,6 +615,10 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
         probe = ProblemProbe(task.problem, law or "baseline", dt=task.dt, tf=task.tf or 30.0,
                              backend=backend)
     r = delay_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
+    return _tdm_row(task, r, backend)
+
+
+def _tdm_row(task: TDMTask, r: TDMResult, backend: str) -> dict[str, object]:
     row: dict[str, object] = {"law": task.law, "gamma": task.gamma}
     pname = _PARAM_NAME[task.law]
     if pname:
@@ -507,10 +642,14 @@ def tdm_curve(law: str, gamma: float, values: list[float], *, executor: object =
         Adaptive gain.
     values : list of float
         The law's parameter values (``nu`` for OCM); ignored for MRAC and the baseline.
-    executor : Executor, "process" or "serial", optional
-        See :func:`oc_mod.analysis.sweep.run_sweep`.
+    executor : Executor, "process", "serial" or "lockstep", optional
+        See :func:`oc_mod.analysis.sweep.run_sweep`. ``"lockstep"``: every value's search
+        advanced together in this process, each round's runs one
+        :func:`oc_mod.simulate.simulate_batch` of compiled lock-step groups on ``workers``
+        threads (GTM loop only; the margins equal the other executors'; without a C
+        compiler it runs serially on the virtual machine after one warning).
     workers : int, optional
-        Process-pool size.
+        Process-pool size (threads for ``"lockstep"``).
     progress : bool, optional
         Progress bar.
     **kw
@@ -525,5 +664,33 @@ def tdm_curve(law: str, gamma: float, values: list[float], *, executor: object =
     if _PARAM_NAME.get(law, "?") is None:
         values = [0.0]
     tasks = [TDMTask(law, float(gamma), float(v), **kw) for v in values]  # type: ignore[arg-type]
+    if executor == "lockstep":
+        return _tdm_lockstep(tasks, workers, progress)
     return run_sweep(tdm_task, tasks, executor=executor, workers=workers, progress=progress,
                      desc=f"TDM {law}")
+
+
+def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
+                  ) -> list[dict[str, object]]:
+    from tqdm.auto import tqdm
+
+    from oc_mod.analysis.sweep import run_sweep
+    from oc_mod.codegen.compiled import resolve_backend
+
+    if any(t.problem is not None for t in tasks):
+        raise OcModInputError("executor", "lockstep runs the GTM loop; benchmark problems "
+                              "take 'process' or 'serial'")
+    if tasks[0].backend == "vm" or resolve_backend(tasks[0].backend) != "compiled":
+        return run_sweep(tdm_task, tasks, executor="serial", progress=progress,
+                         desc=f"TDM {tasks[0].law}")
+    probes = [GTMProbe(None if t.law == "baseline" else AdaptiveLaw(t.law, t.gamma, t.k),
+                       dt=t.dt, tf=t.tf or 30.0, backend="compiled") for t in tasks]
+    searches = [delay_search(resolution=t.resolution, tau_max=t.tau_max) for t in tasks]
+
+    def probe_many(ids: list[int], taus: list[float]) -> list[Verdict]:
+        return probes[0].many([probes[i].law for i in ids], taus, threads=threads)
+
+    with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law} (lock-step)", disable=not progress,
+              leave=False) as bar:
+        results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
+    return [_tdm_row(t, r, "batch") for t, r in zip(tasks, results, strict=True)]
