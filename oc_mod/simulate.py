@@ -247,27 +247,38 @@ def _signals(out: np.ndarray, loop: GTMLoop) -> dict[str, np.ndarray]:
     }
 
 
-def _first_divergence(out: np.ndarray, limits: DivergenceLimits) -> tuple[int | None, str | None]:
-    o = {k: out[sl] for k, sl in OUTPUT_SLICES.items()}
-    checks = [  # (why, signals, scale to the limit's unit, limit)
-        (f"rate beyond {limits.rate_deg_s:g} deg/s", o["x"], DEG, limits.rate_deg_s),
-        (f"alpha or beta perturbation beyond {limits.angle_deg:g} deg", o["z"][1:3], DEG,
-         limits.angle_deg),
-        (f"weight norm beyond {limits.weight_norm:g}", o["theta_norm"], 1.0, limits.weight_norm),
+def _first_divergence(out: np.ndarray, limits: DivergenceLimits,
+                      peak: np.ndarray | None = None, total: np.ndarray | None = None
+                      ) -> tuple[int | None, str | None]:
+    """First sample out of range and why; ``peak`` and ``total`` (each signal's largest
+    ``|value|`` and sum, from a batch run) spare reading ``out`` for a run in range."""
+    sl = dict(OUTPUT_SLICES)
+    z = sl["z"]
+    checks = [  # (why, rows, scale to the limit's unit, limit)
+        (f"rate beyond {limits.rate_deg_s:g} deg/s", sl["x"], DEG, limits.rate_deg_s),
+        (f"alpha or beta perturbation beyond {limits.angle_deg:g} deg",
+         slice(z.start + 1, z.start + 3), DEG, limits.angle_deg),
+        (f"weight norm beyond {limits.weight_norm:g}", sl["theta_norm"], 1.0,
+         limits.weight_norm),
     ]
-    # A NaN or inf anywhere makes the sum non-finite. Without one, each limit is first
+    # A NaN or inf anywhere makes a sum non-finite. Without one, each limit is first
     # tested on the largest value only (scaling is monotone): a few reductions for a run
     # that stays in range, most runs of a sweep.
-    finite = bool(np.isfinite(out.sum()))
+    if peak is None or total is None:
+        finite = bool(np.isfinite(out.sum()))
+        peaks = [np.max(np.abs(out[rows])) for _, rows, _, _ in checks] if finite else None
+    else:
+        finite = bool(np.all(np.isfinite(total)))
+        peaks = [np.max(peak[rows]) for _, rows, _, _ in checks]
     first, reason = None, None
     if not finite:
         idx = np.flatnonzero(~np.all(np.isfinite(out), axis=0))
         first, reason = int(idx[0]), "non-finite value"
-    for why, sig, scale, lim in checks:
-        if finite and not np.max(np.abs(sig)) * scale > lim:
+    for c, (why, rows, scale, lim) in enumerate(checks):
+        if finite and not peaks[c] * scale > lim:  # type: ignore[index]
             continue
         with np.errstate(invalid="ignore"):
-            idx = np.flatnonzero(np.max(np.abs(sig), axis=0) * scale > lim)
+            idx = np.flatnonzero(np.max(np.abs(out[rows]), axis=0) * scale > lim)
         if idx.size and (first is None or idx[0] < first):
             first, reason = int(idx[0]), why
     return first, reason
@@ -374,10 +385,11 @@ def _stage_command(loop: GTMLoop, fns: object, dt: float) -> np.ndarray:
 
 def _result(out: np.ndarray, loop: GTMLoop, limits: DivergenceLimits, *, law: str,
             gamma: float, k: float, delay: float, dt: float, tf: float, method: str,
-            build_s: float, run_s: float, meta: dict) -> SimulationResult:
+            build_s: float, run_s: float, meta: dict, peak: np.ndarray | None = None,
+            total: np.ndarray | None = None) -> SimulationResult:
     """Cut ``out`` (signals x samples t_0..t_N) at its first divergence; wrap it up."""
     t = dt * np.arange(out.shape[1])
-    first, reason = _first_divergence(out, limits)
+    first, reason = _first_divergence(out, limits, peak, total)
     if first is not None:
         out, t = out[:, :first], t[:first]
     return SimulationResult(
@@ -539,16 +551,21 @@ def simulate_batch(
             if buf is None or buf.shape != (width, stepper.n_out, R.shape[0]):
                 buf = local.out = np.empty((width, stepper.n_out, R.shape[0]))
         t1 = time.perf_counter()
-        _, out = stepper.run(np.hstack([cols, pad]), R, out=buf)
+        _, out, peak, total = stepper.run(np.hstack([cols, pad]), R, out=buf)
         wall = time.perf_counter() - t1
         for lane, i in enumerate(members):
             kind_i, gamma, k = runs[i]
             res = _result(
                 out[lane], loop, limits, law=kind_i, gamma=gamma, k=k, delay=delays[i],
                 dt=dt, tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
-                meta={"backend": "batch", "width": width, "delay_max": delay_max})
+                meta={"backend": "batch", "width": width, "delay_max": delay_max},
+                peak=peak[lane], total=total[lane])
             results[i] = res if summarize is None else summarize(res)
 
-    with ThreadPoolExecutor(max_workers=min(threads, len(jobs))) as pool:
-        list(pool.map(advance, jobs))  # list(): re-raises a worker's exception
+    if threads == 1 or len(jobs) == 1:
+        for job in jobs:
+            advance(job)
+    else:
+        with ThreadPoolExecutor(max_workers=min(threads, len(jobs))) as pool:
+            list(pool.map(advance, jobs))  # list(): re-raises a worker's exception
     return results

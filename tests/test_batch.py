@@ -127,7 +127,9 @@ def test_emitted_c_matches_the_function_on_every_operation(width):
     rng = np.random.default_rng(width)
     S = rng.uniform(-1.0, 1.0, (3, width))
     R = rng.uniform(-1.0, 1.0, (7, 2))
-    s_end, out = stepper.run(S, R)
+    s_end, out, peak, total = stepper.run(S, R)
+    np.testing.assert_array_equal(peak, np.max(np.abs(out), axis=2))
+    np.testing.assert_allclose(total, np.sum(out, axis=2), rtol=1e-13, atol=1e-13)
     for lane in range(width):
         s = S[:, lane]
         for k in range(R.shape[0]):
@@ -168,8 +170,7 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
 
 
 def test_lockstep_searches_equal_one_at_a_time_searches():
-    from oc_mod.analysis.delay_margin import (delay_margin, delay_search,
-                                              lockstep_delay_margins)
+    from oc_mod.analysis.delay_margin import delay_margin, delay_search, lockstep_delay_margins
     from oc_mod.analysis.stability import Verdict
 
     thresholds = [0.0, 0.0137, 0.05, 0.3, 1.7, 5.0]  # unstable at tau >= threshold

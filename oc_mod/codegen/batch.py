@@ -25,6 +25,7 @@ import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -32,7 +33,7 @@ import numpy as np
 from oc_mod.codegen.compiled import cache_dir, find_compiler
 from oc_mod.errors import OcModInputError
 
-__all__ = ["BATCH_FLAGS", "BatchStepper", "batch_source", "batch_stepper"]
+__all__ = ["BATCH_FLAGS", "BatchRun", "BatchStepper", "batch_source", "batch_stepper"]
 
 #: Flags of batch libraries: ``-march=native`` for the widest vectors the processor has,
 #: no FMA contraction (the lanes then equal the scalar Function exactly).
@@ -86,9 +87,11 @@ def batch_source(step: ca.Function, width: int) -> str:
     -------
     str
         C defining ``void run(double* s, double* s2, const double* R, double* out, long
-        n)``: ``n`` steps from ``s`` (``[element][run]``, overwritten by the final state;
-        ``s2`` is scratch of the same size), ``R`` the shared command of each step
-        (``[step][element]``), ``out`` the recorded signals (``[run][signal][step]``).
+        n, double* stats)``: ``n`` steps from ``s`` (``[element][run]``, overwritten by
+        the final state; ``s2`` is scratch of the same size), ``R`` the shared command of
+        each step (``[step][element]``), ``out`` the recorded signals
+        (``[run][signal][step]``), ``stats`` each signal's peak and sum (see
+        :class:`BatchRun`).
 
     Raises
     ------
@@ -168,13 +171,16 @@ static inline void step(const vu* restrict s, const double* restrict R, vu* rest
    [run][signal][step]: each run's signals contiguous, as numpy wants them (a direct
    strided store touches a page per signal per step, and costs more than the step). */
 #define TILE {tile}
-void run(double* s_, double* s2_, const double* R, double* out, long n) {{
+void run(double* s_, double* s2_, const double* R, double* out, long n, double* stats) {{
   static _Thread_local vd tile[TILE * {no}];
+  double* peak = stats;             /* [run][signal]: largest |value| (NaN ignored) */
+  double* total = stats + W * {no};  /* [run][signal]: sum (NaN or inf: not finite) */
   vu* s = (vu*)s_;
   vu* s2 = (vu*)s2_;
   vu* t;
   long k0, k, kn, j;
   int b;
+  for (j = 0; j < 2 * W * {no}; ++j) stats[j] = 0.0;
   for (k0 = 0; k0 < n; k0 += TILE) {{
     kn = n - k0 < TILE ? n - k0 : TILE;
     for (k = 0; k < kn; ++k) {{
@@ -185,7 +191,12 @@ void run(double* s_, double* s2_, const double* R, double* out, long n) {{
       for (k = 0; k < kn; ++k) {{
         vd v = tile[k * {no} + j];
         double* d = out + j * n + k0 + k;
-        for (b = 0; b < W; ++b) d[b * {no} * n] = v[b];
+        for (b = 0; b < W; ++b) {{
+          double x = v[b], ax = fabs(x);
+          d[b * {no} * n] = x;
+          if (ax > peak[b * {no} + j]) peak[b * {no} + j] = ax;
+          total[b * {no} + j] += x;
+        }}
       }}
   }}
   if (n % 2) memcpy(s_, s2_, sizeof(vu) * {ns});  /* the final state lands in s_ */
@@ -203,6 +214,28 @@ def _processor() -> str:
         return "".join(sorted(set(info)))
     except OSError:
         return platform.processor() + platform.machine()
+
+
+class BatchRun(NamedTuple):
+    """What :meth:`BatchStepper.run` returns.
+
+    Attributes
+    ----------
+    state : numpy.ndarray, shape (n_state, width)
+        Final carried states.
+    out : numpy.ndarray, shape (width, n_out, n_steps)
+        Recorded signals, each run's contiguous.
+    peak : numpy.ndarray, shape (width, n_out)
+        Largest ``|value|`` of each signal of each run, NaN ignored (gathered while the
+        signals are written: a run in range is then recognised without reading them).
+    total : numpy.ndarray, shape (width, n_out)
+        Sum of each signal; not finite when the signal has a NaN or an infinity.
+    """
+
+    state: np.ndarray
+    out: np.ndarray
+    peak: np.ndarray
+    total: np.ndarray
 
 
 @dataclass
@@ -231,12 +264,11 @@ class BatchStepper:
     def __post_init__(self) -> None:
         self._lib = ctypes.CDLL(str(self.library))
         self._lib.run.restype = None
-        self._lib.run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_long]
+        self._lib.run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_long, ctypes.c_void_p]
         if self._lib.width() != self.width:
             raise RuntimeError(f"{self.library} was built for another width")
 
-    def run(self, S: np.ndarray, R: np.ndarray, out: np.ndarray | None = None
-            ) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, S: np.ndarray, R: np.ndarray, out: np.ndarray | None = None) -> BatchRun:
         """Advance ``width`` runs over ``R.shape[0]`` steps.
 
         The call releases the GIL (ctypes), so threads run groups on several cores.
@@ -253,9 +285,7 @@ class BatchStepper:
 
         Returns
         -------
-        (numpy.ndarray, numpy.ndarray)
-            The final states, shape ``(n_state, width)``, and the recorded signals,
-            shape ``(width, n_out, n_steps)``.
+        BatchRun
         """
         if np.shape(S) != (self.n_state, self.width):
             raise OcModInputError("S", f"must have shape ({self.n_state}, {self.width}), got "
@@ -273,9 +303,10 @@ class BatchStepper:
                 or not out.flags.writeable:
             raise OcModInputError("out", f"must be a writeable C-contiguous float64 array of "
                                   f"shape {shape}, got {out.dtype} {out.shape}")
+        stats = np.empty((2, self.width, self.n_out))
         self._lib.run(s.ctypes.data, s2.ctypes.data, Rc.ctypes.data, out.ctypes.data,
-                      Rc.shape[0])
-        return s, out
+                      Rc.shape[0], stats.ctypes.data)
+        return BatchRun(s, out, stats[0], stats[1])
 
 
 def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] = BATCH_FLAGS,
