@@ -21,11 +21,11 @@ is checked against its single compiled run.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import casadi as ca
 import numpy as np
+from timing import best_of
 
 from oc_mod import AdaptiveLaw
 from oc_mod.analysis.delay_margin import tdm_curve
@@ -34,15 +34,6 @@ from oc_mod.codegen.compiled import compiled_cached
 from oc_mod.integrate import carried_state
 from oc_mod.loop import GTMLoop, build_loop
 from oc_mod.simulate import _stage_command, simulate, simulate_batch
-
-
-def best(fn, repeat):
-    b, out = math.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        b = min(b, time.perf_counter() - t0)
-    return b, out
 
 
 def main() -> None:
@@ -71,10 +62,10 @@ def main() -> None:
     for label, f in (("VM", fns.horizon), ("compiled", compiled)):
         F = f.map(m, "thread", 2)
         Rm = ca.DM(np.tile(Rst, (1, m)))
-        t, _ = best(lambda F=F, Rm=Rm: np.asarray(F(ca.DM(S[:, :m]), Rm)[1]), args.repeat)
+        t, _ = best_of(lambda F=F, Rm=Rm: np.asarray(F(ca.DM(S[:, :m]), Rm)[1]), args.repeat)
         rows.append((f"CasADi map, 2 threads, {m} runs per call ({label} horizon)", t / m))
     # one compiled run per call
-    t, _ = best(lambda: [simulate(law, dt=dt, backend="compiled") for law in laws[:8]],
+    t, _ = best_of(lambda: [simulate(law, dt=dt, backend="compiled") for law in laws[:8]],
                 args.repeat)
     rows.append(("one compiled run per call, serial", t / 8))
     # lock-step stepping only, reused output buffers
@@ -90,13 +81,13 @@ def main() -> None:
                 list(pool.map(lambda j: stepper.run(groups[j], R, out=bufs[j % threads]),
                               range(len(groups))))
 
-        t, _ = best(step_all, args.repeat)
+        t, _ = best_of(step_all, args.repeat)
         rows.append((f"lock-step library, width {W}, {threads} thread(s), stepping only",
                      t / (len(groups) * W)))
     # simulate_batch end to end
     for threads in (1, 2):
         for summ, what in ((None, "full results"), (lambda r: r.stable, "summarize")):
-            t, _ = best(lambda threads=threads, summ=summ: simulate_batch(
+            t, _ = best_of(lambda threads=threads, summ=summ: simulate_batch(
                 laws, dt=dt, width=W, threads=threads, summarize=summ), args.repeat)
             rows.append((f"simulate_batch, {threads} thread(s), {what}", t / n))
 
@@ -119,7 +110,7 @@ def main() -> None:
     curve = []
     for ex, kw in (("serial", {"backend": "compiled"}), ("process", {"workers": 2}),
                    ("lockstep", {"workers": 2})):
-        t, r = best(lambda ex=ex, kw=kw: tdm_curve("ocm", 60.0, nus, executor=ex,
+        t, r = best_of(lambda ex=ex, kw=kw: tdm_curve("ocm", 60.0, nus, executor=ex,
                                                    progress=False, **kw), max(1, args.repeat // 2))
         curve.append((ex, t, [row["tdm_s"] for row in r], sum(row["evaluations"] for row in r)))
     print(f"\nFig. 16 curve (Gamma 60, nu 0.1..1), best of {max(1, args.repeat // 2)}:")

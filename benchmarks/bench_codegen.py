@@ -13,7 +13,6 @@ parameters this script writes to plain_params.h.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import subprocess
 import tempfile
@@ -21,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from timing import best_of
 
 from oc_mod import AdaptiveLaw
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
@@ -31,15 +31,6 @@ from oc_mod.simulate import simulate
 
 HERE = Path(__file__).resolve().parent
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
-
-
-def best(fn, repeat):
-    b, out = math.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        b = min(b, time.perf_counter() - t0)
-    return b, out
 
 
 def _c(name, M):
@@ -90,14 +81,14 @@ def main() -> None:
     rows = []
     for dt in (0.005, 0.001):
         simulate(LAW, loop=loop, dt=dt, backend="compiled")  # build and compile outside timing
-        t_vm, vm = best(lambda dt=dt: simulate(LAW, loop=loop, dt=dt), args.repeat)
-        t_c, cres = best(lambda dt=dt: simulate(LAW, loop=loop, dt=dt, backend="compiled"),
+        t_vm, vm = best_of(lambda dt=dt: simulate(LAW, loop=loop, dt=dt), args.repeat)
+        t_c, cres = best_of(lambda dt=dt: simulate(LAW, loop=loop, dt=dt, backend="compiled"),
                          args.repeat)
         t_plain, yT = plain_loop(loop, dt, max(args.repeat, 5))
         pqr = np.radians([cres["p"][-1], cres["q"][-1], cres["r"][-1]])
         diff = float(np.max(np.abs(yT - pqr)))
         from benchmarks_scipy import scipy_run
-        t_sp, _ = best(lambda: scipy_run(loop), 1)
+        t_sp, _ = best_of(lambda: scipy_run(loop), 1)
         rows.append((dt, t_sp, t_vm, vm.run_s, t_c, cres.run_s, t_plain, diff))
     print("One 40 s OCM simulation (Gamma 2580, nu 0.1), best of "
           f"{args.repeat}; simulate() wall time (and the whole-horizon call alone)\n")

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 from benchmarks_scipy import scipy_run
+from timing import best_of
 
 from oc_mod import AdaptiveLaw
 from oc_mod.loop import _CACHE, STATE_SLICES, GTMLoop, build_loop
@@ -28,15 +29,6 @@ TF = 40.0
 def rss_mb() -> float:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def best_of(fn, repeat: int) -> tuple[float, object]:
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def main() -> None:

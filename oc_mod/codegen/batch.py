@@ -40,14 +40,28 @@ __all__ = ["BATCH_FLAGS", "BatchRun", "BatchStepper", "batch_source", "batch_ste
 BATCH_FLAGS: tuple[str, ...] = ("-O2", "-march=native", "-ffp-contract=off", "-fPIC",
                                 "-shared", "-Wno-psabi")
 
-_BIN = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
 # element-wise through libm (few in a step: the vector ops dominate)
 _LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
           ca.OP_TAN: "tan", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs",
           ca.OP_ATAN: "atan", ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_SINH: "sinh",
           ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf"}
 _LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
-_CMP = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
+_NZ = "!= splat(0.0)"
+#: Vector C of each operation on its arguments {0}, {1} (CasADi's meaning of each).
+_TEMPLATES = {
+    ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
+    ca.OP_DIV: "{0} / {1}", ca.OP_SQ: "{0} * {0}", ca.OP_NEG: "-{0}", ca.OP_ASSIGN: "{0}",
+    ca.OP_INV: "splat(1.0) / {0}", ca.OP_TWICE: "{0} + {0}",
+    ca.OP_FMIN: "vmin({0}, {1})", ca.OP_FMAX: "vmax({0}, {1})",
+    ca.OP_LT: "truth({0} < {1})", ca.OP_LE: "truth({0} <= {1})",
+    ca.OP_EQ: "truth({0} == {1})", ca.OP_NE: "truth({0} != {1})",
+    ca.OP_NOT: "truth({0} == splat(0.0))",
+    ca.OP_AND: f"truth(({{0}} {_NZ}) & ({{1}} {_NZ}))",
+    ca.OP_OR: f"truth(({{0}} {_NZ}) | ({{1}} {_NZ}))",
+    ca.OP_IF_ELSE_ZERO: f"sel({{0}} {_NZ}, {{1}}, splat(0.0))",
+    **{op: f"v_{fn}({{0}})" for op, fn in _LANE1.items()},
+    **{op: f"v_{fn}({{0}}, {{1}})" for op, fn in _LANE2.items()},
+}
 
 _PRELUDE = """\
 #include <math.h>
@@ -119,38 +133,11 @@ def batch_source(step: ca.Function, width: int) -> str:
                 lines.append(f"out[{o[1]}] = a{i[0]};")
         elif op == ca.OP_CONST:
             lines.append(f"a{o[0]} = splat({float(step.instruction_constant(k))!r});")
-        elif op in _BIN:
-            lines.append(f"a{o[0]} = a{i[0]} {_BIN[op]} a{i[1]};")
-        elif op == ca.OP_SQ:
-            lines.append(f"a{o[0]} = a{i[0]} * a{i[0]};")
-        elif op == ca.OP_NEG:
-            lines.append(f"a{o[0]} = -a{i[0]};")
-        elif op == ca.OP_ASSIGN:
-            lines.append(f"a{o[0]} = a{i[0]};")
-        elif op == ca.OP_INV:
-            lines.append(f"a{o[0]} = splat(1.0) / a{i[0]};")
-        elif op == ca.OP_TWICE:
-            lines.append(f"a{o[0]} = a{i[0]} + a{i[0]};")
-        elif op == ca.OP_FMIN:
-            lines.append(f"a{o[0]} = vmin(a{i[0]}, a{i[1]});")
-        elif op == ca.OP_FMAX:
-            lines.append(f"a{o[0]} = vmax(a{i[0]}, a{i[1]});")
-        elif op in _CMP:
-            lines.append(f"a{o[0]} = truth(a{i[0]} {_CMP[op]} a{i[1]});")
-        elif op == ca.OP_NOT:
-            lines.append(f"a{o[0]} = truth(a{i[0]} == splat(0.0));")
-        elif op in (ca.OP_AND, ca.OP_OR):
-            both = "&" if op == ca.OP_AND else "|"
-            lines.append(f"a{o[0]} = truth((a{i[0]} != splat(0.0)) {both} "
-                         f"(a{i[1]} != splat(0.0)));")
-        elif op == ca.OP_IF_ELSE_ZERO:
-            lines.append(f"a{o[0]} = sel(a{i[0]} != splat(0.0), a{i[1]}, splat(0.0));")
-        elif op in _LANE1:
-            helpers[_LANE1[op]] = 1
-            lines.append(f"a{o[0]} = v_{_LANE1[op]}(a{i[0]});")
-        elif op in _LANE2:
-            helpers[_LANE2[op]] = 2
-            lines.append(f"a{o[0]} = v_{_LANE2[op]}(a{i[0]}, a{i[1]});")
+        elif op in _TEMPLATES:
+            if op in _LANE1 or op in _LANE2:
+                helpers[(_LANE1 | _LANE2)[op]] = 1 if op in _LANE1 else 2
+            args = [f"a{j}" for j in i]
+            lines.append(f"a{o[0]} = {_TEMPLATES[op].format(*args)};")
         else:
             name = next((n for n, v in vars(ca).items() if n.startswith("OP_") and v == op), op)
             raise OcModInputError("step", f"operation {name} has no batch translation")
