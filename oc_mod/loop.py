@@ -46,7 +46,7 @@ M_BASIS, P_IN = BASIS_SIZE, 3
 STATE: dict[str, int] = {"x": 3, "z": 6, "u": 3, "xm": 3, "ixm": 3, "ix": 3,
                          "Theta": M_BASIS * P_IN, "J": 1}
 #: Per-step output layout: name -> length.
-OUTPUTS: dict[str, int] = {"x": 3, "xm": 3, "ixm": 3, "ix": 3, "z": 6, "u": 3, "uc": 3,
+OUTPUTS: dict[str, int] = {"x": 3, "xm": 3, "ixm": 3, "z": 6, "u": 3, "uc": 3,
                            "theta_norm": 1, "J": 1}
 
 
@@ -192,7 +192,9 @@ def _out(loop: GTMLoop, rhs: ca.Function) -> ca.Function:
     gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
     _, uc, _ = rhs(y, r, y[STATE_SLICES["u"]], gamma, k)
     Y = {name: y[sl] for name, sl in STATE_SLICES.items()}
-    sig = ca.vertcat(Y["x"], Y["xm"], Y["ixm"], Y["ix"], Y["z"], Y["u"], uc,
+    # what the signals of a result need (int(x) is not one): every recorded row costs
+    # memory and time in batches of thousands of runs
+    sig = ca.vertcat(Y["x"], Y["xm"], Y["ixm"], Y["z"], Y["u"], uc,
                      ca.norm_fro(Y["Theta"]), Y["J"])
     return ca.Function("gtm_out", [y, r, gamma, k], [sig], ["y", "r", "gamma", "k"], ["out"])
 

@@ -265,7 +265,8 @@ def _first_divergence(out: np.ndarray, limits: DivergenceLimits,
     # tested on the largest value only (scaling is monotone): a few reductions for a run
     # that stays in range, most runs of a sweep.
     if peak is None or total is None:
-        finite = bool(np.isfinite(out.sum()))
+        with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as meant
+            finite = bool(np.isfinite(out.sum()))
         peaks = [np.max(np.abs(out[rows])) for _, rows, _, _ in checks] if finite else None
     else:
         finite = bool(np.all(np.isfinite(total)))
