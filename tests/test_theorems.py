@@ -4,11 +4,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from oc_mod.analysis.theorems import (
     BENCHMARKS,
     TheoremTask,
     constants,
+    moving_average,
     structural_constants,
     theorem_grid,
     theorem_rows,
@@ -89,3 +92,13 @@ def test_measured_constants_against_the_run():
 def test_a_numerically_diverging_run_is_reported():
     rows = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0, dt=0.01))
     assert rows[0]["holds"] is False and "numerical" in rows[0]["note"]
+
+
+@given(st.lists(st.floats(0.0, 1e6), min_size=1, max_size=400), st.integers(1, 400))
+@settings(max_examples=60, deadline=None)
+def test_moving_average_equals_the_convolution(x, n):
+    x = np.asarray(x)
+    n = min(n, x.size)
+    ref = np.convolve(x, np.ones(n) / n, mode="valid")
+    np.testing.assert_allclose(moving_average(x, n), ref, rtol=1e-9,
+                               atol=1e-12 * max(1.0, float(np.max(x))))

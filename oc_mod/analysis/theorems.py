@@ -51,8 +51,8 @@ import numpy as np
 from oc_mod.laws import AdaptiveLaw
 from oc_mod.models.benchmarks import MRACProblem, scalar_problem, two_state_problem
 
-__all__ = ["BENCHMARKS", "TheoremTask", "constants", "gtm_rows", "structural_constants",
-           "theorem_grid", "theorem_rows"]
+__all__ = ["BENCHMARKS", "TheoremTask", "constants", "gtm_rows", "moving_average",
+           "structural_constants", "theorem_grid", "theorem_rows"]
 
 #: The benchmark problems: a linear basis (grows with the state) and a bounded one.
 BENCHMARKS: dict[str, MRACProblem] = {
@@ -107,6 +107,26 @@ def structural_constants(problem: MRACProblem, nu: float) -> dict[str, float]:
     }
 
 
+def moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    """Means of every window of ``n`` consecutive samples (``np.convolve(x, ones(n)/n,
+    "valid")``) by a running sum: O(len(x)) instead of O(len(x) n), which at
+    Gamma = 1000 (160 000 samples, windows of 25 000) took 0.4 s of a 0.55 s task.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (N,)
+        Samples (non-negative here: the running sum loses no digits that matter).
+    n : int
+        Window length, ``1 <= n <= N``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N - n + 1,)
+    """
+    cs = np.concatenate([[0.0], np.cumsum(x, dtype=float)])
+    return (cs[n:] - cs[:-n]) / n
+
+
 def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
               T0: float) -> dict[str, float]:
     """Every constant of the bounds, the measured ones from the run ``res``.
@@ -145,8 +165,7 @@ def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
     pgp = gamma * np.sum(Phi**2, axis=0)  # Phi' Gamma Phi, Gamma = gamma I
     n_w = max(1, round(T0 / dt))
     if pgp.size > n_w:
-        avg = np.convolve(pgp, np.ones(n_w) / n_w, mode="valid")
-        c["gamma"] = float(np.min(avg))
+        c["gamma"] = float(np.min(moving_average(pgp, n_w)))
     else:
         c["gamma"] = float("nan")
     lq = c["lambda_min_Q"]
