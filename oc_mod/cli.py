@@ -149,6 +149,33 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from oc_mod.analysis.sweep import parse_grid, write_table
+    from oc_mod.campaign import campaign
+
+    stems = [Path(args.out).with_suffix(x) for x in (".csv", ".json")] if args.out else []
+    _refuse_overwrite(args, *stems)
+    gammas = parse_grid(args.gamma or str(_DEFAULT_GAMMA.get(args.law, 1.0)), "gamma")
+    pname = {"ocm": "nu", "emod": "mu", "sigma": "sigma"}.get(args.law)
+    ks = parse_grid(getattr(args, pname) or "0.1", pname) if pname else [0.0]
+    delays = parse_grid(args.delay, "delay", positive=False)
+    rows = campaign(args.law, gammas, ks, delays, tf=args.tf, dt=args.dt,
+                    threads=args.threads)
+    if args.out:
+        write_table(rows, Path(args.out))
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    _print_rows(rows, ["law", "gamma", "k", "delay_s", "stable", "diverged_at",
+                       "peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s",
+                       "tracking_error_l2"])
+    wall = rows[0]["campaign_wall_s"]
+    print(f"\n{len(rows)} runs in {wall:.2f} s ({1e3 * wall / len(rows):.2f} ms per run, "
+          f"backend {rows[0]['backend']}, build included)"
+          + (f"; table in {stems[0]} and {stems[1]}" if stems else ""))
+    return 0
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from oc_mod.reproduce import run_comparison
 
@@ -339,6 +366,22 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="overwrite --out / write into --plot")
     s.add_argument("--json", action="store_true", help="print a JSON list of one object")
     s.set_defaults(func=_cmd_simulate)
+
+    g = sub.add_parser("campaign", help="a grid of runs of one law in lock-step batches, "
+                       "one row of metrics per run")
+    g.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
+    g.add_argument("--gamma", help="gains, e.g. 500,1000,...,3000 (Section IV's by default)")
+    g.add_argument("--nu", help="OCM weights (0.1)")
+    g.add_argument("--mu", help="eps1-mod. mu (0.1)")
+    g.add_argument("--sigma", help="sigma-mod. sigma (0.1)")
+    g.add_argument("--delay", default="0", help="input delays, s (0)")
+    g.add_argument("--tf", type=_number, default=40.0, help="horizon, s (40)")
+    g.add_argument("--dt", type=_number, default=0.005, help="step, s (0.005)")
+    g.add_argument("--threads", type=int, default=None, help="threads (all cores)")
+    g.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
+    g.add_argument("--force", action="store_true", help="overwrite --out files")
+    g.add_argument("--json", action="store_true", help="print JSON")
+    g.set_defaults(func=_cmd_campaign)
 
     c = sub.add_parser("compare", help="Section IV's four controllers, figures and table")
     c.add_argument("--out", default="oc_mod_compare", help="folder (default: oc_mod_compare)")

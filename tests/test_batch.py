@@ -213,3 +213,28 @@ def test_lockstep_fig16_curve_equals_the_serial_compiled_curve():
         assert {k: v for k, v in a.items() if k != "backend"} == \
             {k: v for k, v in b.items() if k != "backend"}
     assert lock[0]["tdm_s"] < lock[1]["tdm_s"] < lock[2]["tdm_s"]
+
+
+def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
+    import json
+
+    from oc_mod.cli import main
+
+    stem = tmp_path / "grid"
+    assert main(["campaign", "--gamma", "500,1000", "--nu", "0.1", "--delay", "0,0.02",
+                 "--tf", "3", "--out", str(stem), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["gamma"], r["delay_s"]) for r in rows] == [(500.0, 0.0), (500.0, 0.02),
+                                                        (1000.0, 0.0), (1000.0, 0.02)]
+    for r in rows:
+        ref = simulate(AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay_s"],
+                       backend="compiled" if shutil.which("gcc") else "vm",
+                       delay_max=0.02).metrics()
+        for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",
+                    "stable"):
+            assert r[key] == pytest.approx(ref[key], rel=1e-12, abs=1e-12), key
+    assert stem.with_suffix(".csv").exists() and stem.with_suffix(".json").exists()
+    assert main(["campaign", "--gamma", "500", "--tf", "1", "--out", str(stem)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["campaign", "--gamma", "500,-1", "--tf", "1"]) == 2
+    assert "gamma" in capsys.readouterr().err
