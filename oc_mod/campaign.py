@@ -22,7 +22,8 @@ __all__ = ["campaign"]
 def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
              delays: Sequence[float] = (0.0,), *, loop: GTMLoop | None = None,
              tf: float = 40.0, dt: float = 0.005, method: str = "rk4", width: int = 8,
-             threads: int | None = None, backend: str = "auto") -> list[dict[str, object]]:
+             threads: int | None = None, backend: str = "auto",
+             progress: bool = False) -> list[dict[str, object]]:
     """Simulate every ``(gamma, k, delay)`` of a grid under one law; one metrics row each.
 
     Parameters
@@ -41,7 +42,7 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
         Horizon and step, s.
     method : {"rk4", "heun", "euler"}, optional
         Integrator.
-    width, threads, backend : optional
+    width, threads, backend, progress : optional
         As for :func:`oc_mod.simulate.simulate_batch`.
 
     Returns
@@ -74,7 +75,8 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
     t0 = time.perf_counter()
     rows = simulate_batch([g[0] for g in grid], loop=loop, tf=tf, dt=dt,
                           delay=[g[1] for g in grid], method=method, width=width,
-                          threads=threads, summarize=summary, backend=backend)
+                          threads=threads, summarize=summary, backend=backend,
+                          progress=progress)
     wall = time.perf_counter() - t0
     for r in rows:
         r["campaign_wall_s"] = wall

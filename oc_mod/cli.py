@@ -160,7 +160,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     ks = parse_grid(getattr(args, pname) or "0.1", pname) if pname else [0.0]
     delays = parse_grid(args.delay, "delay", positive=False)
     rows = campaign(args.law, gammas, ks, delays, tf=args.tf, dt=args.dt,
-                    threads=args.threads)
+                    threads=args.threads, progress=not args.json)
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:

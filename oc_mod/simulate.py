@@ -387,9 +387,11 @@ def _stage_command(loop: GTMLoop, fns: object, dt: float) -> np.ndarray:
 def _result(out: np.ndarray, loop: GTMLoop, limits: DivergenceLimits, *, law: str,
             gamma: float, k: float, delay: float, dt: float, tf: float, method: str,
             build_s: float, run_s: float, meta: dict, peak: np.ndarray | None = None,
-            total: np.ndarray | None = None) -> SimulationResult:
-    """Cut ``out`` (signals x samples t_0..t_N) at its first divergence; wrap it up."""
-    t = dt * np.arange(out.shape[1])
+            total: np.ndarray | None = None, t: np.ndarray | None = None
+            ) -> SimulationResult:
+    """Cut ``out`` (signals x samples t_0..t_N) at its first divergence; wrap it up.
+    ``t``: the sample times, shared read-only by the runs of a batch."""
+    t = dt * np.arange(out.shape[1]) if t is None else t
     first, reason = _first_divergence(out, limits, peak, total)
     if first is not None:
         out, t = out[:, :first], t[:first]
@@ -431,6 +433,7 @@ def simulate_batch(
     threads: int | None = None,
     summarize: Callable[[SimulationResult], T] | None = None,
     backend: str = "auto",
+    progress: bool = False,
 ) -> list[SimulationResult] | list[T]:
     """Simulate many runs of the GTM loop in lock-step groups of compiled C.
 
@@ -471,6 +474,8 @@ def simulate_batch(
         ``batch``: lock-step compiled C (a compiler is required). ``vm``: one
         :func:`simulate` on CasADi's virtual machine per run. ``auto``: ``batch`` when a
         C compiler is present, else ``vm`` with one warning.
+    progress : bool, optional
+        A progress bar over the runs (tqdm).
 
     Returns
     -------
@@ -483,11 +488,6 @@ def simulate_batch(
     oc_mod.codegen.compiled.CompilerNotFoundError
         ``backend="batch"`` and no C compiler.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
-    from oc_mod.codegen.batch import batch_stepper
-    from oc_mod.integrate import carried_state
-
     loop = GTMLoop() if loop is None else loop
     limits = DivergenceLimits() if limits is None else limits
     runs = [_law_of(law) for law in laws]
@@ -516,19 +516,44 @@ def simulate_batch(
 
         backend = "batch" if resolve_backend(
             "compiled" if backend == "batch" else "auto") == "compiled" else "vm"
-    if backend == "vm":
-        out_vm = []
-        for i, law in enumerate(laws):
-            res = simulate(law, loop=loop, tf=tf, dt=dt, delay=delays[i], method=method,
-                           limits=limits, x0=x0s[i], z0=z0s[i], delay_max=delay_max)
-            out_vm.append(res if summarize is None else summarize(res))
-        return out_vm
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=n, desc="runs", disable=not progress, leave=False)
+    try:
+        if backend == "vm":
+            out_vm = []
+            for i, law in enumerate(laws):
+                res = simulate(law, loop=loop, tf=tf, dt=dt, delay=delays[i], method=method,
+                               limits=limits, x0=x0s[i], z0=z0s[i], delay_max=delay_max)
+                out_vm.append(res if summarize is None else summarize(res))
+                bar.update()
+            return out_vm
+        return _run_batches(runs, delays, x0s, z0s, loop, limits, tf, dt, method, delay_max,
+                            width, threads, summarize, bar)
+    finally:
+        bar.close()
+
+
+def _run_batches(runs: list[tuple[str, float, float]], delays: list[float], x0s: list,
+                 z0s: list, loop: GTMLoop, limits: DivergenceLimits, tf: float, dt: float,
+                 method: str, delay_max: float | None, width: int, threads: int,
+                 summarize: Callable | None, bar: object) -> list:
+    """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.integrate import carried_state
+
+    n = len(runs)
     n_steps = max(1, math.ceil(tf / dt - 1e-9))
     by_kind: dict[str, list[int]] = {}
     for i, (kind, _, _) in enumerate(runs):
         by_kind.setdefault(kind, []).append(i)
     results: list = [None] * n
     local = threading.local()  # each worker thread's reused signal buffer (summarize)
+    t_all = dt * np.arange(n_steps + 1)
+    t_all.setflags(write=False)  # shared by every result of the batch
+    lock = threading.Lock()
     jobs = []  # (runs of one group, their carried states, command, stepper, build time)
     for kind, idx in by_kind.items():
         t0 = time.perf_counter()
@@ -560,8 +585,10 @@ def simulate_batch(
                 out[lane], loop, limits, law=kind_i, gamma=gamma, k=k, delay=delays[i],
                 dt=dt, tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
                 meta={"backend": "batch", "width": width, "delay_max": delay_max},
-                peak=peak[lane], total=total[lane])
+                peak=peak[lane], total=total[lane], t=t_all)
             results[i] = res if summarize is None else summarize(res)
+        with lock:
+            bar.update(len(members))  # type: ignore[attr-defined]
 
     if threads == 1 or len(jobs) == 1:
         for job in jobs:
