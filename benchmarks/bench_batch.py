@@ -15,7 +15,10 @@ then one Fig. 16 curve (Gamma = 60, nu = 0.1 .. 1) serially compiled, on a 2-pro
 and in lock-step. Compiling happens before the timing and is reported apart. Each lane
 is checked against its single compiled run.
 
-    python benchmarks/bench_batch.py [--runs 64] [--repeat 5] [--width 8]
+    python benchmarks/bench_batch.py [--runs 64] [--repeat 5] [--width 8] [--march native]
+
+``--march x86-64-v3`` (AVX2) or ``x86-64`` (SSE2) shows what a machine without AVX-512
+would get from the stepping rows (``simulate_batch`` rows always use the defaults).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from timing import best_of
 
 from oc_mod import AdaptiveLaw
 from oc_mod.analysis.delay_margin import tdm_curve
-from oc_mod.codegen.batch import batch_stepper
+from oc_mod.codegen.batch import BATCH_FLAGS, batch_stepper
 from oc_mod.codegen.compiled import compiled_cached
 from oc_mod.integrate import carried_state
 from oc_mod.loop import GTMLoop, build_loop
@@ -41,13 +44,15 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=64)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--width", type=int, default=8)
+    ap.add_argument("--march", default="native", help="-march of the stepping rows")
     args = ap.parse_args()
+    flags = tuple(f"-march={args.march}" if f == "-march=native" else f for f in BATCH_FLAGS)
     n, W, dt, loop = args.runs, args.width, 0.005, GTMLoop()
     laws = [AdaptiveLaw("ocm", float(g), 0.1) for g in np.linspace(500.0, 2580.0, n)]
     fns = build_loop(loop, "ocm", dt, round(40.0 / dt))
 
     t0 = time.perf_counter()
-    stepper = batch_stepper(fns.step, W)
+    stepper = batch_stepper(fns.step, W, flags=flags)
     t_batch_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     compiled = compiled_cached(fns.horizon)
@@ -82,7 +87,7 @@ def main() -> None:
                               range(len(groups))))
 
         t, _ = best_of(step_all, args.repeat)
-        rows.append((f"lock-step library, width {W}, {threads} thread(s), stepping only",
+        rows.append((f"lock-step library, width {W}, -march={args.march}, {threads} thread(s)",
                      t / (len(groups) * W)))
     # simulate_batch end to end
     for threads in (1, 2):
