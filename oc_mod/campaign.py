@@ -1,8 +1,8 @@
 """Campaigns: every combination of gains, law parameters and delays, one row per run.
 
-The runs go through :func:`oc_mod.simulate.simulate_batch` in lock-step groups of
+The runs go through :func:`oc_mod.simulate_batch` in lock-step groups of
 compiled C (the virtual machine, after one warning, without a compiler); each run keeps
-only its :meth:`~oc_mod.simulate.SimulationResult.metrics`, so a campaign of thousands
+only its :meth:`~oc_mod.SimulationResult.metrics`, so a campaign of thousands
 of runs holds a table, not thousands of signal arrays.
 """
 
@@ -14,14 +14,13 @@ from collections.abc import Sequence
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw
-from oc_mod.loop import GTMLoop
 
 __all__ = ["campaign"]
 
 
 def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
-             delays: Sequence[float] = (0.0,), *, loop: GTMLoop | None = None,
-             tf: float = 40.0, dt: float = 0.005, method: str = "rk4", width: int = 8,
+             delays: Sequence[float] = (0.0,), *, loop: object = None,
+             tf: float | None = None, dt: float | None = None, method: str = "rk4", width: int = 8,
              threads: int | None = None, backend: str = "auto",
              progress: bool = False) -> list[dict[str, object]]:
     """Simulate every ``(gamma, k, delay)`` of a grid under one law; one metrics row each.
@@ -36,25 +35,26 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
         The law's parameter (``nu``, ``mu`` or ``sigma``; ignored for MRAC).
     delays : sequence of float, optional
         Input delays, s.
-    loop : GTMLoop, optional
-        The loop; Section IV's by default.
+    loop : AdaptiveLoop, optional
+        The loop; the damaged GTM by default.
     tf, dt : float, optional
-        Horizon and step, s.
+        Horizon and step, s (the loop's by default).
     method : {"rk4", "heun", "euler"}, optional
         Integrator.
     width, threads, backend, progress : optional
-        As for :func:`oc_mod.simulate.simulate_batch`.
+        As for :func:`oc_mod.simulate_batch`.
 
     Returns
     -------
     list of dict
-        :meth:`~oc_mod.simulate.SimulationResult.metrics` of each run, grid order (gain
+        :meth:`~oc_mod.SimulationResult.metrics` of each run, grid order (gain
         slowest, delay fastest), with ``backend`` and ``run_ms`` (the run's share of its
         group's wall time).
     """
-    from oc_mod.simulate import simulate_batch
+    from oc_mod.sim.batch import simulate_batch
+    from oc_mod.sim.run import resolve_loop
 
-    loop = GTMLoop() if loop is None else loop
+    loop = resolve_loop(loop)
     if law == "baseline":
         grid = [(None, d) for d in delays]
     elif law == "mrac":
@@ -67,13 +67,13 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
         raise OcModInputError("grid", "is empty: nothing to simulate")
 
     def summary(res: object) -> dict[str, object]:
-        m = res.metrics(loop)  # type: ignore[attr-defined]
+        m = res.metrics()  # type: ignore[attr-defined]
         m.update(backend=res.meta["backend"], run_ms=1e3 * res.run_s)  # type: ignore[attr-defined]
         m.pop("run_s")
         return m
 
     t0 = time.perf_counter()
-    rows = simulate_batch([g[0] for g in grid], loop=loop, tf=tf, dt=dt,
+    rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, dt=dt,
                           delay=[g[1] for g in grid], method=method, width=width,
                           threads=threads, summarize=summary, backend=backend,
                           progress=progress)

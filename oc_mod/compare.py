@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from oc_mod.laws import AdaptiveLaw
-from oc_mod.loop import GTMLoop
-from oc_mod.simulate import SimulationResult, simulate
+from oc_mod.sim.result import SimulationResult
+from oc_mod.sim.run import simulate
 
 __all__ = ["SECTION_IV", "compare", "summary_markdown"]
 
@@ -25,10 +25,10 @@ LABELS = {"baseline": "baseline (no adaptation)", "mrac": "MRAC", "sigma": "sigm
 def compare(
     controllers: Sequence[tuple[str, AdaptiveLaw | None]] = SECTION_IV,
     *,
-    loop: GTMLoop | None = None,
-    tf: float = 40.0,
-    dt: float = 0.005,
-    delay: float = 0.0,
+    loop: object = None,
+    tf: float | None = None,
+    dt: float | None = None,
+    delay: float | None = None,
 ) -> list[SimulationResult]:
     """Simulate each controller on the same loop.
 
@@ -36,16 +36,16 @@ def compare(
     ----------
     controllers : sequence of (name, AdaptiveLaw or None)
         Section IV's four by default.
-    loop : GTMLoop, optional
-        Shared loop; Section IV defaults.
+    loop : AdaptiveLoop, optional
+        Shared loop; the damaged GTM by default.
     tf, dt, delay : float, optional
-        Horizon, step and input delay, s.
+        Horizon, step and input delay, s (the loop's by default).
 
     Returns
     -------
     list of SimulationResult
     """
-    return [simulate(law, loop=loop, tf=tf, dt=dt, delay=delay) for _, law in controllers]
+    return [simulate(loop, law, tf=tf, dt=dt, delay=delay) for _, law in controllers]
 
 
 _COLUMNS = (
@@ -67,13 +67,19 @@ def summary_markdown(rows: Sequence[dict[str, object]]) -> str:
     Parameters
     ----------
     rows : sequence of dict
-        :meth:`SimulationResult.metrics` of each run.
+        :meth:`SimulationResult.metrics` of each run (the GTM's columns when they are
+        there, else every column the rows share).
 
     Returns
     -------
     str
     """
-    head = "| " + " | ".join(h for _, h, _ in _COLUMNS) + " |"
-    sep = "|" + "---|" * len(_COLUMNS)
-    body = ["| " + " | ".join(fmt.format(r[k]) for k, _, fmt in _COLUMNS) + " |" for r in rows]
+    cols = _COLUMNS if all(all(k in r for k, _, _ in _COLUMNS) for r in rows) else tuple(
+        (k, k, "{:.4g}" if isinstance(v, float) else "{}") for k, v in rows[0].items()
+        if k not in ("build_s", "run_s", "dt", "method", "tf", "delay_s")
+        and all(k in r for r in rows))
+    head = "| " + " | ".join(h for _, h, _ in cols) + " |"
+    sep = "|" + "---|" * len(cols)
+    body = ["| " + " | ".join("-" if r[k] is None else fmt.format(r[k]) for k, _, fmt in cols)
+            + " |" for r in rows]
     return "\n".join([head, sep, *body])

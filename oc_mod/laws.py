@@ -1,4 +1,5 @@
-"""Adaptive laws as parameter objects over the symbolic Table 1 Functions.
+"""Adaptive laws as parameter objects over the symbolic Table 1 Functions, and the one
+table of law names, parameter names and Section IV defaults that every tool reads.
 
 An :class:`AdaptiveLaw` holds the user's choice (which law, ``Gamma``, its scalar) and
 evaluates the Function from :func:`oc_mod.symbolic.law_function`; the update itself is
@@ -16,40 +17,50 @@ from oc_mod.errors import OcModInputError
 from oc_mod.symbolic.laws import LAW_NAMES, LAW_PARAMETER, law_function
 from oc_mod.validation import as_matrix, check_positive, check_spd
 
-__all__ = ["AdaptiveLaw"]
+__all__ = ["DEFAULT_GAMMA", "DEFAULT_K", "KINDS", "AdaptiveLaw", "law_args", "make_law"]
+
+#: Every law a loop runs and the name of its scalar (``None``: it has none).
+KINDS: dict[str, str | None] = {"baseline": None, **LAW_PARAMETER, "fast_limit": "nu"}
+#: Section IV's gains (the paper's for MRAC, eps1 and OCM; sigma as MRAC).
+DEFAULT_GAMMA: dict[str, float] = {"mrac": 60.0, "sigma": 60.0, "emod": 800.0, "ocm": 2580.0}
+#: Section IV's law parameters (``mu = nu = 0.1``; ``sigma = 0.1``).
+DEFAULT_K: dict[str, float] = {"sigma": 0.1, "emod": 0.1, "ocm": 0.1, "fast_limit": 0.1}
 
 
 @dataclass(frozen=True)
 class AdaptiveLaw:
-    """One row of Table 1 with its gains.
+    """One row of Table 1 with its gains (or the optimal control modification's limit).
 
     Parameters
     ----------
-    kind : {"mrac", "sigma", "emod", "ocm"}
-        The law (``"emod"`` is the eps1-modification).
+    kind : {"mrac", "sigma", "emod", "ocm", "fast_limit"}
+        The law (``"emod"`` is the eps1-modification; ``"fast_limit"`` the optimal control
+        modification as ``Gamma -> inf``, ``Theta' Phi`` at its limit (41)).
     gamma : float or array_like
         Adaptive gain: a positive scalar (``Gamma = gamma I``) or an m x m symmetric
-        positive-definite matrix.
+        positive-definite matrix (ignored by ``fast_limit``).
     k : float, optional
-        The law's own scalar, > 0: ``sigma`` (sigma-mod.), ``mu`` (eps1-mod.) or ``nu``
-        (optimal control modification). Ignored (must be omitted or 0) for MRAC.
+        The law's own scalar, > 0: ``sigma``, ``mu`` or ``nu``. Must be omitted (or 0)
+        for MRAC.
     """
 
     kind: str
-    gamma: float | np.ndarray
+    gamma: float | np.ndarray = 0.0
     k: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.kind not in LAW_NAMES:
-            raise OcModInputError("law", f"must be one of {', '.join(LAW_NAMES)}, got "
-                                  f"{self.kind!r}")
-        if np.ndim(self.gamma) == 0:
+        if self.kind not in KINDS or self.kind == "baseline":
+            raise OcModInputError("law", f"must be one of {', '.join(LAW_NAMES)} or "
+                                  f"fast_limit, got {self.kind!r} (baseline: None)")
+        if self.kind == "fast_limit":
+            object.__setattr__(self, "gamma", 0.0)
+        elif np.ndim(self.gamma) == 0:
             object.__setattr__(self, "gamma", check_positive("Gamma", self.gamma))
         else:
             g = check_spd("Gamma", self.gamma)
             g.flags.writeable = False
             object.__setattr__(self, "gamma", g)
-        pname = LAW_PARAMETER[self.kind]
+        pname = KINDS[self.kind]
         if pname is None:
             if self.k not in (0, 0.0):
                 raise OcModInputError("k", "MRAC has no modification parameter; omit it")
@@ -57,8 +68,33 @@ class AdaptiveLaw:
         else:
             object.__setattr__(self, "k", check_positive(pname, self.k))
 
+    @classmethod
+    def fast_limit(cls, nu: float) -> AdaptiveLaw:
+        """The optimal control modification as ``Gamma -> inf`` with weight ``nu``.
+
+        Parameters
+        ----------
+        nu : float
+            Modification weight, > 0.
+
+        Returns
+        -------
+        AdaptiveLaw
+        """
+        return cls("fast_limit", 0.0, nu)
+
     def gamma_matrix(self, m: int) -> np.ndarray:
-        """``Gamma`` as an m x m matrix (checked against ``m`` when given as a matrix)."""
+        """``Gamma`` as an m x m matrix (checked against ``m`` when given as a matrix).
+
+        Parameters
+        ----------
+        m : int
+            Basis functions.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         if np.ndim(self.gamma) == 0:
             return float(self.gamma) * np.eye(m)
         G = np.asarray(self.gamma)
@@ -86,6 +122,8 @@ class AdaptiveLaw:
         -------
         numpy.ndarray, shape (m, p)
         """
+        if self.kind == "fast_limit":
+            raise OcModInputError("law", "fast_limit has no weight update")
         Am_ = as_matrix("Am", Am)
         n = Am_.shape[0]
         e_ = as_matrix("e", np.reshape(np.asarray(e, float), (-1, 1)), (n, 1))
@@ -97,3 +135,56 @@ class AdaptiveLaw:
         P_ = as_matrix("P", P, (n, n))
         f = law_function(self.kind, n, m, p)
         return to_np(f(e_, Phi_, Theta_, self.gamma_matrix(m), P_, B_, Am_, self.k))
+
+
+def law_args(law: AdaptiveLaw | str | None) -> tuple[str, float, float]:
+    """``(kind, gamma, k)`` of a law as the simulation takes it (scalar ``Gamma``).
+
+    Parameters
+    ----------
+    law : AdaptiveLaw, "baseline" or None
+        The law (``None`` or ``"baseline"``: no adaptation).
+
+    Returns
+    -------
+    (str, float, float)
+    """
+    if law is None or (isinstance(law, str) and law == "baseline"):
+        return "baseline", 0.0, 0.0
+    if not isinstance(law, AdaptiveLaw):
+        raise OcModInputError("law", f"must be an AdaptiveLaw with its gains (or None for the "
+                              f"baseline), got {law!r}")
+    if np.ndim(law.gamma) != 0:
+        raise OcModInputError("Gamma", "the simulation takes a scalar adaptive gain "
+                              "(Gamma = gamma I)")
+    return law.kind, float(law.gamma), float(law.k)
+
+
+def make_law(kind: str, gamma: float | None = None, k: float | None = None
+             ) -> AdaptiveLaw | None:
+    """A law by name with Section IV's defaults where a value is omitted.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    gamma : float, optional
+        Adaptive gain (:data:`DEFAULT_GAMMA`).
+    k : float, optional
+        The law's parameter (:data:`DEFAULT_K`).
+
+    Returns
+    -------
+    AdaptiveLaw or None
+        ``None`` for the baseline.
+    """
+    if kind not in KINDS:
+        raise OcModInputError("law", f"must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "baseline":
+        return None
+    if KINDS[kind] is None:
+        if k not in (None, 0, 0.0):
+            raise OcModInputError("k", f"{kind} has no modification parameter")
+        k = 0.0
+    g = DEFAULT_GAMMA.get(kind, 0.0) if gamma is None else gamma
+    return AdaptiveLaw(kind, g, DEFAULT_K.get(kind, 0.0) if k is None else k)

@@ -1,4 +1,6 @@
-"""Figures of simulation results (the analogues of the paper's Figs. 5-15). Computes nothing."""
+"""Figures of simulation results: the analogues of the paper's Figs. 5-15 for the GTM, and
+the tracked states and inputs of any loop, named and in the units of the loop's channels.
+Computes nothing."""
 
 from __future__ import annotations
 
@@ -10,9 +12,9 @@ import matplotlib
 matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt
 
-from oc_mod.simulate import SIGNAL_UNITS, SimulationResult
+from oc_mod.sim.result import SimulationResult
 
-__all__ = ["FIGURES", "plot_figure", "save_figures"]
+__all__ = ["FIGURES", "figures_of", "plot_figure", "plot_tdm_curve", "save_figures", "unit_of"]
 
 #: (file stem, paper figure, title, signal, reference signal or None)
 FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
@@ -41,6 +43,51 @@ def _label(r: SimulationResult) -> str:
     return f"{name}, Gamma = {r.gamma:g}" + (f", {extra} = {r.k:g}" if extra else "")
 
 
+def unit_of(res: SimulationResult, signal: str) -> str:
+    """The unit of ``signal`` in ``res``'s loop (``-`` when not a named channel).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A run.
+    signal : str
+        Signal name.
+
+    Returns
+    -------
+    str
+    """
+    if signal == "theta_norm":
+        return "-"
+    for c in getattr(res.loop, "channels", None) or ():
+        if c.name == signal:
+            return c.unit
+    return "-"
+
+
+def figures_of(res: SimulationResult) -> tuple[tuple[str, str, str, str, str | None], ...]:
+    """The figures of a run's loop: :data:`FIGURES` for the GTM, else one per tracked state
+    (with its reference), one per input, and the tracking-error norm.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A run.
+
+    Returns
+    -------
+    tuple of (stem, figure, title, signal, reference)
+    """
+    if all(f[3] in res.signals for f in FIGURES) and all(
+            f[4] is None or f[4] in res.signals for f in FIGURES):
+        return FIGURES
+    loop = res.loop
+    out = [(f"{b}", "", b, b, a) for a, b in loop.tracking]
+    out += [(f"input_{u}", "", f"input {u}", u, None) for u in loop.input_names]
+    out.append(("tracking_error_norm", "", "Tracking-error L2 norm", "tracking_error_l2", None))
+    return tuple(out)
+
+
 def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
                 reference: str | None = None, quantity: str | None = None) -> plt.Figure:
     """One signal of several runs against time, with the reference model's if given.
@@ -50,7 +97,7 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
     results : sequence of SimulationResult
         The runs.
     signal : str
-        Signal name (see :data:`oc_mod.simulate.SIGNAL_UNITS`).
+        Signal name (a channel of the loop, or a generic scalar signal).
     title : str
         Figure title.
     reference : str, optional
@@ -68,7 +115,7 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
     for r in results:
         ax.plot(r.t, r[signal], lw=1.1, label=_label(r) + ("" if r.stable else " (diverged)"))
     ax.set_xlabel("time (s)")
-    ax.set_ylabel(f"{quantity or title} ({SIGNAL_UNITS[signal]})")
+    ax.set_ylabel(f"{quantity or title} ({unit_of(results[0], signal)})")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -76,7 +123,7 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
 
 
 def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[Path]:
-    """Write the Figs. 5-15 analogues of ``results`` as PNG files into ``out``.
+    """Write the figures of ``results`` (:func:`figures_of`) as PNG files into ``out``.
 
     Parameters
     ----------
@@ -91,8 +138,9 @@ def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[P
     """
     out = Path(out)
     paths = []
-    for stem, fig_no, title, sig, ref in FIGURES:
-        fig = plot_figure(results, sig, f"{title} ({fig_no} analogue)", ref, quantity=title)
+    for stem, fig_no, title, sig, ref in figures_of(results[0]):
+        full = f"{title} ({fig_no} analogue)" if fig_no else title
+        fig = plot_figure(results, sig, full, ref, quantity=title)
         path = out / f"{stem}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)

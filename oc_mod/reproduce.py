@@ -36,16 +36,19 @@ class ReproduceSummary:
     text: str
 
 
-def run_comparison(out: str | Path, *, tf: float = 40.0, dt: float = 0.005,
-                   force: bool = False) -> tuple[list[dict[str, object]], Path]:
+def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = None,
+                   dt: float | None = None, force: bool = False
+                   ) -> tuple[list[dict[str, object]], Path]:
     """Section IV's comparison: four runs, the Figs. 5-15 analogues and a summary table.
 
     Parameters
     ----------
     out : str or pathlib.Path
         Folder (created, or rewritten if oc-mod made it).
+    loop : AdaptiveLoop, optional
+        The loop; the damaged GTM by default.
     tf, dt : float, optional
-        Horizon and step, s.
+        Horizon and step, s (the loop's by default).
     force : bool, optional
         Write into a non-empty folder oc-mod did not make.
 
@@ -58,7 +61,8 @@ def run_comparison(out: str | Path, *, tf: float = 40.0, dt: float = 0.005,
     from oc_mod.plotting import save_figures
 
     out = prepare_output_dir(out, force=force)
-    results = compare(tf=tf, dt=dt)
+    results = compare(loop=loop, tf=tf, dt=dt)
+    tf, dt = results[0].tf, results[0].dt
     rows = [r.metrics() for r in results]
     save_figures(results, out)
     (out / "summary.json").write_text(json.dumps(rows, indent=2))
@@ -83,19 +87,22 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
     list of str
         Markdown lines summarising what was written.
     """
-    from oc_mod.analysis.delay_margin import gtm_fast_limit_margin, tdm_curve
+    from oc_mod.analysis.delay_margin import tdm_curve
+    from oc_mod.analysis.lti import fast_limit_margin
+    from oc_mod.models.gtm_loop import gtm_loop
     from oc_mod.analysis.gain_limit import gain_limit
     from oc_mod.analysis.sweep import write_table
     from oc_mod.analysis.theorems import theorem_grid
     from oc_mod.plotting import plot_tdm_curve
 
     out = prepare_output_dir(out, force=True)
+    gtm = gtm_loop()
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
     # lock-step batches: the same margins as a process pool, in half the time (measured)
     fig16 = tdm_curve("ocm", 60.0, nus, executor="lockstep" if executor == "process"
                       else executor, progress=False)
     mrac = tdm_curve("mrac", 60.0, [0.0], executor="serial", progress=False)
-    linear = [{"law": "ocm", "nu": nu, "tdm_s": gtm_fast_limit_margin(nu).tau} for nu in nus]
+    linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau} for nu in nus]
     write_table(fig16 + mrac, out / "fig16_tdm")
     write_table(linear, out / "fig16_linear_theory")
     plot_tdm_curve(fig16, linear=linear).savefig(out / "fig16_tdm.png", dpi=110)

@@ -8,41 +8,39 @@ import pytest
 import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 
-from oc_mod import AdaptiveLaw, OcModInputError
-from oc_mod.loop import N_STATE, STATE_SLICES, GTMLoop, build_loop
+from oc_mod import AdaptiveLaw, OcModInputError, SimulationResult, gtm_loop, simulate
 from oc_mod.models.command import PitchDoublets
-from oc_mod.models.gtm import Actuators, damaged_gtm
-from oc_mod.simulate import SimulationResult, simulate
+from oc_mod.models.gtm import SurfaceActuators, damaged_gtm
+from oc_mod.spec.build import loop_functions
 
-X0 = np.array([0.05, 0.02, -0.03])
+X0 = np.r_[0.05, 0.02, -0.03, np.zeros(6)]
 QUIET = PitchDoublets(count=0)
-LINEAR = GTMLoop(command=QUIET, saturation=False)
+LINEAR = gtm_loop(command=QUIET, saturation=False)
+
+
+def _layout(loop, law="baseline"):
+    fns = loop_functions(loop, law)
+    return fns, fns.states, fns.states["J"].stop
 
 SECTION_IV = {"baseline": None, "mrac": AdaptiveLaw("mrac", 60.0),
               "emod": AdaptiveLaw("emod", 800.0, 0.1), "ocm": AdaptiveLaw("ocm", 2580.0, 0.1)}
 
 
-def _state(res: SimulationResult, loop: GTMLoop) -> np.ndarray:
-    """[x; z] at the last sample, back in the model's units (rad, rad/s)."""
-    s, ang = res.signals, loop.trim.angles
-    x = np.radians([s["p"][-1], s["q"][-1], s["r"][-1]])
-    z = np.array([np.radians(s["phi"][-1]) - ang["phi"], np.radians(s["alpha"][-1]) - ang["alpha"],
-                  np.radians(s["beta"][-1]) - ang["beta"], s["V"][-1] / loop.trim.speed - 1,
-                  s["h"][-1] / loop.trim.altitude_m - 1,
-                  np.radians(s["theta"][-1]) - ang["theta"]])
-    return np.concatenate([x, z])
+def _state(res: SimulationResult, loop) -> np.ndarray:
+    """[x; z] at the last sample, in the model's units (rad, rad/s)."""
+    return res["x"][-1]
 
 
-def _exact_linear(loop: GTMLoop, tf: float) -> np.ndarray:
+def _exact_linear(loop, tf: float) -> np.ndarray:
     """expm solution of the baseline loop without saturation or command (linear)."""
-    f = build_loop(loop, "baseline", 0.01, 1).rhs
-    y = ca.SX.sym("y", N_STATE)
-    ydot = f(y, ca.DM.zeros(3), y[STATE_SLICES["u"]], 0, 0)[0]
-    keep = np.r_[0:STATE_SLICES["Theta"].start]  # every state but the weights (zero) and J
+    fns, st, ny = _layout(loop)
+    y = ca.SX.sym("y", ny)
+    ydot = fns.rhs(y, ca.DM.zeros(3), y[st["u_act"]], 0, 0)[0]
+    keep = np.r_[0:st["Theta"].start]  # every state but the weights (zero) and J
     jac = ca.Function("A", [y], [ca.jacobian(ydot, y)])
-    A = np.array(jac(np.zeros(N_STATE)))[np.ix_(keep, keep)]
+    A = np.array(jac(np.zeros(ny)))[np.ix_(keep, keep)]
     y0 = np.zeros(keep.size)
-    y0[:3] = X0
+    y0[:9] = X0
     yT = sla.expm(A * tf) @ y0
     return yT[:9]
 
@@ -55,7 +53,7 @@ def _exact_linear(loop: GTMLoop, tf: float) -> np.ndarray:
 def test_integrator_order_loglog(method, order, dts):
     tf = 2.0
     exact = _exact_linear(LINEAR, tf)
-    errs = [np.max(np.abs(_state(simulate(None, loop=LINEAR, tf=tf, dt=dt, method=method,
+    errs = [np.max(np.abs(_state(simulate(LINEAR, None, tf=tf, dt=dt, method=method,
                                           x0=X0), LINEAR) - exact)) for dt in dts]
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
     assert abs(slope - order) < 0.25, (slope, errs)
@@ -64,24 +62,24 @@ def test_integrator_order_loglog(method, order, dts):
 def _scipy_run(loop, law_name, law, tf, delay=0.0):
     """The same loop through solve_ivp (DOP853), from the same rhs Function."""
     gamma, k = (0.0, 0.0) if law is None else (law.gamma, law.k)
-    f = build_loop(loop, law_name, 0.01, 1).rhs
-    u_sl = STATE_SLICES["u"]
+    fns, st, ny = _layout(loop, law_name)
+    f, u_sl = fns.rhs, st["u_act"]
 
     def rhs(t, y):
         return np.asarray(f(y, loop.command(t), y[u_sl], gamma, k)[0]).ravel()
 
-    return solve_ivp(rhs, (0.0, tf), np.zeros(N_STATE), method="DOP853", rtol=1e-10,
+    return solve_ivp(rhs, (0.0, tf), np.zeros(ny), method="DOP853", rtol=1e-10,
                      atol=1e-12, dense_output=True, max_step=0.01)
 
 
 @pytest.mark.parametrize("law_name", ["baseline", "mrac", "ocm"])
 def test_closed_loop_against_solve_ivp(law_name):
-    loop, tf = GTMLoop(), 12.0
+    loop, tf = gtm_loop(), 12.0
     law = SECTION_IV[law_name]
-    res = simulate(law, loop=loop, tf=tf, dt=0.001)
+    res = simulate(loop, law, tf=tf, dt=0.001)
     sol = _scipy_run(loop, law_name, law, tf)
     y = sol.sol(res.t)
-    rates = np.degrees(y[STATE_SLICES["x"]])
+    rates = np.degrees(y[:3])
     got = np.vstack([res["p"], res["q"], res["r"]])
     # Tolerance: 1e-4 deg/s on rates peaking near 15 deg/s. RK4 at dt = 1 ms loses its
     # order at the saturation kinks; measured max difference ~1e-6 deg/s.
@@ -91,9 +89,9 @@ def test_closed_loop_against_solve_ivp(law_name):
 def _method_of_steps(loop, tau, tf):
     """Delayed loop by the method of steps: solve_ivp segment by segment, the delayed
     actuator position read from the previous segments' dense output (history: trim)."""
-    f = build_loop(loop, "baseline", 0.01, 1).rhs
-    u_sl = STATE_SLICES["u"]
-    segs, y0, t0 = [], np.zeros(N_STATE), 0.0
+    fns, st, ny = _layout(loop)
+    f, u_sl = fns.rhs, st["u_act"]
+    segs, y0, t0 = [], np.zeros(ny), 0.0
 
     def u_past(t):
         if t <= 0:
@@ -120,12 +118,12 @@ def _method_of_steps(loop, tau, tf):
                                                (0.0537, 4.0, (0.002, 0.001)),
                                                (0.0007, 1.5, (0.001, 0.0005))])
 def test_delay_buffer_against_method_of_steps(tau, tf, dts):
-    loop = GTMLoop(saturation=False, command=PitchDoublets(start=0.2, ramp=0.3, hold=0.5))
+    loop = gtm_loop(saturation=False, command=PitchDoublets(start=0.2, ramp=0.3, hold=0.5))
     ref = _method_of_steps(loop, tau, tf)
     errs = []
     for dt in dts:
-        res = simulate(None, loop=loop, tf=tf, dt=dt, delay=tau)
-        rates = np.degrees(np.column_stack([ref(t)[STATE_SLICES["x"]] for t in res.t]))
+        res = simulate(loop, None, tf=tf, dt=dt, delay=tau)
+        rates = np.degrees(np.column_stack([ref(t)[:3] for t in res.t]))
         got = np.vstack([res["p"], res["q"], res["r"]])
         errs.append(np.max(np.abs(got - rates)))
     # The buffer interpolates linearly (RK4's midpoints fall between samples even when tau
@@ -137,48 +135,51 @@ def test_delay_buffer_against_method_of_steps(tau, tf, dts):
 
 
 def test_delay_changes_the_response_and_zero_delay_is_no_delay():
-    a = simulate(None, tf=5.0)
-    b = simulate(None, tf=5.0, delay=1e-12)
-    c = simulate(None, tf=5.0, delay=0.1)
+    a = simulate(None, None, tf=5.0)
+    b = simulate(None, None, tf=5.0, delay=1e-12)
+    c = simulate(None, None, tf=5.0, delay=0.1)
     assert np.max(np.abs(a["p"] - b["p"])) < 1e-9
     assert np.max(np.abs(a["p"] - c["p"])) > 0.1
 
 
 def test_design_equal_truth_tracks_reference_exactly():
     truth = damaged_gtm()
-    loop = GTMLoop(design=truth, saturation=False, actuators=Actuators(ideal=True))
-    res = simulate(None, loop=loop, tf=20.0)
+    loop = gtm_loop(design=truth, saturation=False, actuators=SurfaceActuators(ideal=True))
+    res = simulate(loop, None, tf=20.0)
     for a in "pqr":
         assert np.max(np.abs(res[a] - res[f"{a}_m"])) < 1e-10
     assert res["tracking_error_l2"][-1] < 1e-10
     # with real (50 /s) actuators the error is small but not zero, and shrinks with rate
     errs = []
     for lam in (50.0, 500.0):
-        lp = dataclasses.replace(loop, actuators=Actuators(rate=(lam,) * 3))
-        r = simulate(None, loop=lp, tf=20.0, dt=0.001)
+        lp = gtm_loop(design=truth, saturation=False, actuators=SurfaceActuators(rate=(lam,) * 3))
+        r = simulate(lp, None, tf=20.0, dt=0.001)
         errs.append(max(np.max(np.abs(r[a] - r[f"{a}_m"])) for a in "pqr"))
     assert errs[1] < errs[0] / 5
 
 
 @pytest.mark.parametrize("law_name", ["mrac", "sigma", "emod", "ocm"])
 def test_weight_update_is_the_table1_function(law_name):
-    loop = GTMLoop()
+    loop = gtm_loop()
     law = {"sigma": AdaptiveLaw("sigma", 50.0, 0.3)}.get(law_name, SECTION_IV.get(law_name))
-    f = build_loop(loop, law_name, 0.005, 1).rhs
+    fns, st, ny = _layout(loop, law_name)
     rng = np.random.default_rng(0)
-    y = rng.normal(scale=0.05, size=N_STATE)
-    ydot = np.asarray(f(y, np.zeros(3), y[STATE_SLICES["u"]], law.gamma, law.k)[0]).ravel()
-    S = {k: y[sl] for k, sl in STATE_SLICES.items()}
+    y = rng.normal(scale=0.05, size=ny)
+    ydot = np.asarray(fns.rhs(y, np.zeros(3), y[st["u_act"]], law.gamma, law.k)[0]).ravel()
+    xc = y[st["xc"]]
+    S = {"x": y[0:3], "z": y[3:9], "u": y[st["u_act"]], "Theta": y[st["Theta"]],
+         "xm": xc[0:3], "ixm": xc[3:6], "ix": xc[6:9]}
     e = np.concatenate([S["ixm"] - S["ix"], S["xm"] - S["x"]])
     from oc_mod.models.basis import sigma_pi_basis
+    from oc_mod.models.gtm import Trim
 
     xs, zs, us = ca.SX.sym("x", 3), ca.SX.sym("z", 6), ca.SX.sym("u", 3)
-    Phi = np.asarray(ca.Function("phi", [xs, zs, us], [sigma_pi_basis(xs, zs, us, loop.trim)])(
+    Phi = np.asarray(ca.Function("phi", [xs, zs, us], [sigma_pi_basis(xs, zs, us, Trim())])(
         S["x"], S["z"], S["u"])).ravel()
     Theta = S["Theta"].reshape(35, 3, order="F")
-    rm = loop.reference_model
+    rm = loop.reference
     want = law.theta_dot(e, Phi, Theta, loop.P, rm.B, rm.Am)
-    got = ydot[STATE_SLICES["Theta"]].reshape(35, 3, order="F")
+    got = ydot[st["Theta"]].reshape(35, 3, order="F")
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-14)
     if law_name == "ocm":  # eq. (91), typed: -Gamma Phi (e'PB + nu Phi'Theta K_i^-2)
         Ki = -rm.Am[3:, :3]
@@ -190,7 +191,7 @@ def test_weight_update_is_the_table1_function(law_name):
 
 def test_divergence_is_reported_without_nan():
     # Without position limits a huge gain makes RK4 at 5 ms blow up numerically.
-    res = simulate(AdaptiveLaw("mrac", 1e5), loop=GTMLoop(saturation=False), dt=0.005, tf=10.0)
+    res = simulate(gtm_loop(saturation=False), AdaptiveLaw("mrac", 1e5), dt=0.005, tf=10.0)
     assert not res.stable
     assert res.diverged_at is not None and 0 < res.diverged_at < 10.0
     assert res.divergence_reason
@@ -202,7 +203,7 @@ def test_divergence_is_reported_without_nan():
 
 
 def test_save_load_roundtrip(tmp_path):
-    res = simulate(SECTION_IV["ocm"], tf=2.0)
+    res = simulate(None, SECTION_IV["ocm"], tf=2.0)
     p = res.save(tmp_path / "run")
     assert p.suffix == ".npz"
     back = SimulationResult.load(p)
@@ -222,22 +223,26 @@ def test_save_load_roundtrip(tmp_path):
     ({"tf": -1.0}, "tf"),
     ({"method": "rk45"}, "method"),
     ({"x0": [1.0, 2.0]}, "x0"),
-    ({"z0": np.zeros((2, 3))}, "z0"),
+    ({"xm0": np.zeros((2, 3))}, "xm0"),
 ])
 def test_bad_simulation_parameters(kwargs, param):
     with pytest.raises(OcModInputError) as info:
-        simulate(None, **{"tf": 1.0, **kwargs})
+        simulate(None, None, **{"tf": 1.0, **kwargs})
     assert info.value.parameter == param
 
 
 def test_bad_law_and_models():
     with pytest.raises(OcModInputError, match="law"):
-        simulate("mrac", tf=1.0)
+        simulate(None, "mrac", tf=1.0)
+    with pytest.raises(OcModInputError, match="loop"):
+        simulate(AdaptiveLaw("mrac", 60.0), tf=1.0)
+    with pytest.raises(OcModInputError, match="loop"):
+        simulate(42)
     with pytest.raises(OcModInputError, match="Gamma"):
-        simulate(AdaptiveLaw("mrac", np.eye(35)), tf=1.0)
+        simulate(None, AdaptiveLaw("mrac", np.eye(35)), tf=1.0)
     with pytest.raises(OcModInputError, match="A12"):
         dataclasses.replace(damaged_gtm(), A12=np.zeros((3, 5)))
     with pytest.raises(OcModInputError, match="B1"):
         dataclasses.replace(damaged_gtm(), B1=np.zeros((3, 3)))
     with pytest.raises(OcModInputError, match="rate"):
-        Actuators(rate=(50.0, -1.0, 50.0))
+        SurfaceActuators(rate=(50.0, -1.0, 50.0))

@@ -123,13 +123,14 @@ def is_spr(P: np.ndarray, Q: np.ndarray) -> tuple[bool, float]:
     return margin > 0, margin
 
 
-def analyze(model: ReferenceModel | None = None, nu: float = 1.0) -> FastAdaptationAnalysis:
+def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     """Analyse the optimal control modification on ``model`` in the fast-adaptation limit.
 
     Parameters
     ----------
-    model : ReferenceModel, optional
-        ``(A_m, B, Q)``; the GTM rate loop (86)-(87) with ``Q = 2 I`` by default.
+    model : AdaptiveLoop or ReferenceModel, optional
+        A loop (its error model is analysed) or ``(A_m, B, Q)``; the GTM rate loop
+        (86)-(87) with ``Q = 2 I`` by default.
     nu : float, optional
         Modification weight, > 0.
 
@@ -139,7 +140,12 @@ def analyze(model: ReferenceModel | None = None, nu: float = 1.0) -> FastAdaptat
     """
     from oc_mod.models.reference import gtm_rate_loop
 
-    model = gtm_rate_loop() if model is None else model
+    from oc_mod.errors import OcModInputError
+
+    model = gtm_rate_loop() if model is None else getattr(model, "reference", model)
+    if not isinstance(model, ReferenceModel):
+        raise OcModInputError("model", f"must be an AdaptiveLoop or a ReferenceModel, got "
+                              f"{type(model).__name__}")
     nu = check_positive("nu", nu)
     n, p = model.n, model.p
     Am, B, Q = model.Am, model.B, model.Q

@@ -48,19 +48,20 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw
-from oc_mod.models.benchmarks import MRACProblem, scalar_problem, two_state_problem
+from oc_mod.models.benchmarks import scalar_loop, two_state_loop
 
-__all__ = ["BENCHMARKS", "TheoremTask", "constants", "gtm_rows", "moving_average",
-           "structural_constants", "theorem_grid", "theorem_rows"]
+__all__ = ["BENCHMARKS", "TheoremTask", "constants", "moving_average", "structural_constants",
+           "structural_rows", "theorem_grid", "theorem_rows"]
 
-#: The benchmark problems: a linear basis (grows with the state) and a bounded one.
-BENCHMARKS: dict[str, MRACProblem] = {
-    "scalar_linear": scalar_problem(a=1.0, b=1.0, theta_star=2.0, am=-1.0),
-    "scalar_tanh": scalar_problem(a=1.0, b=1.0, theta_star=2.0, am=-1.0, basis="tanh_bias",
-                                  eps_amplitude=0.1),
-    "two_state_linear": two_state_problem(),
-    "two_state_tanh": two_state_problem(basis="tanh_bias", eps_amplitude=0.1),
+#: The benchmark loops: a linear basis (grows with the state) and a bounded one.
+BENCHMARKS: dict[str, object] = {
+    "scalar_linear": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0),
+    "scalar_tanh": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0, basis="tanh_bias",
+                               eps_amplitude=0.1),
+    "two_state_linear": two_state_loop(),
+    "two_state_tanh": two_state_loop(basis="tanh_bias", eps_amplitude=0.1),
 }
 
 
@@ -68,13 +69,13 @@ def _norm(v: np.ndarray) -> float:
     return float(np.linalg.norm(v))
 
 
-def structural_constants(problem: MRACProblem, nu: float) -> dict[str, float]:
+def structural_constants(problem: object, nu: float) -> dict[str, float]:
     """The constants of the bounds that depend on the model only.
 
     Parameters
     ----------
-    problem : MRACProblem
-        The benchmark.
+    problem : AdaptiveLoop
+        The loop (its error model ``A_m, B, Q``).
     nu : float
         Modification weight.
 
@@ -85,10 +86,8 @@ def structural_constants(problem: MRACProblem, nu: float) -> dict[str, float]:
         B)``), ``sigma_BPAinvB``, ``sigma_min_Am``, ``sigma_min_AtP_nuPA``, ``norm_Am``,
         ``norm_Am_inv``, ``norm_inv_BtAtPB``.
     """
-    from oc_mod.mrac_loop import _P
-
-    Am, B, Q = problem.Am, problem.B, problem.Q
-    P = _P(problem)
+    rm = problem.reference
+    Am, B, Q, P = rm.Am, rm.B, rm.Q, rm.P
     Ai = np.linalg.inv(Am)
     BQB = B.T @ Ai.T @ Q @ Ai @ B
     BtAtPB = B.T @ Ai.T @ P @ B
@@ -127,16 +126,16 @@ def moving_average(x: np.ndarray, n: int) -> np.ndarray:
     return (cs[n:] - cs[:-n]) / n
 
 
-def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
+def constants(problem: object, res: object, gamma: float, nu: float,
               T0: float) -> dict[str, float]:
     """Every constant of the bounds, the measured ones from the run ``res``.
 
     Parameters
     ----------
-    problem : MRACProblem
-        The benchmark.
-    res : BenchmarkResult
-        The run.
+    problem : AdaptiveLoop
+        The loop (``Theta*`` known).
+    res : SimulationResult
+        The run, with extended recording.
     gamma, nu : float
         Gain and modification weight.
     T0 : float
@@ -151,16 +150,16 @@ def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
     """
     c = structural_constants(problem, nu)
     m, p = problem.m, problem.p
-    Phi, eps = res["Phi"], res["eps"]
-    Theta = res["Theta"].reshape(m, p, -1, order="F")
+    Phi, eps = res["Phi"].T, res["eps"].T
+    Theta = res["Theta"].T.reshape(m, p, -1, order="F")
     w = np.einsum("mpt,mt->pt", Theta, Phi)  # Theta' Phi
-    w_star = problem.Theta_star.T @ Phi
+    w_star = problem.theta_star.T @ Phi
     dt = res.dt
     c["delta_eps"] = _norm(np.max(np.abs(eps), axis=1))
     c["varphi"] = _norm(np.max(np.abs(w_star), axis=1))
     c["sigma_t"] = _norm(np.max(np.abs(np.gradient(w, dt, axis=1)), axis=1))
     Phi_dot = np.gradient(Phi, dt, axis=1)
-    Theta_t = Theta - problem.Theta_star[:, :, None]
+    Theta_t = Theta - problem.theta_star[:, :, None]
     c["beta"] = _norm(np.max(np.abs(np.einsum("mpt,mt->pt", Theta_t, Phi_dot)), axis=1))
     pgp = gamma * np.sum(Phi**2, axis=0)  # Phi' Gamma Phi, Gamma = gamma I
     n_w = max(1, round(T0 / dt))
@@ -177,22 +176,23 @@ def constants(problem: MRACProblem, res: object, gamma: float, nu: float,
     return c
 
 
-def _vdot_at(problem: MRACProblem, res: object, gamma: float, nu: float,
+def _vdot_at(problem: object, res: object, gamma: float, nu: float,
              idx: np.ndarray) -> np.ndarray:
     """CasADi's ``V_dot`` (Theorem 1) at the samples ``idx`` of the run."""
-    from oc_mod.mrac_loop import _P
     from oc_mod.symbolic import derive_theorem1
 
-    n, m, p = problem.n, problem.m, problem.p
+    rm = problem.reference
+    n, m, p = rm.n, problem.m, problem.p
     N = int(idx.size)
     if N == 0:
         return np.zeros(0)
     f = derive_theorem1(n, m, p).Vdot
-    Theta = res["Theta"][:, idx].reshape(m, p, N, order="F")
-    Theta_t = Theta - problem.Theta_star[:, :, None]
-    out = f.map(N)(res["e"][:, idx], np.concatenate([Theta_t[:, :, k] for k in range(N)], axis=1),
-                   np.tile(problem.Theta_star, (1, N)), res["Phi"][:, idx], res["eps"][:, idx],
-                   problem.Am, problem.B, _P(problem), nu, gamma * np.eye(m))
+    Theta = res["Theta"].T[:, idx].reshape(m, p, N, order="F")
+    Theta_t = Theta - problem.theta_star[:, :, None]
+    out = f.map(N)(res["e"].T[:, idx],
+                   np.concatenate([Theta_t[:, :, k] for k in range(N)], axis=1),
+                   np.tile(problem.theta_star, (1, N)), res["Phi"].T[:, idx],
+                   res["eps"].T[:, idx], rm.Am, rm.B, rm.P, nu, gamma * np.eye(m))
     return np.asarray(ca.DM(out)).ravel()
 
 
@@ -202,8 +202,8 @@ class TheoremTask:
 
     Parameters
     ----------
-    problem : str
-        Key of :data:`BENCHMARKS`.
+    problem : str or AdaptiveLoop
+        Key of :data:`BENCHMARKS` (or ``"gtm"``), or a loop.
     gamma : float
         Adaptive gain.
     nu : float
@@ -220,13 +220,34 @@ class TheoremTask:
         Where the runs go (compiled C when a compiler is present, by default).
     """
 
-    problem: str
+    problem: object
     gamma: float
     nu: float
     tf: float = 40.0
     dt: float | None = None
     T0: float = 2 * math.pi
     backend: str = "auto"
+
+    @property
+    def loop(self) -> object:
+        """The loop of the task."""
+        from oc_mod.spec.loop import AdaptiveLoop
+
+        if isinstance(self.problem, AdaptiveLoop):
+            return self.problem
+        if self.problem == "gtm":
+            from oc_mod.models.gtm_loop import gtm_loop
+
+            return gtm_loop()
+        if self.problem not in BENCHMARKS:
+            raise OcModInputError("problem", f"must be a loop or one of "
+                                  f"{', '.join([*BENCHMARKS, 'gtm'])}, got {self.problem!r}")
+        return BENCHMARKS[self.problem]
+
+    @property
+    def name(self) -> str:
+        """The problem's name in the rows."""
+        return self.problem if isinstance(self.problem, str) else self.problem.name
 
     @property
     def step(self) -> float:
@@ -249,18 +270,17 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         (bound minus observed), ``holds`` (``None`` where no bound is derived), ``note``,
         ``constants``.
     """
-    from oc_mod.mrac_loop import simulate_problem
-
-    if task.problem == "gtm":
-        return gtm_rows(task)
     from oc_mod.codegen.compiled import resolve_backend
+    from oc_mod.sim.run import simulate
 
-    problem = BENCHMARKS[task.problem]
+    problem = task.loop
+    if not problem.known_uncertainty:
+        return structural_rows(task)
     dt = task.step
     backend = resolve_backend(task.backend)
-    res = simulate_problem(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt,
-                           backend=backend)
-    base = {"problem": task.problem, "gamma": task.gamma, "nu": task.nu, "dt": dt,
+    res = simulate(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt,
+                   backend=backend, extended=True)
+    base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": dt,
             "backend": backend}
     if res.diverged_at is not None:
         return [{**base, "theorem": "all", "bound": None, "observed": None, "margin": None,
@@ -269,8 +289,8 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
                  "constants": {}}]
     c = constants(problem, res, task.gamma, task.nu, task.T0)
     late = res.t >= 0.5 * task.tf
-    e_norm = np.linalg.norm(res["e"], axis=0)
-    w_norm = np.linalg.norm(res["w_tilde"], axis=0)
+    e_norm = np.linalg.norm(res["e"], axis=1)
+    w_norm = np.linalg.norm(res["w_tilde"], axis=1)
     outside = np.flatnonzero(e_norm > c["e_W"])
     vdot = _vdot_at(problem, res, task.gamma, task.nu, outside)
     rows = []
@@ -292,13 +312,15 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         "the paper's reading of Theorem 1; not implied by its argument")
     row("1: ultimately |Theta~' Phi| <= w_W", c["w_W"], float(np.max(w_norm[late])),
         "the paper's reading of Theorem 1; not implied by its argument")
-    lim = simulate_problem(problem, "fast_limit", nu=task.nu, tf=task.tf, dt=dt,
-                           backend=backend)
+    lim = simulate(problem, AdaptiveLaw.fast_limit(task.nu), tf=task.tf, dt=dt,
+                   backend=backend)
     if lim.diverged_at is None:
-        diff = float(np.max(np.abs(res["e"] - lim["e"])) / max(np.max(np.abs(lim["e"])), 1e-12))
+        e_inf = lim["tracking_error"]
+        diff = float(np.max(np.abs(res["tracking_error"] - e_inf))
+                     / max(np.max(np.abs(e_inf)), 1e-12))
         row("2: limit reached", 0.1, diff, "max|e - e_limit| / max|e_limit|, a Gamma -> inf "
             "statement")
-    if problem.n == problem.p:
+    if problem.reference.n == problem.p:
         pre = c["lambda_max_P"] * c["norm_B"] / c["sigma_min_AtP_nuPA"]
         term = c["norm_inv_BtAtPB"] * c["beta"] / c["gamma"]
         b65 = pre * (task.nu * c["varphi"] + task.nu * c["norm_Am"] * c["norm_Am_inv"]
@@ -311,7 +333,8 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     else:
         for name in ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)"):
             row(name, None, float(np.max((e_norm if "e|" in name else w_norm)[late])),
-                f"not derived for n > p (n = {problem.n}, p = {problem.p}): the step (68)-(69) "
+                f"not derived for n > p (n = {problem.reference.n}, p = {problem.p}): the step "
+                "(68)-(69) "
                 "cancels B B', which is singular")
     if task.nu == 1.0:
         b26 = (c["lambda_max_P"] * c["norm_B"] / c["lambda_min_Q"]
@@ -321,36 +344,35 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     return rows
 
 
-def gtm_rows(task: TheoremTask) -> list[dict[str, object]]:
-    """The GTM loop: its structural constants, and no bound (``Theta*``, ``eps`` unknown).
+def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
+    """A loop whose ``Theta*`` is unknown (the GTM): its structural constants, no bound.
 
     Parameters
     ----------
     task : TheoremTask
-        ``problem="gtm"``, gain and weight (Section IV's step, 5 ms, is used).
+        The loop (its nominal step is used), gain and weight.
 
     Returns
     -------
     list of dict
     """
-    from oc_mod.loop import GTMLoop
-    from oc_mod.simulate import simulate
+    from oc_mod.sim.run import simulate
 
-    loop = GTMLoop()
-    rm = loop.reference_model
-    Am, B, Q, P = rm.Am, rm.B, rm.Q, loop.P
+    loop = task.loop
+    rm = loop.reference
+    Am, B, Q, P = rm.Am, rm.B, rm.Q, rm.P
     Ai = np.linalg.inv(Am)
     BQB = B.T @ Ai.T @ Q @ Ai @ B
     c = {"lambda_min_Q": float(np.linalg.eigvalsh(Q)[0]),
          "lambda_max_P": float(np.linalg.eigvalsh(P)[-1]), "norm_B": float(np.linalg.norm(B, 2)),
          "c2": float(np.linalg.eigvalsh(0.5 * (BQB + BQB.T))[0]),
          "sigma_BPAinvB": float(np.linalg.norm(B.T @ P @ Ai @ B, 2))}
-    res = simulate(AdaptiveLaw("ocm", task.gamma, task.nu), loop=loop, tf=task.tf)
+    res = simulate(loop, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf)
     late = res.t >= 0.5 * task.tf
-    e = np.radians(np.vstack([res[f"{a}_m"] - res[a] for a in "pqr"]))
-    note = ("Theta* and eps of the GTM are unknown: Delta_1, Delta_2 and every bound need them; "
-            "the structural constants are reported")
-    base = {"problem": "gtm", "gamma": task.gamma, "nu": task.nu, "dt": res.dt}
+    e = res["tracking_error"].T  # model units (rad/s for the GTM)
+    note = (f"Theta* and eps of {loop.name} are unknown: Delta_1, Delta_2 and every bound "
+            "need them; the structural constants are reported")
+    base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": res.dt}
     return [{**base, "theorem": name, "bound": None,
              "observed": float(np.max(np.linalg.norm(e[:, late], axis=0))) if res.stable
              else None, "margin": None, "holds": None, "note": note, "constants": c}
@@ -365,8 +387,9 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
 
     Parameters
     ----------
-    problems : list of str, optional
-        Keys of :data:`BENCHMARKS`, or ``"gtm"`` (all benchmarks and the GTM by default).
+    problems : list of str or AdaptiveLoop, optional
+        Keys of :data:`BENCHMARKS`, ``"gtm"``, or loops (all benchmarks and the GTM by
+        default).
     gammas, nus : tuple of float, optional
         The grid.
     executor : Executor, "process" or "serial", optional

@@ -93,7 +93,7 @@ def batch_source(step: ca.Function, width: int) -> str:
     ----------
     step : casadi.Function
         An SX Function ``(s, R) -> (s_next, out)`` (dense column vectors), such as
-        :attr:`oc_mod.integrate.Horizon.step`.
+        :attr:`oc_mod.sim.integrate.Horizon.step`.
     width : int
         Runs per vector operation (a power of two).
 

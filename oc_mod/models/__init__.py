@@ -1,5 +1,8 @@
-"""Models: reference models of the error dynamics (and, later, plants)."""
+"""Models: reference models of the error dynamics, and the loops the toolkit ships."""
 
+from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
+from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.models.reference import ReferenceModel, gtm_rate_loop, rate_loop_gains
 
-__all__ = ["ReferenceModel", "gtm_rate_loop", "rate_loop_gains"]
+__all__ = ["ReferenceModel", "gtm_loop", "gtm_rate_loop", "rate_loop_gains", "scalar_loop",
+           "two_state_loop", "wing_rock_loop"]

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import casadi as ca
 
 from oc_mod.models.gtm import FT, Trim
 
-__all__ = ["BASIS_SIZE", "QbarScaling", "basis_trim_values", "sigma_pi_basis",
+__all__ = ["BASIS_SIZE", "QbarScaling", "SigmaPiBasis", "basis_trim_values", "sigma_pi_basis",
            "sigma_pi_basis_values"]
 
 #: C1 (9) + C2 (8) + C3 (9) + C4 (9) features.
@@ -103,3 +104,24 @@ def sigma_pi_basis(x: ca.SX, z: ca.SX, u: ca.SX, trim: Trim,
     casadi.SX, shape (35,)
     """
     return sigma_pi_basis_values(x, z, u, ca.DM(basis_trim_values(trim, scaling)))
+
+
+@dataclass(frozen=True)
+class SigmaPiBasis:
+    """The GTM's basis as a loop takes it: ``Phi(x, u)`` of the plant state ``[x; z]``
+    and the actuator positions (eqs. 74-77).
+
+    Parameters
+    ----------
+    trim : Trim
+        The trim condition.
+    scaling : {"normalized", "raw", "none"}
+        Dynamic-pressure factor (:func:`sigma_pi_basis`).
+    """
+
+    trim: Trim
+    scaling: QbarScaling = "normalized"
+
+    def __call__(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        """The 35 features at plant state ``x`` (9) and actuator positions ``u`` (3)."""
+        return sigma_pi_basis(x[:3], x[3:], u, self.trim, self.scaling)

@@ -1,34 +1,38 @@
-"""Benchmark problems of Section II: plants where ``Theta*``, ``Phi`` and ``eps`` are known.
+"""Benchmark loops of Section II with a known uncertainty: the scalar and two-state plants,
+and the wing-rock benchmark of the adaptive-control literature.
 
-``x_dot = A x + B [u + f(x)]``, ``f(x) = Theta*' Phi(x) + eps(x)`` (eqs. 1-2), reference
-``x_m_dot = A_m x_m + B_m r`` (6), controller ``u = K_x x + K_r r - Theta' Phi(x)`` (7, 9)
-with the matching conditions ``A + B K_x = A_m``, ``B K_r = B_m``.
+``x' = A x + B [u + f(x)]``, ``f(x) = Theta*' Phi(x) + eps(x)`` (eqs. 1-2), reference
+``x_m' = A_m x_m + B_m r`` (6), controller ``u = K_x x + K_r r - Theta' Phi(x)`` (7, 9)
+with the matching gains: each is an :meth:`AdaptiveLoop.matched`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.models.reference import ReferenceModel
-from oc_mod.validation import as_matrix, check_full_column_rank, check_positive, frozen
+from oc_mod.spec.loop import AdaptiveLoop
+from oc_mod.spec.parts import Robustness
 
-__all__ = ["BASES", "MRACProblem", "SineBurst", "scalar_problem", "two_state_problem"]
+__all__ = ["BASES", "WING_ROCK_W", "PolynomialBasis", "SineBurst", "SmoothSquare",
+           "scalar_loop", "two_state_loop", "wing_rock_loop"]
 
 Basis = Literal["linear", "linear_bias", "tanh_bias"]
 #: ``linear``: Phi = x (grows with the state); ``linear_bias``: [x; 1];
 #: ``tanh_bias``: [tanh(x); 1] (bounded, Lipschitz with constant 1).
 BASES: tuple[str, ...] = ("linear", "linear_bias", "tanh_bias")
+#: Wing-rock weights of ``Phi = [1, phi, p, |phi| p, |p| p, phi^3]``.
+WING_ROCK_W: tuple[float, ...] = (0.8, 0.2314, 0.6918, -0.6245, 0.0095, 0.0214)
 
 
 @dataclass(frozen=True)
 class SineBurst:
-    """Command ``r_i(t) = sum_j a_ij sin(w_j t + i)`` for ``t < t_off``, zero after.
+    """Command ``r_i(t) = sum_j a_j sin(w_j t + i)`` for ``t < t_off``, zero after.
 
     The quiet tail after ``t_off`` is where a delay margin's stability criterion looks.
 
@@ -40,175 +44,133 @@ class SineBurst:
         ``w_j``, rad/s.
     t_off : float
         End of the excitation, s (``inf``: never).
+    channels : int
+        Command channels.
     """
 
     amplitudes: tuple[float, ...] = (1.0, 0.5)
     frequencies: tuple[float, ...] = (1.0, 2.7)
     t_off: float = math.inf
+    channels: int = 1
 
-    def __call__(self, t: np.ndarray | float, p: int = 1) -> np.ndarray:
-        """Command at times ``t`` for ``p`` inputs, shape ``(p, len(t))``.
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        """Command at times ``t``, shape ``(channels, len(t))``.
 
         Parameters
         ----------
         t : float or numpy.ndarray
             Times, s.
-        p : int
-            Number of input channels.
 
         Returns
         -------
         numpy.ndarray
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        r = np.zeros((p, t.size))
-        for i in range(p):
+        r = np.zeros((self.channels, t.size))
+        for i in range(self.channels):
             for a, w in zip(self.amplitudes, self.frequencies, strict=True):
                 r[i] += a * np.sin(w * t + i)
         return np.where(t < self.t_off, r, 0.0)
 
 
 @dataclass(frozen=True)
-class MRACProblem:
-    """A plant of the form (1)-(2) with its reference model and known uncertainty.
+class SmoothSquare:
+    """``r(t) = amplitude tanh(sharpness sin(omega t))`` for ``t < t_off``, zero after.
 
     Parameters
     ----------
-    A : array_like, shape (n, n)
-        Plant matrix.
-    B : array_like, shape (n, p)
-        Input matrix, full column rank.
-    Am : array_like, shape (n, n)
-        Hurwitz reference model; ``A_m - A`` must lie in the range of ``B`` (matching).
-    Kr : array_like, shape (p, p)
-        ``B_m = B K_r``.
-    Theta_star : array_like, shape (m, p)
-        Ideal weights.
-    basis : {"linear", "linear_bias", "tanh_bias"}
-        ``Phi(x)``.
-    eps_amplitude : float
-        Approximation error ``eps(x) = eps_amplitude sin(x_1)`` in every input channel
-        (bounded by ``eps_amplitude``).
-    Q : array_like, optional
-        Weight of eq. (12); identity by default.
-    command : SineBurst
-        Reference command.
-    name : str
-        Label.
+    amplitude, sharpness, omega : float
+        Level, edge sharpness and frequency (rad/s).
+    t_off : float
+        End of the command, s.
     """
 
-    A: np.ndarray
-    B: np.ndarray
-    Am: np.ndarray
-    Kr: np.ndarray
-    Theta_star: np.ndarray
-    basis: Basis = "linear"
-    eps_amplitude: float = 0.0
-    Q: np.ndarray | None = None
-    command: SineBurst = field(default_factory=SineBurst)
-    name: str = "custom"
+    amplitude: float = 0.35
+    sharpness: float = 5.0
+    omega: float = 0.3
+    t_off: float = math.inf
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        """Command at times ``t``, shape ``(1, len(t))``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        r = self.amplitude * np.tanh(self.sharpness * np.sin(self.omega * t))
+        return np.where(t < self.t_off, r, 0.0)[None, :]
+
+
+@dataclass(frozen=True)
+class PolynomialBasis:
+    """One of the benchmark bases of :data:`BASES` as a callable on CasADi symbols.
+
+    Parameters
+    ----------
+    kind : {"linear", "linear_bias", "tanh_bias"}
+        The basis.
+    """
+
+    kind: Basis = "linear"
 
     def __post_init__(self) -> None:
-        rm = ReferenceModel(self.Am, self.B, self.Q if self.Q is not None else
-                            np.eye(np.shape(self.Am)[0]), name=self.name)
-        n, p = rm.n, rm.p
-        A = as_matrix("A", self.A, (n, n))
-        check_full_column_rank("B", self.B, rows=n)
-        Kx, *_ = np.linalg.lstsq(rm.B, rm.Am - A, rcond=None)
-        if np.max(np.abs(A + rm.B @ Kx - rm.Am)) > 1e-9 * max(1.0, np.max(np.abs(rm.Am))):
-            raise OcModInputError("A", "does not satisfy the matching condition A + B Kx = Am "
-                                  "for any Kx (Am - A is not in the range of B)")
-        if self.basis not in BASES:
+        if self.kind not in BASES:
             raise OcModInputError("basis", f"must be one of {', '.join(BASES)}, got "
-                                  f"{self.basis!r}")
-        m = n + (self.basis != "linear")
-        object.__setattr__(self, "Theta_star", frozen(as_matrix("Theta_star", self.Theta_star,
-                                                                 (m, p))))
-        object.__setattr__(self, "Kr", frozen(as_matrix("Kr", self.Kr, (p, p))))
-        object.__setattr__(self, "A", frozen(A))
-        object.__setattr__(self, "B", rm.B)
-        object.__setattr__(self, "Am", rm.Am)
-        object.__setattr__(self, "Q", rm.Q)
-        object.__setattr__(self, "_Kx", frozen(Kx))
-        check_positive("eps_amplitude", self.eps_amplitude, allow_zero=True)
+                                  f"{self.kind!r}")
 
-    def digest(self) -> str:
-        """A hash of every parameter (build caches key on it)."""
-        import hashlib
-        import pickle
-
-        return hashlib.sha256(pickle.dumps(self)).hexdigest()[:16]
-
-    @property
-    def n(self) -> int:
-        """States."""
-        return int(self.A.shape[0])
-
-    @property
-    def p(self) -> int:
-        """Inputs."""
-        return int(self.B.shape[1])
-
-    @property
-    def m(self) -> int:
-        """Basis functions."""
-        return int(self.Theta_star.shape[0])
-
-    @property
-    def Kx(self) -> np.ndarray:
-        """Feedback gain of the matching condition ``A + B K_x = A_m``."""
-        return self._Kx  # type: ignore[attr-defined]
-
-    @property
-    def reference_model(self) -> ReferenceModel:
-        """``(A_m, B, Q)``."""
-        return ReferenceModel(self.Am, self.B, self.Q, name=self.name)
-
-    def phi(self, x: ca.SX) -> ca.SX:
-        """``Phi(x)`` as a CasADi expression.
-
-        Parameters
-        ----------
-        x : casadi.SX
-            State.
-
-        Returns
-        -------
-        casadi.SX
-        """
-        if self.basis == "linear":
+    def __call__(self, x: ca.SX) -> ca.SX:
+        """``Phi(x)``."""
+        if self.kind == "linear":
             return x
-        if self.basis == "linear_bias":
+        if self.kind == "linear_bias":
             return ca.vertcat(x, 1)
         return ca.vertcat(ca.tanh(x), 1)
 
-    def eps(self, x: ca.SX) -> ca.SX:
-        """Approximation error ``eps(x)``, one entry per input.
 
-        Parameters
-        ----------
-        x : casadi.SX
-            State.
+@dataclass(frozen=True)
+class SineError:
+    """Approximation error ``eps(x) = amplitude sin(x_1)`` in each of ``p`` channels, added to
+    ``Theta*' Phi(x)``.
 
-        Returns
-        -------
-        casadi.SX
-        """
-        return self.eps_amplitude * ca.sin(x[0]) * ca.DM.ones(self.p)
+    Parameters
+    ----------
+    theta_star : tuple of tuple of float
+        ``Theta*`` (m x p).
+    basis : PolynomialBasis
+        ``Phi``.
+    amplitude : float
+        Bound of ``eps``.
+    """
 
-    @property
-    def phi_lipschitz(self) -> float:
-        """Lipschitz constant of ``Phi`` (eq. 3): 1 for every basis offered."""
-        return 1.0
+    theta_star: tuple[tuple[float, ...], ...]
+    basis: PolynomialBasis
+    amplitude: float
+
+    def __call__(self, x: ca.SX) -> ca.SX:
+        """``f(x) = Theta*' Phi(x) + eps(x)``."""
+        W = ca.DM(np.array(self.theta_star))
+        return W.T @ self.basis(x) + self.amplitude * ca.sin(x[0]) * ca.DM.ones(W.shape[1])
 
 
-def scalar_problem(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: float = -1.0,
-                   *, basis: Basis = "linear", eps_amplitude: float = 0.0,
-                   command: SineBurst | None = None) -> MRACProblem:
-    """The scalar plant ``x_dot = a x + b (u + theta* x)``, reference ``x_m_dot = a_m x_m + b_m r``.
+def _benchmark(A: object, B: object, Am: object, Bm: object, theta_star: np.ndarray,
+               basis: Basis, eps_amplitude: float, command: object, name: str,
+               **kw: object) -> AdaptiveLoop:
+    from oc_mod.validation import check_positive
 
-    ``b_m = -a_m`` (unit steady-state gain). With ``basis="tanh_bias"`` the uncertainty
-    is ``theta*' [tanh x; 1]`` (``theta_star`` then sets both weights).
+    eps_amplitude = check_positive("eps_amplitude", eps_amplitude, allow_zero=True)
+    phi = PolynomialBasis(basis)
+    ts = tuple(tuple(float(v) for v in row) for row in np.atleast_2d(theta_star))
+    unc = SineError(ts, phi, eps_amplitude) if eps_amplitude else None
+    kw.setdefault("robustness", Robustness(command=SineBurst(t_off=10.0), tf=30.0))
+    return AdaptiveLoop.matched(A, B, Am, Bm, basis=phi, theta_star=np.array(ts),
+                                uncertainty=unc, command=command or SineBurst(), name=name,
+                                **kw)
+
+
+def scalar_loop(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: float = -1.0,
+                *, basis: Basis = "linear", eps_amplitude: float = 0.0,
+                command: object = None, **kw: object) -> AdaptiveLoop:
+    """The scalar plant ``x' = a x + b (u + theta* x)``, reference ``x_m' = a_m x_m + b_m r``.
+
+    ``b_m = -a_m b`` (so that ``K_r = -a_m / b``... unit steady-state gain). With
+    ``basis="tanh_bias"`` the uncertainty is ``theta*' [tanh x; 1]`` (``theta_star`` sets
+    both weights).
 
     Parameters
     ----------
@@ -222,30 +184,31 @@ def scalar_problem(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: 
         ``Phi(x)``.
     eps_amplitude : float, optional
         Approximation error amplitude.
-    command : SineBurst, optional
+    command : callable, optional
         Command; a two-tone sine by default.
+    **kw
+        Further :class:`AdaptiveLoop` fields.
 
     Returns
     -------
-    MRACProblem
+    AdaptiveLoop
     """
     if b == 0:
         raise OcModInputError("b", "must be non-zero")
     if am >= 0:
         raise OcModInputError("am", f"must be negative (a Hurwitz reference model), got {am:g}")
     m = 1 if basis == "linear" else 2
-    return MRACProblem(A=[[a]], B=[[b]], Am=[[am]], Kr=[[-am / b]],
-                       Theta_star=np.full((m, 1), theta_star), basis=basis,
-                       eps_amplitude=eps_amplitude, command=command or SineBurst(),
-                       name="scalar")
+    return _benchmark([[a]], [[b]], [[am]], [[-am]], np.full((m, 1), theta_star), basis,
+                      eps_amplitude, command, "scalar", **kw)
 
 
-def two_state_problem(*, basis: Basis = "linear", eps_amplitude: float = 0.0,
-                      command: SineBurst | None = None) -> MRACProblem:
+def two_state_loop(*, basis: Basis = "linear", eps_amplitude: float = 0.0,
+                   command: object = None, **kw: object) -> AdaptiveLoop:
     """A two-state plant, ``x = [position, rate]``, with an unstable uncertainty.
 
-    ``A = [[0, 1], [0, 0]]``, ``B = [0; 1]``, ``A_m = [[0, 1], [-4, -2.8]]``, ``K_r = 4``;
-    ``Theta* = [2; -1]`` (plus ``0.5`` on the bias) makes the open loop unstable.
+    ``A = [[0, 1], [0, 0]]``, ``B = [0; 1]``, ``A_m = [[0, 1], [-4, -2.8]]``,
+    ``B_m = [0; 4]``; ``Theta* = [2; -1]`` (plus ``0.5`` on the bias) makes the open loop
+    unstable.
 
     Parameters
     ----------
@@ -253,15 +216,54 @@ def two_state_problem(*, basis: Basis = "linear", eps_amplitude: float = 0.0,
         ``Phi(x)``.
     eps_amplitude : float, optional
         Approximation error amplitude.
-    command : SineBurst, optional
+    command : callable, optional
         Command.
+    **kw
+        Further :class:`AdaptiveLoop` fields.
 
     Returns
     -------
-    MRACProblem
+    AdaptiveLoop
     """
     ts = [[2.0], [-1.0]] if basis == "linear" else [[2.0], [-1.0], [0.5]]
-    return MRACProblem(A=[[0.0, 1.0], [0.0, 0.0]], B=[[0.0], [1.0]], Am=[[0.0, 1.0],
-                       [-4.0, -2.8]], Kr=[[4.0]], Theta_star=ts, basis=basis,
-                       eps_amplitude=eps_amplitude, command=command or SineBurst(),
-                       name="two_state")
+    return _benchmark([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[0.0, 1.0], [-4.0, -2.8]],
+                      [[0.0], [4.0]], np.array(ts), basis, eps_amplitude, command,
+                      "two_state", **kw)
+
+
+def wing_rock_basis(x: ca.SX) -> ca.SX:
+    """``Phi = [1, phi, p, |phi| p, |p| p, phi^3]`` of the wing-rock benchmark."""
+    return ca.vertcat(1, x[0], x[1], ca.fabs(x[0]) * x[1], ca.fabs(x[1]) * x[1], x[0] ** 3)
+
+
+def wing_rock_loop(*, omega: float = 2.0, zeta: float = 0.7, x0: object = (1.2, 1.0),
+                   command: object = None, **kw: object) -> AdaptiveLoop:
+    """The wing-rock benchmark: ``phi' = p``, ``p' = u + W' Phi(x)``.
+
+    Roll angle and rate of a slender delta wing; ``W`` is :data:`WING_ROCK_W`, the
+    reference a second-order model of ``omega`` and ``zeta`` with unit steady-state gain.
+
+    Parameters
+    ----------
+    omega, zeta : float
+        Reference natural frequency (rad/s) and damping.
+    x0 : array_like, optional
+        Initial ``[phi, p]`` (rad, rad/s).
+    command : callable, optional
+        Roll-angle command; ``0.35 tanh(5 sin(0.3 t))`` by default.
+    **kw
+        Further :class:`AdaptiveLoop` fields.
+
+    Returns
+    -------
+    AdaptiveLoop
+    """
+    Am = [[0.0, 1.0], [-omega**2, -2 * zeta * omega]]
+    kw.setdefault("robustness", Robustness(command=SmoothSquare(t_off=15.0), tf=40.0,
+                                           detrend=2))
+    return AdaptiveLoop.matched(
+        [[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], Am, [[0.0], [omega**2]],
+        basis=wing_rock_basis, theta_star=np.array(WING_ROCK_W)[:, None], x0=x0,
+        command=SmoothSquare() if command is None else command, tf=60.0, name="wing_rock",
+        state_names=("phi", "p"), state_units=("rad", "rad/s"), input_units=("rad/s^2",),
+        command_names=("phi_cmd",), command_units=("rad",), **kw)

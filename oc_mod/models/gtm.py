@@ -17,8 +17,8 @@ from oc_mod.errors import OcModInputError
 from oc_mod.validation import as_matrix, check_positive, frozen
 
 __all__ = [
-    "Actuators",
     "AircraftModel",
+    "SurfaceActuators",
     "Trim",
     "damaged_gtm",
     "standard_atmosphere",
@@ -159,6 +159,26 @@ class AircraftModel:
         if np.linalg.matrix_rank(self.B1) < 3:
             raise OcModInputError("B1", "must be invertible: dynamic inversion (83) divides by it")
 
+    def rhs(self, x: object, u: object) -> object:
+        """Eqs. (92)-(93) on CasADi expressions: ``[x_dot; z_dot]`` of ``[x; z]`` and ``u``.
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (9,)
+            ``[p q r; dphi dalpha dbeta dV/V dh/h dtheta]``.
+        u : casadi.SX, shape (3,)
+            Surface deflections reaching the plant.
+
+        Returns
+        -------
+        casadi.SX, shape (9,)
+        """
+        import casadi as ca
+
+        w, z = x[:3], x[3:]
+        return ca.vertcat(self.A11 @ w + self.A12 @ z + self.B1 @ u,  # eq. (92)
+                          self.A21 @ w + self.A22 @ z + self.B2 @ u)  # eq. (93)
+
     @property
     def A(self) -> np.ndarray:
         """Full 9x9 state matrix in ``[x; z]``."""
@@ -240,7 +260,7 @@ def symmetric_part(model: AircraftModel) -> AircraftModel:
 
 
 @dataclass(frozen=True)
-class Actuators:
+class SurfaceActuators:
     """First-order actuators (84) with absolute position limits (Section IV).
 
     Parameters

@@ -98,6 +98,8 @@ class Horizon:
         Distinct stage fractions.
     n_state, n_input, n_command : int
         Sizes of ``y``, ``u_p`` and ``r``.
+    fns : object
+        What the loop builder attaches (its Functions and signal layout).
     """
 
     step: ca.Function
@@ -111,6 +113,7 @@ class Horizon:
     n_state: int
     n_input: int
     n_command: int
+    fns: object = None
 
 
 def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: str,
@@ -189,7 +192,7 @@ def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
 
 def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *,
                   delay: float = 0.0, method: str = "rk4", name: str = "loop",
-                  delay_max: float | None = None) -> Horizon:
+                  delay_max: float | None = None, fns: object = None) -> Horizon:
     """Step ``rhs`` with ``method`` and fold it over ``n_steps`` steps.
 
     Parameters
@@ -210,6 +213,8 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
         Function name prefix.
     delay_max : float, optional
         Build with run-time delay weights for any delay up to this (``delay`` ignored).
+    fns : object, optional
+        Attached to the result as ``fns``.
 
     Returns
     -------
@@ -226,7 +231,7 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
     return Horizon(step=step, horizon=horizon, n_steps=n_steps, n_padded=n1 * n2,
                    delay=delay, delay_max=delay_max, n_buffer=n_buffer, stages=stages,
                    n_state=rhs.size1_in(0), n_input=rhs.size1_in(2),
-                   n_command=rhs.size1_in(1))
+                   n_command=rhs.size1_in(1), fns=fns)
 
 
 def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,

@@ -1,0 +1,216 @@
+"""``simulate_batch``: many runs of one loop in lock-step groups of compiled C.
+
+Runs of one law kind share one step Function; :mod:`oc_mod.codegen.batch` compiles it once
+per hash into a library advancing ``width`` runs per vector operation, and ``threads``
+groups run at once (the library releases the GIL). Each run's result is what
+:func:`oc_mod.simulate` with ``backend="compiled"`` (and the same ``delay_max``) returns.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import AdaptiveLaw, law_args
+from oc_mod.sim.result import SimulationResult
+from oc_mod.sim.run import initial_state, make_result, resolve_loop, simulate, stage_command
+from oc_mod.spec.build import build_loop, n_steps_of
+from oc_mod.validation import check_positive
+
+__all__ = ["simulate_batch"]
+
+T = TypeVar("T")
+
+
+def _per_run(name: str, value: object, n_runs: int, size: int | None) -> list[object]:
+    """``value`` shared by every run, or one per run (a sequence of ``n_runs``)."""
+    if value is None:
+        return [None] * n_runs
+    arr = np.asarray(value, dtype=float)
+    shared_ndim = 0 if size is None else 1
+    if arr.ndim == shared_ndim:
+        return [value] * n_runs
+    if arr.shape[0] != n_runs:
+        raise OcModInputError(name, f"give one value for every run or one per run ({n_runs}), "
+                              f"got {arr.shape[0]}")
+    return list(arr)
+
+
+def simulate_batch(
+    loop: object = None,
+    laws: Sequence[AdaptiveLaw | None] = (),
+    *,
+    tf: float | None = None,
+    dt: float | None = None,
+    delay: float | Sequence[float] | None = None,
+    method: str = "rk4",
+    x0: object = None,
+    xm0: object = None,
+    delay_max: float | None = None,
+    width: int = 8,
+    threads: int | None = None,
+    summarize: Callable[[SimulationResult], T] | None = None,
+    backend: str = "auto",
+    progress: bool = False,
+    command: object = None,
+) -> list[SimulationResult] | list[T]:
+    """Simulate many runs of ``loop`` in lock-step groups of compiled C.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop, optional
+        Shared by every run, with its command (the damaged GTM by default).
+    laws : sequence of AdaptiveLaw or None
+        One law per run (kinds may be mixed; ``None`` is the baseline).
+    tf, dt : float, optional
+        Horizon and step, s (the loop's by default).
+    delay : float or sequence of float, optional
+        Input delay of every run, or one per run, s.
+    method : {"rk4", "heun", "euler"}, optional
+        Integrator.
+    x0, xm0 : array_like, optional
+        Initial plant and controller states, shared, or one row per run.
+    delay_max : float, optional
+        Run-time delay weights up to this. Default: a delay built in when every run has
+        the same delay, else the largest delay.
+    width : int, optional
+        Runs per lock-step group (a power of two; 8 fills an AVX-512 register).
+    threads : int, optional
+        Groups run concurrently; the number of CPUs by default.
+    summarize : callable, optional
+        ``summarize(result)`` is returned instead of each result, computed in the worker
+        thread as soon as its group is done; the signal buffers are then reused from group
+        to group. What it returns must not keep views of the result's signals.
+    backend : {"auto", "batch", "vm"}, optional
+        ``batch``: lock-step compiled C (a compiler is required). ``vm``: one
+        :func:`oc_mod.simulate` per run on CasADi's virtual machine. ``auto``: ``batch``
+        when a C compiler is present, else ``vm`` with one warning.
+    progress : bool, optional
+        A progress bar over the runs (tqdm).
+    command : callable, optional
+        A command instead of the loop's.
+
+    Returns
+    -------
+    list of SimulationResult, or of what ``summarize`` returns
+        In the order of ``laws``; ``meta["backend"]`` is ``"batch"``, ``run_s`` the
+        group's wall time shared out over its runs.
+    """
+    loop = resolve_loop(loop)
+    runs = [law_args(law) for law in laws]
+    n = len(runs)
+    if n == 0:
+        raise OcModInputError("laws", "give at least one run")
+    tf = check_positive("tf", loop.tf if tf is None else tf)
+    dt = check_positive("dt", loop.dt if dt is None else dt)
+    delays = [check_positive(f"delay[{i}]", d, allow_zero=True)
+              for i, d in enumerate(_per_run("delay", loop.delay if delay is None else delay,
+                                             n, None))]
+    x0s, xm0s = _per_run("x0", x0, n, loop.n), _per_run("xm0", xm0, n, loop.controller.n_state)
+    if delay_max is None and len(set(delays)) > 1:
+        delay_max = max(delays)
+    if delay_max is not None:
+        delay_max = check_positive("delay_max", delay_max)
+        if max(delays) > delay_max:
+            raise OcModInputError("delay", f"{max(delays):g} s exceeds delay_max "
+                                  f"{delay_max:g} s")
+    threads = (os.cpu_count() or 1) if threads is None else int(threads)
+    if threads < 1:
+        raise OcModInputError("threads", f"must be at least 1, got {threads}")
+    if backend not in ("auto", "batch", "vm"):
+        raise OcModInputError("backend", f"must be auto, batch or vm, got {backend!r}")
+    if backend != "vm":
+        from oc_mod.codegen.compiled import resolve_backend
+
+        backend = "batch" if resolve_backend(
+            "compiled" if backend == "batch" else "auto") == "compiled" else "vm"
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=n, desc="runs", disable=not progress, leave=False)
+    try:
+        if backend == "vm":
+            out_vm = []
+            for i, law in enumerate(laws):
+                res = simulate(loop, law, tf=tf, dt=dt, delay=delays[i], method=method,
+                               x0=x0s[i], xm0=xm0s[i], delay_max=delay_max, command=command)
+                out_vm.append(res if summarize is None else summarize(res))
+                bar.update()
+            return out_vm
+        return _run_batches(loop, runs, delays, x0s, xm0s, tf, dt, method, delay_max, width,
+                            threads, summarize, bar, command)
+    finally:
+        bar.close()
+
+
+def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: list[float],
+                 x0s: list, xm0s: list, tf: float, dt: float, method: str,
+                 delay_max: float | None, width: int, threads: int,
+                 summarize: Callable | None, bar: object, command: object) -> list:
+    """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.sim.integrate import carried_state
+
+    n = len(runs)
+    n_steps = n_steps_of(tf, dt)
+    by_kind: dict[str, list[int]] = {}
+    for i, (kind, _, _) in enumerate(runs):
+        by_kind.setdefault(kind, []).append(i)
+    results: list = [None] * n
+    local = threading.local()  # each worker thread's reused signal buffer (summarize)
+    t_all = dt * np.arange(n_steps + 1)
+    t_all.setflags(write=False)  # shared by every result of the batch
+    lock = threading.Lock()
+    jobs = []  # (runs of one group, their carried states, command, stepper, horizon, build time)
+    for kind, idx in by_kind.items():
+        t0 = time.perf_counter()
+        h = build_loop(loop, kind, dt, n_steps,
+                       delay=0.0 if delay_max is not None else delays[0], method=method,
+                       delay_max=delay_max)
+        stepper = batch_stepper(h.step, width)
+        build_s = time.perf_counter() - t0
+        R_all = stage_command(loop, h, dt, command)
+        r = R_all[:loop.n_command, :n_steps + 1]
+        R = np.ascontiguousarray(R_all[:, : n_steps + 1].T)
+        S = np.stack([carried_state(h, initial_state(loop, h, x0s[i], xm0s[i], i),
+                                    runs[i][1], runs[i][2], delay=delays[i], dt=dt)
+                      for i in idx], axis=1)
+        jobs += [(idx[j:j + width], S[:, j:j + width], R, r, stepper, h, build_s)
+                 for j in range(0, len(idx), width)]
+
+    def advance(job: tuple) -> None:
+        members, cols, R, r, stepper, h, build_s = job
+        pad = np.repeat(cols[:, :1], width - cols.shape[1], axis=1)  # discarded lanes
+        buf = None
+        if summarize is not None:
+            buf = getattr(local, "out", None)
+            if buf is None or buf.shape != (width, stepper.n_out, R.shape[0]):
+                buf = local.out = np.empty((width, stepper.n_out, R.shape[0]))
+        t1 = time.perf_counter()
+        _, out, peak, total = stepper.run(np.hstack([cols, pad]), R, out=buf)
+        wall = time.perf_counter() - t1
+        for lane, i in enumerate(members):
+            kind_i, gamma, k = runs[i]
+            res = make_result(
+                out[lane], loop, h, r, law=kind_i, gamma=gamma, k=k, delay=delays[i], dt=dt,
+                tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
+                meta={"backend": "batch", "width": width, "delay_max": delay_max},
+                peak=peak[lane], total=total[lane], t=t_all)
+            results[i] = res if summarize is None else summarize(res)
+        with lock:
+            bar.update(len(members))  # type: ignore[attr-defined]
+
+    if threads == 1 or len(jobs) == 1:
+        for job in jobs:
+            advance(job)
+    else:
+        with ThreadPoolExecutor(max_workers=min(threads, len(jobs))) as pool:
+            list(pool.map(advance, jobs))  # list(): re-raises a worker's exception
+    return results

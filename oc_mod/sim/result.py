@@ -1,0 +1,325 @@
+"""The one result type of a simulation, for every loop.
+
+A result holds the recorded signals of the run as one array (signals x samples) and
+serves them by name, converted on first access:
+
+* generic, in the model's units, for every loop: ``x``, ``x_m``, ``u``, ``u_c``, ``r``
+  (alias ``command``) as ``(samples, size)`` arrays, ``theta_norm``,
+  ``tracking_error_l2`` (``sqrt(int |x_m - x|^2)``) and ``tracking_error`` (``x_m - x`` of
+  the tracked states); with extended recording ``e``, ``Phi``, ``Theta``, ``f``, ``eps``,
+  ``w_tilde``;
+* the loop's named channels (:class:`oc_mod.spec.Channel`), 1-D, in their units: the
+  GTM's ``p, q, r, phi, ...`` in degrees, a user's ``phi``, ``p``... A channel name wins
+  over a generic one (the GTM's yaw rate ``r``; its command stays ``command``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+
+__all__ = ["Signals", "SimulationResult", "first_divergence"]
+
+_VECTORS = ("x", "x_m", "x_m_int", "u", "u_c", "e", "Phi", "Theta", "f", "eps", "w_tilde")
+_SCALARS = ("theta_norm", "J")
+
+
+class Signals(Mapping):
+    """The signals of one run, by name, computed on first access (see the module text).
+
+    Parameters
+    ----------
+    out : numpy.ndarray, shape (n_signals, n_samples)
+        The recorded rows.
+    layout : dict of str to slice
+        Rows of each generic signal.
+    r : numpy.ndarray, shape (n_command, n_samples)
+        The command.
+    channels : sequence of Channel
+        The loop's named channels.
+    n_tracked : int
+        Leading states the reference ``x_m`` tracks.
+    """
+
+    def __init__(self, out: np.ndarray, layout: dict[str, slice], r: np.ndarray,
+                 channels: tuple = (), n_tracked: int = 0) -> None:
+        self._out, self._layout, self._r = out, layout, r
+        self._channels = {c.name: c for c in channels}
+        self._k = n_tracked
+        self._memo: dict[str, np.ndarray] = {}
+        names = [n for n in (*_VECTORS, *_SCALARS) if n in layout]
+        names += ["r", "command", "tracking_error_l2", "tracking_error"]
+        self._names = list(dict.fromkeys([*self._channels, *names]))
+
+    def _generic(self, name: str) -> np.ndarray:
+        if name in ("r", "command"):
+            return self._r.T
+        if name == "tracking_error_l2":
+            return np.sqrt(np.maximum(self._out[self._layout["J"]][0], 0.0))
+        if name == "tracking_error":
+            return self._generic("x_m") - self._generic("x")[:, :self._k]
+        rows = self._out[self._layout[name]]
+        return rows[0] if name in _SCALARS else rows.T
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        hit = self._memo.get(name)
+        if hit is not None:
+            return hit
+        c = self._channels.get(name)
+        if c is not None:
+            v = c.convert(self._generic(c.source) if c.source in ("tracking_error_l2",)
+                          else self._source_row(c.source, c.index))
+        elif name in self._names:
+            v = self._generic(name)
+        else:
+            raise KeyError(f"{name!r}: the signals are {', '.join(self._names)}")
+        self._memo[name] = v
+        return v
+
+    def _source_row(self, source: str, index: int) -> np.ndarray:
+        if source in ("r", "command"):
+            return self._r[index]
+        return self._out[self._layout[source]][index]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """The result of :func:`oc_mod.simulate` for any loop.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times, s (cut at divergence).
+    signals : Mapping of str to numpy.ndarray
+        Every signal by name (see the module text).
+    law : str
+        ``"baseline"``, ``"mrac"``, ``"sigma"``, ``"emod"``, ``"ocm"`` or ``"fast_limit"``.
+    gamma, k : float
+        Adaptive gain and the law's own parameter (0 where unused).
+    delay, dt, tf : float
+        Input delay, step and requested horizon, s.
+    method : str
+        Integrator.
+    stable : bool
+        False when the run diverged.
+    diverged_at : float or None
+        Time of the first sample out of range.
+    divergence_reason : str or None
+        Which limit was crossed.
+    build_s, run_s : float
+        Wall time to build (0 when cached) and to run the whole-horizon Function.
+    meta : dict
+        Backend and other run facts.
+    loop : AdaptiveLoop or None
+        The loop simulated (not saved by :meth:`save`).
+    """
+
+    t: np.ndarray
+    signals: Mapping
+    law: str
+    gamma: float
+    k: float
+    delay: float
+    dt: float
+    tf: float
+    method: str
+    stable: bool
+    diverged_at: float | None = None
+    divergence_reason: str | None = None
+    build_s: float = 0.0
+    run_s: float = 0.0
+    meta: dict = field(default_factory=dict)
+    loop: object = field(default=None, repr=False, compare=False)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Signal ``name``."""
+        return self.signals[name]
+
+    def tracking_channels(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(error, reference)``: tracked-channel errors and references, ``(k, samples)``.
+
+        In the channels' units (the GTM's deg/s): what the gain limit, the delay margin's
+        criterion and the plots read.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+        """
+        pairs = self.loop.tracking if self.loop is not None else ()
+        if not pairs:
+            raise OcModInputError("loop", "the result has no loop: its tracking pairs are "
+                                  "unknown")
+        ref = np.vstack([self[a] for a, _ in pairs])
+        err = np.vstack([self[a] - self[b] for a, b in pairs])
+        return err, ref
+
+    def metrics(self, loop: object = None) -> dict[str, object]:
+        """Summary figures (the JSON of ``oc-mod simulate`` and ``compare``).
+
+        Parameters
+        ----------
+        loop : AdaptiveLoop, optional
+            The loop (the one simulated by default); its ``metrics`` hook when it has one.
+
+        Returns
+        -------
+        dict
+        """
+        loop = self.loop if loop is None else loop
+        if loop is not None and loop.metrics is not None:
+            return dict(loop.metrics(self))
+        return generic_metrics(self, loop)
+
+    def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write the result as ``.npz`` (signals as arrays, settings as JSON).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            Destination; ``.npz`` is appended if missing.
+        overwrite : bool, optional
+            Replace an existing file.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz")
+        if path.exists() and not overwrite:
+            raise OcModInputError("out", f"{path} exists; choose another name or overwrite it "
+                                  "explicitly")
+        meta = {k: getattr(self, k) for k in ("law", "gamma", "k", "delay", "dt", "tf", "method",
+                                               "stable", "diverged_at", "divergence_reason",
+                                               "build_s", "run_s")}
+        meta["meta"] = self.meta
+        np.savez(path, t=self.t, __meta__=np.array(json.dumps(meta)),
+                 **{f"sig_{k}": v for k, v in self.signals.items()})
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        SimulationResult
+        """
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                meta = json.loads(str(data["__meta__"]))
+                signals = {k[4:]: np.array(data[k]) for k in data.files if k.startswith("sig_")}
+                t = np.array(data["t"])
+        except (OSError, KeyError, ValueError) as exc:
+            raise OcModInputError("path", f"{path} is not a result saved by oc-mod "
+                                  f"({type(exc).__name__})") from None
+        return cls(t=t, signals=signals, **meta)
+
+
+def generic_metrics(res: SimulationResult, loop: object = None) -> dict[str, object]:
+    """Figures of any run: peaks of the state channels, tracking RMS errors, saturation.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The run.
+    loop : AdaptiveLoop, optional
+        Its loop (names and limits).
+
+    Returns
+    -------
+    dict
+    """
+    m: dict[str, object] = {"law": res.law, "gamma": res.gamma, "k": res.k,
+                            "delay_s": res.delay, "dt": res.dt, "method": res.method,
+                            "tf": res.tf, "stable": res.stable, "diverged_at": res.diverged_at}
+    if loop is not None:
+        x = res["x"]
+        for i, name in enumerate(loop.state_names):
+            m[f"peak_{name}"] = float(np.max(np.abs(x[:, i]))) if x.size else float("nan")
+        for a, b in loop.tracking:
+            d = res[a] - res[b]
+            m[f"rms_error_{b}"] = float(np.sqrt(np.mean(d**2))) if d.size else float("nan")
+        lo, hi = loop.bounds
+        uc = res["u_c"]
+        for j, name in enumerate(loop.input_names):
+            if np.isfinite(lo[j]) or np.isfinite(hi[j]):
+                sat = (uc[:, j] <= lo[j] + 1e-12) | (uc[:, j] >= hi[j] - 1e-12)
+                m[f"saturated_fraction_{name}"] = float(np.mean(sat)) if sat.size else 0.0
+    te = res["tracking_error_l2"]
+    m["tracking_error_l2"] = float(te[-1]) if te.size else float("nan")
+    tn = res["theta_norm"]
+    m["weight_norm_final"] = float(tn[-1]) if tn.size else float("nan")
+    m.update(build_s=res.build_s, run_s=res.run_s)
+    return m
+
+
+def first_divergence(out: np.ndarray, layout: dict[str, slice], limits: tuple,
+                     weight_limit: float, peak: np.ndarray | None = None,
+                     total: np.ndarray | None = None) -> tuple[int | None, str | None]:
+    """First sample out of range and why.
+
+    Parameters
+    ----------
+    out : numpy.ndarray, shape (n_signals, n_samples)
+        Recorded rows.
+    layout : dict of str to slice
+        Where ``x`` and ``theta_norm`` sit.
+    limits : tuple of Limit
+        The loop's limits.
+    weight_limit : float
+        Largest ``||Theta||_F``.
+    peak, total : numpy.ndarray, optional
+        Each row's largest ``|value|`` and sum (a batch gathers them while writing): a run
+        in range is then recognised without reading ``out``.
+
+    Returns
+    -------
+    (int or None, str or None)
+    """
+    # the basic rows only: extended ones are NaN where a quantity is unknown (f of a general
+    # truth, eps without Theta*)
+    out = out[: layout["J"].stop]
+    checks = [(c.reason, np.asarray(c.indices) + layout[c.source].start, c.scale, c.bound)
+              for c in limits]
+    tn = layout["theta_norm"].start
+    checks.append((f"weight norm beyond {weight_limit:g}", np.array([tn]), 1.0, weight_limit))
+    # A NaN or inf anywhere makes a sum non-finite. Without one each limit is first tested
+    # on its largest value only (scaling is monotone): a few reductions for a run in range.
+    if peak is None or total is None:
+        with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as meant
+            finite = bool(np.isfinite(out.sum()))
+        peaks = [np.max(np.abs(out[rows])) for _, rows, _, _ in checks] if finite else None
+    else:
+        finite = bool(np.all(np.isfinite(total)))
+        peaks = [np.max(peak[rows]) for _, rows, _, _ in checks]
+    first, reason = None, None
+    if not finite:
+        idx = np.flatnonzero(~np.all(np.isfinite(out), axis=0))
+        first, reason = int(idx[0]), "non-finite value"
+    for c, (why, rows, scale, lim) in enumerate(checks):
+        if finite and not peaks[c] * scale > lim:  # type: ignore[index]
+            continue
+        with np.errstate(invalid="ignore"):
+            idx = np.flatnonzero(np.max(np.abs(out[rows]), axis=0) * scale > lim)
+        if idx.size and (first is None or idx[0] < first):
+            first, reason = int(idx[0]), why
+    return first, reason

@@ -1,0 +1,212 @@
+"""``simulate``: one entry point for every loop, on CasADi's virtual machine or compiled C.
+
+One call of the whole-horizon Function (:func:`oc_mod.spec.build.build_loop`) runs the
+simulation; its output reaches numpy through CasADi's zero-copy buffers. A run that
+diverges is cut at the first sample that leaves the loop's range and says when and why,
+never a NaN.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import AdaptiveLaw, law_args
+from oc_mod.sim.integrate import run_horizon
+from oc_mod.sim.result import Signals, SimulationResult, first_divergence
+from oc_mod.spec.build import build_loop, n_steps_of
+from oc_mod.validation import check_positive
+
+__all__ = ["initial_state", "make_result", "resolve_loop", "simulate", "stage_command"]
+
+
+def resolve_loop(loop: object) -> object:
+    """``loop``, or the damaged GTM when ``None``; a clear error for anything else.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop or None
+        The loop.
+
+    Returns
+    -------
+    AdaptiveLoop
+    """
+    from oc_mod.spec.loop import AdaptiveLoop
+
+    if loop is None:
+        from oc_mod.models.gtm_loop import gtm_loop
+
+        return gtm_loop()
+    if not isinstance(loop, AdaptiveLoop):
+        hint = " (the law comes second: simulate(loop, law))" if isinstance(
+            loop, AdaptiveLaw) else ""
+        raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}"
+                              + hint)
+    return loop
+
+
+def initial_state(loop: object, h: object, x0: object = None, xm0: object = None,
+                  index: int | None = None) -> np.ndarray:
+    """The closed loop's state at t = 0: ``[x0; actuators at rest; xm0; Theta = 0; J = 0]``.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop (its ``x0``, ``xm0`` where these are omitted).
+    h : Horizon
+        The built horizon (its state layout).
+    x0, xm0 : array_like, optional
+        Initial plant and controller states.
+    index : int, optional
+        Run index, for error messages of a batch.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    st = h.fns.states
+    y0 = np.zeros(h.n_state)
+    for name, v, sl, default in (("x0", x0, st["x"], loop.x0),
+                                 ("xm0", xm0, slice(st["xc"].start, st["xc"].stop),
+                                  loop.xm0)):
+        if v is None:
+            y0[sl] = default
+            continue
+        arr = np.asarray(v, dtype=float)
+        size = sl.stop - sl.start
+        where = name if index is None else f"{name}[{index}]"
+        if np.shape(arr) not in ((size,), (size, 1)) or not np.all(np.isfinite(arr)):
+            raise OcModInputError(where, f"must be {size} finite numbers, got shape "
+                                  f"{np.shape(v)}")
+        y0[sl] = arr.ravel()
+    return y0
+
+
+def stage_command(loop: object, h: object, dt: float, command: object = None) -> np.ndarray:
+    """The command at every stage time of every step, stages stacked (rows).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    h : Horizon
+        The built horizon (its stages and padded length).
+    dt : float
+        Step, s.
+    command : callable, optional
+        Instead of the loop's command.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_command * len(stages), n_padded)
+    """
+    from oc_mod.spec.loop import _evaluate_command
+
+    tk = dt * np.arange(h.n_padded)
+    cmd = loop.command if command is None else command
+    return np.concatenate([_evaluate_command(cmd, tk + c * dt, loop.n_command, "command")
+                           for c in h.stages], axis=0)
+
+
+def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law: str,
+                gamma: float, k: float, delay: float, dt: float, tf: float, method: str,
+                build_s: float, run_s: float, meta: dict, peak: np.ndarray | None = None,
+                total: np.ndarray | None = None, t: np.ndarray | None = None
+                ) -> SimulationResult:
+    """Cut ``out`` (signals x samples) at its first divergence and wrap it up.
+
+    Parameters
+    ----------
+    out : numpy.ndarray
+        Recorded rows at ``t_0 .. t_N``.
+    loop : AdaptiveLoop
+        The loop.
+    h : Horizon
+        The horizon that ran (its signal layout).
+    r : numpy.ndarray, shape (n_command, N + 1)
+        The command at the samples.
+    law, gamma, k, delay, dt, tf, method, build_s, run_s, meta
+        The run's settings and timings.
+    peak, total : numpy.ndarray, optional
+        Per-row peak and sum from a batch run.
+    t : numpy.ndarray, optional
+        The sample times (shared read-only by the runs of a batch).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    layout = h.fns.layout
+    t = dt * np.arange(out.shape[1]) if t is None else t
+    first, reason = first_divergence(out, layout, loop.limits, loop.weight_limit, peak, total)
+    if first is not None:
+        out, t, r = out[:, :first], t[:first], r[:, :first]
+    sig = Signals(out, layout, r, loop.channels, loop.controller.n_tracked)
+    return SimulationResult(
+        t=t, signals=sig, law=law, gamma=gamma, k=k, delay=delay, dt=dt, tf=tf, method=method,
+        stable=first is None, diverged_at=None if first is None else float(dt * first),
+        divergence_reason=reason, build_s=build_s, run_s=run_s, meta=meta, loop=loop)
+
+
+def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
+             tf: float | None = None, dt: float | None = None, delay: float | None = None,
+             method: str = "rk4", x0: object = None, xm0: object = None, backend: str = "vm",
+             delay_max: float | None = None, extended: bool = False,
+             command: object = None) -> SimulationResult:
+    """Simulate ``loop`` under one adaptive law.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop, optional
+        The loop; the damaged GTM of Section IV by default.
+    law : AdaptiveLaw, "baseline" or None
+        The law and its gains (scalar ``Gamma``); ``None`` for no adaptation.
+    tf, dt, delay : float, optional
+        Horizon, fixed step and input delay, s (the loop's by default).
+    method : {"rk4", "heun", "euler"}, optional
+        Integrator.
+    x0, xm0 : array_like, optional
+        Initial plant and controller states (the loop's by default).
+    backend : {"vm", "compiled", "auto"}, optional
+        CasADi's virtual machine, the whole-horizon Function compiled to C and cached
+        (:mod:`oc_mod.codegen.compiled`), or compiled when a compiler is present.
+    delay_max : float, optional
+        Build with run-time delay weights serving any delay up to this (one Function, and
+        one compiled library, for a whole delay-margin bisection).
+    extended : bool, optional
+        Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
+    command : callable, optional
+        A command instead of the loop's.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    from oc_mod.codegen.compiled import compiled_cached, resolve_backend
+
+    loop = resolve_loop(loop)
+    kind, gamma, k = law_args(law)
+    tf = check_positive("tf", loop.tf if tf is None else tf)
+    dt = check_positive("dt", loop.dt if dt is None else dt)
+    delay = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
+    n_steps = n_steps_of(tf, dt)
+    t0 = time.perf_counter()
+    backend = resolve_backend(backend)
+    if delay_max is not None and delay > delay_max:
+        raise OcModInputError("delay", f"{delay:g} s exceeds delay_max {delay_max:g} s")
+    h = build_loop(loop, kind, dt, n_steps, delay=0.0 if delay_max is not None else delay,
+                   method=method, delay_max=delay_max, extended=extended)
+    if backend == "compiled":  # compiling or loading the library counts as building
+        compiled_cached(h.horizon)
+    build_s = time.perf_counter() - t0
+    y0 = initial_state(loop, h, x0, xm0)
+    R = stage_command(loop, h, dt, command)
+    t1 = time.perf_counter()
+    out = run_horizon(h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
+    run_s = time.perf_counter() - t1
+    return make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=kind, gamma=gamma,
+                       k=k, delay=delay, dt=dt, tf=tf, method=method, build_s=build_s,
+                       run_s=run_s, meta={"backend": backend})

@@ -1,0 +1,368 @@
+"""A loop spec and a law, assembled into CasADi Functions.
+
+* :func:`controller_function` - the controller as one parametric Function
+  ``(xc, sensors, r, p) -> (uc, uc_sat, xc_dot)``: reference model, baseline command,
+  the basis, the weight update from the Table 1 Function. Its numeric data sit in ``p``
+  (:func:`param_layout`), so the generated C is re-parameterised without regeneration;
+  the simulation folds them into constants.
+* :func:`loop_functions` - the closed loop ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc,
+  u_out)`` with the plant input ``u_p`` left open for the delay, and the recorded signals
+  ``out(y, r, gamma, k)``; state ``y = [x; u_act; xc; vec(Theta); J]``.
+* :func:`build_loop` - the step folded over a horizon (:mod:`oc_mod.sim.integrate`),
+  cached by the loop's digest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.symbolic import derive_fast_limit, law_function
+
+__all__ = ["LAWS", "LoopFunctions", "build_loop", "controller_function", "controller_params",
+           "controller_step", "loop_functions", "param_layout"]
+
+#: Laws a loop is built for: no adaptation, the four of Table 1, and the optimal control
+#: modification at Gamma -> inf (Theta' Phi replaced by its limit (41), nu = k).
+LAWS = ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit")
+
+
+def _check_law(law: str) -> None:
+    if law not in LAWS:
+        raise OcModInputError("law", f"must be one of {', '.join(LAWS)}, got {law!r}")
+
+
+def _cache(loop: object) -> dict:
+    # per-loop memo in the instance dict (a frozen dataclass allows it, as cached_property)
+    return loop.__dict__.setdefault("_build_memo", {})
+
+
+def param_layout(loop: object) -> dict[str, tuple[int, int]]:
+    """The parameter vector of the controller: block name -> (rows, cols), column-major.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    dict
+    """
+    out = {name: np.atleast_2d(v).shape if np.ndim(v) == 2 else (np.size(v), 1)
+           for name, v in loop.controller.blocks().items()}
+    n_e = loop.reference.n
+    out.update(P=(n_e, n_e), lo=(loop.p, 1), hi=(loop.p, 1), gamma=(1, 1), k=(1, 1))
+    return out
+
+
+def controller_params(loop: object, gamma: float, k: float) -> np.ndarray:
+    """The numeric parameter vector of ``loop`` (layout :func:`param_layout`).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    gamma, k : float
+        Adaptive gain and the law's parameter.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    lo, hi = loop.bounds
+    parts = {**loop.controller.blocks(), "P": loop.P, "lo": lo, "hi": hi, "gamma": gamma,
+             "k": k}
+    return np.concatenate([np.ravel(np.asarray(parts[n], float), order="F")
+                           for n in param_layout(loop)])
+
+
+def controller_function(loop: object, law: str) -> ca.Function:
+    """The controller ``(xc, sensors, r, p) -> (uc, uc_sat, xc_dot)``.
+
+    ``xc = [controller states; vec(Theta)]``, ``sensors = [x; actuator positions]``.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    _check_law(law)
+    memo = _cache(loop)
+    if ("ctrl", law) in memo:
+        return memo[("ctrl", law)]
+    n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
+    na = loop.n_actuator_states
+    layout = param_layout(loop)
+    xc = ca.SX.sym("xc", nc + m * p)
+    sens = ca.SX.sym("sensors", n + na)
+    r = ca.SX.sym("r", loop.n_command)
+    pv = ca.SX.sym("p", sum(a * b for a, b in layout.values()))
+    q, i = {}, 0
+    for name, (a, b) in layout.items():
+        q[name] = ca.reshape(pv[i:i + a * b], a, b)
+        i += a * b
+    x, ua = sens[:n], sens[n:]
+    Theta = ca.reshape(xc[nc:], m, p)
+    Phi = loop.basis_at(x, ua if na else None)
+    # e, the error model and the command do not depend on u_ad except through uc
+    probe = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
+    e, Am, B = probe.e, probe.Am, probe.B
+    if law == "baseline":
+        u_ad = ca.SX.zeros(p)
+    elif law == "fast_limit":
+        u_ad = derive_fast_limit(loop.reference.n, p).w_limit(e, q["P"], B, Am, q["k"])
+    else:
+        u_ad = Theta.T @ Phi  # eq. (9)
+    eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
+    uc_sat = ca.fmin(ca.fmax(eq.uc, q["lo"]), q["hi"])
+    if law in ("baseline", "fast_limit"):
+        Theta_dot = ca.SX.zeros(m, p)
+    else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma I
+        Theta_dot = law_function(law, loop.reference.n, m, p)(
+            eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B, eq.Am, q["k"])
+    f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
+                    [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
+                    ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
+    memo[("ctrl", law)] = f
+    return f
+
+
+def _cname(loop: object) -> str:
+    name = "".join(c if c.isalnum() else "_" for c in loop.name).strip("_") or "loop"
+    return name if name[0].isalpha() else f"loop_{name}"
+
+
+@dataclass(frozen=True)
+class LoopFunctions:
+    """The closed loop of one law as Functions.
+
+    Attributes
+    ----------
+    rhs : casadi.Function
+        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
+    out : casadi.Function
+        ``(y, r, gamma, k) -> signals`` recorded at each sample.
+    layout : dict of str to slice
+        Rows of ``out``: ``x``, ``x_m`` (and ``x_m_int``), ``u``, ``u_c``, ``theta_norm``,
+        ``J``; with ``extended``: ``e``, ``Phi``, ``Theta``, ``f``, ``eps``, ``w_tilde``.
+    states : dict of str to slice
+        Parts of ``y``: ``x``, ``u_act``, ``xc``, ``Theta``, ``J``.
+    """
+
+    rhs: ca.Function
+    out: ca.Function
+    layout: dict[str, slice]
+    states: dict[str, slice]
+
+
+def _slices(sizes: dict[str, int]) -> dict[str, slice]:
+    out, i = {}, 0
+    for k, s in sizes.items():
+        out[k] = slice(i, i + s)
+        i += s
+    return out
+
+
+def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFunctions:
+    """The closed loop of ``loop`` under ``law`` (cached per loop).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+    extended : bool, optional
+        Also record ``e``, ``Phi``, ``Theta``, the true ``f`` and ``eps``, and
+        ``Theta~' Phi`` (what the theorem checks read).
+
+    Returns
+    -------
+    LoopFunctions
+    """
+    _check_law(law)
+    memo = _cache(loop)
+    if ("loop", law, extended) in memo:
+        return memo[("loop", law, extended)]
+    n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
+    na, k_tr = loop.n_actuator_states, loop.controller.n_tracked
+    states = _slices({"x": n, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})
+    ny = states["J"].stop
+    y, r, u_p = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("u_p", p)
+    gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
+    x, ua = y[states["x"]], y[states["u_act"]]
+    xcf = y[states["xc"].start:states["Theta"].stop]
+    ctrl = controller_function(loop, law)
+    pnum = controller_params(loop, 0.0, 0.0)
+    # the numeric parameters fold into constants; gamma and k stay symbols
+    pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, k)
+    uc, uc_sat, xc_dot = ctrl(xcf, y[:n + na], r, pp)
+    xdot_s, xs, us = loop.truth_expression()
+    x_dot = ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))  # truth plant
+    xm = y[states["xc"].start:states["xc"].start + k_tr]
+    parts = [x_dot]
+    if na:
+        parts.append(ca.DM(np.diag(loop.actuators.rate)) @ (uc_sat - ua))  # eq. (84)
+    J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
+    parts += [xc_dot, J_dot]
+    u_out = ua if na and not loop.actuators.ideal else uc_sat
+    rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, k], [ca.vertcat(*parts), uc, u_out],
+                      ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+    yo, ro = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
+    g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("k")
+    _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
+    xco = yo[states["xc"]]
+    record = loop.controller.equations(
+        _numeric_blocks(loop), yo[states["x"]], xco, ro, ca.SX.zeros(p)).record
+    Theta_o = ca.reshape(yo[states["Theta"]], m, p)
+    sizes = {"x": n, "x_m": k_tr}
+    if record.numel() > k_tr:
+        sizes["x_m_int"] = record.numel() - k_tr
+    sizes.update(u=p, u_c=p, theta_norm=1, J=1)
+    sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]]]
+    if extended:
+        xo = yo[states["x"]]
+        Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None)
+        eq = loop.controller.equations(_numeric_blocks(loop), xo, xco, ro, ca.SX.zeros(p))
+        if law == "fast_limit":
+            w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
+        elif law == "baseline":
+            w = ca.SX.zeros(p)
+        else:
+            w = Theta_o.T @ Phi
+        f_true = loop.uncertainty_at(xo) if loop.truth is None else ca.SX.nan(p)
+        if loop.theta_star is not None:
+            W = ca.DM(loop.theta_star)
+            eps = f_true - W.T @ Phi
+            w_tilde = (Theta_o - W).T @ Phi if law not in ("baseline", "fast_limit") \
+                else w - W.T @ Phi
+        else:
+            eps, w_tilde = ca.SX.nan(p), ca.SX.nan(p)
+        sizes.update(e=eq.e.numel(), Phi=m, Theta=m * p, f=p, eps=p, w_tilde=p)
+        sig += [eq.e, Phi, ca.vec(Theta_o), f_true, eps, w_tilde]
+    out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.vertcat(*sig)],
+                      ["y", "r", "gamma", "k"], ["out"])
+    fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states)
+    memo[("loop", law, extended)] = fns
+    return fns
+
+
+def _numeric_blocks(loop: object) -> dict[str, ca.DM]:
+    return {k: ca.DM(np.atleast_2d(v).T if np.ndim(v) == 1 else v)
+            for k, v in loop.controller.blocks().items()}
+
+
+_HORIZONS: dict[tuple, object] = {}
+
+
+def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
+               method: str = "rk4", delay_max: float | None = None,
+               extended: bool = False) -> object:
+    """The whole-horizon Function of ``loop`` under ``law`` (cached by the loop's digest).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+    dt : float
+        Fixed step, s.
+    n_steps : int
+        Steps.
+    delay : float, optional
+        Input delay built in, s.
+    method : {"rk4", "heun", "euler"}, optional
+        Explicit Runge-Kutta method.
+    delay_max : float, optional
+        Build with run-time delay weights for any delay up to this.
+    extended : bool, optional
+        Record the signals of the theorem checks too.
+
+    Returns
+    -------
+    oc_mod.sim.integrate.Horizon
+        With ``fns`` (:class:`LoopFunctions`) attached.
+    """
+    from oc_mod.sim.integrate import METHODS, STABILITY_LIMIT, build_horizon
+    from oc_mod.validation import check_positive
+
+    _check_law(law)
+    if method not in METHODS:
+        raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
+    dt = check_positive("dt", dt)
+    if loop.actuators is not None and loop.actuators.dynamic:
+        lam = max(loop.actuators.rate)
+        if lam * dt > STABILITY_LIMIT[method]:
+            raise OcModInputError(
+                "dt", f"{dt:g} s is larger than the actuators allow: {method} on a {lam:g} /s "
+                f"actuator is unstable above {STABILITY_LIMIT[method] / lam:.4g} s")
+    if n_steps < 1:
+        raise OcModInputError("tf", "must cover at least one step")
+    delay = check_positive("delay", delay, allow_zero=True)
+    key = (loop.digest(), law, float(dt), int(n_steps), float(delay), method, delay_max,
+           extended)
+    if key in _HORIZONS:
+        return _HORIZONS[key]
+    fns = loop_functions(loop, law, extended=extended)
+    # Two nested folds of about sqrt(n) steps: memory and build time stay small.
+    h = build_horizon(fns.rhs, fns.out, dt, n_steps, delay=delay, method=method,
+                      name=f"{_cname(loop)}_{law}", delay_max=delay_max, fns=fns)
+    if len(_HORIZONS) > 48:
+        _HORIZONS.pop(next(iter(_HORIZONS)))
+    _HORIZONS[key] = h
+    return h
+
+
+def controller_step(loop: object, law: str, dt: float, method: str = "rk4") -> ca.Function:
+    """One sample of the discrete controller: ``(xc, sensors, r, p) -> (uc, uc_sat, xc_next)``.
+
+    The command is computed at the start of the sample; ``xc`` is then integrated over
+    ``dt`` by ``method`` with the sensors and the command held (zero-order hold).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        The law.
+    dt : float
+        Sample time, s.
+    method : {"rk4", "heun", "euler"}, optional
+        Integrator of the controller state.
+
+    Returns
+    -------
+    casadi.Function
+        Named ``oc_mod_ctrl_step``.
+    """
+    from oc_mod.sim.integrate import METHODS
+
+    f = controller_function(loop, law)
+    c, A, b = METHODS[method]
+    xc, s, r, p = f.sx_in()
+    n_xc = xc.numel()
+    ks = []
+    for i in range(len(c)):
+        xi = xc + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_xc))
+        ks.append(f(xi, s, r, p)[2])
+    xc_next = xc + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_xc))
+    uc, uc_sat, _ = f(xc, s, r, p)
+    return ca.Function("oc_mod_ctrl_step", [xc, s, r, p], [uc, uc_sat, xc_next],
+                       ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_next"])
+
+
+def n_steps_of(tf: float, dt: float) -> int:
+    """Steps of a horizon ``tf`` at step ``dt`` (at least one)."""
+    return max(1, math.ceil(tf / dt - 1e-9))

@@ -1,0 +1,206 @@
+"""Small value objects of a loop spec: actuators, named channels, divergence limits and the
+robustness scenario."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.validation import check_positive, frozen
+
+__all__ = ["Actuators", "Channel", "Limit", "Robustness"]
+
+
+@dataclass(frozen=True, eq=False)
+class Actuators:
+    """Actuators between the controller and the plant (84): rate and position limits.
+
+    Parameters
+    ----------
+    rate : sequence of float or None
+        First-order bandwidths ``Lambda`` (1/s), one per input; ``None``: no dynamics (the
+        plant receives the saturated command).
+    lower, upper : sequence of float or None
+        Position limits on the model's input ``u``; ``None``: unlimited.
+    ideal : bool
+        The plant receives ``sat(u_c)`` even though the actuator state is integrated (it
+        then only feeds a basis that reads actuator positions).
+    names : sequence of str, optional
+        Input names, for results and the generated C.
+    """
+
+    rate: tuple[float, ...] | None = None
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+    ideal: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("rate", "lower", "upper"):
+            v = getattr(self, name)
+            if v is not None:
+                arr = np.ravel(np.asarray(v, dtype=float))
+                object.__setattr__(self, name, tuple(float(a) for a in arr))
+        if self.rate is not None:
+            for i, r in enumerate(self.rate):
+                check_positive(f"rate[{i}]", r)
+        if (self.lower is None) != (self.upper is None):
+            raise OcModInputError("actuators", "give both lower and upper limits, or neither")
+        if self.lower is not None:
+            if len(self.lower) != len(self.upper):  # type: ignore[arg-type]
+                raise OcModInputError("actuators", "lower and upper need one entry per input")
+            for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):  # type: ignore[arg-type]
+                if not lo < 0.0 < hi:
+                    raise OcModInputError(f"limits[{i}]", f"need lower < 0 < upper (the "
+                                          f"model's u is a perturbation), got {lo:g}, {hi:g}")
+
+    def size(self) -> int | None:
+        """Inputs described (``None`` if nothing fixes it)."""
+        for v in (self.rate, self.lower):
+            if v is not None:
+                return len(v)
+        return None
+
+    @property
+    def dynamic(self) -> bool:
+        """Whether the actuators have a state."""
+        return self.rate is not None
+
+    def bounds(self, p: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` as arrays of ``p`` (``-inf``/``inf`` when unlimited).
+
+        Parameters
+        ----------
+        p : int
+            Inputs.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+        """
+        if self.lower is None:
+            return np.full(p, -np.inf), np.full(p, np.inf)
+        return frozen(self.lower), frozen(self.upper)
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A named scalar signal of a result: ``(source[index] + offset) * scale + bias``.
+
+    Parameters
+    ----------
+    name : str
+        Name in results and plots.
+    unit : str
+        Unit after conversion.
+    source : str
+        Generic signal: ``x``, ``x_m``, ``u``, ``u_c``, ``r``, ``x_m_int``, ``theta_norm``,
+        ``tracking_error_l2``.
+    index : int
+        Row of the source.
+    scale, offset, bias : float
+        The conversion.
+    label : str
+        Axis label (the name by default).
+    """
+
+    name: str
+    unit: str
+    source: str
+    index: int = 0
+    scale: float = 1.0
+    offset: float = 0.0
+    bias: float = 0.0
+    label: str = ""
+
+    def convert(self, row: np.ndarray) -> np.ndarray:
+        """The channel from its source row.
+
+        Parameters
+        ----------
+        row : numpy.ndarray
+            ``source[index]`` over time.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        v = row * self.scale if self.offset == 0.0 else (row + self.offset) * self.scale
+        return v + self.bias if self.bias != 0.0 else v
+
+
+@dataclass(frozen=True)
+class Limit:
+    """Where the model stops meaning anything: ``|source[indices]| * scale > bound``.
+
+    Parameters
+    ----------
+    reason : str
+        Reported when crossed.
+    source : str
+        ``x`` (plant state) or ``theta_norm``.
+    indices : tuple of int
+        Rows of the source.
+    bound : float
+        The bound, after ``scale``.
+    scale : float
+        Conversion before the comparison.
+    """
+
+    reason: str
+    source: str
+    indices: tuple[int, ...]
+    bound: float
+    scale: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Robustness:
+    """The scenario of delay margins and gain limits by simulation.
+
+    The delay margin judges the quiet tail of a run whose command has ended
+    (:class:`oc_mod.analysis.stability.OscillationCriterion`).
+
+    Parameters
+    ----------
+    command : callable or None
+        Command of the margin runs (``None``: the loop's; it must end ``tail`` before
+        ``tf``).
+    tf, dt : float or None
+        Horizon and step of the margin runs (``None``: the loop's).
+    tail, floor, detrend, settle_ratio : float, float, int, float
+        The instability criterion (tail length s, round-off floor in the tracking
+        channels' unit, detrending degree, saturated-settling ratio).
+    omega_min : float
+        Linear-theory margins count modes at least this fast (rad/s).
+    delay_max : float
+        Largest delay of the one compiled run-time-delay library of a search, s.
+    hf_factor, hf_ratio : float
+        The gain limit's high-frequency test: corner as a multiple of the reference
+        model's fastest mode, and the largest admitted RMS ratio.
+    """
+
+    command: Callable | None = None
+    tf: float | None = None
+    dt: float | None = None
+    tail: float = 15.0
+    floor: float = 1e-9
+    detrend: int = -1
+    settle_ratio: float = 0.05
+    omega_min: float = 0.0
+    delay_max: float = 0.64
+    hf_factor: float = 5.0
+    hf_ratio: float = 0.25
+
+    def __post_init__(self) -> None:
+        check_positive("tail", self.tail)
+        check_positive("floor", self.floor)
+        check_positive("delay_max", self.delay_max)
+        for name in ("tf", "dt"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name))
+        if not math.isfinite(self.omega_min) or self.omega_min < 0:
+            raise OcModInputError("omega_min", f"must be >= 0, got {self.omega_min}")
