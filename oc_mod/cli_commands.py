@@ -220,7 +220,7 @@ def _executor(args: argparse.Namespace):
 
 
 def _cmd_tdm(args: argparse.Namespace) -> int:
-    from oc_mod.analysis import delay_margin as dm
+    import oc_mod.analysis.delay_margin as dm
     from oc_mod.analysis.lti import fast_limit_margin
     from oc_mod.analysis.sweep import parse_grid, write_table
     from oc_mod.laws import KINDS

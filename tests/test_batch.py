@@ -1,6 +1,5 @@
 """Lock-step batches of compiled runs (issue 5's throughput path)."""
 
-import dataclasses
 import shutil
 import warnings
 
@@ -11,9 +10,9 @@ import pytest
 from oc_mod import AdaptiveLaw, OcModInputError
 from oc_mod.codegen import batch as cb
 from oc_mod.codegen import compiled as cc
-from oc_mod.loop import GTMLoop, build_loop
+from oc_mod import gtm_loop, simulate, simulate_batch
 from oc_mod.models.gtm import Trim
-from oc_mod.simulate import simulate, simulate_batch
+from oc_mod.spec.build import build_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 
@@ -35,21 +34,21 @@ def test_every_lane_equals_its_single_compiled_run():
     # 5 kinds mixed in one call, 11 OCM runs: a full group of 8 and a padded one of 3
     gammas = np.linspace(400.0, 2580.0, 11)
     laws = LAWS + [AdaptiveLaw("ocm", float(g), 0.1 + 0.05 * i) for i, g in enumerate(gammas)]
-    batch = simulate_batch(laws, tf=8.0, delay=0.02)
+    batch = simulate_batch(None, laws, tf=8.0, delay=0.02)
     assert all(r.meta["backend"] == "batch" for r in batch)
     for law, res in zip(laws, batch, strict=True):
-        _same(simulate(law, tf=8.0, delay=0.02, backend="compiled"), res)
+        _same(simulate(None, law, tf=8.0, delay=0.02, backend="compiled"), res)
 
 
 @needs_cc
 def test_per_run_delays_and_initial_states():
     delays = [0.0, 0.013, 0.05, 0.1, 0.1205]
-    x0 = np.array([[0.01 * i, 0.0, -0.005 * i] for i in range(5)])
+    x0 = np.array([[0.01 * i, 0.0, -0.005 * i] + [0.0] * 6 for i in range(5)])
     law = AdaptiveLaw("ocm", 60.0, 0.5)
-    batch = simulate_batch([law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
+    batch = simulate_batch(None, [law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
     for i, res in enumerate(batch):
         # run-time delay weights up to the largest delay, as simulate builds them
-        ref = simulate(law, tf=6.0, delay=delays[i], x0=x0[i], backend="compiled",
+        ref = simulate(None, law, tf=6.0, delay=delays[i], x0=x0[i], backend="compiled",
                        delay_max=max(delays))
         _same(ref, res)
         assert res.delay == delays[i] and res.meta["delay_max"] == max(delays)
@@ -59,13 +58,13 @@ def test_per_run_delays_and_initial_states():
 @needs_cc
 def test_a_diverging_lane_is_cut_and_leaves_the_others_alone():
     # without position limits MRAC at Gamma = 1e5 leaves the model's range at 1.2 s
-    loop = dataclasses.replace(GTMLoop(), saturation=False)
+    loop = gtm_loop(saturation=False)
     laws = [AdaptiveLaw("mrac", 100.0), AdaptiveLaw("mrac", 1e5), AdaptiveLaw("mrac", 30.0)]
-    batch = simulate_batch(laws, loop=loop, tf=20.0, width=4)
+    batch = simulate_batch(loop, laws, tf=20.0, width=4)
     assert batch[0].stable and batch[2].stable
     assert not batch[1].stable and 1.0 < batch[1].diverged_at < 1.5
     for law, res in zip(laws, batch, strict=True):
-        _same(simulate(law, loop=loop, tf=20.0, backend="compiled"), res)
+        _same(simulate(loop, law, tf=20.0, backend="compiled"), res)
         for v in res.signals.values():
             assert np.all(np.isfinite(v))
 
@@ -77,8 +76,8 @@ def test_summaries_reuse_buffers_without_mixing_runs():
     def summary(res):
         return float(np.max(np.abs(res["p"]))), float(res["tracking_error_l2"][-1])
 
-    full = simulate_batch(laws, tf=5.0, width=4, threads=2)
-    short = simulate_batch(laws, tf=5.0, width=4, threads=2, summarize=summary)
+    full = simulate_batch(None, laws, tf=5.0, width=4, threads=2)
+    short = simulate_batch(None, laws, tf=5.0, width=4, threads=2, summarize=summary)
     assert short == [summary(r) for r in full]
     assert len(set(short)) == len(laws)
 
@@ -86,22 +85,22 @@ def test_summaries_reuse_buffers_without_mixing_runs():
 def test_bad_batch_inputs_are_named():
     law = AdaptiveLaw("ocm", 60.0, 0.1)
     with pytest.raises(OcModInputError, match="delay"):
-        simulate_batch([law] * 3, delay=[0.0, 0.1])
+        simulate_batch(None, [law] * 3, delay=[0.0, 0.1])
     with pytest.raises(OcModInputError, match=r"x0\[1\]"):
-        simulate_batch([law] * 2, x0=[[0.0, 0.0, 0.0], [0.0, np.nan, 0.0]])
+        simulate_batch(None, [law] * 2, x0=[[0.0] * 9, [0.0, np.nan] + [0.0] * 7])
     with pytest.raises(OcModInputError, match="laws"):
-        simulate_batch([])
+        simulate_batch(None, [])
     with pytest.raises(OcModInputError, match="threads"):
-        simulate_batch([law], threads=0)
+        simulate_batch(None, [law], threads=0)
     with pytest.raises(OcModInputError, match="delay_max"):
-        simulate_batch([law] * 2, delay=[0.0, 0.3], delay_max=0.2)
+        simulate_batch(None, [law] * 2, delay=[0.0, 0.3], delay_max=0.2)
     with pytest.raises(OcModInputError, match="backend"):
-        simulate_batch([law], backend="gpu")
-    f = build_loop(GTMLoop(), "ocm", 0.005, 2).step
+        simulate_batch(None, [law], backend="gpu")
+    f = build_loop(gtm_loop(), "ocm", 0.005, 2).step
     with pytest.raises(OcModInputError, match="width"):
         cb.batch_source(f, 6)
     with pytest.raises(OcModInputError, match="step"):
-        cb.batch_source(build_loop(GTMLoop(), "ocm", 0.005, 2).horizon, 8)
+        cb.batch_source(build_loop(gtm_loop(), "ocm", 0.005, 2).horizon, 8)
 
 
 def _toy_step():
@@ -145,10 +144,10 @@ def test_batch_library_cache_rebuilds_when_the_model_changes_and_not_otherwise()
         cb._LOADED.clear()  # forget loaded libraries: only the disk cache remains
         return cb.batch_stepper(build_loop(loop, "ocm", 0.005, 3).step, 4, flags=flags)
 
-    first = fresh(GTMLoop())
-    same = fresh(GTMLoop())
-    changed = fresh(dataclasses.replace(GTMLoop(), trim=Trim(alpha_deg=6.0)))
-    flagged = fresh(GTMLoop(), (*cb.BATCH_FLAGS, "-O1"))
+    first = fresh(gtm_loop())
+    same = fresh(gtm_loop())
+    changed = fresh(gtm_loop(trim=Trim(alpha_deg=6.0)))
+    flagged = fresh(gtm_loop(), (*cb.BATCH_FLAGS, "-O1"))
     assert not same.built and same.library == first.library
     assert changed.built and changed.library != first.library
     assert flagged.built and flagged.library not in (first.library, changed.library)
@@ -158,13 +157,13 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-oc-mod")
     law = AdaptiveLaw("ocm", 60.0, 0.1)
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
-        simulate_batch([law], tf=1.0, backend="batch")
+        simulate_batch(None, [law], tf=1.0, backend="batch")
     with pytest.raises(cc.CompilerNotFoundError):
         cb.batch_stepper(_toy_step(), 4)
     monkeypatch.setattr(cc, "_WARNED", False)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
-        res = simulate_batch([law, None], tf=1.0)
+        res = simulate_batch(None, [law, None], tf=1.0)
     assert [r.meta["backend"] for r in res] == ["vm", "vm"]
     assert sum(issubclass(x.category, RuntimeWarning) for x in w) == 1
 
@@ -227,7 +226,7 @@ def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
     assert [(r["gamma"], r["delay_s"]) for r in rows] == [(500.0, 0.0), (500.0, 0.02),
                                                         (1000.0, 0.0), (1000.0, 0.02)]
     for r in rows:
-        ref = simulate(AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay_s"],
+        ref = simulate(None, AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay_s"],
                        backend="compiled" if shutil.which("gcc") else "vm",
                        delay_max=0.02).metrics()
         for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",

@@ -139,12 +139,12 @@ def test_compare_json_and_files(tmp_path, capsys):
 
 
 def test_tdm_scalar_linear_json(capsys):
-    from oc_mod.analysis.delay_margin import scalar_delay_margin
+    from oc_mod.analysis.lti import scalar_delay_margin
 
-    assert main(["tdm", "--plant", "scalar", "--a", "1", "--b", "1", "--theta-star", "0.5",
+    assert main(["tdm", "--loop", "scalar", "--a", "1", "--b", "1", "--theta-star", "0.5",
                  "--am", "-1", "--nu", "0.5", "--linear", "--json"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert d["tdm_s"] == pytest.approx(scalar_delay_margin(1.5, -2.0 - 2.0), rel=1e-9)
+    (d,) = json.loads(capsys.readouterr().out)
+    assert d["loop"] == "scalar" and d["tdm_s"] == pytest.approx(scalar_delay_margin(1.5, -2.0 - 2.0), rel=1e-9)
 
 
 def test_tdm_gtm_curve_json(capsys):
@@ -178,7 +178,8 @@ def test_gain_limit_and_theorems_json(capsys):
 @pytest.mark.parametrize("argv", [["tdm", "--nu", ""], ["tdm", "--nu", "0,0.5"],
                                   ["tdm", "--nu", "-1"], ["tdm", "--tau-max", "-1"],
                                   ["theorems", "--gamma", ""],
-                                  ["tdm", "--plant", "scalar", "--gamma", "10", "--lockstep"],
+                                  ["tdm", "--loop", "gtm", "--a", "2"],
+                                  ["tdm", "--loop", "nowhere.py:LOOP"],
                                   ["tdm", "--linear", "--lockstep"]])
 def test_tdm_bad_grids(capsys, argv):
     try:

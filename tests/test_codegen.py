@@ -1,6 +1,5 @@
 """Generated C: the embeddable controller and the compiled simulation."""
 
-import dataclasses
 import shutil
 import subprocess
 import warnings
@@ -12,22 +11,22 @@ from oc_mod import AdaptiveLaw, OcModInputError
 from oc_mod.cli import main
 from oc_mod.codegen import compiled as cc
 from oc_mod.codegen import write_controller
-from oc_mod.controller import N_XC, controller_params, controller_step
-from oc_mod.loop import GTMLoop, build_loop
+from oc_mod import gtm_loop, simulate
 from oc_mod.models.gtm import Trim
-from oc_mod.simulate import simulate
+from oc_mod.spec.build import build_loop, controller_params, controller_step
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 STRICT = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
 
 
-def _python_controller(law, dt, sensors, p):
-    f = controller_step(law, dt)
-    xc = np.zeros(N_XC)
+def _python_controller(loop, law, dt, sensors, p):
+    f = controller_step(loop, law, dt)
+    xc = np.zeros(f.size1_in(0))
+    xc[:loop.xm0.size] = loop.xm0
+    ns = f.size1_in(1)
     outs = []
     for s in sensors:
-        uc, uc_sat, xn = (np.asarray(v).ravel() for v in f(xc, s[:3], s[3:9], s[9:12],
-                                                            s[12:15], p))
+        uc, uc_sat, xn = (np.asarray(v).ravel() for v in f(xc, s[:ns], s[ns:], p))
         outs.append(np.concatenate([uc, uc_sat]))
         xc = xn
     return np.array(outs), xc
@@ -56,8 +55,9 @@ def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law
     lines = run.stdout.strip().splitlines()
     got = np.array([[float(v) for v in line.split()] for line in lines[:-1]])
     xc_c = np.array([float(v) for v in lines[-1].split()])
-    p = controller_params(GTMLoop(), gamma, k)
-    want, xc_py = _python_controller(law, 0.005, sensors, p)
+    loop = gtm_loop()
+    p = controller_params(loop, gamma, k)
+    want, xc_py = _python_controller(loop, law, 0.005, sensors, p)
     assert got.shape == want.shape == (n, 6)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(xc_c, xc_py, rtol=1e-12, atol=1e-15)
@@ -81,8 +81,8 @@ def test_codegen_refuses_a_user_folder(tmp_path, capsys):
                                  AdaptiveLaw("emod", 800.0, 0.1), AdaptiveLaw("ocm", 2580.0, 0.1)],
                          ids=["baseline", "mrac", "sigma", "emod", "ocm"])
 def test_compiled_simulation_matches_the_virtual_machine(law):
-    vm = simulate(law, tf=10.0, delay=0.02)
-    c = simulate(law, tf=10.0, delay=0.02, backend="compiled")
+    vm = simulate(None, law, tf=10.0, delay=0.02)
+    c = simulate(None, law, tf=10.0, delay=0.02, backend="compiled")
     assert c.meta["backend"] == "compiled"
     for name, v in vm.signals.items():
         scale = max(1.0, float(np.max(np.abs(v))))
@@ -91,12 +91,15 @@ def test_compiled_simulation_matches_the_virtual_machine(law):
 
 @needs_cc
 def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
-    f1 = build_loop(GTMLoop(), "ocm", 0.005, 50).horizon
+    f1 = build_loop(gtm_loop(), "ocm", 0.005, 50).horizon
     _, built = cc.compile_function(f1)
     _, again = cc.compile_function(f1)
-    f1b = build_loop(GTMLoop(), "ocm", 0.005, 50).horizon  # same model, rebuilt Function
+    from oc_mod.spec import build
+
+    build._HORIZONS.clear()
+    f1b = build_loop(gtm_loop(), "ocm", 0.005, 50).horizon  # same model, rebuilt Function
     _, same = cc.compile_function(f1b)
-    changed = dataclasses.replace(GTMLoop(), trim=Trim(alpha_deg=6.0))
+    changed = gtm_loop(trim=Trim(alpha_deg=6.0))
     f2 = build_loop(changed, "ocm", 0.005, 50).horizon
     _, rebuilt = cc.compile_function(f2)
     _, flags = cc.compile_function(f1, flags=(*cc.DEFAULT_FLAGS, "-O1"))
@@ -110,13 +113,13 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
         cc.find_compiler()
     with pytest.raises(cc.CompilerNotFoundError):
-        simulate(None, tf=1.0, backend="compiled")
+        simulate(None, None, tf=1.0, backend="compiled")
     monkeypatch.setattr(cc, "_WARNED", False)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         assert cc.resolve_backend("auto") == "vm"
         assert cc.resolve_backend("auto") == "vm"
-        res = simulate(None, tf=1.0, backend="auto")
+        res = simulate(None, None, tf=1.0, backend="auto")
     assert res.meta["backend"] == "vm"
     msgs = [str(x.message) for x in w if issubclass(x.category, RuntimeWarning)]
     assert len(msgs) == 1 and "virtual machine" in msgs[0]

@@ -1,7 +1,6 @@
 """Delay margins (exact, linear theory, by simulation), the instability criterion, gain
 limits and the sweep runner."""
 
-import dataclasses
 import math
 
 import control
@@ -9,49 +8,43 @@ import numpy as np
 import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError
-from oc_mod.analysis.delay_margin import (
-    ProblemProbe,
-    TDMTask,
-    delay_margin,
-    gtm_fast_limit_margin,
-    lti_delay_margin,
-    problem_fast_limit_margin,
-    scalar_delay_margin,
-    tdm_curve,
-    tdm_task,
-)
+from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, delay_margin, tdm_curve, tdm_task
 from oc_mod.analysis.gain_limit import gain_limit
+from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_delay_margin
 from oc_mod.analysis.stability import OscillationCriterion
 from oc_mod.analysis.sweep import parse_grid, run_sweep, write_table
-from oc_mod.models.benchmarks import SineBurst, scalar_problem, two_state_problem
+from oc_mod.models import gtm_loop, scalar_loop, two_state_loop
 
-SCALAR = scalar_problem(a=1.0, b=1.0, theta_star=0.5, am=-1.0, command=SineBurst(t_off=10.0))
+SCALAR = scalar_loop(a=1.0, b=1.0, theta_star=0.5, am=-1.0)
+GTM = gtm_loop()
 
 
 def test_simulated_margin_of_lti_loop_equals_phase_margin_over_crossover():
     # Baseline (no adaptation): x_dot = 1.5 x + u(t - tau), u = -2 x: L(s) = 2 / (s - 1.5).
-    L = control.tf([-SCALAR.Kx.item() * SCALAR.B.item()],
-                   [1.0, -(SCALAR.A.item() + SCALAR.B.item() * SCALAR.Theta_star.item())])
+    Kx = SCALAR.controller.Kx.item()
+    L = control.tf([-Kx * SCALAR.B.item()],
+                   [1.0, -(SCALAR.A.item() + SCALAR.B.item() * SCALAR.theta_star.item())])
     _, pm, _, wc = control.margin(L)
     exact = math.radians(pm) / wc
     res = 1e-3
-    r = delay_margin(ProblemProbe(SCALAR, "baseline"), resolution=res)
+    r = delay_margin(LoopProbe(SCALAR, None), resolution=res)
     assert r.upper_s - r.tdm_s <= res
     assert r.tdm_s - res <= exact <= r.upper_s + res  # within the bisection resolution
     assert abs(0.5 * (r.tdm_s + r.upper_s) - exact) <= res
 
 
 def test_two_state_lti_margin_by_simulation_and_by_the_characteristic_equation():
-    p = two_state_problem(command=SineBurst(t_off=10.0))
+    p = two_state_loop()
     # baseline: x_dot = (A + B Theta*') x + B Kx x(t - tau)
-    A0 = p.A + p.B @ p.Theta_star.T
-    A1 = p.B @ p.Kx
+    Kx = p.controller.Kx
+    A0 = p.A + p.B @ p.theta_star.T
+    A1 = p.B @ Kx
     exact = lti_delay_margin(A0, A1).tau
     # python-control: loop broken at the plant input, L = -Kx (sI - A0)^-1 B
-    L = control.ss(A0, p.B, -p.Kx, 0)
+    L = control.ss(A0, p.B, -Kx, 0)
     _, pm, _, wc = control.margin(L)
     assert math.isclose(exact, math.radians(pm) / wc, rel_tol=1e-6)
-    r = delay_margin(ProblemProbe(p, "baseline"), resolution=1e-3)
+    r = delay_margin(LoopProbe(p, None), resolution=1e-3)
     assert r.tdm_s - 1e-3 <= exact <= r.upper_s + 1e-3
 
 
@@ -77,18 +70,17 @@ def test_linear_theory_margin_of_the_scalar_plant(nu):
     # Gamma -> inf: Theta' Phi -> a_m e / (nu b), so x_dot = (a + b theta*) x
     #   + ((a_m - a) + a_m / nu) x(t - tau) + (terms in x_m, r)
     closed = scalar_delay_margin(a + b * ts, (am - a) + am / nu)
-    assert math.isclose(problem_fast_limit_margin(SCALAR, nu).tau, closed, rel_tol=1e-9)
+    assert math.isclose(fast_limit_margin(SCALAR, nu).tau, closed, rel_tol=1e-9)
 
 
 @pytest.mark.parametrize("nu", [0.2, 0.5])
 def test_simulated_margins_approach_the_linear_limit(nu):
     # A bias in the basis keeps Phi' Gamma Phi >= Gamma after the command ends, so the
     # fast-adaptation limit holds in the quiet tail the criterion judges.
-    p = dataclasses.replace(scalar_problem(basis="linear_bias", command=SineBurst(t_off=10.0)),
-                            Theta_star=[[0.5], [0.0]])
-    limit = problem_fast_limit_margin(p, nu).tau
-    assert math.isclose(limit, problem_fast_limit_margin(SCALAR, nu).tau, rel_tol=1e-12)
-    gaps = {g: abs(delay_margin(ProblemProbe(p, AdaptiveLaw("ocm", g, nu)),
+    p = scalar_loop(basis="linear_bias").replace(theta_star=[[0.5], [0.0]])
+    limit = fast_limit_margin(p, nu).tau
+    assert math.isclose(limit, fast_limit_margin(SCALAR, nu).tau, rel_tol=1e-12)
+    gaps = {g: abs(delay_margin(LoopProbe(p, AdaptiveLaw("ocm", g, nu)),
                                 resolution=1e-3).tdm_s - limit) for g in (3.0, 100.0)}
     # measured: nu = 0.2: 0.091 -> 0.0001 s; nu = 0.5: 0.0051 -> 0.0005 s
     assert gaps[100.0] <= 2e-3
@@ -96,7 +88,7 @@ def test_simulated_margins_approach_the_linear_limit(nu):
 
 
 def test_gtm_linear_theory_margin_grows_with_nu():
-    taus = [gtm_fast_limit_margin(nu).tau for nu in (0.1, 0.5, 1.0)]
+    taus = [fast_limit_margin(GTM, nu).tau for nu in (0.1, 0.5, 1.0)]
     assert 0 < taus[0] < taus[1] < taus[2] < 1.0
 
 
@@ -139,7 +131,7 @@ def test_gain_limits_at_5ms_and_their_step_dependence():
 
 def test_sweep_same_results_serial_process_and_dask():
     distributed = pytest.importorskip("distributed")
-    tasks = [TDMTask("ocm", 20.0, nu, dt=0.002, resolution=5e-3, problem=SCALAR)
+    tasks = [TDMTask("ocm", 20.0, nu, dt=0.002, resolution=5e-3, loop=SCALAR)
              for nu in (0.3, 0.6, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
     pool = run_sweep(tdm_task, tasks, executor="process", workers=2, progress=False)
@@ -180,8 +172,8 @@ def test_bad_sweep_inputs():
     with pytest.raises(OcModInputError, match="empty"):
         run_sweep(tdm_task, [])
     with pytest.raises(OcModInputError, match="delay"):
-        ProblemProbe(SCALAR)(-0.1)
+        LoopProbe(SCALAR)(-0.1)
     with pytest.raises(OcModInputError, match="nu"):
         tdm_curve("ocm", 10.0, [0.0], executor="serial", progress=False)
     with pytest.raises(OcModInputError, match="resolution"):
-        delay_margin(ProblemProbe(SCALAR), resolution=0.0)
+        delay_margin(LoopProbe(SCALAR), resolution=0.0)

@@ -16,8 +16,8 @@ from oc_mod.analysis.theorems import (
     theorem_grid,
     theorem_rows,
 )
+from oc_mod import simulate
 from oc_mod.laws import AdaptiveLaw
-from oc_mod.mrac_loop import simulate_problem
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_scalar_constants_against_closed_forms():
     # scalar: Q = 1, P = -1/(2 am) = 0.5; c2 = b^2 q / am^2; B'PA^-1B = b^2 p / am
     prob = BENCHMARKS["scalar_linear"]
     c = structural_constants(prob, 0.5)
-    am, b = prob.Am.item(), prob.B.item()
+    am, b = prob.reference.Am.item(), prob.B.item()
     p = -1 / (2 * am)
     assert c["lambda_max_P"] == pytest.approx(p, rel=1e-12)
     assert c["c2"] == pytest.approx(b**2 / am**2, rel=1e-12)
@@ -75,11 +75,11 @@ def test_scalar_constants_against_closed_forms():
 def test_measured_constants_against_the_run():
     prob = BENCHMARKS["scalar_linear"]
     gamma, nu, T0 = 10.0, 0.5, 2 * math.pi
-    res = simulate_problem(prob, AdaptiveLaw("ocm", gamma, nu), tf=20.0, dt=0.001)
+    res = simulate(prob, AdaptiveLaw("ocm", gamma, nu), tf=20.0, dt=0.001, extended=True)
     c = constants(prob, res, gamma, nu, T0)
-    x = res["x"][0]
+    x = res["x"][:, 0]
     # varphi = sup |theta* x|, gamma = inf of the T0-window mean of Gamma x^2
-    assert c["varphi"] == pytest.approx(np.max(np.abs(prob.Theta_star.item() * x)), rel=1e-12)
+    assert c["varphi"] == pytest.approx(np.max(np.abs(prob.theta_star.item() * x)), rel=1e-12)
     n = round(T0 / res.dt)
     means = [np.mean(gamma * x[i:i + n] ** 2) for i in range(0, x.size - n, 97)]
     assert min(means) >= c["gamma"] - 1e-9

@@ -37,7 +37,6 @@ RESERVED = frozenset({"x", "x_m", "x_m_int", "u", "u_c", "command", "theta_norm"
 
 
 def _column(name: str, value: object, size: int | None = None) -> np.ndarray:
-    arr = np.asarray(value, dtype=float) if value is not None else None
     try:
         arr = np.ravel(np.asarray(value, dtype=float))
     except (TypeError, ValueError):
@@ -336,6 +335,7 @@ class AdaptiveLoop:
         allowed = {str(s) for s in ca.symvar(ca.vertcat(*args))}
         if any(str(s) not in allowed for s in free):
             raise OcModInputError("basis", "depends on symbols other than its argument")
+        _finite_somewhere("basis", Phi, ca.vertcat(*args))
         return Phi, x, u
 
     def basis_at(self, x: ca.SX, u: ca.SX | None = None) -> ca.SX:
@@ -391,6 +391,8 @@ class AdaptiveLoop:
             xdot = _as_sx("truth", _call("truth", self.truth, x, u), self.n)
         else:
             xdot = self.A @ x + self.B @ (u + self._uncertainty)  # eq. (1)
+        _finite_somewhere("truth" if self.truth is not None else "uncertainty", xdot,
+                          ca.vertcat(x, u))
         return xdot, x, u
 
     @property
@@ -470,6 +472,29 @@ class AdaptiveLoop:
         if "channels" not in changes and any(k.endswith(("_names", "_units")) for k in changes):
             changes["channels"] = None
         return dataclasses.replace(self, **changes)
+
+    def to_nlsys(self, law: object = None) -> object:
+        """This loop under ``law`` as a ``control.NonlinearIOSystem`` (no input delay).
+
+        Parameters
+        ----------
+        law : AdaptiveLaw or None, optional
+            The law (``None``: baseline).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Start it from :meth:`closed_loop_x0`.
+        """
+        from oc_mod.spec.control_io import to_nlsys
+
+        return to_nlsys(self, law)
+
+    def closed_loop_x0(self) -> np.ndarray:
+        """The closed loop's initial state (for :meth:`to_nlsys`)."""
+        from oc_mod.spec.control_io import closed_loop_x0
+
+        return closed_loop_x0(self)
 
     def __repr__(self) -> str:
         return (f"AdaptiveLoop({self.name!r}, n={self.n}, p={self.p}, m={self.m}, "
@@ -588,6 +613,18 @@ class AdaptiveLoop:
         ctrl = DynamicInversion(dA[:k, :k], dA[:k, k:], dB[:k], np.diag(Kp), np.diag(Ki), G)
         return cls(controller=ctrl, reference=gtm_rate_loop(omega, zeta, q), basis=basis,
                    A=A, B=B, **kw)
+
+
+def _finite_somewhere(name: str, expr: ca.SX, args: ca.SX) -> None:
+    """Refuse an expression that is NaN or infinite at every one of a few points: what a
+    callable gives when it converts a CasADi symbol with float() or math (NaN, silently)."""
+    f = ca.Function("probe", [args], [expr])
+    rng = np.random.default_rng(0)
+    points = [np.zeros(args.numel())] + [0.3 * rng.normal(size=args.numel()) for _ in range(3)]
+    if not any(np.all(np.isfinite(np.asarray(f(pt), dtype=float))) for pt in points):
+        raise OcModInputError(name, "is NaN or infinite at every point tried (float() or math "
+                              "on a CasADi symbol gives NaN: use casadi functions such as "
+                              "ca.sin, ca.fabs)")
 
 
 def _restore(blob: bytes) -> AdaptiveLoop:
