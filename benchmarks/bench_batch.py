@@ -30,13 +30,13 @@ import casadi as ca
 import numpy as np
 from timing import best_of
 
-from oc_mod import AdaptiveLaw
+from oc_mod import AdaptiveLaw, gtm_loop, simulate, simulate_batch
 from oc_mod.analysis.delay_margin import tdm_curve
 from oc_mod.codegen.batch import BATCH_FLAGS, batch_stepper
 from oc_mod.codegen.compiled import compiled_cached
-from oc_mod.integrate import carried_state
-from oc_mod.loop import GTMLoop, build_loop
-from oc_mod.simulate import _stage_command, simulate, simulate_batch
+from oc_mod.sim.integrate import carried_state
+from oc_mod.sim.run import stage_command
+from oc_mod.spec.build import build_loop
 
 
 def main() -> None:
@@ -47,7 +47,7 @@ def main() -> None:
     ap.add_argument("--march", default="native", help="-march of the stepping rows")
     args = ap.parse_args()
     flags = tuple(f"-march={args.march}" if f == "-march=native" else f for f in BATCH_FLAGS)
-    n, W, dt, loop = args.runs, args.width, 0.005, GTMLoop()
+    n, W, dt, loop = args.runs, args.width, 0.005, gtm_loop()
     laws = [AdaptiveLaw("ocm", float(g), 0.1) for g in np.linspace(500.0, 2580.0, n)]
     fns = build_loop(loop, "ocm", dt, round(40.0 / dt))
 
@@ -60,8 +60,8 @@ def main() -> None:
 
     rows: list[tuple[str, float]] = []  # (what, seconds per run)
     # CasADi map, thread parallelisation, one run per slot
-    Rst = _stage_command(loop, fns, dt)
-    S = np.stack([carried_state(fns.h, np.zeros(fns.h.n_state), law.gamma, law.k)
+    Rst = stage_command(loop, fns, dt)
+    S = np.stack([carried_state(fns, np.zeros(fns.n_state), law.gamma, law.k)
                   for law in laws], axis=1)
     m = 16
     for label, f in (("VM", fns.horizon), ("compiled", compiled)):
@@ -70,7 +70,7 @@ def main() -> None:
         t, _ = best_of(lambda F=F, Rm=Rm: np.asarray(F(ca.DM(S[:, :m]), Rm)[1]), args.repeat)
         rows.append((f"CasADi map, 2 threads, {m} runs per call ({label} horizon)", t / m))
     # one compiled run per call
-    t, _ = best_of(lambda: [simulate(law, dt=dt, backend="compiled") for law in laws[:8]],
+    t, _ = best_of(lambda: [simulate(loop, law, dt=dt, backend="compiled") for law in laws[:8]],
                 args.repeat)
     rows.append(("one compiled run per call, serial", t / 8))
     # lock-step stepping only, reused output buffers
@@ -93,11 +93,11 @@ def main() -> None:
     for threads in (1, 2):
         for summ, what in ((None, "full results"), (lambda r: r.stable, "summarize")):
             t, _ = best_of(lambda threads=threads, summ=summ: simulate_batch(
-                laws, dt=dt, width=W, threads=threads, summarize=summ), args.repeat)
+                loop, laws, dt=dt, width=W, threads=threads, summarize=summ), args.repeat)
             rows.append((f"simulate_batch, {threads} thread(s), {what}", t / n))
 
-    batch = simulate_batch(laws[:W], dt=dt, width=W)
-    diff = max(float(np.max(np.abs(simulate(law, dt=dt, backend="compiled")[k] - res[k])))
+    batch = simulate_batch(loop, laws[:W], dt=dt, width=W)
+    diff = max(float(np.max(np.abs(simulate(loop, law, dt=dt, backend="compiled")[k] - res[k])))
                for law, res in zip(laws[:W], batch, strict=True) for k in res.signals)
 
     ref = rows[0][1]

@@ -20,14 +20,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+from oc_mod.simulate import simulate
 from timing import best_of
 
-from oc_mod import AdaptiveLaw
+from oc_mod import AdaptiveLaw, gtm_loop
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.codegen.compiled import DEFAULT_FLAGS, find_compiler
-from oc_mod.loop import GTMLoop
-from oc_mod.simulate import simulate
+from oc_mod.models.command import PitchDoublets
+from oc_mod.models.gtm import SurfaceActuators, Trim, damaged_gtm, symmetric_part
 
 HERE = Path(__file__).resolve().parent
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
@@ -43,23 +44,26 @@ def _v(name, v):
     return f"static const double {name}[{len(v)}] = {{{', '.join(f'{x:.17g}' for x in v)}}};\n"
 
 
-def plain_loop(loop: GTMLoop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
-    rm, t, d = loop.reference_model, loop.truth, loop.design
+def plain_loop(loop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
+    # the GTM's Section IV parts, typed again in plain C by plain_loop.c
+    rm, t = loop.reference, damaged_gtm()
+    d = symmetric_part(t)
     P = loop.P
+    trim_, act = Trim(), SurfaceActuators()
     PB = P @ rm.B
     BPAB = rm.B.T @ P @ np.linalg.inv(rm.Am) @ rm.B
-    lo, hi = loop.actuators.perturbation_limits(loop.trim)
-    tb, vb = loop.command.breakpoints()
-    ang = loop.trim.angles
-    trim = [ang["phi"], ang["alpha"], ang["beta"], ang["theta"], loop.trim.speed,
-            loop.trim.altitude_m, loop.trim.dynamic_pressure]
+    lo, hi = act.perturbation_limits(trim_)
+    tb, vb = PitchDoublets().breakpoints()
+    ang = trim_.angles
+    trim = [ang["phi"], ang["alpha"], ang["beta"], ang["theta"], trim_.speed,
+            trim_.altitude_m, trim_.dynamic_pressure]
     hdr = ("".join(_c(n, M) for n, M in (("A11", t.A11), ("A12", t.A12), ("B1", t.B1),
                                           ("A21", t.A21), ("A22", t.A22), ("B2", t.B2),
                                           ("A11D", d.A11), ("A12D", d.A12),
                                           ("B1DINV", np.linalg.inv(d.B1)), ("PB", PB),
                                           ("BPAB", BPAB)))
            + _v("KP", np.diag(-rm.Am[3:, 3:])) + _v("KI", np.diag(-rm.Am[3:, :3]))
-           + _v("LO", lo) + _v("HI", hi) + _v("RATE", loop.actuators.rate) + _v("TRIM", trim)
+           + _v("LO", lo) + _v("HI", hi) + _v("RATE", act.rate) + _v("TRIM", trim)
            + _v("TB", tb) + _v("VB", vb)
            + f"#define NB {len(tb)}\n#define DT {dt!r}\n#define NSTEPS {round(40.0 / dt)}\n"
            f"#define GAMMA {LAW.gamma!r}\n#define NU {LAW.k!r}\n#define REPEAT {repeat}\n")
@@ -77,12 +81,12 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    loop = GTMLoop()
+    loop = gtm_loop()
     rows = []
     for dt in (0.005, 0.001):
-        simulate(LAW, loop=loop, dt=dt, backend="compiled")  # build and compile outside timing
-        t_vm, vm = best_of(lambda dt=dt: simulate(LAW, loop=loop, dt=dt), args.repeat)
-        t_c, cres = best_of(lambda dt=dt: simulate(LAW, loop=loop, dt=dt, backend="compiled"),
+        simulate(loop, LAW, dt=dt, backend="compiled")  # build and compile outside timing
+        t_vm, vm = best_of(lambda dt=dt: simulate(loop, LAW, dt=dt), args.repeat)
+        t_c, cres = best_of(lambda dt=dt: simulate(loop, LAW, dt=dt, backend="compiled"),
                          args.repeat)
         t_plain, yT = plain_loop(loop, dt, max(args.repeat, 5))
         pqr = np.radians([cres["p"][-1], cres["q"][-1], cres["r"][-1]])

@@ -18,9 +18,9 @@ import numpy as np
 from benchmarks_scipy import scipy_run
 from timing import best_of
 
-from oc_mod import AdaptiveLaw
-from oc_mod.loop import _CACHE, STATE_SLICES, GTMLoop, build_loop
-from oc_mod.simulate import simulate
+from oc_mod import AdaptiveLaw, gtm_loop, simulate
+from oc_mod.spec import build as spec_build
+from oc_mod.spec.build import build_loop
 
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
 TF = 40.0
@@ -35,29 +35,29 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    loop = GTMLoop()
+    loop = gtm_loop()
     loop.P  # noqa: B018 - derive P once, outside the timings
     build_loop(loop, "ocm", 0.01, 1)  # derive the law Function once
 
     rows = []
-    ref = simulate(LAW, loop=loop, tf=TF, dt=0.001)
+    ref = simulate(loop, LAW, tf=TF, dt=0.001)
     ref_rates = np.vstack([ref["p"], ref["q"], ref["r"]])[:, ::5]  # on the 5 ms grid
 
     for dt in (0.005, 0.001):
-        _CACHE.clear()
+        spec_build._HORIZONS.clear()
         m0 = rss_mb()
         t0 = time.perf_counter()
         build_loop(loop, "ocm", dt, round(TF / dt))
         build = time.perf_counter() - t0
         mem = rss_mb() - m0
-        run, res = best_of(lambda dt=dt: simulate(LAW, loop=loop, tf=TF, dt=dt), args.repeat)
+        run, res = best_of(lambda dt=dt: simulate(loop, LAW, tf=TF, dt=dt), args.repeat)
         rates = np.vstack([res["p"], res["q"], res["r"]])[:, :: round(0.005 / dt)]
         err = float(np.max(np.abs(rates - ref_rates)))
         rows.append((f"CasADi VM, RK4 dt {dt:g}", build, mem, run, round(TF / dt) * 4, err))
 
     for rtol, atol in ((1e-3, 1e-6), (1e-6, 1e-9)):
         run, sol = best_of(lambda r=rtol, a=atol: scipy_run(loop, rtol=r, atol=a), args.repeat)
-        rates = np.degrees(sol.y[STATE_SLICES["x"]])
+        rates = np.degrees(sol.y[:3])
         err = float(np.max(np.abs(rates - ref_rates)))
         rows.append((f"solve_ivp RK45 rtol {rtol:g}", 0.0, 0.0, run, sol.nfev, err))
 

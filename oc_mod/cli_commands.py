@@ -11,6 +11,7 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 
+
 def _loop(args: argparse.Namespace) -> object:
     from oc_mod.loopspec import load_loop
 

@@ -62,7 +62,7 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
         namespace = runpy.run_path(str(path), run_name=f"oc_mod_user_{path.stem}")
     except OcModInputError:
         raise
-    except Exception as exc:  # noqa: BLE001 - anything the user's file raises
+    except Exception as exc:
         raise OcModInputError("loop", f"{path} failed to run ({type(exc).__name__}: {exc})"
                               ) from None
     if name not in namespace:
@@ -73,7 +73,7 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
             obj = obj()
         except OcModInputError:
             raise
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise OcModInputError("loop", f"{path}:{name}() failed ({type(exc).__name__}: "
                                   f"{exc})") from None
     if not isinstance(obj, AdaptiveLoop):

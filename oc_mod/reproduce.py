@@ -88,11 +88,11 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
         Markdown lines summarising what was written.
     """
     from oc_mod.analysis.delay_margin import tdm_curve
-    from oc_mod.analysis.lti import fast_limit_margin
-    from oc_mod.models.gtm_loop import gtm_loop
     from oc_mod.analysis.gain_limit import gain_limit
+    from oc_mod.analysis.lti import fast_limit_margin
     from oc_mod.analysis.sweep import write_table
     from oc_mod.analysis.theorems import theorem_grid
+    from oc_mod.models.gtm_loop import gtm_loop
     from oc_mod.plotting import plot_tdm_curve
 
     out = prepare_output_dir(out, force=True)

@@ -7,10 +7,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError
+from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
 from oc_mod.codegen import batch as cb
 from oc_mod.codegen import compiled as cc
-from oc_mod import gtm_loop, simulate, simulate_batch
 from oc_mod.models.gtm import Trim
 from oc_mod.spec.build import build_loop
 

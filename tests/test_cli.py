@@ -144,7 +144,8 @@ def test_tdm_scalar_linear_json(capsys):
     assert main(["tdm", "--loop", "scalar", "--a", "1", "--b", "1", "--theta-star", "0.5",
                  "--am", "-1", "--nu", "0.5", "--linear", "--json"]) == 0
     (d,) = json.loads(capsys.readouterr().out)
-    assert d["loop"] == "scalar" and d["tdm_s"] == pytest.approx(scalar_delay_margin(1.5, -2.0 - 2.0), rel=1e-9)
+    assert d["loop"] == "scalar"
+    assert d["tdm_s"] == pytest.approx(scalar_delay_margin(1.5, -2.0 - 2.0), rel=1e-9)
 
 
 def test_tdm_gtm_curve_json(capsys):

@@ -7,11 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError
+from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate
 from oc_mod.cli import main
 from oc_mod.codegen import compiled as cc
 from oc_mod.codegen import write_controller
-from oc_mod import gtm_loop, simulate
 from oc_mod.models.gtm import Trim
 from oc_mod.spec.build import build_loop, controller_params, controller_step
 

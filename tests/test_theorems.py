@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from oc_mod import simulate
 from oc_mod.analysis.theorems import (
     BENCHMARKS,
     TheoremTask,
@@ -16,7 +17,6 @@ from oc_mod.analysis.theorems import (
     theorem_grid,
     theorem_rows,
 )
-from oc_mod import simulate
 from oc_mod.laws import AdaptiveLaw
 
 

@@ -138,9 +138,8 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     -------
     FastAdaptationAnalysis
     """
-    from oc_mod.models.reference import gtm_rate_loop
-
     from oc_mod.errors import OcModInputError
+    from oc_mod.models.reference import gtm_rate_loop
 
     model = gtm_rate_loop() if model is None else getattr(model, "reference", model)
     if not isinstance(model, ReferenceModel):

@@ -55,12 +55,12 @@ def _as_sx(name: str, value: object, rows: int) -> ca.SX:
         try:
             value = ca.vertcat(*[ca.SX(v) if not isinstance(v, ca.SX) else v
                                  for v in np.ravel(np.asarray(value, dtype=object))])
-        except Exception as exc:  # noqa: BLE001 - any failure is the user's expression
+        except Exception as exc:
             raise OcModInputError(name, f"returned something that is not a CasADi expression "
                                   f"({exc})") from None
     try:
         sx = ca.SX(value)
-    except Exception:  # noqa: BLE001
+    except Exception:
         raise OcModInputError(name, f"must return a CasADi expression, got "
                               f"{type(value).__name__}") from None
     if sx.size2() != 1 or (rows and sx.size1() != rows):
@@ -74,7 +74,7 @@ def _call(name: str, fn: Callable, *args: ca.SX) -> object:
         return fn(*args)
     except OcModInputError:
         raise
-    except Exception as exc:  # noqa: BLE001 - e.g. numpy or float() called on a symbol
+    except Exception as exc:
         raise OcModInputError(name, f"cannot take a CasADi symbol ({type(exc).__name__}: "
                               f"{exc}); write it with casadi functions (ca.fabs, ca.tanh, ...)"
                               ) from None
@@ -641,12 +641,12 @@ def _evaluate_command(command: Callable | None, t: np.ndarray, q: int, name: str
     arr = None
     try:
         arr = _shape(np.asarray(command(t), dtype=float), q, N)
-    except Exception:  # noqa: BLE001 - not vectorised: sample by sample below
+    except Exception:
         arr = None
     if arr is None:
         try:
             cols = [np.ravel(np.asarray(command(float(tk)), dtype=float)) for tk in t]
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise OcModInputError(name, f"r(t) failed at a time ({type(exc).__name__}: {exc})"
                                   ) from None
         if any(c.size != q for c in cols):
