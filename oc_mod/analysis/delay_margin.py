@@ -178,10 +178,13 @@ class LoopProbe:
     tf: float | None = None
     backend: str = "auto"
 
-    def _loop(self) -> object:
+    def __post_init__(self) -> None:
         from oc_mod.sim.run import resolve_loop
 
-        return resolve_loop(self.loop)
+        object.__setattr__(self, "loop", resolve_loop(self.loop))  # once, not per run
+
+    def _loop(self) -> object:
+        return self.loop
 
     @property
     def scenario(self) -> tuple[float, float, float]:
@@ -376,20 +379,18 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
     backend = resolve_backend(task.backend)
     probe = task.probe(backend)
     r = delay_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
-    return _tdm_row(task, r, backend, probe.scenario[0])
+    return _tdm_row(task, r, backend, probe)
 
 
-def _tdm_row(task: TDMTask, r: TDMResult, backend: str, dt: float) -> dict[str, object]:
-    from oc_mod.sim.run import resolve_loop
-
-    row: dict[str, object] = {"loop": resolve_loop(task.loop).name, "law": task.law,
-                              "gamma": task.gamma}
+def _tdm_row(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe
+             ) -> dict[str, object]:
+    row: dict[str, object] = {"loop": probe.loop.name, "law": task.law, "gamma": task.gamma}
     pname = KINDS[task.law]
     if pname:
         row[pname] = task.k
     row.update(tdm_s=r.tdm_s, upper_s=r.upper_s, resolution_s=r.resolution,
-               evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper, dt=dt,
-               backend=backend)
+               evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper,
+               dt=probe.scenario[0], backend=backend)
     return row
 
 
@@ -455,6 +456,5 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
     with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law} (lock-step)", disable=not progress,
               leave=False) as bar:
         results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
-    return [_tdm_row(t, r, "batch", p.scenario[0])
-            for t, r, p in zip(tasks, results, probes, strict=True)]
+    return [_tdm_row(t, r, "batch", p) for t, r, p in zip(tasks, results, probes, strict=True)]
 

@@ -8,6 +8,7 @@ never a NaN.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -37,15 +38,21 @@ def resolve_loop(loop: object) -> object:
     from oc_mod.spec.loop import AdaptiveLoop
 
     if loop is None:
-        from oc_mod.models.gtm_loop import gtm_loop
-
-        return gtm_loop()
+        return _default_loop()
     if not isinstance(loop, AdaptiveLoop):
         hint = " (the law comes second: simulate(loop, law))" if isinstance(
             loop, AdaptiveLaw) else ""
         raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}"
                               + hint)
     return loop
+
+
+@functools.cache
+def _default_loop() -> object:
+    # one default GTM for the process: its digest and Functions are built once, not per call
+    from oc_mod.models.gtm_loop import gtm_loop
+
+    return gtm_loop()
 
 
 def initial_state(loop: object, h: object, x0: object = None, xm0: object = None,

@@ -115,13 +115,12 @@ def controller_function(loop: object, law: str) -> ca.Function:
     x, ua = sens[:n], sens[n:]
     Theta = ca.reshape(xc[nc:], m, p)
     Phi = loop.basis_at(x, ua if na else None)
-    # e, the error model and the command do not depend on u_ad except through uc
-    probe = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
-    e, Am, B = probe.e, probe.Am, probe.B
     if law == "baseline":
         u_ad = ca.SX.zeros(p)
-    elif law == "fast_limit":
-        u_ad = derive_fast_limit(loop.reference.n, p).w_limit(e, q["P"], B, Am, q["k"])
+    elif law == "fast_limit":  # e and the error model do not depend on u_ad
+        pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
+        u_ad = derive_fast_limit(loop.reference.n, p).w_limit(pre.e, q["P"], pre.B, pre.Am,
+                                                              q["k"])
     else:
         u_ad = Theta.T @ Phi  # eq. (9)
     eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
@@ -223,8 +222,10 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("k")
     _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
     xco = yo[states["xc"]]
-    record = loop.controller.equations(
-        _numeric_blocks(loop), yo[states["x"]], xco, ro, ca.SX.zeros(p)).record
+    # the recorded controller states and the error, from the numeric blocks (u_ad aside)
+    eq = loop.controller.equations(_numeric_blocks(loop), yo[states["x"]], xco, ro,
+                                   ca.SX.zeros(p))
+    record = eq.record
     Theta_o = ca.reshape(yo[states["Theta"]], m, p)
     sizes = {"x": n, "x_m": k_tr}
     if record.numel() > k_tr:
@@ -234,7 +235,6 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     if extended:
         xo = yo[states["x"]]
         Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None)
-        eq = loop.controller.equations(_numeric_blocks(loop), xo, xco, ro, ca.SX.zeros(p))
         if law == "fast_limit":
             w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
         elif law == "baseline":

@@ -432,11 +432,15 @@ class AdaptiveLoop:
     def _digest(self) -> str:
         from oc_mod.spec.build import loop_functions
 
-        fns = loop_functions(self, "ocm", extended=True)
+        # The OCM loop holds the plant, the truth f, the controller, the basis, the law's
+        # P, B and A_m, and the actuators; of the extended recording only Theta* is not in
+        # it. Its Functions are memoised on the loop, so a later OCM run reuses them.
+        fns = loop_functions(self, "ocm")
         h = hashlib.sha256()
         for f in (fns.rhs, fns.out):
             h.update(f.serialize().encode())
         h.update(np.asarray(self.reference.Q).tobytes())
+        h.update(b"none" if self.theta_star is None else np.asarray(self.theta_star).tobytes())
         return h.hexdigest()[:20]
 
     def __hash__(self) -> int:
