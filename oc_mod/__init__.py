@@ -17,7 +17,7 @@ from oc_mod.analysis import (
     theorem_grid,
     theorem_rows,
 )
-from oc_mod.analysis.delay_margin import delay_margin
+from oc_mod.analysis.delay_search import delay_margin
 from oc_mod.codegen import write_controller
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw

@@ -168,7 +168,7 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
 
 
 def test_lockstep_searches_equal_one_at_a_time_searches():
-    from oc_mod.analysis.delay_margin import delay_margin, delay_search, lockstep_delay_margins
+    from oc_mod.analysis.delay_search import delay_margin, delay_search, lockstep_delay_margins
     from oc_mod.analysis.stability import Verdict
 
     thresholds = [0.0, 0.0137, 0.05, 0.3, 1.7, 5.0]  # unstable at tau >= threshold

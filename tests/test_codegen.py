@@ -1,8 +1,11 @@
 """Generated C: the embeddable controller and the compiled simulation."""
 
+import os
 import shutil
 import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -103,7 +106,8 @@ def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
     _, rebuilt = cc.compile_function(f2)
     _, flags = cc.compile_function(f1, flags=(*cc.DEFAULT_FLAGS, "-O1"))
     assert built and not again and not same and rebuilt and flags
-    paths = {cc.library_path(f, cc.find_compiler(), cc.DEFAULT_FLAGS) for f in (f1, f1b, f2)}
+    paths = {cc.library_path(f.name(), (f.serialize(),), cc.find_compiler(), cc.DEFAULT_FLAGS)
+             for f in (f1, f1b, f2)}
     assert len(paths) == 2
 
 
@@ -125,3 +129,72 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     from oc_mod.analysis.gain_limit import gain_limit
 
     assert gain_limit("ocm", gamma_cap=4.0).backend == "vm"
+
+
+_DAMAGE_PROBE = """
+import sys, warnings
+import casadi as ca, numpy as np
+from oc_mod.codegen import compiled as cc
+x = ca.SX.sym("x", 3)
+f = ca.Function("damage_probe", [x], [ca.sin(x) * 1.5 + x[0] * x[2]])
+with warnings.catch_warnings(record=True) as rec:
+    warnings.simplefilter("always")
+    fn, built = cc.compile_function(f)
+lib = cc.library_path(f.name(), (f.serialize(),), cc.find_compiler(), cc.DEFAULT_FLAGS)
+print(repr(np.asarray(fn(np.array([0.1, 0.2, 0.3]))).ravel().tolist()))
+print(int(built), len(rec), rec[0].message if rec else "", sep="|")
+print(lib)
+"""
+
+
+def _probe(env: dict) -> list[str]:
+    proc = subprocess.run([sys.executable, "-c", _DAMAGE_PROBE], env=env, capture_output=True,
+                          text=True, check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc.stdout.strip().splitlines()
+
+
+@needs_cc
+@pytest.mark.parametrize("damage", ["truncate", "tamper", "unrecorded"])
+def test_damaged_library_is_rebuilt_never_loaded(damage, tmp_path):
+    """A truncated library (a bus error if loaded), one with one byte altered (it would
+    load and could silently change results) and one without its SHA-256 record are each
+    rebuilt by the next process with one warning, with results equal to a clean build.
+    Each process loads the library once (dlopen keeps a loaded library by path)."""
+    env = {**os.environ, "OC_MOD_CACHE": str(tmp_path)}
+    clean, first, lib = _probe(env)
+    assert first == "1|0|"
+    lib = Path(lib)
+    data = lib.read_bytes()
+    if damage == "truncate":
+        lib.write_bytes(data[: len(data) // 3])
+    elif damage == "tamper":
+        k = len(data) // 2
+        lib.write_bytes(data[:k] + bytes([data[k] ^ 0x01]) + data[k + 1:])
+    else:
+        lib.with_name(lib.name + ".sha256").unlink()
+    values, status, _ = _probe(env)
+    built, warned, message = status.split("|", 2)
+    assert (built, warned) == ("1", "1") and "rebuilding it" in message
+    assert values == clean  # exactly the clean build's numbers
+    assert lib.read_bytes() == data or cc._check_file(lib) is None
+    assert _probe(env)[1] == "0|0|"  # the rebuilt library is served, verified, silently
+
+
+def test_unwritable_cache_falls_back_with_one_warning(tmp_path, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("OC_MOD_CACHE", str(blocker / "cache"))  # cannot be created, even as root
+    monkeypatch.setattr(cc, "_FALLBACK", None)
+    with pytest.warns(RuntimeWarning, match="cannot be created") as rec:
+        first = cc.cache_dir()
+        second = cc.cache_dir()
+    assert first == second and first.is_dir() and os.access(first, os.W_OK)
+    assert len(rec) == 1
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the fallback is announced once, not per library
+        fn, built = cc.compile_function(ca.Function("fallback_probe", [x], [2 * x]))
+    assert built and float(fn(3.0)) == 6.0

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError
-from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, delay_margin, tdm_curve, tdm_task
+from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_curve, tdm_task
+from oc_mod.analysis.delay_search import delay_margin
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_delay_margin
 from oc_mod.analysis.stability import OscillationCriterion

@@ -1,7 +1,8 @@
 """Closed-loop analysis built on the symbolic layer: the fast-adaptation limit, delay
 margins (exact, linear theory, by simulation), gain limits, theorem checks, sweeps."""
 
-from oc_mod.analysis.delay_margin import LoopProbe, TDMResult, tdm_curve
+from oc_mod.analysis.delay_margin import LoopProbe, tdm_curve
+from oc_mod.analysis.delay_search import TDMResult
 from oc_mod.analysis.fast_adaptation import FastAdaptationAnalysis, analyze, is_spr
 from oc_mod.analysis.gain_limit import GainLimit, gain_limit
 from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_delay_margin

@@ -10,19 +10,15 @@ differs between them (gains, initial state, delay weights) rides in the carried 
 The operations and their order are those of the scalar Function and floating-point
 contraction is off, so each lane computes what the single compiled run computes:
 the tests compare them to 1e-12 and ``benchmarks/bench_batch.py`` prints the
-difference (0.0 on this machine). The libraries are cached like
-:mod:`oc_mod.codegen.compiled`'s, by a hash of the emitted source, the compiler, its
-flags and, because of ``-march=native``, the processor.
+difference (0.0 on this machine). The libraries live in
+:mod:`oc_mod.codegen.compiled`'s verified cache, named by a hash of the emitted source,
+the compiler, its flags and, because of ``-march=native``, the processor.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
 import platform
-import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -30,7 +26,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from oc_mod.codegen.compiled import cache_dir, find_compiler
+from oc_mod.codegen.compiled import cached_library, find_compiler
 from oc_mod.errors import OcModInputError
 
 __all__ = ["BATCH_FLAGS", "BatchRun", "BatchStepper", "batch_source", "batch_stepper"]
@@ -329,25 +325,18 @@ def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] =
     if hit is not None:
         return hit[1]
     src = batch_source(step, width)
-    h = hashlib.sha256()
-    for part in (src, Path(cc).name, " ".join(flags), _processor()):
-        h.update(part.encode())
-        h.update(b"\0")
-    lib = cache_dir() / f"batch_{step.name()}_w{width}_{h.hexdigest()[:20]}.so"
-    built = False
-    if not lib.exists():
-        with tempfile.TemporaryDirectory(dir=cache_dir(), prefix="build-") as tmp:
-            c_file, out = Path(tmp) / "batch.c", Path(tmp) / lib.name
-            c_file.write_text(src)
-            proc = subprocess.run([cc, *flags, str(c_file), "-o", str(out), "-lm"],
-                                  capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling the batch library of {step.name()} failed:\n"
-                                   f"{proc.stderr[-4000:]}")
-            os.replace(out, lib)  # atomic: concurrent processes see all of it or none
-        built = True
-    stepper = BatchStepper(lib, width, step.size1_in(0), step.size1_in(1), step.size1_out(1),
-                           built)
+
+    def write(folder: Path) -> Path:
+        (folder / "batch.c").write_text(src)
+        return folder / "batch.c"
+
+    def load(lib: Path) -> BatchStepper:
+        return BatchStepper(lib, width, step.size1_in(0), step.size1_in(1),
+                            step.size1_out(1), False)
+
+    stepper, _, built = cached_library(f"batch_{step.name()}_w{width}", (src, _processor()),
+                                       write, load, compiler=cc, flags=flags)
+    stepper.built = built
     if len(_LOADED) > 32:
         _LOADED.pop(next(iter(_LOADED)))
     _LOADED[key] = (step, stepper)  # step kept alive: its id is not reused

@@ -1,10 +1,16 @@
 """Compile a CasADi Function to a shared library, cached by a hash of the Function.
 
-The library's name carries a SHA-256 of the serialised Function, the compiler, its flags
-and the CasADi version, so a changed model is never served by a stale library and an
-unchanged one is not rebuilt (CasADi issue 1361). Sources are written into the cache
-folder, never the current one (CasADi issue 3741): ``$OC_MOD_CACHE``, else
-``$XDG_CACHE_HOME/oc_mod``, else ``~/.cache/oc_mod``.
+One cache serves every compiled library of the toolkit (:func:`cached_library`: the
+single-run Functions here and the lock-step batches of :mod:`oc_mod.codegen.batch`).
+A library's name carries a SHA-256 of what it is built from (the serialised Function or
+the emitted source), the compiler, its flags and the CasADi version, so a changed model is
+never served by a stale library and an unchanged one is not rebuilt (CasADi issue 1361).
+Each library is written atomically (a temporary name, then a rename) with the SHA-256 of
+its bytes beside it, checked before every load: a truncated or altered library is rebuilt
+with one warning, never loaded. Sources are written into the cache folder, never the
+current one (CasADi issue 3741): ``$OC_MOD_CACHE``, else ``$XDG_CACHE_HOME/oc_mod``, else
+``~/.cache/oc_mod``; a folder that cannot be written falls back to a temporary one, with
+one warning.
 """
 
 from __future__ import annotations
@@ -15,15 +21,22 @@ import re
 import shutil
 import subprocess
 import tempfile
+import warnings
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import TypeVar
 
 import casadi as ca
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["DEFAULT_FLAGS", "CompilerNotFoundError", "cache_dir", "clean_generated_c",
-           "compile_function", "compiled_cached", "find_compiler", "library_path",
-           "resolve_backend"]
+__all__ = ["DEFAULT_FLAGS", "CompilerNotFoundError", "cache_dir", "cached_library",
+           "clean_generated_c", "compile_function", "compiled_cached", "find_compiler",
+           "library_path", "resolve_backend"]
+
+T = TypeVar("T")
+#: Part of every library's hash: a change of the cache's layout never reuses an old file.
+_LAYOUT = "oc_mod-cache-2"
 
 #: Flags of compiled simulations. No fast-math and no FMA contraction: the compiled
 #: Function then performs the virtual machine's operations in its order.
@@ -62,15 +75,36 @@ def find_compiler() -> str:
 
 
 def cache_dir() -> Path:
-    """The folder compiled libraries are cached in (created)."""
+    """The folder compiled libraries are cached in (created; a temporary one, with one
+    warning, when the configured folder cannot be written).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    global _FALLBACK
     base = os.environ.get("OC_MOD_CACHE")
     if base:
         path = Path(base)
     else:
         xdg = os.environ.get("XDG_CACHE_HOME")
         path = (Path(xdg) if xdg else Path.home() / ".cache") / "oc_mod"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        if os.access(path, os.W_OK | os.X_OK):
+            return path
+        problem = "is not writable"
+    except OSError as exc:
+        problem = f"cannot be created ({exc.strerror})"
+    if _FALLBACK is None or not _FALLBACK.is_dir():
+        _FALLBACK = Path(tempfile.mkdtemp(prefix="oc_mod_cache_"))
+        warnings.warn(f"cache folder {path} {problem}: compiled libraries go to {_FALLBACK} "
+                      "for this process (set OC_MOD_CACHE to a writable folder)",
+                      RuntimeWarning, stacklevel=2)
+    return _FALLBACK
+
+
+_FALLBACK: Path | None = None
 
 
 def clean_generated_c(text: str) -> str:
@@ -94,13 +128,15 @@ def clean_generated_c(text: str) -> str:
     return re.sub(r"(\(int mem\)\s*\{)", r"\1\n  (void)mem;", text)
 
 
-def library_path(f: ca.Function, compiler: str, flags: tuple[str, ...]) -> Path:
-    """Where the library of ``f`` built by ``compiler`` with ``flags`` is cached.
+def library_path(stem: str, key: Iterable[str], compiler: str, flags: tuple[str, ...]) -> Path:
+    """Where the library built from ``key`` by ``compiler`` with ``flags`` is cached.
 
     Parameters
     ----------
-    f : casadi.Function
-        The Function.
+    stem : str
+        Start of the file name.
+    key : iterable of str
+        What the library is built from (serialised Function, emitted source, ...).
     compiler : str
         Compiler path.
     flags : tuple of str
@@ -111,9 +147,82 @@ def library_path(f: ca.Function, compiler: str, flags: tuple[str, ...]) -> Path:
     pathlib.Path
     """
     h = hashlib.sha256()
-    h.update(f.serialize().encode())
-    h.update(" ".join((Path(compiler).name, *flags, ca.__version__)).encode())
-    return cache_dir() / f"{f.name()}_{h.hexdigest()[:20]}.so"
+    for part in (*key, Path(compiler).name, " ".join(flags), ca.__version__, _LAYOUT):
+        h.update(part.encode())
+        h.update(b"\0")
+    return cache_dir() / f"{stem}_{h.hexdigest()[:20]}.so"
+
+
+def _digest_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _check_file(lib: Path) -> str | None:
+    """Why the cached ``lib`` may not be loaded, or None when its bytes are as built."""
+    stamp = lib.with_name(lib.name + ".sha256")
+    try:
+        want = stamp.read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        return "has no readable SHA-256 record"
+    return None if _digest_file(lib) == want else "does not match its SHA-256 record"
+
+
+def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path], Path],
+                   load: Callable[[Path], T], *, compiler: str,
+                   flags: tuple[str, ...]) -> tuple[T, Path, bool]:
+    """Build (once per hash), verify and load a shared library of the cache.
+
+    Parameters
+    ----------
+    stem : str
+        Start of the file name.
+    key : iterable of str
+        What the library is built from; with the compiler, flags and CasADi version it
+        names the file.
+    write_source : callable
+        ``write_source(folder) -> path of the C source`` written into ``folder``.
+    load : callable
+        ``load(library) -> object``; an exception counts as a broken library.
+    compiler : str
+        Compiler path.
+    flags : tuple of str
+        Compiler flags.
+
+    Returns
+    -------
+    (object, pathlib.Path, bool)
+        What ``load`` returned, the library, and whether it was built now.
+
+    Raises
+    ------
+    RuntimeError
+        The compiler failed (its messages attached), or a library just built cannot be
+        loaded.
+    """
+    lib = library_path(stem, tuple(key), compiler, flags)
+    if lib.exists():
+        problem = _check_file(lib)
+        if problem is None:
+            try:
+                return load(lib), lib, False
+            except Exception as exc:  # a broken file: rebuild it, never crash on it
+                problem = f"cannot be loaded ({type(exc).__name__})"
+        warnings.warn(f"cached library {lib.name} {problem}: rebuilding it", RuntimeWarning,
+                      stacklevel=3)
+    with tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
+        src = write_source(Path(tmp))
+        out = Path(tmp) / lib.name
+        proc = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"],
+                              capture_output=True, text=True, check=False)
+        if proc.returncode != 0 or not out.exists():
+            raise RuntimeError(f"compiling {stem} with {compiler} failed:\n"
+                               f"{proc.stderr[-4000:]}")
+        stamp = Path(tmp) / (lib.name + ".sha256")
+        stamp.write_text(_digest_file(out) + "\n", encoding="ascii")
+        # atomic: a concurrent process sees the whole library or none, its record first
+        os.replace(stamp, lib.with_name(stamp.name))
+        os.replace(out, lib)
+    return load(lib), lib, True
 
 
 def compile_function(f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
@@ -134,24 +243,18 @@ def compile_function(f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
     (casadi.Function, bool)
         The loaded Function and whether it was built now (False: from the cache).
     """
-    cc = compiler or find_compiler()
-    lib = library_path(f, cc, flags)
-    built = False
-    if not lib.exists():
-        with tempfile.TemporaryDirectory(dir=cache_dir(), prefix="build-") as tmp:
-            src = Path(tmp) / f"{f.name()}.c"
-            cg = ca.CodeGenerator(src.name, {"with_header": False, "casadi_real": "double"})
-            cg.add(f)
-            cg.generate(str(Path(tmp)) + os.sep)
-            src.write_text(clean_generated_c(src.read_text()))
-            out = Path(tmp) / lib.name
-            proc = subprocess.run([cc, *flags, str(src), "-o", str(out), "-lm"],
-                                  capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling {f.name()} failed:\n{proc.stderr[-4000:]}")
-            os.replace(out, lib)  # atomic: a concurrent process sees the whole library or none
-        built = True
-    return ca.external(f.name(), str(lib)), built
+    def write(folder: Path) -> Path:
+        src = folder / f"{f.name()}.c"
+        cg = ca.CodeGenerator(src.name, {"with_header": False, "casadi_real": "double"})
+        cg.add(f)
+        cg.generate(str(folder) + os.sep)
+        src.write_text(clean_generated_c(src.read_text()))
+        return src
+
+    fn, _, built = cached_library(f.name(), (f.serialize(),), write,
+                                  lambda lib: ca.external(f.name(), str(lib)),
+                                  compiler=compiler or find_compiler(), flags=flags)
+    return fn, built
 
 
 _LOADED: dict[int, ca.Function] = {}

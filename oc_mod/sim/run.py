@@ -110,11 +110,11 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
     -------
     numpy.ndarray, shape (n_command * len(stages), n_padded)
     """
-    from oc_mod.spec.loop import _evaluate_command
+    from oc_mod.spec._inputs import evaluate_command
 
     tk = dt * np.arange(h.n_padded)
     cmd = loop.command if command is None else command
-    return np.concatenate([_evaluate_command(cmd, tk + c * dt, loop.n_command, "command")
+    return np.concatenate([evaluate_command(cmd, tk + c * dt, loop.n_command, "command")
                            for c in h.stages], axis=0)
 
 

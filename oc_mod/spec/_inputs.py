@@ -1,0 +1,126 @@
+"""Checks and conversions of a loop's inputs: arrays, callables on CasADi symbols,
+python-control systems and commands, each refused with an error naming the parameter."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import casadi as ca
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.validation import frozen
+
+__all__ = ["as_sx", "call_on_symbols", "column", "evaluate_command", "finite_somewhere",
+           "ss_matrices"]
+
+
+def column(name: str, value: object, size: int | None = None) -> np.ndarray:
+    """``value`` as a finite, read-only vector (of ``size`` entries), or an error naming it."""
+    try:
+        arr = np.ravel(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise OcModInputError(name, f"must be numbers, got {value!r}") from None
+    if size is not None and arr.size != size:
+        raise OcModInputError(name, f"must have {size} entries, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise OcModInputError(name, "contains NaN or infinite entries")
+    return frozen(arr)
+
+
+def as_sx(name: str, value: object, rows: int) -> ca.SX:
+    """A callable's result as an SX column of ``rows``, or a clear error."""
+    if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray)
+                                            and value.dtype == object):
+        try:
+            value = ca.vertcat(*[ca.SX(v) if not isinstance(v, ca.SX) else v
+                                 for v in np.ravel(np.asarray(value, dtype=object))])
+        except Exception as exc:
+            raise OcModInputError(name, f"returned something that is not a CasADi expression "
+                                  f"({exc})") from None
+    try:
+        sx = ca.SX(value)
+    except Exception:
+        raise OcModInputError(name, f"must return a CasADi expression, got "
+                              f"{type(value).__name__}") from None
+    if sx.size2() != 1 or (rows and sx.size1() != rows):
+        want = f"{rows} x 1" if rows else "a column (m x 1)"
+        raise OcModInputError(name, f"must return {want}, got {sx.size1()} x {sx.size2()}")
+    return sx
+
+
+def call_on_symbols(name: str, fn: Callable, *args: ca.SX) -> object:
+    """``fn(*args)`` on CasADi symbols; a failure is an error naming the parameter."""
+    try:
+        return fn(*args)
+    except OcModInputError:
+        raise
+    except Exception as exc:
+        raise OcModInputError(name, f"cannot take a CasADi symbol ({type(exc).__name__}: "
+                              f"{exc}); write it with casadi functions (ca.fabs, ca.tanh, ...)"
+                              ) from None
+
+
+def ss_matrices(name: str, sys: object, rows: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of a python-control ``StateSpace`` without feedthrough."""
+    if not all(hasattr(sys, k) for k in ("A", "B", "C", "D")):
+        raise OcModInputError(name, f"must be a control.StateSpace, got {type(sys).__name__}")
+    A, B, D = (np.atleast_2d(np.asarray(getattr(sys, k), dtype=float)) for k in "ABD")
+    if D.size and np.any(D != 0):
+        raise OcModInputError(name, "has a feedthrough D != 0; the loop's plant and reference "
+                              "are strictly proper")
+    if rows is not None and A.shape[0] != rows:
+        raise OcModInputError(name, f"has {A.shape[0]} states, expected {rows}")
+    return A, B
+
+
+def finite_somewhere(name: str, expr: ca.SX, args: ca.SX) -> None:
+    """Refuse an expression that is NaN or infinite at every one of a few points: what a
+    callable gives when it converts a CasADi symbol with float() or math (NaN, silently)."""
+    f = ca.Function("probe", [args], [expr])
+    rng = np.random.default_rng(0)
+    points = [np.zeros(args.numel())] + [0.3 * rng.normal(size=args.numel()) for _ in range(3)]
+    if not any(np.all(np.isfinite(np.asarray(f(pt), dtype=float))) for pt in points):
+        raise OcModInputError(name, "is NaN or infinite at every point tried (float() or math "
+                              "on a CasADi symbol gives NaN: use casadi functions such as "
+                              "ca.sin, ca.fabs)")
+
+
+def evaluate_command(command: Callable | None, t: np.ndarray, q: int, name: str) -> np.ndarray:
+    """``command(t)`` as a finite ``(q, len(t))`` array, vectorised when it can be."""
+    N = t.size
+    if command is None:
+        return np.zeros((q, N))
+    arr = None
+    try:
+        arr = _shape(np.asarray(command(t), dtype=float), q, N)
+    except Exception:
+        arr = None
+    if arr is None:
+        try:
+            cols = [np.ravel(np.asarray(command(float(tk)), dtype=float)) for tk in t]
+        except Exception as exc:
+            raise OcModInputError(name, f"r(t) failed at a time ({type(exc).__name__}: {exc})"
+                                  ) from None
+        if any(c.size != q for c in cols):
+            raise OcModInputError(name, f"must give {q} value(s) per time, got "
+                                  f"{next(c.size for c in cols if c.size != q)}")
+        arr = np.stack(cols, axis=1)
+    if not np.all(np.isfinite(arr)):
+        raise OcModInputError(name, "r(t) is NaN or infinite somewhere")
+    return arr
+
+
+def _shape(arr: np.ndarray, q: int, N: int) -> np.ndarray | None:
+    if arr.shape == (q, N):
+        return arr
+    if arr.shape == (N, q):
+        return arr.T
+    if arr.ndim == 1 and q == 1 and arr.size == N:
+        return arr[None, :]
+    if arr.size == q:  # a constant command
+        return np.repeat(arr.reshape(q, 1), N, axis=1)
+    if arr.ndim >= 1 and arr.shape[0] != q and (arr.ndim == 1 or arr.shape[-1] == N):
+        raise OcModInputError("command", f"must give {q} value(s) per time, got shape "
+                              f"{arr.shape} for {N} times")
+    return None
