@@ -22,7 +22,7 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
              delays: Sequence[float] = (0.0,), *, loop: object = None,
              tf: float | None = None, dt: float | None = None, method: str = "rk4", width: int = 8,
              threads: int | None = None, backend: str = "auto",
-             progress: bool = False) -> list[dict[str, object]]:
+             progress: bool = False, weight_step: str = "exact") -> list[dict[str, object]]:
     """Simulate every ``(gamma, k, delay)`` of a grid under one law; one metrics row each.
 
     Parameters
@@ -41,7 +41,7 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
         Horizon and step, s (the loop's by default).
     method : {"rk4", "heun", "euler"}, optional
         Integrator.
-    width, threads, backend, progress : optional
+    width, threads, backend, progress, weight_step : optional
         As for :func:`oc_mod.simulate_batch`.
 
     Returns
@@ -76,7 +76,7 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
     rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, dt=dt,
                           delay=[g[1] for g in grid], method=method, width=width,
                           threads=threads, summarize=summary, backend=backend,
-                          progress=progress)
+                          progress=progress, weight_step=weight_step)
     wall = time.perf_counter() - t0
     for r in rows:
         r["campaign_wall_s"] = wall

@@ -41,6 +41,12 @@ def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:
         sp.add_argument("--am", type=_number, default=None, help="scalar reference pole (-1)")
 
 
+def _weight_step_arg(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--weight-step", choices=["exact", "coupled"], default="exact",
+                    help="exact: the weights stepped in closed form (stable at any gain; "
+                    "default); coupled: integrated with the plant by --method")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="oc-mod", description="Optimal control modification of MRAC: derivations, "
                 "analysis and simulation (Nguyen, Krishnakumar, Boskovic).")
@@ -83,6 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", metavar="DIR", help="write the Figs. 5-15 analogues as PNG")
     s.add_argument("--force", action="store_true", help="overwrite --out / write into --plot")
     s.add_argument("--json", action="store_true", help="print a JSON list of one object")
+    _weight_step_arg(s)
     s.set_defaults(func=c_._cmd_simulate)
 
     g = sub.add_parser("campaign", help="a grid of runs of one law in lock-step batches, "
@@ -100,6 +107,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     g.add_argument("--force", action="store_true", help="overwrite --out files")
     g.add_argument("--json", action="store_true", help="print JSON")
+    _weight_step_arg(g)
     g.set_defaults(func=c_._cmd_campaign)
 
     c = sub.add_parser("compare", help="Section IV's four controllers, figures and table")
@@ -134,6 +142,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--plot", metavar="FILE.png", help="plot the curve")
     t.add_argument("--json", action="store_true", help="print JSON")
     t.add_argument("--force", action="store_true", help="overwrite --out / --plot files")
+    _weight_step_arg(t)
     t.set_defaults(func=c_._cmd_tdm)
 
     g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on a loop")
@@ -144,6 +153,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--dt", type=_number, default=None, help="step, s (the loop's; GTM 0.005)")
     g.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
     g.add_argument("--json", action="store_true", help="print JSON")
+    _weight_step_arg(g)
     g.set_defaults(func=c_._cmd_gain_limit)
 
     h = sub.add_parser("theorems", help="Theorems 1-3 against simulation on benchmarks or a "
@@ -158,6 +168,7 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
     h.add_argument("--json", action="store_true", help="print JSON")
     h.add_argument("--force", action="store_true", help="overwrite --out files")
+    _weight_step_arg(h)
     h.set_defaults(func=c_._cmd_theorems)
 
     cg = sub.add_parser("codegen", help="the controller as embeddable C99 (CasADi-generated)")
@@ -173,6 +184,7 @@ def _parser() -> argparse.ArgumentParser:
     cg.add_argument("--k", type=_number, default=None,
                     help="nu / mu / sigma in the parameter header (0.1)")
     cg.add_argument("--force", action="store_true", help="write into a non-empty folder")
+    _weight_step_arg(cg)
     cg.set_defaults(func=c_._cmd_codegen)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")

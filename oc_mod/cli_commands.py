@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -134,7 +135,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     plot_dir = prepare_output_dir(args.plot, force=args.force, parameter="plot") \
         if args.plot else None
     res = simulate(_loop(args), law, tf=args.tf, dt=args.dt, delay=args.delay,
-                   method=args.method, backend=args.backend, x0=_x0(args.x0))
+                   method=args.method, backend=args.backend, x0=_x0(args.x0),
+                   weight_step=args.weight_step)
     if out_path is not None:
         res.save(out_path, overwrite=True)
     if plot_dir is not None:
@@ -150,6 +152,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(summary_markdown([m]))
     status = "stable" if res.stable else \
         f"DIVERGED at {res.diverged_at:g} s ({res.divergence_reason})"
+    if m["limited_by"] == "integrator":
+        status += (f" - NUMERICAL: stiffness ratio {res.stiffness:.3g} against the step's bound "
+                   f"{res.stiffness_bound:.3g}; a smaller --dt or --weight-step exact")
     print(f"\n{status}; build {res.build_s:.3f} s, run {res.run_s:.3f} s"
           + (f"; saved {out_path}" if out_path else "") + (f"; figures in {plot_dir}/"
                                                             if plot_dir else ""))
@@ -172,7 +177,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     ks = parse_grid(getattr(args, pname) or "0.1", pname) if pname else [0.0]
     delays = parse_grid(args.delay, "delay", positive=False)
     rows = campaign(args.law, gammas, ks, delays, loop=_loop(args), tf=args.tf, dt=args.dt,
-                    threads=args.threads, progress=not args.json)
+                    threads=args.threads, progress=not args.json, weight_step=args.weight_step)
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:
@@ -256,7 +261,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         executor = "lockstep" if args.lockstep else _executor(args)
         rows = dm.tdm_curve(law, gamma, values, loop=loop, executor=executor,
                             workers=args.workers, progress=not args.json, dt=args.dt,
-                            resolution=args.resolution, tau_max=args.tau_max)
+                            resolution=args.resolution, tau_max=args.tau_max,
+                            weight_step=args.weight_step)
         for r in rows:
             r["method"] = "simulation"
     if args.out:
@@ -270,7 +276,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         print(json.dumps(rows, indent=2))
     else:
         _print_rows(rows, [k for k in ("loop", "law", "gamma", "nu", "mu", "sigma", "tdm_s",
-                                       "upper_s", "verdict_at_upper", "method")
+                                       "upper_s", "verdict_at_upper", "limited_by",
+                                       "method")
                            if any(k in r for r in rows)])
     return 0
 
@@ -279,15 +286,23 @@ def _cmd_gain_limit(args: argparse.Namespace) -> int:
     from oc_mod.analysis.gain_limit import gain_limit
 
     loop = _loop(args)
-    r = gain_limit(args.law, loop=loop, k=args.k, dt=args.dt, method=args.method)
+    r = gain_limit(args.law, loop=loop, k=args.k, dt=args.dt, method=args.method,
+                   weight_step=args.weight_step)
     row = {"loop": loop.name, "law": r.law, "dt": r.dt, "gamma_max": r.gamma_max,
-           "method": r.method, "k": r.k, "gamma_fail": r.gamma_fail, "reason": r.reason,
+           "method": r.method, "weight_step": r.weight_step, "k": r.k,
+           "gamma_fail": r.gamma_fail if math.isfinite(r.gamma_fail) else None,
+           "reason": r.reason or None, "limited_by": r.limited_by,
+           "stiffness_ratio": r.stiffness, "searched_up_to": r.searched_up_to,
            "evaluations": r.evaluations}
     if args.json:
-        print(json.dumps(row, indent=2))
+        print(json.dumps(row, indent=2, allow_nan=False))
+    elif r.gamma_max is None:
+        print(f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step): no limit "
+              f"up to {r.searched_up_to:.4g} (largest stiffness ratio {r.stiffness:.3g})")
     else:
-        print(f"{r.law} at dt = {r.dt:g} s ({r.method}): largest gain {r.gamma_max:.4g} "
-              f"(fails at {r.gamma_fail:.4g}: {r.reason})")
+        print(f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step): largest "
+              f"gain {r.gamma_max:.4g} (fails at {r.gamma_fail:.4g}: {r.reason}; limited by "
+              f"the {r.limited_by})")
     return 0
 
 
@@ -304,7 +319,7 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
         problems = [_loop(args)]
     rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
                         tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
-                        progress=not args.json)
+                        progress=not args.json, weight_step=args.weight_step)
     if args.out:
         write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
                     Path(args.out))
@@ -319,7 +334,8 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     from oc_mod.codegen import write_controller
 
     files = write_controller(args.out, loop=_loop(args), law=args.law, dt=args.dt,
-                             method=args.method, gamma=args.gamma, k=args.k, force=args.force)
+                             method=args.method, gamma=args.gamma, k=args.k, force=args.force,
+                             weight_step=args.weight_step)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
     print(f"build the example: make -C {args.out} && {args.out}/controller_demo")
     return 0

@@ -14,6 +14,7 @@ import scipy.linalg as sla
 import oc_mod
 from oc_mod import AdaptiveLaw, AdaptiveLoop, Robustness
 from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_task
+from oc_mod.analysis.gain_limit import GainCriterion
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.campaign import campaign
 from oc_mod.spec.build import controller_params, controller_step
@@ -52,8 +53,11 @@ LOOP = AdaptiveLoop.matched(A, B, Am, Bm, np.eye(3), basis=basis, theta_star=W, 
 LAW = AdaptiveLaw("ocm", 50.0, 0.3)
 
 
-def _numpy_rk4(law, tf, dt):
-    """Eqs. (1), (6), (7), (9) and (11) typed again, stepped by classic RK4."""
+def _numpy_rk4(law, tf, dt, split=False):
+    """Eqs. (1), (6), (7), (9) and (11) typed again, stepped by classic RK4; with ``split``
+    the weights are instead stepped by ``scipy.linalg.expm`` of their frozen-``e`` linear
+    ODE (the whole ``mp x mp`` generator, not the toolkit's rank-one form), half a step
+    before and after an RK4 step of the rest (Strang)."""
     P = sla.solve_continuous_lyapunov(Am.T, -np.eye(3))  # P Am + Am' P = -Q
     Kx = np.linalg.lstsq(B, Am - A, rcond=None)[0]
     Kr = np.linalg.lstsq(B, Bm, rcond=None)[0]
@@ -69,15 +73,30 @@ def _numpy_rk4(law, tf, dt):
         return np.concatenate([A @ x + B @ (u + W.T @ Phi), Am @ xm + Bm @ r,
                                Th_dot.ravel(order="F")])
 
+    def weights(s, h):  # Theta' = M vec(Theta) + c with x, x_m held: exactly, by expm
+        x, xm = s[:3], s[3:6]
+        Phi, e = basis_np(x), xm - x
+        M = G * nu * np.kron(K, np.outer(Phi, Phi))  # vec(Phi Phi' Th K) = (K' (x) Phi Phi') vec
+        c = -G * np.outer(Phi, e @ P @ B).ravel(order="F")
+        Z = np.zeros((11, 11))
+        Z[:10, :10], Z[:10, 10] = M, c
+        return np.concatenate([s[:6], (sla.expm(h * Z) @ np.append(s[6:], 1.0))[:10]])
+
+    def g(t, s):
+        d = f(t, s)
+        return np.concatenate([d[:6], np.zeros(10)]) if split else d
+
     s = np.concatenate([X0, X0, np.zeros(10)])
     out = [s]
     for k in range(round(tf / dt)):
         t = k * dt
-        k1 = f(t, s)
-        k2 = f(t + dt / 2, s + dt / 2 * k1)
-        k3 = f(t + dt / 2, s + dt / 2 * k2)
-        k4 = f(t + dt, s + dt * k3)
-        s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        s0 = weights(s, dt / 2) if split else s
+        k1 = g(t, s0)
+        k2 = g(t + dt / 2, s0 + dt / 2 * k1)
+        k3 = g(t + dt / 2, s0 + dt / 2 * k2)
+        k4 = g(t + dt, s0 + dt * k3)
+        s = s0 + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        s = weights(s, dt / 2) if split else s
         out.append(s)
     return np.array(out)
 
@@ -90,9 +109,10 @@ def test_spec_sizes_and_gains():
     assert LOOP.digest() != LOOP.replace(theta_star=2 * W).digest()
 
 
-def test_simulation_equals_an_independent_numpy_rk4():
-    res = oc_mod.simulate(LOOP, LAW, tf=4.0)
-    ref = _numpy_rk4(LAW, 4.0, 2e-3)
+@pytest.mark.parametrize("weight_step", ["exact", "coupled"])
+def test_simulation_equals_an_independent_numpy_rk4(weight_step):
+    res = oc_mod.simulate(LOOP, LAW, tf=4.0, weight_step=weight_step)
+    ref = _numpy_rk4(LAW, 4.0, 2e-3, split=weight_step == "exact")
     assert res["x"].shape == (2001, 3) and res["x_m"].shape == (2001, 3)
     assert res["u"].shape == (2001, 2) and res["r"].shape == (2001, 2)
     np.testing.assert_allclose(res["x"], ref[:, :3], rtol=0, atol=1e-10)
@@ -146,8 +166,14 @@ def test_linear_theory_margin_and_the_fast_limit_analysis():
 
 def test_gain_limit_uses_the_loops_tracking_error():
     g = oc_mod.gain_limit("mrac", loop=LOOP, tf=4.0, gamma_start=4.0, rel_resolution=0.2)
-    assert g.gamma_max >= 4.0 and g.evaluations >= 2
-    assert g.reason
+    # over 4 s MRAC tracks at every gain up to the cap: the run at 1e7 that diverges at
+    # 2 ms (stiffness ratio 4.0) passes once confirmed at 0.5 ms (measured)
+    assert g.gamma_max is None and g.searched_up_to == 1e7 and g.evaluations > 24
+    assert g.limited_by == "loop" and 1.0 < g.stiffness < 2.0
+    short = oc_mod.gain_limit("mrac", loop=LOOP, tf=4.0, gamma_start=4.0, gamma_cap=1e3,
+                              rel_resolution=0.2,
+                              criterion=GainCriterion(hf_factor=0.5, hf_ratio=0.01))
+    assert short.gamma_max is not None and "oscillation" in short.reason  # a stricter test
 
 
 def test_theorem_checks_take_the_loop():

@@ -121,13 +121,42 @@ def test_criterion_on_synthetic_signals():
     assert not c2.assess(t, (slow + 1e-2 * grow)[None], t[-1]).stable
 
 
-def test_gain_limits_at_5ms_and_their_step_dependence():
-    mrac, ocm = gain_limit("mrac"), gain_limit("ocm")
-    assert 10 < mrac.gamma_max < 200 and "oscillation" in mrac.reason
-    assert ocm.gamma_max > 20 * mrac.gamma_max
-    assert ocm.gamma_fail / ocm.gamma_max - 1 <= 0.01
-    # the numerical limit of OCM falls as the step grows (RK4's stability bound)
-    assert gain_limit("ocm", dt=0.01).gamma_max < 0.7 * ocm.gamma_max
+def test_gain_limits_are_the_loops_at_either_step():
+    """MRAC's limit is a property of the loop: the same at 5 and 10 ms and with either
+    weight step. The OCM has none up to the cap with the exact weight step; with RK4 on the
+    weights its 'limit' is RK4's, found only after confirming at smaller steps, and flagged
+    as the integrator's (measured 39821 at 5 ms, 20019 at 10 ms: Gamma dt about 200)."""
+    for dt in (0.005, 0.01):
+        mrac = gain_limit("mrac", dt=dt)
+        assert mrac.gamma_max == pytest.approx(54.4, rel=0.01) and mrac.limited_by == "loop"
+        assert "oscillation" in mrac.reason
+        ocm = gain_limit("ocm", dt=dt)
+        assert ocm.gamma_max is None and ocm.searched_up_to == 1e7 and ocm.limited_by == "loop"
+        assert ocm.stiffness < 1.0  # half the exact step's bound
+    coupled = gain_limit("ocm", weight_step="coupled", dt=0.01)
+    assert coupled.limited_by == "integrator" and coupled.gamma_max > 1e4
+    assert coupled.stiffness > 2.785  # RK4's bound, passed at the failing gain
+
+
+def test_gain_limit_confirms_below_its_answer(monkeypatch):
+    """An isolated passing point above a failure is not the answer: a criterion that fails
+    only on [600, 700) (inside the half-decade below the bisection's answer) makes the
+    search restart below 600."""
+    import importlib
+
+    from oc_mod.analysis.stability import Verdict
+
+    gl = importlib.import_module("oc_mod.analysis.gain_limit")  # the module, not the function
+
+    def fake(self, gamma, dt):
+        self.runs += 1
+        ok = not (600 <= gamma < 700 or gamma >= 1000)
+        return Verdict(ok, float("nan"), "fake", 0.01, 2.0, dt)
+
+    monkeypatch.setattr(gl._Run, "at", fake)
+    r = gl.gain_limit("mrac", loop=SCALAR, dt=0.01)
+    # doubling 1, 2, ..., 512 passes and 1024 fails: bisection alone would answer ~1000
+    assert r.gamma_max < 600 <= r.gamma_fail < 700 and r.gamma_fail / r.gamma_max < 1.02
 
 
 def test_sweep_same_results_serial_process_and_dask():

@@ -27,7 +27,8 @@ def user_loop(**kw):
                          ids=["mrac", "ocm"])
 def test_wing_rock_against_python_control(law):
     loop = user_loop()
-    res = oc_mod.simulate(loop, law, tf=10.0, dt=1e-3)
+    res = oc_mod.simulate(loop, law, tf=10.0, dt=1e-3, weight_step="coupled")
+    exact = oc_mod.simulate(loop, law, tf=10.0, dt=1e-3)
     assert res["x"].shape == (10001, 2) and res.t[-1] == pytest.approx(10.0)
     np.testing.assert_allclose(res["x"][0], [1.2, 1.0])
     np.testing.assert_allclose(res["x_m"][0], [1.2, 1.0])  # x_m(0) = x0
@@ -38,6 +39,8 @@ def test_wing_rock_against_python_control(law):
     # measured 4.6e-8 (OCM): RK4 at 1 ms against RK45 at rtol 1e-11, the command linearly
     # interpolated between samples by python-control
     assert np.max(np.abs(resp.outputs.T - res["x"])) < 1e-6
+    # the exact weight step is second order (Strang): measured 1.9e-6 (OCM) at 1 ms
+    assert np.max(np.abs(resp.outputs.T - exact["x"])) < 1e-5
     assert res.stable and np.max(np.abs(res["x"][-2000:, 0] - res["x_m"][-2000:, 0])) < 0.05
 
 

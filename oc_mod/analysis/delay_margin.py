@@ -11,7 +11,7 @@ and linear-theory margins: :mod:`oc_mod.analysis.lti`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -53,6 +53,8 @@ class LoopProbe:
     backend : {"auto", "vm", "compiled"}
         ``auto``: compiled C when a compiler is present (one library with run-time delay
         weights serves every delay up to the scenario's ``delay_max``).
+    weight_step : {"exact", "coupled"}
+        How the weights are stepped (:func:`oc_mod.simulate`).
     """
 
     loop: object = None
@@ -60,6 +62,7 @@ class LoopProbe:
     dt: float | None = None
     tf: float | None = None
     backend: str = "auto"
+    weight_step: str = "exact"
 
     def __post_init__(self) -> None:
         from oc_mod.sim.run import resolve_loop
@@ -86,13 +89,30 @@ class LoopProbe:
                                     settle_ratio=rb.settle_ratio)
 
     def __call__(self, tau: float) -> Verdict:
-        """Judge one run at delay ``tau``."""
+        """Judge the run at delay ``tau``; a failure near the step's stability bound is
+        confirmed at smaller steps first (:func:`oc_mod.sim.stiffness.confirm`)."""
+        from oc_mod.sim.stiffness import confirm
+
+        return confirm(lambda h: self.run_at(tau, h), self.scenario[0])
+
+    def run_at(self, tau: float, dt: float) -> Verdict:
+        """Judge one run at delay ``tau`` and step ``dt`` (no confirmation).
+
+        Parameters
+        ----------
+        tau, dt : float
+            Delay and step, s.
+
+        Returns
+        -------
+        Verdict
+        """
         from oc_mod.sim.run import simulate
 
         loop = self._loop()
-        dt, tf, dmax = self.scenario
+        _, tf, dmax = self.scenario
         res = simulate(loop, self.law, tf=tf, dt=dt, delay=tau,
-                       command=loop.robustness.command,
+                       command=loop.robustness.command, weight_step=self.weight_step,
                        **_backend_args(self.backend, tau, dmax))  # type: ignore[arg-type]
         return self.judge(res)
 
@@ -117,8 +137,6 @@ class LoopProbe:
         -------
         list of Verdict
         """
-        from dataclasses import replace
-
         from oc_mod.sim.batch import simulate_batch
 
         loop = self._loop()
@@ -129,8 +147,15 @@ class LoopProbe:
             batch = simulate_batch(loop, [laws[i] for i in inside], tf=tf, dt=dt,
                                    delay=[taus[i] for i in inside], delay_max=dmax,
                                    threads=threads, summarize=self.judge, backend="batch",
-                                   command=loop.robustness.command)
+                                   command=loop.robustness.command,
+                                   weight_step=self.weight_step)
             for i, v in zip(inside, batch, strict=True):
+                if not v.stable and v.near_bound:  # confirmed at smaller steps, one by one
+                    from oc_mod.sim.stiffness import HALVINGS, confirm
+
+                    one = replace(self, law=laws[i])
+                    v = confirm(lambda h, one=one, i=i: one.run_at(taus[i], h), dt / 2,
+                                halvings=HALVINGS - 1)
                 verdicts[i] = v
         for i, tau in enumerate(taus):
             if verdicts[i] is None:
@@ -151,8 +176,9 @@ class LoopProbe:
         """
         loop = self._loop()
         err, _ = res.tracking_channels()
-        return self.criterion.assess(res.t, err, self.scenario[1], res.diverged_at,
-                                     saturated(res, loop))
+        v = self.criterion.assess(res.t, err, self.scenario[1], res.diverged_at,
+                                  saturated(res, loop))
+        return replace(v, stiffness=res.stiffness, bound=res.stiffness_bound, dt=res.dt)
 
 
 def saturated(res: object, loop: object) -> np.ndarray | None:
@@ -210,6 +236,8 @@ class TDMTask:
         Horizon (the scenario's by default).
     backend : {"auto", "vm", "compiled"}
         Where the simulations run (see :class:`LoopProbe`).
+    weight_step : {"exact", "coupled"}
+        How the weights are stepped (:func:`oc_mod.simulate`).
     """
 
     law: str
@@ -221,6 +249,7 @@ class TDMTask:
     loop: object = None
     tf: float | None = None
     backend: str = "auto"
+    weight_step: str = "exact"
 
     def __post_init__(self) -> None:
         if self.law not in KINDS or self.law == "fast_limit":
@@ -239,7 +268,7 @@ class TDMTask:
         law = make_law(self.law, self.gamma, self.k if KINDS[self.law] else None) \
             if self.law != "baseline" else None
         return LoopProbe(self.loop, law, dt=self.dt, tf=self.tf,
-                         backend=backend or self.backend)
+                         backend=backend or self.backend, weight_step=self.weight_step)
 
 
 def tdm_task(task: TDMTask) -> dict[str, object]:
@@ -254,8 +283,9 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
     -------
     dict
         ``law``, ``gamma``, the law's parameter by name (``nu``...), ``tdm_s``,
-        ``upper_s``, ``resolution_s``, ``evaluations``, ``verdict_at_upper``, ``dt``,
-        ``backend`` (where the simulations ran).
+        ``upper_s``, ``resolution_s``, ``evaluations``, ``verdict_at_upper``,
+        ``limited_by`` (``loop`` or ``integrator``), ``stiffness_ratio`` (the largest of
+        the search), ``weight_step``, ``dt``, ``backend`` (where the simulations ran).
     """
     from oc_mod.codegen.compiled import resolve_backend
 
@@ -273,7 +303,8 @@ def _tdm_row(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe
         row[pname] = task.k
     row.update(tdm_s=r.tdm_s, upper_s=r.upper_s, resolution_s=r.resolution,
                evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper,
-               dt=probe.scenario[0], backend=backend)
+               limited_by=r.limited_by, stiffness_ratio=r.stiffness,
+               weight_step=task.weight_step, dt=probe.scenario[0], backend=backend)
     return row
 
 

@@ -30,6 +30,11 @@ class TDMResult:
         Simulations run.
     verdict_at_upper : str
         Why the run at ``upper_s`` was judged unstable.
+    limited_by : str
+        ``"loop"``, or ``"integrator"`` when the verdict at ``upper_s`` stayed near the
+        step's stability bound at the smallest step tried.
+    stiffness : float
+        The largest stiffness ratio of the runs of the search.
     """
 
     tdm_s: float
@@ -37,6 +42,8 @@ class TDMResult:
     resolution: float
     evaluations: int
     verdict_at_upper: str = ""
+    limited_by: str = "loop"
+    stiffness: float = 0.0
 
 
 def delay_search(*, resolution: float = 1e-3, tau_max: float = 2.0, tau_start: float = 0.02
@@ -64,14 +71,20 @@ def delay_search(*, resolution: float = 1e-3, tau_max: float = 2.0, tau_start: f
 
 def _verdicts(search: Generator, resolution: float) -> Generator[float, Verdict, TDMResult]:
     tau = next(search)
+    seen: dict[float, Verdict] = {}
     try:
         while True:
             v = yield tau
+            seen[tau] = v
             tau = search.send((v.stable, v.reason))
     except StopIteration as stop:
         b: Bracket = stop.value
         lo = 0.0 if b.lo is None else b.lo
-        return TDMResult(lo, 0.0 if b.lo is None else b.hi, resolution, b.evaluations, b.why)
+        at = seen.get(b.hi)
+        return TDMResult(lo, 0.0 if b.lo is None else b.hi, resolution, b.evaluations, b.why,
+                         at.limited_by if at is not None else "loop",
+                         max((getattr(v, "stiffness", 0.0) for v in seen.values()),
+                             default=0.0))
 
 
 def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,

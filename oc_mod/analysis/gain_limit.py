@@ -24,12 +24,13 @@ brackets).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
 from oc_mod.analysis.search import bracket_bisect, drive
+from oc_mod.analysis.stability import Verdict
 from oc_mod.laws import DEFAULT_K, KINDS, make_law
 from oc_mod.validation import check_positive
 
@@ -87,32 +88,46 @@ class GainLimit:
         Step, s.
     method : str
         Integrator.
-    gamma_max : float
-        Largest passing gain found.
+    gamma_max : float or None
+        Largest passing gain, every gain tried below it passing too; ``None`` when no gain
+        up to ``searched_up_to`` failed (no limit found).
     gamma_fail : float
-        Smallest failing gain found (``inf`` if none up to ``gamma_cap``).
+        Smallest failing gain found (``inf`` if none).
     reason : str
         Why ``gamma_fail`` failed.
     evaluations : int
-        Simulations run.
+        Simulations run (confirmations at smaller steps included).
     backend : str
         Where they ran (``vm`` or ``compiled``).
     k : float
         The law's parameter used.
+    weight_step : str
+        How the weights were stepped.
+    limited_by : str
+        ``"loop"``, or ``"integrator"`` when the failure at ``gamma_fail`` stayed near the
+        step's stability bound down to the smallest step tried.
+    stiffness : float
+        The largest stiffness ratio of the runs.
+    searched_up_to : float
+        The cap of the search.
     """
 
     law: str
     dt: float
     method: str
-    gamma_max: float
+    gamma_max: float | None
     gamma_fail: float
     reason: str
     evaluations: int
     backend: str = "vm"
     k: float = 0.0
+    weight_step: str = "exact"
+    limited_by: str = "loop"
+    stiffness: float = 0.0
+    searched_up_to: float = math.inf
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Run:
     kind: str
     k: float
@@ -123,26 +138,49 @@ class _Run:
     tf: float
     backend: str
     cutoff: float
+    weight_step: str
+    runs: int = 0
+    verdicts: dict = field(default_factory=dict)
 
-    def __call__(self, gamma: float) -> tuple[bool, str]:
+    def at(self, gamma: float, dt: float) -> Verdict:
         from oc_mod.sim.run import simulate
 
-        res = simulate(self.loop, make_law(self.kind, gamma, self.k), tf=self.tf, dt=self.dt,
-                       method=self.method, backend=self.backend)
+        self.runs += 1
+        res = simulate(self.loop, make_law(self.kind, gamma, self.k), tf=self.tf, dt=dt,
+                       method=self.method, backend=self.backend, weight_step=self.weight_step)
+        facts = {"stiffness": res.stiffness, "bound": res.stiffness_bound, "dt": dt}
         if not res.stable:
-            return False, f"diverged at {res.diverged_at:g} s ({res.divergence_reason})"
+            return Verdict(False, math.nan, f"diverged at {res.diverged_at:g} s "
+                           f"({res.divergence_reason})", **facts)
         ratio = hf_oscillation_ratio(res, self.cutoff)
         if ratio > self.criterion.hf_ratio:
-            return False, f"high-frequency oscillation (ratio {ratio:.3g})"
-        return True, f"ratio {ratio:.3g}"
+            return Verdict(False, math.nan, f"high-frequency oscillation (ratio {ratio:.3g})",
+                           **facts)
+        return Verdict(True, math.nan, f"ratio {ratio:.3g}", **facts)
+
+    def __call__(self, gamma: float) -> tuple[bool, str]:
+        from oc_mod.sim.stiffness import confirm
+
+        v = self.verdicts.get(gamma)
+        if v is None:
+            v = self.verdicts[gamma] = confirm(lambda h: self.at(gamma, h), self.dt)
+        return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.dt else "")
 
 
 def gain_limit(law: str, *, loop: object = None, k: float | None = None,
                dt: float | None = None, method: str = "rk4",
                criterion: GainCriterion | None = None, gamma_start: float = 1.0,
                gamma_cap: float = 1e7, rel_resolution: float = 0.01, tf: float | None = None,
-               backend: str = "auto") -> GainLimit:
+               backend: str = "auto", weight_step: str = "exact",
+               confirm_points: int = 6) -> GainLimit:
     """Largest ``Gamma`` for which ``law`` passes :class:`GainCriterion` on ``loop``.
+
+    The limit is bracketed by doubling and bisected in ``log Gamma``; a failure near the
+    step's stability bound is confirmed at smaller steps before it counts
+    (:func:`oc_mod.sim.stiffness.confirm`). The answer is then confirmed from below:
+    ``confirm_points`` gains log-spaced over ``[gamma_max / 2, gamma_max)`` must pass too;
+    a failure among them restarts the bisection below it, so an isolated passing point
+    above a failure is never the answer.
 
     Parameters
     ----------
@@ -162,13 +200,17 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
     gamma_start : float, optional
         First gain tried (must pass).
     gamma_cap : float, optional
-        Largest gain tried.
+        Largest gain tried; no failure up to it gives ``gamma_max = None``.
     rel_resolution : float, optional
         Final ``gamma_fail / gamma_max - 1``.
     tf : float, optional
         Horizon of each run (the loop's by default).
     backend : {"auto", "vm", "compiled"}, optional
         ``auto``: compiled C (one library for every gain) when a compiler is present.
+    weight_step : {"exact", "coupled"}, optional
+        How the weights are stepped (:func:`oc_mod.simulate`).
+    confirm_points : int, optional
+        Gains below the answer that must pass too.
 
     Returns
     -------
@@ -185,14 +227,37 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
     criterion = GainCriterion(rb.hf_factor, rb.hf_ratio) if criterion is None else criterion
     k = (DEFAULT_K.get(law, 0.0) if k is None else k) if KINDS[law] else 0.0
     check_positive("rel_resolution", rel_resolution)
+    check_positive("gamma_start", gamma_start)
+    check_positive("gamma_cap", gamma_cap)
     dt = check_positive("dt", loop.dt if dt is None else dt)
     b = resolve_backend(backend)
     cutoff = criterion.hf_factor * float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
     run = _Run(law, float(k), dt, method, criterion, loop, loop.tf if tf is None else tf, b,
-               cutoff)
-    search = bracket_bisect(gamma_start, 2 * gamma_start, gamma_cap, grow=lambda g: 2 * g,
-                            mid=lambda a, c: math.sqrt(a * c),
-                            converged=lambda a, c: c / a - 1 <= rel_resolution)
-    r = drive(search, run)
-    return GainLimit(law, dt, method, 0.0 if r.lo is None else r.lo, r.hi, r.why,
-                     r.evaluations, b, float(k))
+               cutoff, weight_step)
+    lo, hi = gamma_start, 2 * gamma_start
+    cap = gamma_cap
+    while True:
+        search = bracket_bisect(lo, min(hi, cap), cap, grow=lambda g: 2 * g,
+                                mid=lambda a, c: math.sqrt(a * c),
+                                converged=lambda a, c: c / a - 1 <= rel_resolution)
+        r = drive(search, run)
+        if r.lo is None or not math.isfinite(r.hi):
+            break
+        below = [g for g in r.lo * 2.0 ** (-np.arange(1, confirm_points + 1) / confirm_points)
+                 if g >= gamma_start and g not in run.verdicts]
+        failed = next((g for g in below if not run(g)[0]), None)
+        if failed is None:
+            break
+        # a failure below the answer: the limit is below it
+        passed = [g for g, v in run.verdicts.items() if v.stable and g < failed]
+        lo, cap = (max(passed) if passed else gamma_start), failed
+        hi = math.sqrt(lo * cap)
+        if cap / lo - 1 <= rel_resolution:
+            r = type(r)(lo, cap, r.evaluations, run.verdicts[failed].reason)
+            break
+    at = run.verdicts.get(r.hi)
+    stiff = max((v.stiffness for v in run.verdicts.values()), default=0.0)
+    none_found = r.lo is not None and not math.isfinite(r.hi)
+    return GainLimit(law, dt, method, None if none_found else (0.0 if r.lo is None else r.lo),
+                     r.hi, r.why, run.runs, b, float(k), weight_step,
+                     at.limited_by if at is not None else "loop", stiff, gamma_cap)

@@ -53,11 +53,31 @@ class Verdict:
     reason : str
         ``"settled"``, ``"decaying"``, ``"diverged"``, ``"growing oscillation"`` or
         ``"saturated oscillation"``.
+    stiffness : float
+        The run's largest stiffness ratio (:mod:`oc_mod.sim.stiffness`), 0 when unknown.
+    bound : float
+        The step's stability bound on that ratio (0 when unknown).
+    dt : float
+        The step of the run that gave the verdict, s (``nan`` when unknown).
+    limited_by : str
+        ``"loop"``, or ``"integrator"`` when a failure stayed near the step's bound down to
+        the smallest step tried (see :func:`oc_mod.sim.stiffness.confirm`).
     """
 
     stable: bool
     growth_rate: float
     reason: str
+    stiffness: float = 0.0
+    bound: float = 0.0
+    dt: float = float("nan")
+    limited_by: str = "loop"
+
+    @property
+    def near_bound(self) -> bool:
+        """Whether the run came within a factor two of its step's stability bound."""
+        from oc_mod.sim.stiffness import NEAR
+
+        return self.bound > 0 and self.stiffness >= NEAR * self.bound
 
 
 def envelope_growth_rate(t: np.ndarray, a: np.ndarray, floor: float) -> float:

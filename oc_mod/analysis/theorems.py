@@ -218,6 +218,8 @@ class TheoremTask:
         Persistent-excitation window, s.
     backend : {"auto", "vm", "compiled"}
         Where the runs go (compiled C when a compiler is present, by default).
+    weight_step : {"exact", "coupled"}
+        How the weights are stepped (:func:`oc_mod.simulate`).
     """
 
     problem: object
@@ -227,6 +229,7 @@ class TheoremTask:
     dt: float | None = None
     T0: float = 2 * math.pi
     backend: str = "auto"
+    weight_step: str = "exact"
 
     @property
     def loop(self) -> object:
@@ -279,13 +282,14 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     dt = task.step
     backend = resolve_backend(task.backend)
     res = simulate(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt,
-                   backend=backend, extended=True)
+                   backend=backend, extended=True, weight_step=task.weight_step)
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": dt,
             "backend": backend}
     if res.diverged_at is not None:
         return [{**base, "theorem": "all", "bound": None, "observed": None, "margin": None,
                  "holds": False, "note": f"run diverged at {res.diverged_at:g} s (numerical at "
-                 f"dt = {dt:g} s: the continuous-time law is stable)",
+                 f"dt = {dt:g} s, stiffness ratio {res.stiffness:.3g} against the step's bound "
+                 f"{res.stiffness_bound:.3g}: the continuous-time law is stable)",
                  "constants": {}}]
     c = constants(problem, res, task.gamma, task.nu, task.T0)
     late = res.t >= 0.5 * task.tf

@@ -40,7 +40,8 @@ BATCH_FLAGS: tuple[str, ...] = ("-O2", "-march=native", "-ffp-contract=off", "-f
 _LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
           ca.OP_TAN: "tan", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs",
           ca.OP_ATAN: "atan", ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_SINH: "sinh",
-          ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf"}
+          ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf",
+          ca.OP_EXPM1: "expm1", ca.OP_LOG1P: "log1p"}
 _LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
 _NZ = "!= splat(0.0)"
 #: Vector C of each operation on its arguments {0}, {1} (CasADi's meaning of each).

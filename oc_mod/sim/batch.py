@@ -59,6 +59,7 @@ def simulate_batch(
     backend: str = "auto",
     progress: bool = False,
     command: object = None,
+    weight_step: str = "exact",
 ) -> list[SimulationResult] | list[T]:
     """Simulate many runs of ``loop`` in lock-step groups of compiled C.
 
@@ -95,6 +96,8 @@ def simulate_batch(
         A progress bar over the runs (tqdm).
     command : callable, optional
         A command instead of the loop's.
+    weight_step : {"exact", "coupled"}, optional
+        As for :func:`oc_mod.simulate`.
 
     Returns
     -------
@@ -138,12 +141,13 @@ def simulate_batch(
             out_vm = []
             for i, law in enumerate(laws):
                 res = simulate(loop, law, tf=tf, dt=dt, delay=delays[i], method=method,
-                               x0=x0s[i], xm0=xm0s[i], delay_max=delay_max, command=command)
+                               x0=x0s[i], xm0=xm0s[i], delay_max=delay_max, command=command,
+                               weight_step=weight_step)
                 out_vm.append(res if summarize is None else summarize(res))
                 bar.update()
             return out_vm
         return _run_batches(loop, runs, delays, x0s, xm0s, tf, dt, method, delay_max, width,
-                            threads, summarize, bar, command)
+                            threads, summarize, bar, command, weight_step)
     finally:
         bar.close()
 
@@ -151,7 +155,8 @@ def simulate_batch(
 def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: list[float],
                  x0s: list, xm0s: list, tf: float, dt: float, method: str,
                  delay_max: float | None, width: int, threads: int,
-                 summarize: Callable | None, bar: object, command: object) -> list:
+                 summarize: Callable | None, bar: object, command: object,
+                 weight_step: str = "exact") -> list:
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
     from concurrent.futures import ThreadPoolExecutor
 
@@ -173,7 +178,7 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
         t0 = time.perf_counter()
         h = build_loop(loop, kind, dt, n_steps,
                        delay=0.0 if delay_max is not None else delays[0], method=method,
-                       delay_max=delay_max)
+                       delay_max=delay_max, weight_step=weight_step)
         stepper = batch_stepper(h.step, width)
         build_s = time.perf_counter() - t0
         R_all = stage_command(loop, h, dt, command)
@@ -202,7 +207,7 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
                 out[lane], loop, h, r, law=kind_i, gamma=gamma, k=k, delay=delays[i], dt=dt,
                 tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
                 meta={"backend": "batch", "width": width, "delay_max": delay_max},
-                peak=peak[lane], total=total[lane], t=t_all)
+                peak=peak[lane], total=total[lane], t=t_all, weight_step=weight_step)
             results[i] = res if summarize is None else summarize(res)
         with lock:
             bar.update(len(members))  # type: ignore[attr-defined]

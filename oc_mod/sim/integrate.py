@@ -117,9 +117,11 @@ class Horizon:
 
 
 def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: str,
-          delay_max: float | None = None) -> tuple[ca.Function, tuple[float, ...], int]:
+          delay_max: float | None = None, split: tuple[ca.Function, ca.Function] | None = None
+          ) -> tuple[ca.Function, tuple[float, ...], int]:
     c, A, b = METHODS[method]
-    stages = tuple(sorted(set(c)))
+    # the split's second weight half-step reads the command at t_k + dt
+    stages = tuple(sorted(set(c) | ({1.0} if split else set())))
     n_y, n_r, n_u = rhs.size1_in(0), rhs.size1_in(1), rhs.size1_in(2)
     runtime = delay_max is not None
     n_buffer = buffer_size(delay_max if runtime else delay, dt)
@@ -143,9 +145,13 @@ def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: s
         W = delay_weights(delay, dt, n_buffer, stages)
     zero_u = ca.SX.zeros(n_u)
     u_k = rhs(y, R[:, 0], zero_u, gamma, k)[2]  # delivered input at t_k
+    y0 = y
+    if split:  # Strang: half a weight step, the plant with the weights held, half again
+        rhs, weights = split
+        y0 = weights(y, R[:, 0], dt / 2, gamma, k)
     ks = []
     for i, ci in enumerate(c):
-        yi = y + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_y))
+        yi = y0 + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_y))
         col = stages.index(ci)
         u_i = rhs(yi, R[:, col], zero_u, gamma, k)[2]
         if runtime:
@@ -155,7 +161,9 @@ def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: s
             u_p = sum((W[j, col] * nodes[j] for j in np.flatnonzero(W[:, col])),
                       ca.SX.zeros(n_u))
         ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
-    y_next = y + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
+    y_next = y0 + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
+    if split:
+        y_next = weights(y_next, R[:, stages.index(1.0)], dt / 2, gamma, k)
     buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(n_u, 0)
     s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
     sig = out(y, R[:, 0], gamma, k)  # signals at t_k: they share the first stage's work
@@ -192,7 +200,8 @@ def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
 
 def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *,
                   delay: float = 0.0, method: str = "rk4", name: str = "loop",
-                  delay_max: float | None = None, fns: object = None) -> Horizon:
+                  delay_max: float | None = None, fns: object = None,
+                  split: tuple[ca.Function, ca.Function] | None = None) -> Horizon:
     """Step ``rhs`` with ``method`` and fold it over ``n_steps`` steps.
 
     Parameters
@@ -215,6 +224,10 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
         Build with run-time delay weights for any delay up to this (``delay`` ignored).
     fns : object, optional
         Attached to the result as ``fns``.
+    split : (casadi.Function, casadi.Function), optional
+        ``(rhs_held, weights)``: step the weights exactly (``weights(y, r, h, gamma, k) ->
+        y_next``) in a Strang splitting around ``method`` on ``rhs_held``, the dynamics
+        with the weights held. ``rhs`` still gives the delivered input at ``t_k``.
 
     Returns
     -------
@@ -222,7 +235,7 @@ def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *
     """
     if method not in METHODS:
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
-    step, stages, n_buffer = _step(rhs, out, dt, delay, method, delay_max)
+    step, stages, n_buffer = _step(rhs, out, dt, delay, method, delay_max, split)
     # one step more than asked: its recorded signals are those of the final sample t_N
     n1 = max(1, math.isqrt(n_steps + 1))
     n2 = -(-(n_steps + 1) // n1)

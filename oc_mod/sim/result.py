@@ -124,6 +124,13 @@ class SimulationResult:
         Backend and other run facts.
     loop : AdaptiveLoop or None
         The loop simulated (not saved by :meth:`save`).
+    weight_step : str
+        ``"exact"``, ``"coupled"`` or ``"none"`` (a law without weights).
+    stiffness : float
+        The run's largest stiffness ratio (:mod:`oc_mod.sim.stiffness`): how close the
+        step came to its stability bound.
+    stiffness_bound : float
+        The ratio at which the step stops being stable.
     """
 
     t: np.ndarray
@@ -142,6 +149,9 @@ class SimulationResult:
     run_s: float = 0.0
     meta: dict = field(default_factory=dict)
     loop: object = field(default=None, repr=False, compare=False)
+    weight_step: str = "coupled"
+    stiffness: float = 0.0
+    stiffness_bound: float = 0.0
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Signal ``name``."""
@@ -176,11 +186,30 @@ class SimulationResult:
         Returns
         -------
         dict
+            The loop's figures, then :meth:`numerics`.
         """
         loop = self.loop if loop is None else loop
         if loop is not None and loop.metrics is not None:
-            return dict(loop.metrics(self))
-        return generic_metrics(self, loop)
+            return {**loop.metrics(self), **self.numerics()}
+        return {**generic_metrics(self, loop), **self.numerics()}
+
+    def numerics(self) -> dict[str, object]:
+        """How the run was integrated and whether the integrator limited it.
+
+        Returns
+        -------
+        dict
+            ``weight_step``, ``stiffness_ratio`` (largest along the run),
+            ``stiffness_bound`` and ``limited_by``: ``"integrator"`` for a run that
+            diverged within a factor two of its step's stability bound, else ``"loop"``.
+        """
+        from oc_mod.sim.stiffness import NEAR
+
+        near = self.stiffness_bound > 0 and self.stiffness >= NEAR * self.stiffness_bound
+        return {"weight_step": self.weight_step, "stiffness_ratio": self.stiffness,
+                "stiffness_bound": self.stiffness_bound,
+                "limited_by": "integrator" if near and not self.stable else "loop"}
+
 
     def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
         """Write the result as ``.npz`` (signals as arrays, settings as JSON).
@@ -204,7 +233,8 @@ class SimulationResult:
                                   "explicitly")
         meta = {k: getattr(self, k) for k in ("law", "gamma", "k", "delay", "dt", "tf", "method",
                                                "stable", "diverged_at", "divergence_reason",
-                                               "build_s", "run_s")}
+                                               "build_s", "run_s", "weight_step",
+                                               "stiffness", "stiffness_bound")}
         meta["meta"] = self.meta
         np.savez(path, t=self.t, __meta__=np.array(json.dumps(meta)),
                  **{f"sig_{k}": v for k, v in self.signals.items()})

@@ -121,8 +121,8 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
 def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law: str,
                 gamma: float, k: float, delay: float, dt: float, tf: float, method: str,
                 build_s: float, run_s: float, meta: dict, peak: np.ndarray | None = None,
-                total: np.ndarray | None = None, t: np.ndarray | None = None
-                ) -> SimulationResult:
+                total: np.ndarray | None = None, t: np.ndarray | None = None,
+                weight_step: str = "exact") -> SimulationResult:
     """Cut ``out`` (signals x samples) at its first divergence and wrap it up.
 
     Parameters
@@ -141,28 +141,38 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
         Per-row peak and sum from a batch run.
     t : numpy.ndarray, optional
         The sample times (shared read-only by the runs of a batch).
+    weight_step : {"exact", "coupled"}, optional
+        How the weights were stepped (for the stiffness ratio).
 
     Returns
     -------
     SimulationResult
     """
+    from oc_mod.sim.stiffness import stiffness_bound, stiffness_ratio
+
     layout = h.fns.layout
     t = dt * np.arange(out.shape[1]) if t is None else t
     first, reason = first_divergence(out, layout, loop.limits, loop.weight_limit, peak, total)
     if first is not None:
         out, t, r = out[:, :first], t[:first], r[:, :first]
+    if law in ("baseline", "fast_limit"):
+        weight_step = "none"
+    rates = out[layout["weight_rates"]]
+    stiff = stiffness_ratio(loop, law, k, rates, dt, weight_step)
     sig = Signals(out, layout, r, loop.channels, loop.controller.n_tracked)
     return SimulationResult(
         t=t, signals=sig, law=law, gamma=gamma, k=k, delay=delay, dt=dt, tf=tf, method=method,
         stable=first is None, diverged_at=None if first is None else float(dt * first),
-        divergence_reason=reason, build_s=build_s, run_s=run_s, meta=meta, loop=loop)
+        divergence_reason=reason, build_s=build_s, run_s=run_s, meta=meta, loop=loop,
+        weight_step=weight_step, stiffness=stiff,
+        stiffness_bound=0.0 if weight_step == "none" else stiffness_bound(weight_step, method))
 
 
 def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
              tf: float | None = None, dt: float | None = None, delay: float | None = None,
              method: str = "rk4", x0: object = None, xm0: object = None, backend: str = "vm",
              delay_max: float | None = None, extended: bool = False,
-             command: object = None) -> SimulationResult:
+             command: object = None, weight_step: str = "exact") -> SimulationResult:
     """Simulate ``loop`` under one adaptive law.
 
     Parameters
@@ -187,6 +197,11 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
         Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
     command : callable, optional
         A command instead of the loop's.
+    weight_step : {"exact", "coupled"}, optional
+        ``exact``: the weights stepped in closed form with ``e`` and ``Phi`` held, split
+        with the plant's step (stable at any ``Gamma``); ``coupled``: integrated with the
+        plant by ``method`` (the toolkit's numbers before 0.3). The result's
+        ``stiffness`` says how close the run came to the step's stability bound.
 
     Returns
     -------
@@ -205,7 +220,8 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     if delay_max is not None and delay > delay_max:
         raise OcModInputError("delay", f"{delay:g} s exceeds delay_max {delay_max:g} s")
     h = build_loop(loop, kind, dt, n_steps, delay=0.0 if delay_max is not None else delay,
-                   method=method, delay_max=delay_max, extended=extended)
+                   method=method, delay_max=delay_max, extended=extended,
+                   weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building
         compiled_cached(h.horizon)
     build_s = time.perf_counter() - t0
@@ -216,4 +232,4 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     run_s = time.perf_counter() - t1
     return make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=kind, gamma=gamma,
                        k=k, delay=delay, dt=dt, tf=tf, method=method, build_s=build_s,
-                       run_s=run_s, meta={"backend": backend})
+                       run_s=run_s, meta={"backend": backend}, weight_step=weight_step)

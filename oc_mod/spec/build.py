@@ -22,13 +22,20 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.symbolic import derive_fast_limit, law_function
+from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
 
-__all__ = ["LAWS", "LoopFunctions", "build_loop", "controller_function", "controller_params",
-           "controller_step", "loop_functions", "param_layout"]
+__all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "build_loop", "controller_function",
+           "controller_params", "controller_step", "loop_functions", "param_layout",
+           "weight_spectrum"]
 
 #: Laws a loop is built for: no adaptation, the four of Table 1, and the optimal control
 #: modification at Gamma -> inf (Theta' Phi replaced by its limit (41), nu = k).
 LAWS = ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit")
+#: How the weights are stepped: ``"exact"``, the frozen-``e`` weight flow solved in closed
+#: form and split with the plant's step (Strang); ``"coupled"``, integrated with the plant
+#: by the Runge-Kutta method (stable only while the weight dynamics times dt stay inside
+#: the method's region).
+WEIGHT_STEPS = ("exact", "coupled")
 
 
 def _check_law(law: str) -> None:
@@ -55,9 +62,35 @@ def param_layout(loop: object) -> dict[str, tuple[int, int]]:
     """
     out = {name: np.atleast_2d(v).shape if np.ndim(v) == 2 else (np.size(v), 1)
            for name, v in loop.controller.blocks().items()}
-    n_e = loop.reference.n
-    out.update(P=(n_e, n_e), lo=(loop.p, 1), hi=(loop.p, 1), gamma=(1, 1), k=(1, 1))
+    n_e, p = loop.reference.n, loop.p
+    out.update(P=(n_e, n_e), lo=(p, 1), hi=(p, 1), lam=(p, 2), R=(p, 2 * p * p),
+               gamma=(1, 1), k=(1, 1))
     return out
+
+
+def weight_spectrum(loop: object) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`~oc_mod.symbolic.weight_step.spectral_data` of the OCM's ``L / nu`` for
+    ``loop`` (``None`` when it is not diagonalisable: the exact OCM step is then refused).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray) or None
+    """
+    memo = _cache(loop)
+    if "spectrum" not in memo:
+        rm = loop.reference
+        L1 = np.asarray(derive_weight_flow("ocm", rm.n, rm.p).terms(
+            np.zeros(rm.n), rm.P, rm.B, rm.Am, 1.0)[2], dtype=float)
+        try:
+            memo["spectrum"] = spectral_data(L1)
+        except ValueError:
+            memo["spectrum"] = None
+    return memo["spectrum"]
 
 
 def controller_params(loop: object, gamma: float, k: float) -> np.ndarray:
@@ -75,8 +108,11 @@ def controller_params(loop: object, gamma: float, k: float) -> np.ndarray:
     numpy.ndarray
     """
     lo, hi = loop.bounds
-    parts = {**loop.controller.blocks(), "P": loop.P, "lo": lo, "hi": hi, "gamma": gamma,
-             "k": k}
+    spec = weight_spectrum(loop)
+    lam, R = spec if spec is not None else (np.full((loop.p, 2), np.nan),
+                                            np.full((loop.p, 2 * loop.p**2), np.nan))
+    parts = {**loop.controller.blocks(), "P": loop.P, "lo": lo, "hi": hi, "lam": lam, "R": R,
+             "gamma": gamma, "k": k}
     return np.concatenate([np.ravel(np.asarray(parts[n], float), order="F")
                            for n in param_layout(loop)])
 
@@ -134,7 +170,75 @@ def controller_function(loop: object, law: str) -> ca.Function:
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
     memo[("ctrl", law)] = f
+    if law not in ("baseline", "fast_limit"):
+        h = ca.SX.sym("h")
+        nxt = weight_step_function(law, loop.reference.n, m, p)(
+            eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["k"], q["lam"], q["R"])
+        # the weight-flow rates of the stiffness estimate (see weight_rates)
+        a, _, _ = derive_weight_flow(law, loop.reference.n, p).terms(eq.e, q["P"], eq.B,
+                                                                     eq.Am, q["k"])
+        phi2 = ca.sumsqr(Phi)
+        memo[("wstep", law)] = ca.Function(
+            f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
+            [ca.vertcat(xc[:nc], ca.vec(nxt)), ca.vertcat(q["gamma"] * a, q["gamma"] * phi2)],
+            ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
     return f
+
+
+def weight_step_of_rates(loop: object, law: str) -> ca.Function:
+    """``(xc, sensors, r, p) -> [gamma a, gamma |Phi|^2]`` of a law with weights.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : {"mrac", "sigma", "emod", "ocm"}
+        A law with weights.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    memo = _cache(loop)
+    if ("rates", law) not in memo:
+        controller_function(loop, law)
+        f = memo[("wstep", law)]
+        xc, sens, r, pv, _ = f.sx_in()
+        memo[("rates", law)] = ca.Function("weight_rates", [xc, sens, r, pv],
+                                           [f(xc, sens, r, pv, 0.0)[1]])
+    return memo[("rates", law)]
+
+
+def weight_step_of(loop: object, law: str) -> ca.Function:
+    """The exact weight step of the controller: ``(xc, sensors, r, p, h) -> (xc_next, rates)``.
+
+    Only ``vec(Theta)`` of ``xc`` moves, by the closed-form step of
+    :func:`~oc_mod.symbolic.weight_step.weight_step_function` with ``e`` and ``Phi`` at
+    ``(xc, sensors, r)``; ``rates = [gamma a, gamma |Phi|^2]`` feed the stiffness estimate.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : {"mrac", "sigma", "emod", "ocm"}
+        A law with weights.
+
+    Returns
+    -------
+    casadi.Function
+
+    Raises
+    ------
+    OcModInputError
+        The OCM on a loop whose ``B' P A_m^-1 B`` is not diagonalisable.
+    """
+    if law in ("baseline", "fast_limit"):
+        raise OcModInputError("weight_step", f"law {law} has no weights to step")
+    if law == "ocm" and weight_spectrum(loop) is None:
+        raise OcModInputError("weight_step", "exact needs B' P A_m^-1 B diagonalisable; it is "
+                              "not on this loop: use weight_step='coupled'")
+    controller_function(loop, law)
+    return _cache(loop)[("wstep", law)]
 
 
 def _cname(loop: object) -> str:
@@ -157,12 +261,20 @@ class LoopFunctions:
         ``J``; with ``extended``: ``e``, ``Phi``, ``Theta``, ``f``, ``eps``, ``w_tilde``.
     states : dict of str to slice
         Parts of ``y``: ``x``, ``u_act``, ``xc``, ``Theta``, ``J``.
+    frozen : casadi.Function or None
+        ``rhs`` with the weights held (their rows of ``y_dot`` zero): the plant half of the
+        exact weight step's splitting. ``None`` for laws without weights.
+    weights : casadi.Function or None
+        ``(y, r, h, gamma, k) -> y_next``: the exact weight step over ``h`` (only the
+        ``Theta`` rows move).
     """
 
     rhs: ca.Function
     out: ca.Function
     layout: dict[str, slice]
     states: dict[str, slice]
+    frozen: ca.Function | None = None
+    weights: ca.Function | None = None
 
 
 def _slices(sizes: dict[str, int]) -> dict[str, slice]:
@@ -216,8 +328,21 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
     parts += [xc_dot, J_dot]
     u_out = ua if na and not loop.actuators.ideal else uc_sat
-    rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, k], [ca.vertcat(*parts), uc, u_out],
+    y_dot = ca.vertcat(*parts)
+    rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, k], [y_dot, uc, u_out],
                       ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+    frozen = weights = None
+    th = states["Theta"]
+    if law not in ("baseline", "fast_limit"):
+        held = ca.vertcat(y_dot[:th.start], ca.SX.zeros(m * p), y_dot[th.stop:])
+        frozen = ca.Function("loop_rhs_held", [y, r, u_p, gamma, k], [held, uc, u_out],
+                             ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+        if law != "ocm" or weight_spectrum(loop) is not None:
+            h = ca.SX.sym("h")
+            xc_next, _ = weight_step_of(loop, law)(xcf, y[:n + na], r, pp, h)
+            y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
+            weights = ca.Function("loop_weights", [y, r, h, gamma, k], [y_next],
+                                  ["y", "r", "h", "gamma", "k"], ["y_next"])
     yo, ro = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
     g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("k")
     _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
@@ -230,8 +355,14 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     sizes = {"x": n, "x_m": k_tr}
     if record.numel() > k_tr:
         sizes["x_m_int"] = record.numel() - k_tr
-    sizes.update(u=p, u_c=p, theta_norm=1, J=1)
-    sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]]]
+    sizes.update(u=p, u_c=p, theta_norm=1, J=1, weight_rates=2)
+    if law in ("baseline", "fast_limit"):
+        rates = ca.SX.zeros(2)
+    else:  # gamma a and gamma |Phi|^2 along the run: the stiffness estimate's inputs
+        xcf_o = yo[states["xc"].start:states["Theta"].stop]
+        pp_o = ca.vertcat(ca.DM(pnum[:-2]), g2, k2)
+        rates = weight_step_of_rates(loop, law)(xcf_o, yo[:n + na], ro, pp_o)
+    sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
     if extended:
         xo = yo[states["x"]]
         Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None)
@@ -251,9 +382,12 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
             eps, w_tilde = ca.SX.nan(p), ca.SX.nan(p)
         sizes.update(e=eq.e.numel(), Phi=m, Theta=m * p, f=p, eps=p, w_tilde=p)
         sig += [eq.e, Phi, ca.vec(Theta_o), f_true, eps, w_tilde]
-    out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.vertcat(*sig)],
+    # dense: the zero-copy buffers read every entry (a structural zero, as the OCM's
+    # damping rate, would otherwise shift the rows)
+    out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.densify(ca.vertcat(*sig))],
                       ["y", "r", "gamma", "k"], ["out"])
-    fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states)
+    fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states, frozen=frozen,
+                        weights=weights)
     memo[("loop", law, extended)] = fns
     return fns
 
@@ -268,7 +402,7 @@ _HORIZONS: dict[tuple, object] = {}
 
 def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
                method: str = "rk4", delay_max: float | None = None,
-               extended: bool = False) -> object:
+               extended: bool = False, weight_step: str = "exact") -> object:
     """The whole-horizon Function of ``loop`` under ``law`` (cached by the loop's digest).
 
     Parameters
@@ -289,6 +423,8 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
         Build with run-time delay weights for any delay up to this.
     extended : bool, optional
         Record the signals of the theorem checks too.
+    weight_step : {"exact", "coupled"}, optional
+        See :data:`WEIGHT_STEPS` (no effect on laws without weights).
 
     Returns
     -------
@@ -311,25 +447,35 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     if n_steps < 1:
         raise OcModInputError("tf", "must cover at least one step")
     delay = check_positive("delay", delay, allow_zero=True)
+    if weight_step not in WEIGHT_STEPS:
+        raise OcModInputError("weight_step", f"must be one of {', '.join(WEIGHT_STEPS)}, got "
+                              f"{weight_step!r}")
+    exact = weight_step == "exact" and law not in ("baseline", "fast_limit")
+    if exact:
+        weight_step_of(loop, law)  # refuses a loop the exact OCM step cannot take
     key = (loop.digest(), law, float(dt), int(n_steps), float(delay), method, delay_max,
-           extended)
+           extended, exact)
     if key in _HORIZONS:
         return _HORIZONS[key]
     fns = loop_functions(loop, law, extended=extended)
     # Two nested folds of about sqrt(n) steps: memory and build time stay small.
     h = build_horizon(fns.rhs, fns.out, dt, n_steps, delay=delay, method=method,
-                      name=f"{_cname(loop)}_{law}", delay_max=delay_max, fns=fns)
+                      name=f"{_cname(loop)}_{law}", delay_max=delay_max, fns=fns,
+                      split=(fns.frozen, fns.weights) if exact else None)
     if len(_HORIZONS) > 48:
         _HORIZONS.pop(next(iter(_HORIZONS)))
     _HORIZONS[key] = h
     return h
 
 
-def controller_step(loop: object, law: str, dt: float, method: str = "rk4") -> ca.Function:
+def controller_step(loop: object, law: str, dt: float, method: str = "rk4",
+                    weight_step: str = "exact") -> ca.Function:
     """One sample of the discrete controller: ``(xc, sensors, r, p) -> (uc, uc_sat, xc_next)``.
 
     The command is computed at the start of the sample; ``xc`` is then integrated over
-    ``dt`` by ``method`` with the sensors and the command held (zero-order hold).
+    ``dt`` with the sensors and the command held (zero-order hold): by ``method``, with the
+    weights either stepped exactly in a Strang splitting (``weight_step="exact"``) or
+    integrated together (``"coupled"``).
 
     Parameters
     ----------
@@ -341,6 +487,8 @@ def controller_step(loop: object, law: str, dt: float, method: str = "rk4") -> c
         Sample time, s.
     method : {"rk4", "heun", "euler"}, optional
         Integrator of the controller state.
+    weight_step : {"exact", "coupled"}, optional
+        See :data:`WEIGHT_STEPS`.
 
     Returns
     -------
@@ -349,15 +497,27 @@ def controller_step(loop: object, law: str, dt: float, method: str = "rk4") -> c
     """
     from oc_mod.sim.integrate import METHODS
 
+    if weight_step not in WEIGHT_STEPS:
+        raise OcModInputError("weight_step", f"must be one of {', '.join(WEIGHT_STEPS)}, got "
+                              f"{weight_step!r}")
     f = controller_function(loop, law)
     c, A, b = METHODS[method]
     xc, s, r, p = f.sx_in()
     n_xc = xc.numel()
+    nc = loop.controller.n_state
+    exact = weight_step == "exact" and law not in ("baseline", "fast_limit")
+    x0 = xc
+    if exact:  # Strang: half a weight step, the rest with the weights held, half again
+        wstep = weight_step_of(loop, law)
+        x0 = wstep(xc, s, r, p, dt / 2)[0]
     ks = []
     for i in range(len(c)):
-        xi = xc + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_xc))
-        ks.append(f(xi, s, r, p)[2])
-    xc_next = xc + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_xc))
+        xi = x0 + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_xc))
+        kd = f(xi, s, r, p)[2]
+        ks.append(ca.vertcat(kd[:nc], ca.SX.zeros(n_xc - nc)) if exact else kd)
+    xc_next = x0 + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_xc))
+    if exact:
+        xc_next = wstep(xc_next, s, r, p, dt / 2)[0]
     uc, uc_sat, _ = f(xc, s, r, p)
     return ca.Function("oc_mod_ctrl_step", [xc, s, r, p], [uc, uc_sat, xc_next],
                        ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_next"])

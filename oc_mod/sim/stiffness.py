@@ -1,0 +1,146 @@
+"""How close a run came to its integrator's stability bound: the stiffness ratio.
+
+Along a run the weight dynamics have two rates (recorded as ``weight_rates``):
+
+* the weight flow's own decay, ``rate_w = gamma (a + |Phi|^2 nu rho(L1))`` (the damping of
+  sigma/eps1, the OCM's ``-nu Gamma Phi Phi' Theta B' P A_m^-1 B``);
+* the weight-error coupling, ``rate_c = sqrt(gamma |Phi|^2 ||B' P B||)``, the frequency at
+  which ``e`` and ``Theta`` exchange energy (MRAC's oscillation at large gains).
+
+With the weights integrated together with the plant (``coupled``) the method must resolve
+both: ratio ``dt max(rate_w, rate_c)`` against its real-axis bound (RK4 2.785). The exact
+weight step absorbs the decay; what is left is the coupling, slowed by the damping to the
+fast-adaptation limit's rates when the decay dominates: ratio
+``dt min(rate_c, max(rho(A_f), rate_c^2 / rate_w))`` against 2 (a split step of an
+oscillator). Both are estimates of the fastest mode the step has to follow; a verdict
+taken at a ratio past half the bound is re-run at half the step before it counts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from typing import TypeVar
+
+import numpy as np
+
+V = TypeVar("V")
+
+__all__ = ["HALVINGS", "NEAR", "confirm", "stiffness_bound", "stiffness_ratio"]
+
+#: A verdict at a ratio of at least this fraction of the bound is checked at half the step.
+NEAR = 0.5
+#: At most this many halvings of the step confirm a failure.
+HALVINGS = 3
+
+
+def stiffness_bound(weight_step: str, method: str) -> float:
+    """The ratio at which the step stops being stable.
+
+    Parameters
+    ----------
+    weight_step : {"exact", "coupled"}
+        How the weights are stepped.
+    method : str
+        The plant's Runge-Kutta method.
+
+    Returns
+    -------
+    float
+    """
+    from oc_mod.sim.integrate import STABILITY_LIMIT
+
+    return 2.0 if weight_step == "exact" else STABILITY_LIMIT[method]
+
+
+def _constants(loop: object, law: str, k: float) -> tuple[float, float, float]:
+    """``(nu rho(L1), ||B' P B||, rho(A_f))`` of the loop's error model."""
+    from oc_mod.spec.build import _cache, weight_spectrum
+
+    memo = _cache(loop)
+    key = ("stiff", law, float(k))
+    if key not in memo:
+        rm = loop.reference
+        bpb = float(np.linalg.norm(rm.B.T @ rm.P @ rm.B, 2))
+        rho_l = rho_f = 0.0
+        if law == "ocm":
+            spec = weight_spectrum(loop)
+            if spec is not None:
+                rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
+            from oc_mod.symbolic import derive_fast_limit
+
+            A_f = np.asarray(derive_fast_limit(rm.n, rm.p).A_f(rm.P, rm.B, rm.Am, k), float)
+            rho_f = float(np.max(np.abs(np.linalg.eigvals(A_f))))
+        memo[key] = (rho_l, bpb, rho_f)
+    return memo[key]
+
+
+def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: float,
+                    weight_step: str) -> float:
+    """The largest stiffness ratio of a run.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        The law (0 for laws without weights).
+    k : float
+        The law's parameter.
+    rates : numpy.ndarray, shape (2, samples)
+        Recorded ``[gamma a, gamma |Phi|^2]``.
+    dt : float
+        Step, s.
+    weight_step : {"exact", "coupled"}
+        How the weights were stepped.
+
+    Returns
+    -------
+    float
+    """
+    if law in ("baseline", "fast_limit") or rates.size == 0:
+        return 0.0
+    rho_l, bpb, rho_f = _constants(loop, law, k)
+    ga, gphi2 = np.abs(rates[0]), np.abs(rates[1])
+    rate_w = ga + gphi2 * rho_l
+    rate_c = np.sqrt(gphi2 * bpb)
+    if weight_step == "coupled":
+        r = np.maximum(rate_w, rate_c)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slow = np.where(rate_w > 0, rate_c**2 / np.where(rate_w > 0, rate_w, 1.0), np.inf)
+        r = np.minimum(rate_c, np.maximum(rho_f, slow))
+    r = r[np.isfinite(r)]
+    return float(dt * np.max(r)) if r.size else 0.0
+
+
+def confirm(run: Callable[[float], V], dt: float, *, halvings: int = HALVINGS) -> V:
+    """A verdict that counts: a failure near the step's bound is re-run at half the step.
+
+    ``run(dt)`` simulates and judges at step ``dt``, returning a
+    :class:`~oc_mod.analysis.stability.Verdict` (stiffness and bound filled in). A failing
+    verdict whose ratio reached :data:`NEAR` of the bound is re-run at ``dt / 2``, up to
+    ``halvings`` times. The last verdict counts; a failure still near the bound at the
+    smallest step is marked ``limited_by="integrator"``.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(dt) -> Verdict``.
+    dt : float
+        The nominal step, s.
+    halvings : int, optional
+        Most re-runs.
+
+    Returns
+    -------
+    Verdict
+    """
+    v = run(dt)
+    h, n = dt, 0
+    while not v.stable and v.near_bound and n < halvings:
+        h, n = h / 2, n + 1
+        v = run(h)
+    if not v.stable and v.near_bound:
+        return replace(v, limited_by="integrator")
+    return v
