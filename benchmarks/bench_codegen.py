@@ -20,10 +20,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from oc_mod.simulate import simulate
 from timing import best_of
 
-from oc_mod import AdaptiveLaw, gtm_loop
+from oc_mod import AdaptiveLaw, gtm_loop, simulate
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.codegen.compiled import DEFAULT_FLAGS, find_compiler

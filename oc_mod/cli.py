@@ -123,7 +123,7 @@ def _parser() -> argparse.ArgumentParser:
                        "theory, of any loop")
     _loop_args(t)
     t.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    t.add_argument("--gamma", type=_number, default=None, help="adaptive gain (60)")
+    t.add_argument("--gamma", default=None, help="adaptive gain(s), e.g. 60 or 60,1e3,1e5 (60)")
     t.add_argument("--nu", help="OCM grid, e.g. 0.1,0.2,...,1 (default) or 0.1,0.5")
     t.add_argument("--mu", help="eps1-mod. grid (0.1)")
     t.add_argument("--sigma", help="sigma-mod. grid (0.1)")

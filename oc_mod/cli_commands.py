@@ -4,12 +4,12 @@ the library and prints."""
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
 
 
@@ -48,7 +48,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     result = analyze(_load_model(args), nu=args.nu)
     data = result.to_dict()
     if args.json:
-        print(json.dumps(data, indent=2))
+        print(jsonout.dumps(data, indent=2))
         return 0
     print(f"system: {data['system']} (n = {data['n']}, p = {data['p']}), nu = {result.nu:g}")
     for key, label in (("P", "P (eq. 23)"), ("S", "S = -A_m^-T P B (eq. 24)"),
@@ -145,7 +145,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         save_figures([res], plot_dir)
     m = res.metrics()
     if args.json:
-        print(json.dumps([m], indent=2))
+        print(jsonout.dumps([m], indent=2))
         return 0
     from oc_mod.compare import summary_markdown
 
@@ -181,7 +181,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(jsonout.dumps(rows, indent=2))
         return 0
     _print_rows(rows, ["law", "gamma", "k", "delay_s", "stable", "diverged_at",
                        "peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s",
@@ -199,7 +199,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     rows, out = run_comparison(args.out, loop=_loop(args), tf=args.tf, dt=args.dt,
                                force=args.force)
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(jsonout.dumps(rows, indent=2))
     else:
         from oc_mod.compare import summary_markdown
 
@@ -253,16 +253,18 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
                          "method": "linear theory, Gamma -> inf",
                          "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
     else:
-        gamma = args.gamma if args.gamma is not None else 60.0
+        gammas = parse_grid("60" if args.gamma is None else args.gamma, "gamma")
         grid_arg = getattr(args, pname) if pname else None
         default = {"ocm": "0.1,0.2,...,1", "emod": "0.1", "sigma": "0.1"}.get(law, "0")
         values = parse_grid(default if grid_arg is None else grid_arg, pname or "k",
                             positive=pname is not None)
         executor = "lockstep" if args.lockstep else _executor(args)
-        rows = dm.tdm_curve(law, gamma, values, loop=loop, executor=executor,
-                            workers=args.workers, progress=not args.json, dt=args.dt,
-                            resolution=args.resolution, tau_max=args.tau_max,
-                            weight_step=args.weight_step)
+        rows = []
+        for gamma in gammas:
+            rows += dm.tdm_curve(law, gamma, values, loop=loop, executor=executor,
+                                 workers=args.workers, progress=not args.json, dt=args.dt,
+                                 resolution=args.resolution, tau_max=args.tau_max,
+                                 weight_step=args.weight_step)
         for r in rows:
             r["method"] = "simulation"
     if args.out:
@@ -270,10 +272,14 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     if args.plot:
         from oc_mod.plotting import plot_tdm_curve
 
-        fig = plot_tdm_curve([] if args.linear else rows, linear=rows if args.linear else None)
+        theory = rows if args.linear else None
+        if not args.linear and law == "ocm":  # the Gamma -> inf limit beside the simulation
+            theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau}
+                      for nu in sorted({r["nu"] for r in rows})]
+        fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
         fig.savefig(args.plot, dpi=110)
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(jsonout.dumps(rows, indent=2))
     else:
         _print_rows(rows, [k for k in ("loop", "law", "gamma", "nu", "mu", "sigma", "tdm_s",
                                        "upper_s", "verdict_at_upper", "limited_by",
@@ -295,7 +301,7 @@ def _cmd_gain_limit(args: argparse.Namespace) -> int:
            "stiffness_ratio": r.stiffness, "searched_up_to": r.searched_up_to,
            "evaluations": r.evaluations}
     if args.json:
-        print(json.dumps(row, indent=2, allow_nan=False))
+        print(jsonout.dumps(row, indent=2))
     elif r.gamma_max is None:
         print(f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step): no limit "
               f"up to {r.searched_up_to:.4g} (largest stiffness ratio {r.stiffness:.3g})")
@@ -324,7 +330,7 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
         write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
                     Path(args.out))
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(jsonout.dumps(rows, indent=2))
     else:
         _print_rows(rows, ["problem", "theorem", "gamma", "nu", "bound", "observed", "holds"])
     return 0

@@ -149,16 +149,20 @@ def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[P
 
 
 def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None,
+                   points: Sequence[dict] | None = None,
                    title: str = "Estimated time-delay margin (Fig. 16 analogue)") -> plt.Figure:
-    """Delay margin against ``nu`` (Fig. 16), with the linear-theory limit if given.
+    """Delay margin against ``nu`` (Fig. 16): one curve per ``Gamma``, the linear-theory
+    limit and single points (MRAC's) if given.
 
     Parameters
     ----------
     rows : sequence of dict
         Rows of :func:`oc_mod.analysis.delay_margin.tdm_curve` (keys ``nu``, ``tdm_s``,
-        ``gamma``).
+        ``gamma``), any number of gains.
     linear : sequence of dict, optional
         Rows with ``nu`` and ``tdm_s`` of the ``Gamma -> inf`` limit.
+    points : sequence of dict, optional
+        Rows drawn as single markers at ``nu = 0`` (``law``, ``gamma``, ``tdm_s``).
     title : str, optional
         Title.
 
@@ -167,16 +171,21 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     matplotlib.figure.Figure
     """
     fig, ax = plt.subplots(figsize=(7, 4.2), layout="constrained")
-    if rows:
-        nu = [r["nu"] for r in rows]
-        ax.plot(nu, [r["tdm_s"] for r in rows], "o-", label=f"simulation, Gamma = "
-                f"{rows[0]['gamma']:g}")
+    gains: dict[float, list[dict]] = {}
+    for r in rows:
+        gains.setdefault(r["gamma"], []).append(r)
+    for gamma, rs in gains.items():
+        rs = sorted(rs, key=lambda r: r["nu"])
+        ax.plot([r["nu"] for r in rs], [r["tdm_s"] for r in rs], "o-",
+                label=f"simulation, Gamma = {gamma:g}")
     if linear:
-        ax.plot([r["nu"] for r in linear], [r["tdm_s"] for r in linear], "s--",
+        ax.plot([r["nu"] for r in linear], [r["tdm_s"] for r in linear], "k--",
                 label="linear theory, Gamma -> inf")
-    ax.set_xlabel("nu")
+    for r in points or ():
+        ax.plot([0.0], [r["tdm_s"]], "D", label=f"{r['law']}, Gamma = {r['gamma']:g}")
+    ax.set_xlabel("nu (-)")
     ax.set_ylabel("time-delay margin (s)")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.derivations import write_documents
 from oc_mod.report import prepare_output_dir
@@ -65,7 +66,7 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
     tf, dt = results[0].tf, results[0].dt
     rows = [r.metrics() for r in results]
     save_figures(results, out)
-    (out / "summary.json").write_text(json.dumps(rows, indent=2))
+    (out / "summary.json").write_text(jsonout.dumps(rows, indent=2))
     (out / "summary.md").write_text(
         f"# Section IV comparison (tf = {tf:g} s, dt = {dt:g} s, RK4)\n\n"
         + summary_markdown(rows) + "\n")
@@ -109,21 +110,26 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
     limits = []
     for law in ("mrac", "sigma", "emod", "ocm"):
         g = gain_limit(law)
-        limits.append({"law": law, "dt": g.dt, "method": g.method, "gamma_max": g.gamma_max,
-                       "gamma_fail": g.gamma_fail, "reason": g.reason})
+        limits.append({"law": law, "dt": g.dt, "method": g.method,
+                       "weight_step": g.weight_step, "gamma_max": g.gamma_max,
+                       "gamma_fail": g.gamma_fail if math.isfinite(g.gamma_fail) else None,
+                       "reason": g.reason or None, "limited_by": g.limited_by,
+                       "searched_up_to": g.searched_up_to})
     write_table(limits, out / "gain_limits")
     thm = theorem_grid(executor=executor, progress=False)
     write_table([{k: v for k, v in r.items() if k != "constants"} for r in thm],
                 out / "theorems")
     judged = [r for r in thm if r["holds"] is not None]
     lines = ["## Robustness (files in robustness/)", "",
-             "Fig. 16, OCM at Gamma = 60 (RK4, dt = 0.005 s): "
+             "Fig. 16, OCM at Gamma = 60 (RK4 with the exact weight step, dt = 0.005 s): "
              + ", ".join(f"nu {r['nu']:g}: {r['tdm_s']:.4f} s" for r in fig16)
              + f"; MRAC at Gamma = 60: {mrac[0]['tdm_s']:.4f} s.", "",
              "Linear theory (Gamma -> inf): "
              + ", ".join(f"nu {r['nu']:g}: {r['tdm_s']:.4f} s" for r in linear) + ".", "",
-             "Gain limits at dt = 0.005 s (RK4): "
-             + ", ".join(f"{r['law']} {r['gamma_max']:.4g}" for r in limits) + ".", "",
+             "Gain limits at dt = 0.005 s (RK4 with the exact weight step): "
+             + ", ".join(f"{r['law']} {r['gamma_max']:.4g}" if r["gamma_max"] is not None
+                         else f"{r['law']} none up to {r['searched_up_to']:.3g}"
+                         for r in limits) + ".", "",
              f"Theorem checks: {len(thm)} rows, {sum(bool(r['holds']) for r in judged)} hold, "
              f"{sum(r['holds'] is False for r in judged)} violated, "
              f"{len(thm) - len(judged)} without a derivable bound.", ""]
@@ -148,12 +154,12 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
     checks = run_checks()
     write_documents(out / "derivations", checks)
     failed = [c for c in checks if not c.passed]
-    (out / "derivation_checks.json").write_text(json.dumps(
+    (out / "derivation_checks.json").write_text(jsonout.dumps(
         [{"key": c.key, "equation": c.equation, "statement": c.statement, "kind": c.kind,
           "residual": c.residual, "tol": c.tol, "expect": c.expect, "passed": c.passed,
           "instances": c.instances} for c in checks], indent=2))
     analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
-    (out / "analysis.json").write_text(json.dumps(analyses, indent=2))
+    (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
     lines = ["# oc-mod reproduce", "",
              f"Derivation: {len(checks)} checks, {len(checks) - len(failed)} as expected, "
              f"{len(failed)} unexpected (details: derivations/, derivation_checks.json).", ""]

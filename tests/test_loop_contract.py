@@ -76,7 +76,7 @@ def _numpy_rk4(law, tf, dt, split=False):
     def weights(s, h):  # Theta' = M vec(Theta) + c with x, x_m held: exactly, by expm
         x, xm = s[:3], s[3:6]
         Phi, e = basis_np(x), xm - x
-        M = G * nu * np.kron(K, np.outer(Phi, Phi))  # vec(Phi Phi' Th K) = (K' (x) Phi Phi') vec
+        M = G * nu * np.kron(K.T, np.outer(Phi, Phi))  # vec(Phi Phi' Th K) = (K' (x) Phi Phi') vec
         c = -G * np.outer(Phi, e @ P @ B).ravel(order="F")
         Z = np.zeros((11, 11))
         Z[:10, :10], Z[:10, 10] = M, c

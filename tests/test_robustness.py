@@ -207,3 +207,16 @@ def test_bad_sweep_inputs():
         tdm_curve("ocm", 10.0, [0.0], executor="serial", progress=False)
     with pytest.raises(OcModInputError, match="resolution"):
         delay_margin(LoopProbe(SCALAR), resolution=0.0)
+
+
+@pytest.mark.parametrize("gamma", [1e3, 3e3, 1e5])
+def test_scalar_margin_at_large_gains_is_the_loops(gamma):
+    """Issue 10's plant (a = b = 1, theta* = 2, a_m = -1, nu = 0.5): the margin is
+    arccos(0.75) / sqrt(7) = 0.2732 s for every Gamma >= 10 (closed form of the fast-limit
+    loop); RK4 on the weights reported 0.2156 s at 1e3 and 0.0444 s at 3e3 at dt = 1 ms.
+    With the exact weight step: 0.2731 s at each gain (measured), the verdict the loop's."""
+    loop = scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0)
+    r = tdm_task(TDMTask("ocm", gamma, 0.5, dt=1e-3, loop=loop))
+    assert abs(r["tdm_s"] - math.acos(0.75) / math.sqrt(7.0)) < 2e-3
+    assert r["limited_by"] == "loop" and r["weight_step"] == "exact"
+    assert r["stiffness_ratio"] < 1.0

@@ -10,7 +10,6 @@ and JSON.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -20,6 +19,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
+from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
 
 __all__ = ["parse_grid", "run_sweep", "write_table"]
@@ -105,7 +105,7 @@ def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path,
         w.writeheader()
         for r in rows:
             w.writerow({k: r.get(k, "") for k in cols})
-    json_path.write_text(json.dumps(list(rows), indent=2))
+    json_path.write_text(jsonout.dumps(list(rows), indent=2))
     return csv_path, json_path
 
 
