@@ -12,7 +12,8 @@ One run measures, on Section IV's 40 s OCM run of the damaged GTM (compiled back
 4. scipy's solve_ivp on the same loop (no delay), its right-hand side the loop's CasADi
    Function compiled to C and called through zero-copy buffers (the fastest a SciPy user
    would write without retyping the model), RK45 and LSODA, at the loosest tolerance of
-   a decade grid that reaches the same 1e-4 deg/s.
+   a decade grid that reaches the same 1e-4 deg/s (``max_step`` 0.01 s: without it LSODA
+   steps over the command, which starts after a quiet second, in 4 evaluations).
 
     python benchmarks/bench_weight_step.py [--repeat N]
 """
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 from timing import best_of
@@ -45,7 +47,10 @@ def err_vs(res, ref, dt_ref) -> float:
 def buffered_rhs(loop, law):
     """The loop's rhs as f(t, y) -> y_dot through CasADi's buffers (compiled C)."""
     fns = loop_functions(loop, law.kind)
-    f = compiled_cached(fns.rhs)
+    ins = fns.rhs.mx_in()
+    # dense outputs: a buffer receives the nonzeros only (y_dot has structural zeros)
+    dense = ca.Function("rhs_dense", ins, [ca.densify(o) for o in fns.rhs(*ins)])
+    f = compiled_cached(dense)
     u_sl = fns.states["u_act"]
     buf, ev = f.buffer()
     n = fns.states["J"].stop
@@ -64,6 +69,9 @@ def buffered_rhs(loop, law):
         ev()
         return out.copy()
 
+    # every array a buffer points to lives as long as the closure (gamma and k are not
+    # otherwise referenced by it)
+    rhs.keep = (f, buf, g_in, k_in, uc, uo)
     return rhs, n
 
 
@@ -73,16 +81,16 @@ def scipy_row(loop, law, method, ref, repeat):
     y0 = np.zeros(n)
     y0[:loop.n] = loop.x0
     ref_r = rates(ref)[:, :: round(0.005 / ref.dt)]
-    for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+    for rtol in (1e-4, 1e-5, 1e-6, 1e-7):
         def go(rtol=rtol):
             return solve_ivp(rhs, (0.0, TF), y0, method=method, rtol=rtol, atol=rtol * 1e-3,
-                             t_eval=t_eval)
+                             t_eval=t_eval, max_step=0.01)
         sol = go()
         err = float(np.max(np.abs(np.degrees(sol.y[:3]) - ref_r)))
         if sol.success and err <= TARGET:
             wall, sol = best_of(go, repeat)
             return f"solve_ivp {method} rtol {rtol:g}", None, wall / TF, err, sol.nfev
-    return f"solve_ivp {method} (no rtol down to 1e-10 reached {TARGET:g})", None, \
+    return f"solve_ivp {method} (no rtol down to 1e-7 reached {TARGET:g})", None, \
         float("nan"), err, sol.nfev
 
 
@@ -103,9 +111,13 @@ def main() -> None:
         best = {}
         per_step = {}
         for ws in ("exact", "coupled"):
-            for dt in (0.005, 0.0025, 0.00125, 0.000625, 0.0003125):
-                wall, res = best_of(lambda dt=dt, ws=ws: simulate(
-                    loop, law, dt=dt, weight_step=ws, backend="compiled"), args.repeat)
+            dts = [0.005 / 2**i for i in range(5)]
+            if gamma > 1e4 and ws == "coupled":  # RK4 on the weights needs its step for
+                dts += [0.005 / 32, 0.005 / 64]   # stability here
+            for dt in dts:
+                runs = [simulate(loop, law, dt=dt, weight_step=ws, backend="compiled")
+                        for _ in range(args.repeat)]
+                res = min(runs, key=lambda r: r.run_s)  # the horizon's evaluation, best of N
                 e = err_vs(res, ref, DT_REF) if res.stable else float("inf")
                 steps = round(TF / dt)
                 per_step.setdefault(dt, {})[ws] = res.run_s / steps

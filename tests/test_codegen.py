@@ -15,7 +15,8 @@ from oc_mod.cli import main
 from oc_mod.codegen import compiled as cc
 from oc_mod.codegen import write_controller
 from oc_mod.models.gtm import Trim
-from oc_mod.spec.build import build_loop, controller_params, controller_step
+from oc_mod.spec.build import build_loop, controller_params
+from oc_mod.spec.discrete import controller_step
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 STRICT = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"

@@ -17,7 +17,8 @@ from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_task
 from oc_mod.analysis.gain_limit import GainCriterion
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.campaign import campaign
-from oc_mod.spec.build import controller_params, controller_step
+from oc_mod.spec.build import controller_params
+from oc_mod.spec.discrete import controller_step
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 

@@ -23,7 +23,8 @@ import numpy as np
 
 from oc_mod.codegen.compiled import clean_generated_c
 from oc_mod.errors import OcModInputError
-from oc_mod.spec.build import controller_params, controller_step, param_layout
+from oc_mod.spec.build import controller_params, param_layout
+from oc_mod.spec.discrete import controller_step
 from oc_mod.validation import check_positive
 
 __all__ = ["write_controller"]

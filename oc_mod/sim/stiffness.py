@@ -55,7 +55,8 @@ def stiffness_bound(weight_step: str, method: str) -> float:
 
 def _constants(loop: object, law: str, k: float) -> tuple[float, float, float]:
     """``(nu rho(L1), ||B' P B||, rho(A_f))`` of the loop's error model."""
-    from oc_mod.spec.build import _cache, weight_spectrum
+    from oc_mod.spec.build import _cache
+    from oc_mod.spec.discrete import weight_spectrum
 
     memo = _cache(loop)
     key = ("stiff", law, float(k))
