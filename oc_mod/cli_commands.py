@@ -165,7 +165,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from oc_mod.analysis.sweep import parse_grid, write_table
     from oc_mod.campaign import campaign
 
-    stems = [Path(args.out).with_suffix(x) for x in (".csv", ".json")] if args.out else []
+    stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
     _refuse_overwrite(args, *stems)
     from oc_mod.laws import DEFAULT_GAMMA, KINDS
 
@@ -222,6 +222,8 @@ def _refuse_overwrite(args: argparse.Namespace, *paths: Path) -> None:
 
 
 def _executor(args: argparse.Namespace):
+    if args.workers is not None and args.workers < 1:
+        raise OcModInputError("workers", f"must be at least 1, got {args.workers}")
     return "serial" if args.workers == 1 else "process"
 
 
@@ -231,7 +233,7 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     from oc_mod.analysis.sweep import parse_grid, write_table
     from oc_mod.laws import KINDS
 
-    stems = [Path(args.out).with_suffix(x) for x in (".csv", ".json")] if args.out else []
+    stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
     _refuse_overwrite(args, *stems, *([Path(args.plot)] if args.plot else []))
     loop = _loop(args)
     if args.lockstep and args.linear:
@@ -317,7 +319,7 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
     from oc_mod.analysis.theorems import theorem_grid
 
     if args.out:
-        _refuse_overwrite(args, *(Path(args.out).with_suffix(x) for x in (".csv", ".json")))
+        _refuse_overwrite(args, *(Path(args.out + x) for x in (".csv", ".json")))
     problems = args.problem or None
     if args.loop is not None:
         if problems:

@@ -200,3 +200,22 @@ def test_tdm_does_not_overwrite_user_files(tmp_path, capsys):
     assert plot.read_text() == "mine" and "--force" in capsys.readouterr().err
     assert main([*args, "--force"]) == 0
     assert plot.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "-2"])
+def test_workers_below_one_are_refused(workers, capsys):
+    assert main(["theorems", "--problem", "scalar_linear", "--workers", workers]) == 2
+    assert "workers: must be at least 1" in capsys.readouterr().err
+
+
+def test_theorems_json_is_strict(capsys):
+    """No Infinity or NaN in the JSON (a bound that does not exist is null)."""
+    assert main(["theorems", "--problem", "two_state_linear", "--gamma", "10", "--nu", "1",
+                 "--workers", "1", "--json"]) == 0
+    out = capsys.readouterr().out
+
+    def refuse(name):
+        raise AssertionError(f"non-JSON constant {name}")
+
+    rows = json.loads(out, parse_constant=refuse)
+    assert rows and any(r["bound"] is None for r in rows)

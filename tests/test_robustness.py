@@ -220,3 +220,27 @@ def test_scalar_margin_at_large_gains_is_the_loops(gamma):
     assert abs(r["tdm_s"] - math.acos(0.75) / math.sqrt(7.0)) < 2e-3
     assert r["limited_by"] == "loop" and r["weight_step"] == "exact"
     assert r["stiffness_ratio"] < 1.0
+
+
+def test_bisection_stops_at_the_floating_point_spacing():
+    """A resolution below the spacing of the numbers around the margin ends (it never did)."""
+    import time
+
+    from oc_mod.analysis.stability import Verdict
+
+    t0 = time.perf_counter()
+    r = delay_margin(lambda tau: Verdict(tau < 0.1, math.nan, "fake"), resolution=1e-300)
+    assert time.perf_counter() - t0 < 5.0
+    assert r.tdm_s < 0.1 <= r.upper_s and r.upper_s - r.tdm_s <= 2 * math.ulp(0.1)
+
+
+def test_table_stems_keep_their_dots(tmp_path):
+    csv_path, json_path = write_table([{"nu": 0.1}], tmp_path / "sweep_nu0.1")
+    assert (csv_path.name, json_path.name) == ("sweep_nu0.1.csv", "sweep_nu0.1.json")
+
+
+def test_a_delay_as_long_as_the_horizon_is_refused():
+    from oc_mod import simulate
+
+    with pytest.raises(OcModInputError, match=r"delay: .* not shorter than the horizon"):
+        simulate(SCALAR, AdaptiveLaw("mrac", 10.0), tf=1.0, delay=1.0)

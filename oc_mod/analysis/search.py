@@ -54,7 +54,8 @@ def bracket_bisect(first: float, second: float, cap: float, *, grow: Callable[[f
     mid : callable
         The bisection point of ``(lo, hi)``.
     converged : callable
-        When the bracket is narrow enough.
+        When the bracket is narrow enough (the bisection also stops when no
+        floating-point number is left between the ends).
 
     Returns
     -------
@@ -78,6 +79,8 @@ def bracket_bisect(first: float, second: float, cap: float, *, grow: Callable[[f
         hi = min(grow(hi), cap)
     while not converged(lo, hi):
         m = mid(lo, hi)
+        if not lo < m < hi:  # the floating-point spacing: no point left between them
+            break
         ok, why_m = yield m
         n += 1
         if ok:

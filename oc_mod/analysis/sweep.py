@@ -99,7 +99,7 @@ def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path,
     cols: list[str] = []
     for r in rows:
         cols += [k for k in r if k not in cols]
-    csv_path, json_path = stem.with_suffix(".csv"), stem.with_suffix(".json")
+    csv_path, json_path = Path(f"{stem}.csv"), Path(f"{stem}.json")  # stems keep their dots
     with csv_path.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols)
         w.writeheader()

@@ -214,6 +214,9 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     tf = check_positive("tf", loop.tf if tf is None else tf)
     dt = check_positive("dt", loop.dt if dt is None else dt)
     delay = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
+    if delay >= tf:
+        raise OcModInputError("delay", f"{delay:g} s is not shorter than the horizon tf = "
+                              f"{tf:g} s: no control would reach the plant")
     n_steps = n_steps_of(tf, dt)
     t0 = time.perf_counter()
     backend = resolve_backend(backend)
