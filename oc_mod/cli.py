@@ -50,6 +50,9 @@ def _weight_step_arg(sp: argparse.ArgumentParser) -> None:
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="oc-mod", description="Optimal control modification of MRAC: derivations, "
                 "analysis and simulation (Nguyen, Krishnakumar, Boskovic).")
+    from oc_mod import __version__
+
+    p.add_argument("--version", action="version", version=f"oc-mod {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     a = sub.add_parser("analyze", help="fast-adaptation analysis of a reference model")

@@ -219,3 +219,12 @@ def test_theorems_json_is_strict(capsys):
 
     rows = json.loads(out, parse_constant=refuse)
     assert rows and any(r["bound"] is None for r in rows)
+
+
+def test_version(capsys):
+    import oc_mod
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.strip() == f"oc-mod {oc_mod.__version__}"
