@@ -106,7 +106,7 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
     linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau} for nu in nus]
     write_table(fig16 + mrac, out / "fig16_tdm")
     write_table(linear, out / "fig16_linear_theory")
-    plot_tdm_curve(fig16, linear=linear).savefig(out / "fig16_tdm.png", dpi=110)
+    plot_tdm_curve(fig16, linear=linear, points=mrac).savefig(out / "fig16_tdm.png", dpi=110)
     limits = []
     for law in ("mrac", "sigma", "emod", "ocm"):
         g = gain_limit(law)
