@@ -167,8 +167,8 @@ def test_linear_theory_margin_and_the_fast_limit_analysis():
 
 def test_gain_limit_uses_the_loops_tracking_error():
     g = oc_mod.gain_limit("mrac", loop=LOOP, tf=4.0, gamma_start=4.0, rel_resolution=0.2)
-    # over 4 s MRAC tracks at every gain up to the cap: the run at 1e7 that diverges at
-    # 2 ms (stiffness ratio 4.0) passes once confirmed at 0.5 ms (measured)
+    # over 4 s MRAC passes at every gain up to the cap: the run at 1e7 diverges at 2 ms
+    # (stiffness ratio 4.0, measured) and passes once confirmed at smaller steps
     assert g.gamma_max is None and g.searched_up_to == 1e7 and g.evaluations > 24
     assert g.limited_by == "loop" and 1.0 < g.stiffness < 2.0
     short = oc_mod.gain_limit("mrac", loop=LOOP, tf=4.0, gamma_start=4.0, gamma_cap=1e3,

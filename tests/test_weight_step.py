@@ -140,7 +140,7 @@ def test_exact_step_is_second_order_at_moderate_gain():
 def test_exact_step_at_large_gain_against_a_tiny_step(gamma):
     """At Gamma = 1e4 and 1e6 and dt = 1 ms (Gamma dt up to 1000, far past RK4's 2.785)
     the exact step stays within 1e-3 of RK4 on the weights at a step small enough for RK4
-    (measured 2.0e-4 / 2.1e-4); RK4 at 1 ms diverges at 1e6."""
+    (measured 1.0e-4 / 2.0e-4); RK4 at 1 ms diverges at 1e6."""
     law = AdaptiveLaw("ocm", gamma, 0.5)
     fine = 2e-6 if gamma > 1e5 else 2e-5
     ref = _x(law, fine, "coupled", tf=2.0)[:: round(1e-3 / fine)]

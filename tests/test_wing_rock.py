@@ -39,7 +39,8 @@ def test_wing_rock_against_python_control(law):
     # measured 4.6e-8 (OCM): RK4 at 1 ms against RK45 at rtol 1e-11, the command linearly
     # interpolated between samples by python-control
     assert np.max(np.abs(resp.outputs.T - res["x"])) < 1e-6
-    # the exact weight step is second order (Strang): measured 1.9e-6 (OCM) at 1 ms
+    # the exact weight step is second order (Strang): measured 1.9e-6 (MRAC) and 1.6e-6
+    # (OCM) at 1 ms
     assert np.max(np.abs(resp.outputs.T - exact["x"])) < 1e-5
     assert res.stable and np.max(np.abs(res["x"][-2000:, 0] - res["x_m"][-2000:, 0])) < 0.05
 
