@@ -3,8 +3,10 @@
 import pytest
 
 from oc_mod.symbolic.checks import NUMERIC, _structural, run_checks
+from oc_mod.symbolic.checks_theory import THEORY_CHECKS, theory_structural
 
-KEYS = [s[0] for s in _structural(1, 1, 1)] + [c.key for c in NUMERIC]
+KEYS = ([s[0] for s in _structural(1, 1, 1) + theory_structural(1, 1, 1)]
+        + [c.key for c in NUMERIC + THEORY_CHECKS])
 
 
 @pytest.fixture(scope="module")
@@ -26,8 +28,27 @@ def test_identity(results, key):
 
 def test_expected_failures_are_large(results):
     # The paper's slips must fail by far more than round-off, not marginally.
-    for key in ("vdot31_as_printed", "thm2_general_B"):
+    for key in ("vdot31_as_printed", "thm2_general_B", "eq22_as_printed", "eq38_transpose",
+                "eq66_printed", "eq69_general", "ocm_equilibrium_general", "eq63_matrix"):
         assert results[key].residual > 1e-6
+
+
+def test_lemma2_counterexample_is_a_real_one():
+    # Independent of the check machinery (numpy and SciPy only): a Hurwitz A (eigenvalues
+    # -2 +- 3j) on which Lemma 2's y <= z fails, g = c sin([1, 2] t), c = 1, alpha = 1.
+    import numpy as np
+    import scipy.integrate as si
+
+    A = np.array([[-2.0, 3.0], [-3.0, -2.0]])
+    c = np.ones(2)
+    k = -A @ np.abs(np.linalg.solve(A, c))  # (59): z_dot = A z - alpha A |A^-1 c|
+
+    def rhs(t, yz):
+        return np.concatenate([A @ yz[:2] + c * np.sin([t, 2 * t]), A @ yz[2:] + k])
+
+    sol = si.solve_ivp(rhs, (0, 8), np.zeros(4), t_eval=np.linspace(0, 8, 161), rtol=1e-10,
+                       atol=1e-12)
+    assert np.max(sol.y[:2] - sol.y[2:]) > 0.2  # measured 0.28
 
 
 def test_checks_can_fail():
@@ -42,6 +63,6 @@ def test_checks_can_fail():
     inst = random_instance(rng, 3, 2, 2)
     bad = type(inst)(**{**inst.__dict__, "P": inst.P + 0.1 * np.eye(3)})
     ev = next(c for c in checks.NUMERIC if c.key == "eq23_scipy").evaluate
-    assert checks._rel(*ev(bad)) > 1e-3
+    assert checks.rel(*ev(bad)) > 1e-3
     ev37 = next(c for c in checks.NUMERIC if c.key == "vdot37").evaluate
-    assert checks._rel(*ev37(inst)) < 1e-9
+    assert checks.rel(*ev37(inst)) < 1e-9

@@ -11,13 +11,14 @@ Two kinds of check:
 
 A check with ``expect=False`` records a place where the paper is wrong or does not carry
 over (e.g. eq. (31) as printed, Theorem 2's poles for non-square ``B``): it passes when
-the claimed identity fails on *every* instance, and reports the smallest residual seen.
+the claimed identity fails on *every* instance, and reports the smallest residual seen;
+with ``any_fails`` it records a universal claim refuted by counterexample (it passes when
+some instance fails, and reports the largest residual and how many failed).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -25,6 +26,8 @@ import numpy as np
 from oc_mod._np import to_np
 from oc_mod.models.reference import gtm_rate_loop
 from oc_mod.symbolic import paper
+from oc_mod.symbolic._checktypes import CheckResult, Numeric, Pair, dm, rel
+from oc_mod.symbolic.checks_theory import THEORY_CHECKS, theory_structural
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
 from oc_mod.symbolic.instances import Instance, random_instance
 from oc_mod.symbolic.laws import LAW_NAMES, law_function
@@ -37,81 +40,6 @@ __all__ = ["DEFAULT_DIMS", "CheckResult", "run_checks"]
 DEFAULT_DIMS: tuple[tuple[int, int, int], ...] = (
     (1, 1, 1), (2, 3, 1), (2, 2, 2), (3, 2, 2), (3, 4, 3), (4, 5, 2), (6, 4, 3), (6, 35, 3),
 )
-#: Default relative tolerance of a numeric identity.
-TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class CheckResult:
-    """Outcome of one check.
-
-    Attributes
-    ----------
-    key : str
-        Stable identifier (``"eq15"``, ``"thm2_general_B"``...).
-    group : str
-        Which derivation document it belongs to.
-    equation : str
-        The paper's equation number(s), e.g. ``"(15)"``.
-    statement : str
-        What is checked, in words.
-    kind : str
-        ``"structural"`` or ``"numeric"``.
-    residual : float
-        Largest relative residual (``expect=True``) or smallest (``expect=False``);
-        0 or 1 for a structural check.
-    tol : float
-        Tolerance the residual is held to.
-    expect : bool
-        Whether the paper's identity is expected to hold.
-    instances : int
-        Number of random instances (0 for structural checks).
-    dims : tuple
-        The dimensions ``(n, m, p)`` checked.
-    """
-
-    key: str
-    group: str
-    equation: str
-    statement: str
-    kind: str
-    residual: float
-    tol: float
-    expect: bool
-    instances: int
-    dims: tuple[tuple[int, int, int], ...]
-
-    @property
-    def passed(self) -> bool:
-        """True when the outcome is the expected one."""
-        holds = self.residual <= self.tol
-        return holds if self.expect else not holds
-
-
-Pair = tuple[object, object]
-
-
-@dataclass(frozen=True)
-class _Numeric:
-    key: str
-    group: str
-    equation: str
-    statement: str
-    evaluate: Callable[[Instance], Pair]
-    tol: float = TOL
-    expect: bool = True
-    when: Callable[[int, int, int], bool] = lambda n, m, p: True
-
-
-def _rel(a: object, b: object) -> float:
-    a, b = np.atleast_1d(to_np(a)), np.atleast_1d(to_np(b))
-    return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
-
-
-def _dm(x: np.ndarray) -> ca.DM:
-    return ca.DM(x)
-
-
 # --- numeric identities --------------------------------------------------------------------
 
 def _h_args(i: Instance) -> list:
@@ -123,23 +51,23 @@ def _d(i: Instance):
 
 
 def _adjoint(i: Instance) -> Pair:
-    return _d(i).adjoint(*_h_args(i)), paper.adjoint_15(*map(_dm, (i.e, i.adj, i.Am, i.Q,
+    return _d(i).adjoint(*_h_args(i)), paper.adjoint_15(*map(dm, (i.e, i.adj, i.Am, i.Q,
                                                                    i.Delta)))
 
 
 def _opt_theta(i: Instance) -> Pair:
-    return _d(i).optimality(*_h_args(i))[0], paper.optimality_16(*map(_dm, (i.Phi, i.adj,
+    return _d(i).optimality(*_h_args(i))[0], paper.optimality_16(*map(dm, (i.Phi, i.adj,
                                                                             i.B)))[0]
 
 
 def _opt_w(i: Instance) -> Pair:
-    return _d(i).optimality(*_h_args(i))[1], paper.optimality_16(*map(_dm, (i.Phi, i.adj,
+    return _d(i).optimality(*_h_args(i))[1], paper.optimality_16(*map(dm, (i.Phi, i.adj,
                                                                             i.B)))[1]
 
 
 def _grad17(i: Instance) -> Pair:
     return (_d(i).gradient_law(*_h_args(i), i.Gamma),
-            -_dm(i.Gamma) @ paper.optimality_16(*map(_dm, (i.Phi, i.adj, i.B)))[0])
+            -dm(i.Gamma) @ paper.optimality_16(*map(dm, (i.Phi, i.adj, i.B)))[0])
 
 
 def _sweep_args(i: Instance) -> list:
@@ -155,22 +83,22 @@ def _sweep_split(i: Instance) -> Pair:
     E19 = d.eq19(i.P, i.Pdot, i.Am, i.Q)
     E20 = d.eq20(i.P, i.S, i.Sdot, i.Am, i.B)
     E21 = d.eq21(i.Theta_star.T @ i.Phi, i.eps, i.w_dot, i.P, i.S, i.B, i.Q, i.Delta)
-    return R, E19 @ _dm(i.e) + E20 @ _dm(w) + E21
+    return R, E19 @ dm(i.e) + E20 @ dm(w) + E21
 
 
 def _eq19(i: Instance) -> Pair:
-    return _d(i).eq19(i.P, i.Pdot, i.Am, i.Q), paper.eq19(*map(_dm, (i.P, i.Pdot, i.Am, i.Q)))
+    return _d(i).eq19(i.P, i.Pdot, i.Am, i.Q), paper.eq19(*map(dm, (i.P, i.Pdot, i.Am, i.Q)))
 
 
 def _eq20(i: Instance) -> Pair:
     return (_d(i).eq20(i.P, i.S, i.Sdot, i.Am, i.B),
-            paper.eq20(*map(_dm, (i.P, i.S, i.Sdot, i.Am, i.B))))
+            paper.eq20(*map(dm, (i.P, i.S, i.Sdot, i.Am, i.B))))
 
 
 def _eq21(i: Instance) -> Pair:
     args = (i.Theta_star.T @ i.Phi, i.eps, i.w_dot, i.P, i.S, i.B, i.Q, i.Delta)
     # The derived remainder is lhs - rhs of (18); the paper prints rhs - lhs.
-    return _d(i).eq21(*args), -paper.eq21(*map(_dm, args))
+    return _d(i).eq21(*args), -paper.eq21(*map(dm, args))
 
 
 def _steady_P_residual(i: Instance) -> Pair:
@@ -183,13 +111,13 @@ def _steady_P_scipy(i: Instance) -> Pair:
 
 
 def _steady_S(i: Instance) -> Pair:
-    return _d(i).steady_S(i.Am, i.B, i.P), paper.steady_S_24(*map(_dm, (i.Am, i.B, i.P)))
+    return _d(i).steady_S(i.Am, i.B, i.P), paper.steady_S_24(*map(dm, (i.Am, i.B, i.P)))
 
 
 def _adjoint25(i: Instance) -> Pair:
     w = i.Theta.T @ i.Phi
     args = (i.e, w, i.P, i.Am, i.B, i.nu)
-    return _d(i).adjoint_25(*args), paper.adjoint_25(*map(_dm, args))
+    return _d(i).adjoint_25(*args), paper.adjoint_25(*map(dm, args))
 
 
 def _law_args(i: Instance) -> tuple:
@@ -197,11 +125,11 @@ def _law_args(i: Instance) -> tuple:
 
 
 def _law11(i: Instance) -> Pair:
-    return _d(i).law_11(*_law_args(i)), paper.law_11(*map(_dm, _law_args(i)))
+    return _d(i).law_11(*_law_args(i)), paper.law_11(*map(dm, _law_args(i)))
 
 
 def _table1_typed(law: str, i: Instance) -> ca.DM:
-    e, Phi, Theta, Gamma, P, B, Am, k = map(_dm, _law_args(i))
+    e, Phi, Theta, Gamma, P, B, Am, k = map(dm, _law_args(i))
     mrac = -Gamma @ Phi @ e.T @ P @ B
     if law == "mrac":
         return mrac
@@ -225,12 +153,12 @@ def _vdot_args(i: Instance) -> tuple:
 def _vdot(form: Callable) -> Callable[[Instance], Pair]:
     def ev(i: Instance) -> Pair:
         t1 = derive_theorem1(i.n, i.m, i.p)
-        return t1.Vdot(*_vdot_args(i), i.Gamma), form(*map(_dm, _vdot_args(i)))
+        return t1.Vdot(*_vdot_args(i), i.Gamma), form(*map(dm, _vdot_args(i)))
     return ev
 
 
 def _m34(i: Instance) -> Pair:
-    return derive_theorem1(i.n, i.m, i.p).MN(i.P, i.Am)[0], paper.m_34(_dm(i.P), _dm(i.Am))
+    return derive_theorem1(i.n, i.m, i.p).MN(i.P, i.Am)[0], paper.m_34(dm(i.P), dm(i.Am))
 
 
 def _m_negative(i: Instance) -> Pair:
@@ -274,13 +202,13 @@ def _w_limit_zero(i: Instance) -> Pair:
 
 def _eq41(i: Instance) -> Pair:
     fl = derive_fast_limit(i.n, i.p)
-    return (_dm(i.B) @ fl.w_limit(i.e, i.P, i.B, i.Am, i.nu),
-            paper.fast_limit_41(*map(_dm, (i.e, i.P, i.Am)), i.nu))
+    return (dm(i.B) @ fl.w_limit(i.e, i.P, i.B, i.Am, i.nu),
+            paper.fast_limit_41(*map(dm, (i.e, i.P, i.Am)), i.nu))
 
 
 def _eq42(i: Instance) -> Pair:
     fl = derive_fast_limit(i.n, i.p)
-    return fl.A_f(i.P, i.B, i.Am, i.nu), paper.fast_limit_42(_dm(i.P), _dm(i.Am), i.nu)
+    return fl.A_f(i.P, i.B, i.Am, i.nu), paper.fast_limit_42(dm(i.P), dm(i.Am), i.nu)
 
 
 def _thm2_poles(i: Instance) -> Pair:
@@ -339,59 +267,59 @@ _T1_FORMS = [("vdot31", "(31)", paper.vdot_31, "derived Vdot equals (31) with it
              ("vdot36", "(36)", paper.vdot_36, "derived Vdot equals (36)"),
              ("vdot37", "(37)", paper.vdot_37, "derived Vdot equals (37)")]
 
-NUMERIC: tuple[_Numeric, ...] = (
-    _Numeric("eq15", _P1, "(15)", "p_dot = -dH/de equals -Q(e - Delta) - A_m' p", _adjoint),
-    _Numeric("eq16_theta", _P1, "(16)", "dH/dTheta~ equals Phi p' B", _opt_theta),
-    _Numeric("eq16_w", _P1, "(16)", "dH/d(Theta~' Phi) equals B' p", _opt_w),
-    _Numeric("eq17", _P1, "(17)", "Theta_dot = -Gamma dH/dTheta equals -Gamma Phi p' B",
+NUMERIC: tuple[Numeric, ...] = (
+    Numeric("eq15", _P1, "(15)", "p_dot = -dH/de equals -Q(e - Delta) - A_m' p", _adjoint),
+    Numeric("eq16_theta", _P1, "(16)", "dH/dTheta~ equals Phi p' B", _opt_theta),
+    Numeric("eq16_w", _P1, "(16)", "dH/d(Theta~' Phi) equals B' p", _opt_w),
+    Numeric("eq17", _P1, "(17)", "Theta_dot = -Gamma dH/dTheta equals -Gamma Phi p' B",
              _grad17),
-    _Numeric("eq18_split", _P1, "(18)", "sweep residual R = E19 e + E20 w + E21 exactly",
+    Numeric("eq18_split", _P1, "(18)", "sweep residual R = E19 e + E20 w + E21 exactly",
              _sweep_split),
-    _Numeric("eq19", _P1, "(19)", "coefficient of e equals P_dot + P A_m + A_m' P + Q", _eq19),
-    _Numeric("eq20", _P1, "(20)", "coefficient of Theta' Phi equals S_dot + P B + A_m' S",
+    Numeric("eq19", _P1, "(19)", "coefficient of e equals P_dot + P A_m + A_m' P + Q", _eq19),
+    Numeric("eq20", _P1, "(20)", "coefficient of Theta' Phi equals S_dot + P B + A_m' S",
              _eq20),
-    _Numeric("eq21", _P1, "(21)", "remainder equals -(Q Delta - S d(Theta'Phi)/dt + P B "
+    Numeric("eq21", _P1, "(21)", "remainder equals -(Q Delta - S d(Theta'Phi)/dt + P B "
              "(Theta*' Phi + eps))", _eq21),
-    _Numeric("eq23_residual", _P1, "(23)", "derived steady P solves P A_m + A_m' P + Q = 0",
+    Numeric("eq23_residual", _P1, "(23)", "derived steady P solves P A_m + A_m' P + Q = 0",
              _steady_P_residual),
-    _Numeric("eq23_scipy", _P1, "(23)", "derived steady P equals SciPy's Lyapunov solution",
+    Numeric("eq23_scipy", _P1, "(23)", "derived steady P equals SciPy's Lyapunov solution",
              _steady_P_scipy),
-    _Numeric("eq24", _P1, "(24)", "derived steady S equals -A_m^-T P B", _steady_S),
-    _Numeric("eq25", _P1, "(25)", "steady adjoint equals P e - nu A_m^-T P B Theta' Phi",
+    Numeric("eq24", _P1, "(24)", "derived steady S equals -A_m^-T P B", _steady_S),
+    Numeric("eq25", _P1, "(25)", "steady adjoint equals P e - nu A_m^-T P B Theta' Phi",
              _adjoint25),
-    _Numeric("eq11", _P1, "(11)", "(17) with (25) substituted equals law (11) as printed",
+    Numeric("eq11", _P1, "(11)", "(17) with (25) substituted equals law (11) as printed",
              _law11),
-    *(_Numeric(f"table1_{law}", "table1", "Table 1", f"{law} Function equals its Table 1 row",
+    *(Numeric(f"table1_{law}", "table1", "Table 1", f"{law} Function equals its Table 1 row",
                _table1(law)) for law in LAW_NAMES),
-    _Numeric("vdot31_as_printed", _T1, "(31)", "derived Vdot equals (31) as printed, "
+    Numeric("vdot31_as_printed", _T1, "(31)", "derived Vdot equals (31) as printed, "
              "e'(A_m P + P A_m)e", _vdot(paper.vdot_31_as_printed), expect=False,
              when=lambda n, m, p: n > 1),
-    *(_Numeric(k, _T1, eq, s, _vdot(f)) for k, eq, f, s in _T1_FORMS),
-    _Numeric("eq33", _T1, "(33)", "M + N equals P A_m^-1", _mn_sum),
-    _Numeric("eq34", _T1, "(34)", "sym(P A_m^-1) equals -1/2 A_m^-T Q A_m^-1", _m34),
-    _Numeric("M_negative", _T1, "(34)", "M is negative definite (largest eigenvalue < 0)",
+    *(Numeric(k, _T1, eq, s, _vdot(f)) for k, eq, f, s in _T1_FORMS),
+    Numeric("eq33", _T1, "(33)", "M + N equals P A_m^-1", _mn_sum),
+    Numeric("eq34", _T1, "(34)", "sym(P A_m^-1) equals -1/2 A_m^-T Q A_m^-1", _m34),
+    Numeric("M_negative", _T1, "(34)", "M is negative definite (largest eigenvalue < 0)",
              _m_negative, tol=0.0),
-    _Numeric("yNy", _T1, "(36)-(37)", "y' N y = 0 for y = B Theta~' Phi", _yny),
-    _Numeric("eq38", _T1, "(38)", "Vdot <= the bound (38) (instantaneous delta_eps, varphi)",
+    Numeric("yNy", _T1, "(36)-(37)", "y' N y = 0 for y = B Theta~' Phi", _yny),
+    Numeric("eq38", _T1, "(38)", "Vdot <= the bound (38) (instantaneous delta_eps, varphi)",
              _bound38, tol=1e-12),
-    _Numeric("eq39", _T1, "(39)", "(39) equals (38): completing the squares with (28)-(29)",
+    Numeric("eq39", _T1, "(39)", "(39) equals (38): completing the squares with (28)-(29)",
              _bound39),
-    _Numeric("eq40", _T2, "(40)", "Phi' Theta_dot / (Phi' Gamma Phi) of law (11) equals the "
+    Numeric("eq40", _T2, "(40)", "Phi' Theta_dot / (Phi' Gamma Phi) of law (11) equals the "
              "bracket of (40)", _bracket40),
-    _Numeric("w_limit", _T2, "(41)", "the limiting Theta' Phi zeroes the bracket of (40)",
+    Numeric("w_limit", _T2, "(41)", "the limiting Theta' Phi zeroes the bracket of (40)",
              _w_limit_zero),
-    _Numeric("eq41", _T2, "(41)", "square B: B Theta' Phi equals (1/nu) P^-1 A_m' P e", _eq41,
+    Numeric("eq41", _T2, "(41)", "square B: B Theta' Phi equals (1/nu) P^-1 A_m' P e", _eq41,
              when=_square),
-    _Numeric("eq42", _T2, "(42)", "square B: A_f equals -P^-1[(1+nu)/(2nu) Q - (1-nu)/(2nu) S]",
+    Numeric("eq42", _T2, "(42)", "square B: A_f equals -P^-1[(1+nu)/(2nu) Q - (1-nu)/(2nu) S]",
              _eq42, when=_square),
-    _Numeric("thm2_square_B", _T2, "Theorem 2", "square B, nu = 1: eig(A_f) = -lambda(P^-1 Q)",
+    Numeric("thm2_square_B", _T2, "Theorem 2", "square B, nu = 1: eig(A_f) = -lambda(P^-1 Q)",
              _thm2_poles, tol=1e-7, when=_square),
-    _Numeric("thm2_general_B", _T2, "Theorem 2", "n > p, nu = 1: eig(A_f) = -lambda(P^-1 Q) "
+    Numeric("thm2_general_B", _T2, "Theorem 2", "n > p, nu = 1: eig(A_f) = -lambda(P^-1 Q) "
              "(does not carry over)", _thm2_poles, tol=1e-7, expect=False, when=_non_square),
-    _Numeric("eq88", _RL, "(88)", "rate loop: derived P equals the closed form (88)", _eq88),
-    _Numeric("eq89", _RL, "(89)", "rate loop: A_m^-1 equals the closed form (89)", _eq89),
-    _Numeric("eq90", _RL, "(90)", "rate loop: B' P A_m^-1 B equals -K_i^-2", _eq90),
-    _Numeric("rate_loop_A_f", _RL, "(42)", "rate loop: A_f equals [[0, I], [-(1 + 1/nu) K_i, "
+    Numeric("eq88", _RL, "(88)", "rate loop: derived P equals the closed form (88)", _eq88),
+    Numeric("eq89", _RL, "(89)", "rate loop: A_m^-1 equals the closed form (89)", _eq89),
+    Numeric("eq90", _RL, "(90)", "rate loop: B' P A_m^-1 B equals -K_i^-2", _eq90),
+    Numeric("rate_loop_A_f", _RL, "(42)", "rate loop: A_f equals [[0, I], [-(1 + 1/nu) K_i, "
              "-K_p - K_p^-1 (K_i^2 + K_i)/nu]] (this toolkit's closed form)",
              _rate_loop_fast_limit),
 )
@@ -454,7 +382,7 @@ def run_checks(
 
     structural: dict[str, list] = {}
     for d in dims:
-        for key, group, eq, statement, ok in _structural(*d):
+        for key, group, eq, statement, ok in _structural(*d) + theory_structural(*d):
             structural.setdefault(key, [group, eq, statement, True, []])
             structural[key][3] = structural[key][3] and ok
             structural[key][4].append(d)
@@ -462,12 +390,14 @@ def run_checks(
         results.append(CheckResult(key, group, eq, statement, "structural", 0.0 if ok else 1.0,
                                    0.0, True, 0, tuple(ds)))
 
-    for chk in NUMERIC:
+    for chk in NUMERIC + THEORY_CHECKS:
         used = [d for d in dims if chk.when(*d)]
-        residuals = [_rel(*chk.evaluate(inst)) for d in used for inst in by_dims[d]]
+        residuals = [rel(*chk.evaluate(inst)) for d in used for inst in by_dims[d]]
         if not residuals:
             continue
-        agg = max(residuals) if chk.expect else min(residuals)
+        agg = max(residuals) if chk.expect or chk.any_fails else min(residuals)
+        failing = sum(r > chk.tol for r in residuals) if chk.any_fails else None
         results.append(CheckResult(chk.key, chk.group, chk.equation, chk.statement, "numeric",
-                                   agg, chk.tol, chk.expect, len(residuals), tuple(used)))
+                                   agg, chk.tol, chk.expect, len(residuals), tuple(used),
+                                   failing))
     return results

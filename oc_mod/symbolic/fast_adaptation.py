@@ -41,11 +41,21 @@ class FastLimit:
     A_f : casadi.Function
         The closed-loop error matrix of the limit, ``d e_dot / d e`` of (10) with
         ``w_limit`` substituted (the general-``B`` form of (42)); inputs ``P, B, Am, nu``.
+    W_L : casadi.Function
+        ``d w_limit / d e`` (``w_limit`` is linear in ``e``); inputs ``P, B, Am, nu``. In the
+        limit ``e = -(sI - A_f)^-1 B (Theta*' Phi + eps)`` and ``Theta~' Phi = W_L e -
+        Theta*' Phi``: a filter of ``Theta*' Phi + eps`` that is not low-pass.
+    A_f_with_f : casadi.Function
+        Theorem 2 with the uncertainty in the loop: ``d e_dot / d e`` of the limit when
+        ``Theta*' Phi(x) + eps(x)`` is linearised as ``F x``, ``x = x_m - e``, i.e. ``A_f +
+        B F``; inputs ``P, B, Am, nu, F`` (``F`` is p x n).
     """
 
     bracket_40: ca.Function
     w_limit: ca.Function
     A_f: ca.Function
+    W_L: ca.Function
+    A_f_with_f: ca.Function
 
 
 @lru_cache(maxsize=32)
@@ -73,10 +83,17 @@ def derive_fast_limit(n: int, p: int) -> FastLimit:
     w_lim = solve_linear(bracket, w)
     e_dot = Am @ e + B @ w_lim  # eq. (10) with the limiting adaptive signal, forcing aside
     A_f = ca.jacobian(e_dot, e)
+    # Theta*' Phi(x) + eps(x) ~ F x with x = x_m - e: the uncertainty feeds back through x.
+    F, xm = sym("F", p, n), sym("xm", n)
+    e_dot_f = Am @ e + B @ (w_lim - F @ (xm - e))
     return FastLimit(
         bracket_40=ca.Function("bracket_40", [e, w, P, B, Am, nu], [bracket],
                                ["e", "w", "P", "B", "Am", "nu"], ["bracket"]),
         w_limit=ca.Function("w_limit_41", [e, P, B, Am, nu], [w_lim],
                             ["e", "P", "B", "Am", "nu"], ["w"]),
         A_f=ca.Function("A_f_42", [P, B, Am, nu], [A_f], ["P", "B", "Am", "nu"], ["A_f"]),
+        W_L=ca.Function("W_L_41", [P, B, Am, nu], [ca.jacobian(w_lim, e)],
+                        ["P", "B", "Am", "nu"], ["W_L"]),
+        A_f_with_f=ca.Function("A_f_with_f", [P, B, Am, nu, F], [ca.jacobian(e_dot_f, e)],
+                               ["P", "B", "Am", "nu", "F"], ["A_f"]),
     )

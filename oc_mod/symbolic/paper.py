@@ -32,9 +32,12 @@ __all__ = [
     "bound_38",
     "bound_39",
     "btpainvb_90",
+    "e_dot_67",
     "eq19",
     "eq20",
     "eq21",
+    "eq68",
+    "eq69",
     "fast_limit_41",
     "fast_limit_42",
     "law_11",
@@ -44,11 +47,16 @@ __all__ = [
     "optimality_16",
     "p_88",
     "steady_S_24",
+    "terminal_error_21",
+    "theta_star_phi_38_as_printed",
     "vdot_31",
     "vdot_31_as_printed",
     "vdot_32",
     "vdot_36",
     "vdot_37",
+    "w_rate_22",
+    "w_rate_22_as_printed",
+    "w_tilde_rate_66",
 ]
 
 
@@ -194,16 +202,11 @@ def vdot_37(
 
 
 def _bound_constants(Am: Mat, B: Mat, P: Mat) -> tuple[float, float, float, float, float]:
-    """Numeric constants of eqs. (38)-(39) (numpy arrays in, floats out)."""
-    Q = -(P @ Am + Am.T @ P)
-    Ainv = np.linalg.inv(Am)
-    lam_q = float(np.linalg.eigvalsh(0.5 * (Q + Q.T))[0])
-    lam_p = float(np.linalg.eigvalsh(0.5 * (P + P.T))[-1])
-    nb = float(np.linalg.norm(B, 2))
-    BQB = B.T @ Ainv.T @ Q @ Ainv @ B
-    lam_bqb = float(np.linalg.eigvalsh(0.5 * (BQB + BQB.T))[0])
-    sig = float(np.linalg.norm(B.T @ P @ Ainv @ B, 2))
-    return lam_q, lam_p, nb, lam_bqb, sig
+    """Constants of eqs. (38)-(39), from :func:`oc_mod.symbolic.bounds.structural_constants`."""
+    from oc_mod.symbolic.bounds import structural_constants
+
+    c = structural_constants(Am, B, P, -(P @ Am + Am.T @ P), 1.0)
+    return c["lambda_min_Q"], c["lambda_max_P"], c["norm_B"], c["c2"], c["sigma_BPAinvB"]
 
 
 def bound_38(
@@ -235,6 +238,70 @@ def bound_39(
     ne = np.linalg.norm(e)
     nw = np.linalg.norm(Theta_t.T @ Phi)
     return float(-lam_q * ((ne - d1) ** 2 - d1**2) - nu * lam_bqb * ((nw - d2) ** 2 - d2**2))
+
+
+def theta_star_phi_38_as_printed(Theta_star: Mat, Phi: Mat) -> Mat:
+    """Eq. (38) as printed writes ``||Theta* Phi||`` (defined only for ``m = p``)."""
+    return Theta_star @ Phi
+
+
+def terminal_error_21(w_star: Mat, eps: Mat, w_dot: Mat, P: Mat, B: Mat, Am: Mat, Q: Mat) -> Mat:
+    """(21) solved for ``Delta`` with (24): ``Q^-1 (S w_dot - P B (Theta*' Phi + eps))``."""
+    return ca.solve(Q, steady_S_24(Am, B, P) @ w_dot - P @ B @ (w_star + eps))
+
+
+def w_rate_22_as_printed(e: Mat, Theta: Mat, Theta_star: Mat, Phi: Mat, J: Mat, xm_dot: Mat,
+                         eps: Mat, Gamma: Mat, P: Mat, B: Mat, Am: Mat, nu: Mat) -> Mat:
+    """Eq. (22), first line: ``-B' p Phi' Gamma Phi + Theta' dPhi/dx [x_m_dot - B (Theta~'
+    Phi - eps)]`` with ``p`` of (25); ``J = dPhi/dx``."""
+    p = adjoint_25(e, Theta.T @ Phi, P, Am, B, nu)
+    s = Phi.T @ Gamma @ Phi
+    return -(B.T @ p) @ s + Theta.T @ J @ (xm_dot - B @ ((Theta - Theta_star).T @ Phi - eps))
+
+
+def w_rate_22(e: Mat, Theta: Mat, Theta_star: Mat, Phi: Mat, J: Mat, xm_dot: Mat, eps: Mat,
+              Gamma: Mat, P: Mat, B: Mat, Am: Mat, nu: Mat) -> Mat:
+    """Eq. (22) corrected: ``x_dot = x_m_dot - e_dot`` also carries ``-A_m e``."""
+    return (w_rate_22_as_printed(e, Theta, Theta_star, Phi, J, xm_dot, eps, Gamma, P, B, Am, nu)
+            - Theta.T @ J @ Am @ e)
+
+
+def _K(P: Mat, B: Mat, Am: Mat) -> Mat:
+    """``K = B' A_m^-T P B``."""
+    return B.T @ _inv_T(Am, P @ B)
+
+
+def w_tilde_rate_66(e: Mat, w_t: Mat, varphi: Mat, beta: Mat, gamma: Mat, P: Mat, B: Mat,
+                    Am: Mat, nu: Mat) -> Mat:
+    """Eq. (66), right side: ``-gamma B' P e + gamma nu K (w~ - varphi - (gamma nu K)^-1
+    beta)``."""
+    K = _K(P, B, Am)
+    return -gamma * B.T @ P @ e + gamma * nu * K @ (w_t - varphi - ca.solve(gamma * nu * K, beta))
+
+
+def e_dot_67(e: Mat, w_t: Mat, d: Mat, Am: Mat, B: Mat) -> Mat:
+    """Eq. (67) as an equality: ``A_m (e - d) + B w~``, ``d = |A_m^-1 B delta_eps|``."""
+    return Am @ (e - d) + B @ w_t
+
+
+def eq68(e: Mat, e_dot: Mat, e_ddot: Mat, d: Mat, varphi: Mat, beta: Mat, gamma: Mat, P: Mat,
+         B: Mat, Am: Mat, nu: Mat) -> tuple[Mat, Mat]:
+    """Eq. (68) as an equality: its left and right sides."""
+    K = _K(P, B, Am)
+    AtP = _inv_T(Am, P)  # A_m^-T P
+    lhs = (e_ddot - (Am + gamma * nu * B @ B.T @ AtP) @ e_dot
+           + (gamma * B @ B.T @ P + gamma * nu * B @ B.T @ AtP @ Am) @ e)
+    rhs = (-gamma * nu * B @ K @ (varphi + ca.solve(gamma * nu * K, beta))
+           + gamma * nu * B @ B.T @ AtP @ Am @ d)
+    return lhs, rhs
+
+
+def eq69(e: Mat, d: Mat, varphi: Mat, beta: Mat, gamma: Mat, P: Mat, B: Mat, Am: Mat,
+         nu: Mat) -> tuple[Mat, Mat]:
+    """Eq. (69) as an equality: its left and right sides."""
+    K = _K(P, B, Am)
+    return ((Am.T @ P + nu * P @ Am) @ e,
+            -nu * P @ B @ (varphi + ca.solve(gamma * nu * K, beta)) + nu * P @ Am @ d)
 
 
 def fast_limit_41(e: Mat, P: Mat, Am: Mat, nu: Mat) -> Mat:
