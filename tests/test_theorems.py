@@ -8,15 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from oc_mod import simulate
-from oc_mod.analysis.theorems import (
-    BENCHMARKS,
-    TheoremTask,
-    constants,
-    moving_average,
-    structural_constants,
-    theorem_grid,
-    theorem_rows,
-)
+from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, moving_average
+from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_grid, theorem_rows
 from oc_mod.laws import AdaptiveLaw
 
 
@@ -39,18 +32,32 @@ def test_the_proven_statement_of_theorem1_holds_everywhere(grid):
 
 
 def test_theorem3_only_where_derived(grid):
+    square_b = ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)",
+                "3: limsup |e| (65), Gamma -> inf form")
     for r in grid:
-        if r["theorem"].startswith("3:") and r["problem"].startswith("two_state"):
+        if r["theorem"] in square_b and r["problem"].startswith("two_state"):
             assert r["bound"] is None and r["holds"] is None and "n > p" in r["note"]
         if r["theorem"].startswith("3: limsup |e|") and r["problem"].startswith("scalar"):
-            assert r["bound"] is not None and r["holds"] is not None
+            assert r["bound"] is not None
+            # no verdict exactly where the premise (a stable fast-limit loop) fails
+            assert (r["holds"] is None) == r["note"].startswith("premise fails")
 
 
-def test_gtm_rows_give_no_bound(grid):
+def test_the_peak_to_peak_limit_bound_needs_no_square_b(grid):
+    rows = [r for r in grid if r["theorem"].endswith("(peak-to-peak)")
+            and r["problem"] == "two_state_tanh"]
+    assert rows and all(r["bound"] is not None and r["holds"] for r in rows)
+
+
+def test_gtm_rows_give_no_bound_but_put_the_uncertainty_in_the_loop(grid):
     rows = [r for r in grid if r["problem"] == "gtm"]
-    assert rows and all(r["bound"] is None and r["holds"] is None for r in rows)
-    assert all("unknown" in r["note"] for r in rows)
+    structural = [r for r in rows if not r["theorem"].startswith("2: fast-limit")]
+    assert structural and all(r["bound"] is None and r["holds"] is None for r in structural)
+    assert all("unknown" in r["note"] for r in structural)
     assert rows[0]["constants"]["lambda_min_Q"] == pytest.approx(2.0)
+    assert {r["theorem"] for r in rows} >= {
+        "2: fast-limit closed loop with Theta*' Phi(x) stable",
+        "2: fast-limit closed loop settles (simulation)"}
 
 
 def test_fast_limit_reached_at_large_gain(grid):
@@ -62,7 +69,7 @@ def test_fast_limit_reached_at_large_gain(grid):
 def test_scalar_constants_against_closed_forms():
     # scalar: Q = 1, P = -1/(2 am) = 0.5; c2 = b^2 q / am^2; B'PA^-1B = b^2 p / am
     prob = BENCHMARKS["scalar_linear"]
-    c = structural_constants(prob, 0.5)
+    c = loop_constants(prob, 0.5)
     am, b = prob.reference.Am.item(), prob.B.item()
     p = -1 / (2 * am)
     assert c["lambda_max_P"] == pytest.approx(p, rel=1e-12)
@@ -76,7 +83,7 @@ def test_measured_constants_against_the_run():
     prob = BENCHMARKS["scalar_linear"]
     gamma, nu, T0 = 10.0, 0.5, 2 * math.pi
     res = simulate(prob, AdaptiveLaw("ocm", gamma, nu), tf=20.0, dt=0.001, extended=True)
-    c = constants(prob, res, gamma, nu, T0)
+    c = measured_constants(prob, res, gamma, nu, T0)
     x = res["x"][:, 0]
     # varphi = sup |theta* x|, gamma = inf of the T0-window mean of Gamma x^2
     assert c["varphi"] == pytest.approx(np.max(np.abs(prob.theta_star.item() * x)), rel=1e-12)

@@ -24,36 +24,50 @@ without persistent excitation. Two rows are reported:
 
 **Theorem 2.** As ``Gamma -> inf`` the loop tends to the fast-adaptation limit
 (:func:`oc_mod.symbolic.derive_fast_limit`). Row ``"2: limit reached"``: the largest
-``|e_Gamma(t) - e_inf(t)|`` over the largest ``|e_inf|`` (bound 0.1). It is a limit
-statement: small gains are expected to miss it.
+``|e_Gamma(t) - e_inf(t)|`` over the largest ``|e_inf|`` (bound 0.1), a limit statement.
+Theorem 2 treats ``Theta*' Phi(x)`` as an input; rows ``"2: fast-limit closed loop with
+Theta*' Phi(x) stable"`` (the whole loop in the limit, linearised at its equilibrium:
+:mod:`oc_mod.analysis.fast_limit_loop`) and ``"2: fast-limit closed loop settles
+(simulation)"`` (the same loop simulated from a perturbed equilibrium) put it in the loop.
+Where that loop is not stable, the rows whose premise is a bounded ``Theta*' Phi`` ((26),
+(65), (70), the limit rows) report ``holds: null`` and say why.
 
 **Theorem 3.** The bound (65) on ``limsup |e|`` and (70) on ``limsup |Theta~' Phi|`` with
-``gamma = inf_t (1/T0) int Phi' Gamma Phi`` and ``beta = sup |Theta~' Phi_dot|`` measured.
-The step from (68) to (69) cancels ``B B'``, singular when ``n > p``: for such problems
-the rows say "not derived for n > p" and give no bound.
+``gamma = inf_t (1/T0) int Phi' Gamma Phi`` and ``beta = sup |Theta~' Phi_dot|`` measured
+(:mod:`oc_mod.symbolic.theorem3`). The step (68)-(69) cancels ``B B'``, singular when
+``n > p``: for such problems those rows give no bound. (65) in its ``Gamma -> inf`` form,
+and the bound that does hold in the limit for any ``B``: the peak-to-peak gain of the fast
+limit's filter from ``Theta*' Phi + eps`` to ``Theta~' Phi``. The (70) row's note shows the
+measured spectrum of ``Theta~' Phi`` against that filter.
 
 **Proposition 1, eq. (26)** (``nu = 1``): ``|Delta|``, the terminal error, bounded with
 ``sigma_t = sup |d(Theta' Phi)/dt|`` measured; compared with ``limsup |e|``.
 
-Constants: ``delta_eps = sup_t |eps|`` and ``varphi = sup_t |Theta*' Phi|``, element-wise
-over the run (Lemma 2 and Theorem 3 use ``|.|`` element-wise), then their 2-norms;
-"ultimately" / ``limsup`` is the maximum over the second half of the run.
+**The OCM equilibrium** (:func:`oc_mod.symbolic.bounds.derive_bounds`): under a step command
+``Theta' Phi -> (K' + nu K)^-1 K' (Theta*' Phi + eps)`` (``/(1 + nu)`` for ``p = 1``), not
+``Theta*' Phi``, and ``e -> nu / (1 + nu) A_m^-1 B (Theta*' Phi + eps)``, for every ``Gamma``.
+
+Constants (:mod:`oc_mod.analysis.theorem_constants`): ``delta_eps = sup_t |eps|`` and
+``varphi = sup_t |Theta*' Phi|``, element-wise over the run, then their 2-norms;
+"ultimately" / ``limsup`` is the maximum over the second half of the run. Every bound is a
+derived Function of these; none is typed here.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw
 from oc_mod.models.benchmarks import scalar_loop, two_state_loop
 
-__all__ = ["BENCHMARKS", "TheoremTask", "constants", "moving_average", "structural_constants",
-           "structural_rows", "theorem_grid", "theorem_rows"]
+__all__ = ["BENCHMARKS", "TheoremTask", "structural_rows", "theorem_grid", "theorem_rows"]
 
 #: The benchmark loops: a linear basis (grows with the state) and a bounded one.
 BENCHMARKS: dict[str, object] = {
@@ -63,117 +77,6 @@ BENCHMARKS: dict[str, object] = {
     "two_state_linear": two_state_loop(),
     "two_state_tanh": two_state_loop(basis="tanh_bias", eps_amplitude=0.1),
 }
-
-
-def _norm(v: np.ndarray) -> float:
-    return float(np.linalg.norm(v))
-
-
-def structural_constants(problem: object, nu: float) -> dict[str, float]:
-    """The constants of the bounds that depend on the model only.
-
-    Parameters
-    ----------
-    problem : AdaptiveLoop
-        The loop (its error model ``A_m, B, Q``).
-    nu : float
-        Modification weight.
-
-    Returns
-    -------
-    dict
-        ``lambda_min_Q``, ``lambda_max_P``, ``norm_B``, ``c2`` (``lambda_min(B' A^-T Q A^-1
-        B)``), ``sigma_BPAinvB``, ``sigma_min_Am``, ``sigma_min_AtP_nuPA``, ``norm_Am``,
-        ``norm_Am_inv``, ``norm_inv_BtAtPB``.
-    """
-    rm = problem.reference
-    Am, B, Q, P = rm.Am, rm.B, rm.Q, rm.P
-    Ai = np.linalg.inv(Am)
-    BQB = B.T @ Ai.T @ Q @ Ai @ B
-    BtAtPB = B.T @ Ai.T @ P @ B
-    return {
-        "lambda_min_Q": float(np.linalg.eigvalsh(Q)[0]),
-        "lambda_max_P": float(np.linalg.eigvalsh(P)[-1]),
-        "norm_B": float(np.linalg.norm(B, 2)),
-        "c2": float(np.linalg.eigvalsh(0.5 * (BQB + BQB.T))[0]),
-        "sigma_BPAinvB": float(np.linalg.norm(B.T @ P @ Ai @ B, 2)),
-        "sigma_min_Am": float(np.linalg.svd(Am, compute_uv=False)[-1]),
-        "sigma_min_AtP_nuPA": float(np.linalg.svd(Am.T @ P + nu * P @ Am,
-                                                  compute_uv=False)[-1]),
-        "norm_Am": float(np.linalg.norm(Am, 2)),
-        "norm_Am_inv": float(np.linalg.norm(Ai, 2)),
-        "norm_inv_BtAtPB": float(np.linalg.norm(np.linalg.inv(BtAtPB), 2)),
-    }
-
-
-def moving_average(x: np.ndarray, n: int) -> np.ndarray:
-    """Means of every window of ``n`` consecutive samples (``np.convolve(x, ones(n)/n,
-    "valid")``) by a running sum: O(len(x)) instead of O(len(x) n), which at
-    Gamma = 1000 (160 000 samples, windows of 25 000) took 0.4 s of a 0.55 s task.
-
-    Parameters
-    ----------
-    x : numpy.ndarray, shape (N,)
-        Samples (non-negative here: the running sum loses no digits that matter).
-    n : int
-        Window length, ``1 <= n <= N``.
-
-    Returns
-    -------
-    numpy.ndarray, shape (N - n + 1,)
-    """
-    cs = np.concatenate([[0.0], np.cumsum(x, dtype=float)])
-    return (cs[n:] - cs[:-n]) / n
-
-
-def constants(problem: object, res: object, gamma: float, nu: float,
-              T0: float) -> dict[str, float]:
-    """Every constant of the bounds, the measured ones from the run ``res``.
-
-    Parameters
-    ----------
-    problem : AdaptiveLoop
-        The loop (``Theta*`` known).
-    res : SimulationResult
-        The run, with extended recording.
-    gamma, nu : float
-        Gain and modification weight.
-    T0 : float
-        Window of the persistent-excitation average (Assumption 2, Theorem 3's ``gamma``).
-
-    Returns
-    -------
-    dict
-        The structural constants and ``delta_eps``, ``varphi``, ``sigma_t``, ``gamma``,
-        ``beta`` (2-norms of the element-wise sups), ``Delta_1``, ``Delta_2``, ``e_W``,
-        ``w_W``.
-    """
-    c = structural_constants(problem, nu)
-    m, p = problem.m, problem.p
-    Phi, eps = res["Phi"].T, res["eps"].T
-    Theta = res["Theta"].T.reshape(m, p, -1, order="F")
-    w = np.einsum("mpt,mt->pt", Theta, Phi)  # Theta' Phi
-    w_star = problem.theta_star.T @ Phi
-    dt = res.dt
-    c["delta_eps"] = _norm(np.max(np.abs(eps), axis=1))
-    c["varphi"] = _norm(np.max(np.abs(w_star), axis=1))
-    c["sigma_t"] = _norm(np.max(np.abs(np.gradient(w, dt, axis=1)), axis=1))
-    Phi_dot = np.gradient(Phi, dt, axis=1)
-    Theta_t = Theta - problem.theta_star[:, :, None]
-    c["beta"] = _norm(np.max(np.abs(np.einsum("mpt,mt->pt", Theta_t, Phi_dot)), axis=1))
-    pgp = gamma * np.sum(Phi**2, axis=0)  # Phi' Gamma Phi, Gamma = gamma I
-    n_w = max(1, round(T0 / dt))
-    if pgp.size > n_w:
-        c["gamma"] = float(np.min(moving_average(pgp, n_w)))
-    else:
-        c["gamma"] = float("nan")
-    lq = c["lambda_min_Q"]
-    c["Delta_1"] = c["lambda_max_P"] * c["norm_B"] * c["delta_eps"] / lq  # eq. (28)
-    c["Delta_2"] = c["sigma_BPAinvB"] * c["varphi"] / c["c2"]  # eq. (29)
-    d1, d2 = c["Delta_1"], c["Delta_2"]
-    c["e_W"] = d1 + math.sqrt(d1**2 + nu * c["c2"] * d2**2 / lq)
-    c["w_W"] = d2 + math.sqrt(d2**2 + lq * d1**2 / (nu * c["c2"]))
-    return c
 
 
 def _vdot_at(problem: object, res: object, gamma: float, nu: float,
@@ -270,17 +173,21 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     -------
     list of dict
         ``problem``, ``theorem``, ``gamma``, ``nu``, ``bound``, ``observed``, ``margin``
-        (bound minus observed), ``holds`` (``None`` where no bound is derived), ``note``,
-        ``constants``.
+        (bound minus observed), ``holds`` (``None`` where no bound is derived or its premise
+        fails), ``note``, ``constants``.
     """
+    from oc_mod.analysis.fast_limit_loop import limit_filters
+    from oc_mod.analysis.theorem_constants import measured_constants, spectrum_note
     from oc_mod.codegen.compiled import resolve_backend
     from oc_mod.sim.run import simulate
+    from oc_mod.symbolic.theorem3 import derive_theorem3
 
     problem = task.loop
     if not problem.known_uncertainty:
         return structural_rows(task)
     dt = task.step
     backend = resolve_backend(task.backend)
+    task = dataclasses.replace(task, backend=backend)
     res = simulate(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt,
                    backend=backend, extended=True, weight_step=task.weight_step)
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": dt,
@@ -291,65 +198,97 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
                  f"dt = {dt:g} s, stiffness ratio {res.stiffness:.3g} against the step's bound "
                  f"{res.stiffness_bound:.3g}: the continuous-time law is stable)",
                  "constants": {}}]
-    c = constants(problem, res, task.gamma, task.nu, task.T0)
+    c = measured_constants(problem, res, task.gamma, task.nu, task.T0)
     late = res.t >= 0.5 * task.tf
     e_norm = np.linalg.norm(res["e"], axis=1)
     w_norm = np.linalg.norm(res["w_tilde"], axis=1)
+    e_late, w_late = float(np.max(e_norm[late])), float(np.max(w_norm[late]))
     outside = np.flatnonzero(e_norm > c["e_W"])
     vdot = _vdot_at(problem, res, task.gamma, task.nu, outside)
+    fl_rows, lim = fast_limit_rows(task, problem, base)
+    premise = "" if lim.stable else (
+        f"premise fails: the fast-limit closed loop with Theta*' Phi(x) is not asymptotically "
+        f"stable (rightmost eigenvalue {lim.describe(1)}), so Theta*' Phi is not an input "
+        "bounded independently of the loop and the measured varphi depends on the horizon; ")
     rows = []
 
     def row(theorem: str, bound: float | None, observed: float, note: str = "",
-            holds: bool | None = None) -> None:
+            holds: bool | None = None, gated: bool = False) -> None:
         if bound is not None and holds is None:
             holds = bool(observed <= bound)
+        if gated and premise:
+            holds, note = None, premise + note
         rows.append({**base, "theorem": theorem, "bound": bound, "observed": observed,
-                     "margin": None if bound is None else bound - observed, "holds": holds,
-                     "note": note, "constants": c})
+                     "margin": None if bound is None or observed is None else bound - observed,
+                     "holds": holds, "note": note, "constants": c})
 
     scale = max(1.0, float(np.max(np.abs(vdot)))) if vdot.size else 1.0
     row("1: V decreases outside |e| > e_W", 0.0,
-        float(np.max(vdot) / scale) if vdot.size else -math.inf,
+        float(np.max(vdot) / scale) if vdot.size else None,
         f"{outside.size} samples outside; observed is max Vdot / max(1, max|Vdot|) there",
         holds=bool(vdot.size == 0 or np.max(vdot) <= 1e-9 * scale))
-    row("1: ultimately |e| <= e_W", c["e_W"], float(np.max(e_norm[late])),
+    row("1: ultimately |e| <= e_W", c["e_W"], e_late,
         "the paper's reading of Theorem 1; not implied by its argument")
-    row("1: ultimately |Theta~' Phi| <= w_W", c["w_W"], float(np.max(w_norm[late])),
+    row("1: ultimately |Theta~' Phi| <= w_W", c["w_W"], w_late,
         "the paper's reading of Theorem 1; not implied by its argument")
-    lim = simulate(problem, AdaptiveLaw.fast_limit(task.nu), tf=task.tf, dt=dt,
-                   backend=backend)
-    if lim.diverged_at is None:
-        e_inf = lim["tracking_error"]
+    limit = simulate(problem, AdaptiveLaw.fast_limit(task.nu), tf=task.tf, dt=dt,
+                     backend=backend)
+    if limit.diverged_at is None:
+        e_inf = limit["tracking_error"]
         diff = float(np.max(np.abs(res["tracking_error"] - e_inf))
                      / max(np.max(np.abs(e_inf)), 1e-12))
         row("2: limit reached", 0.1, diff, "max|e - e_limit| / max|e_limit|, a Gamma -> inf "
-            "statement")
-    if problem.reference.n == problem.p:
-        pre = c["lambda_max_P"] * c["norm_B"] / c["sigma_min_AtP_nuPA"]
-        term = c["norm_inv_BtAtPB"] * c["beta"] / c["gamma"]
-        b65 = pre * (task.nu * c["varphi"] + task.nu * c["norm_Am"] * c["norm_Am_inv"]
-                     * c["delta_eps"] + term)
-        pre70 = c["lambda_max_P"] * c["norm_Am"] / c["sigma_min_AtP_nuPA"]
-        b70 = pre70 * (task.nu * c["varphi"] + c["norm_Am"] * c["norm_Am_inv"] * c["delta_eps"]
-                       + term)
-        row("3: limsup |e| (65)", b65, float(np.max(e_norm[late])))
-        row("3: limsup |Theta~' Phi| (70)", b70, float(np.max(w_norm[late])))
+            "statement", gated=True)
+    rows.extend({**r, "constants": c} for r in fl_rows)
+
+    t3 = derive_theorem3(problem.reference.n, problem.m, problem.p)
+    nu = task.nu
+    b65_in = [c[k] for k in ("lambda_max_P", "norm_B", "norm_Am", "sigma_min_AtP_nuPA")] + [nu]
+    if problem.reference.n == problem.p and c["gamma"] is not None:
+        tail = [c["norm_inv_K"], c["beta"], c["gamma"]]
+        mid = [c["varphi"], c["norm_Am_inv"], c["delta_eps"]]
+        row("3: limsup |e| (65)", float(t3.bound_65(*b65_in, *mid, *tail)), e_late, gated=True)
+        row("3: limsup |Theta~' Phi| (70)", float(t3.bound_70(*b65_in, *mid, *tail)), w_late,
+            spectrum_note(res, problem, limit_filters(problem, nu)), gated=True)
+        lim_in = [c["varphi_late"], c["norm_Am_inv"], c["delta_eps_late"], c["norm_inv_K"]]
+        row("3: limsup |e| (65), Gamma -> inf form", float(t3.bound_65_limit(*b65_in, *lim_in)),
+            e_late, "nu (varphi + |A_m| |A_m^-1| delta_eps) lambda_max(P) |B| / sigma_min(A_m' P "
+            "+ nu P A_m), a Gamma -> inf statement, with varphi, delta_eps their limsup (sup over "
+            f"the second half: {c['varphi_late']:.4g}, {c['delta_eps_late']:.4g}; over the run: "
+            f"{c['varphi']:.4g}, {c['delta_eps']:.4g})", gated=True)
     else:
-        for name in ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)"):
-            row(name, None, float(np.max((e_norm if "e|" in name else w_norm)[late])),
-                f"not derived for n > p (n = {problem.reference.n}, p = {problem.p}): the step "
-                "(68)-(69) "
-                "cancels B B', which is singular")
-    if task.nu == 1.0:
-        b26 = (c["lambda_max_P"] * c["norm_B"] / c["lambda_min_Q"]
-               * (c["varphi"] + c["delta_eps"] + c["sigma_t"] / c["sigma_min_Am"]))
-        row("P1: |Delta| (26)", b26, float(np.max(e_norm[late])),
-            "observed: limsup |e|, the tracking error the cost drives to Delta")
+        why = (f"not derived for n > p (n = {problem.reference.n}, p = {problem.p}): the step "
+               "(68)-(69) cancels B B', which is singular" if problem.reference.n != problem.p
+               else f"the run is shorter than T0 = {task.T0:g} s: no gamma")
+        for name in ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)",
+                     "3: limsup |e| (65), Gamma -> inf form"):
+            row(name, None, e_late if "e|" in name else w_late, why)
+    filt = limit_filters(problem, nu)
+    u_late = np.max(np.abs(res["Phi"][late] @ problem.theta_star + res["eps"][late]), axis=0)
+    eps_late = np.max(np.abs(res["eps"][late]), axis=0)
+    row("3: limsup |Theta~' Phi| as Gamma -> inf (peak-to-peak)",
+        float(np.linalg.norm(filt.l1_w @ u_late + eps_late)), w_late,
+        "|Theta~' Phi| <= L1(H) limsup|Theta*' Phi + eps| + limsup|eps| with H = W_L G - I the "
+        "fast limit's filter (any B); a Gamma -> inf statement", gated=True)
+    if nu == 1.0:
+        b26 = float(_bounds_of(problem).bound_26(
+            c["lambda_max_P"], c["norm_B"], c["lambda_min_Q"], c["varphi"], c["delta_eps"],
+            c["sigma_t"], c["sigma_min_Am"]))
+        row("P1: |Delta| (26)", b26, e_late,
+            "observed: limsup |e|, the tracking error the cost drives to Delta", gated=True)
+    rows.extend(equilibrium_rows(task, problem, base, lim.stable))
     return rows
 
 
+def _bounds_of(loop: object) -> object:
+    from oc_mod.symbolic.bounds import derive_bounds
+
+    return derive_bounds(loop.reference.n, loop.m, loop.p)
+
+
 def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
-    """A loop whose ``Theta*`` is unknown (the GTM): its structural constants, no bound.
+    """A loop whose ``Theta*`` is unknown (the GTM): its structural constants, no bound, and
+    Theorem 2 with the true uncertainty in the loop.
 
     Parameters
     ----------
@@ -360,27 +299,24 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
     -------
     list of dict
     """
+    from oc_mod.analysis.theorem_constants import loop_constants
     from oc_mod.sim.run import simulate
 
     loop = task.loop
-    rm = loop.reference
-    Am, B, Q, P = rm.Am, rm.B, rm.Q, rm.P
-    Ai = np.linalg.inv(Am)
-    BQB = B.T @ Ai.T @ Q @ Ai @ B
-    c = {"lambda_min_Q": float(np.linalg.eigvalsh(Q)[0]),
-         "lambda_max_P": float(np.linalg.eigvalsh(P)[-1]), "norm_B": float(np.linalg.norm(B, 2)),
-         "c2": float(np.linalg.eigvalsh(0.5 * (BQB + BQB.T))[0]),
-         "sigma_BPAinvB": float(np.linalg.norm(B.T @ P @ Ai @ B, 2))}
+    c = loop_constants(loop, task.nu)
     res = simulate(loop, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf)
     late = res.t >= 0.5 * task.tf
     e = res["tracking_error"].T  # model units (rad/s for the GTM)
     note = (f"Theta* and eps of {loop.name} are unknown: Delta_1, Delta_2 and every bound "
             "need them; the structural constants are reported")
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": res.dt}
-    return [{**base, "theorem": name, "bound": None,
+    rows = [{**base, "theorem": name, "bound": None,
              "observed": float(np.max(np.linalg.norm(e[:, late], axis=0))) if res.stable
              else None, "margin": None, "holds": None, "note": note, "constants": c}
             for name in ("1: ultimately |e| <= e_W", "3: limsup |e| (65)")]
+    fl_rows, _ = fast_limit_rows(dataclasses.replace(task, backend="vm"), loop,
+                                  {**base, "dt": loop.dt})
+    return rows + [{**r, "constants": c} for r in fl_rows]
 
 
 def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = (10.0, 100.0,

@@ -1,0 +1,130 @@
+"""Rows of the theorem checks that put ``Theta*' Phi(x)`` in the loop.
+
+* Theorem 2's fast-adaptation limit of the *whole* loop, linearised and simulated
+  (:mod:`oc_mod.analysis.fast_limit_loop`);
+* the OCM equilibrium under a step command: ``Theta' Phi`` against the derived equilibrium
+  (:attr:`oc_mod.symbolic.bounds.Bounds.ocm_equilibrium`), which is ``Theta*' Phi / (1 + nu)``
+  and not ``Theta*' Phi``, and ``|e|`` against its ``nu / (1 + nu)`` scale.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from oc_mod.laws import AdaptiveLaw
+
+__all__ = ["EQUILIBRIUM_RTOL", "STEP_COMMAND", "equilibrium_rows", "fast_limit_rows"]
+
+#: How close the OCM's final ``Theta' Phi`` and ``|e|`` must be to the derived equilibrium.
+EQUILIBRIUM_RTOL = 0.02
+#: The step command of the OCM equilibrium rows (every channel).
+STEP_COMMAND = 1.0
+
+
+def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict], object]:
+    """The two rows of Theorem 2 with ``Theta*' Phi(x)`` in the loop, and the linearisation.
+
+    Parameters
+    ----------
+    task : TheoremTask
+        Weight, horizon, backend.
+    loop : AdaptiveLoop
+        The loop.
+    base : dict
+        Fields every row starts from.
+
+    Returns
+    -------
+    rows : list of dict
+    lim : FastLimitLoop
+    """
+    from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
+    from oc_mod.errors import OcModInputError
+
+    lim = fast_limit_closed_loop(loop, task.nu)
+    try:
+        ref = fast_limit_closed_loop(loop, task.nu, "baseline").describe(2)
+    except OcModInputError:
+        ref = "no equilibrium found"
+    bad = lim.not_stable()
+    note = (f"eigenvalues of the whole loop as Gamma -> inf, linearised at its equilibrium under "
+            f"a zero command (rightmost first): {lim.describe()}"
+            + (f"; not in the open left half-plane: {len(bad)}" if bad.size else "")
+            + f"; the loop without adaptation: {ref}")
+    sim = settles(loop, task.nu, tf=task.tf, backend=task.backend)
+    agree = "confirms" if sim.settles == lim.stable else "refutes"
+    rows = [{**base, "theorem": "2: fast-limit closed loop with Theta*' Phi(x) stable",
+             "bound": 0.0, "observed": lim.max_real,
+             "margin": -lim.max_real, "holds": lim.stable, "note": note, "constants": {}},
+            {**base, "theorem": "2: fast-limit closed loop settles (simulation)",
+             "bound": -SETTLE_RATE, "observed": sim.rate,
+             "margin": None if sim.rate is None else -SETTLE_RATE - sim.rate,
+             "holds": sim.settles, "note": f"{sim.note}; {agree} the linearised verdict",
+             "constants": {}}]
+    return rows, lim
+
+
+def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> list[dict]:
+    """The OCM equilibrium under a step command: the bias of ``Theta' Phi`` and the scale of
+    ``e``.
+
+    Parameters
+    ----------
+    task : TheoremTask
+        Gain, weight, horizon, step, backend.
+    loop : AdaptiveLoop
+        The loop (``Theta*`` known).
+    base : dict
+        Fields every row starts from.
+    settled : bool
+        Whether the fast-limit loop is stable (otherwise the state ramps: said in the notes).
+
+    Returns
+    -------
+    list of dict
+        Empty if the run diverged.
+    """
+    from oc_mod.sim.run import simulate
+    from oc_mod.symbolic.bounds import derive_bounds
+
+    res = simulate(loop, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=task.step,
+                   backend=task.backend, extended=True, weight_step=task.weight_step,
+                   command=lambda t: np.full((loop.n_command, np.size(t)), STEP_COMMAND))
+    if res.diverged_at is not None:
+        return []
+    rm, m, p = loop.reference, loop.m, loop.p
+    Phi, eps = res["Phi"][-1], res["eps"][-1]
+    w_star = loop.theta_star.T @ Phi
+    w = res["Theta"][-1].reshape(m, p, order="F").T @ Phi
+    w_eq, e_eq = (np.asarray(v, float).ravel() for v in derive_bounds(rm.n, m, p)
+                  .ocm_equilibrium(w_star, eps, rm.P, rm.B, rm.Am, task.nu))
+    late = res.t >= 0.5 * task.tf
+    e_late = float(np.max(np.linalg.norm(res["e"][late], axis=1)))
+    dw = float(np.linalg.norm(w - w_eq) / max(np.linalg.norm(w_eq), 1e-300))
+    de = abs(e_late - float(np.linalg.norm(e_eq))) / max(float(np.linalg.norm(e_eq)), 1e-300)
+    shape = "" if settled else ("; the fast-limit loop is not stable, so the state has no "
+                                "equilibrium (it ramps): the ratio tends to the formula as "
+                                "Theta*' Phi grows")
+    nu = task.nu
+    scale = float(np.linalg.norm(np.linalg.solve(rm.Am, rm.B @ (w_star + eps))))
+    rows = [{**base, "theorem": "OCM: Theta' Phi -> Theta*' Phi / (1 + nu)",
+             "bound": EQUILIBRIUM_RTOL, "observed": dw, "margin": EQUILIBRIUM_RTOL - dw,
+             "holds": dw <= EQUILIBRIUM_RTOL,
+             "note": f"step command {STEP_COMMAND:g}: final Theta' Phi = {_vec(w)} against the "
+                     f"derived equilibrium (K' + nu K)^-1 K' (Theta*' Phi + eps) = {_vec(w_eq)} "
+                     f"(Theta*' Phi / (1 + nu) = {_vec(w_star / (1 + nu))}); observed is the "
+                     f"relative distance; Theta does not converge to Theta*{shape}",
+             "constants": {}},
+            {**base, "theorem": "OCM: limsup |e| scales with nu / (1 + nu)",
+             "bound": EQUILIBRIUM_RTOL, "observed": de, "margin": EQUILIBRIUM_RTOL - de,
+             "holds": de <= EQUILIBRIUM_RTOL,
+             "note": f"step command: limsup |e| = {e_late:.5g} against the derived equilibrium's "
+                     f"|e| = {np.linalg.norm(e_eq):.5g}; limsup |e| (1 + nu) / nu = "
+                     f"{e_late * (1 + nu) / nu:.5g} against |A_m^-1 B (Theta*' Phi + eps)| = "
+                     f"{scale:.5g} (p = 1: equal; nearly independent of Gamma){shape}",
+             "constants": {}}]
+    return rows
+
+
+def _vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.5g}" for x in np.ravel(v)) + "]"
