@@ -206,3 +206,14 @@ def test_no_bound_is_retyped_outside_the_symbolic_layer():
 
 def test_the_retyping_detector_can_fail():
     assert _arithmetic_on_constants(ast.parse('b = c["lambda_max_P"] * 2')) == [1]
+
+
+def test_docs_theorems_lists_every_row(root):
+    # docs/theorems.md names every row the theorem checks produce
+    text = (root / "docs" / "theorems.md").read_text(encoding="utf-8").replace("\\|", "|")
+    names = {r["theorem"] for r in theorem_rows(TheoremTask("scalar_linear", 10.0, 1.0,
+                                                            tf=10.0))}
+    names |= {r["theorem"] for r in theorem_rows(TheoremTask("two_state_tanh", 10.0, 1.0,
+                                                             tf=10.0))}
+    missing = [n for n in names if f"`{n}`" not in text]
+    assert not missing, missing

@@ -138,8 +138,14 @@ def spectrum_note(res: object, loop: object, filters: object) -> str:
     f = np.fft.rfftfreq(wt.shape[0], res.dt) * 2 * np.pi
     k = 1 + int(np.argmax(np.linalg.norm(W[1:], axis=1)))
     measured = float(np.linalg.norm(W[k]) / max(np.linalg.norm(U[k]), 1e-300))
+    # power at frequencies Theta*' Phi + eps does not carry: made by the loop itself (the
+    # adaptation rate Phi' Gamma Phi varies along the period), no linear filter's doing
+    pw, pu = np.sum(np.abs(W) ** 2, axis=1), np.sum(np.abs(U) ** 2, axis=1)
+    new = float(np.sum(pw[pu < 1e-4 * pu.max()]) / max(np.sum(pw), 1e-300))
     return (f"spectrum of Theta~' Phi over the second half: dominant at {f[k]:.3g} rad/s, "
             f"measured |Theta~'Phi / (Theta*'Phi + eps)| there {measured:.3g}; the fast "
             f"limit's filter H = W_L G - I has |H| {filters.gain_w(f[k]):.3g} there and "
             f"{filters.gain_w(0.0):.3g} at DC, the value the steady state (69) uses: (70) "
-            "treats Theta~' Phi as low-pass filtered, and it is not")
+            f"treats Theta~' Phi as low-pass filtered, and it is not; {100 * new:.0f} % of its "
+            "power lies at frequencies Theta*' Phi + eps does not carry (below 1e-4 of its peak "
+            "power)")
