@@ -164,7 +164,7 @@ def _parser() -> argparse.ArgumentParser:
     _loop_args(h)
     h.add_argument("--problem", action="append",
                    choices=["scalar_linear", "scalar_tanh", "two_state_linear", "two_state_tanh",
-                            "gtm"], help="repeatable; all by default")
+                            "wing_rock", "gtm"], help="repeatable; all by default")
     h.add_argument("--gamma", default="10,100,1000", help="grid (10,100,1000)")
     h.add_argument("--nu", default="0.1,0.5,1", help="grid (0.1,0.5,1)")
     h.add_argument("--workers", type=int, default=None, help="processes (1: serial)")

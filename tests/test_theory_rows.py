@@ -217,3 +217,14 @@ def test_docs_theorems_lists_every_row(root):
                                                              tf=10.0))}
     missing = [n for n in names if f"`{n}`" not in text]
     assert not missing, missing
+
+
+def test_cli_problem_choices_are_the_benchmarks():
+    import argparse
+
+    from oc_mod.cli import _parser
+
+    sub = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
+    parser = sub.choices["theorems"]
+    problem = next(a for a in parser._actions if a.dest == "problem")
+    assert set(problem.choices) == {*BENCHMARKS, "gtm"}

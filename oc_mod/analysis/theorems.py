@@ -65,17 +65,19 @@ import numpy as np
 from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw
-from oc_mod.models.benchmarks import scalar_loop, two_state_loop
+from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
 
 __all__ = ["BENCHMARKS", "TheoremTask", "structural_rows", "theorem_grid", "theorem_rows"]
 
-#: The benchmark loops: a linear basis (grows with the state) and a bounded one.
+#: The benchmark loops: a linear basis (grows with the state) and a bounded one, and the
+#: wing-rock benchmark (nonlinear basis, n = 2 > p = 1).
 BENCHMARKS: dict[str, object] = {
     "scalar_linear": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0),
     "scalar_tanh": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0, basis="tanh_bias",
                                eps_amplitude=0.1),
     "two_state_linear": two_state_loop(),
     "two_state_tanh": two_state_loop(basis="tanh_bias", eps_amplitude=0.1),
+    "wing_rock": wing_rock_loop(),
 }
 
 
