@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 from collections.abc import Sequence
 
 from oc_mod import cli_commands as c_
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModEnvironmentError, OcModInputError
 
 __all__ = ["main"]
 
@@ -209,14 +211,32 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 success, 1 a check failed, 2 bad input.
+        Exit status: 0 success, 1 a check failed, 2 bad input, 3 the environment (a
+        missing or failing C compiler, an output that cannot be written), 130 interrupted
+        (Ctrl-C). Every failure is one line on stderr.
     """
     args = _parser().parse_args(argv)
+    name = f"oc-mod {args.command}"
     try:
         return int(args.func(args))
     except OcModInputError as exc:
-        print(f"oc-mod {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
+    except OcModEnvironmentError as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # the reader went away (| head): nothing more to write, nothing wrong
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except OSError as exc:  # an output that failed while written (disk full, permissions)
+        where = exc.filename or "output"
+        print(f"{name}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":  # pragma: no cover

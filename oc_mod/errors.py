@@ -6,7 +6,7 @@ offending parameter, so that the command line can print it as one readable line.
 
 from __future__ import annotations
 
-__all__ = ["OcModInputError"]
+__all__ = ["OcModEnvironmentError", "OcModInputError"]
 
 
 class OcModInputError(ValueError):
@@ -27,4 +27,25 @@ class OcModInputError(ValueError):
 
     def __reduce__(self) -> tuple[type, tuple[str, str]]:
         # picklable, so that an error raised in a sweep's worker process reaches the caller
+        return (type(self), (self.parameter, self.problem))
+
+
+class OcModEnvironmentError(RuntimeError):
+    """The environment cannot do what was asked: a missing or failing compiler, an output
+    that cannot be written. The command line exits with status 3 for it.
+
+    Parameters
+    ----------
+    parameter : str
+        What it concerns, as the user spells it (``"out"``, ``"CC"``...).
+    problem : str
+        What is wrong.
+    """
+
+    def __init__(self, parameter: str, problem: str) -> None:
+        self.parameter = parameter
+        self.problem = problem
+        super().__init__(f"{parameter}: {problem}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
         return (type(self), (self.parameter, self.problem))

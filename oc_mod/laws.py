@@ -27,6 +27,20 @@ DEFAULT_GAMMA: dict[str, float] = {"mrac": 60.0, "sigma": 60.0, "emod": 800.0, "
 DEFAULT_K: dict[str, float] = {"sigma": 0.1, "emod": 0.1, "ocm": 0.1, "fast_limit": 0.1}
 
 
+#: Gains and law parameters are refused outside [1e-12, 1e15]: beyond, products such as
+#: ``Gamma dt |Phi|^2`` or ``nu B' P A_m^-1 B`` leave the range where double precision
+#: computes the law (the gains studied go to 1e7).
+PARAMETER_RANGE = (1e-12, 1e15)
+
+
+def _in_range(name: str, value: float) -> float:
+    lo, hi = PARAMETER_RANGE
+    if not lo <= value <= hi:
+        raise OcModInputError(name, f"{value:g} is outside [{lo:g}, {hi:g}], where the law can "
+                              "be computed in double precision")
+    return value
+
+
 @dataclass(frozen=True)
 class AdaptiveLaw:
     """One row of Table 1 with its gains (or the optimal control modification's limit).
@@ -55,7 +69,8 @@ class AdaptiveLaw:
         if self.kind == "fast_limit":
             object.__setattr__(self, "gamma", 0.0)
         elif np.ndim(self.gamma) == 0:
-            object.__setattr__(self, "gamma", check_positive("Gamma", self.gamma))
+            object.__setattr__(self, "gamma", _in_range("Gamma", check_positive("Gamma",
+                                                                               self.gamma)))
         else:
             g = check_spd("Gamma", self.gamma)
             g.flags.writeable = False
@@ -66,7 +81,7 @@ class AdaptiveLaw:
                 raise OcModInputError("k", "MRAC has no modification parameter; omit it")
             object.__setattr__(self, "k", 0.0)
         else:
-            object.__setattr__(self, "k", check_positive(pname, self.k))
+            object.__setattr__(self, "k", _in_range(pname, check_positive(pname, self.k)))
 
     @classmethod
     def fast_limit(cls, nu: float) -> AdaptiveLaw:

@@ -10,9 +10,45 @@ from pathlib import Path
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["MARKER", "prepare_output_dir"]
+__all__ = ["MARKER", "check_output_dir", "prepare_output_dir"]
 
 MARKER = ".oc-mod-output"
+
+
+def check_output_dir(path: str | Path, *, force: bool = False,
+                     parameter: str = "out") -> Path:
+    """The checks of :func:`prepare_output_dir`, writing nothing.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    force : bool, optional
+        Accept a non-empty folder without the marker.
+    parameter : str, optional
+        Name used in the error message.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    OcModInputError
+        A file in the way, or a user's non-empty folder without ``force``.
+    OcModEnvironmentError
+        A folder that cannot be written.
+    """
+    from oc_mod.outputs import check_writable
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OcModInputError(parameter, f"{path} exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists() and not force:
+        raise OcModInputError(parameter, f"{path} is a non-empty folder not written by oc-mod; "
+                              "choose another folder or pass --force to write into it")
+    check_writable(path, parameter, folder=True)
+    return path
 
 
 def prepare_output_dir(path: str | Path, *, force: bool = False, parameter: str = "out") -> Path:
@@ -32,12 +68,7 @@ def prepare_output_dir(path: str | Path, *, force: bool = False, parameter: str 
     pathlib.Path
         The folder, existing and marked.
     """
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise OcModInputError(parameter, f"{path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists() and not force:
-        raise OcModInputError(parameter, f"{path} is a non-empty folder not written by oc-mod; "
-                              "choose another folder or pass --force to write into it")
+    path = check_output_dir(path, force=force, parameter=parameter)
     path.mkdir(parents=True, exist_ok=True)
     (path / MARKER).write_text("Written by oc-mod; it may overwrite the files in this folder.\n")
     return path

@@ -9,7 +9,8 @@ from pathlib import Path
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.derivations import write_documents
-from oc_mod.report import prepare_output_dir
+from oc_mod.outputs import atomic_folder
+from oc_mod.report import MARKER, check_output_dir, prepare_output_dir
 from oc_mod.symbolic.checks import run_checks
 
 __all__ = ["ReproduceSummary", "reproduce", "run_comparison"]
@@ -61,10 +62,11 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
     from oc_mod.compare import compare, summary_markdown
     from oc_mod.plotting import save_figures
 
-    out = prepare_output_dir(out, force=force)
+    check_output_dir(out, force=force)  # before the runs; the folder is made after them
     results = compare(loop=loop, tf=tf, dt=dt)
     tf, dt = results[0].tf, results[0].dt
     rows = [r.metrics() for r in results]
+    out = prepare_output_dir(out, force=force)
     save_figures(results, out)
     (out / "summary.json").write_text(jsonout.dumps(rows, indent=2))
     (out / "summary.md").write_text(
@@ -150,34 +152,40 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
     -------
     ReproduceSummary
     """
-    out = prepare_output_dir(out, force=force)
-    checks = run_checks()
-    write_documents(out / "derivations", checks)
-    failed = [c for c in checks if not c.passed]
-    (out / "derivation_checks.json").write_text(jsonout.dumps(
-        [{"key": c.key, "equation": c.equation, "statement": c.statement, "kind": c.kind,
-          "residual": c.residual, "tol": c.tol, "expect": c.expect, "passed": c.passed,
-          "instances": c.instances} for c in checks], indent=2))
-    analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
-    (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
-    lines = ["# oc-mod reproduce", "",
-             f"Derivation: {len(checks)} checks, {len(checks) - len(failed)} as expected, "
-             f"{len(failed)} unexpected (details: derivations/, derivation_checks.json).", ""]
-    for a in analyses:
-        eig = ", ".join(f"{re:.4f}" if abs(im) < 1e-9 else f"{re:.4f}{im:+.4f}j"
-                        for re, im in a["fast_limit_eigenvalues"])
-        lines.append(f"- GTM rate loop, nu = {a['nu']:g}: fast-adaptation poles {eig} "
-                     f"({'stable' if a['fast_limit_stable'] else 'unstable'})")
-    a1 = analyses[0]
-    lines += ["", f"Theorem 2 at nu = 1 on the GTM loop (n = 6, p = 3): poles real and negative: "
-              f"{'yes' if a1['theorem2_real_negative'] else 'no'}; equal to -lambda(P^-1 Q): "
-              f"{'yes' if a1['theorem2_holds'] else 'no'}; (sI + P^-1 Q)^-1 SPR: "
-              f"{'yes' if a1['spr'] else 'no'}.", ""]
-    rows, _ = run_comparison(out / "compare", force=True)
-    from oc_mod.compare import summary_markdown
+    final = check_output_dir(out, force=force)
+    owned = not final.exists() or (final / MARKER).exists()
+    with atomic_folder(final, owned=owned) as out:  # an interrupted run leaves the old report
+        (out / MARKER).write_text("Written by oc-mod; it may overwrite the files in this "
+                                  "folder.\n")
+        checks = run_checks()
+        write_documents(out / "derivations", checks)
+        failed = [c for c in checks if not c.passed]
+        (out / "derivation_checks.json").write_text(jsonout.dumps(
+            [{"key": c.key, "equation": c.equation, "statement": c.statement, "kind": c.kind,
+              "residual": c.residual, "tol": c.tol, "expect": c.expect, "passed": c.passed,
+              "instances": c.instances} for c in checks], indent=2))
+        analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
+        (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
+        lines = ["# oc-mod reproduce", "",
+                 f"Derivation: {len(checks)} checks, {len(checks) - len(failed)} as expected, "
+                 f"{len(failed)} unexpected (details: derivations/, derivation_checks.json).",
+                 ""]
+        for a in analyses:
+            eig = ", ".join(f"{re:.4f}" if abs(im) < 1e-9 else f"{re:.4f}{im:+.4f}j"
+                            for re, im in a["fast_limit_eigenvalues"])
+            lines.append(f"- GTM rate loop, nu = {a['nu']:g}: fast-adaptation poles {eig} "
+                         f"({'stable' if a['fast_limit_stable'] else 'unstable'})")
+        a1 = analyses[0]
+        lines += ["", "Theorem 2 at nu = 1 on the GTM loop (n = 6, p = 3): poles real and "
+                  f"negative: {'yes' if a1['theorem2_real_negative'] else 'no'}; equal to "
+                  f"-lambda(P^-1 Q): {'yes' if a1['theorem2_holds'] else 'no'}; "
+                  f"(sI + P^-1 Q)^-1 SPR: {'yes' if a1['spr'] else 'no'}.", ""]
+        rows, _ = run_comparison(out / "compare", force=True)
+        from oc_mod.compare import summary_markdown
 
-    lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows), ""]
-    lines += run_robustness(out / "robustness")
-    text = "\n".join(lines)
-    (out / "README.md").write_text(text + "\n")
-    return ReproduceSummary(ok=not failed, out=out, text=text + f"\nReport written to {out}/")
+        lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows),
+                  ""]
+        lines += run_robustness(out / "robustness")
+        text = "\n".join(lines)
+        (out / "README.md").write_text(text + "\n")
+    return ReproduceSummary(ok=not failed, out=final, text=text + f"\nReport written to {final}/")

@@ -153,6 +153,9 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     Am_inv = np.linalg.inv(Am) + 0.0
     fl = derive_fast_limit(n, p)
     A_f = to_np(fl.A_f(P, B, Am, nu))
+    if not np.all(np.isfinite(A_f)):
+        raise OcModInputError("nu", f"{nu:g} is outside the range where A_f (which holds 1/nu) "
+                              "is finite in double precision")
     A_f1 = to_np(fl.A_f(P, B, Am, 1.0))
     eig = _sorted_eig(A_f)
     eig1 = _sorted_eig(A_f1)

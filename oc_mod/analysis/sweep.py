@@ -10,6 +10,7 @@ and JSON.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -21,8 +22,17 @@ from tqdm.auto import tqdm
 
 from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
+from oc_mod.limits import MAX_RUNS, check_grid_size
+from oc_mod.outputs import atomic_write_text
 
 __all__ = ["parse_grid", "run_sweep", "write_table"]
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no traceback from each)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
@@ -53,6 +63,7 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
     tasks = list(tasks)
     if not tasks:
         raise OcModInputError("grid", "is empty: nothing to sweep")
+    check_grid_size(len(tasks), "grid", MAX_RUNS)
     bar = tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False)
     try:
         if executor in (None, "serial"):
@@ -65,17 +76,24 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
         if own and executor != "process":
             raise OcModInputError("executor", f"must be an Executor, 'process' or 'serial', got "
                                   f"{executor!r}")
-        ex = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) if own else executor
+        ex = (ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1,
+                                  initializer=_ignore_sigint) if own else executor)
+        done = False
         try:
             futures = {ex.submit(fn, t): i for i, t in enumerate(tasks)}
             results: list[Any] = [None] * len(tasks)
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 bar.update()
+            done = True
             return results
         finally:
-            if own:
+            if own and done:
                 ex.shutdown()
+            elif own:  # interrupted or failed: stop the workers now, not after their tasks
+                for proc in list(getattr(ex, "_processes", {}).values()):
+                    proc.terminate()
+                ex.shutdown(wait=False, cancel_futures=True)
     finally:
         bar.close()
 
@@ -100,12 +118,13 @@ def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path,
     for r in rows:
         cols += [k for k in r if k not in cols]
     csv_path, json_path = Path(f"{stem}.csv"), Path(f"{stem}.json")  # stems keep their dots
-    with csv_path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: r.get(k, "") for k in cols})
-    json_path.write_text(jsonout.dumps(list(rows), indent=2))
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=cols)
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k, "") for k in cols})
+    atomic_write_text(csv_path, buf.getvalue())  # an interrupted write leaves no half table
+    atomic_write_text(json_path, jsonout.dumps(list(rows), indent=2))
     return csv_path, json_path
 
 
@@ -128,6 +147,8 @@ def parse_grid(text: str, name: str, *, positive: bool = True) -> list[float]:
     parts = [p.strip() for p in text.split(",") if p.strip()]
     if not parts:
         raise OcModInputError(name, "grid is empty")
+    if "..." not in parts:
+        check_grid_size(len(parts), name)
     if "..." in parts:
         i = parts.index("...")
         if i != 2 or len(parts) != 4:
@@ -140,6 +161,7 @@ def parse_grid(text: str, name: str, *, positive: bool = True) -> list[float]:
         if step <= 0 or c < a:
             raise OcModInputError(name, f"range {text!r} must increase")
         n = math.floor((c - a) / step + 1e-9)
+        check_grid_size(n + 1, name)
         values = [round(a + j * step, 12) for j in range(n + 1)]
     else:
         try:

@@ -116,9 +116,9 @@ class TheoremTask:
     tf : float
         Horizon, s.
     dt : float or None
-        Step, s; by default ``min(1e-3, 0.25 / Gamma)``, small enough for RK4 on the
-        adaptation (the continuous-time laws are stable for every gain; a divergence at a
-        larger step is numerical).
+        Step, s; by default the largest that divides ``tf`` and is at most ``min(1e-3, 0.25 /
+        Gamma)``, small enough for RK4 on the adaptation (the continuous-time laws are stable
+        for every gain; a divergence at a larger step is numerical).
     T0 : float
         Persistent-excitation window, s.
     backend : {"auto", "vm", "compiled"}
@@ -160,7 +160,10 @@ class TheoremTask:
     @property
     def step(self) -> float:
         """The step used."""
-        return self.dt if self.dt is not None else min(1e-3, 0.25 / self.gamma)
+        if self.dt is not None:
+            return self.dt
+        # at most min(1e-3, 0.25 / Gamma), and a whole number of steps in tf
+        return self.tf / math.ceil(self.tf / min(1e-3, 0.25 / self.gamma) - 1e-9)
 
 
 def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:

@@ -28,7 +28,7 @@ from typing import TypeVar
 
 import casadi as ca
 
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModEnvironmentError, OcModInputError
 
 __all__ = ["DEFAULT_FLAGS", "CompilerNotFoundError", "cache_dir", "cached_library",
            "clean_generated_c", "compile_function", "compiled_cached", "find_compiler",
@@ -43,7 +43,7 @@ _LAYOUT = "oc_mod-cache-2"
 DEFAULT_FLAGS: tuple[str, ...] = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 
-class CompilerNotFoundError(OcModInputError):
+class CompilerNotFoundError(OcModEnvironmentError):
     """No C compiler on this machine (``$CC``, ``cc``, ``gcc``, ``clang`` were tried)."""
 
     def __init__(self, tried: str = "$CC, cc, gcc, clang") -> None:
@@ -215,8 +215,9 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         proc = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"],
                               capture_output=True, text=True, check=False)
         if proc.returncode != 0 or not out.exists():
-            raise RuntimeError(f"compiling {stem} with {compiler} failed:\n"
-                               f"{proc.stderr[-4000:]}")
+            last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
+            raise OcModEnvironmentError("C compiler", f"compiling {stem} with {compiler} failed: "
+                                        f"{last[-300:]}")
         stamp = Path(tmp) / (lib.name + ".sha256")
         stamp.write_text(_digest_file(out) + "\n", encoding="ascii")
         # atomic: a concurrent process sees the whole library or none, its record first

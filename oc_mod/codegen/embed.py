@@ -189,6 +189,19 @@ def _params_header(loop: object, p: list[float], law: str, gamma: float, k: floa
     return "\n".join(lines)
 
 
+def _check_sample_period(loop: object, dt: float, method: str) -> None:
+    """The controller integrates its reference model with ``method`` at ``dt``: refuse a
+    period at which that integration is unstable."""
+    from oc_mod.sim.integrate import STABILITY_LIMIT
+
+    lam = float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
+    limit = STABILITY_LIMIT.get(method)
+    if limit is not None and lam * dt > limit:
+        raise OcModInputError("dt", f"{dt:g} s is too long for the controller: {method} on its "
+                              f"reference model (fastest mode {lam:.4g} /s) is unstable above "
+                              f"{limit / lam:.4g} s")
+
+
 def write_controller(out: str | Path, *, loop: object = None, law: str = "ocm",
                      dt: float | None = None, method: str = "rk4", gamma: float | None = None,
                      k: float | None = None, force: bool = False,
@@ -228,7 +241,11 @@ def write_controller(out: str | Path, *, loop: object = None, law: str = "ocm",
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not force)):
         raise OcModInputError("out", f"{out} exists and is not an empty folder; choose another "
                               "or pass --force")
+    from oc_mod.outputs import check_writable
+
+    check_writable(out, "out", folder=True)
     dt = check_positive("dt", loop.dt if dt is None else dt)
+    _check_sample_period(loop, dt, method)
     if law not in KINDS or law == "fast_limit":
         raise OcModInputError("law", f"must be one of baseline, mrac, sigma, emod, ocm, got "
                               f"{law!r}")

@@ -8,6 +8,7 @@ groups run at once (the library releases the GIL). Each run's result is what
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import time
@@ -116,6 +117,17 @@ def simulate_batch(
               for i, d in enumerate(_per_run("delay", loop.delay if delay is None else delay,
                                              n, None))]
     x0s, xm0s = _per_run("x0", x0, n, loop.n), _per_run("xm0", xm0, n, loop.controller.n_state)
+    if max(delays) >= tf:
+        raise OcModInputError("delay", f"{max(delays):g} s is not shorter than the horizon tf = "
+                              f"{tf:g} s: no control would reach the plant")
+    n_steps = n_steps_of(tf, dt)  # a horizon dt does not divide is refused before any build
+    from oc_mod.limits import check_run_memory
+    from oc_mod.spec.build import loop_functions
+
+    for kind in {r[0] for r in runs}:  # the memory budget, before anything is allocated
+        fns = loop_functions(loop, kind)
+        check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=tf, dt=dt,
+                         delay_steps=math.ceil(max(delays) / dt))
     if delay_max is None and len(set(delays)) > 1:
         delay_max = max(delays)
     if delay_max is not None:

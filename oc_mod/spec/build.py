@@ -384,6 +384,10 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     if key in _HORIZONS:
         return _HORIZONS[key]
     fns = loop_functions(loop, law, extended=extended)
+    from oc_mod.limits import check_run_memory
+
+    check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=n_steps * dt,
+                     dt=dt, delay_steps=math.ceil(max(delay, delay_max or 0.0) / dt))
     # Two nested folds of about sqrt(n) steps: memory and build time stay small.
     h = build_horizon(fns.rhs, fns.out, dt, n_steps, delay=delay, method=method,
                       name=f"{_cname(loop)}_{law}", delay_max=delay_max, fns=fns,
@@ -395,5 +399,31 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
 
 
 def n_steps_of(tf: float, dt: float) -> int:
-    """Steps of a horizon ``tf`` at step ``dt`` (at least one)."""
-    return max(1, math.ceil(tf / dt - 1e-9))
+    """Steps of a horizon ``tf`` at step ``dt``: ``tf`` must be a whole number of steps.
+
+    A horizon that ``dt`` does not divide is refused rather than silently stretched (the
+    last step would end past ``tf``).
+
+    Parameters
+    ----------
+    tf, dt : float
+        Horizon and step, s (positive).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    OcModInputError
+        Naming ``dt`` if it is longer than ``tf`` or does not divide it.
+    """
+    n = tf / dt
+    if n < 1 - 1e-9:
+        raise OcModInputError("dt", f"{dt:g} s is longer than the horizon tf = {tf:g} s")
+    k = round(n)
+    if abs(n - k) > 1e-9 * n:
+        raise OcModInputError("dt", f"tf = {tf:g} s is not a whole number of steps of {dt:g} s "
+                              f"({n:.6g}): the horizon would end at {math.ceil(n) * dt:g} s; "
+                              "choose dt = tf / N")
+    return max(1, k)

@@ -1,0 +1,126 @@
+"""Budgets checked before any work: a run's memory, a grid's size.
+
+A request beyond a budget is refused with an :class:`~oc_mod.errors.OcModInputError`
+naming the parameter (exit status 2 on the command line), before anything is built.
+
+* **Memory of one run**, estimated from the arguments: the recording, ``8 (n_y +
+  n_record)`` bytes per step three times over (CasADi's output, numpy's copy, the result's
+  arrays), and :data:`BYTES_PER_STEP` of CasADi's work per step (the horizon is two nested
+  folds of about ``sqrt(n)`` steps, so its graph stays small). The budget is
+  ``$OC_MOD_MEMORY_BUDGET`` (bytes, or with a ``K``/``M``/``G`` suffix), by default half the
+  machine's memory.
+* **Values of one grid** (``--gamma 1,2,...,1e12``): at most :data:`MAX_GRID`; **runs of a
+  sweep**: at most :data:`MAX_RUNS`.
+"""
+
+from __future__ import annotations
+
+import os
+
+from oc_mod.errors import OcModInputError
+
+__all__ = ["BYTES_PER_STEP", "MAX_GRID", "MAX_RUNS", "check_grid_size", "check_run_memory",
+           "memory_budget", "run_memory"]
+
+#: CasADi's work per step beyond the recording (a margin; the graph itself is O(sqrt(n))).
+BYTES_PER_STEP = 256
+#: Values in one grid parameter.
+MAX_GRID = 10_000
+#: Runs in one sweep.
+MAX_RUNS = 100_000
+
+
+def _physical_memory() -> int:
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8 << 30
+
+
+def memory_budget() -> int:
+    """The memory one run may use, bytes (``$OC_MOD_MEMORY_BUDGET`` or half the RAM).
+
+    Returns
+    -------
+    int
+    """
+    text = os.environ.get("OC_MOD_MEMORY_BUDGET", "").strip()
+    if not text:
+        return _physical_memory() // 2
+    scale = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}.get(text[-1].upper(), 1)
+    try:
+        value = float(text[:-1] if scale > 1 else text) * scale
+    except ValueError:
+        raise OcModInputError("OC_MOD_MEMORY_BUDGET", f"must be bytes, optionally with K, M "
+                              f"or G, got {text!r}") from None
+    if not value > 0:
+        raise OcModInputError("OC_MOD_MEMORY_BUDGET", f"must be positive, got {text!r}")
+    return int(value)
+
+
+def run_memory(n_steps: int, n_y: int, n_record: int, delay_steps: int = 0) -> int:
+    """Estimated bytes of one simulation (see the module text).
+
+    Parameters
+    ----------
+    n_steps : int
+        Steps of the horizon.
+    n_y, n_record : int
+        Closed-loop states and recorded signals.
+    delay_steps : int, optional
+        Samples of the delay buffer.
+
+    Returns
+    -------
+    int
+    """
+    return int(n_steps * (BYTES_PER_STEP + 3 * 8 * (n_y + n_record)) + 8 * delay_steps * n_y)
+
+
+def check_run_memory(n_steps: int, n_y: int, n_record: int, *, tf: float, dt: float,
+                     delay_steps: int = 0) -> None:
+    """Refuse a run whose estimated memory exceeds :func:`memory_budget`.
+
+    Parameters
+    ----------
+    n_steps, n_y, n_record, delay_steps : int
+        See :func:`run_memory`.
+    tf, dt : float
+        The horizon and step, for the message.
+
+    Raises
+    ------
+    OcModInputError
+        Naming ``tf``, or ``dt`` when the step is what makes it large, or ``delay`` when the
+        delay buffer is.
+    """
+    need, have = run_memory(n_steps, n_y, n_record, delay_steps), memory_budget()
+    if need > have:
+        name = "dt" if dt < 1e-5 else "tf"
+        if 2 * run_memory(0, n_y, 0, delay_steps) > need:
+            name = "delay"
+        raise OcModInputError(name, f"tf = {tf:g} s at dt = {dt:g} s is {n_steps:.3g} steps, "
+                              f"about {need / 2**30:.3g} GiB against a budget of "
+                              f"{have / 2**30:.3g} GiB (OC_MOD_MEMORY_BUDGET): shorten tf or "
+                              "lengthen dt")
+
+
+def check_grid_size(n: int, name: str, limit: int = MAX_GRID) -> None:
+    """Refuse a grid of more than ``limit`` values (or runs).
+
+    Parameters
+    ----------
+    n : int
+        Its size.
+    name : str
+        The parameter.
+    limit : int, optional
+        The cap.
+
+    Raises
+    ------
+    OcModInputError
+    """
+    if n > limit:
+        raise OcModInputError(name, f"{n:.4g} values, more than the {limit} one sweep may "
+                              "have: split it")

@@ -1,0 +1,146 @@
+"""Writing what the user asked for, and nothing half-written.
+
+* :func:`check_writable` - before any computation, that an output's folder can be written
+  (an :class:`~oc_mod.errors.OcModEnvironmentError` naming the parameter otherwise);
+* :func:`atomic_write_text` / :func:`atomic_write_bytes` - a temporary file beside the
+  target, renamed over it when complete: an interrupted write leaves the old file or none;
+* :func:`atomic_folder` - a folder built under a temporary sibling name and swapped in when
+  complete: an interrupted report leaves the previous one intact.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from oc_mod.errors import OcModEnvironmentError
+
+__all__ = ["atomic_folder", "atomic_write_bytes", "atomic_write_text", "check_writable"]
+
+
+def _existing_parent(path: Path) -> Path:
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    return p
+
+
+def check_writable(path: str | Path, parameter: str, *, folder: bool = False) -> None:
+    """Check that ``path`` (a file, or with ``folder`` a folder) can be written.
+
+    The nearest existing folder on the way must accept a new file; nothing is left behind.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The output.
+    parameter : str
+        Its option's name, for the message.
+    folder : bool, optional
+        ``path`` is a folder (it or its nearest existing parent must be writable).
+
+    Raises
+    ------
+    OcModEnvironmentError
+        If it cannot be written.
+    """
+    path = Path(path)
+    target = path if folder else path.parent
+    base = _existing_parent(target)
+    if not base.is_dir():
+        raise OcModEnvironmentError(parameter, f"cannot write {path}: {base} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".oc-mod-probe-", dir=base)
+    except OSError as exc:
+        raise OcModEnvironmentError(parameter, f"cannot write {path}: {base}: "
+                                    f"{exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination (its folder must exist).
+    data : bytes
+        Content.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_write_bytes`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination.
+    text : str
+        Content.
+    """
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+@contextlib.contextmanager
+def atomic_folder(out: str | Path, *, owned: bool = True) -> Iterator[Path]:
+    """Build a folder under a temporary sibling name; swap it in for ``out`` when complete.
+
+    Any exception (``KeyboardInterrupt`` included) removes the temporary folder and leaves
+    ``out`` as it was.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        The final folder.
+    owned : bool, optional
+        ``out``, if it exists, is oc-mod's (it is replaced whole). ``False`` (a user's
+        folder written into with ``--force``): only the entries built replace theirs, and
+        the user's other files stay.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary folder to write into.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if out.exists() and not owned:
+        for entry in tmp.iterdir():
+            dest = out / entry.name
+            if dest.is_dir() and not dest.is_symlink():
+                shutil.rmtree(dest)
+            os.replace(entry, dest)
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(out, old)
+    os.replace(tmp, out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

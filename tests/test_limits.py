@@ -1,0 +1,283 @@
+"""Nothing lost, nothing hung (issue 12): budgets checked before work, one line and a
+documented exit status for every failure, outputs checked before computing and written
+atomically, Ctrl-C within 2 s."""
+
+import contextlib
+import io
+import os
+import resource
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from oc_mod.cli import main
+from oc_mod.errors import OcModEnvironmentError, OcModInputError
+from oc_mod.limits import check_run_memory, memory_budget, run_memory
+from oc_mod.outputs import atomic_folder, atomic_write_text, check_writable
+
+
+def _cli(*args, env=None, timeout=120, preexec_fn=None):
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "oc_mod.cli", *args], capture_output=True,
+                          text=True, timeout=timeout, env=env, preexec_fn=preexec_fn)
+    return proc, time.perf_counter() - t0
+
+
+def _ceiling():
+    # 6 GiB of address space: enough to import CasADi and numpy, far below what the
+    # requests below would take
+    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))
+
+
+@pytest.mark.parametrize("args, parameter", [
+    (["simulate", "--tf", "1e9"], "tf"),
+    (["simulate", "--dt", "1e-9"], "dt"),
+    (["simulate", "--delay", "1e7"], "delay"),
+    (["campaign", "--gamma", "100", "--delay", "1e6", "--tf", "1"], "delay"),
+    (["campaign", "--gamma", "1,2,...,1e12"], "gamma"),
+])
+def test_huge_requests_exit_2_fast_under_a_memory_ceiling(args, parameter):
+    proc, wall = _cli(*args, preexec_fn=_ceiling)
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert len(lines) == 1 and f"error: {parameter}:" in lines[0]
+    assert "Traceback" not in proc.stderr and "bad_alloc" not in proc.stderr
+    assert wall < 30  # measured about 3 s: the import, then the refusal
+
+
+def test_memory_estimate_and_budget(monkeypatch):
+    # the estimate grows linearly with the steps; the budget follows the variable
+    assert run_memory(2000, 10, 20) == 2 * run_memory(1000, 10, 20)
+    monkeypatch.setenv("OC_MOD_MEMORY_BUDGET", "1M")
+    assert memory_budget() == 1 << 20
+    with pytest.raises(OcModInputError, match="tf:"):
+        check_run_memory(10_000, 10, 20, tf=10.0, dt=1e-3)
+    check_run_memory(100, 10, 20, tf=0.1, dt=1e-3)
+    monkeypatch.setenv("OC_MOD_MEMORY_BUDGET", "lots")
+    with pytest.raises(OcModInputError, match="OC_MOD_MEMORY_BUDGET"):
+        memory_budget()
+
+
+@pytest.mark.parametrize("tf, dt, message", [
+    ("1", "0.003", "not a whole number of steps"),
+    ("0.01", "0.05", "longer than the horizon"),
+])
+def test_a_horizon_dt_does_not_divide_is_refused(tf, dt, message):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        assert main(["simulate", "--tf", tf, "--dt", dt]) == 2
+    assert message in err.getvalue() and "error: dt:" in err.getvalue()
+
+
+def test_unwritable_outputs_are_refused_before_computing(tmp_path):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    for args in (["simulate", "--out", str(a_file / "run.npz")],
+                 ["campaign", "--out", str(a_file / "table")],
+                 ["theorems", "--out", str(a_file / "rows")],
+                 ["codegen", "--out", str(a_file / "c")],
+                 ["derive", "--out", str(a_file / "docs")],
+                 ["reproduce", "--out", str(a_file / "report")],
+                 ["simulate", "--out", "/sys/oc_mod_run.npz"]):
+        proc, wall = _cli(*args)
+        assert proc.returncode in (2, 3), (args, proc.stderr)
+        assert proc.stderr.strip().splitlines()[-1].startswith(f"oc-mod {args[0]}: error: ")
+        assert "Traceback" not in proc.stderr
+        assert wall < 30, args  # refused before the work
+    proc, _ = _cli("simulate", "--out", "/sys/oc_mod_run.npz")
+    assert proc.returncode == 3  # the environment: the folder does not take a file
+
+
+def test_check_writable_and_atomic_writes(tmp_path):
+    check_writable(tmp_path / "new" / "deeper" / "f.txt", "out")
+    assert not (tmp_path / "new").exists()  # the check leaves nothing behind
+    with pytest.raises(OcModEnvironmentError, match="out: cannot write"):
+        check_writable("/sys/x/y.txt", "out")
+    target = tmp_path / "t.txt"
+    target.write_text("old")
+
+    class BoomError(Exception):
+        pass
+
+    def failing() -> str:
+        raise BoomError
+
+    with pytest.raises(BoomError):
+        atomic_write_text(target, failing())
+    assert target.read_text() == "old" and list(tmp_path.iterdir()) == [target]
+
+
+def test_an_interrupted_report_leaves_the_old_one(tmp_path):
+    from oc_mod.report import MARKER
+
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / MARKER).write_text("x")
+    (out / "README.md").write_text("the old report")
+    with pytest.raises(KeyboardInterrupt), atomic_folder(out) as tmp:
+        (tmp / "README.md").write_text("half of a new one")
+        raise KeyboardInterrupt
+    assert (out / "README.md").read_text() == "the old report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]  # no partial sibling
+    with atomic_folder(out) as tmp:
+        (tmp / "README.md").write_text("the new report")
+    assert (out / "README.md").read_text() == "the new report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_reproduce_interrupted_keeps_the_previous_report(tmp_path, monkeypatch):
+    import oc_mod.reproduce as rp
+
+    out = tmp_path / "rep"
+    out.mkdir()
+    from oc_mod.report import MARKER
+
+    (out / MARKER).write_text("x")
+    (out / "README.md").write_text("previous")
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rp, "run_comparison", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        rp.reproduce(out)
+    assert (out / "README.md").read_text() == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+
+
+def test_a_user_folder_written_with_force_keeps_the_users_files(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with atomic_folder(out, owned=False) as tmp:
+        (tmp / "README.md").write_text("report")
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "README.md").read_text() == "report"
+
+
+def test_derive_refuses_a_users_folder(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        assert main(["derive", "--out", str(tmp_path)]) == 2
+    assert "notes.txt" in err.getvalue()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_sigint_ends_within_two_seconds_with_one_line_and_no_files(tmp_path):
+    # the whole theorem grid (about 100 s) on a process pool, interrupted after 6 s
+    stem = tmp_path / "rows"
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod.cli", "theorems", "--out", str(stem)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    wall = time.perf_counter() - t0
+    assert proc.returncode == 130
+    assert wall < 2.0  # measured 0.17 s
+    assert err.strip().splitlines()[-1] == "oc-mod theorems: interrupted"
+    assert "Traceback" not in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_failing_compiler_is_an_environment_error(tmp_path):
+    env = {**os.environ, "CC": "false", "OC_MOD_CACHE": str(tmp_path)}
+    proc, _ = _cli("simulate", "--backend", "compiled", "--tf", "1", env=env)
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1].startswith("oc-mod simulate: error: C compiler:")
+
+
+def test_a_closed_pipe_is_not_an_error():
+    proc = subprocess.run(f"{sys.executable} -m oc_mod.cli analyze | head -1", shell=True,
+                          capture_output=True, text=True, timeout=120)
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
+
+
+# --- the hostile user: random arguments, in and out of range -------------------------------
+
+_NUM = st.sampled_from(["0.1", "1", "60", "0", "-1", "nan", "inf", "1e300", "1e-300", "abc",
+                        ""])
+_LIGHT = {  # subcommands cheap enough to run with any arguments
+    "analyze": {"--nu": _NUM},
+    "simulate": {"--law": st.sampled_from(["mrac", "ocm", "baseline", "bogus"]),
+                 "--gamma": _NUM, "--nu": _NUM, "--tf": st.sampled_from(["0.2", "0", "-3",
+                                                                          "1e9", "x"]),
+                 "--dt": st.sampled_from(["0.005", "0.003", "0", "1e-9", "10"]),
+                 "--delay": st.sampled_from(["0", "0.05", "5", "-1"])},
+    "campaign": {"--gamma": st.sampled_from(["100", "1,2,...,1e12", "0", "a,b", ""]),
+                 "--tf": st.sampled_from(["0.2", "0", "1e9"]),
+                 "--delay": st.sampled_from(["0", "0.01", "1e6", "-1"])},
+    "codegen": {"--gamma": _NUM, "--k": _NUM, "--dt": st.sampled_from(["0.005", "0", "10",
+                                                                        "nan"])},
+}
+_HEAVY_BAD = {  # expensive when valid: always given one argument that must be refused
+    "tdm": ("--resolution", st.sampled_from(["0", "-1", "nan", "abc"])),
+    "gain-limit": ("--dt", st.sampled_from(["0", "-1", "nan", "abc"])),
+    "theorems": ("--gamma", st.sampled_from(["0", "-1", "", "a"])),
+    "compare": ("--dt", st.sampled_from(["0", "-1", "nan"])),
+    "reproduce": ("--out", st.just("/sys/oc_mod_report")),
+    "derive": ("--out", st.just("/sys/oc_mod_docs")),
+}
+
+
+@st.composite
+def _command(draw):
+    if draw(st.booleans()):
+        cmd = draw(st.sampled_from(sorted(_LIGHT)))
+        opts = _LIGHT[cmd]
+        chosen = draw(st.lists(st.sampled_from(sorted(opts)), unique=True, max_size=4))
+        args = [cmd]
+        for o in chosen:
+            args += [o, draw(opts[o])]
+        if cmd == "codegen":
+            args += ["--out", "c_out"]
+        if cmd in ("simulate", "campaign") and "--out" not in args and draw(st.booleans()):
+            args += ["--out", "result"]
+        return args
+    cmd = draw(st.sampled_from(sorted(_HEAVY_BAD)))
+    opt, values = _HEAVY_BAD[cmd]
+    args = [cmd, opt, draw(values)]
+    if cmd == "gain-limit":
+        args += ["--law", "ocm"]
+    return args
+
+
+@given(_command())
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+def test_random_arguments_never_trace_back(args):
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        out, err = io.StringIO(), io.StringIO()
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    code = main(args)
+                except SystemExit as exc:  # argparse: a malformed option
+                    code = exc.code
+            written = sorted(p.name for p in Path(tmp).iterdir())
+        finally:
+            os.chdir(cwd)
+    text = err.getvalue()
+    assert code in (0, 2, 3), (args, code, text)
+    assert "Traceback" not in text, (args, text)
+    if code != 0:
+        errors = [ln for ln in text.splitlines() if ": error:" in ln]
+        assert len(errors) == 1, (args, text)
+        assert written == [], (args, written)
+
+
+def test_json_of_a_refusal_is_not_printed():
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["simulate", "--tf", "1e9", "--json"]) == 2
+    assert out.getvalue() == ""
