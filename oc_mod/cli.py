@@ -189,6 +189,9 @@ def _parser() -> argparse.ArgumentParser:
     cg.add_argument("--k", type=_number, default=None,
                     help="nu / mu / sigma in the parameter header (0.1)")
     cg.add_argument("--force", action="store_true", help="write into a non-empty folder")
+    cg.add_argument("--temporaries", choices=["stack", "workspace"], default="stack",
+                    help="where the step keeps its temporaries: local variables (stack) or the "
+                    "caller's workspace")
     _weight_step_arg(cg)
     cg.set_defaults(func=c_._cmd_codegen)
 

@@ -367,9 +367,9 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
     files = write_controller(args.out, loop=_loop(args), law=args.law, dt=args.dt,
                              method=args.method, gamma=args.gamma, k=args.k, force=args.force,
-                             weight_step=args.weight_step)
+                             weight_step=args.weight_step, temporaries=args.temporaries)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
-    print(f"build the example: make -C {args.out} && {args.out}/controller_demo")
+    print(f"build the example: make -C {args.out} && {args.out}/controller_demo --ramp")
     return 0
 
 
