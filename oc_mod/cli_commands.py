@@ -317,6 +317,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
 def _cmd_gain_limit(args: argparse.Namespace) -> int:
     from oc_mod.analysis.gain_limit import gain_limit
 
+    if args.law == "mrac" and args.k is not None:
+        raise OcModInputError("k", "does not apply to --law mrac")
     loop = _loop(args)
     r = gain_limit(args.law, loop=loop, k=args.k, dt=args.dt, method=args.method,
                    weight_step=args.weight_step)

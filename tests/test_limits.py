@@ -281,3 +281,34 @@ def test_json_of_a_refusal_is_not_printed():
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
         assert main(["simulate", "--tf", "1e9", "--json"]) == 2
     assert out.getvalue() == ""
+
+
+def test_the_issues_remaining_tracebacks_are_one_line(tmp_path):
+    binary = tmp_path / "model.json"
+    binary.write_bytes(bytes(range(256)) * 4)
+    huge = tmp_path / "huge.json"
+    huge.write_text('{"Am": [[-1e308, 1e308], [0, -1e308]], "B": [[0], [1]]}')
+    for args, parameter in ((["analyze", "--system", str(binary)], "system"),
+                            (["analyze", "--system", str(huge)], "Am"),
+                            (["analyze", "--nu", "1e300"], "nu"),
+                            (["analyze", "--nu", "1e-300"], "nu"),
+                            (["gain-limit", "--law", "mrac", "--k", "0.5"], "k"),
+                            (["simulate", "--law", "mrac", "--nu", "0.5"], "nu"),
+                            (["simulate", "--nu", "1e300"], "nu")):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            assert main(args) == 2, args
+        assert err.getvalue().strip().splitlines()[-1].startswith(
+            f"oc-mod {args[0]}: error: {parameter}:"), (args, err.getvalue())
+
+
+def test_api_misuse_names_the_parameter(tmp_path):
+    from oc_mod import simulate
+    from oc_mod.sim.result import SimulationResult
+
+    with pytest.raises(OcModInputError, match="loop:"):
+        simulate(42)
+    foreign = tmp_path / "foreign.npz"
+    foreign.write_text("not a result")
+    with pytest.raises(OcModInputError, match="not a result saved by oc-mod"):
+        SimulationResult.load(foreign)

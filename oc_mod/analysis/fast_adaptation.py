@@ -148,12 +148,15 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     nu = check_positive("nu", nu)
     n, p = model.n, model.p
     Am, B, Q = model.Am, model.B, model.Q
-    P = np.array(model.P) + 0.0
+    P = np.array(model.P) + 0.0  # refuses a model whose (12) has no finite solution
     S = to_np(derive_ocm(n, 1, p).steady_S(Am, B, P))
     Am_inv = np.linalg.inv(Am) + 0.0
     fl = derive_fast_limit(n, p)
     A_f = to_np(fl.A_f(P, B, Am, nu))
     if not np.all(np.isfinite(A_f)):
+        if 1e-12 <= nu <= 1e15:
+            raise OcModInputError("system", "A_f is not finite in double precision: entries of "
+                                  "A_m, B or Q too large or too small")
         raise OcModInputError("nu", f"{nu:g} is outside the range where A_f (which holds 1/nu) "
                               "is finite in double precision")
     A_f1 = to_np(fl.A_f(P, B, Am, 1.0))

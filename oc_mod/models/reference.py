@@ -78,6 +78,10 @@ class ReferenceModel:
         from oc_mod.symbolic import derive_ocm
 
         P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, self.Q))
+        if not np.all(np.isfinite(P)):
+            raise OcModInputError("Am", "eq. (12) P A_m + A_m' P = -Q has no finite solution in "
+                                  "double precision (entries of A_m or Q too large or too "
+                                  "small?)")
         return frozen(0.5 * (P + P.T))
 
     @property
@@ -130,9 +134,11 @@ class ReferenceModel:
         """
         path = Path(path)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise OcModInputError("system", f"cannot read {path}: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise OcModInputError("system", f"{path} is not a text (JSON) file") from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
