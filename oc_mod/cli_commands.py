@@ -128,7 +128,7 @@ def _x0(text: str | None) -> list[float] | None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from oc_mod.report import check_output_dir, prepare_output_dir
+    from oc_mod.report import check_output_dir
     from oc_mod.sim.run import simulate
 
     law = _law_from_args(args)
@@ -141,14 +141,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     res = simulate(_loop(args), law, tf=args.tf, dt=args.dt, delay=args.delay,
                    method=args.method, backend=args.backend, x0=_x0(args.x0),
                    weight_step=args.weight_step)
-    plot_dir = prepare_output_dir(args.plot, force=args.force, parameter="plot") \
-        if args.plot else None
     if out_path is not None:
         res.save(out_path, overwrite=True)
-    if plot_dir is not None:
+    plot_dir = None
+    if args.plot:
         from oc_mod.plotting import save_figures
+        from oc_mod.report import output_folder
 
-        save_figures([res], plot_dir)
+        with output_folder(args.plot, force=args.force, parameter="plot") as tmp:
+            save_figures([res], tmp)
+        plot_dir = Path(args.plot)
     m = res.metrics()
     if args.json:
         print(jsonout.dumps([m], indent=2))

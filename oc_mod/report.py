@@ -6,11 +6,13 @@ other non-empty folder is the user's and is never written into without ``force``
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["MARKER", "check_output_dir", "prepare_output_dir"]
+__all__ = ["MARKER", "check_output_dir", "output_folder", "prepare_output_dir"]
 
 MARKER = ".oc-mod-output"
 
@@ -49,6 +51,38 @@ def check_output_dir(path: str | Path, *, force: bool = False,
                               "choose another folder or pass --force to write into it")
     check_writable(path, parameter, folder=True)
     return path
+
+
+@contextlib.contextmanager
+def output_folder(path: str | Path, *, force: bool = False,
+                  parameter: str = "out") -> Iterator[Path]:
+    """Check ``path`` like :func:`prepare_output_dir`, then build it atomically.
+
+    The files are written into a temporary sibling (with the marker) that replaces
+    ``path`` when the block completes; an exception or Ctrl-C leaves ``path`` as it was.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    force : bool, optional
+        Write into a non-empty folder without the marker (its other files stay).
+    parameter : str, optional
+        Name used in error messages.
+
+    Yields
+    ------
+    pathlib.Path
+        The folder to write into.
+    """
+    from oc_mod.outputs import atomic_folder
+
+    path = check_output_dir(path, force=force, parameter=parameter)
+    owned = not path.exists() or (path / MARKER).exists() or not any(path.iterdir())
+    with atomic_folder(path, owned=owned) as tmp:
+        (tmp / MARKER).write_text("Written by oc-mod; it may overwrite the files in this "
+                                  "folder.\n")
+        yield tmp
 
 
 def prepare_output_dir(path: str | Path, *, force: bool = False, parameter: str = "out") -> Path:

@@ -9,8 +9,7 @@ from pathlib import Path
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.derivations import write_documents
-from oc_mod.outputs import atomic_folder
-from oc_mod.report import MARKER, check_output_dir, prepare_output_dir
+from oc_mod.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.symbolic.checks import run_checks
 
 __all__ = ["ReproduceSummary", "reproduce", "run_comparison"]
@@ -66,13 +65,14 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
     results = compare(loop=loop, tf=tf, dt=dt)
     tf, dt = results[0].tf, results[0].dt
     rows = [r.metrics() for r in results]
-    out = prepare_output_dir(out, force=force)
-    save_figures(results, out)
-    (out / "summary.json").write_text(jsonout.dumps(rows, indent=2))
-    (out / "summary.md").write_text(
-        f"# Section IV comparison (tf = {tf:g} s, dt = {dt:g} s, RK4)\n\n"
-        + summary_markdown(rows) + "\n")
-    return rows, out
+    final = Path(out)
+    with output_folder(final, force=force) as out:
+        save_figures(results, out)
+        (out / "summary.json").write_text(jsonout.dumps(rows, indent=2))
+        (out / "summary.md").write_text(
+            f"# Section IV comparison (tf = {tf:g} s, dt = {dt:g} s, RK4)\n\n"
+            + summary_markdown(rows) + "\n")
+    return rows, final
 
 
 def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
@@ -152,11 +152,8 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
     -------
     ReproduceSummary
     """
-    final = check_output_dir(out, force=force)
-    owned = not final.exists() or (final / MARKER).exists()
-    with atomic_folder(final, owned=owned) as out:  # an interrupted run leaves the old report
-        (out / MARKER).write_text("Written by oc-mod; it may overwrite the files in this "
-                                  "folder.\n")
+    final = Path(out)
+    with output_folder(final, force=force) as out:  # an interrupted run leaves the old report
         checks = run_checks()
         write_documents(out / "derivations", checks)
         failed = [c for c in checks if not c.passed]

@@ -312,3 +312,25 @@ def test_api_misuse_names_the_parameter(tmp_path):
     foreign.write_text("not a result")
     with pytest.raises(OcModInputError, match="not a result saved by oc-mod"):
         SimulationResult.load(foreign)
+
+
+def test_an_interrupted_codegen_leaves_no_folder(tmp_path, monkeypatch):
+    import oc_mod.codegen.embed as embed
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(embed, "_stack_use", interrupted)  # after the source is written
+    with pytest.raises(KeyboardInterrupt):
+        embed.write_controller(tmp_path / "c", law="ocm")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_saved_result_is_written_whole(tmp_path, monkeypatch):
+    from oc_mod import simulate
+    from oc_mod.sim.result import SimulationResult
+
+    res = simulate(None, None, tf=0.1)
+    path = res.save(tmp_path / "run.npz")
+    back = SimulationResult.load(path)
+    assert back.tf == res.tf and list(tmp_path.iterdir()) == [path]

@@ -126,45 +126,49 @@ def write_controller(out: str | Path, *, loop: object = None, law: str = "ocm",
     f = controller_step(loop, law, dt, method, weight_step)
     ws_doc = ("exact (closed form, e and Phi held, Strang-split)" if weight_step == "exact"
               and law != "baseline" else f"with the controller state by {method}")
-    out.mkdir(parents=True, exist_ok=True)
-    cg = ca.CodeGenerator("oc_mod_ctrl.c", {"with_header": True, "casadi_real": "double",
-                                            "avoid_stack": temporaries == "workspace"})
-    cg.add(f)
-    cg.generate(str(out) + "/")
-    src = out / "oc_mod_ctrl.c"
-    src.write_text(_own_header(clean_generated_c(src.read_text())))
-    p = controller_params(loop, gamma, k).tolist()
-    nc = loop.controller.n_state
-    xc_names = {"MatchedController": "x_m ({n})", "DynamicInversion": "x_m ({k}), int x_m "
-                "({k}), int x ({k})"}[type(loop.controller).__name__]
-    sensors = ", ".join(f"{s} [{u}]" for s, u in zip(loop.state_names, loop.state_units,
-                                                      strict=True))
-    if loop.n_actuator_states:
-        sensors += ", actuator positions " + ", ".join(loop.input_names)
-    xc0 = np.concatenate([loop.xm0, np.zeros(loop.m * loop.p)])
-    header = HEADER.format(
-        loop=loop.name, law=law, dt=repr(dt), method=method, weight_step=ws_doc,
-        nxc=nc + loop.m * loop.p,
-        ns=loop.n + loop.n_actuator_states, nr=loop.n_command, nu=loop.p, np=len(p),
-        xc_doc=xc_names.format(n=nc, k=loop.controller.n_tracked), m=loop.m, p_in=loop.p,
-        sensors=sensors, commands=", ".join(f"{c} [{u}]" for c, u in zip(
-            loop.command_names, loop.command_units, strict=True)),
-        inputs=", ".join(loop.input_names), stack="{stack}",
-        temporaries=("in the caller's workspace (CasADi avoid_stack)" if temporaries ==
-                     "workspace" else "local variables of the step (on the stack)"))
-    files = {
-        "oc_mod_controller.h": header,
-        "oc_mod_controller.c": WRAPPER.format(xc0=", ".join(f"{v:.17g}" for v in xc0)),
-        "oc_mod_params.h": _params_header(loop, p, law, gamma, k),
-        "main.c": MAIN,
-        "Makefile": MAKEFILE,
-    }
-    files["oc_mod_controller.h"] = header.replace("{stack}", _stack_use(
-        src, files["oc_mod_controller.h"].replace("{stack}", "?"), files["oc_mod_controller.c"],
-        out / "oc_mod_ctrl.h"))
-    for name, text in files.items():
-        (out / name).write_text(text)
-    return [out / n for n in ("oc_mod_ctrl.c", "oc_mod_ctrl.h", *files)]
+    from oc_mod.outputs import atomic_folder
+
+    final = out
+    # built in a temporary sibling and swapped in: an interrupted write leaves no half folder
+    with atomic_folder(final, owned=not final.exists() or not any(final.iterdir())) as out:
+        cg = ca.CodeGenerator("oc_mod_ctrl.c", {"with_header": True, "casadi_real": "double",
+                                                "avoid_stack": temporaries == "workspace"})
+        cg.add(f)
+        cg.generate(str(out) + "/")
+        src = out / "oc_mod_ctrl.c"
+        src.write_text(_own_header(clean_generated_c(src.read_text())))
+        p = controller_params(loop, gamma, k).tolist()
+        nc = loop.controller.n_state
+        xc_names = {"MatchedController": "x_m ({n})", "DynamicInversion": "x_m ({k}), int x_m "
+                    "({k}), int x ({k})"}[type(loop.controller).__name__]
+        sensors = ", ".join(f"{s} [{u}]" for s, u in zip(loop.state_names, loop.state_units,
+                                                          strict=True))
+        if loop.n_actuator_states:
+            sensors += ", actuator positions " + ", ".join(loop.input_names)
+        xc0 = np.concatenate([loop.xm0, np.zeros(loop.m * loop.p)])
+        header = HEADER.format(
+            loop=loop.name, law=law, dt=repr(dt), method=method, weight_step=ws_doc,
+            nxc=nc + loop.m * loop.p,
+            ns=loop.n + loop.n_actuator_states, nr=loop.n_command, nu=loop.p, np=len(p),
+            xc_doc=xc_names.format(n=nc, k=loop.controller.n_tracked), m=loop.m, p_in=loop.p,
+            sensors=sensors, commands=", ".join(f"{c} [{u}]" for c, u in zip(
+                loop.command_names, loop.command_units, strict=True)),
+            inputs=", ".join(loop.input_names), stack="{stack}",
+            temporaries=("in the caller's workspace (CasADi avoid_stack)" if temporaries ==
+                         "workspace" else "local variables of the step (on the stack)"))
+        files = {
+            "oc_mod_controller.h": header,
+            "oc_mod_controller.c": WRAPPER.format(xc0=", ".join(f"{v:.17g}" for v in xc0)),
+            "oc_mod_params.h": _params_header(loop, p, law, gamma, k),
+            "main.c": MAIN,
+            "Makefile": MAKEFILE,
+        }
+        files["oc_mod_controller.h"] = header.replace("{stack}", _stack_use(
+            src, files["oc_mod_controller.h"].replace("{stack}", "?"), files["oc_mod_controller.c"],
+            out / "oc_mod_ctrl.h"))
+        for name, text in files.items():
+            (out / name).write_text(text)
+    return [final / n for n in ("oc_mod_ctrl.c", "oc_mod_ctrl.h", *files)]
 
 
 def _own_header(text: str) -> str:

@@ -15,6 +15,7 @@ serves them by name, converted on first access:
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -236,8 +237,12 @@ class SimulationResult:
                                                "build_s", "run_s", "weight_step",
                                                "stiffness", "stiffness_bound")}
         meta["meta"] = self.meta
-        np.savez(path, t=self.t, __meta__=np.array(json.dumps(meta)),
+        buf = io.BytesIO()
+        np.savez(buf, t=self.t, __meta__=np.array(json.dumps(meta)),
                  **{f"sig_{k}": v for k, v in self.signals.items()})
+        from oc_mod.outputs import atomic_write_bytes
+
+        atomic_write_bytes(path, buf.getvalue())  # an interrupted save leaves no half file
         return path
 
     @classmethod
