@@ -134,7 +134,8 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
                          for r in limits) + ".", "",
              f"Theorem checks: {len(thm)} rows, {sum(bool(r['holds']) for r in judged)} hold, "
              f"{sum(r['holds'] is False for r in judged)} violated, "
-             f"{len(thm) - len(judged)} without a derivable bound.", ""]
+             f"{len(thm) - len(judged)} without a verdict (no bound derived, or its premise "
+             "fails; docs/theorems.md).", ""]
     return lines
 
 
