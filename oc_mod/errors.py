@@ -1,7 +1,8 @@
 """Exceptions raised by oc_mod.
 
 Every error caused by user input is an :class:`OcModInputError` whose message names the
-offending parameter, so that the command line can print it as one readable line.
+offending parameter, so that the command line can print it as one readable line (exit
+status 2); what the environment cannot do is an :class:`OcModEnvironmentError` (status 3).
 """
 
 from __future__ import annotations
@@ -9,7 +10,20 @@ from __future__ import annotations
 __all__ = ["OcModEnvironmentError", "OcModInputError"]
 
 
-class OcModInputError(ValueError):
+class _NamedError(Exception):
+    """An error about one named parameter, picklable (a sweep's worker raises it to the
+    caller)."""
+
+    def __init__(self, parameter: str, problem: str) -> None:
+        self.parameter = parameter
+        self.problem = problem
+        super().__init__(f"{parameter}: {problem}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        return (type(self), (self.parameter, self.problem))
+
+
+class OcModInputError(_NamedError, ValueError):
     """Invalid user input: the message names the parameter and what is wrong with it.
 
     Parameters
@@ -20,32 +34,15 @@ class OcModInputError(ValueError):
         What is wrong, in a short sentence fragment.
     """
 
-    def __init__(self, parameter: str, problem: str) -> None:
-        self.parameter = parameter
-        self.problem = problem
-        super().__init__(f"{parameter}: {problem}")
 
-    def __reduce__(self) -> tuple[type, tuple[str, str]]:
-        # picklable, so that an error raised in a sweep's worker process reaches the caller
-        return (type(self), (self.parameter, self.problem))
-
-
-class OcModEnvironmentError(RuntimeError):
+class OcModEnvironmentError(_NamedError, RuntimeError):
     """The environment cannot do what was asked: a missing or failing compiler, an output
     that cannot be written. The command line exits with status 3 for it.
 
     Parameters
     ----------
     parameter : str
-        What it concerns, as the user spells it (``"out"``, ``"CC"``...).
+        What it concerns, as the user spells it (``"out"``, ``"C compiler"``...).
     problem : str
         What is wrong.
     """
-
-    def __init__(self, parameter: str, problem: str) -> None:
-        self.parameter = parameter
-        self.problem = problem
-        super().__init__(f"{parameter}: {problem}")
-
-    def __reduce__(self) -> tuple[type, tuple[str, str]]:
-        return (type(self), (self.parameter, self.problem))
