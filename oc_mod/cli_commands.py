@@ -234,11 +234,10 @@ def _refuse_overwrite(args: argparse.Namespace, *paths: Path, parameter: str = "
 
 
 def _check_plot_format(path: str) -> None:
-    import matplotlib.pyplot as plt
+    from matplotlib.backend_bases import FigureCanvasBase
 
     fmt = Path(path).suffix.lstrip(".").lower()
-    supported = plt.figure().canvas.get_supported_filetypes()
-    plt.close("all")
+    supported = FigureCanvasBase.get_supported_filetypes()
     if fmt not in supported:
         raise OcModInputError("plot", f"{path}: the extension must be one of "
                               f"{', '.join(sorted(supported))}")

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -84,14 +85,15 @@ class FastLimitLoop:
         return ", ".join(one(complex(v)) for v in self.eigenvalues[:k])
 
 
-def _reduced(loop: object, nu: float, kind: str) -> tuple[ca.Function, list[int],
-                                                         tuple[str, ...], int]:
+@lru_cache(maxsize=32)
+def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
+    """``(y, r, nu) -> (y_dot, d y_dot / dy)`` on the kept states, built once per loop."""
     from oc_mod.spec.build import loop_functions
 
     fns = loop_functions(loop, kind)
     st = fns.states
     ny = st["J"].stop
-    y, r = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
+    y, r, nu = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("nu")
     u_out = fns.rhs(y, r, ca.SX.zeros(loop.p), 0.0, nu)[2]
     f = fns.rhs(y, r, u_out, 0.0, nu)[0]
     keep = [i for part in ("x", "u_act", "xc") for i in range(st[part].start, st[part].stop)]
@@ -99,12 +101,16 @@ def _reduced(loop: object, nu: float, kind: str) -> tuple[ca.Function, list[int]
              - st["u_act"].start)) + tuple(f"xc{i + 1}" for i in range(st["xc"].stop
                                                                        - st["xc"].start)))
     fk = f[keep]
-    F = ca.Function("fast_limit_loop", [y, r], [fk, ca.jacobian(fk, y)[:, keep]])
+    F = ca.Function("fast_limit_loop", [y, r, nu], [fk, ca.jacobian(fk, y)[:, keep]])
     return F, keep, names, ny
 
 
+@lru_cache(maxsize=64)
 def fast_limit_closed_loop(loop: object, nu: float, kind: str = "fast_limit") -> FastLimitLoop:
     """The whole loop in the fast-adaptation limit, linearised at its equilibrium.
+
+    Memoised per ``(loop, nu, kind)``: the rows, :func:`settles` and the derivation
+    documents share one linearisation (its arrays are read-only).
 
     Parameters
     ----------
@@ -128,11 +134,11 @@ def fast_limit_closed_loop(loop: object, nu: float, kind: str = "fast_limit") ->
 
     if kind not in ("fast_limit", "baseline"):
         raise OcModInputError("kind", f"must be 'fast_limit' or 'baseline', got {kind!r}")
-    F, keep, names, ny = _reduced(loop, nu, kind)
+    F, keep, names, ny = _reduced(loop, kind)
     y = np.zeros(ny)
     r0 = np.zeros(loop.n_command)
     for _ in range(60):
-        val, J = (to_np(v) for v in F(y, r0))
+        val, J = (to_np(v) for v in F(y, r0, nu))
         val = val.ravel()
         if np.linalg.norm(val) <= 1e-12 * max(1.0, np.linalg.norm(y)):
             break
@@ -140,10 +146,13 @@ def fast_limit_closed_loop(loop: object, nu: float, kind: str = "fast_limit") ->
     else:
         raise OcModInputError("loop", f"the fast-limit loop at nu = {nu:g} has no equilibrium "
                               "under a zero command that Newton's method finds")
-    J = to_np(F(y, r0)[1])
+    J = to_np(F(y, r0, nu)[1])
     ev = np.linalg.eigvals(J).astype(complex)
     ev = ev[np.lexsort((ev.imag, -ev.real))]
-    return FastLimitLoop(nu=float(nu), states=names, equilibrium=y[keep], A=J, eigenvalues=ev)
+    eq = y[keep]
+    for a in (eq, J, ev):
+        a.flags.writeable = False
+    return FastLimitLoop(nu=float(nu), states=names, equilibrium=eq, A=J, eigenvalues=ev)
 
 
 @dataclass(frozen=True)
@@ -237,8 +246,8 @@ class LimitFilters:
         ``e_dot = A_f e - B u``, ``w = W_L e``.
     l1_e, l1_w : numpy.ndarray
         Element-wise L1 norms of the impulse responses from ``u`` to ``e`` (n x p) and to
-        ``w~ + eps - ... = W_L e - u`` (p x p, the direct ``-I`` included): ``limsup |e_i|
-        <= sum_j l1_e[i, j] limsup |u_j|``.
+        ``W_L e - u = Theta~' Phi - eps`` (p x p, the direct ``-I`` included):
+        ``limsup |e_i| <= sum_j l1_e[i, j] limsup |u_j|``.
     """
 
     A_f: np.ndarray

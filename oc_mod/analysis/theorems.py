@@ -248,13 +248,14 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
 
     t3 = derive_theorem3(problem.reference.n, problem.m, problem.p)
     nu = task.nu
+    filt = limit_filters(problem, nu)
     b65_in = [c[k] for k in ("lambda_max_P", "norm_B", "norm_Am", "sigma_min_AtP_nuPA")] + [nu]
     if problem.reference.n == problem.p and c["gamma"] is not None:
         tail = [c["norm_inv_K"], c["beta"], c["gamma"]]
         mid = [c["varphi"], c["norm_Am_inv"], c["delta_eps"]]
         row("3: limsup |e| (65)", float(t3.bound_65(*b65_in, *mid, *tail)), e_late, gated=True)
         row("3: limsup |Theta~' Phi| (70)", float(t3.bound_70(*b65_in, *mid, *tail)), w_late,
-            spectrum_note(res, problem, limit_filters(problem, nu)), gated=True)
+            spectrum_note(res, problem, filt), gated=True)
         lim_in = [c["varphi_late"], c["norm_Am_inv"], c["delta_eps_late"], c["norm_inv_K"]]
         row("3: limsup |e| (65), Gamma -> inf form", float(t3.bound_65_limit(*b65_in, *lim_in)),
             e_late, "nu (varphi + |A_m| |A_m^-1| delta_eps) lambda_max(P) |B| / sigma_min(A_m' P "
@@ -268,7 +269,6 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         for name in ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)",
                      "3: limsup |e| (65), Gamma -> inf form"):
             row(name, None, e_late if "e|" in name else w_late, why)
-    filt = limit_filters(problem, nu)
     u_late = np.max(np.abs(res["Phi"][late] @ problem.theta_star + res["eps"][late]), axis=0)
     eps_late = np.max(np.abs(res["eps"][late]), axis=0)
     row("3: limsup |Theta~' Phi| as Gamma -> inf (peak-to-peak)",

@@ -192,10 +192,14 @@ def _own_header(text: str) -> str:
 _CHAIN = ("oc_mod_controller_step", "oc_mod_hold", "oc_mod_all_finite", "oc_mod_ctrl_step")
 
 
+#: Stack measurements already made in this process, by the sources' SHA-256 and compiler.
+_STACK: dict[str, str] = {}
+
+
 def _stack_use(src: Path, header: str, wrapper: str, ctrl_header: Path) -> str:
-    """The step's stack use, measured: ``-fstack-usage`` of the call chain at -O2."""
-    import subprocess
-    import tempfile
+    """The step's stack use, measured: ``-fstack-usage`` of the call chain at -O2 (once per
+    set of sources and compiler)."""
+    import hashlib
 
     from oc_mod.codegen.compiled import CompilerNotFoundError, find_compiler
 
@@ -203,10 +207,22 @@ def _stack_use(src: Path, header: str, wrapper: str, ctrl_header: Path) -> str:
         cc = find_compiler()
     except CompilerNotFoundError:
         return "not measured (no C compiler when this was generated)"
+    texts = (src.read_text(), header, wrapper, ctrl_header.read_text(), cc)
+    key = hashlib.sha256("\0".join(texts).encode()).hexdigest()
+    if key not in _STACK:
+        _STACK[key] = _measure_stack(cc, *texts[:4])
+    return _STACK[key]
+
+
+def _measure_stack(cc: str, source: str, header: str, wrapper: str, ctrl_header: str) -> str:
+    """Compile the step's sources with ``-fstack-usage`` and sum its call chain."""
+    import subprocess
+    import tempfile
+
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
-        (t / "oc_mod_ctrl.c").write_text(src.read_text())
-        (t / "oc_mod_ctrl.h").write_text(ctrl_header.read_text())
+        (t / "oc_mod_ctrl.c").write_text(source)
+        (t / "oc_mod_ctrl.h").write_text(ctrl_header)
         (t / "oc_mod_controller.h").write_text(header)
         (t / "oc_mod_controller.c").write_text(wrapper)
         total, parts = 0, []
