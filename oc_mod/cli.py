@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 from oc_mod import cli_commands as c_
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
+from oc_mod.vocabulary import GRID_NOTE, LAW_CHOICES, add_option
 
 __all__ = ["main"]
 
@@ -29,24 +30,39 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
 
 
-_LOOP_HELP = ("the loop: gtm (default), scalar (--a --b --theta-star --am), two-state, "
-              "wing-rock, or FILE.py:NAME (an AdaptiveLoop, or a function returning one)")
-
-
 def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:
-    sp.add_argument("--loop", metavar="SPEC", default=None, help=_LOOP_HELP)
+    add_option(sp, "--loop", default=None)
     if scalar:
-        sp.add_argument("--a", type=_number, default=None, help="scalar plant a (1)")
-        sp.add_argument("--b", type=_number, default=None, help="scalar plant b (1)")
-        sp.add_argument("--theta-star", type=_number, default=None,
-                        help="scalar plant theta* (0.5)")
-        sp.add_argument("--am", type=_number, default=None, help="scalar reference pole (-1)")
+        for flag in ("--a", "--b", "--theta-star", "--am"):
+            add_option(sp, flag, type=_number, default=None)
+
+
+def _law_args(sp: argparse.ArgumentParser, *, grid: bool, laws=LAW_CHOICES,
+              gamma: str = "Section IV's: 60 MRAC and sigma, 800 eps1, 2580 OCM",
+              k_default: str = "0.1", **law_kwargs) -> None:
+    """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma)."""
+    add_option(sp, "--law", choices=list(laws), **({"default": "ocm"} | law_kwargs))
+    kind = {} if grid else {"type": _number}
+    note = f"; {GRID_NOTE}" if grid else ""
+    add_option(sp, "--gamma", f"default {gamma}{note}", default=None, **kind)
+    for flag in ("--nu", "--mu", "--sigma"):
+        add_option(sp, flag, f"default {k_default}{note}", default=None, **kind)
+
+
+def _workers(sp: argparse.ArgumentParser, detail: str) -> None:
+    add_option(sp, "--workers", detail, type=int, default=None)
+
+
+def _outputs(sp: argparse.ArgumentParser, out: str, force: str, json: str, **out_kw) -> None:
+    add_option(sp, "--out", out, **({"metavar": "STEM"} if out.startswith("STEM") else {}),
+               **out_kw)
+    add_option(sp, "--force", force, action="store_true")
+    add_option(sp, "--json", json, action="store_true")
 
 
 def _weight_step_arg(sp: argparse.ArgumentParser) -> None:
-    sp.add_argument("--weight-step", choices=["exact", "coupled"], default="exact",
-                    help="exact: the weights stepped in closed form (stable at any gain; "
-                    "default); coupled: integrated with the plant by --method")
+    add_option(sp, "--weight-step", "exact: in closed form (stable at any gain; default); "
+               "coupled: integrated with the plant by --method")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -58,147 +74,111 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     a = sub.add_parser("analyze", help="fast-adaptation analysis of a reference model")
-    a.add_argument("--nu", type=_number, default=1.0, help="modification weight nu > 0")
-    a.add_argument("--system", metavar="FILE.json",
-                   help='{"Am": [[...]], "B": [[...]], "Q": [[...]]}; default: GTM rate loop')
-    a.add_argument("--json", action="store_true", help="print one JSON object")
+    add_option(a, "--nu", "default 1", type=_number, default=1.0)
+    add_option(a, "--system", "default: the loop's (GTM rate loop)")
+    add_option(a, "--json", "one object", action="store_true")
     _loop_args(a)
     a.set_defaults(func=c_._cmd_analyze)
 
     d = sub.add_parser("derive", help="regenerate the derivation documents")
-    d.add_argument("--out", default="derivations", help="folder (default: derivations)")
-    d.add_argument("--check", action="store_true",
-                   help="regenerate into a temporary folder and compare with --out")
-    d.add_argument("--force", action="store_true", help="overwrite files not written by oc-mod")
+    add_option(d, "--out", "folder (default: derivations)", default="derivations")
+    add_option(d, "--check", "with --out", action="store_true")
+    add_option(d, "--force", "files not written by oc-mod derive", action="store_true")
     d.set_defaults(func=c_._cmd_derive)
 
     s = sub.add_parser("simulate", help="simulate a loop (the damaged GTM by default) under one "
                        "adaptive law")
     _loop_args(s)
-    s.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    s.add_argument("--gamma", type=_number, default=None,
-                   help="adaptive gain (default: Section IV's, 60 MRAC and sigma, 800 eps1, "
-                   "2580 OCM)")
-    s.add_argument("--nu", type=_number, default=None, help="OCM weight (0.1)")
-    s.add_argument("--mu", type=_number, default=None, help="eps1-mod. mu (0.1)")
-    s.add_argument("--sigma", type=_number, default=None, help="sigma-mod. sigma (0.1)")
-    s.add_argument("--delay", type=_number, default=None, help="input delay, s (the loop's, 0)")
-    s.add_argument("--tf", type=_number, default=None, help="horizon, s (the loop's; GTM 40)")
-    s.add_argument("--dt", type=_number, default=None, help="step, s (the loop's; GTM 0.005)")
-    s.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
-    s.add_argument("--backend", choices=["auto", "vm", "compiled"], default="vm",
-                   help="CasADi's virtual machine (default), compiled C, or compiled when a C "
-                   "compiler is present")
-    s.add_argument("--x0", metavar="V1,V2,...", help="initial plant state (the loop's)")
-    s.add_argument("--out", metavar="FILE.npz", help="save the result")
-    s.add_argument("--plot", metavar="DIR", help="write the Figs. 5-15 analogues as PNG")
-    s.add_argument("--force", action="store_true", help="overwrite --out / write into --plot")
-    s.add_argument("--json", action="store_true", help="print a JSON list of one object")
+    _law_args(s, grid=False)
+    add_option(s, "--delay", "the loop's (0)", type=_number, default=None)
+    add_option(s, "--tf", "the loop's (GTM 40)", type=_number, default=None)
+    add_option(s, "--dt", "the loop's (GTM 0.005)", type=_number, default=None)
+    add_option(s, "--method")
+    add_option(s, "--backend", "CasADi's virtual machine (default), compiled C, or compiled "
+               "when a C compiler is present", choices=["auto", "vm", "compiled"], default="vm")
+    add_option(s, "--x0", "the loop's")
+    add_option(s, "--out", "the result as FILE.npz", metavar="FILE.npz")
+    add_option(s, "--plot", "the Figs. 5-15 analogues as PNG in DIR", metavar="DIR")
+    add_option(s, "--force", "--out / write into --plot", action="store_true")
+    add_option(s, "--json", "a list of one object", action="store_true")
     _weight_step_arg(s)
     s.set_defaults(func=c_._cmd_simulate)
 
     g = sub.add_parser("campaign", help="a grid of runs of one law in lock-step batches, "
                        "one row of metrics per run")
     _loop_args(g)
-    g.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    g.add_argument("--gamma", help="gains, e.g. 500,1000,...,3000 (Section IV's by default)")
-    g.add_argument("--nu", help="OCM weights (0.1)")
-    g.add_argument("--mu", help="eps1-mod. mu (0.1)")
-    g.add_argument("--sigma", help="sigma-mod. sigma (0.1)")
-    g.add_argument("--delay", default="0", help="input delays, s (0)")
-    g.add_argument("--tf", type=_number, default=None, help="horizon, s (the loop's)")
-    g.add_argument("--dt", type=_number, default=None, help="step, s (the loop's)")
-    g.add_argument("--threads", type=int, default=None, help="threads (all cores)")
-    g.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
-    g.add_argument("--force", action="store_true", help="overwrite --out files")
-    g.add_argument("--json", action="store_true", help="print JSON")
+    _law_args(g, grid=True)
+    add_option(g, "--delay", f"default 0; {GRID_NOTE}", default="0")
+    add_option(g, "--tf", "the loop's", type=_number, default=None)
+    add_option(g, "--dt", "the loop's", type=_number, default=None)
+    _workers(g, "here threads (every run is in a lock-step batch)")
+    _outputs(g, "STEM.csv and STEM.json", "the --out files", "one object per run")
     _weight_step_arg(g)
     g.set_defaults(func=c_._cmd_campaign)
 
     c = sub.add_parser("compare", help="Section IV's four controllers, figures and table")
     _loop_args(c)
-    c.add_argument("--out", default="oc_mod_compare", help="folder (default: oc_mod_compare)")
-    c.add_argument("--tf", type=_number, default=None, help="horizon, s (the loop's)")
-    c.add_argument("--dt", type=_number, default=None, help="step, s (the loop's)")
-    c.add_argument("--force", action="store_true", help="write into a folder not made by oc-mod")
-    c.add_argument("--json", action="store_true", help="print a JSON list, one object per run")
+    add_option(c, "--tf", "the loop's", type=_number, default=None)
+    add_option(c, "--dt", "the loop's", type=_number, default=None)
+    _outputs(c, "folder (default: oc_mod_compare)", "a folder not made by oc-mod",
+             "one object per run", default="oc_mod_compare")
     c.set_defaults(func=c_._cmd_compare)
 
     t = sub.add_parser("tdm", help="time-delay margins by simulation (Fig. 16) or linear "
                        "theory, of any loop")
     _loop_args(t)
-    t.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    t.add_argument("--gamma", default=None, help="adaptive gain(s), e.g. 60 or 60,1e3,1e5 (60)")
-    t.add_argument("--nu", help="OCM grid, e.g. 0.1,0.2,...,1 (default) or 0.1,0.5")
-    t.add_argument("--mu", help="eps1-mod. grid (0.1)")
-    t.add_argument("--sigma", help="sigma-mod. grid (0.1)")
-    t.add_argument("--linear", action="store_true",
-                   help="the Gamma -> inf linear-theory margin instead of simulation")
-    t.add_argument("--dt", type=_number, default=None,
-                   help="step, s (the loop's margin scenario: GTM 0.005, benchmarks 0.001)")
-    t.add_argument("--resolution", type=_number, default=1e-3,
-                   help="bisection resolution, s (0.001)")
-    t.add_argument("--tau-max", type=_number, default=2.0, help="largest delay, s (2)")
-    t.add_argument("--workers", type=int, default=None, help="processes (all cores; 1: serial)")
-    t.add_argument("--lockstep", action="store_true",
-                   help="advance every search together in compiled lock-step batches "
-                        "(--workers threads); same margins, several times faster")
-    t.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
-    t.add_argument("--plot", metavar="FILE.png", help="plot the curve")
-    t.add_argument("--json", action="store_true", help="print JSON")
-    t.add_argument("--force", action="store_true", help="overwrite --out / --plot files")
+    _law_args(t, grid=True, gamma="60", k_default="0.1 (OCM: 0.1,0.2,...,1)")
+    add_option(t, "--linear", "OCM only", action="store_true")
+    add_option(t, "--dt", "the loop's margin scenario: GTM 0.005, benchmarks 0.001",
+               type=_number, default=None)
+    add_option(t, "--resolution", "default 0.001", type=_number, default=1e-3)
+    add_option(t, "--tau-max", "default 2", type=_number, default=2.0)
+    _workers(t, "here processes, threads under --lockstep")
+    add_option(t, "--lockstep", "same margins, several times faster", action="store_true")
+    add_option(t, "--plot", "the curve as FILE.png", metavar="FILE.png")
+    _outputs(t, "STEM.csv and STEM.json", "the --out and --plot files", "one object per value")
     _weight_step_arg(t)
     t.set_defaults(func=c_._cmd_tdm)
 
     g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on a loop")
     _loop_args(g)
-    g.add_argument("--law", choices=["mrac", "sigma", "emod", "ocm"], required=True)
-    g.add_argument("--k", type=_number, default=None,
-                   help="the law's parameter (nu, mu, sigma; 0.1)")
-    g.add_argument("--dt", type=_number, default=None, help="step, s (the loop's; GTM 0.005)")
-    g.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4")
-    g.add_argument("--json", action="store_true", help="print JSON")
+    add_option(g, "--law", choices=["mrac", "sigma", "emod", "ocm"], required=True)
+    for flag in ("--nu", "--mu", "--sigma"):
+        add_option(g, flag, "default 0.1", type=_number, default=None)
+    add_option(g, "--dt", "the loop's (GTM 0.005)", type=_number, default=None)
+    add_option(g, "--method")
+    add_option(g, "--json", "one object", action="store_true")
     _weight_step_arg(g)
-    g.set_defaults(func=c_._cmd_gain_limit)
+    g.set_defaults(func=c_._cmd_gain_limit, gamma=None)
 
     h = sub.add_parser("theorems", help="Theorems 1-3 against simulation on benchmarks or a "
                        "loop with a known uncertainty")
     _loop_args(h)
-    h.add_argument("--problem", action="append",
-                   choices=["scalar_linear", "scalar_tanh", "two_state_linear", "two_state_tanh",
-                            "wing_rock", "gtm"], help="repeatable; all by default")
-    h.add_argument("--gamma", default="10,100,1000", help="grid (10,100,1000)")
-    h.add_argument("--nu", default="0.1,0.5,1", help="grid (0.1,0.5,1)")
-    h.add_argument("--workers", type=int, default=None, help="processes (1: serial)")
-    h.add_argument("--out", metavar="STEM", help="write STEM.csv and STEM.json")
-    h.add_argument("--json", action="store_true", help="print JSON")
-    h.add_argument("--force", action="store_true", help="overwrite --out files")
+    add_option(h, "--problem", "all by default", action="append",
+               choices=["scalar_linear", "scalar_tanh", "two_state_linear", "two_state_tanh",
+                        "wing_rock", "gtm"])
+    add_option(h, "--gamma", f"default 10,100,1000; {GRID_NOTE}", default="10,100,1000")
+    add_option(h, "--nu", f"default 0.1,0.5,1; {GRID_NOTE}", default="0.1,0.5,1")
+    _workers(h, "here processes")
+    _outputs(h, "STEM.csv and STEM.json", "the --out files", "one object per row")
     _weight_step_arg(h)
     h.set_defaults(func=c_._cmd_theorems)
 
     cg = sub.add_parser("codegen", help="the controller as embeddable C99 (CasADi-generated)")
     _loop_args(cg)
-    cg.add_argument("--out", required=True, help="folder (must not exist or be empty)")
-    cg.add_argument("--law", choices=["baseline", "mrac", "sigma", "emod", "ocm"], default="ocm")
-    cg.add_argument("--dt", type=_number, default=None,
-                    help="sample time, s (the loop's; GTM 0.005)")
-    cg.add_argument("--method", choices=["rk4", "heun", "euler"], default="rk4",
-                    help="integrator of the controller state over a sample (rk4)")
-    cg.add_argument("--gamma", type=_number, default=None,
-                    help="adaptive gain in the parameter header (Section IV's)")
-    cg.add_argument("--k", type=_number, default=None,
-                    help="nu / mu / sigma in the parameter header (0.1)")
-    cg.add_argument("--force", action="store_true", help="write into a non-empty folder")
-    cg.add_argument("--temporaries", choices=["stack", "workspace"], default="stack",
-                    help="where the step keeps its temporaries: local variables (stack) or the "
-                    "caller's workspace")
+    _law_args(cg, grid=False)
+    add_option(cg, "--dt", "the sample time (the loop's; GTM 0.005)", type=_number, default=None)
+    add_option(cg, "--method", "of the controller state over a sample")
+    add_option(cg, "--temporaries", "local variables (stack) or the caller's workspace",
+               choices=["stack", "workspace"], default="stack")
+    add_option(cg, "--out", "folder (must not exist or be empty)", required=True)
+    add_option(cg, "--force", "a non-empty folder", action="store_true")
     _weight_step_arg(cg)
     cg.set_defaults(func=c_._cmd_codegen)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")
-    r.add_argument("--out", default="oc_mod_report", help="report folder (default: oc_mod_report)")
-    r.add_argument("--force", action="store_true",
-                   help="write into a non-empty folder not made by oc-mod")
+    add_option(r, "--out", "report folder (default: oc_mod_report)", default="oc_mod_report")
+    add_option(r, "--force", "a non-empty folder not made by oc-mod", action="store_true")
     r.set_defaults(func=c_._cmd_reproduce)
     return p
 

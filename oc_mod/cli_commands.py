@@ -35,7 +35,7 @@ def _load_model(args: argparse.Namespace) -> object:
 
 
 def _fmt_matrix(M: np.ndarray) -> str:
-    return np.array2string(np.asarray(M), precision=6, suppress_small=True, max_line_width=110)
+    return np.array2string(np.asarray(M), precision=6, suppress_small=True, max_line_width=100)
 
 
 def _fmt_eig(pairs: list[list[float]]) -> str:
@@ -58,7 +58,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     print(f"\nLyapunov residual max|P A_m + A_m' P + Q|: {result.lyapunov_residual:.3g}")
     print(f"eig(A_f), nu = {result.nu:g}: {_fmt_eig(data['fast_limit_eigenvalues'])}"
           f"  ({'stable' if result.fast_limit_stable else 'NOT stable'})")
-    print(f"eig(A_f), nu = 1:   {_fmt_eig(data['theorem2_eigenvalues_nu1'])}")
+    if result.nu != 1.0:  # Theorem 2's weight; at nu = 1 the line above is this one
+        print(f"eig(A_f), nu = 1:   {_fmt_eig(data['theorem2_eigenvalues_nu1'])}")
     print(f"Theorem 2 poles -lambda(P^-1 Q): {_fmt_eig(data['theorem2_poles'])}")
     print(f"Theorem 2 pole statement holds: {'yes' if result.theorem2_holds else 'no'}; "
           f"all poles real and negative at nu = 1: "
@@ -105,16 +106,23 @@ def _cmd_derive(args: argparse.Namespace) -> int:
     return 0
 
 
-def _law_from_args(args: argparse.Namespace):
-    from oc_mod.laws import KINDS, make_law
+def _law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
+    """The law's parameter by its own name (--nu, --mu, --sigma); the others are refused."""
+    from oc_mod.vocabulary import law_parameter_of
 
-    pname = KINDS[args.law]
+    pname = law_parameter_of(args.law)
     for other in ("nu", "mu", "sigma"):
         if other != pname and getattr(args, other, None) is not None:
             raise OcModInputError(other, f"does not apply to --law {args.law}")
-    if args.law == "baseline" and args.gamma is not None:
+    if args.law == "baseline" and getattr(args, "gamma", None) is not None:
         raise OcModInputError("gamma", "does not apply to --law baseline")
-    return make_law(args.law, args.gamma, getattr(args, pname) if pname else None)
+    return pname, getattr(args, pname) if pname else None
+
+
+def _law_from_args(args: argparse.Namespace):
+    from oc_mod.laws import make_law
+
+    return make_law(args.law, args.gamma, _law_parameter(args)[1])
 
 
 def _x0(text: str | None) -> list[float] | None:
@@ -155,9 +163,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(jsonout.dumps([m], indent=2))
         return 0
-    from oc_mod.compare import summary_markdown
-
-    print(summary_markdown([m]))
+    _print_rows([m], [k for k in m if k not in ("build_s", "run_s")])
     status = "stable" if res.stable else \
         f"DIVERGED at {res.diverged_at:g} s ({res.divergence_reason})"
     if m["limited_by"] == "integrator":
@@ -175,25 +181,24 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
     stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
     _refuse_overwrite(args, *stems)
-    from oc_mod.laws import DEFAULT_GAMMA, KINDS
+    from oc_mod.laws import DEFAULT_GAMMA
 
+    pname, grid = _law_parameter(args)
     gammas = parse_grid(args.gamma or str(DEFAULT_GAMMA.get(args.law, 1.0)), "gamma")
-    pname = KINDS[args.law]
-    for other in ("nu", "mu", "sigma"):
-        if other != pname and getattr(args, other) is not None:
-            raise OcModInputError(other, f"does not apply to --law {args.law}")
-    ks = parse_grid(getattr(args, pname) or "0.1", pname) if pname else [0.0]
+    ks = parse_grid(grid or "0.1", pname) if pname else [0.0]
     delays = parse_grid(args.delay, "delay", positive=False)
+    _check_workers(args)
     rows = campaign(args.law, gammas, ks, delays, loop=_loop(args), tf=args.tf, dt=args.dt,
-                    threads=args.threads, progress=not args.json, weight_step=args.weight_step)
+                    threads=args.workers, progress=not args.json, weight_step=args.weight_step)
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:
         print(jsonout.dumps(rows, indent=2))
         return 0
-    _print_rows(rows, ["law", "gamma", "k", "delay_s", "stable", "diverged_at",
-                       "peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s",
-                       "tracking_error_l2"])
+    metric_keys = [k for k in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s")
+                   if k in rows[0]] or [k for k in rows[0] if k.startswith("rms_error_")]
+    _print_rows(rows, ["law", "gamma", *([pname] if pname else []), "delay", "stable",
+                       "diverged_at", *metric_keys, "tracking_error_l2"])
     wall = rows[0]["campaign_wall_s"]
     print(f"\n{len(rows)} runs in {wall:.2f} s ({1e3 * wall / len(rows):.2f} ms per run, "
           f"backend {rows[0]['backend']}, build included)"
@@ -209,18 +214,71 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:
-        from oc_mod.compare import summary_markdown
-
-        print(summary_markdown(rows))
+        keys = dict.fromkeys(["law", "gamma", *(k for k in ("nu", "mu", "sigma")
+                                                if any(k in r for r in rows))])
+        keys.update(dict.fromkeys(k for r in rows for k in r if k not in ("build_s", "run_s")))
+        _print_rows(rows, list(keys))
         print(f"\nfigures and summary in {out}/")
     return 0
 
 
+WIDTH = 100  # a table wider than this is printed one record per block
+
+
+def _cell(v: object) -> str:
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(map(_cell, v)) + "]"
+    return "-" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return text == "-"
+    return True
+
+
+def _aligned(table: list[list[str]]) -> list[str]:
+    widths = [max(len(line[i]) for line in table) for i in range(len(table[0]))]
+    numeric = [all(_is_number(line[i]) for line in table[1:]) for i in range(len(widths))]
+    return ["  ".join(v.rjust(w) if num else v.ljust(w)
+                      for v, w, num in zip(line, widths, numeric, strict=True)).rstrip()
+            for line in table]
+
+
 def _print_rows(rows: list[dict], keys: list[str]) -> None:
-    print(" | ".join(keys))
-    for r in rows:
-        print(" | ".join("-" if r.get(k) is None else (f"{r[k]:.6g}" if isinstance(r[k], float)
-                                                         else str(r[k])) for k in keys))
+    """Rows as a table that fits :data:`WIDTH` columns (``--json`` is the form for machines).
+
+    In order of preference: one line per row; the same with the last (text) column wrapped;
+    one column per row (a few wide rows); one ``key: value`` block per row.
+    """
+    import textwrap
+
+    cells = [[_cell(r.get(k)) for k in keys] for r in rows]
+    lines = _aligned([list(keys), *cells])
+    if max(map(len, lines)) <= WIDTH:
+        print("\n".join(lines))
+        return
+    head = _aligned([list(keys[:-1]), *(c[:-1] for c in cells)])
+    room = WIDTH - max(map(len, head)) - 2
+    if room >= 30 and not all(_is_number(c[-1]) for c in cells):
+        for first, c in zip(head, [[keys[-1]], *cells], strict=True):
+            parts = textwrap.wrap(c[-1], room) or [""]
+            print(f"{first.ljust(WIDTH - room - 2)}  {parts[0]}")
+            for more in parts[1:]:
+                print(" " * (WIDTH - room) + more)
+        return
+    lines = _aligned([[k, *(c[i] for c in cells)] for i, k in enumerate(keys)])
+    if max(map(len, lines)) <= WIDTH:
+        print("\n".join(lines))
+        return
+    pad = max(len(k) for k in keys)
+    for i, c in enumerate(cells):
+        if i:
+            print()
+        for k, v in zip(keys, c, strict=True):
+            print(f"{k.rjust(pad)}: {v}"[:WIDTH])
 
 
 def _refuse_overwrite(args: argparse.Namespace, *paths: Path, parameter: str = "out") -> None:
@@ -243,9 +301,13 @@ def _check_plot_format(path: str) -> None:
                               f"{', '.join(sorted(supported))}")
 
 
-def _executor(args: argparse.Namespace):
+def _check_workers(args: argparse.Namespace) -> None:
     if args.workers is not None and args.workers < 1:
         raise OcModInputError("workers", f"must be at least 1, got {args.workers}")
+
+
+def _executor(args: argparse.Namespace):
+    _check_workers(args)
     return "serial" if args.workers == 1 else "process"
 
 
@@ -253,8 +315,6 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     import oc_mod.analysis.delay_margin as dm
     from oc_mod.analysis.lti import fast_limit_margin
     from oc_mod.analysis.sweep import parse_grid, write_table
-    from oc_mod.laws import KINDS
-
     stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
     _refuse_overwrite(args, *stems)
     if args.plot:
@@ -264,10 +324,7 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     if args.lockstep and args.linear:
         raise OcModInputError("lockstep", "batches simulations; it does not apply to --linear")
     law = args.law
-    pname = KINDS[law]
-    for other in ("nu", "mu", "sigma"):
-        if other != pname and getattr(args, other) is not None:
-            raise OcModInputError(other, f"does not apply to --law {law}")
+    pname, grid_arg = _law_parameter(args)
     if args.linear:
         if law != "ocm":
             raise OcModInputError("linear", "the Gamma -> inf limit is the optimal control "
@@ -281,10 +338,9 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
                          "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
     else:
         gammas = parse_grid("60" if args.gamma is None else args.gamma, "gamma")
-        grid_arg = getattr(args, pname) if pname else None
-        default = {"ocm": "0.1,0.2,...,1", "emod": "0.1", "sigma": "0.1"}.get(law, "0")
-        values = parse_grid(default if grid_arg is None else grid_arg, pname or "k",
-                            positive=pname is not None)
+        default = "0.1,0.2,...,1" if law == "ocm" else "0.1"
+        values = parse_grid(default if grid_arg is None else grid_arg, pname) if pname \
+            else [0.0]
         executor = "lockstep" if args.lockstep else _executor(args)
         rows = []
         for gamma in gammas:
@@ -317,14 +373,16 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
 
 def _cmd_gain_limit(args: argparse.Namespace) -> int:
     from oc_mod.analysis.gain_limit import gain_limit
+    from oc_mod.vocabulary import law_fields
 
-    if args.law == "mrac" and args.k is not None:
-        raise OcModInputError("k", "does not apply to --law mrac")
+    _, k = _law_parameter(args)
     loop = _loop(args)
-    r = gain_limit(args.law, loop=loop, k=args.k, dt=args.dt, method=args.method,
+    r = gain_limit(args.law, loop=loop, k=k, dt=args.dt, method=args.method,
                    weight_step=args.weight_step)
-    row = {"loop": loop.name, "law": r.law, "dt": r.dt, "gamma_max": r.gamma_max,
-           "method": r.method, "weight_step": r.weight_step, "k": r.k,
+    fields = law_fields(r.law, None, r.k)
+    del fields["gamma"]  # searched for, not given: gamma_max
+    row = {"loop": loop.name, **fields, "dt": r.dt, "gamma_max": r.gamma_max,
+           "method": r.method, "weight_step": r.weight_step,
            "gamma_fail": r.gamma_fail if math.isfinite(r.gamma_fail) else None,
            "reason": r.reason or None, "limited_by": r.limited_by,
            "stiffness_ratio": r.stiffness, "searched_up_to": r.searched_up_to,
@@ -361,15 +419,16 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:
-        _print_rows(rows, ["problem", "theorem", "gamma", "nu", "bound", "observed", "holds"])
+        _print_rows(rows, ["problem", "gamma", "nu", "bound", "observed", "holds", "theorem"])
     return 0
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from oc_mod.codegen import write_controller
 
+    _, k = _law_parameter(args)
     files = write_controller(args.out, loop=_loop(args), law=args.law, dt=args.dt,
-                             method=args.method, gamma=args.gamma, k=args.k, force=args.force,
+                             method=args.method, gamma=args.gamma, k=k, force=args.force,
                              weight_step=args.weight_step, temporaries=args.temporaries)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
     print(f"build the example: make -C {args.out} && {args.out}/controller_demo --ramp")

@@ -49,7 +49,7 @@ def compare(
 
 
 _COLUMNS = (
-    ("law", "law", "{}"), ("gamma", "Gamma", "{:g}"), ("k", "mu / nu", "{:g}"),
+    ("law", "law", "{}"), ("gamma", "Gamma", "{:g}"), ("law_parameter", "mu / nu", "{:g}"),
     ("stable", "stable", "{}"), ("peak_roll_rate_deg_s", "peak roll rate (deg/s)", "{:.2f}"),
     ("peak_yaw_rate_deg_s", "peak yaw rate (deg/s)", "{:.2f}"),
     ("pitch_rate_rms_error_deg_s", "pitch-rate RMS error (deg/s)", "{:.3f}"),
@@ -74,9 +74,12 @@ def summary_markdown(rows: Sequence[dict[str, object]]) -> str:
     -------
     str
     """
+    from oc_mod.vocabulary import row_law_parameter
+
+    rows = [{**r, "law_parameter": row_law_parameter(r)} for r in rows]
     cols = _COLUMNS if all(all(k in r for k, _, _ in _COLUMNS) for r in rows) else tuple(
         (k, k, "{:.4g}" if isinstance(v, float) else "{}") for k, v in rows[0].items()
-        if k not in ("build_s", "run_s", "dt", "method", "tf", "delay_s")
+        if k not in ("build_s", "run_s", "dt", "method", "tf", "delay")
         and all(k in r for r in rows))
     head = "| " + " | ".join(h for _, h, _ in cols) + " |"
     sep = "|" + "---|" * len(cols)

@@ -222,10 +222,10 @@ def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
     assert main(["campaign", "--gamma", "500,1000", "--nu", "0.1", "--delay", "0,0.02",
                  "--tf", "3", "--out", str(stem), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert [(r["gamma"], r["delay_s"]) for r in rows] == [(500.0, 0.0), (500.0, 0.02),
+    assert [(r["gamma"], r["delay"]) for r in rows] == [(500.0, 0.0), (500.0, 0.02),
                                                         (1000.0, 0.0), (1000.0, 0.02)]
     for r in rows:
-        ref = simulate(None, AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay_s"],
+        ref = simulate(None, AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay"],
                        backend="compiled" if shutil.which("gcc") else "vm",
                        delay_max=0.02).metrics()
         for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",

@@ -108,7 +108,8 @@ def test_simulate_json_save_and_plot(tmp_path, capsys):
     assert isinstance(rows, list) and len(rows) == 1
     for key in SIM_KEYS:
         assert key in rows[0], key
-    assert rows[0]["law"] == "ocm" and rows[0]["gamma"] == 2580.0 and rows[0]["k"] == 0.1
+    assert rows[0]["law"] == "ocm" and rows[0]["gamma"] == 2580.0 and rows[0]["nu"] == 0.1
+    assert "k" not in rows[0]
     assert out.exists() and len(list((tmp_path / "figs").glob("fig*.png"))) == 11
     assert main(["simulate", "--tf", "1", "--out", str(out)]) == 2  # exists: not overwritten
     assert "--force" in capsys.readouterr().err

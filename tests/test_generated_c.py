@@ -152,7 +152,7 @@ def test_the_demo_refuses_malformed_input(generated, tmp_path):
     assert ramp.returncode == 0 and len(ramp.stdout.splitlines()) == 201
 
 
-@pytest.mark.parametrize("args", [["--gamma", "-1"], ["--gamma", "nan"], ["--k", "0"],
+@pytest.mark.parametrize("args", [["--gamma", "-1"], ["--gamma", "nan"], ["--nu", "0"],
                                   ["--dt", "10"], ["--temporaries", "heap"]])
 def test_codegen_validates_every_parameter(tmp_path, args, capsys):
     out = tmp_path / "c"

@@ -215,7 +215,7 @@ _LIGHT = {  # subcommands cheap enough to run with any arguments
     "campaign": {"--gamma": st.sampled_from(["100", "1,2,...,1e12", "0", "a,b", ""]),
                  "--tf": st.sampled_from(["0.2", "0", "1e9"]),
                  "--delay": st.sampled_from(["0", "0.01", "1e6", "-1"])},
-    "codegen": {"--gamma": _NUM, "--k": _NUM, "--dt": st.sampled_from(["0.005", "0", "10",
+    "codegen": {"--gamma": _NUM, "--nu": _NUM, "--dt": st.sampled_from(["0.005", "0", "10",
                                                                         "nan"])},
 }
 _HEAVY_BAD = {  # expensive when valid: always given one argument that must be refused
@@ -292,7 +292,7 @@ def test_the_issues_remaining_tracebacks_are_one_line(tmp_path):
                             (["analyze", "--system", str(huge)], "Am"),
                             (["analyze", "--nu", "1e300"], "nu"),
                             (["analyze", "--nu", "1e-300"], "nu"),
-                            (["gain-limit", "--law", "mrac", "--k", "0.5"], "k"),
+                            (["gain-limit", "--law", "mrac", "--nu", "0.5"], "nu"),
                             (["simulate", "--law", "mrac", "--nu", "0.5"], "nu"),
                             (["simulate", "--nu", "1e300"], "nu")):
         err = io.StringIO()

@@ -297,10 +297,10 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
 
 def _tdm_row(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe
              ) -> dict[str, object]:
-    row: dict[str, object] = {"loop": probe.loop.name, "law": task.law, "gamma": task.gamma}
-    pname = KINDS[task.law]
-    if pname:
-        row[pname] = task.k
+    from oc_mod.vocabulary import law_fields
+
+    row: dict[str, object] = {"loop": probe.loop.name,
+                              **law_fields(task.law, task.gamma, task.k)}
     row.update(tdm_s=r.tdm_s, upper_s=r.upper_s, resolution_s=r.resolution,
                evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper,
                limited_by=r.limited_by, stiffness_ratio=r.stiffness,

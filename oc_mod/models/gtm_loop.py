@@ -76,13 +76,15 @@ class GTMMetrics:
 
     def __call__(self, res: object) -> dict[str, object]:
         """The figures of ``res`` (a GTM :class:`~oc_mod.sim.result.SimulationResult`)."""
+        from oc_mod.vocabulary import law_fields
+
         s = res.signals
         lo, hi = (np.degrees(v) + self.trim.delta_a_deg
                   for v in (x[0] for x in self.actuators.perturbation_limits(self.trim)))
         da_cmd = s["delta_a_cmd"]
         sat = (da_cmd <= lo + 1e-9) | (da_cmd >= hi - 1e-9)
         return {
-            "law": res.law, "gamma": res.gamma, "k": res.k, "delay_s": res.delay,
+            **law_fields(res.law, res.gamma, res.k), "delay": res.delay,
             "dt": res.dt, "method": res.method, "tf": res.tf, "stable": res.stable,
             "diverged_at": res.diverged_at,
             "peak_roll_rate_deg_s": float(np.max(np.abs(s["p"]))),

@@ -283,8 +283,10 @@ def generic_metrics(res: SimulationResult, loop: object = None) -> dict[str, obj
     -------
     dict
     """
-    m: dict[str, object] = {"law": res.law, "gamma": res.gamma, "k": res.k,
-                            "delay_s": res.delay, "dt": res.dt, "method": res.method,
+    from oc_mod.vocabulary import law_fields
+
+    m: dict[str, object] = {**law_fields(res.law, res.gamma, res.k),
+                            "delay": res.delay, "dt": res.dt, "method": res.method,
                             "tf": res.tf, "stable": res.stable, "diverged_at": res.diverged_at}
     if loop is not None:
         x = res["x"]
