@@ -436,8 +436,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import sys
+
     from oc_mod.reproduce import reproduce
 
-    summary = reproduce(args.out, force=args.force)
+    summary = reproduce(args.out, force=args.force, progress=sys.stderr)
     print(summary.text)
     return 0 if summary.ok else 1

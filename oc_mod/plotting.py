@@ -4,17 +4,19 @@ Computes nothing."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg", force=False)
 import matplotlib.pyplot as plt
+import numpy as np
 
 from oc_mod.sim.result import SimulationResult
 
-__all__ = ["FIGURES", "figures_of", "plot_figure", "plot_tdm_curve", "save_figures", "unit_of"]
+__all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_tdm_curve", "render_figures",
+           "save_figures", "unit_of"]
 
 #: (file stem, paper figure, title, signal, reference signal or None)
 FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
@@ -65,6 +67,32 @@ def unit_of(res: SimulationResult, signal: str) -> str:
     return "-"
 
 
+def limits_of(res: SimulationResult, signal: str) -> tuple[float, float] | None:
+    """The actuator stops of ``signal`` in its own units, when it is an input with finite
+    limits (Fig. 13's aileron), else None.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A run.
+    signal : str
+        Signal name.
+
+    Returns
+    -------
+    (low, high) or None
+    """
+    loop = res.loop
+    for c in getattr(loop, "channels", None) or ():
+        if c.name == signal and c.source in ("u", "u_c"):
+            lo, hi = (float(b[c.index]) for b in loop.bounds)
+            if not (np.isfinite(lo) or np.isfinite(hi)):
+                return None
+            low, high = sorted(float(c.convert(np.array([v]))[0]) for v in (lo, hi))
+            return low, high
+    return None
+
+
 def figures_of(res: SimulationResult) -> tuple[tuple[str, str, str, str, str | None], ...]:
     """The figures of a run's loop: :data:`FIGURES` for the GTM, else one per tracked state
     (with its reference), one per input, and the tracking-error norm.
@@ -109,16 +137,27 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
-    if reference is not None and results:
-        ax.plot(results[0].t, results[0][reference], "k--", lw=1.2, label="reference model")
+    fig, ax = plt.subplots(figsize=(9.5, 4.2), layout="constrained")
     for r in results:
         ax.plot(r.t, r[signal], lw=1.1, label=_label(r) + ("" if r.stable else " (diverged)"))
+    unit = unit_of(results[0], signal)
+    if reference is not None and results:
+        # drawn last and dashed: visible where a law tracks it closely (Fig. 5's OCM)
+        ax.plot(results[0].t, results[0][reference], "k--", lw=1.3, zorder=4,
+                label="reference model")
+    stops = limits_of(results[0], signal) if results else None
+    if stops is not None:
+        for i, v in enumerate(stops):
+            if np.isfinite(v):
+                ax.axhline(v, color="tab:red", ls=":", lw=1.4, zorder=3,
+                           label=f"actuator stops ({stops[0]:.3g}, {stops[1]:.3g} {unit})"
+                           if i == 0 or not np.isfinite(stops[0]) else None)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel(f"{quantity or title} ({unit_of(results[0], signal)})")
+    ax.set_ylabel(f"{quantity or title} ({unit})")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    # beside the axes, never over the data
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 
@@ -138,14 +177,30 @@ def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[P
     """
     out = Path(out)
     paths = []
-    for stem, fig_no, title, sig, ref in figures_of(results[0]):
-        full = f"{title} ({fig_no} analogue)" if fig_no else title
-        fig = plot_figure(results, sig, full, ref, quantity=title)
+    for stem, fig in render_figures(results):
         path = out / f"{stem}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, plt.Figure]]:
+    """The figures of ``results`` (:func:`figures_of`), one at a time.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        The runs (one or several).
+
+    Yields
+    ------
+    (stem, figure) : tuple of (str, matplotlib.figure.Figure)
+        The file stem and the figure; the caller closes it.
+    """
+    for stem, fig_no, title, sig, ref in figures_of(results[0]):
+        full = f"{title} ({fig_no} analogue)" if fig_no else title
+        yield stem, plot_figure(results, sig, full, ref, quantity=title)
 
 
 def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None,

@@ -5,10 +5,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.derivations import write_documents
+from oc_mod.provenance import StageTimer, provenance
 from oc_mod.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.symbolic.checks import run_checks
 
@@ -75,7 +77,8 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
     return rows, final
 
 
-def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
+def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer | None = None
+                   ) -> list[str]:
     """Fig. 16 (simulation and linear theory), the gain limits and the theorem table.
 
     Parameters
@@ -84,6 +87,8 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
         Folder (created or rewritten).
     executor : Executor, "process" or "serial", optional
         Where the sweeps run.
+    timer : StageTimer, optional
+        Times (and reports) its three stages: Fig. 16, gain limits, theorem checks.
 
     Returns
     -------
@@ -98,27 +103,34 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
     from oc_mod.models.gtm_loop import gtm_loop
     from oc_mod.plotting import plot_tdm_curve
 
+    timer = timer or StageTimer(3)
     out = prepare_output_dir(out, force=True)
     gtm = gtm_loop()
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
-    # lock-step batches: the same margins as a process pool, in half the time (measured)
-    fig16 = tdm_curve("ocm", 60.0, nus, executor="lockstep" if executor == "process"
-                      else executor, progress=False)
-    mrac = tdm_curve("mrac", 60.0, [0.0], executor="serial", progress=False)
-    linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau} for nu in nus]
-    write_table(fig16 + mrac, out / "fig16_tdm")
-    write_table(linear, out / "fig16_linear_theory")
-    plot_tdm_curve(fig16, linear=linear, points=mrac).savefig(out / "fig16_tdm.png", dpi=110)
+    bars = timer.stream is not None
+    with timer.stage("Fig. 16: delay margins by simulation and linear theory"):
+        # lock-step batches: the same margins as a process pool, in half the time (measured)
+        fig16 = tdm_curve("ocm", 60.0, nus, executor="lockstep" if executor == "process"
+                          else executor, progress=bars)
+        mrac = tdm_curve("mrac", 60.0, [0.0], executor="serial", progress=False)
+        linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau}
+                  for nu in nus]
+        write_table(fig16 + mrac, out / "fig16_tdm")
+        write_table(linear, out / "fig16_linear_theory")
+        plot_tdm_curve(fig16, linear=linear, points=mrac).savefig(out / "fig16_tdm.png",
+                                                                  dpi=110)
     limits = []
-    for law in ("mrac", "sigma", "emod", "ocm"):
-        g = gain_limit(law)
-        limits.append({"law": law, "dt": g.dt, "method": g.method,
-                       "weight_step": g.weight_step, "gamma_max": g.gamma_max,
-                       "gamma_fail": g.gamma_fail if math.isfinite(g.gamma_fail) else None,
-                       "reason": g.reason or None, "limited_by": g.limited_by,
-                       "searched_up_to": g.searched_up_to})
-    write_table(limits, out / "gain_limits")
-    thm = theorem_grid(executor=executor, progress=False)
+    with timer.stage("gain limits of the four laws"):
+        for law in ("mrac", "sigma", "emod", "ocm"):
+            g = gain_limit(law)
+            limits.append({"law": law, "dt": g.dt, "method": g.method,
+                           "weight_step": g.weight_step, "gamma_max": g.gamma_max,
+                           "gamma_fail": g.gamma_fail if math.isfinite(g.gamma_fail) else None,
+                           "reason": g.reason or None, "limited_by": g.limited_by,
+                           "searched_up_to": g.searched_up_to})
+        write_table(limits, out / "gain_limits")
+    with timer.stage("Theorems 1-3 against simulation"):
+        thm = theorem_grid(executor=executor, progress=bars)
     write_table([{k: v for k, v in r.items() if k != "constants"} for r in thm],
                 out / "theorems")
     judged = [r for r in thm if r["holds"] is not None]
@@ -139,7 +151,8 @@ def run_robustness(out: Path, *, executor: object = "process") -> list[str]:
     return lines
 
 
-def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> ReproduceSummary:
+def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
+              progress: TextIO | None = None) -> ReproduceSummary:
     """Check the derivation, analyse the GTM rate loop, and write a report folder.
 
     Parameters
@@ -148,22 +161,29 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
         Report folder; created, or rewritten if oc-mod made it.
     force : bool, optional
         Write into a non-empty folder oc-mod did not make.
+    progress : file-like, optional
+        Where each stage is reported as it starts and ends (with progress bars for the
+        sweeps); silent by default.
 
     Returns
     -------
     ReproduceSummary
     """
     final = Path(out)
+    timer = StageTimer(STAGES, progress)
+    started = provenance()
     with output_folder(final, force=force) as out:  # an interrupted run leaves the old report
-        checks = run_checks()
-        write_documents(out / "derivations", checks)
-        failed = [c for c in checks if not c.passed]
-        (out / "derivation_checks.json").write_text(jsonout.dumps(
-            [{"key": c.key, "equation": c.equation, "statement": c.statement, "kind": c.kind,
-              "residual": c.residual, "tol": c.tol, "expect": c.expect, "passed": c.passed,
-              "instances": c.instances} for c in checks], indent=2))
-        analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
-        (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
+        with timer.stage("derivation: identities checked, documents written"):
+            checks = run_checks()
+            write_documents(out / "derivations", checks)
+            failed = [c for c in checks if not c.passed]
+            (out / "derivation_checks.json").write_text(jsonout.dumps(
+                [{"key": c.key, "equation": c.equation, "statement": c.statement,
+                  "kind": c.kind, "residual": c.residual, "tol": c.tol, "expect": c.expect,
+                  "passed": c.passed, "instances": c.instances} for c in checks], indent=2))
+        with timer.stage("fast-adaptation analysis of the GTM rate loop"):
+            analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
+            (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
         lines = ["# oc-mod reproduce", "",
                  f"Derivation: {len(checks)} checks, {len(checks) - len(failed)} as expected, "
                  f"{len(failed)} unexpected (details: derivations/, derivation_checks.json).",
@@ -178,12 +198,32 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False) -> Repr
                   f"negative: {'yes' if a1['theorem2_real_negative'] else 'no'}; equal to "
                   f"-lambda(P^-1 Q): {'yes' if a1['theorem2_holds'] else 'no'}; "
                   f"(sI + P^-1 Q)^-1 SPR: {'yes' if a1['spr'] else 'no'}.", ""]
-        rows, _ = run_comparison(out / "compare", force=True)
+        with timer.stage("Section IV comparison: four runs, Figs. 5-15"):
+            rows, _ = run_comparison(out / "compare", force=True)
         from oc_mod.compare import summary_markdown
 
         lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows),
                   ""]
-        lines += run_robustness(out / "robustness")
+        lines += run_robustness(out / "robustness", timer=timer)
+        record = {**started, "stages_s": timer.times, "total_s": sum(timer.times.values())}
+        (out / "provenance.json").write_text(jsonout.dumps(record, indent=2))
+        lines += _provenance_lines(record)
         text = "\n".join(lines)
         (out / "README.md").write_text(text + "\n")
     return ReproduceSummary(ok=not failed, out=final, text=text + f"\nReport written to {final}/")
+
+
+#: The stages of :func:`reproduce`, for its ``[i/N]`` progress lines.
+STAGES = 6
+
+
+def _provenance_lines(record: dict) -> list[str]:
+    commit = record["git_commit"] or "none (not a checkout)"
+    lines = ["## Provenance (provenance.json)", "",
+             f"oc_mod {record['oc_mod']}, git commit {commit}; Python {record['python']}, "
+             f"CasADi {record['casadi']}, NumPy "
+             f"{record['numpy']}, SciPy {record['scipy']}, python-control {record['control']}; "
+             f"compiler {record['compiler'] or 'none (CasADi virtual machine)'}; "
+             f"{record['platform']}.", "", "| stage | wall time (s) |", "|---|---|"]
+    lines += [f"| {name} | {t:.1f} |" for name, t in record["stages_s"].items()]
+    return [*lines, f"| total | {record['total_s']:.1f} |", ""]

@@ -85,7 +85,8 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
 )}
 
 
-def add_option(sp: argparse.ArgumentParser, flag: str, detail: str = "", **kwargs) -> None:
+def add_option(sp: argparse.ArgumentParser, flag: str, detail: str = "", **kwargs: object
+               ) -> None:
     """Add ``flag`` to a subcommand's parser with its shared meaning.
 
     Parameters

@@ -82,6 +82,20 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     assert (out / "compare" / "summary.json").exists()
     text = (out / "README.md").read_text()
     assert "Fig. 16" in text and "Gain limits" in text and "Theorem checks" in text
+    # progress per stage on stderr, and where the report came from
+    err = capsys.readouterr().err
+    starts = [ln for ln in err.splitlines() if ln.startswith("[") and ln.endswith("...")]
+    assert [ln.split("]")[0] for ln in starts] == [f"[{i}/6" for i in range(1, 7)]
+    prov = json.loads((out / "provenance.json").read_text())
+    import casadi
+
+    import oc_mod
+
+    assert prov["oc_mod"] == oc_mod.__version__ and prov["casadi"] == casadi.__version__
+    assert prov["platform"] and "compiler" in prov and "git_commit" in prov
+    assert len(prov["stages_s"]) == 6 and all(t > 0 for t in prov["stages_s"].values())
+    assert prov["total_s"] == pytest.approx(sum(prov["stages_s"].values()))
+    assert "## Provenance" in text and f"CasADi {casadi.__version__}" in text
     # its own folder may be rewritten; a user's is not
     from oc_mod.report import prepare_output_dir
 

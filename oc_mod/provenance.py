@@ -1,0 +1,109 @@
+"""Where a result came from: the software, the commit, the compiler and the machine."""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+__all__ = ["StageTimer", "provenance"]
+
+
+def _git_commit() -> str | None:
+    """The commit of the checkout oc_mod runs from (``+dirty`` with local changes), or None."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty else "")
+
+
+def _compiler() -> str | None:
+    from oc_mod.codegen.compiled import CompilerNotFoundError, find_compiler
+
+    try:
+        cc = find_compiler()
+    except CompilerNotFoundError:
+        return None
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return cc
+    first = (out.stdout or out.stderr).strip().splitlines()
+    return f"{cc}: {first[0]}" if first else cc
+
+
+def provenance() -> dict[str, object]:
+    """The software and machine a run used.
+
+    Returns
+    -------
+    dict
+        ``oc_mod`` (version), ``git_commit`` (None outside a checkout), ``python``,
+        ``casadi``, ``numpy``, ``scipy``, ``control`` (versions), ``compiler`` (the C compiler
+        the compiled backend uses and its ``--version`` line; None without one) and
+        ``platform``.
+    """
+    import casadi
+    import control
+    import numpy
+    import scipy
+
+    from oc_mod import __version__
+
+    return {"oc_mod": __version__, "git_commit": _git_commit(),
+            "python": sys.version.split()[0], "casadi": casadi.__version__,
+            "numpy": numpy.__version__, "scipy": scipy.__version__,
+            "control": control.__version__, "compiler": _compiler(),
+            "platform": platform.platform(), "machine": platform.machine()}
+
+
+@dataclass
+class StageTimer:
+    """Time named stages and report each as it starts and ends.
+
+    Attributes
+    ----------
+    total : int
+        How many stages there are (for ``[i/total]``).
+    stream : file-like or None
+        Where progress goes (None: silent).
+    times : dict of str to float
+        Each finished stage's wall time, s.
+    """
+
+    total: int
+    stream: TextIO | None = None
+    times: dict[str, float] = field(default_factory=dict)
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        """Run the body as the next stage.
+
+        Parameters
+        ----------
+        name : str
+            What the stage does.
+        """
+        i = len(self.times) + 1
+        if self.stream is not None:
+            print(f"[{i}/{self.total}] {name} ...", file=self.stream, flush=True)
+        t0 = time.perf_counter()
+        yield
+        self.times[name] = time.perf_counter() - t0
+        if self.stream is not None:
+            print(f"[{i}/{self.total}] {name}: {self.times[name]:.1f} s", file=self.stream,
+                  flush=True)

@@ -1,0 +1,116 @@
+"""Every figure renders non-empty and labelled: units on both axes, a legend beside the axes,
+Fig. 13's aileron stops, Fig. 5's reference on top, Fig. 16's MRAC point and linear theory."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.image as mpimg
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from oc_mod.compare import compare
+from oc_mod.loopspec import load_loop
+from oc_mod.plotting import FIGURES, limits_of, plot_tdm_curve, render_figures
+
+
+@pytest.fixture(scope="module")
+def gtm_runs():
+    return compare(tf=10.0)
+
+
+def _check_labelled(fig: plt.Figure, path) -> None:
+    (ax,) = fig.axes
+    assert ax.get_title()
+    assert ax.get_xlabel().endswith(")") and "(" in ax.get_xlabel()
+    ylabel = ax.get_ylabel()
+    assert ylabel.endswith(")") and ylabel[ylabel.rindex("(") + 1:-1], ylabel
+    data = [ln for ln in ax.get_lines() if len(ln.get_xdata()) > 1]
+    assert data and all(np.all(np.isfinite(ln.get_ydata())) for ln in data)
+    leg = ax.get_legend()
+    assert leg is not None and leg.get_texts()
+    fig.canvas.draw()
+    box, axbox = leg.get_window_extent(), ax.get_window_extent()
+    assert box.x0 >= axbox.x1 - 1, "the legend overlaps the axes"
+    fig.savefig(path, dpi=60)
+    img = mpimg.imread(path)
+    assert img.size and float(np.std(img[..., :3])) > 0.01  # not blank
+
+
+def test_every_gtm_figure_renders_labelled(gtm_runs, tmp_path):
+    stems = []
+    for stem, fig in render_figures(gtm_runs):
+        _check_labelled(fig, tmp_path / f"{stem}.png")
+        stems.append(stem)
+        plt.close(fig)
+    assert stems == [f[0] for f in FIGURES]
+
+
+def test_fig13_marks_the_aileron_stops(gtm_runs):
+    from oc_mod.models.gtm import SurfaceActuators, Trim
+
+    figs = dict(render_figures(gtm_runs))
+    ax = figs["fig13_aileron"].axes[0]
+    stops = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":"]
+    assert len(stops) == 2
+    # independently: the trim deflection plus the perturbation limits, in degrees
+    trim = Trim()
+    lo, hi = (np.degrees(b[0]) + trim.delta_a_deg
+              for b in SurfaceActuators().perturbation_limits(trim))
+    assert sorted(float(ln.get_ydata()[0]) for ln in stops) == pytest.approx(sorted([lo, hi]),
+                                                                             abs=1e-9)
+    assert limits_of(gtm_runs[0], "delta_a") == pytest.approx((min(lo, hi), max(lo, hi)))
+    assert any("actuator stops" in t.get_text() for t in ax.get_legend().get_texts())
+    # the aileron reaches its stop in these runs: the marks are where the data is cut off
+    da = gtm_runs[-1]["delta_a"]
+    assert np.max(da) == pytest.approx(max(lo, hi), abs=1e-6)
+    for f in figs.values():
+        plt.close(f)
+
+
+def test_fig5_reference_stays_visible_over_ocm(gtm_runs):
+    figs = dict(render_figures(gtm_runs))
+    ax = figs["fig05_pitch_rate"].axes[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    ref = lines["reference model"]
+    ocm = next(ln for k, ln in lines.items() if k.startswith("optimal control"))
+    assert ref.get_linestyle() == "--" and ref.get_zorder() > ocm.get_zorder()
+    # OCM tracks it within the line width: without the order the reference would be hidden
+    assert np.max(np.abs(ocm.get_ydata() - ref.get_ydata())) < 0.5
+    for f in figs.values():
+        plt.close(f)
+
+
+@pytest.mark.parametrize("name", ["scalar", "wing-rock"])
+def test_benchmark_figures_have_units(name, tmp_path):
+    from oc_mod import simulate
+    from oc_mod.laws import make_law
+
+    loop = load_loop(name)
+    runs = [simulate(loop, make_law("mrac"), tf=2.0), simulate(loop, make_law("ocm"), tf=2.0)]
+    for stem, fig in render_figures(runs):
+        _check_labelled(fig, tmp_path / f"{stem}.png")
+        plt.close(fig)
+
+
+def test_fig16_shows_mrac_and_linear_theory(tmp_path):
+    from oc_mod.analysis.delay_margin import tdm_curve
+    from oc_mod.analysis.lti import fast_limit_margin
+
+    loop = load_loop("scalar")
+    # a short search (tau_max 0.1 s): this tests the figure; the margins have their own tests
+    kw = {"loop": loop, "executor": "serial", "progress": False, "resolution": 0.02,
+          "tau_max": 0.1}
+    ocm = tdm_curve("ocm", 10.0, [0.2, 0.5], **kw)
+    mrac = tdm_curve("mrac", 10.0, [0.0], **kw)
+    linear = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau} for nu in (0.2, 0.5)]
+    fig = plot_tdm_curve(ocm, linear=linear, points=mrac)
+    _check_labelled(fig, tmp_path / "fig16.png")
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any(t.startswith("linear theory") for t in labels)
+    assert any(t.startswith("mrac") for t in labels)
+    marker = next(ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("mrac"))
+    assert list(marker.get_xdata()) == [0.0] and marker.get_ydata()[0] == mrac[0]["tdm_s"]
+    plt.close(fig)
