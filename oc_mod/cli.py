@@ -176,6 +176,19 @@ def _parser() -> argparse.ArgumentParser:
     _weight_step_arg(cg)
     cg.set_defaults(func=c_._cmd_codegen)
 
+    f = sub.add_parser("fmu", help="the controller as an FMI 2.0 co-simulation FMU (sources and "
+                       "a linux64 binary) for Simulink, OpenModelica, Dymola, FMPy")
+    _loop_args(f)
+    _law_args(f, grid=False)
+    add_option(f, "--dt", "the sample time and communication step (the loop's; GTM 0.005)",
+               type=_number, default=None)
+    add_option(f, "--method", "of the controller state over a sample")
+    add_option(f, "--out", "the FMU file, e.g. controller.fmu", required=True,
+               metavar="FILE.fmu")
+    add_option(f, "--force", "an existing --out file", action="store_true")
+    _weight_step_arg(f)
+    f.set_defaults(func=c_._cmd_fmu)
+
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")
     add_option(r, "--out", "report folder (default: oc_mod_report)", default="oc_mod_report")
     add_option(r, "--force", "a non-empty folder not made by oc-mod", action="store_true")

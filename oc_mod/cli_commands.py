@@ -435,6 +435,21 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_fmu(args: argparse.Namespace) -> int:
+    from oc_mod.codegen.fmu import fmu_variables, write_fmu
+
+    _, k = _law_parameter(args)
+    loop = _loop(args)
+    path = write_fmu(args.out, loop=loop, law=args.law, dt=args.dt, method=args.method,
+                     gamma=args.gamma, k=k, weight_step=args.weight_step, force=args.force)
+    variables = fmu_variables(loop, args.law)
+    count = {c: sum(v["causality"] == c for v in variables)
+             for c in ("input", "output", "parameter")}
+    print(f"wrote {path}: FMI 2.0 co-simulation, {count['input']} inputs, {count['output']} "
+          f"outputs, {count['parameter']} parameters; sources and a linux64 binary")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import sys
 

@@ -68,6 +68,43 @@ def _check_sample_period(loop: object, dt: float, method: str) -> None:
                               f"{limit / lam:.4g} s")
 
 
+def controller_settings(loop: object, law: str, dt: float | None, method: str,
+                        gamma: float | None, k: float | None
+                        ) -> tuple[object, float, float, float]:
+    """The loop, sample time and gains a generated controller is made for, checked.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop or None
+        The loop (the damaged GTM by default).
+    law : str
+        ``baseline``, ``mrac``, ``sigma``, ``emod`` or ``ocm``.
+    dt : float or None
+        Sample time, s (the loop's step by default).
+    method : str
+        Integrator of the controller state (its stability bounds ``dt``).
+    gamma, k : float or None
+        Adaptive gain and the law's parameter (Section IV's by default).
+
+    Returns
+    -------
+    (loop, dt, gamma, k) : tuple
+        ``gamma`` and ``k`` are 0 where the law has none.
+    """
+    from oc_mod.laws import KINDS, make_law
+    from oc_mod.sim.run import resolve_loop
+
+    loop = resolve_loop(loop)
+    dt = check_positive("dt", loop.dt if dt is None else dt)
+    _check_sample_period(loop, dt, method)
+    if law not in KINDS or law == "fast_limit":
+        raise OcModInputError("law", f"must be one of baseline, mrac, sigma, emod, ocm, got "
+                              f"{law!r}")
+    made = make_law(law, gamma, k)
+    return (loop, dt, 0.0 if made is None else float(made.gamma),
+            0.0 if made is None else float(made.k))
+
+
 def write_controller(out: str | Path, *, loop: object = None, law: str = "ocm",
                      dt: float | None = None, method: str = "rk4", gamma: float | None = None,
                      k: float | None = None, force: bool = False,
@@ -102,10 +139,6 @@ def write_controller(out: str | Path, *, loop: object = None, law: str = "ocm",
     list of pathlib.Path
         The files written.
     """
-    from oc_mod.laws import KINDS, make_law
-    from oc_mod.sim.run import resolve_loop
-
-    loop = resolve_loop(loop)
     out = Path(out)
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not force)):
         raise OcModInputError("out", f"{out} exists and is not an empty folder; choose another "
@@ -113,14 +146,7 @@ def write_controller(out: str | Path, *, loop: object = None, law: str = "ocm",
     from oc_mod.outputs import check_writable
 
     check_writable(out, "out", folder=True)
-    dt = check_positive("dt", loop.dt if dt is None else dt)
-    _check_sample_period(loop, dt, method)
-    if law not in KINDS or law == "fast_limit":
-        raise OcModInputError("law", f"must be one of baseline, mrac, sigma, emod, ocm, got "
-                              f"{law!r}")
-    made = make_law(law, gamma, k)
-    gamma = 0.0 if made is None else float(made.gamma)
-    k = 0.0 if made is None else float(made.k)
+    loop, dt, gamma, k = controller_settings(loop, law, dt, method, gamma, k)
     if temporaries not in ("stack", "workspace"):
         raise OcModInputError("temporaries", f"must be stack or workspace, got {temporaries!r}")
     f = controller_step(loop, law, dt, method, weight_step)

@@ -1,0 +1,161 @@
+"""A loop as a sampled-data system: the discrete controller of the generated C (or of an FMU)
+held over each sample, the plant integrated between samples.
+
+This is how the controller runs on a flight computer and in an FMI co-simulation. It differs
+from :func:`oc_mod.simulate`, which integrates the controller together with the plant (the
+command moves inside each step's stages): the two agree to first order in the step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+
+__all__ = ["SampledRun", "plant_function", "python_controller", "simulate_sampled"]
+
+
+def plant_function(loop: object) -> ca.Function:
+    """The plant with its actuators: ``(z, uc_sat) -> z_dot``, ``z = [x; actuator states]``.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop (its true plant and actuators, eq. (84)).
+
+    Returns
+    -------
+    casadi.Function
+        Named ``plant`` with inputs ``z``, ``uc_sat`` and output ``z_dot``.
+    """
+    n, na = loop.n, loop.n_actuator_states
+    z, uc = ca.SX.sym("z", n + na), ca.SX.sym("uc_sat", loop.p)
+    x, ua = z[:n], z[n:]
+    u_p = ua if na and not loop.actuators.ideal else uc  # what the plant receives
+    xdot_s, xs, us = loop.truth_expression()
+    parts = [ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))]
+    if na:
+        parts.append(ca.DM(np.diag(loop.actuators.rate)) @ (uc - ua))  # eq. (84)
+    return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
+
+
+def python_controller(loop: object, law: str = "ocm", *, dt: float | None = None,
+                      method: str = "rk4", gamma: float | None = None, k: float | None = None,
+                      weight_step: str = "exact") -> Callable[[np.ndarray, np.ndarray],
+                                                              np.ndarray]:
+    """The generated controller's step (the same CasADi Function) as a Python callable.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law, dt, method, gamma, k, weight_step : optional
+        As :func:`oc_mod.codegen.write_controller`.
+
+    Returns
+    -------
+    callable
+        ``step(sensors, r) -> uc_sat``; each call is one sample (its state kept inside).
+    """
+    from oc_mod.codegen.embed import controller_settings
+    from oc_mod.spec.build import controller_params
+    from oc_mod.spec.discrete import controller_step
+
+    loop, dt, gamma, k = controller_settings(loop, law, dt, method, gamma, k)
+    f = controller_step(loop, law, dt, method, weight_step)
+    p = controller_params(loop, gamma, k)
+    xc = np.zeros(f.size1_in(0))
+    xc[:loop.xm0.size] = loop.xm0
+
+    def step(sensors: np.ndarray, r: np.ndarray) -> np.ndarray:
+        nonlocal xc
+        _, uc_sat, xn = f(xc, sensors, r, p)
+        xc = np.asarray(xn).ravel()
+        return np.asarray(uc_sat).ravel()
+
+    return step
+
+
+@dataclass(frozen=True)
+class SampledRun:
+    """A sampled-data run.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N + 1,)
+        Sample times, s.
+    z : numpy.ndarray, shape (N + 1, n + n_actuator_states)
+        Plant and actuator states at the samples.
+    u : numpy.ndarray, shape (N, p)
+        The command held over each sample.
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    u: np.ndarray
+
+
+def simulate_sampled(loop: object = None, step: Callable | None = None, *,
+                     law: str = "ocm", tf: float | None = None, dt: float | None = None,
+                     substeps: int = 1) -> SampledRun:
+    """Run ``loop`` with a discrete controller held over each sample of ``dt``.
+
+    At each sample ``t_k`` the controller reads the plant state ``z_k`` and the command
+    ``r(t_k)`` and returns ``u_k``; the plant is integrated over ``[t_k, t_k + dt]`` by RK4
+    (``substeps`` steps) with ``u_k`` held.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop, optional
+        The loop; the damaged GTM by default.
+    step : callable, optional
+        ``step(sensors, r) -> uc_sat``, one sample per call (a controller FMU, the
+        compiled C...); :func:`python_controller` of ``law`` by default.
+    law : str, optional
+        The default controller's law.
+    tf, dt : float, optional
+        Horizon and sample time, s (the loop's).
+    substeps : int, optional
+        RK4 steps of the plant per sample.
+
+    Returns
+    -------
+    SampledRun
+    """
+    from oc_mod.sim.run import resolve_loop
+    from oc_mod.spec.build import n_steps_of
+
+    loop = resolve_loop(loop)
+    dt = loop.dt if dt is None else float(dt)
+    tf = loop.tf if tf is None else float(tf)
+    n_steps = n_steps_of(tf, dt)
+    if int(substeps) != substeps or substeps < 1:
+        raise OcModInputError("substeps", f"must be a positive integer, got {substeps!r}")
+    step = python_controller(loop, law, dt=dt) if step is None else step
+    f = plant_function(loop)
+    h = dt / substeps
+    t = dt * np.arange(n_steps + 1)
+    r = np.atleast_2d(loop.command_values(t).T)  # (N + 1, n_command)
+    if r.shape[0] != t.size:
+        r = r.T
+    z = np.zeros((n_steps + 1, loop.n + loop.n_actuator_states))
+    z[0, :loop.n] = loop.x0
+    u = np.zeros((n_steps, loop.p))
+    for i in range(n_steps):
+        u[i] = step(z[i], r[i])
+        zi = z[i]
+        for _ in range(int(substeps)):  # RK4 with the command held (zero-order hold)
+            k1 = np.asarray(f(zi, u[i])).ravel()
+            k2 = np.asarray(f(zi + 0.5 * h * k1, u[i])).ravel()
+            k3 = np.asarray(f(zi + 0.5 * h * k2, u[i])).ravel()
+            k4 = np.asarray(f(zi + h * k3, u[i])).ravel()
+            zi = zi + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.isfinite(zi)):
+            raise FloatingPointError(f"the sampled-data loop diverged at t = {t[i + 1]:g} s "
+                                     "(a state is not finite)")
+        z[i + 1] = zi
+    return SampledRun(t=t, z=z, u=u)
