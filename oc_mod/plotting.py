@@ -4,12 +4,14 @@ Computes nothing."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg", force=False)
+if "matplotlib.pyplot" not in sys.modules:  # a script or the CLI: files only, no window
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 

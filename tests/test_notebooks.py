@@ -1,11 +1,10 @@
-"""Every notebook runs top to bottom (non-interactive matplotlib backend)."""
+"""The notebooks: each is executed when the documentation site is built
+(``tests/test_docs.py``, an error in a cell fails the build); here, that they exist and
+are committed without outputs of a stale run."""
 
-import os
 from pathlib import Path
 
 import nbformat
-import pytest
-from nbclient import NotebookClient
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
@@ -14,13 +13,9 @@ def test_there_are_notebooks():
     assert NOTEBOOKS
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_executes(path, tmp_path):
-    nb = nbformat.read(path, as_version=4)
-    os.environ["MPLBACKEND"] = "Agg"
-    client = NotebookClient(nb, timeout=600, kernel_name="python3",
-                            resources={"metadata": {"path": str(tmp_path)}})
-    client.execute()
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-              if o.get("output_type") == "error"]
-    assert not errors
+def test_notebooks_are_valid():
+    for path in NOTEBOOKS:
+        nb = nbformat.read(path, as_version=4)
+        nbformat.validate(nb)
+        stale = [c for c in nb.cells if c.cell_type == "code" and c.get("outputs")]
+        assert not stale, path.name  # the site shows fresh outputs, executed when built

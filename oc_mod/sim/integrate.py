@@ -28,7 +28,7 @@ METHODS: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple
     "heun": ((0.0, 1.0), ((), (1.0,)), (0.5, 0.5)),
     "euler": ((0.0,), ((),), (1.0,)),
 }
-#: Real-axis stability limit |lambda dt| of each method.
+#: Real-axis stability limit ``|lambda dt|`` of each method.
 STABILITY_LIMIT = {"rk4": 2.785, "heun": 2.0, "euler": 2.0}
 
 

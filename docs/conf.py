@@ -1,0 +1,58 @@
+"""Sphinx configuration of the oc_mod documentation site.
+
+Build it from the repository root (warnings are errors, every notebook is executed):
+
+    python -m sphinx -W --keep-going -c docs -b html . docs/_build/html
+
+The source folder is the repository root so that ``derivations/`` and ``notebooks/`` are
+read where they are committed; ``include_patterns`` keeps everything else out.
+"""
+
+from __future__ import annotations
+
+import os
+
+import oc_mod
+
+project = "oc_mod"
+author = "the oc_mod authors"
+release = version = oc_mod.__version__
+copyright = "2026, the oc_mod authors"
+
+extensions = [
+    "myst_nb",  # Markdown (MyST) and notebooks, executed at build time
+    "sphinx.ext.autodoc",
+    "sphinx.ext.napoleon",  # numpydoc-style docstrings
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+]
+
+root_doc = "docs/index"
+include_patterns = ["docs/*.md", "docs/*.rst", "docs/figures/*", "derivations/*.md",
+                    "notebooks/*.ipynb"]
+exclude_patterns = ["docs/_build", "**/.ipynb_checkpoints", "jupyter_execute"]
+
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
+myst_heading_anchors = 3
+
+# every notebook runs at build time; an error in a cell fails the build
+nb_execution_mode = os.environ.get("OC_MOD_DOCS_EXECUTE", "force")
+nb_execution_raise_on_error = True
+nb_execution_timeout = 900
+nb_execution_in_temp = True
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+napoleon_google_docstring = False
+napoleon_numpy_docstring = True
+napoleon_use_rtype = False
+napoleon_use_ivar = True  # dataclass attributes once, as fields of their class
+# a type such as "shape (n, p)" names n and p, which several classes have as attributes:
+# Sphinx warns that the (unintended) cross-reference is ambiguous
+suppress_warnings = ["ref.python"]
+
+html_theme = "alabaster"
+html_title = f"oc_mod {release}"
+html_static_path: list[str] = []

@@ -1,0 +1,82 @@
+"""The documentation site builds with warnings as errors, every notebook executed into it
+with its figures, the API reference covering every public module."""
+
+from __future__ import annotations
+
+import pkgutil
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import oc_mod
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The README's build command, with the output folder left to the test.
+DOCS_COMMAND = "python -m sphinx -W --keep-going -c docs -b html . docs/_build/html"
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+
+pytest.importorskip("myst_nb")  # in the [dev] extras: CI always has it
+
+
+def test_the_readme_names_the_build_command():
+    assert DOCS_COMMAND in (ROOT / "README.md").read_text()
+
+
+def test_every_notebook_and_derivation_is_in_the_site():
+    index = (ROOT / "docs" / "index.md").read_text()
+    assert NOTEBOOKS
+    for nb in NOTEBOOKS:
+        assert f"../notebooks/{nb.stem}\n" in index, nb.name
+    for doc in sorted((ROOT / "derivations").glob("*.md")):
+        assert f"../derivations/{doc.stem}\n" in index, doc.name
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        assert doc.stem == "index" or f"\n{doc.stem}\n" in index, doc.name
+
+
+def test_the_api_reference_covers_every_public_module():
+    api = (ROOT / "docs" / "api.rst").read_text()
+    listed = set(re.findall(r"automodule:: (\S+)", api))
+    public = {m.name for m in pkgutil.walk_packages(oc_mod.__path__, "oc_mod.")
+              if "._" not in m.name and not m.ispkg} - {"oc_mod.cli_commands"}
+    assert public <= listed, sorted(public - listed)
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("site") / "html"
+    cmd = [sys.executable, *DOCS_COMMAND.split()[1:-1], str(out)]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
+    return out
+
+
+def test_docs_build_with_warnings_as_errors(site):
+    assert (site / "docs" / "index.html").exists()
+    api = (site / "docs" / "api.html").read_text()
+    for name in ("simulate_sampled", "write_fmu", "add_option", "provenance",
+                 "fast_limit_closed_loop"):
+        assert name in api, name
+    for doc in sorted((ROOT / "derivations").glob("*.md")):
+        assert (site / "derivations" / f"{doc.stem}.html").exists(), doc.name
+
+
+def test_notebooks_are_executed_into_the_site_with_their_figures(site):
+    # the build executes every notebook (an error in a cell fails it): their outputs are here
+    for nb in NOTEBOOKS:
+        html = (site / "notebooks" / f"{nb.stem}.html").read_text()
+        assert "cell_output" in html, nb.name
+    figures = {nb.stem: len(re.findall(r"<img [^>]*src=\"\.\./_images/", (
+        site / "notebooks" / f"{nb.stem}.html").read_text())) for nb in NOTEBOOKS}
+    assert figures["02_gtm_damaged_aircraft"] >= 4 and figures["03_time_delay_margin"] >= 1
+    assert figures["06_your_own_plant"] >= 1
+    for img in (site / "_images").glob("*.png"):
+        assert img.stat().st_size > 5000, img.name
+
+
+def test_the_figures_page_shows_figs_5_13_16(site):
+    html = (site / "docs" / "figures.html").read_text()
+    for name in ("fig05_pitch_rate.png", "fig13_aileron.png", "fig16_tdm.png"):
+        assert name in html and (site / "_images" / name).stat().st_size > 10000, name
