@@ -43,7 +43,9 @@ def _label(r: SimulationResult) -> str:
     name = LABELS.get(r.law, r.law)
     if r.law == "baseline":
         return name
-    extra = {"sigma": "sigma", "emod": "mu", "ocm": "nu"}.get(r.law)
+    from oc_mod.vocabulary import law_parameter_of
+
+    extra = law_parameter_of(r.law)
     return f"{name}, Gamma = {r.gamma:g}" + (f", {extra} = {r.k:g}" if extra else "")
 
 

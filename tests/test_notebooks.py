@@ -15,7 +15,7 @@ def test_there_are_notebooks():
 
 def test_notebooks_are_valid():
     for path in NOTEBOOKS:
-        nb = nbformat.read(path, as_version=4)
+        _, nb = nbformat.validator.normalize(nbformat.read(path, as_version=4))
         nbformat.validate(nb)
         stale = [c for c in nb.cells if c.cell_type == "code" and c.get("outputs")]
         assert not stale, path.name  # the site shows fresh outputs, executed when built

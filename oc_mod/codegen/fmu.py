@@ -52,7 +52,7 @@ def fmu_variables(loop: object, law: str) -> list[dict[str, object]]:
         ``name``, ``type`` (``Real``/``Integer``), ``vr``, ``causality``, ``unit`` and
         ``description`` of each variable.
     """
-    from oc_mod.vocabulary import law_parameter_of
+    from oc_mod.vocabulary import OPTIONS, law_parameter_of
 
     def unit(u: str) -> str | None:
         return None if u in ("-", "") else u
@@ -81,12 +81,9 @@ def fmu_variables(loop: object, law: str) -> list[dict[str, object]]:
         add(f"actuator_command_unclipped.{a}", "output", unit(u),
             f"command to actuator {a} before clipping")
     if law != "baseline":
-        add("gamma", "parameter", None, "adaptive gain Gamma")
         pname = law_parameter_of(law)
-        if pname:
-            add(pname, "parameter", None, {"nu": "OCM weight nu (eq. 11)",
-                                           "mu": "eps1-modification mu",
-                                           "sigma": "sigma-modification sigma"}[pname])
+        for gain in ("gamma", *([pname] if pname else [])):  # named as on the command line
+            add(gain, "parameter", None, OPTIONS[f"--{gain}"].meaning)
     add("status", "output", None, "0 a sample taken; 1 a non-finite input, 2 a non-finite "
         "result, 3 an error of the generated code (the sample not taken)", kind="Integer")
     return out
