@@ -37,11 +37,11 @@ def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:
             add_option(sp, flag, type=_number, default=None)
 
 
-def _law_args(sp: argparse.ArgumentParser, *, grid: bool, laws=LAW_CHOICES,
+def _law_args(sp: argparse.ArgumentParser, *, grid: bool,
               gamma: str = "Section IV's: 60 MRAC and sigma, 800 eps1, 2580 OCM",
-              k_default: str = "0.1", **law_kwargs) -> None:
+              k_default: str = "0.1") -> None:
     """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma)."""
-    add_option(sp, "--law", choices=list(laws), **({"default": "ocm"} | law_kwargs))
+    add_option(sp, "--law", choices=list(LAW_CHOICES), default="ocm")
     kind = {} if grid else {"type": _number}
     note = f"; {GRID_NOTE}" if grid else ""
     add_option(sp, "--gamma", f"default {gamma}{note}", default=None, **kind)

@@ -211,16 +211,13 @@ def write_fmu(out: str | Path, *, loop: object = None, law: str = "ocm",
         h = digest.hexdigest()
         guid = f"{{{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}}}"
         from oc_mod import __version__
-        from oc_mod.spec.build import param_layout
 
-        offset, i = {}, 0
-        for name, (r, c) in param_layout(loop).items():
-            offset[name], i = i, i + r * c
+        # the gains' offsets are the parameter header's own OC_MOD_P_GAMMA, OC_MOD_P_K
         gains = [v["name"] for v in variables if v["causality"] == "parameter"]
-        gain_offsets = [offset["gamma" if g == "gamma" else "k"] for g in gains]
+        offsets = ["OC_MOD_P_GAMMA" if g == "gamma" else "OC_MOD_P_K" for g in gains]
         (src / "fmi2_controller.c").write_text(FMU_C.format(
             loop=loop.name, version=__version__, dt=repr(dt), guid=guid, n_gains=len(gains),
-            gain_offsets=", ".join(map(str, [*gain_offsets, 0]))))
+            gain_offsets=", ".join([*offsets, "0"])))
         binary = Path(tmp) / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
         binary.parent.mkdir(parents=True)
         proc = subprocess.run([cc, *_FLAGS, "-o", str(binary), *(str(src / s) for s in _SOURCES),

@@ -16,7 +16,8 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["SampledRun", "plant_function", "python_controller", "simulate_sampled"]
+__all__ = ["SampledRun", "plant_function", "plant_sample", "python_controller",
+           "simulate_sampled"]
 
 
 def plant_function(loop: object) -> ca.Function:
@@ -80,6 +81,45 @@ def python_controller(loop: object, law: str = "ocm", *, dt: float | None = None
     return step
 
 
+def plant_sample(loop: object, dt: float, substeps: int = 1) -> ca.Function:
+    """The plant over one sample with the command held: ``(z, uc_sat) -> z_next`` by RK4.
+
+    Built once per loop, step and ``substeps`` (one Function call per sample).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    dt : float
+        Sample time, s.
+    substeps : int, optional
+        RK4 steps per sample.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    from oc_mod.sim.integrate import METHODS
+    from oc_mod.spec.build import _cache
+
+    memo = _cache(loop)
+    key = ("plant_sample", float(dt), int(substeps))
+    if key not in memo:
+        f = plant_function(loop)
+        z, uc = f.sx_in()
+        c, A, b = METHODS["rk4"]
+        h, zi = dt / substeps, z
+        for _ in range(substeps):  # zero-order hold: uc constant over the stages
+            ks: list[ca.SX] = []
+            for i in range(len(c)):
+                ks.append(f(zi + h * sum((A[i][j] * ks[j] for j in range(i)),
+                                         ca.SX.zeros(z.numel())), uc))
+            zi = zi + h * sum((bi * ki for bi, ki in zip(b, ks, strict=True)),
+                              ca.SX.zeros(z.numel()))
+        memo[key] = ca.Function("plant_sample", [z, uc], [zi], ["z", "uc_sat"], ["z_next"])
+    return memo[key]
+
+
 @dataclass(frozen=True)
 class SampledRun:
     """A sampled-data run.
@@ -136,8 +176,7 @@ def simulate_sampled(loop: object = None, step: Callable | None = None, *,
     if int(substeps) != substeps or substeps < 1:
         raise OcModInputError("substeps", f"must be a positive integer, got {substeps!r}")
     step = python_controller(loop, law, dt=dt) if step is None else step
-    f = plant_function(loop)
-    h = dt / substeps
+    advance = plant_sample(loop, dt, int(substeps))
     t = dt * np.arange(n_steps + 1)
     r = np.atleast_2d(loop.command_values(t).T)  # (N + 1, n_command)
     if r.shape[0] != t.size:
@@ -147,13 +186,7 @@ def simulate_sampled(loop: object = None, step: Callable | None = None, *,
     u = np.zeros((n_steps, loop.p))
     for i in range(n_steps):
         u[i] = step(z[i], r[i])
-        zi = z[i]
-        for _ in range(int(substeps)):  # RK4 with the command held (zero-order hold)
-            k1 = np.asarray(f(zi, u[i])).ravel()
-            k2 = np.asarray(f(zi + 0.5 * h * k1, u[i])).ravel()
-            k3 = np.asarray(f(zi + 0.5 * h * k2, u[i])).ravel()
-            k4 = np.asarray(f(zi + h * k3, u[i])).ravel()
-            zi = zi + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        zi = np.asarray(advance(z[i], u[i])).ravel()
         if not np.all(np.isfinite(zi)):
             raise FloatingPointError(f"the sampled-data loop diverged at t = {t[i + 1]:g} s "
                                      "(a state is not finite)")
