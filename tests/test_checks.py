@@ -2,7 +2,7 @@
 
 import pytest
 
-from oc_mod.symbolic.checks import NUMERIC, _structural, run_checks
+from oc_mod.symbolic.checks import NUMERIC, _structural
 from oc_mod.symbolic.checks_theory import THEORY_CHECKS, theory_structural
 
 KEYS = ([s[0] for s in _structural(1, 1, 1) + theory_structural(1, 1, 1)]
@@ -10,8 +10,8 @@ KEYS = ([s[0] for s in _structural(1, 1, 1) + theory_structural(1, 1, 1)]
 
 
 @pytest.fixture(scope="module")
-def results():
-    return {c.key: c for c in run_checks()}
+def results(checks):
+    return checks
 
 
 def test_every_numeric_identity_ran(results):

@@ -79,9 +79,21 @@ class FastLimitLoop:
         return self.eigenvalues[self.eigenvalues.real >= -STABLE_TOL * scale]
 
     def describe(self, k: int = 4) -> str:
-        """The ``k`` rightmost eigenvalues as text."""
+        """The ``k`` rightmost eigenvalues as text, four significant digits.
+
+        A real or imaginary part within :data:`STABLE_TOL` (relative to the largest modulus)
+        of zero prints as ``0``: it is round-off of a neutral mode, and its digits would
+        depend on the machine's BLAS.
+        """
+        zero = STABLE_TOL * max(1.0, float(np.max(np.abs(self.eigenvalues))))
+
+        def part(x: float) -> str:
+            return "0" if abs(x) < zero else f"{x:+.4g}"
+
         def one(v: complex) -> str:
-            return f"{v.real:+.4g}" if abs(v.imag) < 1e-9 else f"{v.real:+.4g}{v.imag:+.4g}j"
+            if abs(v.imag) < zero:
+                return part(v.real)
+            return f"{part(v.real)}{v.imag:+.4g}j"
         return ", ".join(one(complex(v)) for v in self.eigenvalues[:k])
 
 

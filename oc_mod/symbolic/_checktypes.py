@@ -47,6 +47,10 @@ class CheckResult:
     failing : int or None
         For a claim refuted by counterexample (``Numeric.any_fails``): how many instances
         fail it; ``None`` otherwise.
+    shown : float
+        The residual bound the derivation document states for an identity that holds
+        (:attr:`Numeric.shown`); a residual above it is printed as measured, and
+        ``oc-mod derive --check`` reports the difference.
     """
 
     key: str
@@ -60,6 +64,12 @@ class CheckResult:
     instances: int
     dims: tuple[tuple[int, int, int], ...]
     failing: int | None = None
+    shown: float = 0.0
+
+    @property
+    def within_shown(self) -> bool:
+        """True when an identity that holds stays below the bound its document states."""
+        return not self.expect or self.kind == "structural" or self.residual <= self.shown
 
     @property
     def passed(self) -> bool:
@@ -86,6 +96,17 @@ class Numeric:
     #: With ``expect=False``: a universal claim, refuted by one failing instance (the
     #: residual is then the largest seen) instead of failing on every instance.
     any_fails: bool = False
+    #: The bound the derivation document states for the residual of an identity that holds
+    #: (default ``tol / 100``). It is fixed, not measured, so that every machine prints the
+    #: same document: round-off moves the residual by factors of 2-10 between BLAS kernels,
+    #: and each bound sits at least 25 times above the residuals measured on two kernels
+    #: (eq65_limit's is a truncation error, the same on both: 8 times).
+    shown_bound: float | None = None
+
+    @property
+    def shown(self) -> float:
+        """The residual bound the document states (:attr:`shown_bound` or ``tol / 100``)."""
+        return self.tol / 100 if self.shown_bound is None else self.shown_bound
 
 
 def rel(a: object, b: object) -> float:

@@ -19,6 +19,7 @@ some instance fails, and reports the largest residual and how many failed).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -29,7 +30,7 @@ from oc_mod.symbolic import paper
 from oc_mod.symbolic._checktypes import CheckResult, Numeric, Pair, dm, rel
 from oc_mod.symbolic.checks_theory import THEORY_CHECKS, theory_structural
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
-from oc_mod.symbolic.instances import Instance, random_instance
+from oc_mod.symbolic.instances import Instance, nudged, random_instance
 from oc_mod.symbolic.laws import LAW_NAMES, law_function
 from oc_mod.symbolic.lyapunov import derive_theorem1
 from oc_mod.symbolic.optimal_control import derive_ocm
@@ -357,7 +358,8 @@ def _structural(n: int, m: int, p: int) -> list[tuple[str, str, str, str, bool]]
 
 
 def run_checks(
-    dims: Iterable[tuple[int, int, int]] = DEFAULT_DIMS, instances: int = 8, seed: int = 20100802
+    dims: Iterable[tuple[int, int, int]] = DEFAULT_DIMS, instances: int = 8, seed: int = 20100802,
+    perturb_ulps: int = 0,
 ) -> list[CheckResult]:
     """Run every structural and numeric check.
 
@@ -369,15 +371,30 @@ def run_checks(
         Random instances per dimension.
     seed : int
         Seed of the random instances (fixed: the derivation documents are reproducible).
+    perturb_ulps : int
+        Move every entry of every instance this many units in the last place
+        (:func:`oc_mod.symbolic.instances.nudged`): round-off as another machine's, to show
+        that the documents do not depend on it.
 
     Returns
     -------
     list of CheckResult
         Structural checks first, then numeric ones, in document order.
+
+    Notes
+    -----
+    The checks are a pure function of the arguments, so the results are kept per process
+    (``derive --check`` and ``reproduce`` in one test session compute them once).
     """
-    dims = tuple(tuple(d) for d in dims)
+    return list(_run_checks(tuple(tuple(d) for d in dims), instances, seed, perturb_ulps))
+
+
+@lru_cache(maxsize=4)
+def _run_checks(dims: tuple[tuple[int, int, int], ...], instances: int, seed: int,
+                perturb_ulps: int) -> tuple[CheckResult, ...]:
     rng = np.random.default_rng(seed)
-    by_dims = {d: [random_instance(rng, *d) for _ in range(instances)] for d in dims}
+    by_dims = {d: [nudged(random_instance(rng, *d), perturb_ulps) for _ in range(instances)]
+               for d in dims}
     results: list[CheckResult] = []
 
     structural: dict[str, list] = {}
@@ -399,5 +416,5 @@ def run_checks(
         failing = sum(r > chk.tol for r in residuals) if chk.any_fails else None
         results.append(CheckResult(chk.key, chk.group, chk.equation, chk.statement, "numeric",
                                    agg, chk.tol, chk.expect, len(residuals), tuple(used),
-                                   failing))
-    return results
+                                   failing, chk.shown))
+    return tuple(results)

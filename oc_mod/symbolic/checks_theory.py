@@ -10,7 +10,6 @@ instances, and the residuals of the other documents, do not change.
 
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -46,8 +45,8 @@ class _Extra:
 
 
 @lru_cache(maxsize=512)
-def _extra_of(key: bytes, n: int, m: int, p: int) -> _Extra:
-    rng = np.random.default_rng(zlib.crc32(key))
+def _extra_of(key: int, n: int, m: int, p: int) -> _Extra:
+    rng = np.random.default_rng(key)
     return _Extra(J=rng.normal(size=(m, n)), xm_dot=rng.normal(size=(n, 1)),
                   Phi_dot=rng.normal(size=(m, 1)), gamma=float(rng.uniform(0.5, 50.0)),
                   varphi=rng.uniform(0.1, 2.0, size=(p, 1)), beta=rng.uniform(0.1, 2.0, (p, 1)),
@@ -55,7 +54,7 @@ def _extra_of(key: bytes, n: int, m: int, p: int) -> _Extra:
 
 
 def _x(i: Instance) -> _Extra:
-    return _extra_of(i.e.tobytes() + i.Phi.tobytes(), i.n, i.m, i.p)
+    return _extra_of(i.key, i.n, i.m, i.p)
 
 
 def _num(v: object) -> np.ndarray:
@@ -148,7 +147,7 @@ def _radii(i: Instance) -> Pair:
 
 def _outside_eW(i: Instance) -> Pair:
     b, c, _, d2, e_W, _ = _W_parts(i)
-    rng = np.random.default_rng(zlib.crc32(i.e.tobytes()))
+    rng = np.random.default_rng((i.key, 1))
     ne = e_W * (1.0 + 1e-9 + rng.uniform(0, 2, 32))
     nw = rng.uniform(0, 4, 32) * (d2 + 1.0)
     v = [float(b.vdot_bound_39(a, w, _norm(i.eps), _norm(_w_star(i)), c["lambda_min_Q"],
@@ -403,8 +402,11 @@ def _eq_closed(i: Instance) -> Pair:
 
 
 def _eq_fast_limit(i: Instance) -> Pair:
+    # The bracket's residual (a backward error), not w_limit(e) - w: solving for w_limit goes
+    # through B' A_m^-T P B, whose condition number put that residual at 2e-10 on one BLAS
+    # kernel and 6e-11 on another, against a tolerance of 1e-9.
     w, e = _equilibrium(i)
-    return derive_fast_limit(i.n, i.p).w_limit(e, i.P, i.B, i.Am, i.nu), w
+    return derive_fast_limit(i.n, i.p).bracket_40(e, w, i.P, i.B, i.Am, i.nu), np.zeros((i.p, 1))
 
 
 def _p1(n: int, m: int, p: int) -> bool:
@@ -460,31 +462,33 @@ THEORY_CHECKS: tuple[Numeric, ...] = (
             "Theta*' Phi = 0 (does not)", _eq66_printed, tol=0.0, expect=False, when=_p1),
     Numeric("eq66_corrected", _T3, "(66)", "p = 1: the law's rate <= (66) with +beta, "
             "varphi = |Theta*' Phi|, beta = |Theta~' Phi_dot|, gamma = Phi' Gamma Phi",
-            _eq66_corrected, tol=1e-12, when=_p1),
+            _eq66_corrected, tol=1e-12, when=_p1, shown_bound=5e-13),
     Numeric("eq67", _T3, "(67)", "(10) equals A_m (e - A_m^-1 B eps) + B Theta~' Phi", _eq67),
     Numeric("eq68", _T3, "(68)", "e_ddot of the comparison system (CasADi) satisfies (68)",
             _eq68),
     Numeric("eq68_steady", _T3, "(68)", "the comparison system's steady state zeroes (68)'s "
-            "steady form (every B)", _eq68_steady, tol=1e-7),  # K' + nu K can be ill-conditioned
+            "steady form (every B)", _eq68_steady, tol=1e-7,  # K' + nu K can be ill-conditioned
+            shown_bound=3e-8),
     Numeric("eq69_square", _T3, "(69)", "n = p: the comparison's steady state satisfies (69)",
-            _eq69, tol=1e-7, when=lambda n, m, p: n == p),
+            _eq69, tol=1e-7, when=lambda n, m, p: n == p, shown_bound=3e-8),
     Numeric("eq69_general", _T3, "(69)", "n > p: the comparison's steady state satisfies (69) "
             "(does not: cancelling B B')", _eq69, expect=False, when=lambda n, m, p: n > p),
     Numeric("eq65", _T3, "(65)", "n = p: ||e|| of (69) <= (65)", _eq65, tol=1e-12,
             when=lambda n, m, p: n == p),
     Numeric("eq65_limit", _T3, "(65)", "the Gamma -> inf form equals (65) at gamma = 1e12 x",
-            _eq65_limit, tol=1e-9),
+            _eq65_limit, tol=1e-9, shown_bound=3e-10),  # truncation at 1e12, not round-off
     Numeric("eq70", _T3, "(70)", "n = p: ||Theta~' Phi|| of the comparison's steady state <= "
             "(70)", _eq70, tol=1e-12, when=lambda n, m, p: n == p),
     Numeric("ocm_equilibrium", _T3, "(10), (11)", "the OCM equilibrium zeroes law (11) and (10)",
-            _eq_zeroes),
+            _eq_zeroes, shown_bound=1e-10),
     Numeric("ocm_equilibrium_p1", _T3, "(10), (11)", "p = 1: Theta' Phi = (Theta*' Phi + eps) / "
             "(1 + nu), e = nu / (1 + nu) A_m^-1 B (Theta*' Phi + eps)", _eq_closed, when=_p1),
     Numeric("ocm_equilibrium_general", _T3, "(10), (11)", "p > 1: the same closed form (does "
             "not carry over: K = B' A_m^-T P B is not symmetric)", _eq_closed, expect=False,
             when=lambda n, m, p: p > 1),
     Numeric("ocm_equilibrium_fast", _T3, "(41)", "the OCM equilibrium is the fast limit's: "
-            "w_limit(e) = Theta' Phi", _eq_fast_limit),
+            "(e, Theta' Phi) zeroes the bracket of (40), whose root is w_limit(e)",
+            _eq_fast_limit),
 )
 
 

@@ -7,12 +7,13 @@ Every instance satisfies the paper's standing assumptions: ``A_m`` Hurwitz, ``Q`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import zlib
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["Instance", "random_instance"]
+__all__ = ["Instance", "nudged", "random_instance"]
 
 
 @dataclass(frozen=True)
@@ -44,11 +45,42 @@ class Instance:
     nu: float
     omega: np.ndarray
     zeta: np.ndarray
+    #: Seeds the further random data of a check (``checks_theory``); kept by :func:`nudged`.
+    key: int = 0
 
     @property
     def Theta_tilde(self) -> np.ndarray:
         """``Theta - Theta*``."""
         return self.Theta - self.Theta_star
+
+
+def nudged(inst: Instance, ulps: int) -> Instance:
+    """``inst`` with every floating-point entry moved ``ulps`` units in the last place.
+
+    Exact zeros stay zero (they are structure, not round-off). A perturbation of round-off
+    size only: the identities hold as before, and their residuals
+    move as they would on a machine with other round-off (a test regenerates the derivation
+    documents this way and finds them identical).
+
+    Parameters
+    ----------
+    inst : Instance
+        The instance.
+    ulps : int
+        Units in the last place, towards ``+inf`` (positive) or ``-inf`` (negative).
+
+    Returns
+    -------
+    Instance
+    """
+    def nudge(x: np.ndarray | float) -> np.ndarray | float:
+        y = x
+        for _ in range(abs(ulps)):
+            y = np.nextafter(y, np.inf if ulps > 0 else -np.inf)
+        return np.where(np.asarray(x) == 0, x, y)  # a zero is structure (B = [0; 1]), kept
+
+    return replace(inst, **{f.name: nudge(getattr(inst, f.name)) for f in fields(inst)
+                            if f.name not in ("n", "m", "p", "key")})
 
 
 def _spd(rng: np.random.Generator, k: int) -> np.ndarray:
@@ -91,7 +123,7 @@ def random_instance(rng: np.random.Generator, n: int, m: int, p: int) -> Instanc
     def col(k: int) -> np.ndarray:
         return rng.normal(size=(k, 1))
 
-    return Instance(
+    inst = Instance(
         n=n, m=m, p=p, Am=Am, B=B, Q=Q, P=P, Gamma=_spd(rng, m), e=col(n), Delta=col(n),
         eps=col(p), Phi=col(m), Theta=rng.normal(size=(m, p)),
         Theta_star=rng.normal(size=(m, p)), adj=col(n), w_dot=col(p),
@@ -99,3 +131,4 @@ def random_instance(rng: np.random.Generator, n: int, m: int, p: int) -> Instanc
         S=rng.normal(size=(n, p)), nu=float(rng.uniform(0.05, 2.0)),
         omega=rng.uniform(0.3, 4.0, size=p), zeta=rng.uniform(0.2, 1.5, size=p),
     )
+    return replace(inst, key=zlib.crc32(inst.e.tobytes() + inst.Phi.tobytes()))
