@@ -33,6 +33,10 @@ include_patterns = ["docs/*.md", "docs/*.rst", "docs/figures/*", "derivations/*.
 exclude_patterns = ["docs/_build", "**/.ipynb_checkpoints", "jupyter_execute"]
 
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
+# Markdown that a notebook cell outputs (IPython.display.Markdown: the comparison tables) is
+# parsed as MyST, which has tables; myst-nb's default, CommonMark, has none and printed them
+# as a paragraph of '|' text
+nb_render_markdown_format = "myst"
 myst_heading_anchors = 3
 
 # every notebook runs at build time; an error in a cell fails the build
@@ -53,6 +57,9 @@ napoleon_use_ivar = True  # dataclass attributes once, as fields of their class
 # Sphinx warns that the (unintended) cross-reference is ambiguous
 suppress_warnings = ["ref.python"]
 
-html_theme = "alabaster"
+# the theme of NumPy, SciPy and python-control's sites
+html_theme = "pydata_sphinx_theme"
 html_title = f"oc_mod {release}"
+html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2,
+                      "secondary_sidebar_items": ["page-toc"]}
 html_static_path: list[str] = []

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import nbformat
 import pytest
 
 import oc_mod
@@ -80,3 +81,26 @@ def test_the_figures_page_shows_figs_5_13_16(site):
     html = (site / "docs" / "figures.html").read_text()
     for name in ("fig05_pitch_rate.png", "fig13_aileron.png", "fig16_tdm.png"):
         assert name in html and (site / "_images" / name).stat().st_size > 10000, name
+
+
+def test_notebook_tables_and_figures_render_as_a_reader_sees_them(site):
+    # a Markdown or HTML table a cell outputs is a <table> on its page, never '|' text;
+    # every <img> of every page points at a file of the site
+    for nb in NOTEBOOKS:
+        page = site / "notebooks" / f"{nb.stem}.html"
+        html = page.read_text()
+        prints_table = any(c.cell_type == "code" and re.search(r"\b(Markdown|HTML)\(", c.source)
+                           and "summary_markdown" in c.source
+                           for c in nbformat.read(nb, as_version=4).cells)
+        if prints_table:
+            assert "<table" in html, nb.name
+        assert not re.search(r"\|\s*---\s*\|", html), f"{nb.name}: a table printed as text"
+    for page in site.rglob("*.html"):
+        for src in re.findall(r"<img [^>]*src=\"([^\"]+)\"", page.read_text()):
+            if src.startswith(("http:", "https:", "data:")):
+                continue
+            assert (page.parent / src.split("#")[0]).resolve().is_file(), (page.name, src)
+
+
+def test_the_site_uses_the_scientific_python_theme(site):
+    assert "pydata-sphinx-theme" in (site / "docs" / "index.html").read_text()

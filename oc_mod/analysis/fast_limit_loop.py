@@ -24,7 +24,6 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-import scipy.linalg as sla
 
 from oc_mod._np import to_np
 
@@ -301,6 +300,8 @@ def limit_filters(loop: object, nu: float, samples: int = 4000) -> LimitFilters:
     # log-spaced times from a tenth of the fastest time constant to 40 of the slowest
     t = np.concatenate([[0.0], np.logspace(math.log10(0.01 / lam.max()),
                                            math.log10(40 / lam.min()), samples)])
+    import scipy.linalg as sla  # heavy: imported where the filters are computed
+
     H = np.stack([sla.expm(A_f * tk) @ rm.B for tk in t])  # e response to -u is -e^{A t} B
     l1_e = np.trapezoid(np.abs(H), t, axis=0)
     l1_w = np.trapezoid(np.abs(np.einsum("ij,tjk->tik", W_L, H)), t, axis=0) + np.eye(rm.p)

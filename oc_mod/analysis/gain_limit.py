@@ -27,7 +27,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 
 from oc_mod.analysis.search import bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
@@ -52,6 +51,8 @@ def hf_oscillation_ratio(res: object, cutoff: float) -> float:
     float
     """
     nyq = math.pi / res.dt
+    from scipy.signal import butter, sosfiltfilt  # 1 s to import: only where a share is judged
+
     sos = butter(4, min(cutoff / nyq, 0.99), btype="high", output="sos")
     e, ref = res.tracking_channels()
     if e.shape[1] < 30:

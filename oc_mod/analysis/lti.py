@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq
 
 from oc_mod.errors import OcModInputError
 from oc_mod.validation import check_positive
@@ -87,6 +86,8 @@ def lti_delay_margin(A0: np.ndarray, A1: np.ndarray, *, omega_min: float = 0.0,
 
     def g(w: float, k: int) -> float:
         return float(np.sort(np.abs(mus(w)))[::-1][k] - 1.0)
+
+    from scipy.optimize import brentq  # heavy: imported where a crossing is refined
 
     mods = np.array([np.sort(np.abs(mus(w)))[::-1] for w in grid])
     best = LTIDelayMargin(math.inf, float("nan"), tuple(complex(z) for z in slow))

@@ -18,7 +18,6 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from tqdm.auto import tqdm
 
 from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
@@ -64,6 +63,8 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
     if not tasks:
         raise OcModInputError("grid", "is empty: nothing to sweep")
     check_grid_size(len(tasks), "grid", MAX_RUNS)
+    from tqdm.auto import tqdm  # heavy (it probes for notebooks): only for a sweep
+
     bar = tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False)
     try:
         if executor in (None, "serial"):

@@ -11,7 +11,6 @@ import zlib
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
-import scipy.linalg as sla
 
 __all__ = ["Instance", "nudged", "random_instance"]
 
@@ -117,6 +116,8 @@ def random_instance(rng: np.random.Generator, n: int, m: int, p: int) -> Instanc
         if np.linalg.svd(B, compute_uv=False)[-1] > 0.2:
             break
     Q = _spd(rng, n)
+    import scipy.linalg as sla  # heavy: imported where the checks need it
+
     P = sla.solve_continuous_lyapunov(Am.T, -Q)
     P = 0.5 * (P + P.T)
 
