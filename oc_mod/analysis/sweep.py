@@ -18,7 +18,6 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-
 from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
 from oc_mod.limits import MAX_RUNS, check_grid_size
