@@ -21,8 +21,31 @@ def checks() -> dict:
     return {c.key: c for c in run_checks()}
 
 
+@pytest.fixture(scope="session")
+def executors():
+    """One process pool and one Dask cluster of two workers each, shared by the tests that
+    check every executor gives the same results (starting them costs seconds)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    distributed = pytest.importorskip("distributed")
+    from oc_mod.analysis.sweep import _ignore_sigint
+
+    with ProcessPoolExecutor(max_workers=2, initializer=_ignore_sigint) as pool, \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        yield {"process": pool, "dask": client.get_executor()}
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _private_compile_cache(tmp_path_factory):
     """Compiled libraries of a test session go to a fresh folder, not the user's cache."""
-    os.environ["OC_MOD_CACHE"] = str(tmp_path_factory.mktemp("oc_mod_cache"))
+    # one folder for the session, shared by pytest-xdist's workers (each library is built
+    # once per session, not once per worker); the cold-cache behaviour has its own tests
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    cache = base / "oc_mod_cache"
+    cache.mkdir(exist_ok=True)
+    os.environ["OC_MOD_CACHE"] = str(cache)
     yield

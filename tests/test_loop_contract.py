@@ -140,15 +140,11 @@ def test_every_backend_and_the_batch_agree():
     assert rows[3]["tracking_error_l2"] == pytest.approx(one["tracking_error_l2"], rel=1e-12)
 
 
-def test_delay_margin_serial_pool_dask_and_lockstep():
-    distributed = pytest.importorskip("distributed")
+def test_delay_margin_serial_pool_dask_and_lockstep(executors):
     tasks = [TDMTask("ocm", 50.0, nu, resolution=4e-3, loop=LOOP) for nu in (0.2, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
-    pool = run_sweep(tdm_task, tasks, executor="process", workers=2, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        dask = run_sweep(tdm_task, tasks, executor=client.get_executor(), progress=False)
+    pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
+    dask = run_sweep(tdm_task, tasks, executor=executors["dask"], progress=False)
     assert serial == pool == dask
     assert all(0 < r["tdm_s"] < 2.0 for r in serial)
     if shutil.which("gcc"):

@@ -159,16 +159,12 @@ def test_gain_limit_confirms_below_its_answer(monkeypatch):
     assert r.gamma_max < 600 <= r.gamma_fail < 700 and r.gamma_fail / r.gamma_max < 1.02
 
 
-def test_sweep_same_results_serial_process_and_dask():
-    distributed = pytest.importorskip("distributed")
+def test_sweep_same_results_serial_process_and_dask(executors):
     tasks = [TDMTask("ocm", 20.0, nu, dt=0.002, resolution=5e-3, loop=SCALAR)
              for nu in (0.3, 0.6, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
-    pool = run_sweep(tdm_task, tasks, executor="process", workers=2, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        dask = run_sweep(tdm_task, tasks, executor=client.get_executor(), progress=False)
+    pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
+    dask = run_sweep(tdm_task, tasks, executor=executors["dask"], progress=False)
     assert serial == pool == dask
     assert [r["nu"] for r in dask] == [0.3, 0.6, 1.0]
     assert serial[0]["tdm_s"] < serial[2]["tdm_s"]

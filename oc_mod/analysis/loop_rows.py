@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from oc_mod.laws import AdaptiveLaw
@@ -38,20 +40,14 @@ def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict],
     rows : list of dict
     lim : FastLimitLoop
     """
-    from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
-    from oc_mod.errors import OcModInputError
+    from oc_mod.analysis.fast_limit_loop import SETTLE_RATE
 
-    lim = fast_limit_closed_loop(loop, task.nu)
-    try:
-        ref = fast_limit_closed_loop(loop, task.nu, "baseline").describe(2)
-    except OcModInputError:
-        ref = "no equilibrium found"
+    lim, ref, sim = _fast_limit_evidence(loop, task.nu, task.tf, task.backend)
     bad = lim.not_stable()
     note = (f"eigenvalues of the whole loop as Gamma -> inf, linearised at its equilibrium under "
             f"a zero command (rightmost first): {lim.describe()}"
             + (f"; not in the open left half-plane: {len(bad)}" if bad.size else "")
             + f"; the loop without adaptation: {ref}")
-    sim = settles(loop, task.nu, tf=task.tf, backend=task.backend)
     agree = "confirms" if sim.settles == lim.stable else "refutes"
     rows = [{**base, "theorem": "2: fast-limit closed loop with Theta*' Phi(x) stable",
              "bound": 0.0, "observed": lim.max_real,
@@ -62,6 +58,21 @@ def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict],
              "holds": sim.settles, "note": f"{sim.note}; {agree} the linearised verdict",
              "constants": {}}]
     return rows, lim
+
+
+@lru_cache(maxsize=64)
+def _fast_limit_evidence(loop: object, nu: float, tf: float, backend: str) -> tuple:
+    """The linearised limit, the loop without adaptation and the simulated settling: they do
+    not depend on ``Gamma``, so a theorem grid computes them once per loop and ``nu``."""
+    from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop, settles
+    from oc_mod.errors import OcModInputError
+
+    lim = fast_limit_closed_loop(loop, nu)
+    try:
+        ref = fast_limit_closed_loop(loop, nu, "baseline").describe(2)
+    except OcModInputError:
+        ref = "no equilibrium found"
+    return lim, ref, settles(loop, nu, tf=tf, backend=backend)
 
 
 def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> list[dict]:

@@ -351,7 +351,23 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     from oc_mod.analysis.sweep import run_sweep
 
     names = problems or [*BENCHMARKS, "gtm"]
-    tasks = [TheoremTask(p, g, nu, **kw) for p in names  # type: ignore[arg-type]
-             for g in gammas for nu in nus]
-    out = run_sweep(theorem_rows, tasks, executor=executor, progress=progress, desc="theorems")
-    return [r for rows in out for r in rows]
+    # One sweep task per loop: its runs share compiled libraries (one per step, law and
+    # horizon) and its Gamma-free fast-limit rows, which a task per grid point would build
+    # again in every worker (the pool was twice as slow as one process).
+    groups = [tuple(TheoremTask(p, g, nu, **kw) for g in gammas  # type: ignore[arg-type]
+                    for nu in nus) for p in names]
+    order = sorted(range(len(groups)), key=lambda i: -_group_cost(groups[i]))
+    out = run_sweep(_group_rows, [groups[i] for i in order], executor=executor,
+                    progress=progress, desc="theorems")
+    by_group = dict(zip(order, out, strict=True))
+    return [r for i in range(len(groups)) for rows in by_group[i] for r in rows]
+
+
+def _group_rows(tasks: tuple[TheoremTask, ...]) -> list[list[dict[str, object]]]:
+    """:func:`theorem_rows` of each task, in order (one sweep task: see theorem_grid)."""
+    return [theorem_rows(t) for t in tasks]
+
+
+def _group_cost(tasks: tuple[TheoremTask, ...]) -> float:
+    """Steps simulated, a proxy for the work (the longest groups go to the pool first)."""
+    return sum(t.tf / t.step for t in tasks) if tasks[0].loop.known_uncertainty else 0.0
