@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import platform
 import subprocess
 import sys
@@ -99,10 +100,21 @@ class StageTimer:
             What the stage does.
         """
         i = len(self.times) + 1
+        handler = None
         if self.stream is not None:
             print(f"[{i}/{self.total}] {name} ...", file=self.stream, flush=True)
+            # the compiles that happen meanwhile (oc_mod.compile), so that no stage is silent
+            handler = logging.StreamHandler(self.stream)
+            handler.setFormatter(logging.Formatter(f"[{i}/{self.total}]   %(message)s"))
+            log = logging.getLogger("oc_mod.compile")
+            log.addHandler(handler)
+            log.setLevel(logging.INFO)
         t0 = time.perf_counter()
-        yield
+        try:
+            yield
+        finally:
+            if handler is not None:
+                logging.getLogger("oc_mod.compile").removeHandler(handler)
         self.times[name] = time.perf_counter() - t0
         if self.stream is not None:
             print(f"[{i}/{self.total}] {name}: {self.times[name]:.1f} s", file=self.stream,

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import logging
 import math
+import subprocess
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -14,7 +19,9 @@ from oc_mod.provenance import StageTimer, provenance
 from oc_mod.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.symbolic.checks import run_checks
 
-__all__ = ["ReproduceSummary", "reproduce", "run_comparison"]
+__all__ = ["ReproduceSummary", "prewarm", "reproduce", "run_comparison"]
+
+_LOG = logging.getLogger("oc_mod.compile")
 
 #: Modification weights analysed: Theorem 2's nu = 1 and Section IV's nu = 0.1.
 ANALYSIS_NUS = (1.0, 0.1)
@@ -109,6 +116,7 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
     bars = timer.stream is not None
     with timer.stage("Fig. 16: delay margins by simulation and linear theory"):
+        _wait_for_prewarm()
         # lock-step batches: the same margins as a process pool, in half the time (measured)
         fig16 = tdm_curve("ocm", 60.0, nus, executor="lockstep" if executor == "process"
                           else executor, progress=bars)
@@ -172,7 +180,8 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
     final = Path(out)
     timer = StageTimer(STAGES, progress)
     started = provenance()
-    with output_folder(final, force=force) as out:  # an interrupted run leaves the old report
+    with output_folder(final, force=force) as out, _prewarmed():  # an interrupted run leaves
+        # the old report
         with timer.stage("derivation: identities checked, documents written"):
             checks = run_checks()
             write_documents(out / "derivations", checks)
@@ -211,6 +220,46 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
         text = "\n".join(lines)
         (out / "README.md").write_text(text + "\n")
     return ReproduceSummary(ok=not failed, out=final, text=text + f"\nReport written to {final}/")
+
+
+def prewarm() -> None:
+    """Build the Fig. 16 lock-step library into the compile cache (one search of one curve
+    point, which builds exactly the library the curve uses)."""
+    from oc_mod.analysis.delay_margin import tdm_curve
+
+    tdm_curve("ocm", 60.0, [1.0], executor="lockstep", progress=False)
+
+
+@contextmanager
+def _prewarmed() -> Iterator[None]:
+    """Compile the Fig. 16 library in another process while the first stages run.
+
+    Its compile (about 20 s with a cold cache) is the longest of the report, and the
+    derivation checks before it use one core: the other builds it meanwhile. Stage 4 waits
+    for it (a second compile of the same library would waste the core); any failure there
+    only means that stage 4 compiles it itself.
+    """
+    proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.reproduce import prewarm; "
+                             "prewarm()"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    _PREWARM[0] = proc
+    try:
+        yield
+    finally:
+        _PREWARM[0] = None
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait()
+
+
+_PREWARM: list[subprocess.Popen | None] = [None]
+
+
+def _wait_for_prewarm() -> None:
+    proc = _PREWARM[0]
+    if proc is not None and proc.poll() is None:
+        _LOG.info("waiting for the Fig. 16 library, compiled since the start ...")
+        proc.wait()
 
 
 #: The stages of :func:`reproduce`, for its ``[i/N]`` progress lines.

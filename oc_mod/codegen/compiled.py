@@ -16,11 +16,13 @@ one warning.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import re
 import shutil
 import subprocess
 import tempfile
+import time
 import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -35,6 +37,8 @@ __all__ = ["DEFAULT_FLAGS", "CompilerNotFoundError", "cache_dir", "cached_librar
            "library_path", "resolve_backend"]
 
 T = TypeVar("T")
+#: Each compile is logged as it starts and ends (``logging`` at INFO, name "oc_mod.compile").
+_LOG = logging.getLogger("oc_mod.compile")
 #: Part of every library's hash: a change of the cache's layout never reuses an old file.
 _LAYOUT = "oc_mod-cache-2"
 
@@ -212,8 +216,13 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
     with tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
         src = write_source(Path(tmp))
         out = Path(tmp) / lib.name
+        # a compile takes seconds to tens of seconds: say so while it runs (reproduce shows
+        # these records under the stage that waits for them)
+        _LOG.info("compiling %s (%d kB of C) ...", stem, src.stat().st_size // 1024)
+        t0 = time.perf_counter()
         proc = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"],
                               capture_output=True, text=True, check=False)
+        _LOG.info("compiled %s in %.1f s", stem, time.perf_counter() - t0)
         if proc.returncode != 0 or not out.exists():
             last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
             raise OcModEnvironmentError("C compiler", f"compiling {stem} with {compiler} failed: "
