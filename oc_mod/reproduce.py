@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -239,9 +240,10 @@ def _prewarmed() -> Iterator[None]:
     for it (a second compile of the same library would waste the core); any failure there
     only means that stage 4 compiles it itself.
     """
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}  # one core
     proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.reproduce import prewarm; "
                              "prewarm()"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, env=env)
     _PREWARM[0] = proc
     try:
         yield

@@ -28,9 +28,9 @@ def executors():
     from concurrent.futures import ProcessPoolExecutor
 
     distributed = pytest.importorskip("distributed")
-    from oc_mod.analysis.sweep import _ignore_sigint
+    from oc_mod.analysis.sweep import worker_init
 
-    with ProcessPoolExecutor(max_workers=2, initializer=_ignore_sigint) as pool, \
+    with ProcessPoolExecutor(max_workers=2, initializer=worker_init) as pool, \
             distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                      dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:

@@ -274,8 +274,10 @@ class LimitFilters:
         return float(np.linalg.norm(self.W_L @ G - np.eye(self.B.shape[1]), 2))
 
 
+@lru_cache(maxsize=64)
 def limit_filters(loop: object, nu: float, samples: int = 4000) -> LimitFilters:
-    """The filters of the fast limit from the derived ``A_f`` and ``W_L``.
+    """The filters of the fast limit from the derived ``A_f`` and ``W_L`` (kept per loop and
+    ``nu``: they do not depend on ``Gamma``, and a theorem grid asks for them at every gain).
 
     Parameters
     ----------

@@ -23,14 +23,31 @@ from oc_mod.errors import OcModInputError
 from oc_mod.limits import MAX_RUNS, check_grid_size
 from oc_mod.outputs import atomic_write_text
 
-__all__ = ["parse_grid", "run_sweep", "write_table"]
+__all__ = ["parse_grid", "run_sweep", "worker_init", "write_table"]
 
 
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which stops them (no traceback from each)."""
+def worker_init() -> None:
+    """Set up a process-pool worker: Ctrl-C is left to the parent, which stops the workers
+    (no traceback from each), and BLAS runs on one thread.
+
+    A pool already has a worker per core; OpenBLAS's own threads on top of them spin for
+    the other workers' cores. Measured on 2 cores, the theorem grid with a warm cache took
+    29-114 s of wall time (55-225 s of CPU) with two BLAS threads per worker, 11-12 s (20 s
+    of CPU) with one.
+    """
     import signal
 
+    from threadpoolctl import threadpool_limits
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # libraries loaded later read the variables (SciPy's own OpenBLAS, loaded with
+    # scipy.linalg), those loaded already are limited now (NumPy's)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    _KEEP_LIMITS.append(threadpool_limits(limits=1, user_api="blas"))
+
+
+_KEEP_LIMITS: list[object] = []  # the limit holds for the worker's life
 
 
 def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
@@ -77,7 +94,7 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
             raise OcModInputError("executor", f"must be an Executor, 'process' or 'serial', got "
                                   f"{executor!r}")
         ex = (ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1,
-                                  initializer=_ignore_sigint) if own else executor)
+                                  initializer=worker_init) if own else executor)
         done = False
         try:
             futures = {ex.submit(fn, t): i for i, t in enumerate(tasks)}

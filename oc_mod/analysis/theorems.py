@@ -351,16 +351,24 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     from oc_mod.analysis.sweep import run_sweep
 
     names = problems or [*BENCHMARKS, "gtm"]
-    # One sweep task per loop: its runs share compiled libraries (one per step, law and
-    # horizon) and its Gamma-free fast-limit rows, which a task per grid point would build
-    # again in every worker (the pool was twice as slow as one process).
-    groups = [tuple(TheoremTask(p, g, nu, **kw) for g in gammas  # type: ignore[arg-type]
-                    for nu in nus) for p in names]
+    # One sweep task per loop and step: its runs share compiled libraries (one per step,
+    # law and horizon) and, within the loop, the Gamma-free fast-limit rows, which a task per
+    # grid point would build again in every worker (the pool was twice as slow as one
+    # process). Tasks keep their order in the result.
+    tasks = [TheoremTask(p, g, nu, **kw) for p in names  # type: ignore[arg-type]
+             for g in gammas for nu in nus]
+    keyed: dict[tuple, list[int]] = {}
+    for i, t in enumerate(tasks):
+        keyed.setdefault((t.name, t.step), []).append(i)
+    groups = [tuple(tasks[i] for i in ids) for ids in keyed.values()]
     order = sorted(range(len(groups)), key=lambda i: -_group_cost(groups[i]))
     out = run_sweep(_group_rows, [groups[i] for i in order], executor=executor,
                     progress=progress, desc="theorems")
-    by_group = dict(zip(order, out, strict=True))
-    return [r for i in range(len(groups)) for rows in by_group[i] for r in rows]
+    per_task: list[list[dict[str, object]]] = [[] for _ in tasks]
+    for g, rows in zip(order, out, strict=True):
+        for i, r in zip(list(keyed.values())[g], rows, strict=True):
+            per_task[i] = r
+    return [r for rows in per_task for r in rows]
 
 
 def _group_rows(tasks: tuple[TheoremTask, ...]) -> list[list[dict[str, object]]]:
