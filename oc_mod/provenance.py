@@ -83,12 +83,50 @@ class StageTimer:
     stream : file-like or None
         Where progress goes (None: silent).
     times : dict of str to float
-        Each finished stage's wall time, s.
+        Each finished stage's wall time, s, in the order the stages started.
+    numbers : dict of str to int
+        Each started stage's number.
     """
 
     total: int
     stream: TextIO | None = None
     times: dict[str, float] = field(default_factory=dict)
+    numbers: dict[str, int] = field(default_factory=dict)
+
+    def _start(self, name: str) -> int:
+        i = self.numbers[name] = len(self.numbers) + 1
+        if self.stream is not None:
+            print(f"[{i}/{self.total}] {name} ...", file=self.stream, flush=True)
+        return i
+
+    def _end(self, name: str, seconds: float) -> None:
+        self.times[name] = seconds
+        self.times = dict(sorted(self.times.items(), key=lambda kv: self.numbers[kv[0]]))
+        if self.stream is not None:
+            print(f"[{self.numbers[name]}/{self.total}] {name}: {seconds:.1f} s",
+                  file=self.stream, flush=True)
+
+    def background(self, name: str) -> None:
+        """Report the start of a stage that runs elsewhere (another process) meanwhile.
+
+        Parameters
+        ----------
+        name : str
+            What the stage does; :meth:`finish` reports its end.
+        """
+        self._start(name)
+
+    def finish(self, name: str, seconds: float) -> None:
+        """Report the end of a :meth:`background` stage and record its time.
+
+        Parameters
+        ----------
+        name : str
+            The stage.
+        seconds : float
+            Its wall time, measured where it ran.
+        """
+        self._end(name, seconds)
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
@@ -99,10 +137,9 @@ class StageTimer:
         name : str
             What the stage does.
         """
-        i = len(self.times) + 1
+        i = self._start(name)
         handler = None
         if self.stream is not None:
-            print(f"[{i}/{self.total}] {name} ...", file=self.stream, flush=True)
             # the compiles that happen meanwhile (oc_mod.compile), so that no stage is silent
             handler = logging.StreamHandler(self.stream)
             handler.setFormatter(logging.Formatter(f"[{i}/{self.total}]   %(message)s"))
@@ -115,7 +152,4 @@ class StageTimer:
         finally:
             if handler is not None:
                 logging.getLogger("oc_mod.compile").removeHandler(handler)
-        self.times[name] = time.perf_counter() - t0
-        if self.stream is not None:
-            print(f"[{i}/{self.total}] {name}: {self.times[name]:.1f} s", file=self.stream,
-                  flush=True)
+        self._end(name, time.perf_counter() - t0)

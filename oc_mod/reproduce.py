@@ -7,7 +7,9 @@ import math
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +22,7 @@ from oc_mod.provenance import StageTimer, provenance
 from oc_mod.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.symbolic.checks import run_checks
 
-__all__ = ["ReproduceSummary", "prewarm", "reproduce", "run_comparison"]
+__all__ = ["ReproduceSummary", "derivation_stage", "prewarm", "reproduce", "run_comparison"]
 
 _LOG = logging.getLogger("oc_mod.compile")
 
@@ -181,23 +183,16 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
     final = Path(out)
     timer = StageTimer(STAGES, progress)
     started = provenance()
-    with output_folder(final, force=force) as out, _prewarmed():  # an interrupted run leaves
-        # the old report
-        with timer.stage("derivation: identities checked, documents written"):
-            checks = run_checks()
-            write_documents(out / "derivations", checks)
-            failed = [c for c in checks if not c.passed]
-            (out / "derivation_checks.json").write_text(jsonout.dumps(
-                [{"key": c.key, "equation": c.equation, "statement": c.statement,
-                  "kind": c.kind, "residual": c.residual, "tol": c.tol, "expect": c.expect,
-                  "passed": c.passed, "instances": c.instances} for c in checks], indent=2))
+    t_start = time.perf_counter()
+    # an interrupted run leaves the old report (output_folder); the derivation checks (one
+    # core, a third of the work) run in another process while this one runs the rest
+    with output_folder(final, force=force) as out, _prewarmed(), \
+            _in_background(derivation_stage, str(out)) as derivation:
+        timer.background(_DERIVATION)
         with timer.stage("fast-adaptation analysis of the GTM rate loop"):
             analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
             (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
-        lines = ["# oc-mod reproduce", "",
-                 f"Derivation: {len(checks)} checks, {len(checks) - len(failed)} as expected, "
-                 f"{len(failed)} unexpected (details: derivations/, derivation_checks.json).",
-                 ""]
+        lines = []
         for a in analyses:
             eig = ", ".join(f"{re:.4f}" if abs(im) < 1e-9 else f"{re:.4f}{im:+.4f}j"
                             for re, im in a["fast_limit_eigenvalues"])
@@ -215,12 +210,64 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
         lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows),
                   ""]
         lines += run_robustness(out / "robustness", timer=timer)
-        record = {**started, "stages_s": timer.times, "total_s": sum(timer.times.values())}
+        n_checks, n_failed, seconds = derivation.result()
+        timer.finish(_DERIVATION, seconds)
+        lines = ["# oc-mod reproduce", "",
+                 f"Derivation: {n_checks} checks, {n_checks - n_failed} as expected, "
+                 f"{n_failed} unexpected (details: derivations/, derivation_checks.json).",
+                 "", *lines]
+        # the stages overlap (the derivation runs beside the others): the total is the wall
+        # time, not their sum
+        record = {**started, "stages_s": timer.times, "total_s": time.perf_counter() - t_start}
         (out / "provenance.json").write_text(jsonout.dumps(record, indent=2))
         lines += _provenance_lines(record)
         text = "\n".join(lines)
         (out / "README.md").write_text(text + "\n")
-    return ReproduceSummary(ok=not failed, out=final, text=text + f"\nReport written to {final}/")
+    return ReproduceSummary(ok=not n_failed, out=final,
+                            text=text + f"\nReport written to {final}/")
+
+
+_DERIVATION = "derivation: identities checked, documents written"
+
+
+def derivation_stage(out: str) -> tuple[int, int, float]:
+    """Check every identity and write ``out/derivations/`` and ``out/derivation_checks.json``.
+
+    Parameters
+    ----------
+    out : str
+        The report folder.
+
+    Returns
+    -------
+    (int, int, float)
+        Checks run, checks with an unexpected outcome, and the wall time, s.
+    """
+    t0 = time.perf_counter()
+    checks = run_checks()
+    write_documents(Path(out) / "derivations", checks)
+    (Path(out) / "derivation_checks.json").write_text(jsonout.dumps(
+        [{"key": c.key, "equation": c.equation, "statement": c.statement,
+          "kind": c.kind, "residual": c.residual, "tol": c.tol, "expect": c.expect,
+          "passed": c.passed, "instances": c.instances} for c in checks], indent=2))
+    return len(checks), sum(not c.passed for c in checks), time.perf_counter() - t0
+
+
+@contextmanager
+def _in_background(fn: object, *args: object) -> Iterator[Future]:
+    """``fn(*args)`` in a process of its own; stopped at once if the body fails or is
+    interrupted (its worker ignores Ctrl-C, see :func:`oc_mod.analysis.sweep.worker_init`)."""
+    from oc_mod.analysis.sweep import worker_init
+
+    ex = ProcessPoolExecutor(max_workers=1, initializer=worker_init)
+    fut = ex.submit(fn, *args)
+    try:
+        yield fut
+    finally:
+        if not fut.done():
+            for proc in list(getattr(ex, "_processes", {}).values()):
+                proc.terminate()
+        ex.shutdown(wait=True, cancel_futures=True)
 
 
 def prewarm() -> None:
@@ -260,7 +307,7 @@ _PREWARM: list[subprocess.Popen | None] = [None]
 def _wait_for_prewarm() -> None:
     proc = _PREWARM[0]
     if proc is not None and proc.poll() is None:
-        _LOG.info("waiting for the Fig. 16 library, compiled since the start ...")
+        _LOG.info("waiting for the Fig. 16 library, compiling since the start")
         proc.wait()
 
 

@@ -94,7 +94,9 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     assert prov["oc_mod"] == oc_mod.__version__ and prov["casadi"] == casadi.__version__
     assert prov["platform"] and "compiler" in prov and "git_commit" in prov
     assert len(prov["stages_s"]) == 6 and all(t > 0 for t in prov["stages_s"].values())
-    assert prov["total_s"] == pytest.approx(sum(prov["stages_s"].values()))
+    # the derivation runs beside the other stages: the total is wall time, at most their sum
+    stages = prov["stages_s"].values()
+    assert max(stages) <= prov["total_s"] <= sum(stages) + 1.0
     assert "## Provenance" in text and f"CasADi {casadi.__version__}" in text
     # its own folder may be rewritten; a user's is not
     from oc_mod.report import prepare_output_dir

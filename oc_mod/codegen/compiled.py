@@ -218,7 +218,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         out = Path(tmp) / lib.name
         # a compile takes seconds to tens of seconds: say so while it runs (reproduce shows
         # these records under the stage that waits for them)
-        _LOG.info("compiling %s (%d kB of C) ...", stem, src.stat().st_size // 1024)
+        _LOG.info("compiling %s (%d kB of C)", stem, src.stat().st_size // 1024)
         t0 = time.perf_counter()
         proc = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"],
                               capture_output=True, text=True, check=False)
