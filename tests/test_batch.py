@@ -1,7 +1,6 @@
 """Lock-step batches of compiled runs (issue 5's throughput path)."""
 
 import shutil
-import warnings
 
 import casadi as ca
 import numpy as np
@@ -9,8 +8,6 @@ import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
 from oc_mod.codegen import batch as cb
-from oc_mod.codegen import compiled as cc
-from oc_mod.models.gtm import Trim
 from oc_mod.spec.build import build_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
@@ -138,35 +135,6 @@ def test_emitted_c_matches_the_function_on_every_operation(width):
 
 
 @needs_cc
-def test_batch_library_cache_rebuilds_when_the_model_changes_and_not_otherwise():
-    def fresh(loop, flags=cb.BATCH_FLAGS):
-        cb._LOADED.clear()  # forget loaded libraries: only the disk cache remains
-        return cb.batch_stepper(build_loop(loop, "ocm", 0.005, 3).step, 4, flags=flags)
-
-    first = fresh(gtm_loop())
-    same = fresh(gtm_loop())
-    changed = fresh(gtm_loop(trim=Trim(alpha_deg=6.0)))
-    flagged = fresh(gtm_loop(), (*cb.BATCH_FLAGS, "-O1"))
-    assert not same.built and same.library == first.library
-    assert changed.built and changed.library != first.library
-    assert flagged.built and flagged.library not in (first.library, changed.library)
-
-
-def test_missing_compiler_error_and_fallback(monkeypatch):
-    monkeypatch.setenv("CC", "no-such-compiler-oc-mod")
-    law = AdaptiveLaw("ocm", 60.0, 0.1)
-    with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
-        simulate_batch(None, [law], tf=1.0, backend="batch")
-    with pytest.raises(cc.CompilerNotFoundError):
-        cb.batch_stepper(_toy_step(), 4)
-    monkeypatch.setattr(cc, "_WARNED", False)
-    with warnings.catch_warnings(record=True) as w:
-        warnings.simplefilter("always")
-        res = simulate_batch(None, [law, None], tf=1.0)
-    assert [r.meta["backend"] for r in res] == ["vm", "vm"]
-    assert sum(issubclass(x.category, RuntimeWarning) for x in w) == 1
-
-
 def test_lockstep_searches_equal_one_at_a_time_searches():
     from oc_mod.analysis.delay_search import delay_margin, delay_search, lockstep_delay_margins
     from oc_mod.analysis.stability import Verdict

@@ -7,11 +7,13 @@ import sys
 import warnings
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate
+from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
 from oc_mod.cli import main
+from oc_mod.codegen import batch as cb
 from oc_mod.codegen import compiled as cc
 from oc_mod.codegen import write_controller
 from oc_mod.models.gtm import Trim
@@ -111,6 +113,19 @@ def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
              for f in (f1, f1b, f2)}
     assert len(paths) == 2
 
+    # the lock-step batch libraries, through the same cache
+    def fresh(loop, flags=cb.BATCH_FLAGS):
+        cb._LOADED.clear()  # forget loaded libraries: only the disk cache remains
+        return cb.batch_stepper(build_loop(loop, "ocm", 0.005, 3).step, 4, flags=flags)
+
+    first = fresh(gtm_loop())
+    same_b = fresh(gtm_loop())
+    changed_b = fresh(changed)
+    flagged = fresh(gtm_loop(), (*cb.BATCH_FLAGS, "-O1"))
+    assert not same_b.built and same_b.library == first.library
+    assert changed_b.built and changed_b.library != first.library
+    assert flagged.built and flagged.library not in (first.library, changed_b.library)
+
 
 def test_missing_compiler_error_and_fallback(monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-oc-mod")
@@ -130,11 +145,25 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     from oc_mod.analysis.gain_limit import gain_limit
 
     assert gain_limit("ocm", gamma_cap=4.0).backend == "vm"
+    # the lock-step batches: the same error, and the same single warning on fallback
+    law = AdaptiveLaw("ocm", 60.0, 0.1)
+    with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
+        simulate_batch(None, [law], tf=1.0, backend="batch")
+    s = ca.SX.sym("s")
+    with pytest.raises(cc.CompilerNotFoundError):
+        cb.batch_stepper(ca.Function("toy", [s, ca.SX.sym("R")], [0.5 * s, s]), 4)
+    monkeypatch.setattr(cc, "_WARNED", False)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        res = simulate_batch(None, [law, None], tf=1.0)
+    assert [r.meta["backend"] for r in res] == ["vm", "vm"]
+    assert sum(issubclass(x.category, RuntimeWarning) for x in w) == 1
 
 
 _DAMAGE_PROBE = """
 import sys, warnings
 import casadi as ca, numpy as np
+from oc_mod.codegen import batch as cb
 from oc_mod.codegen import compiled as cc
 x = ca.SX.sym("x", 3)
 f = ca.Function("damage_probe", [x], [ca.sin(x) * 1.5 + x[0] * x[2]])
