@@ -61,5 +61,9 @@ suppress_warnings = ["ref.python"]
 html_theme = "pydata_sphinx_theme"
 html_title = f"oc_mod {release}"
 html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2,
-                      "secondary_sidebar_items": ["page-toc"]}
+                      "secondary_sidebar_items": ["page-toc"],
+                      # the page titles are long: three in the header, the rest under "More"
+                      "header_links_before_dropdown": 3}
+# the pages are one level deep: a left sidebar would only say "Section Navigation"
+html_sidebars = {"**": []}
 html_static_path: list[str] = []

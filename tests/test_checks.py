@@ -8,6 +8,9 @@ from oc_mod.symbolic.checks_theory import THEORY_CHECKS, theory_structural
 KEYS = ([s[0] for s in _structural(1, 1, 1) + theory_structural(1, 1, 1)]
         + [c.key for c in NUMERIC + THEORY_CHECKS])
 
+# the tests that read the derivation checks share one worker: they are computed once
+pytestmark = pytest.mark.xdist_group("derivation_checks")
+
 
 @pytest.fixture(scope="module")
 def results(checks):

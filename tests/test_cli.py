@@ -37,12 +37,14 @@ def test_console_script_entry_point():
     assert "theorem2_poles" in json.loads(r.stdout)
 
 
+@pytest.mark.xdist_group("derivation_checks")
 def test_derive_check_passes_on_committed_documents(root, capsys):
     rc = main(["derive", "--check", "--out", str(root / "derivations")])
     out = capsys.readouterr().out
     assert rc == 0, out
 
 
+@pytest.mark.xdist_group("derivation_checks")
 def test_derive_check_detects_an_edit(root, tmp_path, capsys):
     import shutil
 
@@ -56,6 +58,7 @@ def test_derive_check_detects_an_edit(root, tmp_path, capsys):
     assert main(["derive", "--check", "--out", str(d)]) == 1
 
 
+@pytest.mark.xdist_group("derivation_checks")
 def test_derive_refuses_to_overwrite_foreign_files(tmp_path, capsys):
     (tmp_path / "README.md").write_text("my notes")
     assert main(["derive", "--out", str(tmp_path)]) == 2
@@ -65,6 +68,7 @@ def test_derive_refuses_to_overwrite_foreign_files(tmp_path, capsys):
     assert main(["derive", "--check", "--out", str(tmp_path)]) == 0
 
 
+@pytest.mark.xdist_group("derivation_checks")
 def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     out = tmp_path / "report"
     assert main(["reproduce", "--out", str(out)]) == 0

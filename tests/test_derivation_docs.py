@@ -20,6 +20,9 @@ from oc_mod.symbolic.checks import run_checks
 write_documents(sys.argv[1], run_checks(perturb_ulps={ulps}))
 """
 
+# the tests that read the derivation checks share one worker: they are computed once
+pytestmark = pytest.mark.xdist_group("derivation_checks")
+
 
 @pytest.mark.parametrize("ulps", [1])
 def test_documents_are_identical_under_other_round_off(root, tmp_path, ulps):
