@@ -20,6 +20,8 @@ DOCS_COMMAND = "python -m sphinx -W --keep-going -c docs -b html . docs/_build/h
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 pytest.importorskip("myst_nb")  # in the [dev] extras: CI always has it
+# one worker builds the site once for every test of this module (two built it twice)
+pytestmark = pytest.mark.xdist_group("docs_site")
 
 
 def test_the_readme_names_the_build_command():
