@@ -24,10 +24,12 @@ REPRODUCE = "import sys; sys.argv = ['oc-mod', 'reproduce', '--out', sys.argv[1]
             "from oc_mod.cli import main; raise SystemExit(main())"
 
 
-def _wall(cmd: list[str], cwd: Path, env: dict[str, str]) -> float:
+def _wall(cmd: list[str], cwd: Path, env: dict[str, str], check: bool = True) -> float:
     t0 = time.perf_counter()
-    subprocess.run(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   check=True)
+    proc = subprocess.run(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                          stderr=subprocess.DEVNULL, check=check)
+    if proc.returncode:  # a failing test still times the suite; say so
+        print(f"{' '.join(cmd[:4])} in {cwd}: exit status {proc.returncode}")
     return time.perf_counter() - t0
 
 
@@ -52,7 +54,7 @@ def main() -> int:
                 cold = _wall(cmd, tree, env)
                 warm = _wall(cmd, tree, env)
                 suite = (_wall([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
-                               tree, env) if args.tests else None)
+                               tree, env, check=False) if args.tests else None)
                 rows.append((name, cold, warm, suite))
         finally:
             if args.against:
