@@ -7,7 +7,8 @@ same machine load.
 ``--against REV`` checks REV out into a temporary worktree and times its tree beside this
 one (the same interpreter, each tree first on ``sys.path``). Prints best and median wall
 times and the ratios the issue on start-up asks for (import within 3x of casadi + numpy,
-``--version`` and ``--help`` within 2x).
+``--version`` and ``--help`` within 2x). ``import oc_mod`` loads its names on first use;
+the row ``oc_mod.simulate`` is what a script that uses the API pays.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {
     "import casadi, numpy": "import casadi, numpy",
     "import oc_mod": "import oc_mod",
+    # the names load on first use: this row is what a script using the API pays
+    "import oc_mod; oc_mod.simulate": "import oc_mod; oc_mod.simulate",
     "oc-mod --version": "import sys; sys.argv = ['oc-mod', '--version']; "
                         "from oc_mod.cli import main; raise SystemExit(main())",
     "oc-mod --help": "import sys; sys.argv = ['oc-mod', '--help']; "
@@ -61,12 +64,12 @@ def main() -> int:
             if args.against:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                 str(trees[args.against])], check=False)
-    print(f"{'tree':<14} {'case':<22} {'best s':>8} {'median s':>9} {'/ casadi+numpy':>15}")
+    print(f"{'tree':<14} {'case':<32} {'best s':>8} {'median s':>9} {'/ casadi+numpy':>15}")
     for t in trees:
         base = min(times[t, "import casadi, numpy"])
         for c in CASES:
             best = min(times[t, c])
-            print(f"{t:<14} {c:<22} {best:8.3f} {statistics.median(times[t, c]):9.3f} "
+            print(f"{t:<14} {c:<32} {best:8.3f} {statistics.median(times[t, c]):9.3f} "
                   f"{best / base:15.2f}")
     return 0
 

@@ -6,38 +6,44 @@ the paper's equations as CasADi Functions; an :class:`AdaptiveLoop` describes a 
 loop of the paper's form, and every tool takes one.
 """
 
-from oc_mod.analysis import (
-    FastAdaptationAnalysis,
-    LoopProbe,
-    analyze,
-    fast_limit_margin,
-    gain_limit,
-    is_spr,
-    tdm_curve,
-    theorem_grid,
-    theorem_rows,
-)
-from oc_mod.analysis.delay_search import delay_margin
-from oc_mod.codegen import write_controller
-from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
-from oc_mod.models import (
-    ReferenceModel,
-    gtm_loop,
-    gtm_rate_loop,
-    rate_loop_gains,
-    scalar_loop,
-    two_state_loop,
-    wing_rock_loop,
-)
-from oc_mod.sim import SimulationResult, simulate, simulate_batch
-from oc_mod.spec import Actuators, AdaptiveLoop, Channel, Limit, Robustness
-from oc_mod.symbolic import (
-    derive_fast_limit,
-    derive_ocm,
-    derive_theorem1,
-    law_function,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # what the names below are, for type checkers and readers
+    from oc_mod.analysis import (
+        FastAdaptationAnalysis,
+        LoopProbe,
+        analyze,
+        fast_limit_margin,
+        gain_limit,
+        is_spr,
+        tdm_curve,
+        theorem_grid,
+        theorem_rows,
+    )
+    from oc_mod.analysis.delay_search import delay_margin
+    from oc_mod.codegen import write_controller
+    from oc_mod.errors import OcModInputError
+    from oc_mod.laws import AdaptiveLaw
+    from oc_mod.models import (
+        ReferenceModel,
+        gtm_loop,
+        gtm_rate_loop,
+        rate_loop_gains,
+        scalar_loop,
+        two_state_loop,
+        wing_rock_loop,
+    )
+    from oc_mod.sim import SimulationResult, simulate, simulate_batch
+    from oc_mod.spec import Actuators, AdaptiveLoop, Channel, Limit, Robustness
+    from oc_mod.symbolic import (
+        derive_fast_limit,
+        derive_ocm,
+        derive_theorem1,
+        law_function,
+    )
 
 __version__ = "0.3.0"
 
@@ -76,3 +82,60 @@ __all__ = [
     "wing_rock_loop",
     "write_controller",
 ]
+
+#: Where each public name lives: ``import oc_mod`` loads none of them (the command line's
+#: ``--version`` and ``--help`` stay fast); the first use of a name imports its module.
+_WHERE = {
+    "FastAdaptationAnalysis": "oc_mod.analysis",
+    "LoopProbe": "oc_mod.analysis",
+    "analyze": "oc_mod.analysis",
+    "fast_limit_margin": "oc_mod.analysis",
+    "gain_limit": "oc_mod.analysis",
+    "is_spr": "oc_mod.analysis",
+    "tdm_curve": "oc_mod.analysis",
+    "theorem_grid": "oc_mod.analysis",
+    "theorem_rows": "oc_mod.analysis",
+    "delay_margin": "oc_mod.analysis.delay_search",
+    "write_controller": "oc_mod.codegen",
+    "OcModInputError": "oc_mod.errors",
+    "AdaptiveLaw": "oc_mod.laws",
+    "ReferenceModel": "oc_mod.models",
+    "gtm_loop": "oc_mod.models",
+    "gtm_rate_loop": "oc_mod.models",
+    "rate_loop_gains": "oc_mod.models",
+    "scalar_loop": "oc_mod.models",
+    "two_state_loop": "oc_mod.models",
+    "wing_rock_loop": "oc_mod.models",
+    "SimulationResult": "oc_mod.sim",
+    "simulate": "oc_mod.sim",
+    "simulate_batch": "oc_mod.sim",
+    "Actuators": "oc_mod.spec",
+    "AdaptiveLoop": "oc_mod.spec",
+    "Channel": "oc_mod.spec",
+    "Limit": "oc_mod.spec",
+    "Robustness": "oc_mod.spec",
+    "derive_fast_limit": "oc_mod.symbolic",
+    "derive_ocm": "oc_mod.symbolic",
+    "derive_theorem1": "oc_mod.symbolic",
+    "law_function": "oc_mod.symbolic",
+}
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name (or a subpackage, ``oc_mod.analysis``) on first use."""
+    if name.startswith("__"):  # probes such as __wrapped__ are not subpackages
+        raise AttributeError(f"module 'oc_mod' has no attribute {name!r}")
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name]), name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f"oc_mod.{name}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"oc_mod.{name}":
+            raise
+        raise AttributeError(f"module 'oc_mod' has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -11,9 +11,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.models.reference import ReferenceModel, gtm_rate_loop, rate_loop_gains
 from oc_mod.spec._inputs import column, ss_matrices
 from oc_mod.spec.controller import DynamicInversion, MatchedController
+from oc_mod.spec.reference import ReferenceModel, gtm_rate_loop, rate_loop_gains
 from oc_mod.validation import as_matrix
 
 __all__ = ["inversion_baseline", "matched_baseline"]

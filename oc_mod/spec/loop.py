@@ -22,7 +22,6 @@ from functools import cached_property
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.models.reference import ReferenceModel
 from oc_mod.spec._inputs import (
     column,
     evaluate_command,
@@ -30,6 +29,7 @@ from oc_mod.spec._inputs import (
 from oc_mod.spec.controller import DynamicInversion, MatchedController
 from oc_mod.spec.expressions import LoopExpressions
 from oc_mod.spec.parts import Actuators, Channel, Limit, Robustness
+from oc_mod.spec.reference import ReferenceModel
 from oc_mod.spec.signals import RESERVED, complete_signals
 from oc_mod.validation import as_matrix, check_positive, frozen
 
