@@ -87,8 +87,8 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
     return rows, final
 
 
-def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer | None = None
-                   ) -> list[str]:
+def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer | None = None,
+                   prewarm: subprocess.Popen | None = None) -> list[str]:
     """Fig. 16 (simulation and linear theory), the gain limits and the theorem table.
 
     Parameters
@@ -99,6 +99,9 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
         Where the sweeps run.
     timer : StageTimer, optional
         Times (and reports) its three stages: Fig. 16, gain limits, theorem checks.
+    prewarm : subprocess.Popen, optional
+        A process building the Fig. 16 library (:func:`prewarm`): waited for before Fig. 16,
+        so that the library is not compiled twice.
 
     Returns
     -------
@@ -119,7 +122,9 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
     bars = timer.stream is not None
     with timer.stage("Fig. 16: delay margins by simulation and linear theory"):
-        _wait_for_prewarm()
+        if prewarm is not None and prewarm.poll() is None:
+            _LOG.info("waiting for the Fig. 16 library, compiling since the start")
+            prewarm.wait()
         # lock-step batches: the same margins as a process pool, in half the time (measured)
         fig16 = tdm_curve("ocm", 60.0, nus, executor="lockstep" if executor == "process"
                           else executor, progress=bars)
@@ -186,7 +191,7 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
     t_start = time.perf_counter()
     # an interrupted run leaves the old report (output_folder); the derivation checks (one
     # core, a third of the work) run in another process while this one runs the rest
-    with output_folder(final, force=force) as out, _prewarmed(), \
+    with output_folder(final, force=force) as out, _prewarmed() as building, \
             _in_background(derivation_stage, str(out)) as derivation:
         timer.background(_DERIVATION)
         with timer.stage("fast-adaptation analysis of the GTM rate loop"):
@@ -209,7 +214,7 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
 
         lines += ["## Section IV comparison (figures in compare/)", "", summary_markdown(rows),
                   ""]
-        lines += run_robustness(out / "robustness", timer=timer)
+        lines += run_robustness(out / "robustness", timer=timer, prewarm=building)
         n_checks, n_failed, seconds = derivation.result()
         timer.finish(_DERIVATION, seconds)
         lines = ["# oc-mod reproduce", "",
@@ -257,17 +262,17 @@ def derivation_stage(out: str) -> tuple[int, int, float]:
 def _in_background(fn: object, *args: object) -> Iterator[Future]:
     """``fn(*args)`` in a process of its own; stopped at once if the body fails or is
     interrupted (its worker ignores Ctrl-C, see :func:`oc_mod.analysis.sweep.worker_init`)."""
-    from oc_mod.analysis.sweep import worker_init
+    from oc_mod.analysis.sweep import stop_pool, worker_init
 
     ex = ProcessPoolExecutor(max_workers=1, initializer=worker_init)
     fut = ex.submit(fn, *args)
     try:
         yield fut
     finally:
-        if not fut.done():
-            for proc in list(getattr(ex, "_processes", {}).values()):
-                proc.terminate()
-        ex.shutdown(wait=True, cancel_futures=True)
+        if fut.done():
+            ex.shutdown()
+        else:
+            stop_pool(ex)
 
 
 def prewarm() -> None:
@@ -279,35 +284,22 @@ def prewarm() -> None:
 
 
 @contextmanager
-def _prewarmed() -> Iterator[None]:
+def _prewarmed() -> Iterator[subprocess.Popen]:
     """Compile the Fig. 16 library in another process while the first stages run.
 
-    Its compile (about 20 s with a cold cache) is the longest of the report, and the
-    derivation checks before it use one core: the other builds it meanwhile. Stage 4 waits
-    for it (a second compile of the same library would waste the core); any failure there
-    only means that stage 4 compiles it itself.
+    Its compile is the longest of the report with a cold cache, and the first stages leave a
+    core free. Stage 4 waits for it (a second compile of the same library would waste the
+    core); any failure there only means that stage 4 compiles it itself.
     """
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}  # one core
     proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.reproduce import prewarm; "
                              "prewarm()"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env=env)
-    _PREWARM[0] = proc
     try:
-        yield
+        yield proc
     finally:
-        _PREWARM[0] = None
         if proc.poll() is None:
             proc.terminate()
-        proc.wait()
-
-
-_PREWARM: list[subprocess.Popen | None] = [None]
-
-
-def _wait_for_prewarm() -> None:
-    proc = _PREWARM[0]
-    if proc is not None and proc.poll() is None:
-        _LOG.info("waiting for the Fig. 16 library, compiling since the start")
         proc.wait()
 
 

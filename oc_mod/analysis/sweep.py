@@ -23,18 +23,18 @@ from oc_mod.errors import OcModInputError
 from oc_mod.limits import MAX_RUNS, check_grid_size
 from oc_mod.outputs import atomic_write_text
 
-__all__ = ["parse_grid", "run_sweep", "worker_init", "write_table"]
+__all__ = ["parse_grid", "run_sweep", "stop_pool", "worker_init", "write_table"]
 
 
 def worker_init() -> None:
     """Set up a process-pool worker: Ctrl-C is left to the parent, which stops the workers
     (no traceback from each), and BLAS runs on one thread.
 
-    A pool already has a worker per core; OpenBLAS's own threads on top of them spin for
-    the other workers' cores. Measured on 2 cores, the theorem grid with a warm cache took
-    29-114 s of wall time (55-225 s of CPU) with two BLAS threads per worker, 11-12 s (20 s
-    of CPU) with one.
+    A pool already has a worker per core; OpenBLAS's own threads on top of them spin on the
+X
     """
+    # measured on 2 cores, theorem grid, warm cache: 29-114 s wall (55-225 s CPU) with two
+    # BLAS threads per worker, 11-12 s (20 s CPU) with one
     import signal
 
     from threadpoolctl import threadpool_limits
@@ -108,11 +108,23 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
             if own and done:
                 ex.shutdown()
             elif own:  # interrupted or failed: stop the workers now, not after their tasks
-                for proc in list(getattr(ex, "_processes", {}).values()):
-                    proc.terminate()
-                ex.shutdown(wait=False, cancel_futures=True)
+                stop_pool(ex)
     finally:
         bar.close()
+
+
+def stop_pool(ex: ProcessPoolExecutor) -> None:
+    """Terminate a pool's workers now (they ignore Ctrl-C, see :func:`worker_init`) and
+    cancel what is queued.
+
+    Parameters
+    ----------
+    ex : concurrent.futures.ProcessPoolExecutor
+        A pool this process made.
+    """
+    for proc in list(getattr(ex, "_processes", {}).values()):
+        proc.terminate()
+    ex.shutdown(wait=False, cancel_futures=True)
 
 
 def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path, Path]:

@@ -32,12 +32,12 @@ from oc_mod.errors import OcModInputError
 __all__ = ["BATCH_FLAGS", "BatchRun", "BatchStepper", "batch_source", "batch_stepper"]
 
 #: Flags of batch libraries: ``-march=native`` for the widest vectors the processor has,
-#: no FMA contraction (the lanes then equal the scalar Function exactly). Without global
-#: common-subexpression elimination and partial redundancy elimination: on the one long
-#: function of a step they took most of gcc's time (GTM OCM, 8 lanes: 22.4 s against 12.3 s;
-#: a three-state loop 67 s against 24 s) for 8 % of the Fig. 16 curve's warm time (1.23 s
-#: against 1.33 s); CasADi has already shared the subexpressions, and the arithmetic, hence
-#: every result, is the same.
+#: no FMA contraction (the lanes then equal the scalar Function exactly), and no global
+#: common-subexpression or partial redundancy elimination: on the one long function of a
+#: step they take most of gcc's time, CasADi has already shared the subexpressions, and the
+#: arithmetic, hence every result, is the same.
+# measured: GTM OCM, 8 lanes, 22.4 s of gcc against 12.3 s; a three-state loop 67 s against
+# 24 s; the Fig. 16 curve with a warm cache 1.23 s against 1.33 s
 BATCH_FLAGS: tuple[str, ...] = ("-O2", "-fno-gcse", "-fno-tree-pre", "-march=native",
                                 "-ffp-contract=off", "-fPIC", "-shared", "-Wno-psabi")
 
