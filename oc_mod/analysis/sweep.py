@@ -31,7 +31,7 @@ def worker_init() -> None:
     (no traceback from each), and BLAS runs on one thread.
 
     A pool already has a worker per core; OpenBLAS's own threads on top of them spin on the
-X
+    other workers' cores.
     """
     # measured on 2 cores, theorem grid, warm cache: 29-114 s wall (55-225 s CPU) with two
     # BLAS threads per worker, 11-12 s (20 s CPU) with one
