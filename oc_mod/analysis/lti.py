@@ -89,7 +89,9 @@ def lti_delay_margin(A0: np.ndarray, A1: np.ndarray, *, omega_min: float = 0.0,
 
     from scipy.optimize import brentq  # heavy: imported where a crossing is refined
 
-    mods = np.array([np.sort(np.abs(mus(w)))[::-1] for w in grid])
+    # the grid in one stacked call: the same LAPACK routine per frequency, 40x fewer calls
+    stack = np.linalg.eigvals(np.linalg.solve(1j * grid[:, None, None] * eye - A0, A1))
+    mods = np.sort(np.abs(stack), axis=1)[:, ::-1]
     best = LTIDelayMargin(math.inf, float("nan"), tuple(complex(z) for z in slow))
     for k in range(n):
         f = mods[:, k] - 1.0

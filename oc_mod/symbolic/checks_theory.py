@@ -261,7 +261,9 @@ def _lemma2_y_minus_z(i: Instance) -> float:
         return np.concatenate([A @ y + c * np.sin(w * t), z_dot(z)])
 
     ts = np.linspace(0, 8, 161)
-    sol = si.solve_ivp(rhs, (0, 8), np.concatenate([y0, y0]), t_eval=ts, rtol=1e-10, atol=1e-12)
+    # DOP853: half RK45's steps at this tolerance (the same counterexamples, 2.6e-10 apart)
+    sol = si.solve_ivp(rhs, (0, 8), np.concatenate([y0, y0]), t_eval=ts, method="DOP853",
+                       rtol=1e-10, atol=1e-12)
     return float(np.max(sol.y[: i.n] - sol.y[i.n:]))
 
 
