@@ -3,10 +3,9 @@
 One 40 s OCM simulation (dt 0.005, RK4) per run, ``--runs`` runs over a range of adaptive
 gains, timed side by side in one process (best of ``--repeat``):
 
-* CasADi's ``map`` with its thread parallelisation (2 threads), one run per map slot, on
-  the virtual-machine horizon and on the compiled horizon (DM conversion included, as a
-  user calls it);
-* one compiled run per call (``simulate(backend="compiled")``), serially;
+* one run per call on CasADi's virtual machine (``simulate(backend="vm")``), serially;
+* one compiled run per call (``simulate(backend="compiled")``, the same step library at
+  width 1), serially;
 * the lock-step library (:mod:`oc_mod.codegen.batch`), stepping only, 1 and 2 threads;
 * ``simulate_batch`` end to end (results out, divergence checked), 1 and 2 threads, with
   full results and with a ``summarize`` hook;
@@ -26,14 +25,12 @@ from __future__ import annotations
 import argparse
 import time
 
-import casadi as ca
 import numpy as np
 from timing import best_of
 
 from oc_mod import AdaptiveLaw, gtm_loop, simulate, simulate_batch
 from oc_mod.analysis.delay_margin import tdm_curve
 from oc_mod.codegen.batch import BATCH_FLAGS, batch_stepper
-from oc_mod.codegen.compiled import compiled_cached
 from oc_mod.sim.integrate import carried_state
 from oc_mod.sim.run import stage_command
 from oc_mod.spec.build import build_loop
@@ -55,20 +52,16 @@ def main() -> None:
     stepper = batch_stepper(fns.step, W, flags=flags)
     t_batch_build = time.perf_counter() - t0
     t0 = time.perf_counter()
-    compiled = compiled_cached(fns.horizon)
+    batch_stepper(fns.step, 1)
     t_single_build = time.perf_counter() - t0
 
     rows: list[tuple[str, float]] = []  # (what, seconds per run)
-    # CasADi map, thread parallelisation, one run per slot
     Rst = stage_command(loop, fns, dt)
     S = np.stack([carried_state(fns, np.zeros(fns.n_state), law.gamma, law.k)
                   for law in laws], axis=1)
-    m = 16
-    for label, f in (("VM", fns.horizon), ("compiled", compiled)):
-        F = f.map(m, "thread", 2)
-        Rm = ca.DM(np.tile(Rst, (1, m)))
-        t, _ = best_of(lambda F=F, Rm=Rm: np.asarray(F(ca.DM(S[:, :m]), Rm)[1]), args.repeat)
-        rows.append((f"CasADi map, 2 threads, {m} runs per call ({label} horizon)", t / m))
+    t, _ = best_of(lambda: [simulate(loop, law, dt=dt, backend="vm") for law in laws[:2]],
+                   args.repeat)
+    rows.append(("one VM run per call, serial", t / 2))
     # one compiled run per call
     t, _ = best_of(lambda: [simulate(loop, law, dt=dt, backend="compiled") for law in laws[:8]],
                 args.repeat)
@@ -76,7 +69,7 @@ def main() -> None:
     # lock-step stepping only, reused output buffers
     from concurrent.futures import ThreadPoolExecutor
 
-    R = np.ascontiguousarray(Rst[:, : fns.n_steps + 1].T)
+    R = np.ascontiguousarray(Rst.T)
     groups = [S[:, j:j + W] for j in range(0, n - n % W, W)]
     for threads in (1, 2):
         bufs = [np.empty((W, stepper.n_out, R.shape[0])) for _ in range(threads)]
@@ -102,10 +95,10 @@ def main() -> None:
 
     ref = rows[0][1]
     print(f"one 40 s OCM run, dt {dt}, RK4; {n} runs; best of {args.repeat}\n")
-    print(f"| {'':<68} | ms per run | vs CasADi map (VM) |")
-    print(f"|{'-' * 70}|-----------:|-------------------:|")
+    print(f"| {'':<68} | ms per run | vs one VM run |")
+    print(f"|{'-' * 70}|-----------:|--------------:|")
     for what, t in rows:
-        print(f"| {what:<68} | {t * 1e3:10.3f} | {ref / t:17.1f}x |")
+        print(f"| {what:<68} | {t * 1e3:10.3f} | {ref / t:12.1f}x |")
     print(f"\nbuild: lock-step library {t_batch_build:.2f} s, single-run library "
           f"{t_single_build:.2f} s (0 when cached); max |lane - single compiled run| over "
           f"every signal of {W} runs: {diff:.1e}")

@@ -1,9 +1,10 @@
 """Benchmark: one 40 s OCM simulation of the damaged GTM loop (Section IV gains).
 
-Side by side in one run: the whole-horizon CasADi Function (virtual machine) at dt 0.005
-and 0.001, and scipy's solve_ivp (RK45) on the same loop without delay, its right-hand
+Side by side in one run: the loop's step on CasADi's virtual machine at dt 0.005 and
+0.001, and scipy's solve_ivp (RK45) on the same loop without delay, its right-hand
 side the same CasADi Function called from Python. Prints a table with the ratios, the
-build time and the resident memory added by building the 40 000-step Function.
+build time and the resident memory added by building the run (the step is built once per
+loop and law; a run at a new step or delay builds only its virtual-machine fold).
 
     python benchmarks/bench_simulation.py [--repeat N]
 """
@@ -19,7 +20,6 @@ from benchmarks_scipy import scipy_run
 from timing import best_of
 
 from oc_mod import AdaptiveLaw, gtm_loop, simulate
-from oc_mod.spec import build as spec_build
 from oc_mod.spec.build import build_loop
 
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
@@ -44,7 +44,6 @@ def main() -> None:
     ref_rates = np.vstack([ref["p"], ref["q"], ref["r"]])[:, ::5]  # on the 5 ms grid
 
     for dt in (0.005, 0.001):
-        spec_build._HORIZONS.clear()
         m0 = rss_mb()
         t0 = time.perf_counter()
         build_loop(loop, "ocm", dt, round(TF / dt))

@@ -43,11 +43,10 @@ def test_per_run_delays_and_initial_states():
     law = AdaptiveLaw("ocm", 60.0, 0.5)
     batch = simulate_batch(None, [law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
     for i, res in enumerate(batch):
-        # run-time delay weights up to the largest delay, as simulate builds them
-        ref = simulate(None, law, tf=6.0, delay=delays[i], x0=x0[i], backend="compiled",
-                       delay_max=max(delays))
+        # each lane its own delay history, as simulate keeps it
+        ref = simulate(None, law, tf=6.0, delay=delays[i], x0=x0[i], backend="compiled")
         _same(ref, res)
-        assert res.delay == delays[i] and res.meta["delay_max"] == max(delays)
+        assert res.delay == delays[i]
     assert batch[1]["p"][0] == pytest.approx(np.degrees(0.01))
 
 
@@ -88,21 +87,20 @@ def test_bad_batch_inputs_are_named():
         simulate_batch(None, [])
     with pytest.raises(OcModInputError, match="threads"):
         simulate_batch(None, [law], threads=0)
-    with pytest.raises(OcModInputError, match="delay_max"):
-        simulate_batch(None, [law] * 2, delay=[0.0, 0.3], delay_max=0.2)
     with pytest.raises(OcModInputError, match="backend"):
         simulate_batch(None, [law], backend="gpu")
     f = build_loop(gtm_loop(), "ocm", 0.005, 2).step
     with pytest.raises(OcModInputError, match="width"):
         cb.batch_source(f, 6)
     with pytest.raises(OcModInputError, match="step"):
-        cb.batch_source(build_loop(gtm_loop(), "ocm", 0.005, 2).horizon, 8)
+        cb.batch_source(ca.Function("two", [ca.SX.sym("s"), ca.SX.sym("R")],
+                                    [ca.SX(1), ca.SX(1)]), 8)
 
 
 def _toy_step():
     """A step using every kind of operation the emitter translates."""
-    s, R = ca.SX.sym("s", 3), ca.SX.sym("R", 2)
-    a, b, c = s[0], s[1], s[2]
+    s, R, D = ca.SX.sym("s", 3), ca.SX.sym("R", 2), ca.SX.sym("D", 2)
+    a, b, c = s[0], s[1], s[2] + D[0] - 0.5 * D[1]
     nxt = ca.vertcat(
         0.5 * a + ca.sin(b) * R[0] - ca.fmin(c, 0.3) / (2 + ca.cos(a)),
         ca.fmax(b, -0.2) * ca.tanh(c) + ca.sqrt(1 + a ** 2) - ca.exp(-ca.fabs(c)) + a ** 3,
@@ -110,8 +108,8 @@ def _toy_step():
         + ca.log(2 + b ** 2) + (b <= c) + ca.logic_not(a == b)
         + ca.atan2(a, 1 + c ** 2) + ca.power(1.5 + ca.sin(a), b),
     )
-    return ca.Function("toy", [s, R], [nxt, ca.vertcat(a * b, -c)], ["s", "R"],
-                       ["s_next", "out"])
+    return ca.Function("toy", [s, R, D], [nxt, ca.vertcat(a * b, -c), 0.3 * a - 0.1 * b],
+                       ["s", "R", "D"], ["s_next", "out", "u"])
 
 
 @needs_cc
@@ -122,14 +120,23 @@ def test_emitted_c_matches_the_function_on_every_operation(width):
     rng = np.random.default_rng(width)
     S = rng.uniform(-1.0, 1.0, (3, width))
     R = rng.uniform(-1.0, 1.0, (7, 2))
-    s_end, out, peak, total = stepper.run(S, R)
+    # each lane its own delay history: taps into the last n_buffer delivered inputs
+    # (a tap reaches history index n_buffer at most, as delay_taps makes them)
+    taps = [(rng.integers(0, max(nb, 1), 2), rng.uniform(0.0, 1.0, (2, 2)) * (nb > 0), int(nb))
+            for nb in rng.integers(0, 5, width)]
+    s_end, out, peak, total = stepper.run(S, R, taps=taps)
     np.testing.assert_array_equal(peak, np.max(np.abs(out), axis=2))
     np.testing.assert_allclose(total, np.sum(out, axis=2), rtol=1e-13, atol=1e-13)
     for lane in range(width):
         s = S[:, lane]
+        first, w, nb = taps[lane]
+        hist = np.zeros(nb + 3)  # hist[j] = u_(k-1-j)
         for k in range(R.shape[0]):
-            sn, o = (np.asarray(v).ravel() for v in f(s, R[k]))
+            D = [w[i, 0] * hist[first[i]] + w[i, 1] * hist[first[i] + 1] for i in range(2)]
+            sn, o, u = (np.asarray(v).ravel() for v in f(s, R[k], D))
             np.testing.assert_allclose(out[lane, :, k], o, rtol=1e-15, atol=1e-15)
+            if nb:
+                hist = np.concatenate([u, hist[:-1]])
             s = sn
         np.testing.assert_allclose(s_end[:, lane], s, rtol=1e-13, atol=1e-13)
 
@@ -194,8 +201,7 @@ def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
                                                         (1000.0, 0.0), (1000.0, 0.02)]
     for r in rows:
         ref = simulate(None, AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay"],
-                       backend="compiled" if shutil.which("gcc") else "vm",
-                       delay_max=0.02).metrics()
+                       backend="compiled" if shutil.which("gcc") else "vm").metrics()
         for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",
                     "stable"):
             assert r[key] == pytest.approx(ref[key], rel=1e-12, abs=1e-12), key

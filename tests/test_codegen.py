@@ -17,7 +17,7 @@ from oc_mod.codegen import batch as cb
 from oc_mod.codegen import compiled as cc
 from oc_mod.codegen import write_controller
 from oc_mod.models.gtm import Trim
-from oc_mod.spec.build import build_loop, controller_params
+from oc_mod.spec.build import build_loop, controller_function, controller_params
 from oc_mod.spec.discrete import controller_step
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
@@ -96,16 +96,14 @@ def test_compiled_simulation_matches_the_virtual_machine(law):
 
 @needs_cc
 def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
-    f1 = build_loop(gtm_loop(), "ocm", 0.005, 50).horizon
+    # any Function through the CasADi-codegen cache (the exported controller's path)
+    f1 = controller_function(gtm_loop(), "ocm")
     _, built = cc.compile_function(f1)
     _, again = cc.compile_function(f1)
-    from oc_mod.spec import build
-
-    build._HORIZONS.clear()
-    f1b = build_loop(gtm_loop(), "ocm", 0.005, 50).horizon  # same model, rebuilt Function
+    f1b = controller_function(gtm_loop(), "ocm")  # same model, rebuilt Function
     _, same = cc.compile_function(f1b)
     changed = gtm_loop(trim=Trim(alpha_deg=6.0))
-    f2 = build_loop(changed, "ocm", 0.005, 50).horizon
+    f2 = controller_function(changed, "ocm")
     _, rebuilt = cc.compile_function(f2)
     _, flags = cc.compile_function(f1, flags=(*cc.DEFAULT_FLAGS, "-O1"))
     assert built and not again and not same and rebuilt and flags
@@ -151,7 +149,8 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
         simulate_batch(None, [law], tf=1.0, backend="batch")
     s = ca.SX.sym("s")
     with pytest.raises(cc.CompilerNotFoundError):
-        cb.batch_stepper(ca.Function("toy", [s, ca.SX.sym("R")], [0.5 * s, s]), 4)
+        cb.batch_stepper(ca.Function("toy", [s, ca.SX.sym("R"), ca.SX.sym("D")],
+                                     [0.5 * s, s, s]), 4)
     monkeypatch.setattr(cc, "_WARNED", False)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")

@@ -136,7 +136,7 @@ def test_every_backend_and_the_batch_agree():
     rows = campaign("ocm", [50.0, 100.0], [0.3], [0.0, 0.01], loop=LOOP, tf=2.0)
     assert len(rows) == 4 and all(r["stable"] for r in rows)
     one = oc_mod.simulate(LOOP, AdaptiveLaw("ocm", 100.0, 0.3), tf=2.0, delay=0.01,
-                          backend="compiled", delay_max=0.01).metrics()
+                          backend="compiled").metrics()
     assert rows[3]["tracking_error_l2"] == pytest.approx(one["tracking_error_l2"], rel=1e-12)
 
 

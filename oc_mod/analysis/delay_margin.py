@@ -29,12 +29,10 @@ from oc_mod.validation import check_positive
 __all__ = ["LoopProbe", "TDMTask", "saturated", "tdm_curve", "tdm_task"]
 
 
-def _backend_args(backend: str, tau: float, delay_max: float) -> dict[str, object]:
+def _backend(backend: str) -> str:
     from oc_mod.codegen.compiled import resolve_backend
 
-    if resolve_backend(backend) == "compiled" and tau <= delay_max:
-        return {"backend": "compiled", "delay_max": delay_max}
-    return {"backend": "vm"}
+    return resolve_backend(backend)
 
 
 @dataclass(frozen=True)
@@ -51,8 +49,8 @@ class LoopProbe:
     dt, tf : float, optional
         Step and horizon instead of the scenario's.
     backend : {"auto", "vm", "compiled"}
-        ``auto``: compiled C when a compiler is present (one library with run-time delay
-        weights serves every delay up to the scenario's ``delay_max``).
+        ``auto``: compiled C when a compiler is present (one library per loop and law
+        serves every delay and step of a search).
     weight_step : {"exact", "coupled"}
         How the weights are stepped (:func:`oc_mod.simulate`).
     """
@@ -110,19 +108,18 @@ class LoopProbe:
         from oc_mod.sim.run import simulate
 
         loop = self._loop()
-        _, tf, dmax = self.scenario
+        _, tf, _ = self.scenario
         res = simulate(loop, self.law, tf=tf, dt=dt, delay=tau,
                        command=loop.robustness.command, weight_step=self.weight_step,
-                       **_backend_args(self.backend, tau, dmax))  # type: ignore[arg-type]
+                       backend=_backend(self.backend))
         return self.judge(res)
 
     def many(self, laws: Sequence[AdaptiveLaw | None], taus: Sequence[float], *,
              threads: int | None = None) -> list[Verdict]:
         """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
 
-        The runs up to ``delay_max`` go through one :func:`oc_mod.simulate_batch` (the
-        run-time-delay library :meth:`__call__` uses, so each verdict is the one
-        :meth:`__call__` gives); longer delays run one by one.
+        The runs go through one :func:`oc_mod.simulate_batch` (the library
+        :meth:`__call__` uses, so each verdict is the one :meth:`__call__` gives).
 
         Parameters
         ----------
@@ -140,23 +137,19 @@ class LoopProbe:
         from oc_mod.sim.batch import simulate_batch
 
         loop = self._loop()
-        dt, tf, dmax = self.scenario
-        inside = [i for i, tau in enumerate(taus) if tau <= dmax]
+        dt, tf, _ = self.scenario
         verdicts: list[Verdict | None] = [None] * len(taus)
-        if inside:
-            batch = simulate_batch(loop, [laws[i] for i in inside], tf=tf, dt=dt,
-                                   delay=[taus[i] for i in inside], delay_max=dmax,
-                                   threads=threads, summarize=self.judge, backend="batch",
-                                   command=loop.robustness.command,
-                                   weight_step=self.weight_step)
-            for i, v in zip(inside, batch, strict=True):
-                if not v.stable and v.near_bound:  # confirmed at smaller steps, one by one
-                    from oc_mod.sim.stiffness import HALVINGS, confirm
+        batch = simulate_batch(loop, list(laws), tf=tf, dt=dt, delay=list(taus),
+                               threads=threads, summarize=self.judge, backend="batch",
+                               command=loop.robustness.command, weight_step=self.weight_step)
+        for i, v in enumerate(batch):
+            if not v.stable and v.near_bound:  # confirmed at smaller steps, one by one
+                from oc_mod.sim.stiffness import HALVINGS, confirm
 
-                    one = replace(self, law=laws[i])
-                    v = confirm(lambda h, one=one, i=i: one.run_at(taus[i], h), dt / 2,
-                                halvings=HALVINGS - 1)
-                verdicts[i] = v
+                one = replace(self, law=laws[i])
+                v = confirm(lambda h, one=one, i=i: one.run_at(taus[i], h), dt / 2,
+                            halvings=HALVINGS - 1)
+            verdicts[i] = v
         for i, tau in enumerate(taus):
             if verdicts[i] is None:
                 verdicts[i] = replace(self, law=laws[i])(tau)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import platform
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -117,22 +118,21 @@ def batch_source(step: ca.Function, width: int) -> str:
     """
     if not (isinstance(width, int) and width >= 1 and width & (width - 1) == 0):
         raise OcModInputError("width", f"must be a power of two, got {width!r}")
-    if not step.is_a("SXFunction") or step.n_in() != 2 or step.n_out() != 2 or any(
-            step.size2_in(i) != 1 or step.size2_out(i) != 1 for i in range(2)):
-        raise OcModInputError("step", "must be an SX Function (s, R) -> (s_next, out) of "
-                              "column vectors")
+    if not step.is_a("SXFunction") or step.n_in() != 3 or step.n_out() != 3 or any(
+            step.size2_in(i) != 1 or step.size2_out(i) != 1 for i in range(3)) \
+            or step.size1_out(2) == 0 or step.size1_in(2) % step.size1_out(2):
+        raise OcModInputError("step", "must be an SX Function (s, R, D) -> (s_next, out, u) "
+                              "of column vectors, D a whole number of inputs u")
     helpers: dict[str, int] = {}
     lines = []
     for k in range(step.n_instructions()):
         op, i, o = step.instruction_id(k), step.instruction_input(k), step.instruction_output(k)
         if op == ca.OP_INPUT:
-            src = f"s[{i[1]}]" if i[0] == 0 else f"splat(R[{i[1]}])"
+            src = (f"s[{i[1]}]", f"splat(R[{i[1]}])", f"D[{i[1]}]")[i[0]]
             lines.append(f"a{o[0]} = {src};")
         elif op == ca.OP_OUTPUT:
-            if o[0] == 0:
-                lines.append(f"sn[{o[1]}] = a{i[0]};")
-            else:
-                lines.append(f"out[{o[1]}] = a{i[0]};")
+            dest = ("sn", "out", "uk")[o[0]]
+            lines.append(f"{dest}[{o[1]}] = a{i[0]};")
         elif op == ca.OP_CONST:
             lines.append(f"a{o[0]} = splat({float(step.instruction_constant(k))!r});")
         elif op in _TEMPLATES:
@@ -144,36 +144,58 @@ def batch_source(step: ca.Function, width: int) -> str:
             name = next((n for n, v in vars(ca).items() if n.startswith("OP_") and v == op), op)
             raise OcModInputError("step", f"operation {name} has no batch translation")
     ns, nr, no = step.size1_in(0), step.size1_in(1), step.size1_out(1)
+    nu, nd = step.size1_out(2), step.size1_in(2)
+    nst = nd // nu
     decl = ", ".join(f"a{j}" for j in range(step.sz_w()))
     body = "\n  ".join(lines)
     tile = max(1, 524288 // (8 * width * no))  # 512 KiB: in L2 (measured best here)
     return (_PRELUDE.format(width=width) + "".join(_lane_helper(n, a) for n, a in helpers.items())
             + f"""
 /* {step.name()}: {step.n_instructions()} instructions, {step.sz_w()} work vectors */
-static inline void step(const vu* restrict s, const double* restrict R, vu* restrict sn,
-                        vd* restrict out) {{
+static inline void step(const vu* restrict s, const double* restrict R, const vd* restrict D,
+                        vu* restrict sn, vd* restrict out, vd* restrict uk) {{
   vd {decl};
   {body}
 }}
 
 /* Signals are recorded step-major in a tile that stays in cache, then transposed into
    [run][signal][step]: each run's signals contiguous, as numpy wants them (a direct
-   strided store touches a page per signal per step, and costs more than the step). */
+   strided store touches a page per signal per step, and costs more than the step).
+   The delay: hist is a ring of the last H delivered inputs ([slot][input], a vector of
+   runs each), hist[(head + j) % H] = u_(k-1-j); stage i of run b reads taps first[i][b]
+   and the next with weights w[i][0][b], w[i][1][b] (each run its own delay). */
 #define TILE {tile}
-void run(double* s_, double* s2_, const double* R, double* out, long n, double* stats) {{
+void run(double* s_, double* s2_, const double* R, double* out, long n, double* stats,
+         double* hist_, long H, const long* first, const double* w) {{
   static _Thread_local vd tile[TILE * {no}];
   double* peak = stats;             /* [run][signal]: largest |value| (NaN ignored) */
   double* total = stats + W * {no};  /* [run][signal]: sum (NaN or inf: not finite) */
   vu* s = (vu*)s_;
   vu* s2 = (vu*)s2_;
+  vu* hist = (vu*)hist_;
   vu* t;
-  long k0, k, kn, j;
-  int b;
+  vd D[{nd}], uk[{nu}];
+  long k0, k, kn, j, head = 0;
+  int b, i, u;
   for (j = 0; j < 2 * W * {no}; ++j) stats[j] = 0.0;
+  for (j = 0; j < {nd}; ++j) D[j] = splat(0.0);
   for (k0 = 0; k0 < n; k0 += TILE) {{
     kn = n - k0 < TILE ? n - k0 : TILE;
     for (k = 0; k < kn; ++k) {{
-      step(s, R + (k0 + k) * {nr}, s2, tile + k * {no});
+      if (H > 0) {{
+        for (i = 0; i < {nst}; ++i)
+          for (b = 0; b < W; ++b) {{
+            long j0 = (head + first[i * W + b]) % H, j1 = (j0 + 1) % H;
+            double w0 = w[(2 * i) * W + b], w1 = w[(2 * i + 1) * W + b];
+            for (u = 0; u < {nu}; ++u)
+              D[i * {nu} + u][b] = w0 * hist[j0 * {nu} + u][b] + w1 * hist[j1 * {nu} + u][b];
+          }}
+      }}
+      step(s, R + (k0 + k) * {nr}, D, s2, tile + k * {no}, uk);
+      if (H > 0) {{
+        head = (head + H - 1) % H;
+        for (u = 0; u < {nu}; ++u) hist[head * {nu} + u] = uk[u];
+      }}
       t = s; s = s2; s2 = t;
     }}
     for (j = 0; j < {no}; ++j)
@@ -249,15 +271,19 @@ class BatchStepper:
     n_command: int
     n_out: int
     built: bool
+    n_input: int = 1
+    n_delayed: int = 0
 
     def __post_init__(self) -> None:
         self._lib = ctypes.CDLL(str(self.library))
         self._lib.run.restype = None
-        self._lib.run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_long, ctypes.c_void_p]
+        p, n = ctypes.c_void_p, ctypes.c_long
+        self._lib.run.argtypes = [p, p, p, p, n, p, p, n, p, p]
         if self._lib.width() != self.width:
             raise RuntimeError(f"{self.library} was built for another width")
 
-    def run(self, S: np.ndarray, R: np.ndarray, out: np.ndarray | None = None) -> BatchRun:
+    def run(self, S: np.ndarray, R: np.ndarray, out: np.ndarray | None = None, *,
+            taps: Sequence[tuple[np.ndarray, np.ndarray, int]] | None = None) -> BatchRun:
         """Advance ``width`` runs over ``R.shape[0]`` steps.
 
         The call releases the GIL (ctypes), so threads run groups on several cores.
@@ -271,6 +297,9 @@ class BatchStepper:
         out : numpy.ndarray, shape (width, n_out, n_steps), optional
             Where to record the signals (C-contiguous float64), reused across calls to
             spare the allocation; a new array by default.
+        taps : sequence of (first, w, n_buffer), optional
+            Each run's delay taps (:func:`oc_mod.sim.integrate.delay_taps`, its last three
+            items); no delay by default.
 
         Returns
         -------
@@ -292,9 +321,21 @@ class BatchStepper:
                 or not out.flags.writeable:
             raise OcModInputError("out", f"must be a writeable C-contiguous float64 array of "
                                   f"shape {shape}, got {out.dtype} {out.shape}")
+        n_st = self.n_delayed // self.n_input if self.n_input else 0
+        first = np.zeros((n_st, self.width), dtype=np.int64)
+        w = np.zeros((n_st, 2, self.width))
+        H = 0
+        if taps is not None:
+            if len(taps) > self.width:
+                raise OcModInputError("taps", f"at most {self.width} runs, got {len(taps)}")
+            for b, (f_b, w_b, nb) in enumerate(taps):
+                first[:, b], w[:, :, b] = f_b, w_b
+                H = max(H, nb + 1 if nb else 0)  # one spare: the second tap always exists
+        hist = np.zeros((max(H, 1), self.n_input, self.width))
         stats = np.empty((2, self.width, self.n_out))
         self._lib.run(s.ctypes.data, s2.ctypes.data, Rc.ctypes.data, out.ctypes.data,
-                      Rc.shape[0], stats.ctypes.data)
+                      Rc.shape[0], stats.ctypes.data, hist.ctypes.data, H, first.ctypes.data,
+                      w.ctypes.data)
         return BatchRun(s, out, stats[0], stats[1])
 
 
@@ -338,7 +379,7 @@ def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] =
 
     def load(lib: Path) -> BatchStepper:
         return BatchStepper(lib, width, step.size1_in(0), step.size1_in(1),
-                            step.size1_out(1), False)
+                            step.size1_out(1), False, step.size1_out(2), step.size1_in(2))
 
     stepper, _, built = cached_library(f"batch_{step.name()}_w{width}", (src, _processor()),
                                        write, load, compiler=cc, flags=flags)

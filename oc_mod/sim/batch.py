@@ -1,9 +1,10 @@
 """``simulate_batch``: many runs of one loop in lock-step groups of compiled C.
 
 Runs of one law kind share one step Function; :mod:`oc_mod.codegen.batch` compiles it once
-per hash into a library advancing ``width`` runs per vector operation, and ``threads``
-groups run at once (the library releases the GIL). Each run's result is what
-:func:`oc_mod.simulate` with ``backend="compiled"`` (and the same ``delay_max``) returns.
+per hash into a library advancing ``width`` runs per vector operation, each with its own
+delay, gains and initial state, and ``threads`` groups run at once (the library releases
+the GIL). Each run's result is what :func:`oc_mod.simulate` with ``backend="compiled"``
+returns.
 """
 
 from __future__ import annotations
@@ -53,7 +54,6 @@ def simulate_batch(
     method: str = "rk4",
     x0: object = None,
     xm0: object = None,
-    delay_max: float | None = None,
     width: int = 8,
     threads: int | None = None,
     summarize: Callable[[SimulationResult], T] | None = None,
@@ -78,9 +78,6 @@ def simulate_batch(
         Integrator.
     x0, xm0 : array_like, optional
         Initial plant and controller states, shared, or one row per run.
-    delay_max : float, optional
-        Run-time delay weights up to this. Default: a delay built in when every run has
-        the same delay, else the largest delay.
     width : int, optional
         Runs per lock-step group (a power of two; 8 fills an AVX-512 register).
     threads : int, optional
@@ -128,13 +125,6 @@ def simulate_batch(
         fns = loop_functions(loop, kind)
         check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=tf, dt=dt,
                          delay_steps=math.ceil(max(delays) / dt))
-    if delay_max is None and len(set(delays)) > 1:
-        delay_max = max(delays)
-    if delay_max is not None:
-        delay_max = check_positive("delay_max", delay_max)
-        if max(delays) > delay_max:
-            raise OcModInputError("delay", f"{max(delays):g} s exceeds delay_max "
-                                  f"{delay_max:g} s")
     threads = (os.cpu_count() or 1) if threads is None else int(threads)
     if threads < 1:
         raise OcModInputError("threads", f"must be at least 1, got {threads}")
@@ -153,12 +143,12 @@ def simulate_batch(
             out_vm = []
             for i, law in enumerate(laws):
                 res = simulate(loop, law, tf=tf, dt=dt, delay=delays[i], method=method,
-                               x0=x0s[i], xm0=xm0s[i], delay_max=delay_max, command=command,
+                               x0=x0s[i], xm0=xm0s[i], command=command,
                                weight_step=weight_step)
                 out_vm.append(res if summarize is None else summarize(res))
                 bar.update()
             return out_vm
-        return _run_batches(loop, runs, delays, x0s, xm0s, tf, dt, method, delay_max, width,
+        return _run_batches(loop, runs, delays, x0s, xm0s, tf, dt, method, width,
                             threads, summarize, bar, command, weight_step)
     finally:
         bar.close()
@@ -166,14 +156,14 @@ def simulate_batch(
 
 def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: list[float],
                  x0s: list, xm0s: list, tf: float, dt: float, method: str,
-                 delay_max: float | None, width: int, threads: int,
+                 width: int, threads: int,
                  summarize: Callable | None, bar: object, command: object,
                  weight_step: str = "exact") -> list:
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from oc_mod.codegen.batch import batch_stepper
-    from oc_mod.sim.integrate import carried_state
+    from oc_mod.sim.integrate import carried_state, delay_taps
 
     n = len(runs)
     n_steps = n_steps_of(tf, dt)
@@ -185,25 +175,25 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
     t_all = dt * np.arange(n_steps + 1)
     t_all.setflags(write=False)  # shared by every result of the batch
     lock = threading.Lock()
-    jobs = []  # (runs of one group, their carried states, command, stepper, horizon, build time)
+    jobs = []  # (runs of one group, carried states, taps, command, stepper, run, build time)
     for kind, idx in by_kind.items():
         t0 = time.perf_counter()
-        h = build_loop(loop, kind, dt, n_steps,
-                       delay=0.0 if delay_max is not None else delays[0], method=method,
-                       delay_max=delay_max, weight_step=weight_step)
+        hs = [build_loop(loop, kind, dt, n_steps, delay=delays[i], method=method,
+                         weight_step=weight_step) for i in idx]
+        h = hs[0]  # every run of the kind shares its stepper; the delay is per run
         stepper = batch_stepper(h.step, width)
         build_s = time.perf_counter() - t0
         R_all = stage_command(loop, h, dt, command)
         r = R_all[:loop.n_command, :n_steps + 1]
         R = np.ascontiguousarray(R_all[:, : n_steps + 1].T)
-        S = np.stack([carried_state(h, initial_state(loop, h, x0s[i], xm0s[i], i),
-                                    runs[i][1], runs[i][2], delay=delays[i], dt=dt)
-                      for i in idx], axis=1)
-        jobs += [(idx[j:j + width], S[:, j:j + width], R, r, stepper, h, build_s)
-                 for j in range(0, len(idx), width)]
+        S = np.stack([carried_state(hj, initial_state(loop, h, x0s[i], xm0s[i], i),
+                                    runs[i][1], runs[i][2]) for hj, i in zip(hs, idx)], axis=1)
+        taps = [delay_taps(hj.delay, dt, h.stages)[1:] for hj in hs]
+        jobs += [(idx[j:j + width], S[:, j:j + width], taps[j:j + width], R, r, stepper, h,
+                  build_s) for j in range(0, len(idx), width)]
 
     def advance(job: tuple) -> None:
-        members, cols, R, r, stepper, h, build_s = job
+        members, cols, taps, R, r, stepper, h, build_s = job
         pad = np.repeat(cols[:, :1], width - cols.shape[1], axis=1)  # discarded lanes
         buf = None
         if summarize is not None:
@@ -211,14 +201,14 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
             if buf is None or buf.shape != (width, stepper.n_out, R.shape[0]):
                 buf = local.out = np.empty((width, stepper.n_out, R.shape[0]))
         t1 = time.perf_counter()
-        _, out, peak, total = stepper.run(np.hstack([cols, pad]), R, out=buf)
+        _, out, peak, total = stepper.run(np.hstack([cols, pad]), R, out=buf, taps=taps)
         wall = time.perf_counter() - t1
         for lane, i in enumerate(members):
             kind_i, gamma, k = runs[i]
             res = make_result(
                 out[lane], loop, h, r, law=kind_i, gamma=gamma, k=k, delay=delays[i], dt=dt,
                 tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
-                meta={"backend": "batch", "width": width, "delay_max": delay_max},
+                meta={"backend": "batch", "width": width},
                 peak=peak[lane], total=total[lane], t=t_all, weight_step=weight_step)
             results[i] = res if summarize is None else summarize(res)
         with lock:

@@ -1,11 +1,15 @@
-"""Fixed-step integration of a closed loop with an input delay, as one CasADi Function.
+"""Fixed-step integration of a closed loop with an input delay: one step Function per loop.
 
 Any loop given as ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)`` (continuous
 dynamics with the plant input ``u_p`` left open, ``u_out`` what the controller side
 delivers) and ``out(y, r, gamma, k) -> signals`` is stepped by an explicit Runge-Kutta
-method, its delivered input passed to the plant through a delay buffer, and the step
-folded over the whole horizon: an inner ``mapaccum`` of about ``sqrt(N)`` steps chained
-about ``sqrt(N)`` times, which keeps build time and memory small.
+method (:func:`build_stepper`). The step ``dt``, ``Gamma``, the law's parameter and the
+delay are run-time inputs of that one Function: a driver loop advances it, keeping the
+history of delivered inputs the delay reads. Compiled, the driver is C
+(:mod:`oc_mod.codegen.batch`) and takes any number of steps; on CasADi's virtual machine
+the step is folded over :data:`CHUNK` steps with the history in its carried state, and the
+fold called as often as the horizon needs. So nothing is rebuilt or recompiled for a new
+step, delay, gain or horizon.
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["METHODS", "STABILITY_LIMIT", "Horizon", "buffer_size", "build_horizon",
-           "carried_state", "delay_weights", "run_horizon"]
+__all__ = ["CHUNK", "METHODS", "STABILITY_LIMIT", "Horizon", "Stepper", "buffer_size",
+           "build_stepper", "carried_state", "delay_taps", "delay_weights", "run_horizon"]
 
 #: Butcher tableaux (c, A, b) of the explicit methods offered.
 METHODS: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]] = {
@@ -73,27 +77,29 @@ def delay_weights(tau: float, dt: float, n_buffer: int, stages: tuple[float, ...
     return W
 
 
+#: Steps per call of the virtual machine's fold (the compiled library takes any count).
+CHUNK = 256
+
+
 @dataclass(frozen=True)
-class Horizon:
-    """A loop's step and its whole-horizon fold.
+class Stepper:
+    """A loop's one-step Function, built once per loop, law and method.
+
+    Everything a run varies is a run-time input: the step ``dt``, ``Gamma`` and the law's
+    parameter ride in the carried state, and the delay enters as the delayed plant input
+    of each stage, ``u_p = a u_stage + b u_k + D`` (:func:`delay_taps`), with ``D`` read
+    from the history of delivered inputs by the driver (a ring buffer of ``ceil(tau/dt)+1``
+    samples). So no step, delay or horizon is baked in, and one compiled library serves
+    every run of the loop and law.
 
     Attributes
     ----------
     step : casadi.Function
-        ``(s, R) -> (s_next, out)`` on the carried state ``s = [y; vec(buffer); gamma;
-        k]``; ``R`` stacks the command at each distinct stage time; ``out`` holds the
-        signals at the start of the step.
-    horizon : casadi.Function
-        ``step`` folded over ``n_padded`` steps: ``(s0, R[all]) -> (s_final, OUT)``.
-    n_steps, n_padded : int
-        Steps asked for and steps the fold runs (at least one more: the tail is
-        discarded).
-    delay : float
-        The input delay built in, s (``delay_max`` is not None: set at run time).
-    delay_max : float or None
-        Largest run-time delay, for a Function built with run-time delay weights.
-    n_buffer : int
-        Delay samples kept.
+        ``(s, R, D) -> (s_next, out, u)``: carried state ``s = [y; gamma; k; dt; a; b]``,
+        ``R`` the command at each distinct stage time (stages stacked), ``D`` the delayed
+        history part of each stage's plant input (stages stacked); ``out`` the signals at
+        the start of the step, ``u`` the input delivered at ``t_k`` (the history's next
+        sample).
     stages : tuple of float
         Distinct stage fractions.
     n_state, n_input, n_command : int
@@ -103,46 +109,124 @@ class Horizon:
     """
 
     step: ca.Function
-    horizon: ca.Function
-    n_steps: int
-    n_padded: int
-    delay: float
-    delay_max: float | None
-    n_buffer: int
     stages: tuple[float, ...]
     n_state: int
     n_input: int
     n_command: int
     fns: object = None
 
+    @property
+    def n_out(self) -> int:
+        """Recorded signals per step."""
+        return self.step.size1_out(1)
 
-def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: str,
-          delay_max: float | None = None, split: tuple[ca.Function, ca.Function] | None = None
-          ) -> tuple[ca.Function, tuple[float, ...], int]:
+    @property
+    def n_carried(self) -> int:
+        """Size of the carried state ``s``."""
+        return self.step.size1_in(0)
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """One run's settings on a :class:`Stepper`: step, steps and delay.
+
+    Attributes
+    ----------
+    stepper : Stepper
+        The loop's step (shared by every run of the loop and law).
+    dt : float
+        Step, s.
+    n_steps : int
+        Steps asked for (``n_steps + 1`` are run: the last records the signals at ``t_N``).
+    delay : float
+        Input delay, s.
+    n_buffer : int
+        Past samples the delay reaches (:func:`buffer_size`).
+    """
+
+    stepper: Stepper
+    dt: float
+    n_steps: int
+    delay: float
+    n_buffer: int
+
+    @property
+    def step(self) -> ca.Function:
+        """The stepper's Function."""
+        return self.stepper.step
+
+    @property
+    def stages(self) -> tuple[float, ...]:
+        """Distinct stage fractions."""
+        return self.stepper.stages
+
+    @property
+    def n_state(self) -> int:
+        """Size of the loop's state ``y``."""
+        return self.stepper.n_state
+
+    @property
+    def n_input(self) -> int:
+        """Size of the plant input."""
+        return self.stepper.n_input
+
+    @property
+    def n_command(self) -> int:
+        """Size of the command."""
+        return self.stepper.n_command
+
+    @property
+    def n_run(self) -> int:
+        """Steps run: one more than asked, for the signals at ``t_N``."""
+        return self.n_steps + 1
+
+    @property
+    def fns(self) -> object:
+        """What the loop builder attached."""
+        return self.stepper.fns
+
+
+def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
+                  name: str = "loop", fns: object = None,
+                  split: tuple[ca.Function, ca.Function] | None = None) -> Stepper:
+    """One step of ``rhs`` by ``method``, every run setting a run-time input.
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
+    out : casadi.Function
+        ``(y, r, gamma, k) -> signals``, recorded at the start of each step.
+    method : {"rk4", "heun", "euler"}, optional
+        Explicit Runge-Kutta method.
+    name : str, optional
+        Function name prefix.
+    fns : object, optional
+        Attached to the result as ``fns``.
+    split : (casadi.Function, casadi.Function), optional
+        ``(rhs_held, weights)``: step the weights exactly (``weights(y, r, h, gamma, k) ->
+        y_next``) in a Strang splitting around ``method`` on ``rhs_held``, the dynamics
+        with the weights held. ``rhs`` still gives the delivered input at ``t_k``.
+
+    Returns
+    -------
+    Stepper
+    """
+    if method not in METHODS:
+        raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
     c, A, b = METHODS[method]
     # the split's second weight half-step reads the command at t_k + dt
     stages = tuple(sorted(set(c) | ({1.0} if split else set())))
+    ns = len(stages)
     n_y, n_r, n_u = rhs.size1_in(0), rhs.size1_in(1), rhs.size1_in(2)
-    runtime = delay_max is not None
-    n_buffer = buffer_size(delay_max if runtime else delay, dt)
-    n_w = (n_buffer + 2) * len(stages) if runtime else 0
-    # Fixed delay: each stage reads two buffer nodes with constant weights. Runtime delay
-    # (delay_max given): the weights ride in the carried state and every node is weighed,
-    # a dot product over the buffer that compiled code does cheaply; one Function then
-    # serves every delay up to delay_max (a delay-margin bisection).
-    # gamma and k ride in the carried state too: the folded Function's inputs stay one
-    # column, with no per-step broadcast copies.
-    s = ca.SX.sym("s", n_y + n_u * n_buffer + 2 + n_w)
-    R = ca.SX.sym("R", n_r, len(stages))
+    # gamma, k and dt ride in the carried state: the library's inputs stay three columns
+    s = ca.SX.sym("s", n_y + 3 + 2 * ns)
+    R = ca.SX.sym("R", n_r, ns)
+    D = ca.SX.sym("D", n_u, ns)
     y = s[:n_y]
-    buf = ca.reshape(s[n_y:n_y + n_u * n_buffer], n_u, n_buffer) if n_buffer \
-        else ca.SX(n_u, 0)
-    params = s[n_y + n_u * n_buffer:]
-    gamma, k = params[0], params[1]
-    if runtime:
-        W = ca.reshape(params[2:], n_buffer + 2, len(stages))
-    else:
-        W = delay_weights(delay, dt, n_buffer, stages)
+    params = s[n_y:]
+    gamma, k, dt = params[0], params[1], params[2]
+    a_w, b_w = params[3:3 + ns], params[3 + ns:3 + 2 * ns]
     zero_u = ca.SX.zeros(n_u)
     u_k = rhs(y, R[:, 0], zero_u, gamma, k)[2]  # delivered input at t_k
     y0 = y
@@ -154,173 +238,163 @@ def _step(rhs: ca.Function, out: ca.Function, dt: float, delay: float, method: s
         yi = y0 + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_y))
         col = stages.index(ci)
         u_i = rhs(yi, R[:, col], zero_u, gamma, k)[2]
-        if runtime:
-            u_p = ca.horzcat(u_i, u_k, buf) @ W[:, col]
-        else:
-            nodes = [u_i, u_k] + [buf[:, j] for j in range(n_buffer)]
-            u_p = sum((W[j, col] * nodes[j] for j in np.flatnonzero(W[:, col])),
-                      ca.SX.zeros(n_u))
+        # the delayed input: the stage's own and t_k's delivered inputs (a delay below one
+        # step) and the history's part D, which the driver interpolates (delay_taps)
+        u_p = a_w[col] * u_i + b_w[col] * u_k + D[:, col]
         ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
     y_next = y0 + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
     if split:
         y_next = weights(y_next, R[:, stages.index(1.0)], dt / 2, gamma, k)
-    buf_next = ca.horzcat(u_k, buf[:, : n_buffer - 1]) if n_buffer else ca.SX(n_u, 0)
-    s_next = ca.vertcat(y_next, ca.vec(buf_next), params)
+    s_next = ca.vertcat(y_next, params)
     sig = out(y, R[:, 0], gamma, k)  # signals at t_k: they share the first stage's work
     # Common subexpressions (Theta' Phi appears in the command and in the law, the basis in
     # every stage's pieces) are shared: 14 % fewer instructions on the GTM step.
-    both = ca.cse(ca.vertcat(s_next, sig))
-    s_next, sig = both[:s_next.numel()], both[s_next.numel():]
-    f = ca.Function("step", [s, ca.vec(R)], [s_next, sig], ["s", "R"], ["s_next", "out"])
-    return f, stages, n_buffer
+    both = ca.cse(ca.vertcat(s_next, sig, u_k))
+    n1, n2 = s_next.numel(), s_next.numel() + sig.numel()
+    f = ca.Function(f"{name}_step", [s, ca.vec(R), ca.vec(D)],
+                    [both[:n1], both[n1:n2], both[n2:]], ["s", "R", "D"],
+                    ["s_next", "out", "u"])
+    return Stepper(step=f, stages=stages, n_state=n_y, n_input=n_u, n_command=n_r, fns=fns)
 
 
-def _fold_last(f: ca.Function, n: int, name: str) -> ca.Function:
-    """``f`` folded ``n`` times, returning the last carried state and every step's output."""
-    acc = f.mapaccum(f"{name}_acc", n)
-    s = ca.MX.sym("s", f.size1_in(0))
-    R = ca.MX.sym("R", f.size1_in(1), f.size2_in(1) * n)
-    S, O = acc(s, R)
-    return ca.Function(name, [s, R], [S[:, -1], O], ["s", "R"], ["s_next", "out"])
-
-
-def _chain(f: ca.Function, n: int, name: str) -> ca.Function:
-    """``n`` calls of ``f`` in sequence. For a Function that is itself a fold, an explicit
-    chain builds several times faster and in a fifth of the memory of ``mapaccum``
-    (measured: 0.12 s and 39 MB against 0.6 s and 224 MB for 200 x 200 steps)."""
-    s0 = ca.MX.sym("s", f.size1_in(0))
-    w = f.size2_in(1)
-    R = ca.MX.sym("R", f.size1_in(1), w * n)
-    s, outs = s0, []
-    for j in range(n):
-        s, o = f(s, R[:, j * w:(j + 1) * w])
-        outs.append(o)
-    return ca.Function(name, [s0, R], [s, ca.horzcat(*outs)], ["s", "R"], ["s_next", "out"])
-
-
-def build_horizon(rhs: ca.Function, out: ca.Function, dt: float, n_steps: int, *,
-                  delay: float = 0.0, method: str = "rk4", name: str = "loop",
-                  delay_max: float | None = None, fns: object = None,
-                  split: tuple[ca.Function, ca.Function] | None = None) -> Horizon:
-    """Step ``rhs`` with ``method`` and fold it over ``n_steps`` steps.
+def delay_taps(delay: float, dt: float, stages: tuple[float, ...]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """How each stage reads the delayed input: :func:`delay_weights` in the step's terms.
 
     Parameters
     ----------
-    rhs : casadi.Function
-        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
-    out : casadi.Function
-        ``(y, r, gamma, k) -> signals``, recorded after each step.
-    dt : float
-        Step, s.
-    n_steps : int
-        Steps.
-    delay : float, optional
-        Input delay, s (any value >= 0; the buffer holds ``ceil(delay/dt) + 1`` samples).
-    method : {"rk4", "heun", "euler"}, optional
-        Explicit Runge-Kutta method.
-    name : str, optional
-        Function name prefix.
-    delay_max : float, optional
-        Build with run-time delay weights for any delay up to this (``delay`` ignored).
-    fns : object, optional
-        Attached to the result as ``fns``.
-    split : (casadi.Function, casadi.Function), optional
-        ``(rhs_held, weights)``: step the weights exactly (``weights(y, r, h, gamma, k) ->
-        y_next``) in a Strang splitting around ``method`` on ``rhs_held``, the dynamics
-        with the weights held. ``rhs`` still gives the delivered input at ``t_k``.
+    delay, dt : float
+        Delay and step, s.
+    stages : tuple of float
+        Distinct stage fractions.
 
     Returns
     -------
-    Horizon
+    (ab, first, w, n_buffer)
+        ``ab = [a; b]`` (weights of the stage's own and ``t_k``'s delivered inputs, for the
+        carried state); ``first[i]`` the history index (0: ``u_{k-1}``) of stage ``i``'s
+        first history tap and ``w[i] = (w0, w1)`` the weights of it and the next; and the
+        history length the taps reach.
     """
-    if method not in METHODS:
-        raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
-    step, stages, n_buffer = _step(rhs, out, dt, delay, method, delay_max, split)
-    # one step more than asked: its recorded signals are those of the final sample t_N
-    n1 = max(1, math.isqrt(n_steps + 1))
-    n2 = -(-(n_steps + 1) // n1)
-    inner = _fold_last(step, n1, f"{name}_inner")
-    horizon = _chain(inner, n2, f"{name}_horizon")
-    return Horizon(step=step, horizon=horizon, n_steps=n_steps, n_padded=n1 * n2,
-                   delay=delay, delay_max=delay_max, n_buffer=n_buffer, stages=stages,
-                   n_state=rhs.size1_in(0), n_input=rhs.size1_in(2),
-                   n_command=rhs.size1_in(1), fns=fns)
+    n_buffer = buffer_size(delay, dt)
+    W = delay_weights(delay, dt, n_buffer, stages)
+    ns = len(stages)
+    first, w = np.zeros(ns, dtype=np.int64), np.zeros((ns, 2))
+    for i in range(ns):
+        past = np.flatnonzero(W[2:, i])
+        if past.size:
+            first[i] = past[0]
+            w[i, :past.size] = W[2 + past, i]  # adjacent nodes: at most two
+    return np.concatenate([W[0], W[1]]), first, w, n_buffer
 
 
-def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,
-                delay: float | None = None, dt: float | None = None,
-                backend: str = "vm") -> np.ndarray:
-    """Run a whole horizon; return the recorded signals of the ``n_steps`` steps.
+def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float) -> np.ndarray:
+    """The step's carried state at ``t_0``: ``[y0; gamma; k; dt; a; b]``.
 
     Parameters
     ----------
     h : Horizon
-        From :func:`build_horizon`.
-    y0 : numpy.ndarray
-        Initial state (the delay history is the delivered input 0).
-    R : numpy.ndarray, shape (n_command * len(stages), n_padded)
-        Command at each stage time of each step, stages stacked.
-    gamma, k : float
-        Adaptive gain and law parameter.
-    delay, dt : float, optional
-        The delay and step, for a Horizon built with run-time delay weights.
-    backend : {"vm", "compiled"}, optional
-        CasADi's virtual machine, or the Function compiled to C (cached by its hash).
-
-    Returns
-    -------
-    numpy.ndarray, shape (n_signals, n_steps + 1)
-        The signals at ``t_0 .. t_N``.
-    """
-    s0 = carried_state(h, y0, gamma, k, delay=delay, dt=dt)
-    f = h.horizon
-    if backend == "compiled":
-        from oc_mod.codegen.compiled import compiled_cached
-
-        f = compiled_cached(f)
-    elif backend != "vm":
-        raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
-    # Zero-copy evaluation: numpy buffers in and out (column-major), no DM conversion,
-    # which costs more than the compiled simulation itself (0.08 s of DM -> numpy against
-    # 0.05 s of evaluation for 40 000 steps).
-    buf, evaluate = f.buffer()
-    s0 = np.ascontiguousarray(s0, dtype=float)
-    Rc = np.ascontiguousarray(np.asarray(R, dtype=float).T)
-    s_end = np.empty(f.size1_out(0))
-    out = np.empty((f.size2_out(1), f.size1_out(1)))
-    buf.set_arg(0, memoryview(s0))
-    buf.set_arg(1, memoryview(Rc))
-    buf.set_res(0, memoryview(s_end))
-    buf.set_res(1, memoryview(out))
-    evaluate()
-    return out.T[:, : h.n_steps + 1]
-
-
-def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float, *,
-                  delay: float | None = None, dt: float | None = None) -> np.ndarray:
-    """The step's carried state at ``t_0``: ``[y0; delay history 0; gamma; k; weights]``.
-
-    Parameters
-    ----------
-    h : Horizon
-        From :func:`build_horizon`.
+        The run (its step and delay).
     y0 : numpy.ndarray
         Initial state.
     gamma, k : float
         Adaptive gain and law parameter.
-    delay, dt : float, optional
-        The delay and step, for a Horizon built with run-time delay weights.
 
     Returns
     -------
-    numpy.ndarray, shape (h.step.size1_in(0),)
+    numpy.ndarray, shape (h.stepper.n_carried,)
     """
-    parts = [np.asarray(y0, float), np.zeros(h.n_input * h.n_buffer), np.array([gamma, k])]
-    if h.delay_max is not None:
-        if delay is None or dt is None:
-            raise OcModInputError("delay", "a run-time-delay Function needs delay and dt")
-        parts.append(delay_weights(delay, dt, h.n_buffer, h.stages).ravel(order="F"))
-    return np.concatenate(parts)
+    ab = delay_taps(h.delay, h.dt, h.stages)[0]
+    return np.concatenate([np.asarray(y0, float), [gamma, k, h.dt], ab])
+
+
+def _vm_fold(h: Horizon) -> ca.Function:
+    """The step with its delay history in the carried state, folded over :data:`CHUNK`
+    steps, for CasADi's virtual machine (built per delay and step; nothing compiles)."""
+    st = h.stepper
+    _, first, w, nb = delay_taps(h.delay, h.dt, h.stages)
+    key = (nb, tuple(first), tuple(w.ravel()))
+    memo = _VM_FOLDS.setdefault(id(st.step), (st.step, {}))[1]
+    if key in memo:
+        return memo[key]
+    n_u, ns, nc = st.n_input, len(st.stages), st.n_carried
+    H = nb + 1 if nb else 0  # one spare: the second tap of the last node is always there
+    s = ca.SX.sym("s", nc + n_u * H)
+    R = ca.SX.sym("R", st.step.size1_in(1))
+    hist = ca.reshape(s[nc:], n_u, H) if H else ca.SX(n_u, 0)
+    cols = []
+    for i in range(ns):
+        d = ca.SX.zeros(n_u)
+        for j in range(2):
+            if w[i, j] != 0.0:
+                d = d + w[i, j] * hist[:, first[i] + j]
+        cols.append(d)
+    s_next, sig, u = st.step(s[:nc], R, ca.vertcat(*cols))
+    hist_next = ca.horzcat(u, hist[:, :H - 1]) if H else ca.SX(n_u, 0)
+    f = ca.Function("vm_step", [s, R], [ca.vertcat(s_next, ca.vec(hist_next)), sig])
+    fold = f.mapaccum("vm_fold", CHUNK)
+    if len(memo) > 32:
+        memo.pop(next(iter(memo)))
+    memo[key] = fold
+    if len(_VM_FOLDS) > 32:
+        _VM_FOLDS.pop(next(iter(_VM_FOLDS)))
+    return fold
+
+
+_VM_FOLDS: dict[int, tuple[ca.Function, dict]] = {}
+
+
+def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,
+                backend: str = "vm") -> np.ndarray:
+    """Run one horizon; return the recorded signals at ``t_0 .. t_N``.
+
+    Parameters
+    ----------
+    h : Horizon
+        From :func:`oc_mod.spec.build.build_loop`.
+    y0 : numpy.ndarray
+        Initial state (the delay history is the delivered input 0).
+    R : numpy.ndarray, shape (n_command * len(stages), n_steps + 1)
+        Command at each stage time of each step, stages stacked.
+    gamma, k : float
+        Adaptive gain and law parameter.
+    backend : {"vm", "compiled"}, optional
+        CasADi's virtual machine, or the step compiled to C with its driver loop
+        (:func:`oc_mod.codegen.batch.batch_stepper` at width 1, cached by its source).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_signals, n_steps + 1)
+    """
+    s0 = carried_state(h, y0, gamma, k)
+    n = h.n_run
+    if backend == "compiled":
+        from oc_mod.codegen.batch import batch_stepper
+
+        taps = delay_taps(h.delay, h.dt, h.stages)[1:]
+        return batch_stepper(h.step, 1).run(s0[:, None], np.asarray(R, float).T,
+                                            taps=[taps]).out[0]
+    if backend != "vm":
+        raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
+    fold = _vm_fold(h)
+    H = fold.size1_in(0) - s0.size
+    chunks = -(-n // CHUNK)
+    # zero-copy evaluation: numpy buffers in and out (column-major), no DM conversion
+    Rc = np.zeros((chunks * CHUNK, fold.size1_in(1)))
+    Rc[:n] = np.asarray(R, dtype=float).T
+    out = np.empty((chunks * CHUNK, fold.size1_out(1)))
+    S = np.empty((CHUNK, fold.size1_out(0)))  # every step's state: the last is carried on
+    s = np.concatenate([s0, np.zeros(H)])
+    buf, evaluate = fold.buffer()
+    buf.set_res(0, memoryview(S))
+    for j in range(chunks):
+        blk = slice(j * CHUNK, (j + 1) * CHUNK)
+        buf.set_arg(0, memoryview(s))
+        buf.set_arg(1, memoryview(Rc[blk]))
+        buf.set_res(1, memoryview(out[blk]))
+        evaluate()
+        s = S[-1].copy()
+    return out.T[:, :n]
 
 
 def buffer_size(delay: float, dt: float) -> int:

@@ -1,7 +1,8 @@
 """``simulate``: one entry point for every loop, on CasADi's virtual machine or compiled C.
 
-One call of the whole-horizon Function (:func:`oc_mod.spec.build.build_loop`) runs the
-simulation; its output reaches numpy through CasADi's zero-copy buffers. A run that
+The loop's one step Function (:func:`oc_mod.spec.build.loop_stepper`) is advanced by a
+driver (:func:`oc_mod.sim.integrate.run_horizon`): compiled C, or CasADi's virtual machine
+through zero-copy buffers. A run that
 diverges is cut at the first sample that leaves the loop's range and says when and why,
 never a NaN.
 """
@@ -100,7 +101,7 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
     loop : AdaptiveLoop
         The loop.
     h : Horizon
-        The built horizon (its stages and padded length).
+        The run (its stages and steps).
     dt : float
         Step, s.
     command : callable, optional
@@ -108,11 +109,11 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
 
     Returns
     -------
-    numpy.ndarray, shape (n_command * len(stages), n_padded)
+    numpy.ndarray, shape (n_command * len(stages), n_steps + 1)
     """
     from oc_mod.spec._inputs import evaluate_command
 
-    tk = dt * np.arange(h.n_padded)
+    tk = dt * np.arange(h.n_run)
     cmd = loop.command if command is None else command
     return np.concatenate([evaluate_command(cmd, tk + c * dt, loop.n_command, "command")
                            for c in h.stages], axis=0)
@@ -171,7 +172,7 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
 def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
              tf: float | None = None, dt: float | None = None, delay: float | None = None,
              method: str = "rk4", x0: object = None, xm0: object = None, backend: str = "vm",
-             delay_max: float | None = None, extended: bool = False,
+             extended: bool = False,
              command: object = None, weight_step: str = "exact") -> SimulationResult:
     """Simulate ``loop`` under one adaptive law.
 
@@ -188,11 +189,9 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     x0, xm0 : array_like, optional
         Initial plant and controller states (the loop's by default).
     backend : {"vm", "compiled", "auto"}, optional
-        CasADi's virtual machine, the whole-horizon Function compiled to C and cached
-        (:mod:`oc_mod.codegen.compiled`), or compiled when a compiler is present.
-    delay_max : float, optional
-        Build with run-time delay weights serving any delay up to this (one Function, and
-        one compiled library, for a whole delay-margin bisection).
+        CasADi's virtual machine, the loop's step compiled to C with its driver loop (one
+        cached library per loop, law and method, whatever the step, delay, gains and
+        horizon: :mod:`oc_mod.codegen.batch`), or compiled when a compiler is present.
     extended : bool, optional
         Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
     command : callable, optional
@@ -207,7 +206,7 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     -------
     SimulationResult
     """
-    from oc_mod.codegen.compiled import compiled_cached, resolve_backend
+    from oc_mod.codegen.compiled import resolve_backend
 
     loop = resolve_loop(loop)
     kind, gamma, k = law_args(law)
@@ -220,18 +219,17 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     n_steps = n_steps_of(tf, dt)
     t0 = time.perf_counter()
     backend = resolve_backend(backend)
-    if delay_max is not None and delay > delay_max:
-        raise OcModInputError("delay", f"{delay:g} s exceeds delay_max {delay_max:g} s")
-    h = build_loop(loop, kind, dt, n_steps, delay=0.0 if delay_max is not None else delay,
-                   method=method, delay_max=delay_max, extended=extended,
+    h = build_loop(loop, kind, dt, n_steps, delay=delay, method=method, extended=extended,
                    weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building
-        compiled_cached(h.horizon)
+        from oc_mod.codegen.batch import batch_stepper
+
+        batch_stepper(h.step, 1)
     build_s = time.perf_counter() - t0
     y0 = initial_state(loop, h, x0, xm0)
     R = stage_command(loop, h, dt, command)
     t1 = time.perf_counter()
-    out = run_horizon(h, y0, R, gamma, k, delay=delay, dt=dt, backend=backend)
+    out = run_horizon(h, y0, R, gamma, k, backend=backend)
     run_s = time.perf_counter() - t1
     return make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=kind, gamma=gamma,
                        k=k, delay=delay, dt=dt, tf=tf, method=method, build_s=build_s,

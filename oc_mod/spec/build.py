@@ -8,8 +8,9 @@
 * :func:`loop_functions` - the closed loop ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc,
   u_out)`` with the plant input ``u_p`` left open for the delay, and the recorded signals
   ``out(y, r, gamma, k)``; state ``y = [x; u_act; xc; vec(Theta); J]``.
-* :func:`build_loop` - the step folded over a horizon (:mod:`oc_mod.sim.integrate`),
-  cached by the loop's digest.
+* :func:`loop_stepper` - the loop's one step (:mod:`oc_mod.sim.integrate`), cached by the
+  loop's digest; the step, delay, gains and horizon are its run-time inputs.
+* :func:`build_loop` - one run's settings on that step.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import derive_weight_flow, weight_step_function
 
 __all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "build_loop", "controller_function",
-           "controller_params", "loop_functions", "param_layout"]
+           "controller_params", "loop_functions", "loop_stepper", "param_layout"]
 
 #: Laws a loop is built for: no adaptation, the four of Table 1, and the optimal control
 #: modification at Gamma -> inf (Theta' Phi replaced by its limit (41), nu = k).
@@ -321,13 +322,11 @@ def _numeric_blocks(loop: object) -> dict[str, ca.DM]:
             for k, v in loop.controller.blocks().items()}
 
 
-_HORIZONS: dict[tuple, object] = {}
-
-
 def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
-               method: str = "rk4", delay_max: float | None = None,
-               extended: bool = False, weight_step: str = "exact") -> object:
-    """The whole-horizon Function of ``loop`` under ``law`` (cached by the loop's digest).
+               method: str = "rk4", extended: bool = False, weight_step: str = "exact"
+               ) -> object:
+    """One run of ``loop`` under ``law``: its step (built once per loop, law, method and
+    weight step, cached by the loop's digest) with this run's step, steps and delay.
 
     Parameters
     ----------
@@ -336,15 +335,13 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     law : str
         One of :data:`LAWS`.
     dt : float
-        Fixed step, s.
+        Fixed step, s (a run-time input of the step).
     n_steps : int
         Steps.
     delay : float, optional
-        Input delay built in, s.
+        Input delay, s (a run-time input: the history the driver keeps).
     method : {"rk4", "heun", "euler"}, optional
         Explicit Runge-Kutta method.
-    delay_max : float, optional
-        Build with run-time delay weights for any delay up to this.
     extended : bool, optional
         Record the signals of the theorem checks too.
     weight_step : {"exact", "coupled"}, optional
@@ -353,9 +350,9 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     Returns
     -------
     oc_mod.sim.integrate.Horizon
-        With ``fns`` (:class:`LoopFunctions`) attached.
+        With the stepper's ``fns`` (:class:`LoopFunctions`).
     """
-    from oc_mod.sim.integrate import METHODS, STABILITY_LIMIT, build_horizon
+    from oc_mod.sim.integrate import METHODS, STABILITY_LIMIT, Horizon, buffer_size
     from oc_mod.validation import check_positive
 
     _check_law(law)
@@ -374,28 +371,55 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     if weight_step not in WEIGHT_STEPS:
         raise OcModInputError("weight_step", f"must be one of {', '.join(WEIGHT_STEPS)}, got "
                               f"{weight_step!r}")
+    stepper = loop_stepper(loop, law, method=method, extended=extended,
+                           weight_step=weight_step)
+    from oc_mod.limits import check_run_memory
+
+    n_buffer = buffer_size(delay, dt)
+    check_run_memory(n_steps, stepper.n_state, stepper.n_out, tf=n_steps * dt, dt=dt,
+                     delay_steps=n_buffer)
+    return Horizon(stepper=stepper, dt=dt, n_steps=int(n_steps), delay=delay,
+                   n_buffer=n_buffer)
+
+
+def loop_stepper(loop: object, law: str, *, method: str = "rk4", extended: bool = False,
+                 weight_step: str = "exact") -> object:
+    """The step Function of ``loop`` under ``law`` (cached per loop): every run of the
+    loop and law, at any step, delay, gain and horizon, uses this one.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+    method : {"rk4", "heun", "euler"}, optional
+        Explicit Runge-Kutta method.
+    extended : bool, optional
+        Record the signals of the theorem checks too.
+    weight_step : {"exact", "coupled"}, optional
+        See :data:`WEIGHT_STEPS`.
+
+    Returns
+    -------
+    oc_mod.sim.integrate.Stepper
+    """
+    from oc_mod.sim.integrate import build_stepper
+
     exact = weight_step == "exact" and law not in ("baseline", "fast_limit")
+    memo = _cache(loop)
+    key = ("stepper", law, method, extended, exact)
+    if key in memo:
+        return memo[key]
     if exact:
         from oc_mod.spec.discrete import weight_step_of
 
         weight_step_of(loop, law)  # refuses a loop the exact OCM step cannot take
-    key = (loop.digest(), law, float(dt), int(n_steps), float(delay), method, delay_max,
-           extended, exact)
-    if key in _HORIZONS:
-        return _HORIZONS[key]
     fns = loop_functions(loop, law, extended=extended)
-    from oc_mod.limits import check_run_memory
-
-    check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=n_steps * dt,
-                     dt=dt, delay_steps=math.ceil(max(delay, delay_max or 0.0) / dt))
-    # Two nested folds of about sqrt(n) steps: memory and build time stay small.
-    h = build_horizon(fns.rhs, fns.out, dt, n_steps, delay=delay, method=method,
-                      name=f"{_cname(loop)}_{law}", delay_max=delay_max, fns=fns,
-                      split=(fns.frozen, fns.weights) if exact else None)
-    if len(_HORIZONS) > 48:
-        _HORIZONS.pop(next(iter(_HORIZONS)))
-    _HORIZONS[key] = h
-    return h
+    st = build_stepper(fns.rhs, fns.out, method=method, name=f"{_cname(loop)}_{law}", fns=fns,
+                       split=(fns.frozen, fns.weights) if exact else None)
+    memo[key] = st
+    return st
 
 
 def n_steps_of(tf: float, dt: float) -> int:

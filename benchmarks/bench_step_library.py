@@ -1,0 +1,188 @@
+"""Benchmark: one compiled step per loop and law (issue 20, item 7), against a revision.
+
+On the four-state, two-input loop of ``user_loop.py`` (eight basis functions with cross
+terms, 1 ms, 35 s), each figure measured in a fresh process with an empty compile cache
+unless it says warm:
+
+* compile: the first compiled MRAC run, wall time; the C compiler's peak memory
+  (``RUSAGE_CHILDREN``) and the C it was given;
+* run: one compiled MRAC run with the library loaded (best of three, the run alone);
+* margin: one MRAC delay margin (``tdm_curve``, serial), from an empty cache;
+* lock-step and serial: three OCM delay margins (nu 0.2, 0.5, 0.8), cold and warm.
+
+and on the damaged GTM (40 s, OCM Gamma 2580, nu 0.1), the single compiled run at
+dt 0.005 against ``plain_loop.c`` (the same arithmetic by hand), both at ``-O3
+-march=native -ffp-contract=off`` (contraction off: the lock-step lanes equal the single
+run bit for bit, which the tests check).
+
+    python benchmarks/bench_step_library.py [--against REV] [--timeout S]
+
+``--against REV`` runs the same measurements on ``REV`` (checked out in a temporary git
+worktree), side by side; a measurement that exceeds ``--timeout`` seconds is stopped and
+reported as more than that.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+# One measurement, run as `python -c PROBE kind` with the revision's oc_mod on sys.path.
+PROBE = r'''
+import json, resource, subprocess, sys, time
+sys.path.insert(0, sys.argv[2])
+from user_loop import user_loop
+from oc_mod import AdaptiveLaw, simulate
+from oc_mod.analysis.delay_margin import tdm_curve
+
+kind = sys.argv[1]
+c_bytes = []
+_run = subprocess.run
+def run(args, *a, **k):  # the size of the C each compile is given
+    for x in args:
+        if isinstance(x, str) and x.endswith(".c"):
+            import os
+            c_bytes.append(os.path.getsize(x))
+    return _run(args, *a, **k)
+subprocess.run = run
+loop, mrac = user_loop(), AdaptiveLaw("mrac", 100.0)
+t0 = time.perf_counter()
+out = {}
+if kind == "compile":
+    simulate(loop, mrac, backend="compiled")
+    out["wall_s"] = time.perf_counter() - t0
+elif kind == "run":
+    simulate(loop, mrac, backend="compiled")
+    out["run_s"] = min(simulate(loop, mrac, backend="compiled").run_s for _ in range(3))
+elif kind == "margin":
+    r = tdm_curve("mrac", 100.0, [0.0], loop=loop, executor="serial", progress=False)
+    out["wall_s"] = time.perf_counter() - t0
+    out["tdm_s"] = r[0]["tdm_s"]
+else:  # lockstep / serial, cold then warm
+    nus = [0.2, 0.5, 0.8]
+    r = tdm_curve("ocm", 100.0, nus, loop=loop, executor=kind, progress=False)
+    out["cold_s"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    tdm_curve("ocm", 100.0, nus, loop=loop, executor=kind, progress=False)
+    out["warm_s"] = time.perf_counter() - t1
+    out["tdm_s"] = [row["tdm_s"] for row in r]
+ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+out["cc_peak_mb"] = ru.ru_maxrss / 1024
+out["c_kb"] = sum(c_bytes) / 1024
+out["compiles"] = len(c_bytes)
+print("RESULT " + json.dumps(out))
+'''
+
+KINDS = ("compile", "run", "margin", "lockstep", "serial")
+
+
+def measure(src: Path, kind: str, timeout: float) -> dict:
+    """One measurement in a fresh process and an empty compile cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "OC_MOD_CACHE": cache, "PYTHONPATH": f"{src}{os.pathsep}{HERE}"}
+        try:
+            proc = subprocess.run([sys.executable, "-c", PROBE, kind, str(src)], env=env,
+                                  capture_output=True, text=True, timeout=timeout, cwd=HERE)
+        except subprocess.TimeoutExpired:
+            return {"timeout": timeout}
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return {"error": (proc.stderr.strip().splitlines() or ["no output"])[-1]}
+
+
+def gtm_against_plain() -> tuple[float, float]:
+    """The GTM's single compiled run and plain_loop.c, both -O3 -march=native, no FMA."""
+    import numpy as np
+
+    sys.path.insert(0, str(HERE))
+    import bench_codegen
+
+    from oc_mod import gtm_loop
+    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.sim.integrate import carried_state, delay_taps
+    from oc_mod.sim.run import initial_state, stage_command
+    from oc_mod.spec.build import build_loop
+
+    flags = ("-O3", "-march=native", "-ffp-contract=off")
+    bench_codegen.DEFAULT_FLAGS = flags
+    loop, law, dt = gtm_loop(), bench_codegen.LAW, 0.005
+    t_plain = bench_codegen.plain_loop(loop, dt, 9)[0]
+    h = build_loop(loop, "ocm", dt, round(40.0 / dt))
+    st = batch_stepper(h.step, 1, flags=(*flags, "-fPIC", "-shared", "-Wno-psabi"))
+    S = carried_state(h, initial_state(loop, h), law.gamma, law.k)[:, None]
+    R = np.ascontiguousarray(stage_command(loop, h, dt).T)
+    taps = [delay_taps(0.0, dt, h.stages)[1:]]
+    import time
+
+    best = float("inf")
+    for _ in range(9):
+        t0 = time.perf_counter()
+        st.run(S, R, taps=taps)
+        best = min(best, time.perf_counter() - t0)
+    return best, t_plain
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--against", help="a git revision to measure beside this tree")
+    ap.add_argument("--timeout", type=float, default=900.0)
+    args = ap.parse_args()
+    cols = {"this tree": ROOT}
+    tmp = None
+    if args.against:
+        tmp = tempfile.mkdtemp(prefix="oc-mod-rev-")
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", tmp,
+                        args.against], check=True, capture_output=True)
+        cols = {args.against: Path(tmp), **cols}
+    try:
+        res = {name: {k: measure(src, k, args.timeout) for k in KINDS}
+               for name, src in cols.items()}
+    finally:
+        if tmp:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp],
+                           check=False, capture_output=True)
+
+    def cell(d: dict, key: str, fmt: str = "{:.1f}") -> str:
+        if "timeout" in d:
+            return f"> {d['timeout']:.0f} s (stopped)"
+        if "error" in d:
+            return "error: " + d["error"][:60]
+        return fmt.format(d[key])
+
+    print("Four states, two inputs, eight basis functions, 1 ms, 35 s; each figure from an "
+          "empty compile cache in a fresh process\n")
+    print("| measurement | " + " | ".join(cols) + " |")
+    print("|---|" + "---:|" * len(cols))
+    lines = [("first compiled MRAC run, s", "compile", "wall_s", "{:.1f}"),
+             ("  C given to the compiler, kB", "compile", "c_kb", "{:.0f}"),
+             ("  compiler's peak memory, MB", "compile", "cc_peak_mb", "{:.0f}"),
+             ("one compiled MRAC run, warm, s", "run", "run_s", "{:.3f}"),
+             ("one MRAC delay margin, s", "margin", "wall_s", "{:.1f}"),
+             ("  its margin, s", "margin", "tdm_s", "{:.4f}"),
+             ("  libraries compiled", "margin", "compiles", "{:d}"),
+             ("three OCM margins, lock-step, cold, s", "lockstep", "cold_s", "{:.1f}"),
+             ("three OCM margins, lock-step, warm, s", "lockstep", "warm_s", "{:.2f}"),
+             ("three OCM margins, serial, cold, s", "serial", "cold_s", "{:.1f}"),
+             ("three OCM margins, serial, warm, s", "serial", "warm_s", "{:.2f}")]
+    for label, kind, key, fmt in lines:
+        print(f"| {label} | " + " | ".join(cell(res[c][kind], key, fmt) for c in cols) + " |")
+    same = {c: res[c]["lockstep"].get("tdm_s") == res[c]["serial"].get("tdm_s") for c in cols}
+    print("\nlock-step margins equal serial ones: "
+          + ", ".join(f"{c}: {v}" for c, v in same.items()))
+    run, plain = gtm_against_plain()
+    print(f"\nGTM, 40 s at dt 0.005, -O3 -march=native -ffp-contract=off, best of 9: compiled "
+          f"step library {run * 1e3:.1f} ms, plain_loop.c {plain * 1e3:.1f} ms, ratio "
+          f"{run / plain:.2f}")
+
+
+if __name__ == "__main__":
+    main()
