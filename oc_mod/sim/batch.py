@@ -187,7 +187,8 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
         r = R_all[:loop.n_command, :n_steps + 1]
         R = np.ascontiguousarray(R_all[:, : n_steps + 1].T)
         S = np.stack([carried_state(hj, initial_state(loop, h, x0s[i], xm0s[i], i),
-                                    runs[i][1], runs[i][2]) for hj, i in zip(hs, idx)], axis=1)
+                                    runs[i][1], runs[i][2]) for hj, i in zip(hs, idx, strict=True)],
+                     axis=1)
         taps = [delay_taps(hj.delay, dt, h.stages)[1:] for hj in hs]
         jobs += [(idx[j:j + width], S[:, j:j + width], taps[j:j + width], R, r, stepper, h,
                   build_s) for j in range(0, len(idx), width)]
