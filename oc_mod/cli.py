@@ -147,6 +147,7 @@ def _parser() -> argparse.ArgumentParser:
         add_option(g, flag, "default 0.1", type=_number, default=None)
     add_option(g, "--dt", "the loop's (GTM 0.005)", type=_number, default=None)
     add_option(g, "--method")
+    add_option(g, "--criterion")
     add_option(g, "--json", "one object", action="store_true")
     _weight_step_arg(g)
     g.set_defaults(func=c_._cmd_gain_limit, gamma=None)

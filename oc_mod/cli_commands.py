@@ -4,7 +4,7 @@ the library and prints."""
 from __future__ import annotations
 
 import argparse
-import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -364,38 +364,44 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:
-        _print_rows(rows, [k for k in ("loop", "law", "gamma", "nu", "mu", "sigma", "tdm_s",
-                                       "upper_s", "verdict_at_upper", "limited_by",
+        _print_rows(rows, [k for k in ("loop", "law", "gamma", "nu", "mu", "sigma", "status",
+                                       "tdm_s", "upper_s", "verdict_at_upper", "limited_by",
                                        "method")
                            if any(k in r for r in rows)])
+        built = sorted({r["scenario"] for r in rows if str(r.get("scenario", "")).startswith(
+            "built")})
+        for note in built:
+            print(f"note: the margin runs' command was {note}", file=sys.stderr)
+    open_rows = [r for r in rows if r.get("status") not in (None, "margin")]
+    for r in open_rows:
+        what = "no margin: stable up to the cap tau_max" if r["status"] == \
+            "stable up to the cap" else f"no margin: undecided at {r['upper_s']:g} s " \
+            f"({r['verdict_at_upper']})"
+        print(f"note: {r['law']} at gamma {r['gamma']:g}: {what}", file=sys.stderr)
     return 0
 
 
 def _cmd_gain_limit(args: argparse.Namespace) -> int:
-    from oc_mod.analysis.gain_limit import gain_limit
-    from oc_mod.vocabulary import law_fields
+    from oc_mod.analysis.gain_limit import gain_limit, gain_limit_row
 
     _, k = _law_parameter(args)
     loop = _loop(args)
     r = gain_limit(args.law, loop=loop, k=k, dt=args.dt, method=args.method,
-                   weight_step=args.weight_step)
-    fields = law_fields(r.law, None, r.k)
-    del fields["gamma"]  # searched for, not given: gamma_max
-    row = {"loop": loop.name, **fields, "dt": r.dt, "gamma_max": r.gamma_max,
-           "method": r.method, "weight_step": r.weight_step,
-           "gamma_fail": r.gamma_fail if math.isfinite(r.gamma_fail) else None,
-           "reason": r.reason or None, "limited_by": r.limited_by,
-           "stiffness_ratio": r.stiffness, "searched_up_to": r.searched_up_to,
-           "evaluations": r.evaluations}
+                   weight_step=args.weight_step, kind=args.criterion)
+    row = {"loop": loop.name, **gain_limit_row(r)}
     if args.json:
         print(jsonout.dumps(row, indent=2))
+        return 0
+    head = (f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step), criterion "
+            f"{r.criterion}:\n ")
+    if r.status == "undecided":
+        print(f"{head} undecided at {r.gamma_fail:.4g} ({r.reason}); no limit claimed")
     elif r.gamma_max is None:
-        print(f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step): no limit "
-              f"up to {r.searched_up_to:.4g} (largest stiffness ratio {r.stiffness:.3g})")
+        print(f"{head} no limit up to {r.searched_up_to:.4g} (at the largest gain: limited "
+              f"by the {r.limited_by}, stiffness ratio {r.stiffness:.3g})")
     else:
-        print(f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step): largest "
-              f"gain {r.gamma_max:.4g} (fails at {r.gamma_fail:.4g}: {r.reason}; limited by "
-              f"the {r.limited_by})")
+        print(f"{head} largest gain {r.gamma_max:.4g} (fails at {r.gamma_fail:.4g}: "
+              f"{r.reason}; limited by the {r.limited_by}, stiffness ratio {r.stiffness:.3g})")
     return 0
 
 

@@ -4,6 +4,7 @@ Computes nothing."""
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -233,15 +234,25 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     gains: dict[float, list[dict]] = {}
     for r in rows:
         gains.setdefault(r["gamma"], []).append(r)
+    def margin(r: dict) -> float:
+        return math.nan if r.get("tdm_s") is None else r["tdm_s"]
+
     for gamma, rs in gains.items():
         rs = sorted(rs, key=lambda r: r["nu"])
-        ax.plot([r["nu"] for r in rs], [r["tdm_s"] for r in rs], "o-",
-                label=f"simulation, Gamma = {gamma:g}")
+        line, = ax.plot([r["nu"] for r in rs], [margin(r) for r in rs], "o-",
+                        label=f"simulation, Gamma = {gamma:g}")
+        # no margin claimed: the largest delay found stable, marked as a lower bound
+        for status, mark in (("stable up to the cap", "^"), ("undecided", "x")):
+            open_ = [r for r in rs if r.get("status") == status and r.get("lower_s")]
+            if open_:
+                ax.plot([r["nu"] for r in open_], [r["lower_s"] for r in open_], mark,
+                        color=line.get_color(), label=f"Gamma = {gamma:g}: {status} "
+                        "(largest stable delay found)")
     if linear:
         ax.plot([r["nu"] for r in linear], [r["tdm_s"] for r in linear], "k--",
                 label="linear theory, Gamma -> inf")
     for r in points or ():
-        ax.plot([0.0], [r["tdm_s"]], "D", label=f"{r['law']}, Gamma = {r['gamma']:g}")
+        ax.plot([0.0], [margin(r)], "D", label=f"{r['law']}, Gamma = {r['gamma']:g}")
     ax.set_xlabel("nu (-)")
     ax.set_ylabel("time-delay margin (s)")
     ax.set_title(title)

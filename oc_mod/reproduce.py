@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import math
 import os
 import subprocess
 import sys
@@ -109,7 +108,7 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
         Markdown lines summarising what was written.
     """
     from oc_mod.analysis.delay_margin import tdm_curve
-    from oc_mod.analysis.gain_limit import gain_limit
+    from oc_mod.analysis.gain_limit import gain_limit, gain_limit_row
     from oc_mod.analysis.lti import fast_limit_margin
     from oc_mod.analysis.sweep import write_table
     from oc_mod.analysis.theorems import theorem_grid
@@ -137,34 +136,60 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
                                                                   dpi=110)
     limits = []
     with timer.stage("gain limits of the four laws"):
-        for law in ("mrac", "sigma", "emod", "ocm"):
-            g = gain_limit(law)
-            limits.append({"law": law, "dt": g.dt, "method": g.method,
-                           "weight_step": g.weight_step, "gamma_max": g.gamma_max,
-                           "gamma_fail": g.gamma_fail if math.isfinite(g.gamma_fail) else None,
-                           "reason": g.reason or None, "limited_by": g.limited_by,
-                           "searched_up_to": g.searched_up_to})
+        for kind in ("stability", "oscillation"):
+            for law in ("mrac", "sigma", "emod", "ocm"):
+                limits.append(gain_limit_row(gain_limit(law, kind=kind)))
         write_table(limits, out / "gain_limits")
     with timer.stage("Theorems 1-3 against simulation"):
         thm = theorem_grid(executor=executor, progress=bars)
     write_table([{k: v for k, v in r.items() if k != "constants"} for r in thm],
                 out / "theorems")
     judged = [r for r in thm if r["holds"] is not None]
+    def limit(r: dict) -> str:
+        if r["status"] == "limit":
+            return f"{r['law']} {r['gamma_max']:.4g}"
+        if r["status"] == "undecided":
+            return f"{r['law']} undecided at {r['gamma_fail']:.4g}"
+        return f"{r['law']} none up to {r['searched_up_to']:.3g}"
+
     lines = ["## Robustness (files in robustness/)", "",
              "Fig. 16, OCM at Gamma = 60 (RK4 with the exact weight step, dt = 0.005 s): "
-             + ", ".join(f"nu {r['nu']:g}: {r['tdm_s']:.4f} s" for r in fig16)
-             + f"; MRAC at Gamma = 60: {mrac[0]['tdm_s']:.4f} s.", "",
+             + ", ".join(f"nu {r['nu']:g}: {margin_text(r)}" for r in fig16)
+             + f"; MRAC at Gamma = 60: {margin_text(mrac[0])}.", "",
              "Linear theory (Gamma -> inf): "
              + ", ".join(f"nu {r['nu']:g}: {r['tdm_s']:.4f} s" for r in linear) + ".", "",
-             "Gain limits at dt = 0.005 s (RK4 with the exact weight step): "
-             + ", ".join(f"{r['law']} {r['gamma_max']:.4g}" if r["gamma_max"] is not None
-                         else f"{r['law']} none up to {r['searched_up_to']:.3g}"
-                         for r in limits) + ".", "",
+             "Gain limits at dt = 0.005 s (RK4 with the exact weight step), stable without "
+             "delay (criterion stability): "
+             + ", ".join(limit(r) for r in limits if r["criterion"] == "stability") + "; "
+             "high-frequency share of the tracking error at most 0.25 (criterion "
+             "oscillation): "
+             + ", ".join(limit(r) for r in limits if r["criterion"] == "oscillation") + ".",
+             "",
              f"Theorem checks: {len(thm)} rows, {sum(bool(r['holds']) for r in judged)} hold, "
              f"{sum(r['holds'] is False for r in judged)} violated, "
              f"{len(thm) - len(judged)} without a verdict (no bound derived, or its premise "
              "fails; docs/theorems.md).", ""]
     return lines
+
+
+def margin_text(row: dict) -> str:
+    """A margin row in words: the margin, or why there is none.
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`oc_mod.analysis.delay_margin.tdm_task`.
+
+    Returns
+    -------
+    str
+    """
+    if row["status"] == "margin":
+        return f"{row['tdm_s']:.4f} s"
+    if row["status"] == "stable up to the cap":
+        return f"stable up to the cap {row['lower_s']:.4g} s"
+    lo = row.get("lower_s")
+    return f"undecided at {row['upper_s']:.4f} s" + (f" (stable at {lo:.4f} s)" if lo else "")
 
 
 def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,

@@ -71,6 +71,10 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
     Option("--x0", "initial plant state", None, {"metavar": "V1,V2,..."}),
     Option("--linear", "the Gamma -> inf linear-theory margin instead of simulation"),
     Option("--resolution", "bisection resolution, s"),
+    Option("--criterion", "what a gain must pass: stability (stable without delay: the margin "
+           "scenario decays) or oscillation (high-frequency share of the tracking error at "
+           "most the loop's hf_ratio, 0.25)", "criterion",
+           {"choices": ["stability", "oscillation"], "default": "stability"}),
     Option("--tau-max", "largest delay searched, s"),
     Option("--lockstep", "advance every search together in compiled lock-step batches"),
     Option("--temporaries", "where the generated step keeps its temporaries"),

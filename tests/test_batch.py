@@ -167,8 +167,9 @@ def test_lockstep_searches_equal_one_at_a_time_searches():
     for th, r in zip(thresholds, together, strict=True):
         if th == 0.0:
             assert r.tdm_s == 0.0
-        elif th > 2.0:
-            assert r.tdm_s == 2.0 and r.upper_s == float("inf")
+        elif th > 2.0:  # the cap: no margin claimed, the largest stable delay said
+            assert r.tdm_s is None and r.status == "stable up to the cap"
+            assert r.lower_s == 2.0 and r.upper_s == float("inf")
         else:
             assert r.tdm_s < th <= r.upper_s and r.upper_s - r.tdm_s <= 1e-3
 

@@ -100,11 +100,8 @@ def test_fig16_shows_mrac_and_linear_theory(tmp_path):
     from oc_mod.analysis.lti import fast_limit_margin
 
     loop = load_loop("scalar")
-    # a short search (tau_max 0.1 s) on CasADi's virtual machine (compiling the scalar loop's
-    # two libraries took 21 of this test's 24 s): this tests the figure; the margins have
-    # their own tests
-    kw = {"loop": loop, "executor": "serial", "progress": False, "resolution": 0.02,
-          "tau_max": 0.1, "backend": "vm"}
+    # a coarse search: this tests the figure; the margins have their own tests
+    kw = {"loop": loop, "executor": "serial", "progress": False, "resolution": 0.02}
     ocm = tdm_curve("ocm", 10.0, [0.2, 0.5], **kw)
     mrac = tdm_curve("mrac", 10.0, [0.0], **kw)
     linear = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau} for nu in (0.2, 0.5)]
@@ -114,5 +111,6 @@ def test_fig16_shows_mrac_and_linear_theory(tmp_path):
     assert any(t.startswith("linear theory") for t in labels)
     assert any(t.startswith("mrac") for t in labels)
     marker = next(ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("mrac"))
+    assert mrac[0]["status"] == "margin"
     assert list(marker.get_xdata()) == [0.0] and marker.get_ydata()[0] == mrac[0]["tdm_s"]
     plt.close(fig)

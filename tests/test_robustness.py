@@ -29,9 +29,17 @@ def test_simulated_margin_of_lti_loop_equals_phase_margin_over_crossover():
     exact = math.radians(pm) / wc
     res = 1e-3
     r = delay_margin(LoopProbe(SCALAR, None), resolution=res)
-    assert r.upper_s - r.tdm_s <= res
-    assert r.tdm_s - res <= exact <= r.upper_s + res  # within the bisection resolution
-    assert abs(0.5 * (r.tdm_s + r.upper_s) - exact) <= res
+    assert r.status == "margin" and r.upper_s - r.tdm_s <= res
+    # A rate within the criterion's tolerance counts as sustained, so the simulated margin
+    # sits below the exact one by at most that tolerance over the rate's sensitivity to
+    # the delay at the crossing, d Re(s) / d tau of s = alpha + beta exp(-s tau)
+    beta = -L.num[0][0][0]
+    s = 1j * wc
+    drate = (-beta * s * np.exp(-s * exact) / (1 + beta * exact * np.exp(-s * exact))).real
+    band = r.at_upper.tolerance / drate  # measured: 1.03 ms
+    assert drate > 0 and r.at_upper.tolerance > 0
+    assert r.tdm_s <= exact + res  # a stable verdict never beyond the exact margin
+    assert exact - band - res <= r.tdm_s  # below it by the stated band at most
 
 
 def test_two_state_lti_margin_by_simulation_and_by_the_characteristic_equation():

@@ -10,6 +10,7 @@ and linear-theory margins: :mod:`oc_mod.analysis.lti`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -26,7 +27,8 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import KINDS, AdaptiveLaw, make_law
 from oc_mod.validation import check_positive
 
-__all__ = ["LoopProbe", "TDMTask", "saturated", "tdm_curve", "tdm_task"]
+__all__ = ["LoopProbe", "QuietAfter", "TDMTask", "margin_command", "saturated", "tdm_curve",
+           "tdm_task"]
 
 
 def _backend(backend: str) -> str:
@@ -71,20 +73,31 @@ class LoopProbe:
         return self.loop
 
     @property
-    def scenario(self) -> tuple[float, float, float]:
-        """``(dt, tf, delay_max)`` of the runs."""
+    def scenario(self) -> tuple[float, float]:
+        """``(dt, tf)`` of the runs (the first horizon; undecided runs are extended)."""
         loop = self._loop()
         rb = loop.robustness
         dt = self.dt or rb.dt or loop.dt
         tf = self.tf or rb.tf or loop.tf
-        return dt, tf, rb.delay_max
+        return dt, tf
 
     @property
     def criterion(self) -> OscillationCriterion:
         """The instability test of the scenario."""
         rb = self._loop().robustness
         return OscillationCriterion(tail=rb.tail, floor=rb.floor, detrend=rb.detrend,
-                                    settle_ratio=rb.settle_ratio)
+                                    settle_ratio=rb.settle_ratio, change=rb.change,
+                                    cap=rb.cap)
+
+    @property
+    def command(self) -> tuple[object, str]:
+        """The margin runs' command and how it was chosen (:func:`margin_command`)."""
+        key = "_command"
+        hit = self.__dict__.get(key)
+        if hit is None:
+            hit = margin_command(self._loop(), self.scenario[1], self.criterion)
+            object.__setattr__(self, key, hit)
+        return hit
 
     def __call__(self, tau: float) -> Verdict:
         """Judge the run at delay ``tau``; a failure near the step's stability bound is
@@ -93,13 +106,16 @@ class LoopProbe:
 
         return confirm(lambda h: self.run_at(tau, h), self.scenario[0])
 
-    def run_at(self, tau: float, dt: float) -> Verdict:
-        """Judge one run at delay ``tau`` and step ``dt`` (no confirmation).
+    def run_at(self, tau: float, dt: float, first: Verdict | None = None) -> Verdict:
+        """Judge the run at delay ``tau`` and step ``dt`` (no confirmation), its horizon
+        extended while the verdict is undecided (:meth:`OscillationCriterion.horizons`).
 
         Parameters
         ----------
         tau, dt : float
             Delay and step, s.
+        first : Verdict, optional
+            The verdict at the first horizon, already computed (a lock-step batch).
 
         Returns
         -------
@@ -108,18 +124,27 @@ class LoopProbe:
         from oc_mod.sim.run import simulate
 
         loop = self._loop()
-        _, tf, _ = self.scenario
-        res = simulate(loop, self.law, tf=tf, dt=dt, delay=tau,
-                       command=loop.robustness.command, weight_step=self.weight_step,
-                       backend=_backend(self.backend))
-        return self.judge(res)
+        crit = self.criterion
+        horizons = crit.horizons(self.scenario[1])
+        v = first
+        for i, T in enumerate(horizons):
+            if i == 0 and first is not None:
+                continue
+            res = simulate(loop, self.law, tf=T, dt=dt, delay=tau, command=self.command[0],
+                           weight_step=self.weight_step, backend=_backend(self.backend))
+            v = self.judge(res)
+            if v.stable is not None:
+                return v
+        return v  # type: ignore[return-value]
 
     def many(self, laws: Sequence[AdaptiveLaw | None], taus: Sequence[float], *,
              threads: int | None = None) -> list[Verdict]:
         """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
 
-        The runs go through one :func:`oc_mod.simulate_batch` (the library
-        :meth:`__call__` uses, so each verdict is the one :meth:`__call__` gives).
+        The first horizon's runs go through one :func:`oc_mod.simulate_batch` (the library
+        :meth:`__call__` uses, lanes equal to its single runs); extensions and
+        confirmations at smaller steps run one by one, so each verdict is the one
+        :meth:`__call__` gives.
 
         Parameters
         ----------
@@ -135,25 +160,24 @@ class LoopProbe:
         list of Verdict
         """
         from oc_mod.sim.batch import simulate_batch
+        from oc_mod.sim.stiffness import HALVINGS, confirm
 
         loop = self._loop()
-        dt, tf, _ = self.scenario
-        verdicts: list[Verdict | None] = [None] * len(taus)
-        batch = simulate_batch(loop, list(laws), tf=tf, dt=dt, delay=list(taus),
+        dt, tf = self.scenario
+        batch = simulate_batch(loop, list(laws), tf=self.criterion.horizons(tf)[0], dt=dt,
+                               delay=list(taus),
                                threads=threads, summarize=self.judge, backend="batch",
-                               command=loop.robustness.command, weight_step=self.weight_step)
+                               command=self.command[0], weight_step=self.weight_step)
+        verdicts = []
         for i, v in enumerate(batch):
-            if not v.stable and v.near_bound:  # confirmed at smaller steps, one by one
-                from oc_mod.sim.stiffness import HALVINGS, confirm
-
-                one = replace(self, law=laws[i])
+            one = replace(self, law=laws[i])
+            if v.stable is None:
+                v = one.run_at(taus[i], dt, first=v)
+            if (not v.stable and v.near_bound) or v.past_bound:  # as confirm() does
                 v = confirm(lambda h, one=one, i=i: one.run_at(taus[i], h), dt / 2,
                             halvings=HALVINGS - 1)
-            verdicts[i] = v
-        for i, tau in enumerate(taus):
-            if verdicts[i] is None:
-                verdicts[i] = replace(self, law=laws[i])(tau)
-        return verdicts  # type: ignore[return-value]
+            verdicts.append(v)
+        return verdicts
 
     def judge(self, res: object) -> Verdict:
         """The verdict on one result: tracking error on the quiet tail, saturation.
@@ -169,9 +193,87 @@ class LoopProbe:
         """
         loop = self._loop()
         err, _ = res.tracking_channels()
-        v = self.criterion.assess(res.t, err, self.scenario[1], res.diverged_at,
-                                  saturated(res, loop))
+        crit = self.criterion
+        tf0 = self.scenario[1]
+        final = res.tf >= crit.horizons(tf0)[-1] - 1e-9
+        v = crit.assess(res.t, err, res.tf, res.diverged_at, saturated(res, loop),
+                        final=final, quiet_from=tf0 - crit.tail)
         return replace(v, stiffness=res.stiffness, bound=res.stiffness_bound, dt=res.dt)
+
+
+class QuietAfter:
+    """A command that ends: ``command`` up to ``t_end``, 0 after (picklable).
+
+    Parameters
+    ----------
+    command : callable
+        The loop's command.
+    t_end : float
+        When it ends, s.
+    """
+
+    def __init__(self, command: object, t_end: float) -> None:
+        self.command, self.t_end = command, float(t_end)
+
+    def __call__(self, t: object) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return np.where(t < self.t_end, np.asarray(self.command(t), dtype=float), 0.0)
+
+    def __repr__(self) -> str:
+        return f"QuietAfter({self.command!r}, t_end={self.t_end:g})"
+
+
+def margin_command(loop: object, tf: float, criterion: OscillationCriterion
+                   ) -> tuple[object, str]:
+    """The command of the margin runs, checked to end before the judged tail.
+
+    A margin judges the quiet tail ``[tf - tail, cap * tf]``, so the command must
+    be constant there. The scenario's own command (``loop.robustness.command``) that does not end
+    is refused; the loop's command, used when the scenario gives none, is cut at
+    ``tf - tail`` when it does not end (and the rows say so).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    tf : float
+        The first horizon, s.
+    criterion : OscillationCriterion
+        Its tail and extensions.
+
+    Returns
+    -------
+    (callable, str)
+        The command, and ``"scenario"``, ``"loop"`` or a sentence saying how it was built.
+
+    Raises
+    ------
+    OcModInputError
+        Naming ``command``: the scenario's command does not end before the tail.
+    """
+    from oc_mod.spec._inputs import evaluate_command
+
+    t_end = tf - criterion.tail
+    if t_end <= 0:
+        raise OcModInputError("tail", f"{criterion.tail:g} s leaves no time for the command "
+                              f"in a horizon of {tf:g} s")
+    rb = loop.robustness
+    own = rb.command is not None
+    cmd = rb.command if own else loop.command
+    last = criterion.horizons(tf)[-1]
+    ts = np.linspace(t_end, last, max(2001, int(20 * (last - t_end)) + 1))
+    values = evaluate_command(cmd, ts, loop.n_command, "command")
+    moving = np.flatnonzero(np.any(values != values[:, :1], axis=0))  # held: not moving
+    if moving.size == 0:
+        return cmd, "scenario" if own else "loop"
+    if own:
+        raise OcModInputError(
+            "command", f"the margin scenario's command is not over before the judged tail: it "
+            f"still moves at t = {ts[moving[0]]:g} s, after tf - tail = {t_end:g} s; give "
+            "Robustness(command=...) one that is constant from then on (e.g. "
+            "oc_mod.analysis.delay_margin.QuietAfter(command, t_end)), or a longer tf")
+    return QuietAfter(cmd, t_end), (f"built: the loop's command up to {t_end:g} s, then 0 "
+                                    "(it does not end by itself)")
 
 
 def saturated(res: object, loop: object) -> np.ndarray | None:
@@ -294,11 +396,23 @@ def _tdm_row(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe
 
     row: dict[str, object] = {"loop": probe.loop.name,
                               **law_fields(task.law, task.gamma, task.k)}
-    row.update(tdm_s=r.tdm_s, upper_s=r.upper_s, resolution_s=r.resolution,
-               evaluations=r.evaluations, verdict_at_upper=r.verdict_at_upper,
+    lo, hi = r.at_lower, r.at_upper
+    row.update(status=r.status, tdm_s=r.tdm_s, lower_s=r.lower_s, upper_s=r.upper_s,
+               resolution_s=r.resolution, evaluations=r.evaluations,
+               verdict_at_lower=lo.reason if lo else None,
+               rate_at_lower=lo.growth_rate if lo else None,
+               horizon_at_lower=lo.horizon if lo else None,
+               verdict_at_upper=r.verdict_at_upper or None,
+               rate_at_upper=hi.growth_rate if hi else None,
+               horizon_at_upper=hi.horizon if hi else None,
+               amplitude_at_upper=hi.amplitude if hi and not hi.stable else None,
+               frequency_at_upper=hi.frequency if hi and not hi.stable else None,
+               rate_tolerance=(hi or lo).tolerance if (hi or lo) else None,
                limited_by=r.limited_by, stiffness_ratio=r.stiffness,
-               weight_step=task.weight_step, dt=probe.scenario[0], backend=backend)
-    return row
+               scenario=probe.command[1], weight_step=task.weight_step,
+               dt=probe.scenario[0], backend=backend)
+    # a number that was not measured is None (NaN never compares equal, and JSON has none)
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
 
 
 def tdm_curve(law: str, gamma: float, values: list[float], *, loop: object = None,

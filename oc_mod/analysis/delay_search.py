@@ -4,46 +4,68 @@ batches. The probes that judge a delay are in :mod:`oc_mod.analysis.delay_margin
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Generator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from oc_mod.analysis.search import Bracket, bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
 from oc_mod.validation import check_positive
 
-__all__ = ["TDMResult", "delay_margin", "delay_search", "lockstep_delay_margins"]
+__all__ = ["STATUSES", "TDMResult", "delay_margin", "delay_search", "lockstep_delay_margins"]
+
+
+#: What a margin search ended in.
+STATUSES = ("margin", "stable up to the cap", "undecided")
 
 
 @dataclass(frozen=True)
 class TDMResult:
-    """A delay margin found by simulation.
+    """A delay margin found by simulation, with the evidence at the bracket's two ends.
 
     Attributes
     ----------
-    tdm_s : float
-        Largest delay found stable, s (the lower end of the final bracket).
+    tdm_s : float or None
+        The margin: the largest delay found stable, s (the lower end of the final
+        bracket; 0 when the loop fails without delay). ``None`` unless ``status`` is
+        ``"margin"``: no number is passed off as a margin.
     upper_s : float
-        Smallest delay found unstable (``inf`` if none up to ``tau_max``).
+        Smallest delay found unstable (``inf`` if none up to ``tau_max``; the undecided
+        delay when ``status`` is ``"undecided"``).
     resolution : float
         Bisection resolution, s.
     evaluations : int
-        Simulations run.
+        Delays judged.
     verdict_at_upper : str
-        Why the run at ``upper_s`` was judged unstable.
+        Why the run at ``upper_s`` was judged unstable (or undecided).
     limited_by : str
-        ``"loop"``, or ``"integrator"`` when the verdict at ``upper_s`` stayed near the
-        step's stability bound at the smallest step tried.
+        ``"loop"``, or ``"integrator"`` when the verdict at ``upper_s`` (or, for a search
+        that reached its cap, at ``lower_s``) stands on a run near or past its step's
+        stability bound.
     stiffness : float
-        The largest stiffness ratio of the runs of the search.
+        The stiffness ratio of the run whose verdict stands at ``upper_s`` (at ``lower_s``
+        when no delay failed).
+    status : str
+        One of :data:`STATUSES`.
+    lower_s : float
+        The largest delay found stable (``tau_max`` for ``"stable up to the cap"``; ``None``
+        when none was).
+    at_lower, at_upper : Verdict or None
+        The verdicts at ``lower_s`` and ``upper_s`` (their rates, windows and horizons).
     """
 
-    tdm_s: float
+    tdm_s: float | None
     upper_s: float
     resolution: float
     evaluations: int
     verdict_at_upper: str = ""
     limited_by: str = "loop"
     stiffness: float = 0.0
+    status: str = "margin"
+    lower_s: float | None = None
+    # evidence, not identity (its rates may be NaN, which never compares equal)
+    at_lower: Verdict | None = field(default=None, compare=False)
+    at_upper: Verdict | None = field(default=None, compare=False)
 
 
 def delay_search(*, resolution: float = 1e-3, tau_max: float = 2.0, tau_start: float = 0.02
@@ -69,6 +91,14 @@ def delay_search(*, resolution: float = 1e-3, tau_max: float = 2.0, tau_start: f
                                     converged=lambda a, b: b - a <= resolution), resolution)
 
 
+def _limited_by(v: Verdict | None) -> str:
+    if v is None:
+        return "loop"
+    if v.limited_by == "integrator" or v.past_bound:
+        return "integrator"
+    return "loop"
+
+
 def _verdicts(search: Generator, resolution: float) -> Generator[float, Verdict, TDMResult]:
     tau = next(search)
     seen: dict[float, Verdict] = {}
@@ -76,15 +106,24 @@ def _verdicts(search: Generator, resolution: float) -> Generator[float, Verdict,
         while True:
             v = yield tau
             seen[tau] = v
+            if v.stable is None:  # the evidence cannot decide: no margin is claimed
+                search.close()
+                stable = [t for t, w in seen.items() if w.stable]
+                lo = max(stable) if stable else None
+                return TDMResult(None, tau, resolution, len(seen), v.reason, _limited_by(v),
+                                 v.stiffness, "undecided", lo, seen.get(lo), v)
             tau = search.send((v.stable, v.reason))
     except StopIteration as stop:
         b: Bracket = stop.value
-        lo = 0.0 if b.lo is None else b.lo
-        at = seen.get(b.hi)
-        return TDMResult(lo, 0.0 if b.lo is None else b.hi, resolution, b.evaluations, b.why,
-                         at.limited_by if at is not None else "loop",
-                         max((getattr(v, "stiffness", 0.0) for v in seen.values()),
-                             default=0.0))
+        lo = b.lo
+        at_lo, at_hi = seen.get(lo), seen.get(b.hi)
+        if not math.isfinite(b.hi):  # the cap: stable up to it, which is not a margin
+            return TDMResult(None, b.hi, resolution, b.evaluations, "", _limited_by(at_lo),
+                             at_lo.stiffness if at_lo else 0.0, "stable up to the cap", lo,
+                             at_lo, None)
+        return TDMResult(0.0 if lo is None else lo, b.hi, resolution, b.evaluations, b.why,
+                         _limited_by(at_hi), at_hi.stiffness if at_hi else 0.0, "margin", lo,
+                         at_lo, at_hi)
 
 
 def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
@@ -98,7 +137,8 @@ def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
     resolution : float, optional
         Width of the final bracket, s.
     tau_max : float, optional
-        Largest delay tried; the margin is reported as ``>= tau_max`` beyond.
+        Largest delay tried; a loop stable up to it is reported as ``"stable up to the
+        cap"`` with no margin.
     tau_start : float, optional
         First delay of the doubling bracket search.
 

@@ -1,24 +1,30 @@
-"""The adaptive-gain limit: the largest ``Gamma`` a law takes on a loop at a step.
+"""The adaptive-gain limit: the largest ``Gamma`` a law takes on a loop at a step, by a
+stated criterion.
 
 The paper's "numerical stability limit" of a gain depends on the integrator and its step,
-which the paper does not give (PAPER_NOTES); every figure here names both. A run at a
-gain **passes** when, over the loop's nominal run (Section IV's 40 s manoeuvre for the
-GTM),
+which the paper does not give (PAPER_NOTES); every figure here names both, and the
+criterion. A run at a gain **passes**
 
-1. it does not diverge, and
-2. it is free of high-frequency oscillation: the RMS of the tracking error (the loop's
-   tracking channels) above ``hf_factor`` times the reference model's fastest mode
-   (``max |eig(A_m)|``; 5 x 2 rad/s = 10 rad/s on the GTM; 4th-order Butterworth
-   high-pass, zero phase) is at most ``hf_ratio`` (0.25) of the RMS of the references.
+* ``criterion="stability"``: when the loop is stable without delay, judged as a delay
+  margin judges each delay (:class:`oc_mod.analysis.stability.OscillationCriterion` on the
+  margin scenario: the command, then a quiet tail, extended while undecided): it decays,
+  and does not diverge, grow or hold a sustained oscillation;
+* ``criterion="oscillation"``: when, over the loop's nominal run (Section IV's 40 s
+  manoeuvre for the GTM), it does not diverge and is free of high-frequency oscillation:
+  the RMS of the tracking error (the loop's tracking channels) above ``hf_factor`` times
+  the reference model's fastest mode (``max |eig(A_m)|``; 5 x 2 rad/s = 10 rad/s on the
+  GTM; 4th-order Butterworth high-pass, zero phase) is at most ``hf_ratio`` (0.25) of the
+  RMS of the references. This is a handling-quality threshold, not a loss of stability:
+  a loop past it may still be stable.
 
-Measured on the GTM at dt = 0.005 s (RK4): MRAC 0.034 at ``Gamma = 20``, 0.094 at 40,
-0.22 at 50, 0.50 at 60, 1.5 at 200; eps1 (``mu = 0.1``) 0.12 at 50, 1.1 at 200, 3.1 at 800;
-OCM (``nu = 0.1``) 0.052 at 60, rising to 0.15 near 400 and falling again to 0.049 at 2580
-and 0.026 at 5000 before RK4 itself goes unstable near 6000; sigma (``sigma = 0.1``) about
-0.011 throughout. The limit is bracketed by doubling from ``gamma_start`` and bisected in
-``log Gamma`` (:mod:`oc_mod.analysis.search`); it is the largest passing gain found (the
-test need not be monotone in ``Gamma``; the search reports the first transition it
-brackets).
+Measured on the GTM at dt = 0.005 s (RK4), the high-frequency share: MRAC 0.034 at
+``Gamma = 20``, 0.094 at 40, 0.22 at 50, 0.50 at 60, 1.5 at 200; eps1 (``mu = 0.1``) 0.12 at
+50, 1.1 at 200, 3.1 at 800; OCM (``nu = 0.1``) 0.052 at 60, rising to 0.15 near 400 and
+falling again to 0.049 at 2580 and 0.026 at 5000 before RK4 itself goes unstable near
+6000; sigma (``sigma = 0.1``) about 0.011 throughout. The limit is bracketed by doubling
+from ``gamma_start`` and bisected in ``log Gamma`` (:mod:`oc_mod.analysis.search`); it is
+the largest passing gain found, confirmed from below (the test need not be monotone in
+``Gamma``; the search reports the first transition it brackets).
 """
 
 from __future__ import annotations
@@ -33,7 +39,11 @@ from oc_mod.analysis.stability import Verdict
 from oc_mod.laws import DEFAULT_K, KINDS, make_law
 from oc_mod.validation import check_positive
 
-__all__ = ["GainCriterion", "GainLimit", "gain_limit", "hf_oscillation_ratio"]
+__all__ = ["CRITERIA", "GainCriterion", "GainLimit", "gain_limit", "gain_limit_row",
+           "hf_oscillation_ratio"]
+
+#: The gain limit's criteria (see the module text).
+CRITERIA = ("stability", "oscillation")
 
 
 def hf_oscillation_ratio(res: object, cutoff: float) -> float:
@@ -68,13 +78,32 @@ class GainCriterion:
     Parameters
     ----------
     hf_factor : float
-        High-pass corner as a multiple of the fastest reference-model mode.
+        High-pass corner as a multiple of the fastest reference-model mode
+        (``"oscillation"``).
     hf_ratio : float
-        Largest admissible high-frequency RMS ratio.
+        Largest admissible high-frequency RMS ratio (``"oscillation"``).
+    kind : {"oscillation", "stability"}
+        Which test.
     """
 
     hf_factor: float = 5.0
     hf_ratio: float = 0.25
+    kind: str = "oscillation"
+
+    def __post_init__(self) -> None:
+        from oc_mod.errors import OcModInputError
+
+        if self.kind not in CRITERIA:
+            raise OcModInputError("criterion", f"must be one of {', '.join(CRITERIA)}, got "
+                                  f"{self.kind!r}")
+
+    def describe(self) -> str:
+        """What a pass means, in words."""
+        if self.kind == "stability":
+            return ("stable without delay: the margin scenario's quiet tail decays "
+                    "(no divergence, growth or sustained oscillation)")
+        return (f"high-frequency share of the tracking error (above {self.hf_factor:g} x the "
+                f"fastest reference mode) at most {self.hf_ratio:g}, no divergence")
 
 
 @dataclass(frozen=True)
@@ -105,12 +134,18 @@ class GainLimit:
     weight_step : str
         How the weights were stepped.
     limited_by : str
-        ``"loop"``, or ``"integrator"`` when the failure at ``gamma_fail`` stayed near the
-        step's stability bound down to the smallest step tried.
+        ``"loop"``, or ``"integrator"`` when the verdict at ``gamma_fail`` (at
+        ``gamma_max`` when nothing failed) stands on a run near or past its step's
+        stability bound.
     stiffness : float
-        The largest stiffness ratio of the runs.
+        The stiffness ratio of that run.
     searched_up_to : float
         The cap of the search.
+    criterion : str
+        ``"stability"`` or ``"oscillation"``.
+    status : str
+        ``"limit"``, ``"none up to the cap"`` or ``"undecided"`` (a gain whose run the
+        evidence could not judge: ``gamma_fail`` is that gain, and no limit is claimed).
     """
 
     law: str
@@ -126,6 +161,13 @@ class GainLimit:
     limited_by: str = "loop"
     stiffness: float = 0.0
     searched_up_to: float = math.inf
+    criterion: str = "oscillation"
+    status: str = "limit"
+
+
+class _UndecidedError(Exception):
+    def __init__(self, gamma: float) -> None:
+        self.gamma = gamma
 
 
 @dataclass
@@ -147,8 +189,14 @@ class _Run:
         from oc_mod.sim.run import simulate
 
         self.runs += 1
-        res = simulate(self.loop, make_law(self.kind, gamma, self.k), tf=self.tf, dt=dt,
-                       method=self.method, backend=self.backend, weight_step=self.weight_step)
+        law = make_law(self.kind, gamma, self.k)
+        if self.criterion.kind == "stability":
+            from oc_mod.analysis.delay_margin import LoopProbe
+
+            return LoopProbe(self.loop, law, dt=dt, backend=self.backend,
+                             weight_step=self.weight_step).run_at(0.0, dt)
+        res = simulate(self.loop, law, tf=self.tf, dt=dt, method=self.method,
+                       backend=self.backend, weight_step=self.weight_step)
         facts = {"stiffness": res.stiffness, "bound": res.stiffness_bound, "dt": dt}
         if not res.stable:
             return Verdict(False, math.nan, f"diverged at {res.diverged_at:g} s "
@@ -165,6 +213,8 @@ class _Run:
         v = self.verdicts.get(gamma)
         if v is None:
             v = self.verdicts[gamma] = confirm(lambda h: self.at(gamma, h), self.dt)
+        if v.stable is None:
+            raise _UndecidedError(gamma)
         return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.dt else "")
 
 
@@ -173,7 +223,7 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
                criterion: GainCriterion | None = None, gamma_start: float = 1.0,
                gamma_cap: float = 1e7, rel_resolution: float = 0.01, tf: float | None = None,
                backend: str = "auto", weight_step: str = "exact",
-               confirm_points: int = 6) -> GainLimit:
+               confirm_points: int = 6, kind: str | None = None) -> GainLimit:
     """Largest ``Gamma`` for which ``law`` passes :class:`GainCriterion` on ``loop``.
 
     The limit is bracketed by doubling and bisected in ``log Gamma``; a failure near the
@@ -196,8 +246,8 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
     method : str, optional
         Integrator.
     criterion : GainCriterion, optional
-        The pass/fail test (the loop's ``robustness.hf_factor`` and ``hf_ratio`` by
-        default).
+        The pass/fail test (``"oscillation"`` with the loop's ``robustness.hf_factor`` and
+        ``hf_ratio`` by default).
     gamma_start : float, optional
         First gain tried (must pass).
     gamma_cap : float, optional
@@ -212,6 +262,8 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
         How the weights are stepped (:func:`oc_mod.simulate`).
     confirm_points : int, optional
         Gains below the answer that must pass too.
+    kind : {"oscillation", "stability"}, optional
+        The criterion's kind, instead of ``criterion.kind``.
 
     Returns
     -------
@@ -226,6 +278,8 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
         raise OcModInputError("law", f"must be mrac, sigma, emod or ocm, got {law!r}")
     rb = loop.robustness
     criterion = GainCriterion(rb.hf_factor, rb.hf_ratio) if criterion is None else criterion
+    if kind is not None:
+        criterion = GainCriterion(criterion.hf_factor, criterion.hf_ratio, kind)
     k = (DEFAULT_K.get(law, 0.0) if k is None else k) if KINDS[law] else 0.0
     check_positive("rel_resolution", rel_resolution)
     check_positive("gamma_start", gamma_start)
@@ -237,28 +291,67 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
                cutoff, weight_step)
     lo, hi = gamma_start, 2 * gamma_start
     cap = gamma_cap
-    while True:
-        search = bracket_bisect(lo, min(hi, cap), cap, grow=lambda g: 2 * g,
-                                mid=lambda a, c: math.sqrt(a * c),
-                                converged=lambda a, c: c / a - 1 <= rel_resolution)
-        r = drive(search, run)
-        if r.lo is None or not math.isfinite(r.hi):
-            break
-        below = [g for g in r.lo * 2.0 ** (-np.arange(1, confirm_points + 1) / confirm_points)
-                 if g >= gamma_start and g not in run.verdicts]
-        failed = next((g for g in below if not run(g)[0]), None)
-        if failed is None:
-            break
-        # a failure below the answer: the limit is below it
-        passed = [g for g, v in run.verdicts.items() if v.stable and g < failed]
-        lo, cap = (max(passed) if passed else gamma_start), failed
-        hi = math.sqrt(lo * cap)
-        if cap / lo - 1 <= rel_resolution:
-            r = type(r)(lo, cap, r.evaluations, run.verdicts[failed].reason)
-            break
-    at = run.verdicts.get(r.hi)
-    stiff = max((v.stiffness for v in run.verdicts.values()), default=0.0)
+    try:
+        while True:
+            search = bracket_bisect(lo, min(hi, cap), cap, grow=lambda g: 2 * g,
+                                    mid=lambda a, c: math.sqrt(a * c),
+                                    converged=lambda a, c: c / a - 1 <= rel_resolution)
+            r = drive(search, run)
+            if r.lo is None or not math.isfinite(r.hi):
+                break
+            below = [g for g in r.lo * 2.0 ** (-np.arange(1, confirm_points + 1)
+                                               / confirm_points)
+                     if g >= gamma_start and g not in run.verdicts]
+            failed = next((g for g in below if not run(g)[0]), None)
+            if failed is None:
+                break
+            # a failure below the answer: the limit is below it
+            passed = [g for g, v in run.verdicts.items() if v.stable and g < failed]
+            lo, cap = (max(passed) if passed else gamma_start), failed
+            hi = math.sqrt(lo * cap)
+            if cap / lo - 1 <= rel_resolution:
+                r = type(r)(lo, cap, r.evaluations, run.verdicts[failed].reason)
+                break
+    except _UndecidedError as und:
+        v = run.verdicts[und.gamma]
+        return GainLimit(law, dt, method, None, und.gamma, v.evidence(), run.runs, b,
+                         float(k), weight_step, _limited_by(v), v.stiffness, gamma_cap,
+                         criterion.kind, "undecided")
     none_found = r.lo is not None and not math.isfinite(r.hi)
+    at = run.verdicts.get(r.lo if none_found else r.hi)
     return GainLimit(law, dt, method, None if none_found else (0.0 if r.lo is None else r.lo),
-                     r.hi, r.why, run.runs, b, float(k), weight_step,
-                     at.limited_by if at is not None else "loop", stiff, gamma_cap)
+                     r.hi, r.why, run.runs, b, float(k), weight_step, _limited_by(at),
+                     at.stiffness if at is not None else 0.0, gamma_cap, criterion.kind,
+                     "none up to the cap" if none_found else "limit")
+
+
+def _limited_by(v: Verdict | None) -> str:
+    """``integrator`` when the verdict's run came near (a failure) or past its bound."""
+    if v is None:
+        return "loop"
+    return "integrator" if v.limited_by == "integrator" or v.past_bound else "loop"
+
+
+def gain_limit_row(g: GainLimit) -> dict[str, object]:
+    """A :class:`GainLimit` as a table row (its criterion and evidence included).
+
+    Parameters
+    ----------
+    g : GainLimit
+        The limit.
+
+    Returns
+    -------
+    dict
+    """
+    from oc_mod.vocabulary import law_fields
+
+    fields = law_fields(g.law, None, g.k)
+    del fields["gamma"]  # searched for, not given: gamma_max
+    return {**fields, "criterion": g.criterion, "status": g.status,
+            "gamma_max": g.gamma_max,
+            "gamma_fail": g.gamma_fail if math.isfinite(g.gamma_fail) else None,
+            "reason": g.reason or None, "limited_by": g.limited_by,
+            "stiffness_ratio": g.stiffness, "searched_up_to": g.searched_up_to,
+            "evaluations": g.evaluations, "dt": g.dt, "method": g.method,
+            "weight_step": g.weight_step, "backend": g.backend}

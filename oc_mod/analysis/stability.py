@@ -1,58 +1,72 @@
-"""When a simulated run counts as unstable: divergence, a growing oscillation, or an
-oscillation held up by the actuator limits.
+"""When a simulated run counts as unstable, decided from successive windows of its quiet
+tail, or left undecided.
 
 PAPER_NOTES: with position limits in the loop, an adaptive law past its useful gain tends
 to end in a bounded limit cycle, not in divergence, so "stable" needs more than "did not
-blow up". The criterion looks at a *quiet tail* of the run, after the command has ended,
-where a stable loop must settle back to trim:
+blow up". The criterion looks at the *quiet tail* of a run, from ``tf - tail`` (the command
+has ended) to the run's horizon, cut into windows of ``tail / 2``. In each window every
+tracking-error channel is detrended by a least-squares polynomial of degree ``detrend``
+(a delay destabilises the loop through an oscillation, while a loop can carry very slow
+real modes that no delay creates: the damaged GTM under rate control has one), and the
+envelope is ``a = ||e||``; a window's evidence is the RMS of ``a``, the slope of ``log``
+of its peaks, and whether a surface command sits at a position limit there. The rate
+between windows is that of the RMS, compared with ``rho_tol = ln(1 + change) / span``
+(``change`` 5 %: a smaller change over the span is not read as a trend). The outcomes:
 
-1. **divergence** - the run left the model's range (non-finite or beyond its limits);
-2. **growth** - the envelope of the tracking error ``||x_m - x||`` over the tail grows:
-   the slope of ``log`` of its successive peaks (or of the signal itself when it has
-   fewer than four peaks) is positive. A decaying oscillation, however slowly decaying,
-   is stable; this is what makes the delay margin of a linear loop come out exactly;
-3. **saturated oscillation** - a surface command is at a position limit during the last
-   half of the tail, and either it runs into the limits at least twice there (two
-   separate episodes: banging between stops) or the oscillation is still larger than
-   ``settle_ratio`` (5 %) of the largest tracking error before the tail. Saturation makes
-   the loop nonlinear: its envelope cannot grow, so a limit cycle is recognised by not
-   settling. A surface that drifts onto a stop while the oscillation has died out (the
-   GTM's slow mode) is a drift, not an oscillation, and is judged by rule 2.
+1. **decays** - the run settled below ``floor``; or the last two pairs of windows both decay
+   (the RMS falls faster than ``rho_tol`` and the last window's envelope falls) and the
+   RMS has fallen to ``settle_fraction`` (10 %) of the largest window's: a slower growing
+   mode is then unlikely to hide under the decaying transient. Or, at the horizon cap, the
+   trend of ``log RMS`` over the later half of the quiet span (a least-squares slope over
+   its windows) is negative by more than ``tol``: twice its standard error, and at least
+   ``ln(1 + change) / tail`` (5 % per tail).
+2. **diverges** - the run left the model's range (at once); or, at the cap, that slope is
+   positive by more than ``tol`` (a growing oscillation).
+3. **sustained oscillation** - at the cap, a surface at a position limit in the last two
+   windows, each running into the limits twice or still oscillating above ``settle_ratio``
+   of the largest error before the tail (a limit cycle held up by saturation, whose
+   envelope cannot grow, and whose RMS wanders); or a slope within ``tol`` of 0
+   with the windows' RMS within ``change`` of the fit. Reported with its
+   amplitude and frequency.
+4. **undecided** - before the cap, anything that is not a decay by rule 1 (the run is then
+   continued: :meth:`OscillationCriterion.horizons`, up to ``cap`` times the scenario's
+   horizon); at the cap, a slope within ``tol`` and an amplitude that wanders by more than
+   ``change`` about the fit (a beat).
 
-A tail whose envelope stays below ``floor`` counts as settled (round-off level).
-
-Before the envelope is taken, each channel of the tail is detrended by a least-squares
-polynomial of degree ``detrend`` (2): a delay destabilises the loop through an oscillation
-(a root crossing the imaginary axis at ``w > 0``), while a loop can also carry very slow
-real modes (the damaged GTM under rate control has one, growing at about 0.03 /s for the
-baseline) that no delay creates and a 10 s tail cannot resolve; the detrend keeps them out
-of the verdict. A slow divergence is still caught when it leaves the model's range.
+A failure is thus never read from the first windows after the command: it must last to the
+cap (on the damaged GTM a saturated oscillation can run for 40 s and die out; a decay can
+turn into growth after 50 s). Where the evidence cannot decide, the verdict says so.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from oc_mod.validation import check_positive
 
-__all__ = ["OscillationCriterion", "Verdict", "envelope_growth_rate"]
+__all__ = ["OUTCOMES", "OscillationCriterion", "Verdict", "envelope_growth_rate"]
+
+#: The outcomes of a judged run.
+OUTCOMES = ("decays", "sustained oscillation", "diverges", "undecided")
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """Outcome of :meth:`OscillationCriterion.assess`.
+    """Outcome of :meth:`OscillationCriterion.assess`, with its evidence.
 
     Attributes
     ----------
-    stable : bool
-        The verdict.
+    stable : bool or None
+        The verdict (``None``: undecided).
     growth_rate : float
-        Fitted envelope growth rate over the tail, 1/s (``nan`` when not computed).
+        The envelope's rate between the windows judged, 1/s (``nan`` when not computed).
     reason : str
-        ``"settled"``, ``"decaying"``, ``"diverged"``, ``"growing oscillation"`` or
-        ``"saturated oscillation"``.
+        ``"settled"``, ``"decays"``, ``"diverged"``, ``"growing oscillation"``,
+        ``"saturated oscillation"``, ``"sustained oscillation"`` or ``"undecided"``, or a
+        gain-limit test's words.
     stiffness : float
         The run's largest stiffness ratio (:mod:`oc_mod.sim.stiffness`), 0 when unknown.
     bound : float
@@ -60,17 +74,44 @@ class Verdict:
     dt : float
         The step of the run that gave the verdict, s (``nan`` when unknown).
     limited_by : str
-        ``"loop"``, or ``"integrator"`` when a failure stayed near the step's bound down to
-        the smallest step tried (see :func:`oc_mod.sim.stiffness.confirm`).
+        ``"loop"``, or ``"integrator"`` when the verdict's run came within a factor two of
+        its step's stability bound (a failure: down to the smallest step tried) or passed
+        it (see :func:`oc_mod.sim.stiffness.confirm`).
+    horizon : float
+        The horizon of the run that decided, s (``nan`` when unknown).
+    amplitude : float
+        Largest envelope in the last window (``nan`` when not computed).
+    frequency : float
+        Oscillation frequency in the last window, rad/s (from the zero crossings of its
+        largest channel; ``nan`` when not computed).
+    tolerance : float
+        The ``rho_tol`` the rate was compared with, 1/s.
+    window : tuple of float
+        ``(start, end)`` of the span judged, s.
     """
 
-    stable: bool
+    stable: bool | None
     growth_rate: float
     reason: str
     stiffness: float = 0.0
     bound: float = 0.0
     dt: float = float("nan")
     limited_by: str = "loop"
+    horizon: float = float("nan")
+    amplitude: float = float("nan")
+    frequency: float = float("nan")
+    tolerance: float = float("nan")
+    window: tuple[float, float] = field(default=(float("nan"), float("nan")))
+
+    @property
+    def outcome(self) -> str:
+        """One of :data:`OUTCOMES`."""
+        if self.stable is None:
+            return "undecided"
+        if self.stable:
+            return "decays"
+        return "sustained oscillation" if "oscillation" in self.reason and \
+            self.reason != "growing oscillation" else "diverges"
 
     @property
     def near_bound(self) -> bool:
@@ -78,6 +119,24 @@ class Verdict:
         from oc_mod.sim.stiffness import NEAR
 
         return self.bound > 0 and self.stiffness >= NEAR * self.bound
+
+    @property
+    def past_bound(self) -> bool:
+        """Whether the run's stiffness ratio exceeded its step's stability bound."""
+        return self.bound > 0 and self.stiffness > self.bound
+
+    def evidence(self) -> str:
+        """One line: what was measured, over which window, against which threshold."""
+        parts = [self.reason]
+        if math.isfinite(self.growth_rate):
+            parts.append(f"rate {self.growth_rate:+.3g} /s against +-{self.tolerance:.3g}")
+        if math.isfinite(self.window[0]):
+            parts.append(f"over {self.window[0]:g}-{self.window[1]:g} s")
+        if math.isfinite(self.amplitude) and not self.stable:
+            parts.append(f"amplitude {self.amplitude:.3g}")
+            if math.isfinite(self.frequency):
+                parts.append(f"{self.frequency:.3g} rad/s")
+        return ", ".join(parts)
 
 
 def envelope_growth_rate(t: np.ndarray, a: np.ndarray, floor: float) -> float:
@@ -105,6 +164,22 @@ def envelope_growth_rate(t: np.ndarray, a: np.ndarray, floor: float) -> float:
     return float(np.polyfit(t, np.log(a + floor), 1)[0])
 
 
+def _detrended(tt: np.ndarray, E: np.ndarray, degree: int) -> np.ndarray:
+    if degree < 0 or tt.size <= degree + 1:
+        return E
+    x = (tt - tt[0]) / max(tt[-1] - tt[0], 1e-12)
+    V = np.vander(x, degree + 1)
+    return E - (V @ np.linalg.lstsq(V, E.T, rcond=None)[0]).T
+
+
+def _frequency(tt: np.ndarray, E: np.ndarray) -> float:
+    """rad/s from the zero crossings of the largest channel."""
+    ch = E[int(np.argmax(np.sqrt(np.mean(E**2, axis=1))))]
+    crossings = np.count_nonzero(np.signbit(ch[1:]) != np.signbit(ch[:-1]))
+    span = tt[-1] - tt[0]
+    return float(math.pi * crossings / span) if crossings >= 2 and span > 0 else float("nan")
+
+
 @dataclass(frozen=True)
 class OscillationCriterion:
     """The instability test of a run's quiet tail (see the module text).
@@ -112,28 +187,69 @@ class OscillationCriterion:
     Parameters
     ----------
     tail : float
-        Length of the quiet tail analysed, s (it must follow the end of the command).
+        Length of the quiet tail analysed, s (it must follow the end of the command); its
+        two halves are the windows compared.
     floor : float
         Envelope level below which the tail counts as settled, in the signal's units.
     detrend : int
-        Degree of the polynomial removed from each channel over the tail (-1: none).
+        Degree of the polynomial removed from each channel of each window (-1: none).
     settle_ratio : float
         With saturation in the tail, the largest oscillation (relative to the peak error
         before the tail) that still counts as settling.
+    change : float
+        Relative change of the envelope's RMS per window below which no trend is read.
+    settle_fraction : float
+        How far the error's RMS must have fallen since the first quiet window before a
+        persistent decay counts ahead of the cap.
+    cap : float
+        The longest horizon an undecided run is extended to, as a multiple of the
+        scenario's.
     """
 
     tail: float = 10.0
     floor: float = 1e-9
     detrend: int = 2
     settle_ratio: float = 0.05
+    change: float = 0.05
+    settle_fraction: float = 0.1
+    cap: float = 3.0
 
     def __post_init__(self) -> None:
         check_positive("tail", self.tail)
         check_positive("floor", self.floor)
+        check_positive("change", self.change)
+        check_positive("settle_fraction", self.settle_fraction)
+        if not self.cap >= 1.0:
+            raise ValueError(f"cap: must be at least 1, got {self.cap!r}")
+
+    def horizons(self, tf: float) -> list[float]:
+        """The horizons a run is tried at: one window past ``tf`` (three windows, two
+        pairs: the least a verdict needs), then the added span doubled each time, up to
+        ``cap * tf``.
+
+        Parameters
+        ----------
+        tf : float
+            The scenario's horizon, s (its last ``tail`` is the first quiet span).
+
+        Returns
+        -------
+        list of float
+        """
+        half, last = 0.5 * self.tail, self.cap * tf
+        out, add = [], half
+        while tf + add < last - 1e-9:
+            out.append(tf + add)
+            add *= 2
+        return [*out, max(last, tf + half)]
+
+    def tolerance(self, span: float) -> float:
+        """``rho_tol`` for windows whose centres are ``span`` seconds apart, 1/s."""
+        return math.log1p(self.change) / span
 
     def assess(self, t: np.ndarray, error: np.ndarray, tf: float,
-               diverged_at: float | None = None,
-               saturated: np.ndarray | None = None) -> Verdict:
+               diverged_at: float | None = None, saturated: np.ndarray | None = None, *,
+               final: bool = True, quiet_from: float | None = None) -> Verdict:
         """Judge one run.
 
         Parameters
@@ -143,39 +259,97 @@ class OscillationCriterion:
         error : numpy.ndarray, shape (k, len(t))
             Tracking error channels.
         tf : float
-            Requested horizon (the tail is ``[tf - tail, tf]``).
+            The run's horizon (the windows are the last ``tail``).
         diverged_at : float or None
             Divergence time reported by the simulation.
         saturated : numpy.ndarray of bool, optional
             Per sample: a surface command at or beyond a position limit.
+        final : bool, optional
+            Whether this is the last horizon allowed (a constant amplitude is then a
+            sustained oscillation; before, it is undecided).
+        quiet_from : float, optional
+            Start of the quiet tail of the original horizon, s: at the cap the rate is taken
+            from the first window there to the last (``tf - tail`` by default).
 
         Returns
         -------
         Verdict
         """
+        half = 0.5 * self.tail
         if diverged_at is not None:
-            return Verdict(False, float("nan"), "diverged")
-        in_tail = t >= tf - self.tail - 1e-12
-        if np.count_nonzero(in_tail) < 8:
+            return Verdict(False, float("nan"), "diverged", horizon=tf,
+                           window=(float(diverged_at), float(diverged_at)))
+        if np.count_nonzero(t >= tf - self.tail - 1e-12) < 16:
             raise ValueError("tail: the run is shorter than the tail analysed")
-        tt = t[in_tail]
-        E = np.atleast_2d(error)[:, in_tail]
-        if self.detrend >= 0:
-            x = (tt - tt[0]) / max(tt[-1] - tt[0], 1e-12)
-            V = np.vander(x, self.detrend + 1)
-            E = E - (V @ np.linalg.lstsq(V, E.T, rcond=None)[0]).T
-        a = np.linalg.norm(E, axis=0)
-        if saturated is not None:
-            late = np.asarray(saturated)[t >= tf - 0.5 * self.tail].astype(int)
-            if np.any(late):
-                before = np.linalg.norm(np.atleast_2d(error)[:, ~in_tail], axis=0)
-                peak = float(np.max(before)) if before.size else 0.0
-                if np.count_nonzero(np.diff(late) == 1) >= 2 or \
-                        np.max(a[a.size // 2:]) > self.settle_ratio * peak:
-                    return Verdict(False, float("nan"), "saturated oscillation")
-        if np.max(a[a.size // 2:]) < self.floor:
-            return Verdict(True, float("nan"), "settled")
-        rate = envelope_growth_rate(tt, a, self.floor)
-        if rate > 0:
-            return Verdict(False, rate, "growing oscillation")
-        return Verdict(True, rate, "decaying")
+        E_all = np.atleast_2d(error)
+        q0 = tf - self.tail if quiet_from is None else min(quiet_from, tf - self.tail)
+        n_w = max(2, round((tf - q0) / half))
+        q0 = tf - n_w * half
+        sat = None if saturated is None else np.asarray(saturated).astype(int)
+        ahead = np.linalg.norm(E_all[:, t < q0 - 1e-12], axis=0)
+        peak = float(np.max(ahead)) if ahead.size else 0.0
+        rms, slope, cyc = [], [], []
+        for j in range(n_w):
+            sel = (t >= q0 + j * half - 1e-12) & (t <= q0 + (j + 1) * half + 1e-12)
+            tt = t[sel]
+            E = _detrended(tt, E_all[:, sel], self.detrend)
+            amp = np.linalg.norm(E, axis=0)
+            rms.append(float(np.sqrt(np.mean(amp**2))))
+            slope.append(envelope_growth_rate(tt, amp, self.floor))
+            late = sat[sel] if sat is not None else np.zeros(1, dtype=int)
+            cyc.append(bool(np.any(late)) and (np.count_nonzero(np.diff(late) == 1) >= 2
+                                               or float(np.max(amp)) > self.settle_ratio * peak))
+        tol = self.tolerance(half)
+        ev = {"horizon": tf, "amplitude": float(np.max(amp)), "frequency": _frequency(tt, E),
+              "tolerance": tol, "window": (q0 + max(n_w - 3, 0) * half, tf)}
+        if ev["amplitude"] < self.floor:
+            return Verdict(True, float("nan"), "settled", **ev)
+
+        def rate(j: int, i: int) -> float:
+            """The RMS's rate from window i to window j, 1/s."""
+            return math.log(max(rms[j], self.floor) / max(rms[i], self.floor)) / (
+                (j - i) * half)
+
+        def decays(j: int) -> bool:
+            return rate(j, j - 1) < -tol and slope[j] < 0
+
+        # 1. decays, ahead of the cap: the last two pairs of windows decay and the error has
+        #    fallen far (a slower growing mode could be hidden under a decaying transient)
+        if n_w >= 3 and decays(n_w - 1) and decays(n_w - 2) and \
+                rms[-1] <= self.settle_fraction * max(rms):
+            return Verdict(True, rate(n_w - 1, n_w - 2), "decays", **ev)
+        if not final:  # 2. anything else waits for the cap: slow transients can die out
+            return Verdict(None, rate(n_w - 1, n_w - 2), "undecided", **ev)
+        # 3. at the cap: the trend of log RMS over the later half of the quiet span, by
+        #    least squares, with its standard error (the longer the span, the finer the rate
+        #    it resolves)
+        j0 = min(n_w // 2, n_w - 3) if n_w >= 3 else 0
+        tc = q0 + (np.arange(j0, n_w) + 0.5) * half
+        y = np.log(np.maximum(rms[j0:], self.floor))
+        rho, se, scatter = _trend(tc, y)
+        # significant twice over: beyond twice the slope's standard error, and beyond a
+        # change of `change` per tail (a saturated cycle fading by 1 % in 10 s is sustained)
+        tol = max(2 * se, self.tolerance(self.tail))
+        ev.update(tolerance=tol, window=(q0 + j0 * half, tf))
+        if cyc[-1] and cyc[-2]:  # still cycling on the stops at the cap, whatever the trend
+            return Verdict(False, rho, "saturated oscillation", **ev)
+        if rho < -tol:
+            return Verdict(True, rho, "decays", **ev)
+        if rho > tol:
+            return Verdict(False, rho, "growing oscillation", **ev)
+        if scatter <= math.log1p(self.change):  # the amplitude constant within `change`
+            return Verdict(False, rho, "sustained oscillation", **ev)
+        return Verdict(None, rho, "undecided", **ev)
+
+
+def _trend(t: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares slope of ``y(t)``, its standard error and the residuals' RMS."""
+    if t.size < 3:
+        slope = float((y[-1] - y[0]) / (t[-1] - t[0]))
+        return slope, 0.0, 0.0
+    A = np.vstack([t - t.mean(), np.ones_like(t)]).T
+    (slope, _), *_ = np.linalg.lstsq(A, y, rcond=None)
+    res = y - A @ np.array([slope, y.mean()])
+    s2 = float(res @ res) / (t.size - 2)
+    se = math.sqrt(s2 / float(np.sum((t - t.mean()) ** 2)))
+    return float(slope), se, math.sqrt(float(res @ res) / t.size)

@@ -116,13 +116,16 @@ def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: flo
 
 
 def confirm(run: Callable[[float], V], dt: float, *, halvings: int = HALVINGS) -> V:
-    """A verdict that counts: a failure near the step's bound is re-run at half the step.
+    """A verdict that counts: a failure near the step's bound, or any verdict past it, is
+    re-run at half the step.
 
     ``run(dt)`` simulates and judges at step ``dt``, returning a
     :class:`~oc_mod.analysis.stability.Verdict` (stiffness and bound filled in). A failing
-    verdict whose ratio reached :data:`NEAR` of the bound is re-run at ``dt / 2``, up to
-    ``halvings`` times. The last verdict counts; a failure still near the bound at the
-    smallest step is marked ``limited_by="integrator"``.
+    (or undecided) verdict whose ratio reached :data:`NEAR` of the bound, and any verdict
+    whose ratio exceeded the bound, is re-run at ``dt / 2``, up to ``halvings`` times. The
+    last verdict counts, with its own run's ratio; one still near the bound (a failure) or
+    past it (any verdict) at the smallest step is marked ``limited_by="integrator"``: the
+    step, not the loop, may have decided it.
 
     Parameters
     ----------
@@ -139,9 +142,9 @@ def confirm(run: Callable[[float], V], dt: float, *, halvings: int = HALVINGS) -
     """
     v = run(dt)
     h, n = dt, 0
-    while not v.stable and v.near_bound and n < halvings:
+    while ((not v.stable and v.near_bound) or v.past_bound) and n < halvings:
         h, n = h / 2, n + 1
         v = run(h)
-    if not v.stable and v.near_bound:
+    if (not v.stable and v.near_bound) or v.past_bound:
         return replace(v, limited_by="integrator")
     return v

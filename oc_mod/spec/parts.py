@@ -161,14 +161,15 @@ class Limit:
 class Robustness:
     """The scenario of delay margins and gain limits by simulation.
 
-    The delay margin judges the quiet tail of a run whose command has ended
+    The delay margin judges the quiet tail of a run whose command has ended, in two
+    windows, extending the run while the evidence cannot decide
     (:class:`oc_mod.analysis.stability.OscillationCriterion`).
 
     Parameters
     ----------
     command : callable or None
-        Command of the margin runs (``None``: the loop's; it must end ``tail`` before
-        ``tf``).
+        Command of the margin runs; it must be constant from ``tf - tail`` on (``None``:
+        the loop's, cut at ``tf - tail`` when it does not end there).
     tf, dt : float or None
         Horizon and step of the margin runs (``None``: the loop's).
     tail, floor, detrend, settle_ratio : float, float, int, float
@@ -176,8 +177,12 @@ class Robustness:
         channels' unit, detrending degree, saturated-settling ratio).
     omega_min : float
         Linear-theory margins count modes at least this fast (rad/s).
-    delay_max : float
-        Largest delay of the one compiled run-time-delay library of a search, s.
+    change : float
+        Relative change of the error's RMS from one window to the next below which no
+        trend is read (5 %).
+    cap : float
+        The longest horizon a margin run whose verdict is not yet decided is extended to,
+        as a multiple of ``tf`` (3: a failure must last to three times the horizon).
     hf_factor, hf_ratio : float
         The gain limit's high-frequency test: corner as a multiple of the reference
         model's fastest mode, and the largest admitted RMS ratio.
@@ -191,14 +196,18 @@ class Robustness:
     detrend: int = -1
     settle_ratio: float = 0.05
     omega_min: float = 0.0
-    delay_max: float = 0.64
+    change: float = 0.05
+    cap: float = 3.0
     hf_factor: float = 5.0
     hf_ratio: float = 0.25
 
     def __post_init__(self) -> None:
         check_positive("tail", self.tail)
         check_positive("floor", self.floor)
-        check_positive("delay_max", self.delay_max)
+        check_positive("change", self.change)
+        if not (isinstance(self.cap, (int, float)) and math.isfinite(self.cap)
+                and self.cap >= 1.0):
+            raise OcModInputError("cap", f"must be a number >= 1, got {self.cap!r}")
         for name in ("tf", "dt"):
             if getattr(self, name) is not None:
                 check_positive(name, getattr(self, name))
