@@ -99,8 +99,9 @@ def measure(src: Path, kind: str, timeout: float) -> dict:
     return {"error": (proc.stderr.strip().splitlines() or ["no output"])[-1]}
 
 
-def gtm_against_plain() -> tuple[float, float]:
-    """The GTM's single compiled run and plain_loop.c, both -O3 -march=native, no FMA."""
+def gtm_against_plain(weight_step: str = "coupled") -> tuple[float, float]:
+    """The GTM's single compiled run and plain_loop.c, both -O3 -march=native, no FMA
+    (``coupled``: RK4 on the weights too, plain_loop.c's arithmetic)."""
     import numpy as np
 
     sys.path.insert(0, str(HERE))
@@ -116,7 +117,7 @@ def gtm_against_plain() -> tuple[float, float]:
     bench_codegen.DEFAULT_FLAGS = flags
     loop, law, dt = gtm_loop(), bench_codegen.LAW, 0.005
     t_plain = bench_codegen.plain_loop(loop, dt, 9)[0]
-    h = build_loop(loop, "ocm", dt, round(40.0 / dt))
+    h = build_loop(loop, "ocm", dt, round(40.0 / dt), weight_step=weight_step)
     st = batch_stepper(h.step, 1, flags=(*flags, "-fPIC", "-shared", "-Wno-psabi"))
     S = carried_state(h, initial_state(loop, h), law.gamma, law.k)[:, None]
     R = np.ascontiguousarray(stage_command(loop, h, dt).T)
@@ -179,9 +180,12 @@ def main() -> None:
     print("\nlock-step margins equal serial ones: "
           + ", ".join(f"{c}: {v}" for c, v in same.items()))
     run, plain = gtm_against_plain()
+    exact, _ = gtm_against_plain("exact")
     print(f"\nGTM, 40 s at dt 0.005, -O3 -march=native -ffp-contract=off, best of 9: compiled "
-          f"step library {run * 1e3:.1f} ms, plain_loop.c {plain * 1e3:.1f} ms, ratio "
-          f"{run / plain:.2f}")
+          f"step library {run * 1e3:.1f} ms with RK4 on the weights (plain_loop.c's "
+          f"arithmetic; the library also records every signal at every step), "
+          f"plain_loop.c {plain * 1e3:.1f} ms: ratio {run / plain:.2f}; with the exact "
+          f"weight step (the default) {exact * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

@@ -73,6 +73,7 @@ _PRELUDE = """\
 typedef double vd __attribute__((vector_size(W * sizeof(double))));
 typedef double vu __attribute__((vector_size(W * sizeof(double)), aligned(8)));
 typedef long long vm __attribute__((vector_size(W * sizeof(double))));
+#define LANE(v, b) (((double*)&(v))[b])
 static inline vd splat(double x) {{ vd r; int b; for (b = 0; b < W; ++b) r[b] = x; return r; }}
 static inline vd sel(vm m, vd x, vd y) {{ return (vd)((m & (vm)x) | (~m & (vm)y)); }}
 static inline vd vmin(vd x, vd y) {{ return sel(x < y, x, y); }}
@@ -80,8 +81,29 @@ static inline vd vmax(vd x, vd y) {{ return sel(x > y, x, y); }}
 static inline vd truth(vm m) {{ return sel(m, splat(1.0), splat(0.0)); }}
 """
 
+# One run (width 1): plain doubles, which gcc keeps in registers and schedules as scalars
+# (a one-lane vector type it does not: 2.0x the hand-written loop's time, measured).
+_PRELUDE_SCALAR = """\
+#include <math.h>
+#include <string.h>
+#define W 1
+typedef double vd;
+typedef double vu;
+typedef int vm;
+#define LANE(v, b) (((double*)&(v))[b])
+static inline vd splat(double x) {{ return x; }}
+static inline vd sel(vm m, vd x, vd y) {{ return m ? x : y; }}
+static inline vd vmin(vd x, vd y) {{ return x < y ? x : y; }}
+static inline vd vmax(vd x, vd y) {{ return x > y ? x : y; }}
+static inline vd truth(vm m) {{ return m ? 1.0 : 0.0; }}
+"""
 
-def _lane_helper(name: str, nargs: int) -> str:
+
+def _lane_helper(name: str, nargs: int, width: int) -> str:
+    if width == 1:
+        args = "vd x" if nargs == 1 else "vd x, vd y"
+        call = f"{name}(x)" if nargs == 1 else f"{name}(x, y)"
+        return f"static inline vd v_{name}({args}) {{ return {call}; }}\n"
     if nargs == 1:
         return (f"static inline vd v_{name}(vd x) {{ vd r; int b; "
                 f"for (b = 0; b < W; ++b) r[b] = {name}(x[b]); return r; }}\n")
@@ -149,7 +171,8 @@ def batch_source(step: ca.Function, width: int) -> str:
     decl = ", ".join(f"a{j}" for j in range(step.sz_w()))
     body = "\n  ".join(lines)
     tile = max(1, 524288 // (8 * width * no))  # 512 KiB: in L2 (measured best here)
-    return (_PRELUDE.format(width=width) + "".join(_lane_helper(n, a) for n, a in helpers.items())
+    prelude = _PRELUDE_SCALAR.format() if width == 1 else _PRELUDE.format(width=width)
+    return (prelude + "".join(_lane_helper(n, a, width) for n, a in helpers.items())
             + f"""
 /* {step.name()}: {step.n_instructions()} instructions, {step.sz_w()} work vectors */
 static inline void step(const vu* restrict s, const double* restrict R, const vd* restrict D,
@@ -188,7 +211,8 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
             long j0 = (head + first[i * W + b]) % H, j1 = (j0 + 1) % H;
             double w0 = w[(2 * i) * W + b], w1 = w[(2 * i + 1) * W + b];
             for (u = 0; u < {nu}; ++u)
-              D[i * {nu} + u][b] = w0 * hist[j0 * {nu} + u][b] + w1 * hist[j1 * {nu} + u][b];
+              LANE(D[i * {nu} + u], b) = w0 * LANE(hist[j0 * {nu} + u], b)
+                                         + w1 * LANE(hist[j1 * {nu} + u], b);
           }}
       }}
       step(s, R + (k0 + k) * {nr}, D, s2, tile + k * {no}, uk);
@@ -203,7 +227,7 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
         vd v = tile[k * {no} + j];
         double* d = out + j * n + k0 + k;
         for (b = 0; b < W; ++b) {{
-          double x = v[b], ax = fabs(x);
+          double x = LANE(v, b), ax = fabs(x);
           d[b * {no} * n] = x;
           if (ax > peak[b * {no} + j]) peak[b * {no} + j] = ax;
           total[b * {no} + j] += x;

@@ -132,6 +132,11 @@ class SimulationResult:
         step came to its stability bound.
     stiffness_bound : float
         The ratio at which the step stops being stable.
+    decay_ratio : float
+        ``dt`` times the weight flow's fastest own decay rate along the run (the rate the
+        exact weight step absorbs): the split step is second order in ``dt`` below
+        :data:`oc_mod.sim.stiffness.STIFF_DECAY`, first order beyond (the stiff limit;
+        :meth:`numerics`).
     """
 
     t: np.ndarray
@@ -153,6 +158,7 @@ class SimulationResult:
     weight_step: str = "coupled"
     stiffness: float = 0.0
     stiffness_bound: float = 0.0
+    decay_ratio: float = 0.0
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Signal ``name``."""
@@ -195,22 +201,28 @@ class SimulationResult:
         return {**generic_metrics(self, loop), **self.numerics()}
 
     def numerics(self) -> dict[str, object]:
-        """How the run was integrated and whether the integrator limited it.
+        """How the run was integrated, how accurate its step is, and whether the integrator
+        limited it.
 
         Returns
         -------
         dict
             ``weight_step``, ``stiffness_ratio`` (largest along the run),
-            ``stiffness_bound`` and ``limited_by``: ``"integrator"`` for a run that
-            diverged within a factor two of its step's stability bound, else ``"loop"``.
+            ``stiffness_bound``, ``limited_by`` (``"integrator"`` for a run that diverged
+            within a factor two of its step's stability bound or went past it, else
+            ``"loop"``), and ``order``: the step's order of accuracy in ``dt`` in this run's
+            regime (:data:`oc_mod.sim.stiffness.ORDERS`, measured there), with
+            ``decay_ratio``.
         """
-        from oc_mod.sim.stiffness import NEAR
+        from oc_mod.sim.stiffness import NEAR, weight_step_order
 
         near = self.stiffness_bound > 0 and self.stiffness >= NEAR * self.stiffness_bound
+        past = self.stiffness_bound > 0 and self.stiffness > self.stiffness_bound
         return {"weight_step": self.weight_step, "stiffness_ratio": self.stiffness,
                 "stiffness_bound": self.stiffness_bound,
-                "limited_by": "integrator" if near and not self.stable else "loop"}
-
+                "limited_by": "integrator" if (near and not self.stable) or past else "loop",
+                "decay_ratio": self.decay_ratio,
+                "order": weight_step_order(self.weight_step, self.method, self.decay_ratio)}
 
     def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
         """Write the result as ``.npz`` (signals as arrays, settings as JSON).
@@ -235,7 +247,7 @@ class SimulationResult:
         meta = {k: getattr(self, k) for k in ("law", "gamma", "k", "delay", "dt", "tf", "method",
                                                "stable", "diverged_at", "divergence_reason",
                                                "build_s", "run_s", "weight_step",
-                                               "stiffness", "stiffness_bound")}
+                                               "stiffness", "stiffness_bound", "decay_ratio")}
         meta["meta"] = self.meta
         buf = io.BytesIO()
         np.savez(buf, t=self.t, __meta__=np.array(json.dumps(meta)),

@@ -149,7 +149,7 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
     -------
     SimulationResult
     """
-    from oc_mod.sim.stiffness import stiffness_bound, stiffness_ratio
+    from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
 
     layout = h.fns.layout
     t = dt * np.arange(out.shape[1]) if t is None else t
@@ -166,6 +166,7 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
         stable=first is None, diverged_at=None if first is None else float(dt * first),
         divergence_reason=reason, build_s=build_s, run_s=run_s, meta=meta, loop=loop,
         weight_step=weight_step, stiffness=stiff,
+        decay_ratio=decay_ratio(loop, law, k, rates, dt),
         stiffness_bound=0.0 if weight_step == "none" else stiffness_bound(weight_step, method))
 
 

@@ -26,7 +26,20 @@ import numpy as np
 
 V = TypeVar("V")
 
-__all__ = ["HALVINGS", "NEAR", "confirm", "stiffness_bound", "stiffness_ratio"]
+__all__ = ["HALVINGS", "NEAR", "ORDERS", "STIFF_DECAY", "confirm", "decay_ratio", "stiffness_bound",
+           "stiffness_ratio", "weight_step_order"]
+
+#: The order in ``dt`` of each integration: RK4 (coupled weights) 4; the exact weight step
+#: split with RK4 (Strang) 2, and 1 in the stiff limit, where ``dt`` times the weight
+#: flow's decay rate passes :data:`STIFF_DECAY` (the splitting's order reduction).
+#: Measured on the GTM's OCM (nu 0.1, 10 s) against a run at 0.125 ms, errors per halving
+#: of dt from 5 ms: Gamma = 1e4 (decay ratio 5.3 at 5 ms) 3.7, 4.0, 4.2 times; 1e5 (52.7)
+#: 3.9, 4.2, 4.5; 1e6 (527) 2.2, 2.4, 2.9; 1e7 (5274, against the Gamma -> inf loop) 2.1 to
+#: 2.7.
+ORDERS = {"coupled": 4, "exact": 2, "exact, stiff": 1, "none": 4}
+#: The decay ratio from which the exact weight step counts as first order (between 53,
+#: still second order, and 132, first, measured).
+STIFF_DECAY = 100.0
 
 #: A verdict at a ratio of at least this fraction of the bound is checked at half the step.
 NEAR = 0.5
@@ -113,6 +126,56 @@ def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: flo
         r = np.minimum(rate_c, np.maximum(rho_f, slow))
     r = r[np.isfinite(r)]
     return float(dt * np.max(r)) if r.size else 0.0
+
+
+def decay_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: float) -> float:
+    """``dt`` times the weight flow's fastest own decay rate along a run.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        The law.
+    k : float
+        Its parameter.
+    rates : numpy.ndarray, shape (2, samples)
+        Recorded ``[gamma a, gamma |Phi|^2]``.
+    dt : float
+        Step, s.
+
+    Returns
+    -------
+    float
+    """
+    if law in ("baseline", "fast_limit") or rates.size == 0:
+        return 0.0
+    rho_l = _constants(loop, law, k)[0]
+    r = np.abs(rates[0]) + np.abs(rates[1]) * rho_l
+    r = r[np.isfinite(r)]
+    return float(dt * np.max(r)) if r.size else 0.0
+
+
+def weight_step_order(weight_step: str, method: str, ratio: float) -> int:
+    """The order in ``dt`` of a run's step in its regime (:data:`ORDERS`).
+
+    Parameters
+    ----------
+    weight_step : {"exact", "coupled", "none"}
+        How the weights were stepped.
+    method : str
+        The plant's method (``rk4``: 4, ``heun``: 2, ``euler``: 1).
+    ratio : float
+        :func:`decay_ratio` of the run.
+
+    Returns
+    -------
+    int
+    """
+    plant = {"rk4": 4, "heun": 2, "euler": 1}.get(method, 1)
+    if weight_step == "exact":
+        return min(plant, ORDERS["exact, stiff"] if ratio >= STIFF_DECAY else ORDERS["exact"])
+    return plant
 
 
 def confirm(run: Callable[[float], V], dt: float, *, halvings: int = HALVINGS) -> V:
