@@ -15,11 +15,12 @@ dt 0.005 against ``plain_loop.c`` (the same arithmetic by hand), both at ``-O3
 -march=native -ffp-contract=off`` (contraction off: the lock-step lanes equal the single
 run bit for bit, which the tests check).
 
-    python benchmarks/bench_step_library.py [--against REV] [--timeout S]
+    python benchmarks/bench_step_library.py [--against REV] [--timeout S] [--gtm]
 
 ``--against REV`` runs the same measurements on ``REV`` (checked out in a temporary git
 worktree), side by side; a measurement that exceeds ``--timeout`` seconds is stopped and
-reported as more than that.
+reported as more than that. ``--gtm`` also runs each tree's own ``bench_simulation.py``
+and ``bench_batch.py`` (the GTM's figures), one after the other in this run.
 """
 
 from __future__ import annotations
@@ -99,6 +100,17 @@ def measure(src: Path, kind: str, timeout: float) -> dict:
     return {"error": (proc.stderr.strip().splitlines() or ["no output"])[-1]}
 
 
+def gtm_scripts(src: Path) -> str:
+    """A tree's own GTM benchmarks, run with its oc_mod (warm: each builds first)."""
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    out = []
+    for script in ("bench_simulation.py", "bench_batch.py"):
+        proc = subprocess.run([sys.executable, script], env=env, capture_output=True,
+                              text=True, cwd=src / "benchmarks", check=False)
+        out.append(proc.stdout.strip() or proc.stderr.strip().splitlines()[-1])
+    return "\n\n".join(out)
+
+
 def gtm_against_plain(weight_step: str = "coupled") -> tuple[float, float]:
     """The GTM's single compiled run and plain_loop.c, both -O3 -march=native, no FMA
     (``coupled``: RK4 on the weights too, plain_loop.c's arithmetic)."""
@@ -136,6 +148,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--against", help="a git revision to measure beside this tree")
     ap.add_argument("--timeout", type=float, default=900.0)
+    ap.add_argument("--gtm", action="store_true", help="also each tree's GTM benchmarks")
     args = ap.parse_args()
     cols = {"this tree": ROOT}
     tmp = None
@@ -147,6 +160,7 @@ def main() -> None:
     try:
         res = {name: {k: measure(src, k, args.timeout) for k in KINDS}
                for name, src in cols.items()}
+        gtm = {name: gtm_scripts(src) for name, src in cols.items()} if args.gtm else {}
     finally:
         if tmp:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp],
@@ -179,6 +193,8 @@ def main() -> None:
     same = {c: res[c]["lockstep"].get("tdm_s") == res[c]["serial"].get("tdm_s") for c in cols}
     print("\nlock-step margins equal serial ones: "
           + ", ".join(f"{c}: {v}" for c, v in same.items()))
+    for name, text in gtm.items():
+        print(f"\n### {name}: bench_simulation.py, bench_batch.py\n\n{text}")
     run, plain = gtm_against_plain()
     exact, _ = gtm_against_plain("exact")
     print(f"\nGTM, 40 s at dt 0.005, -O3 -march=native -ffp-contract=off, best of 9: compiled "
