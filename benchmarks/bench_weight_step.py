@@ -28,7 +28,7 @@ from scipy.integrate import solve_ivp
 from timing import best_of
 
 from oc_mod import AdaptiveLaw, gtm_loop, simulate
-from oc_mod.codegen.compiled import compiled_cached
+from oc_mod.codegen.compiled import compile_function
 from oc_mod.spec.build import loop_functions
 
 TF = 40.0
@@ -50,7 +50,7 @@ def buffered_rhs(loop, law):
     ins = fns.rhs.mx_in()
     # dense outputs: a buffer receives the nonzeros only (y_dot has structural zeros)
     dense = ca.Function("rhs_dense", ins, [ca.densify(o) for o in fns.rhs(*ins)])
-    f = compiled_cached(dense)
+    f = compile_function(dense)[0]
     u_sl = fns.states["u_act"]
     buf, ev = f.buffer()
     n = fns.states["J"].stop

@@ -1,16 +1,22 @@
-"""Lock-step batches: one compiled step advances several runs at once.
+"""Compiled step libraries: one loop's step and its driver, for one run or several in
+lock-step.
 
-CasADi's generated C is scalar straight-line code, one run per call. Here C is emitted
-from the *same* step Function's SX algorithm (``Function.instruction_*``), every work
-variable a GCC vector of ``width`` runs (``__attribute__((vector_size))``, understood by
-gcc and clang), so each operation of the step is one SIMD instruction over the runs and
-the work variables stay in registers. The runs share the command ``R``; everything that
-differs between them (gains, initial state, delay weights) rides in the carried state.
+C is emitted from the step Function's own SX algorithm (``Function.instruction_*``) with
+a driver loop around it: any number of steps per call, and the history of delivered inputs
+that the delay reads kept in a ring buffer (each run its own delay taps). With ``width``
+above 1 every work variable is a GCC vector of ``width`` runs (``__attribute__((
+vector_size))``, understood by gcc and clang), so each operation of the step is one SIMD
+instruction over the runs; at width 1 (a single compiled simulation) they are plain
+doubles. The runs share the command ``R``; everything that differs between them (gains,
+step, delay weights, initial state) rides in the carried state or the taps. Nothing of a
+run's step size, delay or horizon is in the source, so one library serves every run of a
+loop and law.
 
 The operations and their order are those of the scalar Function and floating-point
 contraction is off, so each lane computes what the single compiled run computes:
 the tests compare them to 1e-12 and ``benchmarks/bench_batch.py`` prints the
-difference (0.0 on this machine). The libraries live in
+difference (0.0 on this machine; the step itself runs on CasADi's virtual machine, with
+the same operations, in :func:`oc_mod.sim.integrate.run_horizon`). The libraries live in
 :mod:`oc_mod.codegen.compiled`'s verified cache, named by a hash of the emitted source,
 the compiler, its flags and, because of ``-march=native``, the processor.
 """

@@ -1,7 +1,8 @@
 """Compile a CasADi Function to a shared library, cached by a hash of the Function.
 
-One cache serves every compiled library of the toolkit (:func:`cached_library`: the
-single-run Functions here and the lock-step batches of :mod:`oc_mod.codegen.batch`).
+One cache serves every compiled library of the toolkit (:func:`cached_library`: any
+Function compiled by CasADi's code generator here, and the step libraries of simulations,
+single runs and lock-step batches alike, of :mod:`oc_mod.codegen.batch`).
 A library's name carries a SHA-256 of what it is built from (the serialised Function or
 the emitted source), the compiler, its flags and the CasADi version, so a changed model is
 never served by a stale library and an unchanged one is not rebuilt (CasADi issue 1361).
@@ -33,7 +34,7 @@ import casadi as ca
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
 
 __all__ = ["DEFAULT_FLAGS", "CompilerNotFoundError", "cache_dir", "cached_library",
-           "clean_generated_c", "compile_function", "compiled_cached", "find_compiler",
+           "clean_generated_c", "compile_function", "find_compiler",
            "library_path", "resolve_backend"]
 
 T = TypeVar("T")
@@ -267,35 +268,6 @@ def compile_function(f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
     return fn, built
 
 
-_LOADED: dict[int, ca.Function] = {}
-
-
-def compiled_cached(f: ca.Function) -> ca.Function:
-    """:func:`compile_function` of ``f``, remembered for the life of ``f`` in this process.
-
-    Parameters
-    ----------
-    f : casadi.Function
-        The Function.
-
-    Returns
-    -------
-    casadi.Function
-    """
-    key = id(f)
-    hit = _LOADED.get(key)
-    if hit is None:
-        hit, _ = compile_function(f)
-        if len(_LOADED) > 64:
-            old = next(iter(_LOADED))
-            _LOADED.pop(old)
-            _KEEP.pop(old, None)
-        _LOADED[key] = hit
-        _KEEP[key] = f  # keep f alive so that its id is not reused
-    return hit
-
-
-_KEEP: dict[int, ca.Function] = {}
 _WARNED = False
 
 
