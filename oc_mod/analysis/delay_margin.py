@@ -141,10 +141,10 @@ class LoopProbe:
              threads: int | None = None) -> list[Verdict]:
         """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
 
-        The first horizon's runs go through one :func:`oc_mod.simulate_batch` (the library
-        :meth:`__call__` uses, lanes equal to its single runs); extensions and
-        confirmations at smaller steps run one by one, so each verdict is the one
-        :meth:`__call__` gives.
+        Every run goes through :func:`oc_mod.simulate_batch` (one library, lanes equal to
+        the single compiled runs): the first horizon's runs together, then the undecided
+        ones at each longer horizon, then the confirmations at smaller steps, so each
+        verdict is the one :meth:`__call__` gives, and no other library is built.
 
         Parameters
         ----------
@@ -159,25 +159,48 @@ class LoopProbe:
         -------
         list of Verdict
         """
-        from oc_mod.sim.batch import simulate_batch
-        from oc_mod.sim.stiffness import HALVINGS, confirm
+        from oc_mod.sim.stiffness import HALVINGS
 
-        loop = self._loop()
-        dt, tf = self.scenario
-        batch = simulate_batch(loop, list(laws), tf=self.criterion.horizons(tf)[0], dt=dt,
-                               delay=list(taus),
-                               threads=threads, summarize=self.judge, backend="batch",
-                               command=self.command[0], weight_step=self.weight_step)
-        verdicts = []
-        for i, v in enumerate(batch):
-            one = replace(self, law=laws[i])
-            if v.stable is None:
-                v = one.run_at(taus[i], dt, first=v)
-            if (not v.stable and v.near_bound) or v.past_bound:  # as confirm() does
-                v = confirm(lambda h, one=one, i=i: one.run_at(taus[i], h), dt / 2,
-                            halvings=HALVINGS - 1)
-            verdicts.append(v)
-        return verdicts
+        dt = self.scenario[0]
+        laws, taus = list(laws), list(taus)
+        verdicts = self._batched(laws, taus, [dt] * len(taus), threads)
+        # as confirm() does: a failure near the bound, or any verdict past it, again at
+        # half the step, up to HALVINGS times
+        steps = [dt] * len(taus)
+        for _ in range(HALVINGS):
+            redo = [i for i, v in enumerate(verdicts)
+                    if (not v.stable and v.near_bound) or v.past_bound]
+            if not redo:
+                break
+            for i in redo:
+                steps[i] /= 2
+            again = self._batched([laws[i] for i in redo], [taus[i] for i in redo],
+                                  [steps[i] for i in redo], threads)
+            for i, v in zip(redo, again, strict=True):
+                verdicts[i] = v
+        return [replace(v, limited_by="integrator")
+                if (not v.stable and v.near_bound) or v.past_bound else v for v in verdicts]
+
+    def _batched(self, laws: list, taus: list[float], steps: list[float],
+                 threads: int | None) -> list[Verdict]:
+        """:meth:`run_at` for many runs, lock-step: each horizon's undecided runs at once
+        (runs at one step share a batch)."""
+        from oc_mod.sim.batch import simulate_batch
+
+        horizons = self.criterion.horizons(self.scenario[1])
+        verdicts: list[Verdict | None] = [None] * len(taus)
+        for T in horizons:
+            open_ = [i for i, v in enumerate(verdicts) if v is None or v.stable is None]
+            for h in sorted({steps[i] for i in open_}):
+                idx = [i for i in open_ if steps[i] == h]
+                batch = simulate_batch(self._loop(), [laws[i] for i in idx], tf=T, dt=h,
+                                       delay=[taus[i] for i in idx], threads=threads,
+                                       summarize=self.judge, backend="batch",
+                                       command=self.command[0],
+                                       weight_step=self.weight_step)
+                for i, v in zip(idx, batch, strict=True):
+                    verdicts[i] = v
+        return verdicts  # type: ignore[return-value]
 
     def judge(self, res: object) -> Verdict:
         """The verdict on one result: tracking error on the quiet tail, saturation.
