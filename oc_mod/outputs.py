@@ -14,7 +14,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from oc_mod.errors import OcModEnvironmentError
@@ -77,6 +77,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # readable as the user's other files, not 0600
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         os.replace(tmp, path)
@@ -100,7 +101,8 @@ def atomic_write_text(path: str | Path, text: str) -> None:
 
 
 @contextlib.contextmanager
-def atomic_folder(out: str | Path, *, owned: bool = True) -> Iterator[Path]:
+def atomic_folder(out: str | Path, *, owned: bool = True,
+                  stale: Iterable[str] = ()) -> Iterator[Path]:
     """Build a folder under a temporary sibling name; swap it in for ``out`` when complete.
 
     Any exception (``KeyboardInterrupt`` included) removes the temporary folder and leaves
@@ -111,9 +113,11 @@ def atomic_folder(out: str | Path, *, owned: bool = True) -> Iterator[Path]:
     out : str or pathlib.Path
         The final folder.
     owned : bool, optional
-        ``out``, if it exists, is oc-mod's (it is replaced whole). ``False`` (a user's
-        folder written into with ``--force``): only the entries built replace theirs, and
-        the user's other files stay.
+        ``out``, if it exists, holds only what oc-mod wrote there (it is replaced whole).
+        ``False``: only the entries built replace theirs, the entries named in ``stale``
+        are removed, and every other file in ``out`` stays.
+    stale : iterable of str, optional
+        With ``owned=False``, entries oc-mod wrote there before and writes no more.
 
     Yields
     ------
@@ -123,17 +127,26 @@ def atomic_folder(out: str | Path, *, owned: bool = True) -> Iterator[Path]:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    os.chmod(tmp, 0o777 & ~_umask())  # a folder as the user's others, not mkdtemp's 0700
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     if out.exists() and not owned:
+        built = {entry.name for entry in tmp.iterdir()}
         for entry in tmp.iterdir():
             dest = out / entry.name
             if dest.is_dir() and not dest.is_symlink():
                 shutil.rmtree(dest)
             os.replace(entry, dest)
+        for name in set(stale) - built:
+            dest = out / name
+            if dest.is_dir() and not dest.is_symlink():
+                shutil.rmtree(dest, ignore_errors=True)
+            elif dest.exists() or dest.is_symlink():
+                with contextlib.suppress(OSError):
+                    dest.unlink()
         shutil.rmtree(tmp, ignore_errors=True)
         return
     old = None
@@ -144,3 +157,9 @@ def atomic_folder(out: str | Path, *, owned: bool = True) -> Iterator[Path]:
     os.replace(tmp, out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -334,3 +334,53 @@ def test_a_saved_result_is_written_whole(tmp_path, monkeypatch):
     path = res.save(tmp_path / "run.npz")
     back = SimulationResult.load(path)
     assert back.tf == res.tf and list(tmp_path.iterdir()) == [path]
+
+
+# --- issue 23, item 1: a folder is oc-mod's only if oc-mod made it ------------------------
+
+_WRITERS = [
+    ["simulate", "--loop", "scalar", "--tf", "1", "--plot"],
+    ["compare", "--loop", "scalar", "--tf", "1", "--out"],
+    ["derive", "--out"],
+]
+
+
+@pytest.mark.parametrize("argv", _WRITERS, ids=lambda a: a[0])
+def test_force_into_a_users_folder_never_marks_it_and_never_deletes_its_files(argv, tmp_path):
+    from oc_mod.cli import main
+    from oc_mod.report import MARKER
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "keep.txt").write_text("notes")
+    assert main([*argv, str(mine), "--force"]) == 0
+    assert (mine / "keep.txt").read_text() == "notes" and not (mine / MARKER).exists()
+    assert main([*argv, str(mine)]) == 2  # still the user's: refused without --force
+    assert main([*argv, str(mine), "--force"]) == 0
+    assert (mine / "keep.txt").read_text() == "notes"
+
+
+@pytest.mark.parametrize("argv", _WRITERS[:2], ids=lambda a: a[0])
+def test_a_file_added_to_oc_mods_folder_survives_a_rewrite(argv, tmp_path):
+    # (derive owns a folder by its documents' header and refuses any other file: tested
+    # above and in test_derive_refuses_a_users_folder)
+    from oc_mod.cli import main
+    from oc_mod.report import MARKER
+
+    out = tmp_path / "out"
+    assert main([*argv, str(out)]) == 0
+    assert (out / MARKER).exists()
+    mode = (out / MARKER).stat().st_mode & 0o777
+    (out / "my_notes.txt").write_text("mine")
+    assert main([*argv, str(out)]) == 0
+    assert (out / "my_notes.txt").read_text() == "mine"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
+    assert mode == 0o666 & ~_umask() and (out.stat().st_mode & 0o777) == 0o777 & ~_umask()
+
+
+def _umask():
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
