@@ -6,10 +6,11 @@ import argparse
 import contextlib
 import os
 import sys
+import threading
 from collections.abc import Sequence
 
 from oc_mod import cli_commands as c_
-from oc_mod.errors import OcModEnvironmentError, OcModInputError
+from oc_mod.errors import OcModEnvironmentError, OcModInputError, Terminated, raise_on_sigterm
 from oc_mod.vocabulary import GRID_NOTE, LAW_CHOICES, add_option
 
 __all__ = ["main"]
@@ -210,12 +211,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         Exit status: 0 success, 1 a check failed, 2 bad input, 3 the environment (a
         missing or failing C compiler, an output that cannot be written), 130 interrupted
-        (Ctrl-C). Every failure is one line on stderr.
+        (Ctrl-C), 143 terminated (SIGTERM). Every failure is one line on stderr.
     """
     args = _parser().parse_args(argv)
     name = f"oc-mod {args.command}"
+    if threading.current_thread() is threading.main_thread():
+        raise_on_sigterm()  # SIGTERM cleans up as Ctrl-C does, and says so
     try:
         return int(args.func(args))
+    except Terminated:
+        print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
+        return 143
     except OcModInputError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2

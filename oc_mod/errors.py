@@ -7,7 +7,7 @@ status 2); what the environment cannot do is an :class:`OcModEnvironmentError` (
 
 from __future__ import annotations
 
-__all__ = ["OcModEnvironmentError", "OcModInputError"]
+__all__ = ["OcModEnvironmentError", "OcModInputError", "Terminated", "raise_on_sigterm"]
 
 
 class _NamedError(Exception):
@@ -46,3 +46,19 @@ class OcModEnvironmentError(_NamedError, RuntimeError):
     problem : str
         What is wrong.
     """
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is (:func:`raise_on_sigterm`): a ``KeyboardInterrupt``
+    so that every cleanup Ctrl-C runs (partial outputs removed, compilers stopped) runs for
+    it too. The command line exits with status 143 for it."""
+
+
+def raise_on_sigterm() -> None:
+    """Turn SIGTERM into :class:`Terminated` in this process (the main thread's)."""
+    import signal
+
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated()
+
+    signal.signal(signal.SIGTERM, handler)

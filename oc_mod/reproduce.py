@@ -317,7 +317,9 @@ def _prewarmed() -> Iterator[subprocess.Popen]:
     core); any failure there only means that stage 4 compiles it itself.
     """
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}  # one core
-    proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.reproduce import prewarm; "
+    # SIGTERM (from the finally below) stops its compile and removes the compile's files
+    proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.errors import raise_on_sigterm; "
+                             "raise_on_sigterm(); from oc_mod.reproduce import prewarm; "
                              "prewarm()"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env=env)
     try:

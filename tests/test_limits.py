@@ -384,3 +384,67 @@ def _umask():
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+# --- issue 23, item 2: SIGTERM as SIGINT; no compiler, worker or build folder left -------
+
+def _descendants_running(marker: str) -> list[str]:
+    out = subprocess.run(["ps", "-ww", "-eo", "pid,args"], capture_output=True, text=True).stdout
+    return [ln for ln in out.splitlines() if marker in ln and "ps -eo" not in ln]
+
+
+@pytest.mark.parametrize(("sig", "status", "word"), [(signal.SIGTERM, 143, "terminated"),
+                                                     (signal.SIGINT, 130, "interrupted")])
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_signal_during_a_compile_leaves_nothing_running_or_written(tmp_path, sig, status,
+                                                                    word, workers):
+    # a "compiler" that takes a minute, so that the signal arrives while it runs
+    cc = tmp_path / f"slowcc-{sig.name}-{workers}"
+    cc.write_text("#!/bin/sh\nsleep 60\n")
+    cc.chmod(0o755)
+    cache = tmp_path / "cache"
+    env = {**os.environ, "CC": str(cc), "OC_MOD_CACHE": str(cache)}
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod.cli", "tdm", "--loop", "scalar",
+                             "--gamma", "100", "--nu", "0.3,0.5", "--workers", workers,
+                             "--out", str(tmp_path / "t")], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not _descendants_running(str(cc)) and time.monotonic() < deadline \
+            and proc.poll() is None:
+        time.sleep(0.1)
+    assert _descendants_running(str(cc)), proc.poll() is None or proc.communicate()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == status, err
+    assert err.strip().splitlines()[-1] == f"oc-mod tdm: {word}" + (
+        " (SIGTERM)" if sig == signal.SIGTERM else "")
+    assert "Traceback" not in err
+    deadline = time.monotonic() + 5  # the workers stop their compilers as they go
+    while _descendants_running(str(cc)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _descendants_running(str(cc))
+    assert not list(cache.glob("build-*")) and not list(tmp_path.glob("t.*"))
+
+
+def test_sigterm_during_reproduce_keeps_the_previous_report_and_leaves_nothing(tmp_path):
+    from oc_mod.report import write_marker
+
+    rep = tmp_path / "rep"
+    rep.mkdir()
+    (rep / "README.md").write_text("the previous report")
+    write_marker(rep, ["README.md"])
+    env = {**os.environ, "OC_MOD_CACHE": str(tmp_path / "cache")}  # cold: compiles running
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod.cli", "reproduce", "--out", str(rep)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    assert err.strip().splitlines()[-1] == "oc-mod reproduce: terminated (SIGTERM)"
+    assert (rep / "README.md").read_text() == "the previous report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache", "rep"]  # no .partial
+    deadline = time.monotonic() + 5
+    while _descendants_running(str(tmp_path / "cache")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _descendants_running(str(tmp_path / "cache"))  # no compiler left
+    assert not list((tmp_path / "cache").glob("build-*"))

@@ -221,8 +221,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         # these records under the stage that waits for them)
         _LOG.info("compiling %s (%d kB of C)", stem, src.stat().st_size // 1024)
         t0 = time.perf_counter()
-        proc = subprocess.run([compiler, *flags, str(src), "-o", str(out), "-lm"],
-                              capture_output=True, text=True, check=False)
+        proc = _compile([compiler, *flags, str(src), "-o", str(out), "-lm"])
         _LOG.info("compiled %s in %.1f s", stem, time.perf_counter() - t0)
         if proc.returncode != 0 or not out.exists():
             last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
@@ -234,6 +233,26 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         os.replace(stamp, lib.with_name(stamp.name))
         os.replace(out, lib)
     return load(lib), lib, True
+
+
+def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctrl-C
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _compile(cmd: list[str]) -> subprocess.CompletedProcess:
+    """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals)
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 def compile_function(f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
