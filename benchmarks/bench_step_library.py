@@ -46,14 +46,15 @@ from oc_mod.analysis.delay_margin import tdm_curve
 
 kind = sys.argv[1]
 c_bytes = []
-_run = subprocess.run
-def run(args, *a, **k):  # the size of the C each compile is given
-    for x in args:
-        if isinstance(x, str) and x.endswith(".c"):
-            import os
-            c_bytes.append(os.path.getsize(x))
-    return _run(args, *a, **k)
-subprocess.run = run
+_Popen = subprocess.Popen
+class Popen(_Popen):  # the size of the C each compile is given (run() uses Popen too)
+    def __init__(self, args, *a, **k):
+        import os
+        for x in args if isinstance(args, (list, tuple)) else ():
+            if isinstance(x, str) and x.endswith(".c"):
+                c_bytes.append(os.path.getsize(x))
+        super().__init__(args, *a, **k)
+subprocess.Popen = Popen
 loop, mrac = user_loop(), AdaptiveLaw("mrac", 100.0)
 t0 = time.perf_counter()
 out = {}

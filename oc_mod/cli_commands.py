@@ -350,17 +350,20 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
                                  weight_step=args.weight_step)
         for r in rows:
             r["method"] = "simulation"
-    if args.out:
-        write_table(rows, Path(args.out))
-    if args.plot:
-        from oc_mod.plotting import plot_tdm_curve
+    from oc_mod.outputs import staged_outputs
 
-        theory = rows if args.linear else None
-        if not args.linear and law == "ocm":  # the Gamma -> inf limit beside the simulation
-            theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau}
-                      for nu in sorted({r["nu"] for r in rows})]
-        fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
-        fig.savefig(args.plot, dpi=110)
+    with staged_outputs() as stage:  # the table and the plot appear together, or neither
+        if args.out:
+            write_table(rows, Path(args.out), stage=stage)
+        if args.plot:
+            from oc_mod.plotting import plot_tdm_curve
+
+            theory = rows if args.linear else None
+            if not args.linear and law == "ocm":  # the Gamma -> inf limit beside the runs
+                theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau}
+                          for nu in sorted({r["nu"] for r in rows})]
+            fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
+            fig.savefig(stage.path(args.plot), dpi=110)
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:

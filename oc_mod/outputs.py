@@ -5,7 +5,10 @@
 * :func:`atomic_write_text` / :func:`atomic_write_bytes` - a temporary file beside the
   target, renamed over it when complete: an interrupted write leaves the old file or none;
 * :func:`atomic_folder` - a folder built under a temporary sibling name and swapped in when
-  complete: an interrupted report leaves the previous one intact.
+  complete: an interrupted report leaves the previous one intact;
+* :func:`staged_outputs` - a command's several files (a table's ``.csv`` and ``.json``, a
+  plot) written to temporary names and renamed into place together, Ctrl-C and SIGTERM
+  held off while they are: all of them appear, or none.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ from pathlib import Path
 
 from oc_mod.errors import OcModEnvironmentError
 
-__all__ = ["atomic_folder", "atomic_write_bytes", "atomic_write_text", "check_writable"]
+__all__ = ["Staged", "atomic_folder", "atomic_write_bytes", "atomic_write_text",
+           "check_writable", "staged_outputs"]
 
 
 def _existing_parent(path: Path) -> Path:
@@ -163,3 +167,85 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+class Staged:
+    """Files to be renamed into place together (see :func:`staged_outputs`)."""
+
+    def __init__(self) -> None:
+        self._items: list[tuple[Path, Path]] = []
+
+    def path(self, final: str | Path) -> Path:
+        """A temporary file beside ``final``, of the same extension, to write ``final``'s
+        content into (e.g. ``savefig(stage.path("t.png"))``).
+
+        Parameters
+        ----------
+        final : str or pathlib.Path
+            Where the file goes.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        final = Path(final)
+        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".partial{final.suffix}",
+                                   dir=final.parent if str(final.parent) else ".")
+        os.fchmod(fd, 0o666 & ~_umask())
+        os.close(fd)
+        self._items.append((Path(tmp), final))
+        return Path(tmp)
+
+    def write_text(self, final: str | Path, text: str) -> None:
+        """Stage ``text`` (UTF-8) for ``final``.
+
+        Parameters
+        ----------
+        final : str or pathlib.Path
+            Where it goes.
+        text : str
+            Content.
+        """
+        self.path(final).write_text(text, encoding="utf-8")
+
+    def commit(self) -> None:
+        """Rename every staged file into place, with Ctrl-C and SIGTERM held off."""
+        import signal
+
+        held = {signal.SIGINT, signal.SIGTERM}
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+        try:
+            for tmp, final in self._items:
+                os.replace(tmp, final)
+            self._items.clear()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    def discard(self) -> None:
+        """Remove every staged file."""
+        for tmp, _ in self._items:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        self._items.clear()
+
+
+@contextlib.contextmanager
+def staged_outputs() -> Iterator[Staged]:
+    """Stage a command's output files; they appear together when the block completes.
+
+    Yields
+    ------
+    Staged
+        Write each file through :meth:`Staged.path` or :meth:`Staged.write_text`.
+    """
+    stage = Staged()
+    try:
+        yield stage
+    except BaseException:
+        stage.discard()
+        raise
+    try:
+        stage.commit()
+    except BaseException:
+        stage.discard()
+        raise

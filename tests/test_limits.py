@@ -448,3 +448,40 @@ def test_sigterm_during_reproduce_keeps_the_previous_report_and_leaves_nothing(t
         time.sleep(0.1)
     assert not _descendants_running(str(tmp_path / "cache"))  # no compiler left
     assert not list((tmp_path / "cache").glob("build-*"))
+
+
+# --- issue 23, item 3: a command's outputs appear together or not at all -------------------
+
+def test_a_full_disk_while_plotting_leaves_no_table(tmp_path, monkeypatch, capsys):
+    import errno
+
+    import matplotlib.figure
+
+    from oc_mod.cli import main
+
+    def full(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device", str(a[0]))
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)
+    stem = tmp_path / "t"
+    assert main(["tdm", "--loop", "scalar", "--gamma", "100", "--nu", "0.3", "--resolution",
+                 "0.05", "--out", str(stem), "--plot", str(tmp_path / "t.png")]) == 3
+    assert "No space left on device" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # no t.csv, t.json, t.png, nor a partial one
+
+
+def test_ctrl_c_between_a_tables_two_files_leaves_neither(tmp_path, monkeypatch):
+    import oc_mod.jsonout
+    from oc_mod.cli import main
+
+    real = oc_mod.jsonout.dumps
+
+    def interrupted(obj, **kw):
+        if kw.get("indent") == 2 and isinstance(obj, list):
+            raise KeyboardInterrupt
+        return real(obj, **kw)
+
+    monkeypatch.setattr(oc_mod.jsonout, "dumps", interrupted)
+    assert main(["campaign", "--loop", "scalar", "--gamma", "10,20", "--nu", "0.1", "--delay",
+                 "0", "--tf", "1", "--out", str(tmp_path / "c")]) == 130
+    assert not list(tmp_path.iterdir())

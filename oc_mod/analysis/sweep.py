@@ -21,7 +21,7 @@ from typing import Any
 from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
 from oc_mod.limits import MAX_RUNS, check_grid_size
-from oc_mod.outputs import atomic_write_text
+from oc_mod.outputs import Staged, staged_outputs
 
 __all__ = ["parse_grid", "run_sweep", "stop_pool", "worker_init", "write_table"]
 
@@ -131,8 +131,9 @@ def stop_pool(ex: ProcessPoolExecutor) -> None:
     ex.shutdown(wait=False, cancel_futures=True)
 
 
-def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path, Path]:
-    """Write ``rows`` as ``stem.csv`` and ``stem.json``.
+def write_table(rows: Sequence[dict[str, Any]], stem: str | Path, *,
+                stage: Staged | None = None) -> tuple[Path, Path]:
+    """Write ``rows`` as ``stem.csv`` and ``stem.json``, both or neither.
 
     Parameters
     ----------
@@ -141,6 +142,8 @@ def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path,
         order.
     stem : str or pathlib.Path
         Path without extension.
+    stage : oc_mod.outputs.Staged, optional
+        Stage them with a command's other outputs (committed with those) instead.
 
     Returns
     -------
@@ -156,8 +159,13 @@ def write_table(rows: Sequence[dict[str, Any]], stem: str | Path) -> tuple[Path,
     w.writeheader()
     for r in rows:
         w.writerow({k: r.get(k, "") for k in cols})
-    atomic_write_text(csv_path, buf.getvalue())  # an interrupted write leaves no half table
-    atomic_write_text(json_path, jsonout.dumps(list(rows), indent=2))
+    if stage is not None:
+        stage.write_text(csv_path, buf.getvalue())
+        stage.write_text(json_path, jsonout.dumps(list(rows), indent=2))
+        return csv_path, json_path
+    with staged_outputs() as own:  # an interrupted write leaves no half table, nor one alone
+        own.write_text(csv_path, buf.getvalue())
+        own.write_text(json_path, jsonout.dumps(list(rows), indent=2))
     return csv_path, json_path
 
 
