@@ -301,11 +301,13 @@ def _in_background(fn: object, *args: object) -> Iterator[Future]:
 
 
 def prewarm() -> None:
-    """Build the Fig. 16 lock-step library into the compile cache (one search of one curve
-    point, which builds exactly the library the curve uses)."""
-    from oc_mod.analysis.delay_margin import tdm_curve
+    """Build the Fig. 16 lock-step library into the compile cache (the GTM's OCM step at
+    the width of ten searches, the library the curve uses)."""
+    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.models.gtm_loop import gtm_loop
+    from oc_mod.spec.build import loop_stepper
 
-    tdm_curve("ocm", 60.0, [1.0], executor="lockstep", progress=False)
+    batch_stepper(loop_stepper(gtm_loop(), "ocm").step, 8)
 
 
 @contextmanager

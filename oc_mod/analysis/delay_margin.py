@@ -138,7 +138,7 @@ class LoopProbe:
         return v  # type: ignore[return-value]
 
     def many(self, laws: Sequence[AdaptiveLaw | None], taus: Sequence[float], *,
-             threads: int | None = None) -> list[Verdict]:
+             threads: int | None = None, width: int = 8) -> list[Verdict]:
         """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
 
         Every run goes through :func:`oc_mod.simulate_batch` (one library, lanes equal to
@@ -154,6 +154,8 @@ class LoopProbe:
             One delay per run, s.
         threads : int, optional
             Groups run at once (all CPUs by default).
+        width : int, optional
+            Runs per lock-step group (a power of two).
 
         Returns
         -------
@@ -163,7 +165,7 @@ class LoopProbe:
 
         dt = self.scenario[0]
         laws, taus = list(laws), list(taus)
-        verdicts = self._batched(laws, taus, [dt] * len(taus), threads)
+        verdicts = self._batched(laws, taus, [dt] * len(taus), threads, width)
         # as confirm() does: a failure near the bound, or any verdict past it, again at
         # half the step, up to HALVINGS times
         steps = [dt] * len(taus)
@@ -175,14 +177,14 @@ class LoopProbe:
             for i in redo:
                 steps[i] /= 2
             again = self._batched([laws[i] for i in redo], [taus[i] for i in redo],
-                                  [steps[i] for i in redo], threads)
+                                  [steps[i] for i in redo], threads, width)
             for i, v in zip(redo, again, strict=True):
                 verdicts[i] = v
         return [replace(v, limited_by="integrator")
                 if (not v.stable and v.near_bound) or v.past_bound else v for v in verdicts]
 
     def _batched(self, laws: list, taus: list[float], steps: list[float],
-                 threads: int | None) -> list[Verdict]:
+                 threads: int | None, width: int) -> list[Verdict]:
         """:meth:`run_at` for many runs, lock-step: each horizon's undecided runs at once
         (runs at one step share a batch)."""
         from oc_mod.sim.batch import simulate_batch
@@ -195,6 +197,7 @@ class LoopProbe:
                 idx = [i for i in open_ if steps[i] == h]
                 batch = simulate_batch(self._loop(), [laws[i] for i in idx], tf=T, dt=h,
                                        delay=[taus[i] for i in idx], threads=threads,
+                                       width=width,
                                        summarize=self.judge, backend="batch",
                                        command=self.command[0],
                                        weight_step=self.weight_step)
@@ -494,8 +497,13 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
     probes = [t.probe("compiled") for t in tasks]
     searches = [delay_search(resolution=t.resolution, tau_max=t.tau_max) for t in tasks]
 
+    # one width for every round: as few lanes as the searches fill (a narrower library
+    # compiles sooner), and one library for the curve
+    width = min(8, 1 << (len(tasks) - 1).bit_length())
+
     def probe_many(ids: list[int], taus: list[float]) -> list[Verdict]:
-        return probes[0].many([probes[i].law for i in ids], taus, threads=threads)
+        return probes[0].many([probes[i].law for i in ids], taus, threads=threads,
+                              width=width)
 
     with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law} (lock-step)", disable=not progress,
               leave=False) as bar:
