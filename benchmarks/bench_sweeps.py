@@ -31,8 +31,9 @@ def main() -> None:
     t_pool = time.perf_counter() - t0
     assert serial == pool, "the executors disagree"
     sims = sum(r["evaluations"] for r in serial)
-    print(f"Fig. 16 curve: {len(tasks)} delay margins, {sims} simulations of 30 s "
-          f"(RK4, dt 0.005 s), {os.cpu_count()} cores\n")
+    print(f"Fig. 16 curve: {len(tasks)} delay margins, {sims} delays judged (each a run of "
+          f"35 s, extended up to 90 s while undecided; RK4, dt 0.005 s), {os.cpu_count()} "
+          "cores\n")
     print("| executor | wall s | speed-up |")
     print("|---|---|---|")
     print(f"| serial | {t_serial:.2f} | 1.00 |")

@@ -9,6 +9,7 @@ of runs holds a table, not thousands of signal arrays.
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from collections.abc import Sequence
 
@@ -51,10 +52,14 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
         slowest, delay fastest), with ``backend`` and ``run_ms`` (the run's share of its
         group's wall time).
     """
+    from oc_mod.limits import MAX_RUNS, check_grid_size
     from oc_mod.sim.batch import simulate_batch
     from oc_mod.sim.run import resolve_loop
 
     loop = resolve_loop(loop)
+    # the product's size before the product: 1e8 runs are refused, not built
+    axes = {"baseline": (delays,), "mrac": (gammas, delays)}.get(law, (gammas, ks, delays))
+    check_grid_size(math.prod(len(a) for a in axes), "grid", MAX_RUNS, what="runs")
     if law == "baseline":
         grid = [(None, d) for d in delays]
     elif law == "mrac":

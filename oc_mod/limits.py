@@ -105,7 +105,8 @@ def check_run_memory(n_steps: int, n_y: int, n_record: int, *, tf: float, dt: fl
                               "lengthen dt")
 
 
-def check_grid_size(n: int, name: str, limit: int = MAX_GRID) -> None:
+def check_grid_size(n: int, name: str, limit: int = MAX_GRID, *, what: str = "values"
+                    ) -> None:
     """Refuse a grid of more than ``limit`` values (or runs).
 
     Parameters
@@ -116,11 +117,13 @@ def check_grid_size(n: int, name: str, limit: int = MAX_GRID) -> None:
         The parameter.
     limit : int, optional
         The cap.
+    what : str, optional
+        What is counted, for the message.
 
     Raises
     ------
     OcModInputError
     """
     if n > limit:
-        raise OcModInputError(name, f"{n:.4g} values, more than the {limit} one sweep may "
+        raise OcModInputError(name, f"{n:.4g} {what}, more than the {limit} one sweep may "
                               "have: split it")

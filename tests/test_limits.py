@@ -485,3 +485,13 @@ def test_ctrl_c_between_a_tables_two_files_leaves_neither(tmp_path, monkeypatch)
     assert main(["campaign", "--loop", "scalar", "--gamma", "10,20", "--nu", "0.1", "--delay",
                  "0", "--tf", "1", "--out", str(tmp_path / "c")]) == 130
     assert not list(tmp_path.iterdir())
+
+
+def test_a_grid_product_beyond_the_cap_is_refused_before_it_is_built():
+    # 1000 x 1000 x 101 = 1.01e8 runs: oc_mod 0.3 built the grid (910 MB at 60 s)
+    proc, _ = _cli("campaign", "--loop", "scalar", "--tf", "1", "--gamma", "1,2,...,1000",
+                   "--nu", "0.001,0.002,...,1", "--delay", "0,0.001,...,0.1")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == ("oc-mod campaign: error: grid: 1.01e+08 "
+                                                    "runs, more than the 100000 one sweep "
+                                                    "may have: split it")

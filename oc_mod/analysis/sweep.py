@@ -29,7 +29,7 @@ __all__ = ["parse_grid", "run_sweep", "stop_pool", "worker_init", "write_table"]
 def worker_init() -> None:
     """Set up a process-pool worker: Ctrl-C is left to the parent, which stops the workers
     with SIGTERM (no traceback from each; a compile in progress is stopped and its files
-    removed), and BLAS runs on one thread.
+    removed, :func:`oc_mod.codegen.compiled.cached_library`), and BLAS runs on one thread.
 
     A pool already has a worker per core; OpenBLAS's own threads on top of them spin on the
     other workers' cores.
@@ -40,10 +40,7 @@ def worker_init() -> None:
 
     from threadpoolctl import threadpool_limits
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from oc_mod.errors import raise_on_sigterm
-
-    raise_on_sigterm()  # stop_pool's terminate() then stops a compile and removes its files
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # SIGTERM stays instant, save in a compile
     # libraries loaded later read the variables (SciPy's own OpenBLAS, loaded with
     # scipy.linalg), those loaded already are limited now (NumPy's)
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -82,7 +79,7 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
     tasks = list(tasks)
     if not tasks:
         raise OcModInputError("grid", "is empty: nothing to sweep")
-    check_grid_size(len(tasks), "grid", MAX_RUNS)
+    check_grid_size(len(tasks), "grid", MAX_RUNS, what="runs")
     from tqdm.auto import tqdm  # heavy (it probes for notebooks): only for a sweep
 
     bar = tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False)

@@ -243,15 +243,35 @@ def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctr
 
 
 def _compile(cmd: list[str]) -> subprocess.CompletedProcess:
-    """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_signals)
+    """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on.
+
+    A process whose SIGTERM would kill it outright (a pool worker) turns it into
+    :class:`~oc_mod.errors.Terminated` while the compiler runs, so that the compiler is
+    stopped and its folder removed; elsewhere its SIGTERM stays as it is (instant)."""
+    import signal
+    import threading
+
+    from oc_mod.errors import Terminated
+
+    def stop(signum: int, frame: object) -> None:
+        raise Terminated()
+
+    swap = threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    if swap:
+        signal.signal(signal.SIGTERM, stop)
     try:
-        out, err = proc.communicate()
-    except BaseException:
-        proc.kill()
-        proc.wait()
-        raise
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=_default_signals)
+        try:
+            out, err = proc.communicate()
+        except BaseException:
+            proc.kill()
+            proc.wait()
+            raise
+    finally:
+        if swap:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
