@@ -1,11 +1,14 @@
 """Time-delay margins by simulation (the paper's Fig. 16 method), for any loop.
 
 A :class:`LoopProbe` runs the loop's robustness scenario (``loop.robustness``: a command
-that ends, a horizon, a step) at a delay and judges its quiet tail with
-:class:`~oc_mod.analysis.stability.OscillationCriterion`; the margin is bracketed by
-doubling and bisected to a stated resolution (:mod:`oc_mod.analysis.search`). Many
-searches advance together in lock-step batches (:func:`lockstep_delay_margins`). Exact
-and linear-theory margins: :mod:`oc_mod.analysis.lti`.
+that ends, checked or cut by :func:`margin_command`, a horizon, a step) at a delay and
+judges its quiet tail with :class:`~oc_mod.analysis.stability.OscillationCriterion`,
+extending the run while the verdict is undecided; the margin is bracketed by doubling and
+bisected to a stated resolution (:mod:`oc_mod.analysis.search`), and each row carries the
+evidence at the bracket's two ends (:func:`tdm_task`). A search that meets an undecided
+delay, or reaches its cap, claims no margin. Many searches advance together in lock-step
+batches (:func:`lockstep_delay_margins`). Exact and linear-theory margins:
+:mod:`oc_mod.analysis.lti`; a check against longer runs: :mod:`oc_mod.analysis.margin_check`.
 """
 
 from __future__ import annotations
@@ -403,10 +406,15 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
     Returns
     -------
     dict
-        ``law``, ``gamma``, the law's parameter by name (``nu``...), ``tdm_s``,
-        ``upper_s``, ``resolution_s``, ``evaluations``, ``verdict_at_upper``,
-        ``limited_by`` (``loop`` or ``integrator``), ``stiffness_ratio`` (the largest of
-        the search), ``weight_step``, ``dt``, ``backend`` (where the simulations ran).
+        ``loop``, ``law``, ``gamma``, the law's parameter by name (``nu``...),
+        ``status`` (``margin``, ``stable up to the cap`` or ``undecided``), ``tdm_s``
+        (``None`` unless a margin), ``lower_s``, ``upper_s``, ``resolution_s``,
+        ``evaluations``; the evidence ``verdict_at_lower`` / ``_upper``, ``rate_at_...``,
+        ``horizon_at_...``, ``amplitude_at_upper``, ``frequency_at_upper``,
+        ``rate_tolerance``; ``limited_by`` (``loop`` or ``integrator``) and
+        ``stiffness_ratio`` of the verdict that stands; ``scenario`` (how the command was
+        chosen), ``weight_step``, ``dt``, ``backend`` (where the simulations ran). A value
+        not measured is ``None``.
     """
     from oc_mod.codegen.compiled import resolve_backend
 
