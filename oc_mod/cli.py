@@ -132,8 +132,8 @@ def _parser() -> argparse.ArgumentParser:
     add_option(t, "--linear", "OCM only", action="store_true")
     add_option(t, "--dt", "the loop's margin scenario: GTM 0.005, benchmarks 0.001",
                type=_number, default=None)
-    add_option(t, "--resolution", "default 0.001", type=_number, default=1e-3)
-    add_option(t, "--tau-max", "default 2", type=_number, default=2.0)
+    add_option(t, "--resolution", "default 0.001", type=_number, default=None)
+    add_option(t, "--tau-max", "default 2", type=_number, default=None)
     _workers(t, "here processes, threads under --lockstep")
     add_option(t, "--lockstep", "same margins, several times faster", action="store_true")
     add_option(t, "--plot", "the curve as FILE.png", metavar="FILE.png")

@@ -4,6 +4,7 @@ the library and prints."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -141,7 +142,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     law = _law_from_args(args)
     out_path = None
-    if args.out:
+    if args.out is not None:
+        if not args.out.strip() or args.out.endswith(("/", os.sep)) or Path(args.out).is_dir():
+            raise OcModInputError("out", f"{args.out!r} is not a file name: give one, e.g. "
+                                  "run.npz")
         out_path = Path(args.out if args.out.endswith(".npz") else args.out + ".npz")
         _refuse_overwrite(args, out_path)
     if args.plot:
@@ -329,6 +333,10 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         if law != "ocm":
             raise OcModInputError("linear", "the Gamma -> inf limit is the optimal control "
                                   "modification's: use --law ocm")
+        for name in ("gamma", "dt", "resolution", "tau_max"):
+            if getattr(args, name, None) is not None:
+                raise OcModInputError(name, "does not apply to --linear (the Gamma -> inf "
+                                      "limit, exact)")
         rows = []
         for nu in parse_grid("0.1,0.2,...,1" if args.nu is None else args.nu, "nu"):
             lin = fast_limit_margin(loop, nu)
@@ -346,7 +354,9 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         for gamma in gammas:
             rows += dm.tdm_curve(law, gamma, values, loop=loop, executor=executor,
                                  workers=args.workers, progress=not args.json, dt=args.dt,
-                                 resolution=args.resolution, tau_max=args.tau_max,
+                                 resolution=1e-3 if args.resolution is None
+                                 else args.resolution,
+                                 tau_max=2.0 if args.tau_max is None else args.tau_max,
                                  weight_step=args.weight_step)
         for r in rows:
             r["method"] = "simulation"

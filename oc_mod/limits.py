@@ -15,6 +15,7 @@ naming the parameter (exit status 2 on the command line), before anything is bui
 
 from __future__ import annotations
 
+import math
 import os
 
 from oc_mod.errors import OcModInputError
@@ -53,8 +54,9 @@ def memory_budget() -> int:
     except ValueError:
         raise OcModInputError("OC_MOD_MEMORY_BUDGET", f"must be bytes, optionally with K, M "
                               f"or G, got {text!r}") from None
-    if not value > 0:
-        raise OcModInputError("OC_MOD_MEMORY_BUDGET", f"must be positive, got {text!r}")
+    if not (value > 0 and math.isfinite(value)):
+        raise OcModInputError("OC_MOD_MEMORY_BUDGET", f"must be a finite positive size (e.g. "
+                              f"8G), got {text[:40]!r}")
     return int(value)
 
 

@@ -495,3 +495,34 @@ def test_a_grid_product_beyond_the_cap_is_refused_before_it_is_built():
     assert proc.stderr.strip().splitlines()[-1] == ("oc-mod campaign: error: grid: 1.01e+08 "
                                                     "runs, more than the 100000 one sweep "
                                                     "may have: split it")
+
+
+# --- issue 23, item 5: silent wrong results and tracebacks, one line each ----------------
+
+@pytest.mark.parametrize(("argv", "env", "line"), [
+    (["simulate", "--loop", "scalar", "--tf", "1", "--out", ""], {},
+     "oc-mod simulate: error: out: '' is not a file name: give one, e.g. run.npz"),
+    (["simulate", "--loop", "scalar", "--tf", "1", "--out", "{tmp}/dd/"], {},
+     "oc-mod simulate: error: out: '{tmp}/dd/' is not a file name: give one, e.g. run.npz"),
+    (["tdm", "--linear", "--loop", "scalar", "--nu", "0.5", "--gamma", "5"], {},
+     "oc-mod tdm: error: gamma: does not apply to --linear (the Gamma -> inf limit, exact)"),
+    (["simulate", "--loop", "scalar", "--dt", "1e-320"], {},
+     "oc-mod simulate: error: dt: tf = 20 s at dt = 9.99989e-321 s is inf steps: more than "
+     "any run can hold; lengthen dt"),
+    (["simulate", "--loop", "scalar", "--tf", "1e308"], {},
+     "oc-mod simulate: error: tf: tf = 1e+308 s at dt = 0.001 s is inf steps: more than any "
+     "run can hold; shorten tf"),
+    (["simulate", "--loop", "scalar", "--tf", "1"], {"OC_MOD_MEMORY_BUDGET": "inf"},
+     "oc-mod simulate: error: OC_MOD_MEMORY_BUDGET: must be a finite positive size (e.g. 8G), "
+     "got 'inf'"),
+    (["simulate", "--loop", "scalar", "--tf", "1"], {"OC_MOD_MEMORY_BUDGET": "1e400"},
+     "oc-mod simulate: error: OC_MOD_MEMORY_BUDGET: must be a finite positive size (e.g. 8G), "
+     "got '1e400'"),
+], ids=["out-empty", "out-folder", "linear-gamma", "dt-tiny", "tf-huge", "budget-inf",
+        "budget-1e400"])
+def test_bad_input_is_one_line_and_nothing_written(tmp_path, argv, env, line):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    proc, _ = _cli(*argv, env={**os.environ, **env}, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [line.replace("{tmp}", str(tmp_path))]
+    assert not list(tmp_path.iterdir())

@@ -443,6 +443,11 @@ def n_steps_of(tf: float, dt: float) -> int:
         Naming ``dt`` if it is longer than ``tf`` or does not divide it.
     """
     n = tf / dt
+    if not n < 1e12:  # beyond any memory budget (and past int's range at inf)
+        which = "dt" if dt < 1e-9 else "tf"
+        raise OcModInputError(which, f"tf = {tf:g} s at dt = {dt:g} s is {n:.3g} steps: more "
+                              "than any run can hold; " + ("lengthen dt" if which == "dt"
+                                                           else "shorten tf"))
     if n < 1 - 1e-9:
         raise OcModInputError("dt", f"{dt:g} s is longer than the horizon tf = {tf:g} s")
     k = round(n)
