@@ -526,3 +526,22 @@ def test_bad_input_is_one_line_and_nothing_written(tmp_path, argv, env, line):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines() == [line.replace("{tmp}", str(tmp_path))]
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("argv", "line"), [
+    (["campaign", "--loop", "scalar", "--tf", "1", "--gamma", "1,2,...,inf"],
+     "oc-mod campaign: error: gamma: a range's ends and step must be finite numbers, got "
+     "'1,2,...,inf'"),
+    (["campaign", "--loop", "scalar", "--tf", "1", "--gamma", "1,nan,...,5"],
+     "oc-mod campaign: error: gamma: a range's ends and step must be finite numbers, got "
+     "'1,nan,...,5'"),
+    (["codegen", "--dt", "1e-320", "--out", "{tmp}/cg"],
+     "oc-mod codegen: error: dt: 9.99989e-321 s is below 1e-9 s: not a sample period a "
+     "controller runs at"),
+], ids=["range-inf", "range-nan", "codegen-dt"])
+def test_ranges_and_sample_periods_out_of_reason_are_one_line(tmp_path, argv, line):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    proc, _ = _cli(*argv, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [line]
+    assert not list(tmp_path.iterdir())

@@ -194,7 +194,10 @@ def parse_grid(text: str, name: str, *, positive: bool = True) -> list[float]:
         try:
             a, b, c = float(parts[0]), float(parts[1]), float(parts[3])
         except ValueError:
-            raise OcModInputError(name, f"not numbers in {text!r}") from None
+            raise OcModInputError(name, f"not numbers in {text[:80]!r}") from None
+        if not all(math.isfinite(v) for v in (a, b, c)):
+            raise OcModInputError(name, f"a range's ends and step must be finite numbers, got "
+                                  f"{text[:80]!r}")
         step = b - a
         if step <= 0 or c < a:
             raise OcModInputError(name, f"range {text!r} must increase")

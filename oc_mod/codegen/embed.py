@@ -96,6 +96,9 @@ def controller_settings(loop: object, law: str, dt: float | None, method: str,
 
     loop = resolve_loop(loop)
     dt = check_positive("dt", loop.dt if dt is None else dt)
+    if dt < 1e-9:  # the embedded step's arithmetic would be round-off
+        raise OcModInputError("dt", f"{dt:g} s is below 1e-9 s: not a sample period a "
+                              "controller runs at")
     _check_sample_period(loop, dt, method)
     if law not in KINDS or law == "fast_limit":
         raise OcModInputError("law", f"must be one of baseline, mrac, sigma, emod, ocm, got "
