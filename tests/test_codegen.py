@@ -184,12 +184,14 @@ def _probe(env: dict) -> list[str]:
 
 
 @needs_cc
-@pytest.mark.parametrize("damage", ["truncate", "tamper", "unrecorded"])
+@pytest.mark.parametrize("damage", ["truncate", "tamper", "unrecorded", "swapped"])
 def test_damaged_library_is_rebuilt_never_loaded(damage, tmp_path):
     """A truncated library (a bus error if loaded), one with one byte altered (it would
-    load and could silently change results) and one without its SHA-256 record are each
-    rebuilt by the next process with one warning, with results equal to a clean build.
-    Each process loads the library once (dlopen keeps a loaded library by path)."""
+    load and could silently change results), one without its SHA-256 record, and another
+    model's library put in its place together with that library's own record (the record
+    checks integrity, not what it was built for) are each rebuilt by the next process with
+    one warning, with results equal to a clean build. Each process loads the library once
+    (dlopen keeps a loaded library by path)."""
     env = {**os.environ, "OC_MOD_CACHE": str(tmp_path)}
     clean, first, lib = _probe(env)
     assert first == "1|0|"
@@ -200,8 +202,17 @@ def test_damaged_library_is_rebuilt_never_loaded(damage, tmp_path):
     elif damage == "tamper":
         k = len(data) // 2
         lib.write_bytes(data[:k] + bytes([data[k] ^ 0x01]) + data[k + 1:])
-    else:
+    elif damage == "unrecorded":
         lib.with_name(lib.name + ".sha256").unlink()
+    else:  # another Function's library and record, under this one's name
+        other_env = {**env, "OC_MOD_CACHE": str(tmp_path / "other")}
+        probe = _DAMAGE_PROBE.replace("ca.sin(x) * 1.5", "ca.cos(x) * 2.5")
+        out = subprocess.run([sys.executable, "-c", probe], env=other_env,
+                             capture_output=True, text=True, check=True).stdout.split()
+        other = Path(out[-1])
+        shutil.copy(other, lib)
+        shutil.copy(other.with_name(other.name + ".sha256"), lib.with_name(lib.name + ".sha256"))
+        assert cc._check_file(lib) is None  # its record matches: integrity alone passes
     values, status, _ = _probe(env)
     built, warned, message = status.split("|", 2)
     assert (built, warned) == ("1", "1") and "rebuilding it" in message

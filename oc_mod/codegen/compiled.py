@@ -33,7 +33,7 @@ import casadi as ca
 
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
 
-__all__ = ["DEFAULT_FLAGS", "CompilerNotFoundError", "cache_dir", "cached_library",
+__all__ = ["DEFAULT_FLAGS", "KEY_SYMBOL", "CompilerNotFoundError", "cache_dir", "cached_library",
            "clean_generated_c", "compile_function", "find_compiler",
            "library_path", "resolve_backend"]
 
@@ -151,11 +151,32 @@ def library_path(stem: str, key: Iterable[str], compiler: str, flags: tuple[str,
     -------
     pathlib.Path
     """
+    return cache_dir() / f"{stem}_{_request(key, compiler, flags)[:20]}.so"
+
+
+def _request(key: Iterable[str], compiler: str, flags: tuple[str, ...]) -> str:
+    """The SHA-256 of everything a library is built from: its name's hash, and the key
+    compiled into it (:data:`KEY_SYMBOL`)."""
     h = hashlib.sha256()
     for part in (*key, Path(compiler).name, " ".join(flags), ca.__version__, _LAYOUT):
         h.update(part.encode())
         h.update(b"\0")
-    return cache_dir() / f"{stem}_{h.hexdigest()[:20]}.so"
+    return h.hexdigest()
+
+
+#: A function compiled into every library, returning the SHA-256 of its request: a library
+#: is loaded only if it says it was built for the request at hand (a library and its
+#: record copied over from another model's are rebuilt, not used).
+KEY_SYMBOL = "oc_mod_library_key"
+
+
+def _built_for(lib: Path, want: str) -> bool:
+    """Whether ``lib`` holds the key of ``want`` (read from its bytes, not by loading it:
+    a process that loaded the wrong library could not load the right one by that path)."""
+    try:
+        return want.encode("ascii") in lib.read_bytes()
+    except OSError:
+        return False
 
 
 def _digest_file(path: Path) -> str:
@@ -204,9 +225,13 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         The compiler failed (its messages attached), or a library just built cannot be
         loaded.
     """
-    lib = library_path(stem, tuple(key), compiler, flags)
+    key = tuple(key)
+    lib = library_path(stem, key, compiler, flags)
+    want = _request(key, compiler, flags)
     if lib.exists():
         problem = _check_file(lib)
+        if problem is None and not _built_for(lib, want):
+            problem = "does not carry this request's key (another model's, or an older oc_mod's)"
         if problem is None:
             try:
                 return load(lib), lib, False
@@ -216,6 +241,8 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
                       stacklevel=3)
     with tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
         src = write_source(Path(tmp))
+        with src.open("a", encoding="utf-8") as fh:  # what it is built for, inside it
+            fh.write(f'\nconst char* {KEY_SYMBOL}(void) {{ return "{want}"; }}\n')
         out = Path(tmp) / lib.name
         # a compile takes seconds to tens of seconds: say so while it runs (reproduce shows
         # these records under the stage that waits for them)
