@@ -174,3 +174,56 @@ def test_fmu_command_line(tmp_path, capsys):
     assert main(["fmu", "--out", str(tmp_path / "c.zip")]) == 2
     assert main(["fmu", "--out", str(out), "--law", "mrac", "--nu", "0.1"]) == 2
     assert "nu" in capsys.readouterr().err
+
+
+@needs_cc
+def test_fmu_refuses_calls_out_of_order_and_says_why(tmp_path):
+    from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+    loop = load_loop("scalar")
+    path = write_fmu(tmp_path / "s.fmu", loop=loop, law="ocm")
+    md = fmpy.read_model_description(str(path))
+    unzipped = fmpy.extract(str(path))
+    said = []
+
+    def logger(env, name, status, category, message):
+        said.append((status, message.decode()))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ctrl")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    dt = loop.dt
+
+    def refused(call, words):
+        said.clear()
+        with pytest.raises(FMICallException):
+            call()
+        assert said and said[-1][0] == 3 and words in said[-1][1], said  # fmi2Error
+
+    try:
+        fmu.instantiate(callbacks=callbacks)
+        fmu.setupExperiment(startTime=0.0)
+        refused(lambda: fmu.doStep(0.0, dt), "before fmi2ExitInitializationMode")
+        refused(lambda: fmu.exitInitializationMode(), "not in initialisation mode")
+        fmu.enterInitializationMode()
+        refused(lambda: fmu.enterInitializationMode(), "only once")
+        fmu.exitInitializationMode()
+        refused(lambda: fmu.setReal([vr["nu"]], [1e300]), "a gain must lie in [1e-12, 1e+15]")
+        refused(lambda: fmu.doStep(0.0, float("nan")), "must be finite, the step > 0")
+        refused(lambda: fmu.doStep(0.0, -dt), "must be finite, the step > 0")
+        refused(lambda: fmu.doStep(float("nan"), dt), "must be finite")
+        fmu.doStep(0.0, dt)
+        fmu.doStep(dt, dt)
+        refused(lambda: fmu.doStep(0.0, dt), "time does not go backwards or jump")
+        refused(lambda: fmu.doStep(5 * dt, dt), "time does not go backwards or jump")
+        fmu.doStep(2 * dt, dt)  # the right point still works after the refusals
+        fmu.terminate()
+        refused(lambda: fmu.doStep(3 * dt, dt), "after fmi2Terminate")
+        refused(lambda: fmu.terminate(), "not initialised, or terminated")
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(unzipped, ignore_errors=True)

@@ -25,6 +25,7 @@ from oc_mod.codegen.compiled import find_compiler
 from oc_mod.codegen.embed import controller_settings, write_controller
 from oc_mod.codegen.templates import FMU_C
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
+from oc_mod.laws import PARAMETER_RANGE
 
 __all__ = ["MODEL_IDENTIFIER", "fmu_variables", "write_fmu"]
 
@@ -217,6 +218,7 @@ def write_fmu(out: str | Path, *, loop: object = None, law: str = "ocm",
         offsets = ["OC_MOD_P_GAMMA" if g == "gamma" else "OC_MOD_P_K" for g in gains]
         (src / "fmi2_controller.c").write_text(FMU_C.format(
             loop=loop.name, version=__version__, dt=repr(dt), guid=guid, n_gains=len(gains),
+            gain_min=PARAMETER_RANGE[0], gain_max=PARAMETER_RANGE[1],
             gain_offsets=", ".join([*offsets, "0"])))
         binary = Path(tmp) / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
         binary.parent.mkdir(parents=True)

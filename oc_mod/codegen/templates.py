@@ -282,6 +282,10 @@ typedef struct {{
 #define fmi2False 0
 
 #define OC_MOD_GUID "{guid}"
+/* the command line's range of gains and law parameters (oc_mod.laws.PARAMETER_RANGE) */
+#define OC_MOD_GAIN_MIN {gain_min!r}
+#define OC_MOD_GAIN_MAX {gain_max!r}
+#define OC_MOD_GAIN_RANGE "{gain_min:g}, {gain_max:g}"
 #define OC_MOD_NIN (OC_MOD_NSENSOR + OC_MOD_NR)
 /* value references: inputs, then the commands (clipped, then unclipped), then the gains */
 #define VR_UC_SAT OC_MOD_NIN
@@ -297,6 +301,7 @@ typedef struct {{
   double p[OC_MOD_NP];
   double uc[OC_MOD_NU], uc_sat[OC_MOD_NU];
   double time;
+  int phase;  /* 0 instantiated, 1 initialisation mode, 2 stepping, 3 terminated */
   int status;
   int logging;
   const fmi2CallbackFunctions* cb;
@@ -306,7 +311,8 @@ typedef struct {{
 static void say(const Instance* c, fmi2Status status, const char* category, const char* msg) {{
   if (c != NULL && c->cb != NULL && c->cb->logger != NULL
       && (c->logging || status >= fmi2Warning))
-    c->cb->logger(c->cb->componentEnvironment, c->name, status, category, "%s", msg);
+    /* the message as the format (ours hold no %): importers such as FMPy read only that */
+    c->cb->logger(c->cb->componentEnvironment, c->name, status, category, msg);
 }}
 
 static void reset(Instance* c) {{
@@ -316,7 +322,14 @@ static void reset(Instance* c) {{
   for (i = 0; i < OC_MOD_NP; ++i) c->p[i] = oc_mod_params[i];
   for (i = 0; i < OC_MOD_NU; ++i) c->uc[i] = c->uc_sat[i] = 0.0;
   c->time = 0.0;
+  c->phase = 0;
   c->status = OC_MOD_OK;
+}}
+
+/* A call out of its place in the FMI 2.0 state machine: fmi2Error, said. */
+static fmi2Status out_of_order(Instance* c, const char* msg) {{
+  say(c, fmi2Error, "logStatusError", msg);
+  return fmi2Error;
 }}
 
 const char* fmi2GetTypesPlatform(void) {{ return "default"; }}
@@ -353,19 +366,38 @@ void fmi2FreeInstance(fmi2Component c) {{ free(c); }}
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
                                fmi2Real tolerance, fmi2Real startTime,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime) {{
+  Instance* s = (Instance*)c;
   (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-  if (c == NULL) return fmi2Error;
-  ((Instance*)c)->time = startTime;
+  if (s == NULL) return fmi2Error;
+  if (s->phase != 0) return out_of_order(s, "fmi2SetupExperiment: only before initialisation");
+  if (!isfinite(startTime)) return out_of_order(s, "fmi2SetupExperiment: startTime not finite");
+  s->time = startTime;
   return fmi2OK;
 }}
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {{
-  return c == NULL ? fmi2Error : fmi2OK;
+  Instance* s = (Instance*)c;
+  if (s == NULL) return fmi2Error;
+  if (s->phase != 0)
+    return out_of_order(s, "fmi2EnterInitializationMode: only once, after instantiation");
+  s->phase = 1;
+  return fmi2OK;
 }}
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {{
-  return c == NULL ? fmi2Error : fmi2OK;
+  Instance* s = (Instance*)c;
+  if (s == NULL) return fmi2Error;
+  if (s->phase != 1)
+    return out_of_order(s, "fmi2ExitInitializationMode: not in initialisation mode");
+  s->phase = 2;
+  return fmi2OK;
 }}
-fmi2Status fmi2Terminate(fmi2Component c) {{ return c == NULL ? fmi2Error : fmi2OK; }}
+fmi2Status fmi2Terminate(fmi2Component c) {{
+  Instance* s = (Instance*)c;
+  if (s == NULL) return fmi2Error;
+  if (s->phase != 2) return out_of_order(s, "fmi2Terminate: not initialised, or terminated");
+  s->phase = 3;
+  return fmi2OK;
+}}
 
 fmi2Status fmi2Reset(fmi2Component c) {{
   if (c == NULL) return fmi2Error;
@@ -401,8 +433,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     fmi2ValueReference v = vr[i];
     if (v < OC_MOD_NIN) s->in[v] = value[i];
     else if (v >= VR_GAIN0 && v < VR_GAIN0 + N_GAINS) {{
-      if (!(value[i] > 0.0) || !isfinite(value[i])) {{
-        say(s, fmi2Error, "logStatusError", "fmi2SetReal: a gain must be positive and finite");
+      if (!(value[i] >= OC_MOD_GAIN_MIN && value[i] <= OC_MOD_GAIN_MAX)) {{
+        say(s, fmi2Error, "logStatusError", "fmi2SetReal: a gain must lie in [" OC_MOD_GAIN_RANGE
+            "], as the command line's");
         return fmi2Error;
       }}
       s->p[gain_offset[v - VR_GAIN0]] = value[i];
@@ -497,6 +530,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
   Instance* s = (Instance*)c;
   (void)noSetFMUStatePriorToCurrentCommunicationPoint;
   if (s == NULL) return fmi2Error;
+  if (s->phase != 2)
+    return out_of_order(s, s->phase == 3 ? "fmi2DoStep: after fmi2Terminate"
+                                         : "fmi2DoStep: before fmi2ExitInitializationMode");
+  if (!isfinite(currentCommunicationPoint) || !isfinite(communicationStepSize)
+      || !(communicationStepSize > 0.0))
+    return out_of_order(s, "fmi2DoStep: the time and the step must be finite, the step > 0");
+  if (fabs(currentCommunicationPoint - s->time) > 1e-9 * OC_MOD_DT + 1e-12 * fabs(s->time))
+    return out_of_order(s, "fmi2DoStep: currentCommunicationPoint is not where the last step "
+                           "ended (time does not go backwards or jump)");
   /* the step integrates the reference model and the weights over exactly one sample */
   if (fabs(communicationStepSize - OC_MOD_DT) > 1e-9 * OC_MOD_DT) {{
     say(s, fmi2Error, "logStatusError",
