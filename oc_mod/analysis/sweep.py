@@ -115,17 +115,22 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
 
 
 def stop_pool(ex: ProcessPoolExecutor) -> None:
-    """Terminate a pool's workers now (they ignore Ctrl-C, see :func:`worker_init`) and
-    cancel what is queued.
+    """Terminate a pool's workers now (they ignore Ctrl-C, see :func:`worker_init`), cancel
+    what is queued, and wait (up to 10 s each) until they are gone.
 
     Parameters
     ----------
     ex : concurrent.futures.ProcessPoolExecutor
         A pool this process made.
     """
-    for proc in list(getattr(ex, "_processes", {}).values()):
+    procs = list(getattr(ex, "_processes", {}).values())
+    for proc in procs:
         proc.terminate()
     ex.shutdown(wait=False, cancel_futures=True)
+    # gone before the caller cleans up: a worker still writing into a folder being removed
+    # would leave it behind
+    for proc in procs:
+        proc.join(timeout=10)
 
 
 def write_table(rows: Sequence[dict[str, Any]], stem: str | Path, *,
