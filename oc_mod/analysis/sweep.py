@@ -40,7 +40,10 @@ def worker_init() -> None:
 
     from threadpoolctl import threadpool_limits
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # SIGTERM stays instant, save in a compile
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # SIGTERM instant (save in a compile): a forked worker would inherit the command line's
+    # handler, raise in its task, and live on waiting for the next one
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     # libraries loaded later read the variables (SciPy's own OpenBLAS, loaded with
     # scipy.linalg), those loaded already are limited now (NumPy's)
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):

@@ -248,7 +248,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         # these records under the stage that waits for them)
         _LOG.info("compiling %s (%d kB of C)", stem, src.stat().st_size // 1024)
         t0 = time.perf_counter()
-        proc = _compile([compiler, *flags, str(src), "-o", str(out), "-lm"])
+        proc = _compile([compiler, *flags, str(src), "-o", str(out), "-lm"], Path(tmp))
         _LOG.info("compiled %s in %.1f s", stem, time.perf_counter() - t0)
         if proc.returncode != 0 or not out.exists():
             last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
@@ -269,12 +269,13 @@ def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctr
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _compile(cmd: list[str]) -> subprocess.CompletedProcess:
+def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
     """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on.
 
     A process whose SIGTERM would kill it outright (a pool worker) turns it into
-    :class:`~oc_mod.errors.Terminated` while the compiler runs, so that the compiler is
-    stopped and its folder removed; elsewhere its SIGTERM stays as it is (instant)."""
+    :class:`~oc_mod.errors.Terminated` while the compiler runs: the compiler is stopped, its
+    ``folder`` removed, and the process ends as SIGTERM would have ended it (a pool worker
+    would otherwise wait for its next task); elsewhere SIGTERM stays as it is (instant)."""
     import signal
     import threading
 
@@ -292,9 +293,12 @@ def _compile(cmd: list[str]) -> subprocess.CompletedProcess:
                                 preexec_fn=_default_signals)
         try:
             out, err = proc.communicate()
-        except BaseException:
+        except BaseException as exc:
             proc.kill()
             proc.wait()
+            if swap and isinstance(exc, Terminated):
+                shutil.rmtree(folder, ignore_errors=True)
+                os._exit(143)
             raise
     finally:
         if swap:
