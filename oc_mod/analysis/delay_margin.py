@@ -34,12 +34,6 @@ __all__ = ["LoopProbe", "QuietAfter", "TDMTask", "margin_command", "saturated", 
            "tdm_task"]
 
 
-def _backend(backend: str) -> str:
-    from oc_mod.codegen.compiled import resolve_backend
-
-    return resolve_backend(backend)
-
-
 @dataclass(frozen=True)
 class LoopProbe:
     """Run a loop's robustness scenario at a delay and judge its quiet tail (picklable).
@@ -134,7 +128,7 @@ class LoopProbe:
             if i == 0 and first is not None:
                 continue
             res = simulate(loop, self.law, tf=T, dt=dt, delay=tau, command=self.command[0],
-                           weight_step=self.weight_step, backend=_backend(self.backend))
+                           weight_step=self.weight_step, backend=self.backend)
             v = self.judge(res)
             if v.stable is not None:
                 return v

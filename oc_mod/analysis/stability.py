@@ -47,10 +47,7 @@ import numpy as np
 
 from oc_mod.validation import check_positive
 
-__all__ = ["OUTCOMES", "OscillationCriterion", "Verdict", "envelope_growth_rate"]
-
-#: The outcomes of a judged run.
-OUTCOMES = ("decays", "sustained oscillation", "diverges", "undecided")
+__all__ = ["OscillationCriterion", "Verdict", "envelope_growth_rate"]
 
 
 @dataclass(frozen=True)
@@ -102,16 +99,6 @@ class Verdict:
     frequency: float = float("nan")
     tolerance: float = float("nan")
     window: tuple[float, float] = field(default=(float("nan"), float("nan")))
-
-    @property
-    def outcome(self) -> str:
-        """One of :data:`OUTCOMES`."""
-        if self.stable is None:
-            return "undecided"
-        if self.stable:
-            return "decays"
-        return "sustained oscillation" if "oscillation" in self.reason and \
-            self.reason != "growing oscillation" else "diverges"
 
     @property
     def near_bound(self) -> bool:

@@ -163,7 +163,7 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
     from concurrent.futures import ThreadPoolExecutor
 
     from oc_mod.codegen.batch import batch_stepper
-    from oc_mod.sim.integrate import carried_state, delay_taps
+    from oc_mod.sim.integrate import carried_state
 
     n = len(runs)
     n_steps = n_steps_of(tf, dt)
@@ -189,7 +189,7 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
         S = np.stack([carried_state(hj, initial_state(loop, h, x0s[i], xm0s[i], i),
                                     runs[i][1], runs[i][2]) for hj, i in zip(hs, idx, strict=True)],
                      axis=1)
-        taps = [delay_taps(hj.delay, dt, h.stages)[1:] for hj in hs]
+        taps = [hj.taps[1:] for hj in hs]
         jobs += [(idx[j:j + width], S[:, j:j + width], taps[j:j + width], R, r, stepper, h,
                   build_s) for j in range(0, len(idx), width)]
 

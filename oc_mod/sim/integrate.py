@@ -15,7 +15,8 @@ step, delay, gain or horizon.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -114,6 +115,8 @@ class Stepper:
     n_input: int
     n_command: int
     fns: object = None
+    #: The virtual machine's folds of this step, one per delay taps (:func:`run_horizon`).
+    folds: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def n_out(self) -> int:
@@ -184,6 +187,11 @@ class Horizon:
     def fns(self) -> object:
         """What the loop builder attached."""
         return self.stepper.fns
+
+    @cached_property
+    def taps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """:func:`delay_taps` of this run's delay and step."""
+        return delay_taps(self.delay, self.dt, self.stages)
 
 
 def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
@@ -304,7 +312,7 @@ def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float) -> np.ndar
     -------
     numpy.ndarray, shape (h.stepper.n_carried,)
     """
-    ab = delay_taps(h.delay, h.dt, h.stages)[0]
+    ab = h.taps[0]
     return np.concatenate([np.asarray(y0, float), [gamma, k, h.dt], ab])
 
 
@@ -312,9 +320,9 @@ def _vm_fold(h: Horizon) -> ca.Function:
     """The step with its delay history in the carried state, folded over :data:`CHUNK`
     steps, for CasADi's virtual machine (built per delay and step; nothing compiles)."""
     st = h.stepper
-    _, first, w, nb = delay_taps(h.delay, h.dt, h.stages)
+    _, first, w, nb = h.taps
     key = (nb, tuple(first), tuple(w.ravel()))
-    memo = _VM_FOLDS.setdefault(id(st.step), (st.step, {}))[1]
+    memo = st.folds
     if key in memo:
         return memo[key]
     n_u, ns, nc = st.n_input, len(st.stages), st.n_carried
@@ -336,12 +344,7 @@ def _vm_fold(h: Horizon) -> ca.Function:
     if len(memo) > 32:
         memo.pop(next(iter(memo)))
     memo[key] = fold
-    if len(_VM_FOLDS) > 32:
-        _VM_FOLDS.pop(next(iter(_VM_FOLDS)))
     return fold
-
-
-_VM_FOLDS: dict[int, tuple[ca.Function, dict]] = {}
 
 
 def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,
@@ -371,9 +374,8 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
     if backend == "compiled":
         from oc_mod.codegen.batch import batch_stepper
 
-        taps = delay_taps(h.delay, h.dt, h.stages)[1:]
         return batch_stepper(h.step, 1).run(s0[:, None], np.asarray(R, float).T,
-                                            taps=[taps]).out[0]
+                                            taps=[h.taps[1:]]).out[0]
     if backend != "vm":
         raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
     fold = _vm_fold(h)
