@@ -112,16 +112,23 @@ def gtm_scripts(src: Path) -> str:
     return "\n\n".join(out)
 
 
-def gtm_against_plain(weight_step: str = "coupled") -> tuple[float, float]:
+def gtm_against_plain(weight_step: str = "coupled", rounds: int = 5
+                      ) -> tuple[float, float, str, dict]:
     """The GTM's single compiled run and plain_loop.c, both -O3 -march=native, no FMA
-    (``coupled``: RK4 on the weights too, plain_loop.c's arithmetic)."""
+    (``coupled``: RK4 on the weights too, plain_loop.c's arithmetic). The library is built
+    by the compiler oc_mod picks for step libraries; plain_loop.c by every compiler present,
+    its best kept (the fastest the host allows)."""
+    import shutil
+    import time
+
     import numpy as np
 
     sys.path.insert(0, str(HERE))
     import bench_codegen
 
     from oc_mod import gtm_loop
-    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.codegen.batch import STEP_COMPILERS, batch_stepper, step_flags
+    from oc_mod.codegen.compiled import find_compiler
     from oc_mod.sim.integrate import carried_state, delay_taps
     from oc_mod.sim.run import initial_state, stage_command
     from oc_mod.spec.build import build_loop
@@ -129,20 +136,25 @@ def gtm_against_plain(weight_step: str = "coupled") -> tuple[float, float]:
     flags = ("-O3", "-march=native", "-ffp-contract=off")
     bench_codegen.DEFAULT_FLAGS = flags
     loop, law, dt = gtm_loop(), bench_codegen.LAW, 0.005
-    t_plain = bench_codegen.plain_loop(loop, dt, 9)[0]
     h = build_loop(loop, "ocm", dt, round(40.0 / dt), weight_step=weight_step)
-    st = batch_stepper(h.step, 1, flags=(*flags, "-fPIC", "-shared", "-Wno-psabi"))
+    cc = find_compiler(STEP_COMPILERS)
+    st = batch_stepper(h.step, 1, compiler=cc,
+                       flags=step_flags(cc, (*flags, "-fPIC", "-shared", "-Wno-psabi")))
     S = carried_state(h, initial_state(loop, h), law.gamma, law.k)[:, None]
     R = np.ascontiguousarray(stage_command(loop, h, dt).T)
     taps = [delay_taps(0.0, dt, h.stages)[1:]]
-    import time
-
+    compilers = [c for c in ("gcc", "clang") if shutil.which(c)]
+    plain = {c: float("inf") for c in compilers}
     best = float("inf")
-    for _ in range(9):
-        t0 = time.perf_counter()
-        st.run(S, R, taps=taps)
-        best = min(best, time.perf_counter() - t0)
-    return best, t_plain
+    for _ in range(rounds):  # interleaved: a neighbour's load hits both alike
+        for name in compilers:
+            bench_codegen.find_compiler = lambda name=name: name
+            plain[name] = min(plain[name], bench_codegen.plain_loop(loop, dt, 9)[0])
+        for _ in range(9):
+            t0 = time.perf_counter()
+            st.run(S, R, taps=taps)
+            best = min(best, time.perf_counter() - t0)
+    return best, min(plain.values()), Path(cc).name, plain
 
 
 def main() -> None:
@@ -196,14 +208,15 @@ def main() -> None:
           + ", ".join(f"{c}: {v}" for c, v in same.items()))
     for name, text in gtm.items():
         print(f"\n### {name}: bench_simulation.py, bench_batch.py\n\n{text}")
-    run, plain = gtm_against_plain()
-    exact, _ = gtm_against_plain("exact")
+    run, plain, cc, each = gtm_against_plain()
+    exact = gtm_against_plain("exact")[0]
     print(f"\nGTM, 40 s at dt 0.005, -O3 -march=native -ffp-contract=off, best of 9: compiled "
-          f"step library {run * 1e3:.1f} ms with RK4 on the weights (plain_loop.c's "
+          f"step library ({cc}) {run * 1e3:.1f} ms with RK4 on the weights (plain_loop.c's "
           f"arithmetic; the library also records every signal at every step), "
-          f"plain_loop.c {plain * 1e3:.1f} ms: ratio {run / plain:.2f}; with the exact "
-          f"weight step (the default) {exact * 1e3:.1f} ms")
-
+          f"plain_loop.c {plain * 1e3:.1f} ms (best of "
+          + ", ".join(f"{c} {t * 1e3:.1f}" for c, t in each.items())
+          + f"): ratio {run / plain:.2f}; with the exact weight step (the default) "
+          f"{exact * 1e3:.1f} ms")
 
 if __name__ == "__main__":
     main()

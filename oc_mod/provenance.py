@@ -33,10 +33,11 @@ def _git_commit() -> str | None:
 
 
 def _compiler() -> str | None:
+    from oc_mod.codegen.batch import STEP_COMPILERS
     from oc_mod.codegen.compiled import CompilerNotFoundError, find_compiler
 
     try:
-        cc = find_compiler()
+        cc = find_compiler(STEP_COMPILERS)  # the compiler of the step libraries
     except CompilerNotFoundError:
         return None
     try:

@@ -124,7 +124,7 @@ def test_emitted_c_matches_the_function_on_every_operation(width):
     # (a tap reaches history index n_buffer at most, as delay_taps makes them)
     taps = [(rng.integers(0, max(nb, 1), 2), rng.uniform(0.0, 1.0, (2, 2)) * (nb > 0), int(nb))
             for nb in rng.integers(0, 5, width)]
-    s_end, out, peak, total = stepper.run(S, R, taps=taps)
+    s_end, out, peak, total, _ = stepper.run(S, R, taps=taps)
     np.testing.assert_array_equal(peak, np.max(np.abs(out), axis=2))
     np.testing.assert_allclose(total, np.sum(out, axis=2), rtol=1e-13, atol=1e-13)
     for lane in range(width):

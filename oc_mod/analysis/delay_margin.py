@@ -118,17 +118,20 @@ class LoopProbe:
         -------
         Verdict
         """
-        from oc_mod.sim.run import simulate
+        from oc_mod.sim.run import extend, simulate
 
         loop = self._loop()
         crit = self.criterion
         horizons = crit.horizons(self.scenario[1])
-        v = first
+        v, res = first, None
         for i, T in enumerate(horizons):
             if i == 0 and first is not None:
                 continue
-            res = simulate(loop, self.law, tf=T, dt=dt, delay=tau, command=self.command[0],
-                           weight_step=self.weight_step, backend=self.backend)
+            # a longer horizon continues the run where it stopped (the same samples as a
+            # run from t = 0, bit for bit), unless there is none to continue
+            res = (simulate(loop, self.law, tf=T, dt=dt, delay=tau, command=self.command[0],
+                            weight_step=self.weight_step, backend=self.backend)
+                   if res is None else extend(res, T))
             v = self.judge(res)
             if v.stable is not None:
                 return v
@@ -184,22 +187,31 @@ class LoopProbe:
                  threads: int | None, width: int) -> list[Verdict]:
         """:meth:`run_at` for many runs, lock-step: each horizon's undecided runs at once
         (runs at one step share a batch)."""
-        from oc_mod.sim.batch import simulate_batch
+        from oc_mod.sim.batch import extend_batch, simulate_batch
 
         horizons = self.criterion.horizons(self.scenario[1])
         verdicts: list[Verdict | None] = [None] * len(taus)
+        kept: dict[int, object] = {}  # the undecided runs, continued at the next horizon
         for T in horizons:
             open_ = [i for i, v in enumerate(verdicts) if v is None or v.stable is None]
             for h in sorted({steps[i] for i in open_}):
-                idx = [i for i in open_ if steps[i] == h]
-                batch = simulate_batch(self._loop(), [laws[i] for i in idx], tf=T, dt=h,
-                                       delay=[taus[i] for i in idx], threads=threads,
-                                       width=width,
-                                       summarize=self.judge, backend="batch",
-                                       command=self.command[0],
-                                       weight_step=self.weight_step)
-                for i, v in zip(idx, batch, strict=True):
-                    verdicts[i] = v
+                at_h = [i for i in open_ if steps[i] == h]
+                go_on = [i for i in at_h if i in kept]
+                anew = [i for i in at_h if i not in kept]
+                done = []
+                if go_on:
+                    done += zip(go_on, extend_batch([kept.pop(i) for i in go_on], T,
+                                                    threads=threads, width=width), strict=True)
+                if anew:
+                    done += zip(anew, simulate_batch(
+                        self._loop(), [laws[i] for i in anew], tf=T, dt=h,
+                        delay=[taus[i] for i in anew], threads=threads, width=width,
+                        backend="batch", command=self.command[0],
+                        weight_step=self.weight_step), strict=True)
+                for i, res in done:
+                    verdicts[i] = v = self.judge(res)
+                    if v.stable is None and res.resume is not None:
+                        kept[i] = res
         return verdicts  # type: ignore[return-value]
 
     def judge(self, res: object) -> Verdict:

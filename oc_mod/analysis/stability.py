@@ -40,6 +40,7 @@ turn into growth after 50 s). Where the evidence cannot decide, the verdict says
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -147,16 +148,34 @@ def envelope_growth_rate(t: np.ndarray, a: np.ndarray, floor: float) -> float:
     inner = (a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])
     idx = np.flatnonzero(inner) + 1
     if idx.size >= 4:
-        return float(np.polyfit(t[idx], np.log(a[idx] + floor), 1)[0])
-    return float(np.polyfit(t, np.log(a + floor), 1)[0])
+        return _slope(t[idx], np.log(a[idx] + floor))
+    return _slope(t, np.log(a + floor))
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> float:
+    """Least-squares slope of ``y(x)`` (``polyfit(x, y, 1)[0]`` without its Vandermonde and
+    SVD: the verdict takes one for every window of every run)."""
+    xc = x - x.mean()
+    return float(xc @ (y - y.mean()) / (xc @ xc))
+
+
+@functools.lru_cache(maxsize=64)
+def _projector(n: int, degree: int) -> np.ndarray:
+    """Orthonormal basis (n x degree+1) of the polynomials of ``degree`` on ``n`` evenly
+    spaced samples: a window's trend is ``E Q Q'``."""
+    x = np.arange(n) / max(n - 1, 1)
+    Q, _ = np.linalg.qr(np.vander(x, degree + 1))
+    Q.setflags(write=False)
+    return Q
 
 
 def _detrended(tt: np.ndarray, E: np.ndarray, degree: int) -> np.ndarray:
+    """``E`` less its least-squares polynomial trend of ``degree`` over ``tt`` (evenly
+    spaced, as a fixed-step run's samples are)."""
     if degree < 0 or tt.size <= degree + 1:
         return E
-    x = (tt - tt[0]) / max(tt[-1] - tt[0], 1e-12)
-    V = np.vander(x, degree + 1)
-    return E - (V @ np.linalg.lstsq(V, E.T, rcond=None)[0]).T
+    Q = _projector(tt.size, degree)
+    return E - (E @ Q) @ Q.T
 
 
 def _frequency(tt: np.ndarray, E: np.ndarray) -> float:
@@ -276,8 +295,9 @@ class OscillationCriterion:
         ahead = np.linalg.norm(E_all[:, t < q0 - 1e-12], axis=0)
         peak = float(np.max(ahead)) if ahead.size else 0.0
         rms, slope, cyc = [], [], []
-        for j in range(n_w):
-            sel = (t >= q0 + j * half - 1e-12) & (t <= q0 + (j + 1) * half + 1e-12)
+        for j in range(n_w):  # t is sorted: each window a slice, found by bisection
+            sel = slice(int(np.searchsorted(t, q0 + j * half - 1e-12, "left")),
+                        int(np.searchsorted(t, q0 + (j + 1) * half + 1e-12, "right")))
             tt = t[sel]
             E = _detrended(tt, E_all[:, sel], self.detrend)
             amp = np.linalg.norm(E, axis=0)

@@ -33,10 +33,11 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from oc_mod.codegen.compiled import cached_library, find_compiler
+from oc_mod.codegen.compiled import cached_library, find_compiler, is_clang
 from oc_mod.errors import OcModInputError
 
-__all__ = ["BATCH_FLAGS", "BatchRun", "BatchStepper", "batch_source", "batch_stepper"]
+__all__ = ["BATCH_FLAGS", "STEP_COMPILERS", "BatchRun", "BatchStepper", "batch_source",
+           "batch_stepper", "step_flags"]
 
 #: Flags of batch libraries: ``-march=native`` for the widest vectors the processor has,
 #: no FMA contraction (the lanes then equal the scalar Function exactly), and no global
@@ -47,6 +48,30 @@ __all__ = ["BATCH_FLAGS", "BatchRun", "BatchStepper", "batch_source", "batch_ste
 # 24 s; the Fig. 16 curve with a warm cache 1.23 s against 1.33 s
 BATCH_FLAGS: tuple[str, ...] = ("-O2", "-fno-gcse", "-fno-tree-pre", "-march=native",
                                 "-ffp-contract=off", "-fPIC", "-shared", "-Wno-psabi")
+#: The compilers step libraries look for, in order, when ``$CC`` is not set: clang first,
+#: which compiles a step several times faster than gcc and runs it as fast or faster
+#: (``benchmarks/bench_step_library.py`` prints both); the arithmetic, with contraction
+#: off, is the same.
+STEP_COMPILERS: tuple[str, ...] = ("clang", "cc", "gcc")
+_GCC_ONLY = ("-fno-gcse", "-fno-tree-pre", "-Wno-psabi")
+
+
+def step_flags(compiler: str, flags: tuple[str, ...] = BATCH_FLAGS) -> tuple[str, ...]:
+    """``flags`` as ``compiler`` takes them: gcc's own passes dropped for clang (which has
+    neither pass nor the ABI note the last silences).
+
+    Parameters
+    ----------
+    compiler : str
+        The C compiler.
+    flags : tuple of str, optional
+        gcc-style flags.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(f for f in flags if f not in _GCC_ONLY) if is_clang(compiler) else flags
 
 # element-wise through libm (few in a step: the vector ops dominate)
 _LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
@@ -132,11 +157,13 @@ def batch_source(step: ca.Function, width: int) -> str:
     -------
     str
         C defining ``void run(double* s, double* s2, const double* R, double* out, long
-        n, double* stats)``: ``n`` steps from ``s`` (``[element][run]``, overwritten by
-        the final state; ``s2`` is scratch of the same size), ``R`` the shared command of
-        each step (``[step][element]``), ``out`` the recorded signals
-        (``[run][signal][step]``), ``stats`` each signal's peak and sum (see
-        :class:`BatchRun`).
+        n, double* stats, double* hist, long H, const long* first, const double* w, long*
+        head)``: ``n`` steps from ``s`` (``[element][run]``, overwritten by the final
+        state; ``s2`` is scratch of the same size), ``R`` the shared command of each step
+        (``[step][element]``), ``out`` the recorded signals (``[run][signal][step]``),
+        ``stats`` each signal's peak and sum (see :class:`BatchRun`); ``hist`` the ring of
+        the last ``H`` delivered inputs, read through each run's taps ``first``, ``w`` and
+        starting at ``*head``, which is left where the run stopped (so a run continues).
 
     Raises
     ------
@@ -195,7 +222,7 @@ static inline void step(const vu* restrict s, const double* restrict R, const vd
    and the next with weights w[i][0][b], w[i][1][b] (each run its own delay). */
 #define TILE {tile}
 void run(double* s_, double* s2_, const double* R, double* out, long n, double* stats,
-         double* hist_, long H, const long* first, const double* w) {{
+         double* hist_, long H, const long* first, const double* w, long* head_io) {{
   static _Thread_local vd tile[TILE * {no}];
   double* peak = stats;             /* [run][signal]: largest |value| (NaN ignored) */
   double* total = stats + W * {no};  /* [run][signal]: sum (NaN or inf: not finite) */
@@ -204,7 +231,7 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
   vu* hist = (vu*)hist_;
   vu* t;
   vd D[{nd}], uk[{nu}];
-  long k0, k, kn, j, head = 0;
+  long k0, k, kn, j, head = *head_io;  /* a continued run goes on where it stopped */
   int b, i, u;
   for (j = 0; j < 2 * W * {no}; ++j) stats[j] = 0.0;
   for (j = 0; j < {nd}; ++j) D[j] = splat(0.0);
@@ -229,18 +256,23 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
       t = s; s = s2; s2 = t;
     }}
     for (j = 0; j < {no}; ++j)
-      for (k = 0; k < kn; ++k) {{
-        vd v = tile[k * {no} + j];
-        double* d = out + j * n + k0 + k;
-        for (b = 0; b < W; ++b) {{
-          double x = LANE(v, b), ax = fabs(x);
-          d[b * {no} * n] = x;
-          if (ax > peak[b * {no} + j]) peak[b * {no} + j] = ax;
-          total[b * {no} + j] += x;
+      for (b = 0; b < W; ++b) {{
+        /* peak and sum in registers: through the pointers, each step would wait on the
+           last one's store (they may alias out); the sum's order is the steps' */
+        double pk = peak[b * {no} + j], tot = total[b * {no} + j];
+        double* d = out + (b * {no} + j) * n + k0;
+        for (k = 0; k < kn; ++k) {{
+          double x = LANE(tile[k * {no} + j], b), ax = fabs(x);
+          d[k] = x;
+          if (ax > pk) pk = ax;
+          tot += x;
         }}
+        peak[b * {no} + j] = pk;
+        total[b * {no} + j] = tot;
       }}
   }}
   if (n % 2) memcpy(s_, s2_, sizeof(vu) * {ns});  /* the final state lands in s_ */
+  *head_io = head;
 }}
 
 int width(void) {{ return W; }}
@@ -271,12 +303,17 @@ class BatchRun(NamedTuple):
         signals are written: a run in range is then recognised without reading them).
     total : numpy.ndarray, shape (width, n_out)
         Sum of each signal; not finite when the signal has a NaN or an infinity.
+    history : tuple of numpy.ndarray
+        Each run's delivered inputs at the end, newest first (``(n_buffer + 1, n_input)``
+        for a run with delay taps, ``(0, n_input)`` without): with ``state``, where a
+        continued run starts (:meth:`BatchStepper.run`'s ``history``).
     """
 
     state: np.ndarray
     out: np.ndarray
     peak: np.ndarray
     total: np.ndarray
+    history: tuple = ()
 
 
 @dataclass
@@ -308,12 +345,13 @@ class BatchStepper:
         self._lib = ctypes.CDLL(str(self.library))
         self._lib.run.restype = None
         p, n = ctypes.c_void_p, ctypes.c_long
-        self._lib.run.argtypes = [p, p, p, p, n, p, p, n, p, p]
+        self._lib.run.argtypes = [p, p, p, p, n, p, p, n, p, p, p]
         if self._lib.width() != self.width:
             raise RuntimeError(f"{self.library} was built for another width")
 
     def run(self, S: np.ndarray, R: np.ndarray, out: np.ndarray | None = None, *,
-            taps: Sequence[tuple[np.ndarray, np.ndarray, int]] | None = None) -> BatchRun:
+            taps: Sequence[tuple[np.ndarray, np.ndarray, int]] | None = None,
+            history: Sequence[np.ndarray | None] | None = None) -> BatchRun:
         """Advance ``width`` runs over ``R.shape[0]`` steps.
 
         The call releases the GIL (ctypes), so threads run groups on several cores.
@@ -330,6 +368,9 @@ class BatchStepper:
         taps : sequence of (first, w, n_buffer), optional
             Each run's delay taps (:func:`oc_mod.sim.integrate.delay_taps`, its last three
             items); no delay by default.
+        history : sequence of numpy.ndarray or None, optional
+            Each run's past delivered inputs, newest first (``BatchRun.history`` of the run
+            it continues); zero (nothing delivered before ``t_0``) by default.
 
         Returns
         -------
@@ -362,11 +403,28 @@ class BatchStepper:
                 first[:, b], w[:, :, b] = f_b, w_b
                 H = max(H, nb + 1 if nb else 0)  # one spare: the second tap always exists
         hist = np.zeros((max(H, 1), self.n_input, self.width))
+        lengths = [(nb + 1 if nb else 0) for _, _, nb in taps] if taps is not None else []
+        lengths += [0] * (self.width - len(lengths))
+        if history is not None:
+            if len(history) > self.width:
+                raise OcModInputError("history", f"at most {self.width} runs, got "
+                                      f"{len(history)}")
+            for b, past in enumerate(history):
+                if past is None:
+                    continue
+                past = np.asarray(past, dtype=float)
+                if past.shape != (lengths[b], self.n_input):
+                    raise OcModInputError(f"history[{b}]", f"must have shape ({lengths[b]}, "
+                                          f"{self.n_input}) for its taps, got {past.shape}")
+                hist[:lengths[b], :, b] = past  # head 0: slot j holds u_(k-1-j)
         stats = np.empty((2, self.width, self.n_out))
+        head = ctypes.c_long(0)
         self._lib.run(s.ctypes.data, s2.ctypes.data, Rc.ctypes.data, out.ctypes.data,
                       Rc.shape[0], stats.ctypes.data, hist.ctypes.data, H, first.ctypes.data,
-                      w.ctypes.data)
-        return BatchRun(s, out, stats[0], stats[1])
+                      w.ctypes.data, ctypes.byref(head))
+        order = (head.value + np.arange(H)) % H if H else np.zeros(0, dtype=int)
+        past = [hist[order[:lengths[b]], :, b].copy() for b in range(self.width)]
+        return BatchRun(s, out, stats[0], stats[1], tuple(past))
 
 
 def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] = BATCH_FLAGS,
@@ -383,7 +441,8 @@ def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] =
     flags : tuple of str, optional
         Compiler flags (part of the hash).
     compiler : str, optional
-        A gcc-compatible compiler; :func:`oc_mod.codegen.compiled.find_compiler` by default.
+        A gcc-compatible compiler; by default ``$CC``, else the first of
+        :data:`STEP_COMPILERS` found.
 
     Returns
     -------
@@ -396,7 +455,8 @@ def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] =
     RuntimeError
         The compiler failed (its messages attached).
     """
-    cc = compiler or find_compiler()  # a clear error first, even for a loaded library
+    cc = compiler or find_compiler(STEP_COMPILERS)  # a clear error first, even when cached
+    flags = step_flags(cc, flags)
     key = (id(step), width, flags, cc)
     hit = _LOADED.get(key)
     if hit is not None:

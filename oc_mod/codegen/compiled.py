@@ -59,8 +59,13 @@ class CompilerNotFoundError(OcModEnvironmentError):
         return (type(self), ())
 
 
-def find_compiler() -> str:
-    """The C compiler to use: ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang``.
+def find_compiler(prefer: tuple[str, ...] = ("cc", "gcc", "clang")) -> str:
+    """The C compiler to use: ``$CC`` if set, else the first of ``prefer`` on the path.
+
+    Parameters
+    ----------
+    prefer : tuple of str, optional
+        Compiler names in order of preference.
 
     Returns
     -------
@@ -71,12 +76,29 @@ def find_compiler() -> str:
     ------
     CompilerNotFoundError
     """
-    names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+    names = [os.environ["CC"]] if os.environ.get("CC") else list(prefer)
     for name in names:
         path = shutil.which(name)
         if path:
             return path
     raise CompilerNotFoundError(", ".join(names))
+
+
+def is_clang(compiler: str) -> bool:
+    """Whether ``compiler`` is clang, by its name once links are followed (``cc`` may be
+    either); without running it, which a signal could leave behind.
+
+    Parameters
+    ----------
+    compiler : str
+        Path or name of a C compiler.
+
+    Returns
+    -------
+    bool
+    """
+    path = shutil.which(compiler) or compiler
+    return "clang" in Path(os.path.realpath(path)).name
 
 
 def cache_dir() -> Path:
@@ -267,6 +289,7 @@ def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctr
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
 def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
@@ -275,7 +298,9 @@ def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
     A process whose SIGTERM would kill it outright (a pool worker) turns it into
     :class:`~oc_mod.errors.Terminated` while the compiler runs: the compiler is stopped, its
     ``folder`` removed, and the process ends as SIGTERM would have ended it (a pool worker
-    would otherwise wait for its next task); elsewhere SIGTERM stays as it is (instant)."""
+    would otherwise wait for its next task); elsewhere SIGTERM stays as it is (instant).
+    Both signals are held while the compiler starts: one that arrived inside ``Popen``
+    would leave a compiler nobody knows of running."""
     import signal
     import threading
 
@@ -284,22 +309,28 @@ def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
     def stop(signum: int, frame: object) -> None:
         raise Terminated()
 
-    swap = threading.current_thread() is threading.main_thread() and \
-        signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    main = threading.current_thread() is threading.main_thread()
+    swap = main and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     if swap:
         signal.signal(signal.SIGTERM, stop)
+    held = {signal.SIGINT, signal.SIGTERM}
+    proc = None
     try:
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                preexec_fn=_default_signals)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
         try:
-            out, err = proc.communicate()
-        except BaseException as exc:
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, preexec_fn=_default_signals)
+        finally:  # a signal held meanwhile is raised now, with the compiler known
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        out, err = proc.communicate()
+    except BaseException as exc:
+        if proc is not None:
             proc.kill()
             proc.wait()
-            if swap and isinstance(exc, Terminated):
-                shutil.rmtree(folder, ignore_errors=True)
-                os._exit(143)
-            raise
+        if swap and isinstance(exc, Terminated):
+            shutil.rmtree(folder, ignore_errors=True)
+            os._exit(143)
+        raise
     finally:
         if swap:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -14,18 +14,20 @@ import os
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TypeVar
 
 import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw, law_args
+from oc_mod.sim.integrate import Checkpoint
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import initial_state, make_result, resolve_loop, simulate, stage_command
 from oc_mod.spec.build import build_loop, n_steps_of
 from oc_mod.validation import check_positive
 
-__all__ = ["simulate_batch"]
+__all__ = ["extend_batch", "simulate_batch"]
 
 T = TypeVar("T")
 
@@ -160,22 +162,14 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
                  summarize: Callable | None, bar: object, command: object,
                  weight_step: str = "exact") -> list:
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from oc_mod.codegen.batch import batch_stepper
     from oc_mod.sim.integrate import carried_state
 
-    n = len(runs)
     n_steps = n_steps_of(tf, dt)
     by_kind: dict[str, list[int]] = {}
     for i, (kind, _, _) in enumerate(runs):
         by_kind.setdefault(kind, []).append(i)
-    results: list = [None] * n
-    local = threading.local()  # each worker thread's reused signal buffer (summarize)
-    t_all = dt * np.arange(n_steps + 1)
-    t_all.setflags(write=False)  # shared by every result of the batch
-    lock = threading.Lock()
-    jobs = []  # (runs of one group, carried states, taps, command, stepper, run, build time)
+    jobs = []
     for kind, idx in by_kind.items():
         t0 = time.perf_counter()
         hs = [build_loop(loop, kind, dt, n_steps, delay=delays[i], method=method,
@@ -184,33 +178,88 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
         stepper = batch_stepper(h.step, width)
         build_s = time.perf_counter() - t0
         R_all = stage_command(loop, h, dt, command)
-        r = R_all[:loop.n_command, :n_steps + 1]
-        R = np.ascontiguousarray(R_all[:, : n_steps + 1].T)
         S = np.stack([carried_state(hj, initial_state(loop, h, x0s[i], xm0s[i], i),
                                     runs[i][1], runs[i][2]) for hj, i in zip(hs, idx, strict=True)],
                      axis=1)
         taps = [hj.taps[1:] for hj in hs]
-        jobs += [(idx[j:j + width], S[:, j:j + width], taps[j:j + width], R, r, stepper, h,
-                  build_s) for j in range(0, len(idx), width)]
+        jobs.append(_Group(idx, S, taps, [None] * len(idx), [None] * len(idx), R_all, 0,
+                           stepper, h, build_s))
+    return _run_groups(jobs, len(runs), loop, [(k, g, kk, delays[i], tf)
+                                              for i, (k, g, kk) in enumerate(runs)],
+                       dt, method, width, threads, summarize, bar, command, weight_step)
+
+
+@dataclass
+class _Group:
+    """Runs of one kind sharing a step library and a command: the lock-step unit."""
+
+    idx: list[int]  # the runs' positions in the answer
+    S: np.ndarray  # carried states, a column per run
+    taps: list  # each run's delay taps
+    history: list  # each run's delay history (None: a fresh run)
+    before: list  # each run's signals so far (None: a fresh run)
+    R_all: np.ndarray  # stage command of the whole horizon
+    done: int  # steps already run
+    stepper: object
+    h: object
+    build_s: float
+
+
+def _run_groups(groups: list[_Group], n: int, loop: object, runs: list[tuple],
+                dt: float, method: str, width: int, threads: int, summarize: Callable | None,
+                bar: object, command: object, weight_step: str) -> list:
+    """Advance every group in lock-step lanes of ``width``, ``threads`` at a time; each run's
+    result (continued ones with their earlier signals in front)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from oc_mod.sim.run import Resume, with_resume
+
+    results: list = [None] * n
+    local = threading.local()  # each worker thread's reused signal buffer (summarize)
+    lock = threading.Lock()
+    jobs = []
+    for g in groups:
+        R = np.ascontiguousarray(g.R_all[:, g.done:].T)
+        r = g.R_all[:loop.n_command]
+        t_all = dt * np.arange(g.R_all.shape[1])
+        t_all.setflags(write=False)  # shared by every result of the group
+        for j in range(0, len(g.idx), width):
+            jobs.append((g, slice(j, j + width), R, r, t_all))
 
     def advance(job: tuple) -> None:
-        members, cols, taps, R, r, stepper, h, build_s = job
+        g, lanes, R, r, t_all = job
+        members = g.idx[lanes]
+        cols = g.S[:, lanes]
         pad = np.repeat(cols[:, :1], width - cols.shape[1], axis=1)  # discarded lanes
+        stepper = g.stepper
+        fresh = g.before[lanes][0] is None
         buf = None
-        if summarize is not None:
+        if summarize is not None and fresh:
             buf = getattr(local, "out", None)
             if buf is None or buf.shape != (width, stepper.n_out, R.shape[0]):
                 buf = local.out = np.empty((width, stepper.n_out, R.shape[0]))
         t1 = time.perf_counter()
-        _, out, peak, total = stepper.run(np.hstack([cols, pad]), R, out=buf, taps=taps)
+        ran = stepper.run(np.hstack([cols, pad]), R, out=buf, taps=g.taps[lanes],
+                          history=g.history[lanes])
         wall = time.perf_counter() - t1
         for lane, i in enumerate(members):
-            kind_i, gamma, k = runs[i]
+            kind_i, gamma, k, delay, tf = runs[i]
+            before = g.before[lanes][lane]
+            out = ran.out[lane] if before is None else np.hstack([before, ran.out[lane]])
+            peak, total = ran.peak[lane], ran.total[lane]
+            if before is not None:  # the stats of the earlier part join the new part's
+                peak = np.fmax(peak, np.nanmax(np.abs(before), axis=1, initial=0.0))
+                total = total + before.sum(axis=1)
             res = make_result(
-                out[lane], loop, h, r, law=kind_i, gamma=gamma, k=k, delay=delays[i], dt=dt,
-                tf=tf, method=method, build_s=build_s, run_s=wall / len(members),
+                out, loop, g.h, r, law=kind_i, gamma=gamma, k=k, delay=delay, dt=dt,
+                tf=tf, method=method, build_s=g.build_s, run_s=wall / len(members),
                 meta={"backend": "batch", "width": width},
-                peak=peak[lane], total=total[lane], t=t_all, weight_step=weight_step)
+                peak=peak, total=total, t=t_all, weight_step=weight_step)
+            if summarize is None:  # keeps its own signals: it can be continued
+                cp = Checkpoint(ran.state[:, lane].copy(), ran.history[lane],
+                                g.done + R.shape[0])
+                res = with_resume(res, Resume(cp, out, command, False, weight_step,
+                                              "compiled"))
             results[i] = res if summarize is None else summarize(res)
         with lock:
             bar.update(len(members))  # type: ignore[attr-defined]
@@ -222,3 +271,83 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
         with ThreadPoolExecutor(max_workers=min(threads, len(jobs))) as pool:
             list(pool.map(advance, jobs))  # list(): re-raises a worker's exception
     return results
+
+
+def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int = 8,
+                 threads: int | None = None, summarize: Callable[[SimulationResult], T] | None
+                 = None) -> list[SimulationResult] | list[T]:
+    """Continue many runs to a longer horizon in lock-step groups of compiled C: what
+    :func:`oc_mod.sim.run.extend` gives each, without simulating their past again.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs of one loop that can be continued (from :func:`simulate_batch` without
+        ``summarize``, or :func:`oc_mod.simulate`), each to the same ``tf``.
+    tf : float
+        The new horizon, s.
+    width : int, optional
+        Runs per lock-step group (a power of two).
+    threads : int, optional
+        Groups run concurrently; the number of CPUs by default.
+    summarize : callable, optional
+        As for :func:`simulate_batch` (the continued results then keep no checkpoint).
+
+    Returns
+    -------
+    list of SimulationResult, or of what ``summarize`` returns
+        In the order of ``results``.
+
+    Raises
+    ------
+    OcModInputError
+        A result cannot be continued, or the results are of different loops.
+    """
+    from tqdm.auto import tqdm
+
+    from oc_mod.codegen.batch import batch_stepper
+    from oc_mod.sim.run import extension
+
+    results = list(results)
+    if not results:
+        raise OcModInputError("results", "give at least one run")
+    loop = results[0].loop
+    if any(r.loop is not loop for r in results):
+        raise OcModInputError("results", "must all be runs of one loop")
+    threads = (os.cpu_count() or 1) if threads is None else int(threads)
+    if threads < 1:
+        raise OcModInputError("threads", f"must be at least 1, got {threads}")
+    shared: dict = {}
+    plans = [extension(r, tf, shared) for r in results]
+    groups: dict[tuple, _Group] = {}
+    for i, (res, (h, R_all, done)) in enumerate(zip(results, plans, strict=True)):
+        rec = res.resume
+        key = (res.law, res.dt, res.method, rec.weight_step, rec.extended, done,
+               id(rec.command), h.stepper.step.name())
+        g = groups.get(key)
+        if g is None:
+            t0 = time.perf_counter()
+            g = groups[key] = _Group([], np.zeros((h.stepper.n_carried, 0)), [], [], [], R_all,
+                                     done, batch_stepper(h.step, width), h,
+                                     time.perf_counter() - t0)
+        g.idx.append(i)
+        g.S = np.hstack([g.S, rec.checkpoint.state[:, None]])
+        g.taps.append(h.taps[1:])
+        g.history.append(rec.checkpoint.history)
+        g.before.append(rec.out)
+    first = results[0]
+    commands = {id(r.resume.command): r.resume.command for r in results}
+    if len(commands) > 1:
+        raise OcModInputError("results", "must all share one command")
+    weight_steps = {r.resume.weight_step for r in results}
+    if len(weight_steps) > 1 or len({r.dt for r in results}) > 1 \
+            or len({r.method for r in results}) > 1:
+        raise OcModInputError("results", "must share one step, method and weight step")
+    runs = [(r.law, r.gamma, r.k, r.delay, float(tf)) for r in results]
+    bar = tqdm(total=len(results), disable=True)
+    try:
+        return _run_groups(list(groups.values()), len(results), loop, runs, first.dt,
+                           first.method, width, threads, summarize, bar,
+                           first.resume.command, first.resume.weight_step)
+    finally:
+        bar.close()

@@ -23,7 +23,7 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["CHUNK", "METHODS", "STABILITY_LIMIT", "Horizon", "Stepper", "buffer_size",
+__all__ = ["CHUNK", "METHODS", "STABILITY_LIMIT", "Checkpoint", "Horizon", "Stepper", "buffer_size",
            "build_stepper", "carried_state", "delay_taps", "delay_weights", "run_horizon"]
 
 #: Butcher tableaux (c, A, b) of the explicit methods offered.
@@ -242,15 +242,18 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
         rhs, weights = split
         y0 = weights(y, R[:, 0], dt / 2, gamma, k)
     ks = []
+    # the tableau's weights times dt once per step, then one multiply-add per state and
+    # stage (dt * (a k) would cost a multiply more each)
     for i, ci in enumerate(c):
-        yi = y0 + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_y))
+        yi = y0 + sum(((A[i][j] * dt) * ks[j] for j in range(i) if A[i][j] != 0.0),
+                      ca.SX.zeros(n_y))
         col = stages.index(ci)
         u_i = rhs(yi, R[:, col], zero_u, gamma, k)[2]
         # the delayed input: the stage's own and t_k's delivered inputs (a delay below one
         # step) and the history's part D, which the driver interpolates (delay_taps)
         u_p = a_w[col] * u_i + b_w[col] * u_k + D[:, col]
         ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
-    y_next = y0 + dt * sum((bi * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
+    y_next = y0 + sum(((bi * dt) * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
     if split:
         y_next = weights(y_next, R[:, stages.index(1.0)], dt / 2, gamma, k)
     s_next = ca.vertcat(y_next, params)
@@ -347,46 +350,78 @@ def _vm_fold(h: Horizon) -> ca.Function:
     return fold
 
 
+@dataclass(frozen=True)
+class Checkpoint:
+    """Where a run stopped: enough to continue it, step for step as one longer run.
+
+    Attributes
+    ----------
+    state : numpy.ndarray, shape (n_carried,)
+        The carried state after the last step run.
+    history : numpy.ndarray, shape (n_buffer + 1, n_input) or (0, n_input)
+        The delivered inputs the delay still reads, newest first.
+    n_run : int
+        Steps run so far (signals recorded at ``t_0 .. t_(n_run - 1)``).
+    """
+
+    state: np.ndarray
+    history: np.ndarray
+    n_run: int
+
+
 def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,
-                backend: str = "vm") -> np.ndarray:
-    """Run one horizon; return the recorded signals at ``t_0 .. t_N``.
+                backend: str = "vm", start: Checkpoint | None = None
+                ) -> tuple[np.ndarray, Checkpoint]:
+    """Run one horizon, or continue one; return the recorded signals and where it stopped.
 
     Parameters
     ----------
     h : Horizon
         From :func:`oc_mod.spec.build.build_loop`.
     y0 : numpy.ndarray
-        Initial state (the delay history is the delivered input 0).
-    R : numpy.ndarray, shape (n_command * len(stages), n_steps + 1)
-        Command at each stage time of each step, stages stacked.
+        Initial state (the delay history is the delivered input 0); unused with ``start``.
+    R : numpy.ndarray, shape (n_command * len(stages), n)
+        Command at each stage time of each step to run, stages stacked.
     gamma, k : float
-        Adaptive gain and law parameter.
+        Adaptive gain and law parameter; unused with ``start`` (they ride in its state).
     backend : {"vm", "compiled"}, optional
         CasADi's virtual machine, or the step compiled to C with its driver loop
         (:func:`oc_mod.codegen.batch.batch_stepper` at width 1, cached by its source).
+    start : Checkpoint, optional
+        Continue the run that stopped there (same step and delay): the result is the one
+        a single longer run gives, bit for bit.
 
     Returns
     -------
-    numpy.ndarray, shape (n_signals, n_steps + 1)
+    (numpy.ndarray, Checkpoint)
+        The signals, shape ``(n_signals, n)``, at the ``n`` steps run, and where it stopped.
     """
-    s0 = carried_state(h, y0, gamma, k)
-    n = h.n_run
+    if start is None:
+        s0 = carried_state(h, y0, gamma, k)
+        nb = h.taps[3]
+        past = np.zeros((nb + 1 if nb else 0, h.n_input))
+        done = 0
+    else:
+        s0, past, done = start.state, start.history, start.n_run
+    R = np.asarray(R, dtype=float)
+    n = R.shape[1]
     if backend == "compiled":
         from oc_mod.codegen.batch import batch_stepper
 
-        return batch_stepper(h.step, 1).run(s0[:, None], np.asarray(R, float).T,
-                                            taps=[h.taps[1:]]).out[0]
+        res = batch_stepper(h.step, 1).run(s0[:, None], R.T, taps=[h.taps[1:]],
+                                           history=[past])
+        return res.out[0], Checkpoint(res.state[:, 0].copy(), res.history[0], done + n)
     if backend != "vm":
         raise OcModInputError("backend", f"must be vm or compiled, got {backend!r}")
     fold = _vm_fold(h)
-    H = fold.size1_in(0) - s0.size
+    nc = s0.size
     chunks = -(-n // CHUNK)
     # zero-copy evaluation: numpy buffers in and out (column-major), no DM conversion
     Rc = np.zeros((chunks * CHUNK, fold.size1_in(1)))
-    Rc[:n] = np.asarray(R, dtype=float).T
+    Rc[:n] = R.T
     out = np.empty((chunks * CHUNK, fold.size1_out(1)))
     S = np.empty((CHUNK, fold.size1_out(0)))  # every step's state: the last is carried on
-    s = np.concatenate([s0, np.zeros(H)])
+    s = np.concatenate([s0, past.ravel()])  # the fold's history: [u_(k-1); u_(k-2); ...]
     buf, evaluate = fold.buffer()
     buf.set_res(0, memoryview(S))
     for j in range(chunks):
@@ -396,7 +431,9 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
         buf.set_res(1, memoryview(out[blk]))
         evaluate()
         s = S[-1].copy()
-    return out.T[:, :n]
+    end = S[n - 1 - (chunks - 1) * CHUNK]  # the state after step n, not the padding's
+    return out.T[:, :n], Checkpoint(end[:nc].copy(), end[nc:].reshape(past.shape).copy(),
+                                    done + n)
 
 
 def buffer_size(delay: float, dt: float) -> int:

@@ -137,6 +137,9 @@ class SimulationResult:
         exact weight step absorbs): the split step is second order in ``dt`` below
         :data:`oc_mod.sim.stiffness.STIFF_DECAY`, first order beyond (the stiff limit;
         :meth:`numerics`).
+    resume : object or None
+        Where the run stopped, for :func:`oc_mod.sim.run.extend` (None for a loaded, a cut
+        or a buffer-sharing batch result; not saved).
     """
 
     t: np.ndarray
@@ -159,6 +162,7 @@ class SimulationResult:
     stiffness: float = 0.0
     stiffness_bound: float = 0.0
     decay_ratio: float = 0.0
+    resume: object = field(default=None, repr=False, compare=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Signal ``name``."""

@@ -11,17 +11,47 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw, law_args
-from oc_mod.sim.integrate import run_horizon
+from oc_mod.sim.integrate import Checkpoint, run_horizon
 from oc_mod.sim.result import Signals, SimulationResult, first_divergence
 from oc_mod.spec.build import build_loop, n_steps_of
 from oc_mod.validation import check_positive
 
-__all__ = ["initial_state", "make_result", "resolve_loop", "simulate", "stage_command"]
+__all__ = ["Resume", "extend", "initial_state", "make_result", "resolve_loop", "simulate",
+           "stage_command"]
+
+
+@dataclass(frozen=True)
+class Resume:
+    """What a result keeps to be continued (:func:`extend`).
+
+    Attributes
+    ----------
+    checkpoint : Checkpoint
+        Carried state and delay history after the last step run.
+    out : numpy.ndarray
+        The signals recorded so far (rows x samples).
+    command : callable or None
+        The command the run used (None: the loop's).
+    extended : bool
+        Whether the extended signals are recorded.
+    weight_step : str
+        The weight step asked for.
+    backend : str
+        ``"vm"`` or ``"compiled"``: how the run continues.
+    """
+
+    checkpoint: Checkpoint
+    out: np.ndarray
+    command: object
+    extended: bool
+    weight_step: str
+    backend: str
 
 
 def resolve_loop(loop: object) -> object:
@@ -230,8 +260,105 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     y0 = initial_state(loop, h, x0, xm0)
     R = stage_command(loop, h, dt, command)
     t1 = time.perf_counter()
-    out = run_horizon(h, y0, R, gamma, k, backend=backend)
+    out, cp = run_horizon(h, y0, R, gamma, k, backend=backend)
     run_s = time.perf_counter() - t1
-    return make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=kind, gamma=gamma,
-                       k=k, delay=delay, dt=dt, tf=tf, method=method, build_s=build_s,
-                       run_s=run_s, meta={"backend": backend}, weight_step=weight_step)
+    res = make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=kind, gamma=gamma,
+                      k=k, delay=delay, dt=dt, tf=tf, method=method, build_s=build_s,
+                      run_s=run_s, meta={"backend": backend}, weight_step=weight_step)
+    return with_resume(res, Resume(cp, out, command, extended, weight_step, backend))
+
+
+def with_resume(res: SimulationResult, rec: Resume) -> SimulationResult:
+    """``res`` able to be continued, unless it was cut at a divergence (nothing to continue).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A finished run.
+    rec : Resume
+        Where it stopped.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    return res if not res.stable else replace(res, resume=rec)
+
+
+def extension(res: SimulationResult, tf: float, commands: dict | None = None
+              ) -> tuple[object, np.ndarray, int]:
+    """What continuing ``res`` to ``tf`` needs: the longer run's horizon, its stage command
+    and the number of steps already run (checks included).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A run that can be continued (``res.resume`` set).
+    tf : float
+        The new horizon, s, past ``res.tf``.
+    commands : dict, optional
+        Stage commands already evaluated, reused and filled in (runs continued together
+        share theirs).
+
+    Returns
+    -------
+    (Horizon, numpy.ndarray, int)
+    """
+    rec = res.resume
+    if rec is None:
+        why = (f"it diverged at {res.diverged_at:g} s" if not res.stable else
+               "it keeps no checkpoint (loaded from a file, or a batch run whose buffers "
+               "were shared)")
+        raise OcModInputError("res", f"cannot be continued: {why}")
+    loop = res.loop
+    tf = check_positive("tf", tf)
+    n_steps = n_steps_of(tf, res.dt)
+    done = rec.checkpoint.n_run
+    if n_steps + 1 <= done:
+        raise OcModInputError("tf", f"must be past the run's horizon {res.tf:g} s, got {tf:g}")
+    h = build_loop(loop, res.law, res.dt, n_steps, delay=res.delay, method=res.method,
+                   extended=rec.extended, weight_step=rec.weight_step)
+    key = (id(rec.command), res.dt, n_steps, h.stages)
+    R = None if commands is None else commands.get(key)
+    if R is None:
+        R = stage_command(loop, h, res.dt, rec.command)
+        if commands is not None:
+            commands[key] = R
+    return h, R, done
+
+
+def extend(res: SimulationResult, tf: float) -> SimulationResult:
+    """Continue a run to a longer horizon: the result a single run to ``tf`` gives, bit for
+    bit, without simulating ``[0, res.tf]`` again.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A run from :func:`simulate` (or :func:`oc_mod.simulate_batch` without
+        ``summarize``) that did not diverge.
+    tf : float
+        The new horizon, s, past ``res.tf`` (a whole number of steps).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    OcModInputError
+        ``res`` cannot be continued (it diverged, or keeps no checkpoint), or ``tf`` is not
+        past its horizon.
+    """
+    h, R, done = extension(res, tf)
+    rec = res.resume
+    t1 = time.perf_counter()
+    more, cp = run_horizon(h, None, R[:, done:], res.gamma, res.k, backend=rec.backend,
+                           start=rec.checkpoint)
+    run_s = time.perf_counter() - t1
+    out = np.hstack([rec.out, more])
+    loop = res.loop
+    new = make_result(out, loop, h, R[:loop.n_command], law=res.law, gamma=res.gamma, k=res.k,
+                      delay=res.delay, dt=res.dt, tf=float(tf), method=res.method,
+                      build_s=0.0, run_s=res.run_s + run_s, meta=dict(res.meta),
+                      weight_step=rec.weight_step)
+    return with_resume(new, replace(rec, checkpoint=cp, out=out))
