@@ -6,7 +6,7 @@ gains, timed side by side in one process (best of ``--repeat``):
 * one run per call on CasADi's virtual machine (``simulate(backend="vm")``), serially;
 * one compiled run per call (``simulate(backend="compiled")``, the same step library at
   width 1), serially;
-* the lock-step library (:mod:`oc_mod.codegen.batch`), stepping only, 1 and 2 threads;
+* the lock-step library (:mod:`oc_mod.sim.backends.batch`), stepping only, 1 and 2 threads;
 * ``simulate_batch`` end to end (results out, divergence checked), 1 and 2 threads, with
   full results and with a ``summarize`` hook;
 
@@ -30,10 +30,10 @@ from timing import best_of
 
 from oc_mod import AdaptiveLaw, gtm_loop, simulate, simulate_batch
 from oc_mod.analysis.delay_margin import tdm_curve
-from oc_mod.codegen.batch import BATCH_FLAGS, batch_stepper
+from oc_mod.sim.backends.batch import BATCH_FLAGS, batch_stepper
+from oc_mod.sim.build import build_loop
 from oc_mod.sim.integrate import carried_state
 from oc_mod.sim.run import stage_command
-from oc_mod.spec.build import build_loop
 
 
 def main() -> None:

@@ -25,9 +25,9 @@ from timing import best_of
 from oc_mod import AdaptiveLaw, gtm_loop, simulate
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
 from oc_mod.analysis.sweep import run_sweep
-from oc_mod.codegen.compiled import DEFAULT_FLAGS, find_compiler
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, Trim, damaged_gtm, symmetric_part
+from oc_mod.sim.backends.compiled import DEFAULT_FLAGS, find_compiler
 
 HERE = Path(__file__).resolve().parent
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)

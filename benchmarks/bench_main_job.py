@@ -21,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 REPRODUCE = "import sys; sys.argv = ['oc-mod', 'reproduce', '--out', sys.argv[1]]; " \
-            "from oc_mod.cli import main; raise SystemExit(main())"
+            "from oc_mod.app.cli import main; raise SystemExit(main())"
 
 
 def _wall(cmd: list[str], cwd: Path, env: dict[str, str], check: bool = True) -> float:

@@ -20,7 +20,7 @@ from benchmarks_scipy import scipy_run
 from timing import best_of
 
 from oc_mod import AdaptiveLaw, gtm_loop, simulate
-from oc_mod.spec.build import build_loop
+from oc_mod.sim.build import build_loop
 
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
 TF = 40.0

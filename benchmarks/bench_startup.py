@@ -29,9 +29,9 @@ CASES = {
     # the names load on first use: this row is what a script using the API pays
     "import oc_mod; oc_mod.simulate": "import oc_mod; oc_mod.simulate",
     "oc-mod --version": "import sys; sys.argv = ['oc-mod', '--version']; "
-                        "from oc_mod.cli import main; raise SystemExit(main())",
+                        "from oc_mod.app.cli import main; raise SystemExit(main())",
     "oc-mod --help": "import sys; sys.argv = ['oc-mod', '--help']; "
-                     "from oc_mod.cli import main; raise SystemExit(main())",
+                     "from oc_mod.app.cli import main; raise SystemExit(main())",
 }
 
 

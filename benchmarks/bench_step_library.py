@@ -127,11 +127,11 @@ def gtm_against_plain(weight_step: str = "coupled", rounds: int = 5
     import bench_codegen
 
     from oc_mod import gtm_loop
-    from oc_mod.codegen.batch import STEP_COMPILERS, batch_stepper, step_flags
-    from oc_mod.codegen.compiled import find_compiler
+    from oc_mod.sim.backends.batch import STEP_COMPILERS, batch_stepper, step_flags
+    from oc_mod.sim.backends.compiled import find_compiler
+    from oc_mod.sim.build import build_loop
     from oc_mod.sim.integrate import carried_state, delay_taps
     from oc_mod.sim.run import initial_state, stage_command
-    from oc_mod.spec.build import build_loop
 
     flags = ("-O3", "-march=native", "-ffp-contract=off")
     bench_codegen.DEFAULT_FLAGS = flags

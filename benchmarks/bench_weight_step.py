@@ -28,8 +28,8 @@ from scipy.integrate import solve_ivp
 from timing import best_of
 
 from oc_mod import AdaptiveLaw, gtm_loop, simulate
-from oc_mod.codegen.compiled import compile_function
-from oc_mod.spec.build import loop_functions
+from oc_mod.loops.functions import loop_functions
+from oc_mod.sim.backends.compiled import compile_function
 
 TF = 40.0
 TARGET = 1e-4  # deg/s

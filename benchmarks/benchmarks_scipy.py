@@ -4,7 +4,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from oc_mod import AdaptiveLaw
-from oc_mod.spec.build import loop_functions
+from oc_mod.loops.functions import loop_functions
 
 LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
 

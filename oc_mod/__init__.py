@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
     from oc_mod.codegen import write_controller
     from oc_mod.errors import OcModInputError
     from oc_mod.laws import AdaptiveLaw
+    from oc_mod.loops import Actuators, AdaptiveLoop, Channel, Limit, Robustness
     from oc_mod.models import (
         ReferenceModel,
         gtm_loop,
@@ -37,7 +38,6 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
         wing_rock_loop,
     )
     from oc_mod.sim import SimulationResult, simulate, simulate_batch
-    from oc_mod.spec import Actuators, AdaptiveLoop, Channel, Limit, Robustness
     from oc_mod.symbolic import (
         derive_fast_limit,
         derive_ocm,
@@ -45,7 +45,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
         law_function,
     )
 
-__version__ = "0.3.0"
+from oc_mod._version import __version__
 
 __all__ = [
     "Actuators",
@@ -109,11 +109,11 @@ _WHERE = {
     "SimulationResult": "oc_mod.sim",
     "simulate": "oc_mod.sim",
     "simulate_batch": "oc_mod.sim",
-    "Actuators": "oc_mod.spec",
-    "AdaptiveLoop": "oc_mod.spec",
-    "Channel": "oc_mod.spec",
-    "Limit": "oc_mod.spec",
-    "Robustness": "oc_mod.spec",
+    "Actuators": "oc_mod.loops",
+    "AdaptiveLoop": "oc_mod.loops",
+    "Channel": "oc_mod.loops",
+    "Limit": "oc_mod.loops",
+    "Robustness": "oc_mod.loops",
     "derive_fast_limit": "oc_mod.symbolic",
     "derive_ocm": "oc_mod.symbolic",
     "derive_theorem1": "oc_mod.symbolic",

@@ -17,12 +17,18 @@ from oc_mod.errors import OcModInputError
 from oc_mod.symbolic.laws import LAW_NAMES, LAW_PARAMETER, law_function
 from oc_mod.validation import as_matrix, check_positive, check_spd
 
-__all__ = ["DEFAULT_GAMMA", "DEFAULT_K", "KINDS", "AdaptiveLaw", "law_args", "make_law"]
+__all__ = ["DEFAULT_GAMMA", "DEFAULT_K", "KINDS", "PARAMETER_MEANING", "AdaptiveLaw", "law_args",
+           "law_fields", "law_parameter_of", "make_law", "row_law_parameter"]
 
 #: Every law a loop runs and the name of its scalar (``None``: it has none).
 KINDS: dict[str, str | None] = {"baseline": None, **LAW_PARAMETER, "fast_limit": "nu"}
 #: Section IV's gains (the paper's for MRAC, eps1 and OCM; sigma as MRAC).
 DEFAULT_GAMMA: dict[str, float] = {"mrac": 60.0, "sigma": 60.0, "emod": 800.0, "ocm": 2580.0}
+#: What each gain and law parameter is, as the command line's help and the FMU's
+#: variables describe it.
+PARAMETER_MEANING: dict[str, str] = {"gamma": "adaptive gain Gamma", "nu": "OCM weight nu (eq. 11)",
+                                     "mu": "eps1-modification mu",
+                                     "sigma": "sigma-modification sigma"}
 #: Section IV's law parameters (``mu = nu = 0.1``; ``sigma = 0.1``).
 DEFAULT_K: dict[str, float] = {"sigma": 0.1, "emod": 0.1, "ocm": 0.1, "fast_limit": 0.1}
 
@@ -203,3 +209,54 @@ def make_law(kind: str, gamma: float | None = None, k: float | None = None
         k = 0.0
     g = DEFAULT_GAMMA.get(kind, 0.0) if gamma is None else gamma
     return AdaptiveLaw(kind, g, DEFAULT_K.get(kind, 0.0) if k is None else k)
+
+
+def law_parameter_of(law: str) -> str | None:
+    """The name of a law's parameter: ``"nu"`` (OCM), ``"mu"``, ``"sigma"``, or None.
+
+    Parameters
+    ----------
+    law : str
+        One of :data:`oc_mod.laws.KINDS`.
+
+    Returns
+    -------
+    str or None
+    """
+    return KINDS.get(law)
+
+
+def law_fields(law: str, gamma: float | None, k: float | None) -> dict[str, object]:
+    """The law's part of an output row: ``law``, ``gamma`` and its parameter by its own name.
+
+    Parameters
+    ----------
+    law : str
+        The law's kind.
+    gamma : float or None
+        Its adaptive gain.
+    k : float or None
+        Its parameter (nu, mu or sigma); omitted from the row for a law without one.
+
+    Returns
+    -------
+    dict
+    """
+    pname = law_parameter_of(law)
+    return {"law": law, "gamma": gamma, **({pname: k} if pname else {})}
+
+
+def row_law_parameter(row: dict) -> float | None:
+    """The law parameter a row carries, whatever its name (None for MRAC and the baseline).
+
+    Parameters
+    ----------
+    row : dict
+        An output row with a ``law`` key.
+
+    Returns
+    -------
+    float or None
+    """
+    pname = law_parameter_of(str(row.get("law")))
+    return row.get(pname) if pname else None

@@ -16,7 +16,7 @@ def root() -> Path:
 @pytest.fixture(scope="session")
 def checks() -> dict:
     """Every identity check of the derivation by key, computed once per session."""
-    from oc_mod.symbolic.checks import run_checks
+    from oc_mod.verify.checks import run_checks
 
     return {c.key: c for c in run_checks()}
 

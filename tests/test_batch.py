@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
-from oc_mod.codegen import batch as cb
-from oc_mod.spec.build import build_loop
+from oc_mod.sim.backends import batch as cb
+from oc_mod.sim.build import build_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 
@@ -192,7 +192,7 @@ def test_lockstep_fig16_curve_equals_the_serial_compiled_curve():
 def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
     import json
 
-    from oc_mod.cli import main
+    from oc_mod.app.cli import main
 
     stem = tmp_path / "grid"
     assert main(["campaign", "--gamma", "500,1000", "--nu", "0.1", "--delay", "0,0.02",

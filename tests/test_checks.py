@@ -2,8 +2,8 @@
 
 import pytest
 
-from oc_mod.symbolic.checks import NUMERIC, _structural
-from oc_mod.symbolic.checks_theory import THEORY_CHECKS, theory_structural
+from oc_mod.verify.checks import NUMERIC, _structural
+from oc_mod.verify.checks_theory import THEORY_CHECKS, theory_structural
 
 KEYS = ([s[0] for s in _structural(1, 1, 1) + theory_structural(1, 1, 1)]
         + [c.key for c in NUMERIC + THEORY_CHECKS])
@@ -59,8 +59,8 @@ def test_checks_can_fail():
     # the check machinery is not vacuous.
     import numpy as np
 
-    from oc_mod.symbolic import checks
     from oc_mod.symbolic.instances import random_instance
+    from oc_mod.verify import checks
 
     rng = np.random.default_rng(1)
     inst = random_instance(rng, 3, 2, 2)

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from oc_mod.cli import main
-from oc_mod.report import MARKER
+from oc_mod.app.cli import main
+from oc_mod.app.report import MARKER
 
 
 def test_analyze_json_keys_default(capsys):
@@ -31,7 +31,7 @@ def test_analyze_readable(capsys):
 
 
 def test_console_script_entry_point():
-    r = subprocess.run([sys.executable, "-m", "oc_mod.cli", "analyze", "--json"],
+    r = subprocess.run([sys.executable, "-m", "oc_mod", "analyze", "--json"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
     assert "theorem2_poles" in json.loads(r.stdout)
@@ -103,7 +103,7 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     assert max(stages) <= prov["total_s"] <= sum(stages) + 1.0
     assert "## Provenance" in text and f"CasADi {casadi.__version__}" in text
     # its own folder may be rewritten; a user's is not
-    from oc_mod.report import prepare_output_dir
+    from oc_mod.app.report import prepare_output_dir
 
     assert prepare_output_dir(out) == out
     mine = tmp_path / "mine"

@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
-from oc_mod.cli import main
-from oc_mod.codegen import batch as cb
-from oc_mod.codegen import compiled as cc
+from oc_mod.app.cli import main
 from oc_mod.codegen import write_controller
+from oc_mod.loops.discrete import controller_step
+from oc_mod.loops.functions import controller_function, controller_params
 from oc_mod.models.gtm import Trim
-from oc_mod.spec.build import build_loop, controller_function, controller_params
-from oc_mod.spec.discrete import controller_step
+from oc_mod.sim.backends import batch as cb
+from oc_mod.sim.backends import compiled as cc
+from oc_mod.sim.build import build_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 STRICT = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
@@ -162,8 +163,8 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
 _DAMAGE_PROBE = """
 import sys, warnings
 import casadi as ca, numpy as np
-from oc_mod.codegen import batch as cb
-from oc_mod.codegen import compiled as cc
+from oc_mod.sim.backends import batch as cb
+from oc_mod.sim.backends import compiled as cc
 x = ca.SX.sym("x", 3)
 f = ca.Function("damage_probe", [x], [ca.sin(x) * 1.5 + x[0] * x[2]])
 with warnings.catch_warnings(record=True) as rec:

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError, simulate, simulate_batch
-from oc_mod.codegen import batch as cb
 from oc_mod.models.benchmarks import scalar_loop, wing_rock_loop
+from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.batch import extend_batch
+from oc_mod.sim.build import build_loop
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import extend
-from oc_mod.spec.build import build_loop
 
 has_cc = shutil.which("gcc") is not None or shutil.which("clang") is not None
 needs_cc = pytest.mark.skipif(not has_cc, reason="no C compiler")

@@ -10,13 +10,14 @@ import sys
 
 import pytest
 
-from oc_mod.derivations import _res, compare_documents
-from oc_mod.symbolic._checktypes import CheckResult
+from oc_mod.verify._checktypes import CheckResult
+from oc_mod.verify._markdown import _res
+from oc_mod.verify.doc_check import compare_documents
 
 REGENERATE = """
 import sys
-from oc_mod.derivations import write_documents
-from oc_mod.symbolic.checks import run_checks
+from oc_mod.verify.derivations import write_documents
+from oc_mod.verify.checks import run_checks
 write_documents(sys.argv[1], run_checks(perturb_ulps={ulps}))
 """
 

@@ -43,7 +43,7 @@ def test_the_api_reference_covers_every_public_module():
     api = (ROOT / "docs" / "api.rst").read_text()
     listed = set(re.findall(r"automodule:: (\S+)", api))
     public = {m.name for m in pkgutil.walk_packages(oc_mod.__path__, "oc_mod.")
-              if "._" not in m.name and not m.ispkg} - {"oc_mod.cli_commands"}
+              if "._" not in m.name and not m.ispkg} - {"oc_mod.app.commands"}
     assert public <= listed, sorted(public - listed)
 
 

@@ -11,9 +11,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from oc_mod.compare import compare
-from oc_mod.loopspec import load_loop
-from oc_mod.plotting import FIGURES, limits_of, plot_tdm_curve, render_figures
+from oc_mod.app.compare import compare
+from oc_mod.app.loopspec import load_loop
+from oc_mod.app.plotting import FIGURES, limits_of, plot_tdm_curve, render_figures
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,10 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from oc_mod import gtm_loop, simulate  # noqa: E402
-from oc_mod.cli import main  # noqa: E402
+from oc_mod.app.cli import main  # noqa: E402
+from oc_mod.app.loopspec import load_loop  # noqa: E402
 from oc_mod.codegen.fmu import fmu_variables, write_fmu  # noqa: E402
 from oc_mod.laws import make_law  # noqa: E402
-from oc_mod.loopspec import load_loop  # noqa: E402
 from oc_mod.sim.sampled import python_controller, simulate_sampled  # noqa: E402
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import oc_mod
-from oc_mod.cli import main
+from oc_mod.app.cli import main
 
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wmissing-prototypes",
           "-Wmissing-declarations", "-Wconversion", "-Wshadow", "-Wdouble-promotion"]

@@ -10,7 +10,8 @@ import sys
 PROBE = """
 import importlib, pkgutil, sys
 import oc_mod
-assert [m for m in sys.modules if m.startswith("oc_mod.")] == [], "import oc_mod loads modules"
+assert [m for m in sys.modules if m.startswith("oc_mod.")] == ["oc_mod._version"], \
+    "import oc_mod loads modules beyond its version"
 heavy = {"scipy", "matplotlib", "control", "tqdm", "dask"}
 assert not heavy & {m.split(".")[0] for m in sys.modules}, "a heavy import at start-up"
 mods = [m.name for m in pkgutil.walk_packages(oc_mod.__path__, "oc_mod.")]

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from oc_mod.cli import main
+from oc_mod.app.cli import main
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
 from oc_mod.limits import check_run_memory, memory_budget, run_memory
 from oc_mod.outputs import atomic_folder, atomic_write_text, check_writable
@@ -25,7 +25,7 @@ from oc_mod.outputs import atomic_folder, atomic_write_text, check_writable
 
 def _cli(*args, env=None, timeout=120, preexec_fn=None):
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "oc_mod.cli", *args], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "oc_mod", *args], capture_output=True,
                           text=True, timeout=timeout, env=env, preexec_fn=preexec_fn)
     return proc, time.perf_counter() - t0
 
@@ -115,7 +115,7 @@ def test_check_writable_and_atomic_writes(tmp_path):
 
 
 def test_an_interrupted_report_leaves_the_old_one(tmp_path):
-    from oc_mod.report import MARKER
+    from oc_mod.app.report import MARKER
 
     out = tmp_path / "report"
     out.mkdir()
@@ -133,11 +133,11 @@ def test_an_interrupted_report_leaves_the_old_one(tmp_path):
 
 
 def test_reproduce_interrupted_keeps_the_previous_report(tmp_path, monkeypatch):
-    import oc_mod.reproduce as rp
+    import oc_mod.app.reproduce as rp
 
     out = tmp_path / "rep"
     out.mkdir()
-    from oc_mod.report import MARKER
+    from oc_mod.app.report import MARKER
 
     (out / MARKER).write_text("x")
     (out / "README.md").write_text("previous")
@@ -174,7 +174,7 @@ def test_derive_refuses_a_users_folder(tmp_path):
 def test_sigint_ends_within_two_seconds_with_one_line_and_no_files(tmp_path):
     # the whole theorem grid (about 100 s) on a process pool, interrupted after 6 s
     stem = tmp_path / "rows"
-    proc = subprocess.Popen([sys.executable, "-m", "oc_mod.cli", "theorems", "--out", str(stem)],
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod", "theorems", "--out", str(stem)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)
     t0 = time.perf_counter()
@@ -196,7 +196,7 @@ def test_a_failing_compiler_is_an_environment_error(tmp_path):
 
 
 def test_a_closed_pipe_is_not_an_error():
-    proc = subprocess.run(f"{sys.executable} -m oc_mod.cli analyze | head -1", shell=True,
+    proc = subprocess.run(f"{sys.executable} -m oc_mod analyze | head -1", shell=True,
                           capture_output=True, text=True, timeout=120)
     assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
 
@@ -347,8 +347,8 @@ _WRITERS = [
 
 @pytest.mark.parametrize("argv", _WRITERS, ids=lambda a: a[0])
 def test_force_into_a_users_folder_never_marks_it_and_never_deletes_its_files(argv, tmp_path):
-    from oc_mod.cli import main
-    from oc_mod.report import MARKER
+    from oc_mod.app.cli import main
+    from oc_mod.app.report import MARKER
 
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -364,8 +364,8 @@ def test_force_into_a_users_folder_never_marks_it_and_never_deletes_its_files(ar
 def test_a_file_added_to_oc_mods_folder_survives_a_rewrite(argv, tmp_path):
     # (derive owns a folder by its documents' header and refuses any other file: tested
     # above and in test_derive_refuses_a_users_folder)
-    from oc_mod.cli import main
-    from oc_mod.report import MARKER
+    from oc_mod.app.cli import main
+    from oc_mod.app.report import MARKER
 
     out = tmp_path / "out"
     assert main([*argv, str(out)]) == 0
@@ -404,7 +404,7 @@ def test_a_signal_during_a_compile_leaves_nothing_running_or_written(tmp_path, s
     cc.chmod(0o755)
     cache = tmp_path / "cache"
     env = {**os.environ, "CC": str(cc), "OC_MOD_CACHE": str(cache)}
-    proc = subprocess.Popen([sys.executable, "-m", "oc_mod.cli", "tdm", "--loop", "scalar",
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod", "tdm", "--loop", "scalar",
                              "--gamma", "100", "--nu", "0.3,0.5", "--workers", workers,
                              "--out", str(tmp_path / "t")], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -427,14 +427,14 @@ def test_a_signal_during_a_compile_leaves_nothing_running_or_written(tmp_path, s
 
 
 def test_sigterm_during_reproduce_keeps_the_previous_report_and_leaves_nothing(tmp_path):
-    from oc_mod.report import write_marker
+    from oc_mod.app.report import write_marker
 
     rep = tmp_path / "rep"
     rep.mkdir()
     (rep / "README.md").write_text("the previous report")
     write_marker(rep, ["README.md"])
     env = {**os.environ, "OC_MOD_CACHE": str(tmp_path / "cache")}  # cold: compiles running
-    proc = subprocess.Popen([sys.executable, "-m", "oc_mod.cli", "reproduce", "--out", str(rep)],
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod", "reproduce", "--out", str(rep)],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(8.0)
     proc.send_signal(signal.SIGTERM)
@@ -457,7 +457,7 @@ def test_a_full_disk_while_plotting_leaves_no_table(tmp_path, monkeypatch, capsy
 
     import matplotlib.figure
 
-    from oc_mod.cli import main
+    from oc_mod.app.cli import main
 
     def full(self, *a, **k):
         raise OSError(errno.ENOSPC, "No space left on device", str(a[0]))
@@ -472,7 +472,7 @@ def test_a_full_disk_while_plotting_leaves_no_table(tmp_path, monkeypatch, capsy
 
 def test_ctrl_c_between_a_tables_two_files_leaves_neither(tmp_path, monkeypatch):
     import oc_mod.jsonout
-    from oc_mod.cli import main
+    from oc_mod.app.cli import main
 
     real = oc_mod.jsonout.dumps
 

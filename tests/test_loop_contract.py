@@ -16,9 +16,9 @@ from oc_mod import AdaptiveLaw, AdaptiveLoop, Robustness
 from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_task
 from oc_mod.analysis.gain_limit import GainCriterion
 from oc_mod.analysis.sweep import run_sweep
-from oc_mod.campaign import campaign
-from oc_mod.spec.build import controller_params
-from oc_mod.spec.discrete import controller_step
+from oc_mod.app.campaign import campaign
+from oc_mod.loops.discrete import controller_step
+from oc_mod.loops.functions import controller_params
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 
@@ -214,7 +214,7 @@ def test_generated_c_has_the_loops_sizes_and_matches_python(tmp_path):
 
 
 def test_plots_name_the_loops_signals(tmp_path):
-    from oc_mod.plotting import save_figures
+    from oc_mod.app.plotting import save_figures
 
     res = oc_mod.simulate(LOOP, LAW, tf=2.0)
     paths = save_figures([res], tmp_path)
@@ -223,7 +223,7 @@ def test_plots_name_the_loops_signals(tmp_path):
 
 
 def test_probe_and_cli_take_the_loop_from_a_file(tmp_path, capsys):
-    from oc_mod.cli import main
+    from oc_mod.app.cli import main
 
     assert LoopProbe(LOOP, LAW)(0.0).stable
     f = tmp_path / "my_loop.py"

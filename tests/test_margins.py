@@ -16,7 +16,7 @@ from oc_mod.analysis.delay_margin import QuietAfter, TDMTask, tdm_curve, tdm_tas
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.analysis.margin_check import check_margin
-from oc_mod.cli import main
+from oc_mod.app.cli import main
 from oc_mod.models import gtm_loop, scalar_loop, two_state_loop, wing_rock_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from oc_mod.compare import compare, summary_markdown
+from oc_mod.app.compare import compare, summary_markdown
 
 
 def _cells(table: str) -> list[list[str]]:

@@ -9,9 +9,9 @@ import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 
 from oc_mod import AdaptiveLaw, OcModInputError, SimulationResult, gtm_loop, simulate
+from oc_mod.loops.functions import loop_functions
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, damaged_gtm
-from oc_mod.spec.build import loop_functions
 
 X0 = np.r_[0.05, 0.02, -0.03, np.zeros(6)]
 QUIET = PitchDoublets(count=0)

@@ -28,7 +28,7 @@ LIMIT65 = "3: limsup |e| (65), Gamma -> inf form"
 
 @pytest.fixture(scope="module")
 def cli_rows():
-    out = subprocess.run([sys.executable, "-m", "oc_mod.cli", "theorems", "--json",
+    out = subprocess.run([sys.executable, "-m", "oc_mod", "theorems", "--json",
                           "--problem", "scalar_linear", "--problem", "scalar_tanh",
                           "--gamma", "10,100,1000", "--nu", "0.1,1"],
                          capture_output=True, text=True, check=True, timeout=600)
@@ -222,7 +222,7 @@ def test_docs_theorems_lists_every_row(root):
 def test_cli_problem_choices_are_the_benchmarks():
     import argparse
 
-    from oc_mod.cli import _parser
+    from oc_mod.app.cli import _parser
 
     sub = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
     parser = sub.choices["theorems"]

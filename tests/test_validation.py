@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from oc_mod import AdaptiveLaw, OcModInputError, ReferenceModel, analyze
-from oc_mod.cli import main
+from oc_mod.app.cli import main
 
 AM = [[0.0, 1.0], [-2.0, -3.0]]
 B = [[0.0], [1.0]]

@@ -11,8 +11,8 @@ import re
 
 import pytest
 
-from oc_mod.cli import _parser, main
-from oc_mod.vocabulary import OPTIONS
+from oc_mod.app.cli import _parser, main
+from oc_mod.app.vocabulary import OPTIONS
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
@@ -45,7 +45,7 @@ def test_every_help_uses_the_shared_names(command):
         if isinstance(action, argparse._HelpAction):
             continue
         (flag,) = [s for s in action.option_strings if s.startswith("--")]
-        assert flag in OPTIONS, f"{command} {flag} is not in oc_mod.vocabulary.OPTIONS"
+        assert flag in OPTIONS, f"{command} {flag} is not in oc_mod.app.vocabulary.OPTIONS"
         assert action.help.startswith(OPTIONS[flag].meaning), (command, flag)
         # argparse wraps help text: compare with whitespace folded
         assert _flat(OPTIONS[flag].meaning) in flat, (command, flag)

@@ -1,23 +1,18 @@
 """Time-delay margins by simulation (the paper's Fig. 16 method), for any loop.
 
-A :class:`LoopProbe` runs the loop's robustness scenario (``loop.robustness``: a command
-that ends, checked or cut by :func:`margin_command`, a horizon, a step) at a delay and
-judges its quiet tail with :class:`~oc_mod.analysis.stability.OscillationCriterion`,
-extending the run while the verdict is undecided; the margin is bracketed by doubling and
-bisected to a stated resolution (:mod:`oc_mod.analysis.search`), and each row carries the
-evidence at the bracket's two ends (:func:`tdm_task`). A search that meets an undecided
-delay, or reaches its cap, claims no margin. Many searches advance together in lock-step
-batches (:func:`lockstep_delay_margins`). Exact and linear-theory margins:
-:mod:`oc_mod.analysis.lti`; a check against longer runs: :mod:`oc_mod.analysis.margin_check`.
-"""
+A :class:`~oc_mod.analysis.probe.LoopProbe` runs the loop's robustness scenario at a delay
+and judges its quiet tail, extending the run while the verdict is undecided; the margin is
+bracketed by doubling and bisected to a stated resolution (:mod:`oc_mod.analysis.search`),
+and each row carries the evidence at the bracket's two ends (:func:`tdm_task`). A search
+that meets an undecided delay, or reaches its cap, claims no margin. Many searches advance
+together in lock-step batches (:func:`lockstep_delay_margins`). Exact and linear-theory
+margins: :mod:`oc_mod.analysis.lti`; a check against longer runs:
+:mod:`oc_mod.analysis.margin_check`."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
-
-import numpy as np
+from dataclasses import dataclass
 
 from oc_mod.analysis.delay_search import (
     TDMResult,
@@ -25,321 +20,16 @@ from oc_mod.analysis.delay_search import (
     delay_search,
     lockstep_delay_margins,
 )
-from oc_mod.analysis.stability import OscillationCriterion, Verdict
+from oc_mod.analysis.probe import LoopProbe, QuietAfter, margin_command, saturated
+from oc_mod.analysis.stability import Verdict
+from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import KINDS, AdaptiveLaw, make_law
+from oc_mod.laws import KINDS, law_fields, make_law
+from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.validation import check_positive
 
 __all__ = ["LoopProbe", "QuietAfter", "TDMTask", "margin_command", "saturated", "tdm_curve",
            "tdm_task"]
-
-
-@dataclass(frozen=True)
-class LoopProbe:
-    """Run a loop's robustness scenario at a delay and judge its quiet tail (picklable).
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop or None
-        The loop (the damaged GTM by default); ``loop.robustness`` sets the command,
-        horizon, step and criterion.
-    law : AdaptiveLaw or None
-        The law (``None``: baseline).
-    dt, tf : float, optional
-        Step and horizon instead of the scenario's.
-    backend : {"auto", "vm", "compiled"}
-        ``auto``: compiled C when a compiler is present (one library per loop and law
-        serves every delay and step of a search).
-    weight_step : {"exact", "coupled"}
-        How the weights are stepped (:func:`oc_mod.simulate`).
-    """
-
-    loop: object = None
-    law: AdaptiveLaw | None = None
-    dt: float | None = None
-    tf: float | None = None
-    backend: str = "auto"
-    weight_step: str = "exact"
-
-    def __post_init__(self) -> None:
-        from oc_mod.sim.run import resolve_loop
-
-        object.__setattr__(self, "loop", resolve_loop(self.loop))  # once, not per run
-
-    def _loop(self) -> object:
-        return self.loop
-
-    @property
-    def scenario(self) -> tuple[float, float]:
-        """``(dt, tf)`` of the runs (the first horizon; undecided runs are extended)."""
-        loop = self._loop()
-        rb = loop.robustness
-        dt = self.dt or rb.dt or loop.dt
-        tf = self.tf or rb.tf or loop.tf
-        return dt, tf
-
-    @property
-    def criterion(self) -> OscillationCriterion:
-        """The instability test of the scenario."""
-        rb = self._loop().robustness
-        return OscillationCriterion(tail=rb.tail, floor=rb.floor, detrend=rb.detrend,
-                                    settle_ratio=rb.settle_ratio, change=rb.change,
-                                    cap=rb.cap)
-
-    @property
-    def command(self) -> tuple[object, str]:
-        """The margin runs' command and how it was chosen (:func:`margin_command`)."""
-        key = "_command"
-        hit = self.__dict__.get(key)
-        if hit is None:
-            hit = margin_command(self._loop(), self.scenario[1], self.criterion)
-            object.__setattr__(self, key, hit)
-        return hit
-
-    def __call__(self, tau: float) -> Verdict:
-        """Judge the run at delay ``tau``; a failure near the step's stability bound is
-        confirmed at smaller steps first (:func:`oc_mod.sim.stiffness.confirm`)."""
-        from oc_mod.sim.stiffness import confirm
-
-        return confirm(lambda h: self.run_at(tau, h), self.scenario[0])
-
-    def run_at(self, tau: float, dt: float, first: Verdict | None = None) -> Verdict:
-        """Judge the run at delay ``tau`` and step ``dt`` (no confirmation), its horizon
-        extended while the verdict is undecided (:meth:`OscillationCriterion.horizons`).
-
-        Parameters
-        ----------
-        tau, dt : float
-            Delay and step, s.
-        first : Verdict, optional
-            The verdict at the first horizon, already computed (a lock-step batch).
-
-        Returns
-        -------
-        Verdict
-        """
-        from oc_mod.sim.run import extend, simulate
-
-        loop = self._loop()
-        crit = self.criterion
-        horizons = crit.horizons(self.scenario[1])
-        v, res = first, None
-        for i, T in enumerate(horizons):
-            if i == 0 and first is not None:
-                continue
-            # a longer horizon continues the run where it stopped (the same samples as a
-            # run from t = 0, bit for bit), unless there is none to continue
-            res = (simulate(loop, self.law, tf=T, dt=dt, delay=tau, command=self.command[0],
-                            weight_step=self.weight_step, backend=self.backend)
-                   if res is None else extend(res, T))
-            v = self.judge(res)
-            if v.stable is not None:
-                return v
-        return v  # type: ignore[return-value]
-
-    def many(self, laws: Sequence[AdaptiveLaw | None], taus: Sequence[float], *,
-             threads: int | None = None, width: int = 8) -> list[Verdict]:
-        """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
-
-        Every run goes through :func:`oc_mod.simulate_batch` (one library, lanes equal to
-        the single compiled runs): the first horizon's runs together, then the undecided
-        ones at each longer horizon, then the confirmations at smaller steps, so each
-        verdict is the one :meth:`__call__` gives, and no other library is built.
-
-        Parameters
-        ----------
-        laws : sequence of AdaptiveLaw or None
-            One law per run.
-        taus : sequence of float
-            One delay per run, s.
-        threads : int, optional
-            Groups run at once (all CPUs by default).
-        width : int, optional
-            Runs per lock-step group (a power of two).
-
-        Returns
-        -------
-        list of Verdict
-        """
-        from oc_mod.sim.stiffness import HALVINGS
-
-        dt = self.scenario[0]
-        laws, taus = list(laws), list(taus)
-        verdicts = self._batched(laws, taus, [dt] * len(taus), threads, width)
-        # as confirm() does: a failure near the bound, or any verdict past it, again at
-        # half the step, up to HALVINGS times
-        steps = [dt] * len(taus)
-        for _ in range(HALVINGS):
-            redo = [i for i, v in enumerate(verdicts)
-                    if (not v.stable and v.near_bound) or v.past_bound]
-            if not redo:
-                break
-            for i in redo:
-                steps[i] /= 2
-            again = self._batched([laws[i] for i in redo], [taus[i] for i in redo],
-                                  [steps[i] for i in redo], threads, width)
-            for i, v in zip(redo, again, strict=True):
-                verdicts[i] = v
-        return [replace(v, limited_by="integrator")
-                if (not v.stable and v.near_bound) or v.past_bound else v for v in verdicts]
-
-    def _batched(self, laws: list, taus: list[float], steps: list[float],
-                 threads: int | None, width: int) -> list[Verdict]:
-        """:meth:`run_at` for many runs, lock-step: each horizon's undecided runs at once
-        (runs at one step share a batch)."""
-        from oc_mod.sim.batch import extend_batch, simulate_batch
-
-        horizons = self.criterion.horizons(self.scenario[1])
-        verdicts: list[Verdict | None] = [None] * len(taus)
-        kept: dict[int, object] = {}  # the undecided runs, continued at the next horizon
-        for T in horizons:
-            open_ = [i for i, v in enumerate(verdicts) if v is None or v.stable is None]
-            for h in sorted({steps[i] for i in open_}):
-                at_h = [i for i in open_ if steps[i] == h]
-                go_on = [i for i in at_h if i in kept]
-                anew = [i for i in at_h if i not in kept]
-                done = []
-                if go_on:
-                    done += zip(go_on, extend_batch([kept.pop(i) for i in go_on], T,
-                                                    threads=threads, width=width), strict=True)
-                if anew:
-                    done += zip(anew, simulate_batch(
-                        self._loop(), [laws[i] for i in anew], tf=T, dt=h,
-                        delay=[taus[i] for i in anew], threads=threads, width=width,
-                        backend="batch", command=self.command[0],
-                        weight_step=self.weight_step), strict=True)
-                for i, res in done:
-                    verdicts[i] = v = self.judge(res)
-                    if v.stable is None and res.resume is not None:
-                        kept[i] = res
-        return verdicts  # type: ignore[return-value]
-
-    def judge(self, res: object) -> Verdict:
-        """The verdict on one result: tracking error on the quiet tail, saturation.
-
-        Parameters
-        ----------
-        res : SimulationResult
-            A run of the loop.
-
-        Returns
-        -------
-        Verdict
-        """
-        loop = self._loop()
-        err, _ = res.tracking_channels()
-        crit = self.criterion
-        tf0 = self.scenario[1]
-        final = res.tf >= crit.horizons(tf0)[-1] - 1e-9
-        v = crit.assess(res.t, err, res.tf, res.diverged_at, saturated(res, loop),
-                        final=final, quiet_from=tf0 - crit.tail)
-        return replace(v, stiffness=res.stiffness, bound=res.stiffness_bound, dt=res.dt)
-
-
-class QuietAfter:
-    """A command that ends: ``command`` up to ``t_end``, 0 after (picklable).
-
-    Parameters
-    ----------
-    command : callable
-        The loop's command.
-    t_end : float
-        When it ends, s.
-    """
-
-    def __init__(self, command: object, t_end: float) -> None:
-        self.command, self.t_end = command, float(t_end)
-
-    def __call__(self, t: object) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        return np.where(t < self.t_end, np.asarray(self.command(t), dtype=float), 0.0)
-
-    def __repr__(self) -> str:
-        return f"QuietAfter({self.command!r}, t_end={self.t_end:g})"
-
-
-def margin_command(loop: object, tf: float, criterion: OscillationCriterion
-                   ) -> tuple[object, str]:
-    """The command of the margin runs, checked to end before the judged tail.
-
-    A margin judges the quiet tail ``[tf - tail, cap * tf]``, so the command must
-    be constant there. The scenario's own command (``loop.robustness.command``) that does not end
-    is refused; the loop's command, used when the scenario gives none, is cut at
-    ``tf - tail`` when it does not end (and the rows say so).
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop
-        The loop.
-    tf : float
-        The first horizon, s.
-    criterion : OscillationCriterion
-        Its tail and extensions.
-
-    Returns
-    -------
-    (callable, str)
-        The command, and ``"scenario"``, ``"loop"`` or a sentence saying how it was built.
-
-    Raises
-    ------
-    OcModInputError
-        Naming ``command``: the scenario's command does not end before the tail.
-    """
-    from oc_mod.spec._inputs import evaluate_command
-
-    t_end = tf - criterion.tail
-    if t_end <= 0:
-        raise OcModInputError("tail", f"{criterion.tail:g} s leaves no time for the command "
-                              f"in a horizon of {tf:g} s")
-    rb = loop.robustness
-    own = rb.command is not None
-    cmd = rb.command if own else loop.command
-    last = criterion.horizons(tf)[-1]
-    ts = np.linspace(t_end, last, max(2001, int(20 * (last - t_end)) + 1))
-    values = evaluate_command(cmd, ts, loop.n_command, "command")
-    moving = np.flatnonzero(np.any(values != values[:, :1], axis=0))  # held: not moving
-    if moving.size == 0:
-        return cmd, "scenario" if own else "loop"
-    if own:
-        raise OcModInputError(
-            "command", f"the margin scenario's command is not over before the judged tail: it "
-            f"still moves at t = {ts[moving[0]]:g} s, after tf - tail = {t_end:g} s; give "
-            "Robustness(command=...) one that is constant from then on (e.g. "
-            "oc_mod.analysis.delay_margin.QuietAfter(command, t_end)), or a longer tf")
-    return QuietAfter(cmd, t_end), (f"built: the loop's command up to {t_end:g} s, then 0 "
-                                    "(it does not end by itself)")
-
-
-def saturated(res: object, loop: object) -> np.ndarray | None:
-    """Per sample: an input command at or beyond a position limit (``None``: no limits).
-
-    Compared in the command channels' units (``u_c`` channels) with a 1e-9 tolerance.
-
-    Parameters
-    ----------
-    res : SimulationResult
-        The run.
-    loop : AdaptiveLoop
-        Its loop.
-
-    Returns
-    -------
-    numpy.ndarray of bool or None
-    """
-    lo, hi = loop.bounds
-    if not (np.any(np.isfinite(lo)) or np.any(np.isfinite(hi))):
-        return None
-    by_input = {c.index: c for c in loop.channels if c.source == "u_c"}
-    sat = np.zeros(res.t.size, dtype=bool)
-    for j in range(loop.p):
-        c = by_input.get(j)
-        if c is not None:
-            cmd, l, h = res[c.name], c.convert(np.array(lo[j])), c.convert(np.array(hi[j]))
-        else:
-            cmd, l, h = res["u_c"][:, j], lo[j], hi[j]
-        sat |= (cmd <= l + 1e-9) | (cmd >= h - 1e-9)
-    return sat
 
 
 @dataclass(frozen=True)
@@ -422,8 +112,6 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
         chosen), ``weight_step``, ``dt``, ``backend`` (where the simulations ran). A value
         not measured is ``None``.
     """
-    from oc_mod.codegen.compiled import resolve_backend
-
     backend = resolve_backend(task.backend)
     probe = task.probe(backend)
     r = delay_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
@@ -432,8 +120,6 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
 
 def _tdm_row(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe
              ) -> dict[str, object]:
-    from oc_mod.vocabulary import law_fields
-
     row: dict[str, object] = {"loop": probe.loop.name,
                               **law_fields(task.law, task.gamma, task.k)}
     lo, hi = r.at_lower, r.at_upper
@@ -486,8 +172,6 @@ def tdm_curve(law: str, gamma: float, values: list[float], *, loop: object = Non
     -------
     list of dict
     """
-    from oc_mod.analysis.sweep import run_sweep
-
     if law in KINDS and KINDS[law] is None:
         values = [0.0]
     tasks = [TDMTask(law, float(gamma), float(v), loop=loop, **kw)  # type: ignore[arg-type]
@@ -502,8 +186,6 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
                   ) -> list[dict[str, object]]:
     from tqdm.auto import tqdm
 
-    from oc_mod.analysis.sweep import run_sweep
-    from oc_mod.codegen.compiled import resolve_backend
 
     if tasks[0].backend == "vm" or resolve_backend(tasks[0].backend) != "compiled":
         return run_sweep(tdm_task, tasks, executor="serial", progress=progress,

@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from oc_mod._np import to_np
-from oc_mod.models.reference import ReferenceModel
+from oc_mod.errors import OcModInputError
+from oc_mod.models.reference import ReferenceModel, gtm_rate_loop
 from oc_mod.symbolic import derive_fast_limit, derive_ocm
 from oc_mod.validation import check_positive
 
@@ -138,8 +139,6 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     -------
     FastAdaptationAnalysis
     """
-    from oc_mod.errors import OcModInputError
-    from oc_mod.models.reference import gtm_rate_loop
 
     model = gtm_rate_loop() if model is None else getattr(model, "reference", model)
     if not isinstance(model, ReferenceModel):

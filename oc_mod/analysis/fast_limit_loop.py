@@ -3,7 +3,7 @@
 Theorem 2 treats ``Theta*' Phi(x) + eps(x)`` as an input of the error dynamics (42). It is
 not: it depends on ``x = x_m - e``. The fast-adaptation limit of the *whole* loop (plant
 with its true ``f``, actuators, controller with ``u_ad = w_limit(e)``, reference model) is
-built from :func:`oc_mod.spec.build.loop_functions` (law ``"fast_limit"``, whose adaptive
+built from :func:`oc_mod.loops.functions.loop_functions` (law ``"fast_limit"``, whose adaptive
 signal is the derived :attr:`oc_mod.symbolic.FastLimit.w_limit`), its equilibrium under a
 zero command found by Newton's method, and its Jacobian there taken by CasADi.
 
@@ -26,6 +26,11 @@ import casadi as ca
 import numpy as np
 
 from oc_mod._np import to_np
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import AdaptiveLaw
+from oc_mod.loops.functions import loop_functions
+from oc_mod.sim.run import simulate
+from oc_mod.symbolic import derive_fast_limit
 
 __all__ = ["SETTLE_RATE", "STABLE_TOL", "FastLimitLoop", "LimitFilters", "Settling",
            "fast_limit_closed_loop", "limit_filters", "settles"]
@@ -99,8 +104,6 @@ class FastLimitLoop:
 @lru_cache(maxsize=32)
 def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
     """``(y, r, nu) -> (y_dot, d y_dot / dy)`` on the kept states, built once per loop."""
-    from oc_mod.spec.build import loop_functions
-
     fns = loop_functions(loop, kind)
     st = fns.states
     ny = st["J"].stop
@@ -141,8 +144,6 @@ def fast_limit_closed_loop(loop: object, nu: float, kind: str = "fast_limit") ->
     OcModInputError
         If Newton's method finds no equilibrium.
     """
-    from oc_mod.errors import OcModInputError
-
     if kind not in ("fast_limit", "baseline"):
         raise OcModInputError("kind", f"must be 'fast_limit' or 'baseline', got {kind!r}")
     F, keep, names, ny = _reduced(loop, kind)
@@ -214,8 +215,6 @@ def settles(loop: object, nu: float, *, tf: float = 40.0, dt: float | None = Non
     -------
     Settling
     """
-    from oc_mod.laws import AdaptiveLaw
-    from oc_mod.sim.run import simulate
 
     lim = fast_limit_closed_loop(loop, nu)
     n, nc = loop.n, loop.controller.n_state
@@ -292,8 +291,6 @@ def limit_filters(loop: object, nu: float, samples: int = 4000) -> LimitFilters:
     -------
     LimitFilters
     """
-    from oc_mod.symbolic import derive_fast_limit
-
     rm = loop.reference
     fl = derive_fast_limit(rm.n, rm.p)
     A_f = to_np(fl.A_f(rm.P, rm.B, rm.Am, nu))

@@ -34,9 +34,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from oc_mod.analysis.delay_margin import LoopProbe
 from oc_mod.analysis.search import bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
-from oc_mod.laws import DEFAULT_K, KINDS, make_law
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import DEFAULT_K, KINDS, law_fields, make_law
+from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.run import resolve_loop, simulate
+from oc_mod.sim.stiffness import confirm
 from oc_mod.validation import check_positive
 
 __all__ = ["CRITERIA", "GainCriterion", "GainLimit", "gain_limit", "gain_limit_row",
@@ -91,8 +96,6 @@ class GainCriterion:
     kind: str = "oscillation"
 
     def __post_init__(self) -> None:
-        from oc_mod.errors import OcModInputError
-
         if self.kind not in CRITERIA:
             raise OcModInputError("criterion", f"must be one of {', '.join(CRITERIA)}, got "
                                   f"{self.kind!r}")
@@ -186,13 +189,9 @@ class _Run:
     verdicts: dict = field(default_factory=dict)
 
     def at(self, gamma: float, dt: float) -> Verdict:
-        from oc_mod.sim.run import simulate
-
         self.runs += 1
         law = make_law(self.kind, gamma, self.k)
         if self.criterion.kind == "stability":
-            from oc_mod.analysis.delay_margin import LoopProbe
-
             return LoopProbe(self.loop, law, dt=dt, backend=self.backend,
                              weight_step=self.weight_step).run_at(0.0, dt)
         res = simulate(self.loop, law, tf=self.tf, dt=dt, method=self.method,
@@ -208,8 +207,6 @@ class _Run:
         return Verdict(True, math.nan, f"ratio {ratio:.3g}", **facts)
 
     def __call__(self, gamma: float) -> tuple[bool, str]:
-        from oc_mod.sim.stiffness import confirm
-
         v = self.verdicts.get(gamma)
         if v is None:
             v = self.verdicts[gamma] = confirm(lambda h: self.at(gamma, h), self.dt)
@@ -269,9 +266,6 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
     -------
     GainLimit
     """
-    from oc_mod.codegen.compiled import resolve_backend
-    from oc_mod.errors import OcModInputError
-    from oc_mod.sim.run import resolve_loop
 
     loop = resolve_loop(loop)
     if law not in KINDS or law in ("baseline", "fast_limit"):
@@ -344,8 +338,6 @@ def gain_limit_row(g: GainLimit) -> dict[str, object]:
     -------
     dict
     """
-    from oc_mod.vocabulary import law_fields
-
     fields = law_fields(g.law, None, g.k)
     del fields["gamma"]  # searched for, not given: gamma_max
     return {**fields, "criterion": g.criterion, "status": g.status,

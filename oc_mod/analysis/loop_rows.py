@@ -13,7 +13,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
+from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw
+from oc_mod.sim.run import simulate
+from oc_mod.symbolic.bounds import derive_bounds
 
 __all__ = ["EQUILIBRIUM_RTOL", "STEP_COMMAND", "equilibrium_rows", "fast_limit_rows"]
 
@@ -40,8 +44,6 @@ def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict],
     rows : list of dict
     lim : FastLimitLoop
     """
-    from oc_mod.analysis.fast_limit_loop import SETTLE_RATE
-
     lim, ref, sim = _fast_limit_evidence(loop, task.nu, task.tf, task.backend)
     bad = lim.not_stable()
     note = (f"eigenvalues of the whole loop as Gamma -> inf, linearised at its equilibrium under "
@@ -64,8 +66,6 @@ def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict],
 def _fast_limit_evidence(loop: object, nu: float, tf: float, backend: str) -> tuple:
     """The linearised limit, the loop without adaptation and the simulated settling: they do
     not depend on ``Gamma``, so a theorem grid computes them once per loop and ``nu``."""
-    from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop, settles
-    from oc_mod.errors import OcModInputError
 
     lim = fast_limit_closed_loop(loop, nu)
     try:
@@ -95,8 +95,6 @@ def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> l
     list of dict
         Empty if the run diverged.
     """
-    from oc_mod.sim.run import simulate
-    from oc_mod.symbolic.bounds import derive_bounds
 
     res = simulate(loop, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=task.step,
                    backend=task.backend, extended=True, weight_step=task.weight_step,

@@ -27,6 +27,8 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.loops.functions import loop_functions
+from oc_mod.loops.parts import Actuators
 from oc_mod.validation import check_positive
 
 __all__ = ["LTIDelayMargin", "equilibrium", "fast_limit_margin", "linear_delay_system",
@@ -214,8 +216,6 @@ def linear_delay_system(loop: object, nu: float) -> tuple[np.ndarray, np.ndarray
     -------
     (A0, A1) : tuple of numpy.ndarray
     """
-    from oc_mod.spec.build import loop_functions
-    from oc_mod.spec.parts import Actuators
 
     nu = check_positive("nu", nu)
     act = loop.actuators

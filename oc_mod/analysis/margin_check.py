@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from oc_mod.analysis.delay_margin import LoopProbe, saturated
+from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, saturated, tdm_curve
 from oc_mod.analysis.stability import _detrended
+from oc_mod.sim.run import simulate
 from oc_mod.validation import check_positive
 
 __all__ = ["LongRun", "check_margin", "long_run"]
@@ -69,8 +70,6 @@ def long_run(probe: LoopProbe, tau: float, *, factor: float = 3.0) -> LongRun:
     -------
     LongRun
     """
-    from oc_mod.sim.run import simulate
-
     check_positive("factor", factor)
     loop = probe.loop
     dt, tf = probe.scenario
@@ -134,8 +133,6 @@ def check_margin(probe: LoopProbe, row: dict, *, factor: float = 3.0) -> dict[st
 
 def _main() -> None:  # pragma: no cover - a command for the docs' figures
     import argparse
-
-    from oc_mod.analysis.delay_margin import TDMTask, tdm_curve
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gamma", type=float, default=60.0)

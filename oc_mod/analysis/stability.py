@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from oc_mod.sim.stiffness import NEAR
 from oc_mod.validation import check_positive
 
 __all__ = ["OscillationCriterion", "Verdict", "envelope_growth_rate"]
@@ -104,8 +105,6 @@ class Verdict:
     @property
     def near_bound(self) -> bool:
         """Whether the run came within a factor two of its step's stability bound."""
-        from oc_mod.sim.stiffness import NEAR
-
         return self.bound > 0 and self.stiffness >= NEAR * self.bound
 
     @property

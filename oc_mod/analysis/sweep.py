@@ -29,7 +29,7 @@ __all__ = ["parse_grid", "run_sweep", "stop_pool", "worker_init", "write_table"]
 def worker_init() -> None:
     """Set up a process-pool worker: Ctrl-C is left to the parent, which stops the workers
     with SIGTERM (no traceback from each; a compile in progress is stopped and its files
-    removed, :func:`oc_mod.codegen.compiled.cached_library`), and BLAS runs on one thread.
+    removed, :func:`oc_mod.sim.backends.compiled.cached_library`), and BLAS runs on one thread.
 
     A pool already has a worker per core; OpenBLAS's own threads on top of them spin on the
     other workers' cores.

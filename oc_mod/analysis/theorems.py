@@ -62,10 +62,20 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from oc_mod.analysis.fast_limit_loop import limit_filters
 from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
+from oc_mod.analysis.sweep import run_sweep
+from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, spectrum_note
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw
+from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
+from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.run import simulate
+from oc_mod.symbolic import derive_theorem1
+from oc_mod.symbolic.bounds import derive_bounds
+from oc_mod.symbolic.theorem3 import derive_theorem3
 
 __all__ = ["BENCHMARKS", "TheoremTask", "structural_rows", "theorem_grid", "theorem_rows"]
 
@@ -84,8 +94,6 @@ BENCHMARKS: dict[str, object] = {
 def _vdot_at(problem: object, res: object, gamma: float, nu: float,
              idx: np.ndarray) -> np.ndarray:
     """CasADi's ``V_dot`` (Theorem 1) at the samples ``idx`` of the run."""
-    from oc_mod.symbolic import derive_theorem1
-
     rm = problem.reference
     n, m, p = rm.n, problem.m, problem.p
     N = int(idx.size)
@@ -139,13 +147,9 @@ class TheoremTask:
     @property
     def loop(self) -> object:
         """The loop of the task."""
-        from oc_mod.spec.loop import AdaptiveLoop
-
         if isinstance(self.problem, AdaptiveLoop):
             return self.problem
         if self.problem == "gtm":
-            from oc_mod.models.gtm_loop import gtm_loop
-
             return gtm_loop()
         if self.problem not in BENCHMARKS:
             raise OcModInputError("problem", f"must be a loop or one of "
@@ -181,11 +185,6 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         (bound minus observed), ``holds`` (``None`` where no bound is derived or its premise
         fails), ``note``, ``constants``.
     """
-    from oc_mod.analysis.fast_limit_loop import limit_filters
-    from oc_mod.analysis.theorem_constants import measured_constants, spectrum_note
-    from oc_mod.codegen.compiled import resolve_backend
-    from oc_mod.sim.run import simulate
-    from oc_mod.symbolic.theorem3 import derive_theorem3
 
     problem = task.loop
     if not problem.known_uncertainty:
@@ -286,8 +285,6 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
 
 
 def _bounds_of(loop: object) -> object:
-    from oc_mod.symbolic.bounds import derive_bounds
-
     return derive_bounds(loop.reference.n, loop.m, loop.p)
 
 
@@ -304,8 +301,6 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
     -------
     list of dict
     """
-    from oc_mod.analysis.theorem_constants import loop_constants
-    from oc_mod.sim.run import simulate
 
     loop = task.loop
     c = loop_constants(loop, task.nu)
@@ -348,8 +343,6 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     -------
     list of dict
     """
-    from oc_mod.analysis.sweep import run_sweep
-
     names = problems or [*BENCHMARKS, "gtm"]
     # One sweep task per loop and step: its runs share compiled libraries (one per step,
     # law and horizon) and, within the loop, the Gamma-free fast-limit rows, which a task per

@@ -1,12 +1,13 @@
-"""Generated C: the embeddable controller, and compiled simulations for sweeps."""
+"""Generated C to embed: the controller as a C library and as an FMU (the compiler and its
+cache, shared with the compiled simulation, are in :mod:`oc_mod.sim.backends.compiled`)."""
 
-from oc_mod.codegen.compiled import (
+from oc_mod.codegen.embed import write_controller
+from oc_mod.sim.backends.compiled import (
     CompilerNotFoundError,
     cache_dir,
     compile_function,
     find_compiler,
 )
-from oc_mod.codegen.embed import write_controller
 
 __all__ = ["CompilerNotFoundError", "cache_dir", "compile_function", "find_compiler",
            "write_controller"]

@@ -16,8 +16,9 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.spec.loop import AdaptiveLoop
-from oc_mod.spec.parts import Robustness
+from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.loops.parts import Robustness
+from oc_mod.validation import check_positive
 
 __all__ = ["BASES", "WING_ROCK_W", "PolynomialBasis", "SineBurst", "SmoothSquare",
            "scalar_loop", "two_state_loop", "wing_rock_loop"]
@@ -151,8 +152,6 @@ class SineError:
 def _benchmark(A: object, B: object, Am: object, Bm: object, theta_star: np.ndarray,
                basis: Basis, eps_amplitude: float, command: object, name: str,
                **kw: object) -> AdaptiveLoop:
-    from oc_mod.validation import check_positive
-
     eps_amplitude = check_positive("eps_amplitude", eps_amplitude, allow_zero=True)
     phi = PolynomialBasis(basis)
     ts = tuple(tuple(float(v) for v in row) for row in np.atleast_2d(theta_star))

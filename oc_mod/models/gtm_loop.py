@@ -16,12 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import law_fields
+from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
 from oc_mod.models.basis import QbarScaling, SigmaPiBasis
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import AircraftModel, SurfaceActuators, Trim, damaged_gtm, symmetric_part
 from oc_mod.models.reference import GTM_OMEGA, GTM_ZETA
-from oc_mod.spec.loop import AdaptiveLoop
-from oc_mod.spec.parts import Actuators, Channel, Limit, Robustness
 
 __all__ = ["GTM_SIGNAL_UNITS", "GTMMetrics", "gtm_loop"]
 
@@ -76,8 +78,6 @@ class GTMMetrics:
 
     def __call__(self, res: object) -> dict[str, object]:
         """The figures of ``res`` (a GTM :class:`~oc_mod.sim.result.SimulationResult`)."""
-        from oc_mod.vocabulary import law_fields
-
         s = res.signals
         lo, hi = (np.degrees(v) + self.trim.delta_a_deg
                   for v in (x[0] for x in self.actuators.perturbation_limits(self.trim)))
@@ -140,8 +140,6 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
     -------
     AdaptiveLoop
     """
-    from oc_mod.errors import OcModInputError
-
     truth = damaged_gtm() if truth is None else truth
     design = symmetric_part(truth) if design is None else design
     trim = Trim() if trim is None else trim

@@ -1,6 +1,6 @@
 """``simulate_batch``: many runs of one loop in lock-step groups of compiled C.
 
-Runs of one law kind share one step Function; :mod:`oc_mod.codegen.batch` compiles it once
+Runs of one law kind share one step Function; :mod:`oc_mod.sim.backends.batch` compiles it once
 per hash into a library advancing ``width`` runs per vector operation, each with its own
 delay, gains and initial state, and ``threads`` groups run at once (the library releases
 the GIL). Each run's result is what :func:`oc_mod.simulate` with ``backend="compiled"``
@@ -21,10 +21,24 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw, law_args
-from oc_mod.sim.integrate import Checkpoint
+from oc_mod.limits import check_run_memory
+from oc_mod.loops.functions import loop_functions
+from oc_mod.sim.advance import Checkpoint
+from oc_mod.sim.backends.batch import batch_stepper
+from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.build import build_loop, n_steps_of
+from oc_mod.sim.integrate import carried_state
 from oc_mod.sim.result import SimulationResult
-from oc_mod.sim.run import initial_state, make_result, resolve_loop, simulate, stage_command
-from oc_mod.spec.build import build_loop, n_steps_of
+from oc_mod.sim.run import (
+    Resume,
+    extension,
+    initial_state,
+    make_result,
+    resolve_loop,
+    simulate,
+    stage_command,
+    with_resume,
+)
 from oc_mod.validation import check_positive
 
 __all__ = ["extend_batch", "simulate_batch"]
@@ -120,8 +134,6 @@ def simulate_batch(
         raise OcModInputError("delay", f"{max(delays):g} s is not shorter than the horizon tf = "
                               f"{tf:g} s: no control would reach the plant")
     n_steps = n_steps_of(tf, dt)  # a horizon dt does not divide is refused before any build
-    from oc_mod.limits import check_run_memory
-    from oc_mod.spec.build import loop_functions
 
     for kind in {r[0] for r in runs}:  # the memory budget, before anything is allocated
         fns = loop_functions(loop, kind)
@@ -133,8 +145,6 @@ def simulate_batch(
     if backend not in ("auto", "batch", "vm"):
         raise OcModInputError("backend", f"must be auto, batch or vm, got {backend!r}")
     if backend != "vm":
-        from oc_mod.codegen.compiled import resolve_backend
-
         backend = "batch" if resolve_backend(
             "compiled" if backend == "batch" else "auto") == "compiled" else "vm"
     from tqdm.auto import tqdm
@@ -162,8 +172,6 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
                  summarize: Callable | None, bar: object, command: object,
                  weight_step: str = "exact") -> list:
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
-    from oc_mod.codegen.batch import batch_stepper
-    from oc_mod.sim.integrate import carried_state
 
     n_steps = n_steps_of(tf, dt)
     by_kind: dict[str, list[int]] = {}
@@ -211,8 +219,6 @@ def _run_groups(groups: list[_Group], n: int, loop: object, runs: list[tuple],
     """Advance every group in lock-step lanes of ``width``, ``threads`` at a time; each run's
     result (continued ones with their earlier signals in front)."""
     from concurrent.futures import ThreadPoolExecutor
-
-    from oc_mod.sim.run import Resume, with_resume
 
     results: list = [None] * n
     local = threading.local()  # each worker thread's reused signal buffer (summarize)
@@ -305,8 +311,6 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     """
     from tqdm.auto import tqdm
 
-    from oc_mod.codegen.batch import batch_stepper
-    from oc_mod.sim.run import extension
 
     results = list(results)
     if not results:

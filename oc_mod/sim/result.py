@@ -8,7 +8,7 @@ serves them by name, converted on first access:
   ``tracking_error_l2`` (``sqrt(int |x_m - x|^2)``) and ``tracking_error`` (``x_m - x`` of
   the tracked states); with extended recording ``e``, ``Phi``, ``Theta``, ``f``, ``eps``,
   ``w_tilde``;
-* the loop's named channels (:class:`oc_mod.spec.Channel`), 1-D, in their units: the
+* the loop's named channels (:class:`oc_mod.loops.Channel`), 1-D, in their units: the
   GTM's ``p, q, r, phi, ...`` in degrees, a user's ``phi``, ``p``... A channel name wins
   over a generic one (the GTM's yaw rate ``r``; its command stays ``command``).
 """
@@ -24,6 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import law_fields
+from oc_mod.outputs import atomic_write_bytes
+from oc_mod.sim.stiffness import NEAR, weight_step_order
 
 __all__ = ["Signals", "SimulationResult", "first_divergence"]
 
@@ -218,8 +221,6 @@ class SimulationResult:
             regime (:data:`oc_mod.sim.stiffness.ORDERS`, measured there), with
             ``decay_ratio``.
         """
-        from oc_mod.sim.stiffness import NEAR, weight_step_order
-
         near = self.stiffness_bound > 0 and self.stiffness >= NEAR * self.stiffness_bound
         past = self.stiffness_bound > 0 and self.stiffness > self.stiffness_bound
         return {"weight_step": self.weight_step, "stiffness_ratio": self.stiffness,
@@ -256,7 +257,6 @@ class SimulationResult:
         buf = io.BytesIO()
         np.savez(buf, t=self.t, __meta__=np.array(json.dumps(meta)),
                  **{f"sig_{k}": v for k, v in self.signals.items()})
-        from oc_mod.outputs import atomic_write_bytes
 
         atomic_write_bytes(path, buf.getvalue())  # an interrupted save leaves no half file
         return path
@@ -299,8 +299,6 @@ def generic_metrics(res: SimulationResult, loop: object = None) -> dict[str, obj
     -------
     dict
     """
-    from oc_mod.vocabulary import law_fields
-
     m: dict[str, object] = {**law_fields(res.law, res.gamma, res.k),
                             "delay": res.delay, "dt": res.dt, "method": res.method,
                             "tf": res.tf, "stable": res.stable, "diverged_at": res.diverged_at}

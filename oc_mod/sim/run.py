@@ -1,7 +1,7 @@
 """``simulate``: one entry point for every loop, on CasADi's virtual machine or compiled C.
 
-The loop's one step Function (:func:`oc_mod.spec.build.loop_stepper`) is advanced by a
-driver (:func:`oc_mod.sim.integrate.run_horizon`): compiled C, or CasADi's virtual machine
+The loop's one step Function (:func:`oc_mod.sim.build.loop_stepper`) is advanced by a
+driver (:func:`oc_mod.sim.advance.run_horizon`): compiled C, or CasADi's virtual machine
 through zero-copy buffers. A run that
 diverges is cut at the first sample that leaves the loop's range and says when and why,
 never a NaN.
@@ -17,9 +17,15 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import AdaptiveLaw, law_args
-from oc_mod.sim.integrate import Checkpoint, run_horizon
+from oc_mod.loops._inputs import evaluate_command
+from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.sim.advance import Checkpoint, run_horizon
+from oc_mod.sim.backends.batch import batch_stepper
+from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.build import build_loop, n_steps_of
 from oc_mod.sim.result import Signals, SimulationResult, first_divergence
-from oc_mod.spec.build import build_loop, n_steps_of
+from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
 from oc_mod.validation import check_positive
 
 __all__ = ["Resume", "extend", "initial_state", "make_result", "resolve_loop", "simulate",
@@ -66,8 +72,6 @@ def resolve_loop(loop: object) -> object:
     -------
     AdaptiveLoop
     """
-    from oc_mod.spec.loop import AdaptiveLoop
-
     if loop is None:
         return _default_loop()
     if not isinstance(loop, AdaptiveLoop):
@@ -81,8 +85,6 @@ def resolve_loop(loop: object) -> object:
 @functools.cache
 def _default_loop() -> object:
     # one default GTM for the process: its digest and Functions are built once, not per call
-    from oc_mod.models.gtm_loop import gtm_loop
-
     return gtm_loop()
 
 
@@ -141,8 +143,6 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
     -------
     numpy.ndarray, shape (n_command * len(stages), n_steps + 1)
     """
-    from oc_mod.spec._inputs import evaluate_command
-
     tk = dt * np.arange(h.n_run)
     cmd = loop.command if command is None else command
     return np.concatenate([evaluate_command(cmd, tk + c * dt, loop.n_command, "command")
@@ -179,8 +179,6 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
     -------
     SimulationResult
     """
-    from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
-
     layout = h.fns.layout
     t = dt * np.arange(out.shape[1]) if t is None else t
     first, reason = first_divergence(out, layout, loop.limits, loop.weight_limit, peak, total)
@@ -222,7 +220,7 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     backend : {"vm", "compiled", "auto"}, optional
         CasADi's virtual machine, the loop's step compiled to C with its driver loop (one
         cached library per loop, law and method, whatever the step, delay, gains and
-        horizon: :mod:`oc_mod.codegen.batch`), or compiled when a compiler is present.
+        horizon: :mod:`oc_mod.sim.backends.batch`), or compiled when a compiler is present.
     extended : bool, optional
         Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
     command : callable, optional
@@ -237,8 +235,6 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     -------
     SimulationResult
     """
-    from oc_mod.codegen.compiled import resolve_backend
-
     loop = resolve_loop(loop)
     kind, gamma, k = law_args(law)
     tf = check_positive("tf", loop.tf if tf is None else tf)
@@ -253,7 +249,6 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     h = build_loop(loop, kind, dt, n_steps, delay=delay, method=method, extended=extended,
                    weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building
-        from oc_mod.codegen.batch import batch_stepper
 
         batch_stepper(h.step, 1)
     build_s = time.perf_counter() - t0

@@ -15,6 +15,11 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.loops.discrete import controller_settings, controller_step
+from oc_mod.loops.functions import _cache, controller_params
+from oc_mod.sim.build import n_steps_of
+from oc_mod.sim.integrate import METHODS
+from oc_mod.sim.run import resolve_loop
 
 __all__ = ["SampledRun", "plant_function", "plant_sample", "python_controller",
            "simulate_sampled"]
@@ -62,11 +67,8 @@ def python_controller(loop: object, law: str = "ocm", *, dt: float | None = None
     callable
         ``step(sensors, r) -> uc_sat``; each call is one sample (its state kept inside).
     """
-    from oc_mod.codegen.embed import controller_settings
-    from oc_mod.spec.build import controller_params
-    from oc_mod.spec.discrete import controller_step
 
-    loop, dt, gamma, k = controller_settings(loop, law, dt, method, gamma, k)
+    loop, dt, gamma, k = controller_settings(resolve_loop(loop), law, dt, method, gamma, k)
     f = controller_step(loop, law, dt, method, weight_step)
     p = controller_params(loop, gamma, k)
     xc = np.zeros(f.size1_in(0))
@@ -99,8 +101,6 @@ def plant_sample(loop: object, dt: float, substeps: int = 1) -> ca.Function:
     -------
     casadi.Function
     """
-    from oc_mod.sim.integrate import METHODS
-    from oc_mod.spec.build import _cache
 
     memo = _cache(loop)
     key = ("plant_sample", float(dt), int(substeps))
@@ -166,8 +166,6 @@ def simulate_sampled(loop: object = None, step: Callable | None = None, *,
     -------
     SampledRun
     """
-    from oc_mod.sim.run import resolve_loop
-    from oc_mod.spec.build import n_steps_of
 
     loop = resolve_loop(loop)
     dt = loop.dt if dt is None else float(dt)

@@ -24,6 +24,10 @@ from typing import TypeVar
 
 import numpy as np
 
+from oc_mod.loops.functions import _cache, weight_spectrum
+from oc_mod.sim.integrate import STABILITY_LIMIT
+from oc_mod.symbolic import derive_fast_limit
+
 V = TypeVar("V")
 
 __all__ = ["HALVINGS", "NEAR", "ORDERS", "STIFF_DECAY", "confirm", "decay_ratio", "stiffness_bound",
@@ -61,15 +65,11 @@ def stiffness_bound(weight_step: str, method: str) -> float:
     -------
     float
     """
-    from oc_mod.sim.integrate import STABILITY_LIMIT
-
     return 2.0 if weight_step == "exact" else STABILITY_LIMIT[method]
 
 
 def _constants(loop: object, law: str, k: float) -> tuple[float, float, float]:
     """``(nu rho(L1), ||B' P B||, rho(A_f))`` of the loop's error model."""
-    from oc_mod.spec.build import _cache
-    from oc_mod.spec.discrete import weight_spectrum
 
     memo = _cache(loop)
     key = ("stiff", law, float(k))
@@ -81,7 +81,6 @@ def _constants(loop: object, law: str, k: float) -> tuple[float, float, float]:
             spec = weight_spectrum(loop)
             if spec is not None:
                 rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
-            from oc_mod.symbolic import derive_fast_limit
 
             A_f = np.asarray(derive_fast_limit(rm.n, rm.p).A_f(rm.P, rm.B, rm.Am, k), float)
             rho_f = float(np.max(np.abs(np.linalg.eigvals(A_f))))

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.symbolic._util import quad
+from oc_mod.symbolic.bounds import structural_constants
 
 #: Any matrix the functions accept: CasADi SX or DM, or numpy.
 Mat = ca.SX | ca.DM | np.ndarray | float
@@ -203,8 +204,6 @@ def vdot_37(
 
 def _bound_constants(Am: Mat, B: Mat, P: Mat) -> tuple[float, float, float, float, float]:
     """Constants of eqs. (38)-(39), from :func:`oc_mod.symbolic.bounds.structural_constants`."""
-    from oc_mod.symbolic.bounds import structural_constants
-
     c = structural_constants(Am, B, P, -(P @ Am + Am.T @ P), 1.0)
     return c["lambda_min_Q"], c["lambda_max_P"], c["norm_B"], c["c2"], c["sigma_BPAinvB"]
 

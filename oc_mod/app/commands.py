@@ -1,0 +1,400 @@
+"""The ``oc-mod`` subcommands: each parses nothing and computes nothing of its own; it calls
+the library and prints."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import oc_mod.analysis.delay_margin as dm
+from oc_mod import jsonout
+from oc_mod.analysis import analyze
+from oc_mod.analysis.gain_limit import gain_limit, gain_limit_row
+from oc_mod.analysis.lti import fast_limit_margin
+from oc_mod.analysis.sweep import parse_grid, write_table
+from oc_mod.analysis.theorems import theorem_grid
+from oc_mod.app.campaign import campaign
+from oc_mod.app.loopspec import load_loop
+from oc_mod.app.plotting import plot_tdm_curve, save_figures
+from oc_mod.app.report import check_output_dir, output_folder
+from oc_mod.app.reproduce import reproduce, run_comparison
+from oc_mod.app.tables import print_rows
+from oc_mod.app.vocabulary import law_parameter_of
+from oc_mod.codegen import write_controller
+from oc_mod.codegen.fmu import fmu_variables, write_fmu
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import DEFAULT_GAMMA, make_law
+from oc_mod.models import ReferenceModel
+from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
+from oc_mod.sim.run import simulate
+from oc_mod.verify.derivations import render_documents
+from oc_mod.verify.doc_check import check_documents
+
+
+def _loop(args: argparse.Namespace) -> object:
+    return load_loop(getattr(args, "loop", None), a=getattr(args, "a", None),
+                     b=getattr(args, "b", None), theta_star=getattr(args, "theta_star", None),
+                     am=getattr(args, "am", None))
+
+
+def _load_model(args: argparse.Namespace) -> object:
+    if args.system is not None:
+        if args.loop is not None:
+            raise OcModInputError("system", "give --system or --loop, not both")
+        return ReferenceModel.from_json(args.system)
+    loop = _loop(args)
+    rm = loop.reference
+    return ReferenceModel(rm.Am, rm.B, rm.Q, name="gtm_rate_loop" if loop.name == "gtm"
+                          else loop.name)
+
+
+def _fmt_matrix(M: np.ndarray) -> str:
+    return np.array2string(np.asarray(M), precision=6, suppress_small=True, max_line_width=100)
+
+
+def _fmt_eig(pairs: list[list[float]]) -> str:
+    return ", ".join(f"{re:.6g}" if abs(im) < 1e-12 else f"{re:.6g}{im:+.6g}j" for re, im in pairs)
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    result = analyze(_load_model(args), nu=args.nu)
+    data = result.to_dict()
+    if args.json:
+        print(jsonout.dumps(data, indent=2))
+        return 0
+    print(f"system: {data['system']} (n = {data['n']}, p = {data['p']}), nu = {result.nu:g}")
+    for key, label in (("P", "P (eq. 23)"), ("S", "S = -A_m^-T P B (eq. 24)"),
+                       ("Am_inv", "A_m^-1"), ("BtPAinvB", "B' P A_m^-1 B"),
+                       ("fast_limit_matrix", f"A_f, fast-adaptation limit at nu = {result.nu:g}")):
+        print(f"\n{label}:\n{_fmt_matrix(getattr(result, key))}")
+    print(f"\nLyapunov residual max|P A_m + A_m' P + Q|: {result.lyapunov_residual:.3g}")
+    print(f"eig(A_f), nu = {result.nu:g}: {_fmt_eig(data['fast_limit_eigenvalues'])}"
+          f"  ({'stable' if result.fast_limit_stable else 'NOT stable'})")
+    if result.nu != 1.0:  # Theorem 2's weight; at nu = 1 the line above is this one
+        print(f"eig(A_f), nu = 1:   {_fmt_eig(data['theorem2_eigenvalues_nu1'])}")
+    print(f"Theorem 2 poles -lambda(P^-1 Q): {_fmt_eig(data['theorem2_poles'])}")
+    print(f"Theorem 2 pole statement holds: {'yes' if result.theorem2_holds else 'no'}; "
+          f"all poles real and negative at nu = 1: "
+          f"{'yes' if result.theorem2_real_negative else 'no'}")
+    print(f"(sI + P^-1 Q)^-1 strictly positive real: {'yes' if result.spr else 'no'} "
+          f"(min eig of P^-1 Q + Q P^-1 = {result.spr_margin:.6g})")
+    return 0
+
+
+def _cmd_derive(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if args.check:
+        if not out.is_dir():
+            raise OcModInputError("out", f"{out} is not a folder of derivation documents")
+        outcome = check_documents(out)
+        for c in outcome.failed_checks:
+            print(f"identity failed: {c.key} {c.equation}: {c.statement} (residual "
+                  f"{c.residual:.3g}, tolerance {c.tol:g})")
+        for name, diff in outcome.differing.items():
+            print(f"differs: {name}\n{diff}")
+        print("derive --check: " + ("OK, documents up to date and every identity as expected"
+                                     if outcome.ok else "FAILED"))
+        return 0 if outcome.ok else 1
+
+    if out.exists() and not out.is_dir():
+        raise OcModInputError("out", f"{out} exists and is not a folder")
+    if out.is_dir() and not args.force:
+        # the rule of every output: a folder oc-mod made (here: only its documents) or empty
+        for f in out.iterdir():
+            if not (f.is_file() and f.suffix == ".md" and "Generated by `oc-mod derive`"
+                    in f.read_text(encoding="utf-8", errors="replace")[:200]):
+                raise OcModInputError("out", f"{out} holds {f.name}, which oc-mod derive did not "
+                                      "write; choose another folder or pass --force")
+    check_writable(out, "out", folder=True)
+    docs = render_documents()
+    out.mkdir(parents=True, exist_ok=True)
+    for name, text in docs.items():
+        atomic_write_text(out / name, text)
+    print(f"wrote {len(docs)} documents to {out}")
+    return 0
+
+
+def _law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
+    """The law's parameter by its own name (--nu, --mu, --sigma); the others are refused."""
+    pname = law_parameter_of(args.law)
+    for other in ("nu", "mu", "sigma"):
+        if other != pname and getattr(args, other, None) is not None:
+            raise OcModInputError(other, f"does not apply to --law {args.law}")
+    if args.law == "baseline" and getattr(args, "gamma", None) is not None:
+        raise OcModInputError("gamma", "does not apply to --law baseline")
+    return pname, getattr(args, pname) if pname else None
+
+
+def _law_from_args(args: argparse.Namespace):
+    return make_law(args.law, args.gamma, _law_parameter(args)[1])
+
+
+def _x0(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise OcModInputError("x0", f"must be numbers separated by commas, got {text!r}") \
+            from None
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+
+    law = _law_from_args(args)
+    out_path = None
+    if args.out is not None:
+        if not args.out.strip() or args.out.endswith(("/", os.sep)) or Path(args.out).is_dir():
+            raise OcModInputError("out", f"{args.out!r} is not a file name: give one, e.g. "
+                                  "run.npz")
+        out_path = Path(args.out if args.out.endswith(".npz") else args.out + ".npz")
+        _refuse_overwrite(args, out_path)
+    if args.plot:
+        check_output_dir(args.plot, force=args.force, parameter="plot")
+    res = simulate(_loop(args), law, tf=args.tf, dt=args.dt, delay=args.delay,
+                   method=args.method, backend=args.backend, x0=_x0(args.x0),
+                   weight_step=args.weight_step)
+    if out_path is not None:
+        res.save(out_path, overwrite=True)
+    plot_dir = None
+    if args.plot:
+
+        with output_folder(args.plot, force=args.force, parameter="plot") as tmp:
+            save_figures([res], tmp)
+        plot_dir = Path(args.plot)
+    m = res.metrics()
+    if args.json:
+        print(jsonout.dumps([m], indent=2))
+        return 0
+    print_rows([m], [k for k in m if k not in ("build_s", "run_s")])
+    status = "stable" if res.stable else \
+        f"DIVERGED at {res.diverged_at:g} s ({res.divergence_reason})"
+    if m["limited_by"] == "integrator":
+        status += (f" - NUMERICAL: stiffness ratio {res.stiffness:.3g} against the step's bound "
+                   f"{res.stiffness_bound:.3g}; a smaller --dt or --weight-step exact")
+    print(f"\n{status}; build {res.build_s:.3f} s, run {res.run_s:.3f} s"
+          + (f"; saved {out_path}" if out_path else "") + (f"; figures in {plot_dir}/"
+                                                            if plot_dir else ""))
+    return 0
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+
+    stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
+    _refuse_overwrite(args, *stems)
+
+    pname, grid = _law_parameter(args)
+    gammas = parse_grid(args.gamma or str(DEFAULT_GAMMA.get(args.law, 1.0)), "gamma")
+    ks = parse_grid(grid or "0.1", pname) if pname else [0.0]
+    delays = parse_grid(args.delay, "delay", positive=False)
+    _check_workers(args)
+    rows = campaign(args.law, gammas, ks, delays, loop=_loop(args), tf=args.tf, dt=args.dt,
+                    threads=args.workers, progress=not args.json, weight_step=args.weight_step)
+    if args.out:
+        write_table(rows, Path(args.out))
+    if args.json:
+        print(jsonout.dumps(rows, indent=2))
+        return 0
+    metric_keys = [k for k in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s")
+                   if k in rows[0]] or [k for k in rows[0] if k.startswith("rms_error_")]
+    print_rows(rows, ["law", "gamma", *([pname] if pname else []), "delay", "stable",
+                       "diverged_at", *metric_keys, "tracking_error_l2"])
+    wall = rows[0]["campaign_wall_s"]
+    print(f"\n{len(rows)} runs in {wall:.2f} s ({1e3 * wall / len(rows):.2f} ms per run, "
+          f"backend {rows[0]['backend']}, build included)"
+          + (f"; table in {stems[0]} and {stems[1]}" if stems else ""))
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    rows, out = run_comparison(args.out, loop=_loop(args), tf=args.tf, dt=args.dt,
+                               force=args.force)
+    if args.json:
+        print(jsonout.dumps(rows, indent=2))
+    else:
+        keys = dict.fromkeys(["law", "gamma", *(k for k in ("nu", "mu", "sigma")
+                                                if any(k in r for r in rows))])
+        keys.update(dict.fromkeys(k for r in rows for k in r if k not in ("build_s", "run_s")))
+        print_rows(rows, list(keys))
+        print(f"\nfigures and summary in {out}/")
+    return 0
+
+
+def _refuse_overwrite(args: argparse.Namespace, *paths: Path, parameter: str = "out") -> None:
+    """Before any computation: no output overwritten unasked, every output writable."""
+    for path in paths:
+        if path.exists() and not args.force:
+            raise OcModInputError(parameter, f"{path} exists; pass --force to overwrite it")
+        check_writable(path, parameter)
+
+
+def _check_plot_format(path: str) -> None:
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    fmt = Path(path).suffix.lstrip(".").lower()
+    supported = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in supported:
+        raise OcModInputError("plot", f"{path}: the extension must be one of "
+                              f"{', '.join(sorted(supported))}")
+
+
+def _check_workers(args: argparse.Namespace) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise OcModInputError("workers", f"must be at least 1, got {args.workers}")
+
+
+def _executor(args: argparse.Namespace):
+    _check_workers(args)
+    return "serial" if args.workers == 1 else "process"
+
+
+def _cmd_tdm(args: argparse.Namespace) -> int:
+    stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
+    _refuse_overwrite(args, *stems)
+    if args.plot:
+        _refuse_overwrite(args, Path(args.plot), parameter="plot")
+        _check_plot_format(args.plot)
+    loop = _loop(args)
+    if args.lockstep and args.linear:
+        raise OcModInputError("lockstep", "batches simulations; it does not apply to --linear")
+    law = args.law
+    pname, grid_arg = _law_parameter(args)
+    if args.linear:
+        if law != "ocm":
+            raise OcModInputError("linear", "the Gamma -> inf limit is the optimal control "
+                                  "modification's: use --law ocm")
+        for name in ("gamma", "dt", "resolution", "tau_max"):
+            if getattr(args, name, None) is not None:
+                raise OcModInputError(name, "does not apply to --linear (the Gamma -> inf "
+                                      "limit, exact)")
+        rows = []
+        for nu in parse_grid("0.1,0.2,...,1" if args.nu is None else args.nu, "nu"):
+            lin = fast_limit_margin(loop, nu)
+            rows.append({"loop": loop.name, "law": "ocm", "gamma": None, "nu": nu,
+                         "tdm_s": lin.tau, "omega_rad_s": lin.omega,
+                         "method": "linear theory, Gamma -> inf",
+                         "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
+    else:
+        gammas = parse_grid("60" if args.gamma is None else args.gamma, "gamma")
+        default = "0.1,0.2,...,1" if law == "ocm" else "0.1"
+        values = parse_grid(default if grid_arg is None else grid_arg, pname) if pname \
+            else [0.0]
+        executor = "lockstep" if args.lockstep else _executor(args)
+        rows = []
+        for gamma in gammas:
+            rows += dm.tdm_curve(law, gamma, values, loop=loop, executor=executor,
+                                 workers=args.workers, progress=not args.json, dt=args.dt,
+                                 resolution=1e-3 if args.resolution is None
+                                 else args.resolution,
+                                 tau_max=2.0 if args.tau_max is None else args.tau_max,
+                                 weight_step=args.weight_step)
+        for r in rows:
+            r["method"] = "simulation"
+
+    with staged_outputs() as stage:  # the table and the plot appear together, or neither
+        if args.out:
+            write_table(rows, Path(args.out), stage=stage)
+        if args.plot:
+            theory = rows if args.linear else None
+            if not args.linear and law == "ocm":  # the Gamma -> inf limit beside the runs
+                theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau}
+                          for nu in sorted({r["nu"] for r in rows})]
+            fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
+            fig.savefig(stage.path(args.plot), dpi=110)
+    if args.json:
+        print(jsonout.dumps(rows, indent=2))
+    else:
+        print_rows(rows, [k for k in ("loop", "law", "gamma", "nu", "mu", "sigma", "status",
+                                       "tdm_s", "upper_s", "verdict_at_upper", "limited_by",
+                                       "method")
+                           if any(k in r for r in rows)])
+        built = sorted({r["scenario"] for r in rows if str(r.get("scenario", "")).startswith(
+            "built")})
+        for note in built:
+            print(f"note: the margin runs' command was {note}", file=sys.stderr)
+    open_rows = [r for r in rows if r.get("status") not in (None, "margin")]
+    for r in open_rows:
+        what = "no margin: stable up to the cap tau_max" if r["status"] == \
+            "stable up to the cap" else f"no margin: undecided at {r['upper_s']:g} s " \
+            f"({r['verdict_at_upper']})"
+        print(f"note: {r['law']} at gamma {r['gamma']:g}: {what}", file=sys.stderr)
+    return 0
+
+
+def _cmd_gain_limit(args: argparse.Namespace) -> int:
+    _, k = _law_parameter(args)
+    loop = _loop(args)
+    r = gain_limit(args.law, loop=loop, k=k, dt=args.dt, method=args.method,
+                   weight_step=args.weight_step, kind=args.criterion)
+    row = {"loop": loop.name, **gain_limit_row(r)}
+    if args.json:
+        print(jsonout.dumps(row, indent=2))
+        return 0
+    head = (f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step), criterion "
+            f"{r.criterion}:\n ")
+    if r.status == "undecided":
+        print(f"{head} undecided at {r.gamma_fail:.4g} ({r.reason}); no limit claimed")
+    elif r.gamma_max is None:
+        print(f"{head} no limit up to {r.searched_up_to:.4g} (at the largest gain: limited "
+              f"by the {r.limited_by}, stiffness ratio {r.stiffness:.3g})")
+    else:
+        print(f"{head} largest gain {r.gamma_max:.4g} (fails at {r.gamma_fail:.4g}: "
+              f"{r.reason}; limited by the {r.limited_by}, stiffness ratio {r.stiffness:.3g})")
+    return 0
+
+
+def _cmd_theorems(args: argparse.Namespace) -> int:
+
+    if args.out:
+        _refuse_overwrite(args, *(Path(args.out + x) for x in (".csv", ".json")))
+    problems = args.problem or None
+    if args.loop is not None:
+        if problems:
+            raise OcModInputError("loop", "give --loop or --problem, not both")
+        problems = [_loop(args)]
+    rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
+                        tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
+                        progress=not args.json, weight_step=args.weight_step)
+    if args.out:
+        write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
+                    Path(args.out))
+    if args.json:
+        print(jsonout.dumps(rows, indent=2))
+    else:
+        print_rows(rows, ["problem", "gamma", "nu", "bound", "observed", "holds", "theorem"])
+    return 0
+
+
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    _, k = _law_parameter(args)
+    files = write_controller(args.out, loop=_loop(args), law=args.law, dt=args.dt,
+                             method=args.method, gamma=args.gamma, k=k, force=args.force,
+                             weight_step=args.weight_step, temporaries=args.temporaries)
+    print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
+    print(f"build the example: make -C {args.out} && {args.out}/controller_demo --ramp")
+    return 0
+
+
+def _cmd_fmu(args: argparse.Namespace) -> int:
+    _, k = _law_parameter(args)
+    loop = _loop(args)
+    path = write_fmu(args.out, loop=loop, law=args.law, dt=args.dt, method=args.method,
+                     gamma=args.gamma, k=k, weight_step=args.weight_step, force=args.force)
+    variables = fmu_variables(loop, args.law)
+    count = {c: sum(v["causality"] == c for v in variables)
+             for c in ("input", "output", "parameter")}
+    print(f"wrote {path}: FMI 2.0 co-simulation, {count['input']} inputs, {count['output']} "
+          f"outputs, {count['parameter']} parameters; sources and a linux64 binary")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import sys
+
+    summary = reproduce(args.out, force=args.force, progress=sys.stderr)
+    print(summary.text)
+    return 0 if summary.ok else 1

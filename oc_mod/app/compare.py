@@ -1,0 +1,87 @@
+"""Section IV's four controllers side by side, and the summary table of the comparison."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from oc_mod.app.vocabulary import row_law_parameter
+from oc_mod.laws import AdaptiveLaw
+from oc_mod.sim.result import SimulationResult
+from oc_mod.sim.run import simulate
+
+__all__ = ["SECTION_IV", "compare", "summary_markdown"]
+
+#: Section IV: baseline; MRAC Gamma 60; eps1-mod. mu 0.1 Gamma 800; OCM nu 0.1 Gamma 2580.
+SECTION_IV: tuple[tuple[str, AdaptiveLaw | None], ...] = (
+    ("baseline", None),
+    ("mrac", AdaptiveLaw("mrac", 60.0)),
+    ("emod", AdaptiveLaw("emod", 800.0, 0.1)),
+    ("ocm", AdaptiveLaw("ocm", 2580.0, 0.1)),
+)
+
+LABELS = {"baseline": "baseline (no adaptation)", "mrac": "MRAC", "sigma": "sigma-mod.",
+          "emod": "eps1-mod.", "ocm": "optimal control mod."}
+
+
+def compare(
+    controllers: Sequence[tuple[str, AdaptiveLaw | None]] = SECTION_IV,
+    *,
+    loop: object = None,
+    tf: float | None = None,
+    dt: float | None = None,
+    delay: float | None = None,
+) -> list[SimulationResult]:
+    """Simulate each controller on the same loop.
+
+    Parameters
+    ----------
+    controllers : sequence of (name, AdaptiveLaw or None)
+        Section IV's four by default.
+    loop : AdaptiveLoop, optional
+        Shared loop; the damaged GTM by default.
+    tf, dt, delay : float, optional
+        Horizon, step and input delay, s (the loop's by default).
+
+    Returns
+    -------
+    list of SimulationResult
+    """
+    return [simulate(loop, law, tf=tf, dt=dt, delay=delay) for _, law in controllers]
+
+
+_COLUMNS = (
+    ("law", "law", "{}"), ("gamma", "Gamma", "{:g}"), ("law_parameter", "mu / nu", "{:g}"),
+    ("stable", "stable", "{}"), ("peak_roll_rate_deg_s", "peak roll rate (deg/s)", "{:.2f}"),
+    ("peak_yaw_rate_deg_s", "peak yaw rate (deg/s)", "{:.2f}"),
+    ("pitch_rate_rms_error_deg_s", "pitch-rate RMS error (deg/s)", "{:.3f}"),
+    ("tracking_error_l2", "tracking-error L2 norm at tf (deg/s s^0.5)", "{:.2f}"),
+    ("bank_angle_min_deg", "bank min (deg)", "{:.2f}"),
+    ("bank_angle_max_deg", "bank max (deg)", "{:.2f}"),
+    ("peak_sideslip_deg", "peak sideslip (deg)", "{:.2f}"),
+    ("aileron_saturated_fraction", "aileron saturated (fraction of time)", "{:.3f}"),
+)
+
+
+def summary_markdown(rows: Sequence[dict[str, object]]) -> str:
+    """The metrics of several runs as a Markdown table.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        :meth:`SimulationResult.metrics` of each run (the GTM's columns when they are
+        there, else every column the rows share).
+
+    Returns
+    -------
+    str
+    """
+    rows = [{**r, "law_parameter": row_law_parameter(r)} for r in rows]
+    cols = _COLUMNS if all(all(k in r for k, _, _ in _COLUMNS) for r in rows) else tuple(
+        (k, k, "{:.4g}" if isinstance(v, float) else "{}") for k, v in rows[0].items()
+        if k not in ("build_s", "run_s", "dt", "method", "tf", "delay")
+        and all(k in r for r in rows))
+    head = "| " + " | ".join(h for _, h, _ in cols) + " |"
+    sep = "|" + "---|" * len(cols)
+    body = ["| " + " | ".join("-" if r[k] is None else fmt.format(r[k]) for k, _, fmt in cols)
+            + " |" for r in rows]
+    return "\n".join([head, sep, *body])

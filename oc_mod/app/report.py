@@ -1,0 +1,146 @@
+"""Output folders that belong to oc_mod, and the rule for writing into them.
+
+A folder oc_mod created (or found empty) carries a marker file listing the entries oc_mod
+wrote there. Such a folder may be rewritten: replaced whole while it holds only those
+entries, else entry by entry, removing only oc_mod's old entries, so that a file a user
+puts into it later stays. Any other non-empty folder is the user's: it is never written
+into without ``force``, and with ``force`` oc_mod's files are written beside the user's
+and the folder is never marked (the next run without ``force`` refuses it again).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+from oc_mod.errors import OcModInputError
+from oc_mod.outputs import atomic_folder, check_writable
+
+__all__ = ["MARKER", "check_output_dir", "output_folder", "prepare_output_dir", "write_marker"]
+
+MARKER = ".oc-mod-output"
+
+
+def check_output_dir(path: str | Path, *, force: bool = False,
+                     parameter: str = "out") -> Path:
+    """The checks of :func:`prepare_output_dir`, writing nothing.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    force : bool, optional
+        Accept a non-empty folder without the marker.
+    parameter : str, optional
+        Name used in the error message.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    OcModInputError
+        A file in the way, or a user's non-empty folder without ``force``.
+    OcModEnvironmentError
+        A folder that cannot be written.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OcModInputError(parameter, f"{path} exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists() and not force:
+        raise OcModInputError(parameter, f"{path} is a non-empty folder not written by oc-mod; "
+                              "choose another folder or pass --force to write into it")
+    check_writable(path, parameter, folder=True)
+    return path
+
+
+def _manifest(path: Path) -> list[str] | None:
+    """The entries the marker says oc-mod wrote (``None``: a marker that does not say)."""
+    try:
+        data = json.loads((path / MARKER).read_text(encoding="utf-8"))
+        entries = data.get("entries") if isinstance(data, dict) else None
+    except (OSError, ValueError):
+        return None
+    if isinstance(entries, list) and all(isinstance(e, str) for e in entries):
+        return entries
+    return None
+
+
+def write_marker(folder: Path, entries: list[str] | None) -> None:
+    """Mark ``folder`` as oc-mod's, listing the entries it wrote (``None``: not known yet).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The folder.
+    entries : list of str or None
+        Its entries written by oc-mod.
+    """
+    (folder / MARKER).write_text(json.dumps(
+        {"written_by": "oc-mod", "note": "oc-mod may rewrite the entries listed here; other "
+         "files in this folder are left alone", "entries": entries}, indent=1) + "\n",
+        encoding="utf-8")
+
+
+@contextlib.contextmanager
+def output_folder(path: str | Path, *, force: bool = False,
+                  parameter: str = "out") -> Iterator[Path]:
+    """Check ``path`` like :func:`prepare_output_dir`, then build it atomically.
+
+    The files are written into a temporary sibling that replaces ``path`` when the block
+    completes (entry by entry when ``path`` holds files that are not oc-mod's); an
+    exception or Ctrl-C leaves ``path`` as it was. See the module text for who owns what.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    force : bool, optional
+        Write into a user's non-empty folder (its files stay; it is not marked).
+    parameter : str, optional
+        Name used in error messages.
+
+    Yields
+    ------
+    pathlib.Path
+        The folder to write into.
+    """
+    path = check_output_dir(path, force=force, parameter=parameter)
+    present = {e.name for e in path.iterdir()} - {MARKER} if path.is_dir() else set()
+    marked = (path / MARKER).exists()
+    ours = _manifest(path) if marked else None
+    mark = not present or marked  # a folder oc-mod made, or found empty
+    whole = not present or (ours is not None and present <= set(ours))
+    with atomic_folder(path, owned=whole, stale=ours or ()) as tmp:
+        yield tmp
+        if mark:
+            write_marker(tmp, sorted(e.name for e in tmp.iterdir() if e.name != MARKER))
+
+
+def prepare_output_dir(path: str | Path, *, force: bool = False, parameter: str = "out") -> Path:
+    """Create ``path`` for output, refusing to write into a folder oc_mod did not make.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The folder.
+    force : bool, optional
+        Write even into a non-empty folder without the marker (which is then not marked).
+    parameter : str, optional
+        Name used in the error message.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder, existing (and marked when oc-mod made it or found it empty).
+    """
+    path = check_output_dir(path, force=force, parameter=parameter)
+    foreign = path.is_dir() and any(e.name != MARKER for e in path.iterdir()) and \
+        not (path / MARKER).exists()
+    path.mkdir(parents=True, exist_ok=True)
+    if not foreign:
+        write_marker(path, None)
+    return path

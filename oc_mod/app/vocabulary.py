@@ -1,0 +1,111 @@
+"""The one table of names the command line and every JSON row use.
+
+Each option of every ``oc-mod`` subcommand is declared here once, with the meaning its help
+starts with; :func:`add_option` is the only way the parser adds one, and the JSON rows name
+an input by the option's own name (``--nu`` is ``"nu"``, ``--delay`` is ``"delay"``).
+``tests/test_vocabulary.py`` checks every ``--help`` and every ``--json`` against it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+
+from oc_mod.laws import PARAMETER_MEANING, law_fields, law_parameter_of, row_law_parameter
+
+__all__ = ["LAW_CHOICES", "OPTIONS", "Option", "add_option", "law_fields", "law_parameter_of",
+           "row_law_parameter"]
+
+LAW_CHOICES = ("baseline", "mrac", "sigma", "emod", "ocm")
+
+GRID_NOTE = "a grid: 0.1,0.5 or 0.1,0.2,...,1"
+
+
+@dataclass(frozen=True)
+class Option:
+    """One command-line option: its flag, the meaning its help starts with, argparse keywords.
+
+    Attributes
+    ----------
+    flag : str
+        ``--name``.
+    meaning : str
+        The start of its help in every subcommand that has it.
+    key : str or None
+        The JSON key its value appears under in an output row (None: not echoed).
+    kwargs : dict
+        Keyword arguments of :meth:`argparse.ArgumentParser.add_argument`.
+    """
+
+    flag: str
+    meaning: str
+    key: str | None = None
+    kwargs: dict = field(default_factory=dict)
+
+
+_LOOP = ("the loop: gtm (default), scalar (--a --b --theta-star --am), two-state, "
+         "wing-rock, or FILE.py:NAME (an AdaptiveLoop, or a function returning one)")
+
+OPTIONS: dict[str, Option] = {o.flag: o for o in (
+    Option("--loop", _LOOP, "loop", {"metavar": "SPEC"}),
+    Option("--a", "scalar plant a (1)"),
+    Option("--b", "scalar plant b (1)"),
+    Option("--theta-star", "scalar plant theta* (0.5)"),
+    Option("--am", "scalar reference pole (-1)"),
+    Option("--system", 'reference model {"Am": [[...]], "B": [[...]], "Q": [[...]]}',
+           None, {"metavar": "FILE.json"}),
+    Option("--problem", "a theorem benchmark, repeatable", "problem"),
+    Option("--law", "adaptive law", "law"),
+    *(Option(f"--{name}", meaning, name) for name, meaning in PARAMETER_MEANING.items()),
+    Option("--delay", "input delay, s", "delay"),
+    Option("--tf", "horizon, s", "tf"),
+    Option("--dt", "step, s", "dt"),
+    Option("--method", "integrator over a step", "method",
+           {"choices": ["rk4", "heun", "euler"], "default": "rk4"}),
+    Option("--weight-step", "how the weights advance over a step", "weight_step",
+           {"choices": ["exact", "coupled"], "default": "exact"}),
+    Option("--backend", "how the step runs", "backend"),
+    Option("--x0", "initial plant state", None, {"metavar": "V1,V2,..."}),
+    Option("--linear", "the Gamma -> inf linear-theory margin instead of simulation"),
+    Option("--resolution", "bisection resolution, s"),
+    Option("--criterion", "what a gain must pass: stability (stable without delay: the margin "
+           "scenario decays) or oscillation (high-frequency share of the tracking error at "
+           "most the loop's hf_ratio, 0.25)", "criterion",
+           {"choices": ["stability", "oscillation"], "default": "stability"}),
+    Option("--tau-max", "largest delay searched, s"),
+    Option("--lockstep", "advance every search together in compiled lock-step batches"),
+    Option("--temporaries", "where the generated step keeps its temporaries"),
+    Option("--workers", "parallel workers, all cores by default, 1 runs serially: processes, "
+           "or threads where runs advance in compiled lock-step batches (which release the "
+           "GIL)", None, {"metavar": "N"}),
+    Option("--out", "where to write"),
+    Option("--plot", "write figures"),
+    Option("--check", "regenerate into a temporary folder and compare"),
+    Option("--force", "overwrite or write into outputs oc-mod did not make"),
+    Option("--json", "print JSON for machines (tables are for people)"),
+)}
+
+
+def add_option(sp: argparse.ArgumentParser, flag: str, detail: str = "", **kwargs: object
+               ) -> None:
+    """Add ``flag`` to a subcommand's parser with its shared meaning.
+
+    Parameters
+    ----------
+    sp : argparse.ArgumentParser
+        The subcommand's parser.
+    flag : str
+        A key of :data:`OPTIONS`.
+    detail : str, optional
+        What the subcommand adds to the shared meaning (its default, a grid, ...).
+    **kwargs
+        Keyword arguments of ``add_argument``, over the table's.
+
+    Raises
+    ------
+    KeyError
+        ``flag`` is not in the table (a new option is declared there first).
+    """
+    opt = OPTIONS[flag]
+    help_text = opt.meaning + (f"; {detail}" if detail else "")
+    sp.add_argument(flag, help=help_text, **{**opt.kwargs, **kwargs})

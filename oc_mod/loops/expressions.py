@@ -1,0 +1,100 @@
+"""The CasADi expressions of a loop: its basis, true uncertainty and truth plant, built
+once from the user's callables on the loop's own symbols."""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+
+from oc_mod.errors import OcModInputError
+from oc_mod.loops._inputs import as_sx, call_on_symbols, finite_somewhere
+
+__all__ = ["LoopExpressions"]
+
+
+class LoopExpressions:
+    """The expression half of :class:`~oc_mod.loops.loop.AdaptiveLoop` (a mixin)."""
+
+    @cached_property
+    def _symbols(self) -> tuple[ca.SX, ca.SX]:
+        return ca.SX.sym("x", self.n), ca.SX.sym("u", self.p)
+
+    def basis_expression(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """``(Phi, x, u)``: the basis on this loop's symbols (cached per loop)."""
+        return self._basis
+
+    @cached_property
+    def _basis(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        x, u = self._symbols
+        args = (x,) if self.basis_inputs == "x" else (x, u)
+        Phi = as_sx("basis", call_on_symbols("basis", self.basis, *args), 0)
+        free = set(ca.symvar(Phi)) if Phi.numel() else set()
+        allowed = {str(s) for s in ca.symvar(ca.vertcat(*args))}
+        if any(str(s) not in allowed for s in free):
+            raise OcModInputError("basis", "depends on symbols other than its argument")
+        finite_somewhere("basis", Phi, ca.vertcat(*args))
+        return Phi, x, u
+
+    def basis_at(self, x: ca.SX, u: ca.SX | None = None) -> ca.SX:
+        """``Phi`` at the expressions ``x`` (and ``u``).
+
+        Parameters
+        ----------
+        x : casadi.SX
+            Plant state.
+        u : casadi.SX, optional
+            Actuator positions (``basis_inputs="x,u"``).
+
+        Returns
+        -------
+        casadi.SX
+        """
+        Phi, xs, us = self.basis_expression()
+        if self.basis_inputs == "x":
+            return ca.substitute(Phi, xs, x)
+        return ca.substitute(Phi, ca.vertcat(xs, us), ca.vertcat(x, u))
+
+    def uncertainty_at(self, x: ca.SX) -> ca.SX:
+        """The true ``f(x)`` (p x 1) of the plant form ``A x + B (u + f(x))``.
+
+        Parameters
+        ----------
+        x : casadi.SX
+            Plant state.
+
+        Returns
+        -------
+        casadi.SX
+        """
+        return ca.substitute(self._uncertainty, self._symbols[0], x)
+
+    @cached_property
+    def _uncertainty(self) -> ca.SX:
+        x = self._symbols[0]
+        if self.uncertainty is not None:
+            return as_sx("uncertainty", call_on_symbols("uncertainty", self.uncertainty, x), self.p)
+        if self.theta_star is not None:
+            return ca.DM(self.theta_star).T @ self.basis_at(x)  # eq. (2), eps = 0
+        return ca.SX.zeros(self.p)
+
+    def truth_expression(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """``(x_dot, x, u)``: the truth plant on this loop's symbols."""
+        return self._truth
+
+    @cached_property
+    def _truth(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        x, u = self._symbols
+        if self.truth is not None:
+            xdot = as_sx("truth", call_on_symbols("truth", self.truth, x, u), self.n)
+        else:
+            xdot = self.A @ x + self.B @ (u + self._uncertainty)  # eq. (1)
+        finite_somewhere("truth" if self.truth is not None else "uncertainty", xdot,
+                          ca.vertcat(x, u))
+        return xdot, x, u
+
+    @property
+    def known_uncertainty(self) -> bool:
+        """Whether ``Theta*`` is known (the theorem checks need it)."""
+        return self.theta_star is not None
+

@@ -1,0 +1,401 @@
+"""A loop and a law, assembled into CasADi Functions.
+
+* :func:`controller_function` - the controller as one parametric Function
+  ``(xc, sensors, r, p) -> (uc, uc_sat, xc_dot)``: reference model, baseline command,
+  the basis, the weight update from the Table 1 Function. Its numeric data sit in ``p``
+  (:func:`param_layout`), so the generated C is re-parameterised without regeneration;
+  the simulation folds them into constants.
+* :func:`loop_functions` - the closed loop ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc,
+  u_out)`` with the plant input ``u_p`` left open for the delay, and the recorded signals
+  ``out(y, r, gamma, k)``; state ``y = [x; u_act; xc; vec(Theta); J]``.
+* :func:`weight_step_of` - the weights over ``h`` with ``e`` and ``Phi`` held, in closed
+  form (:func:`oc_mod.symbolic.weight_step.weight_step_function`), on the controller's
+  state; the simulation's Strang splitting and the embedded C use it.
+* :func:`weight_spectrum` - the spectral data of the OCM's coupling that the exact step
+  reads from the parameter vector.
+
+The simulation's step is built from these in :mod:`oc_mod.sim.build`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.symbolic import derive_fast_limit, law_function
+from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
+
+__all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "controller_function", "controller_params",
+           "loop_functions", "param_layout", "weight_spectrum", "weight_step_of",
+           "weight_step_of_rates"]
+
+#: Laws a loop is built for: no adaptation, the four of Table 1, and the optimal control
+#: modification at Gamma -> inf (Theta' Phi replaced by its limit (41), nu = k).
+LAWS = ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit")
+#: How the weights are stepped: ``"exact"``, the frozen-``e`` weight flow solved in closed
+#: form and split with the plant's step (Strang); ``"coupled"``, integrated with the plant
+#: by the Runge-Kutta method (stable only while the weight dynamics times dt stay inside
+#: the method's region).
+WEIGHT_STEPS = ("exact", "coupled")
+
+
+def _check_law(law: str) -> None:
+    if law not in LAWS:
+        raise OcModInputError("law", f"must be one of {', '.join(LAWS)}, got {law!r}")
+
+
+def _cache(loop: object) -> dict:
+    # per-loop memo in the instance dict (a frozen dataclass allows it, as cached_property)
+    return loop.__dict__.setdefault("_build_memo", {})
+
+
+def param_layout(loop: object) -> dict[str, tuple[int, int]]:
+    """The parameter vector of the controller: block name -> (rows, cols), column-major.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    dict
+    """
+    out = {name: np.atleast_2d(v).shape if np.ndim(v) == 2 else (np.size(v), 1)
+           for name, v in loop.controller.blocks().items()}
+    n_e, p = loop.reference.n, loop.p
+    out.update(P=(n_e, n_e), lo=(p, 1), hi=(p, 1), lam=(p, 2), R=(p, 2 * p * p),
+               gamma=(1, 1), k=(1, 1))
+    return out
+
+
+def controller_params(loop: object, gamma: float, k: float) -> np.ndarray:
+    """The numeric parameter vector of ``loop`` (layout :func:`param_layout`).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    gamma, k : float
+        Adaptive gain and the law's parameter.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    lo, hi = loop.bounds
+    spec = weight_spectrum(loop)
+    lam, R = spec if spec is not None else (np.full((loop.p, 2), np.nan),
+                                            np.full((loop.p, 2 * loop.p**2), np.nan))
+    parts = {**loop.controller.blocks(), "P": loop.P, "lo": lo, "hi": hi, "lam": lam, "R": R,
+             "gamma": gamma, "k": k}
+    return np.concatenate([np.ravel(np.asarray(parts[n], float), order="F")
+                           for n in param_layout(loop)])
+
+
+def controller_function(loop: object, law: str) -> ca.Function:
+    """The controller ``(xc, sensors, r, p) -> (uc, uc_sat, xc_dot)``.
+
+    ``xc = [controller states; vec(Theta)]``, ``sensors = [x; actuator positions]``.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    _check_law(law)
+    memo = _cache(loop)
+    if ("ctrl", law) in memo:
+        return memo[("ctrl", law)]
+    n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
+    na = loop.n_actuator_states
+    layout = param_layout(loop)
+    xc = ca.SX.sym("xc", nc + m * p)
+    sens = ca.SX.sym("sensors", n + na)
+    r = ca.SX.sym("r", loop.n_command)
+    pv = ca.SX.sym("p", sum(a * b for a, b in layout.values()))
+    q, i = {}, 0
+    for name, (a, b) in layout.items():
+        q[name] = ca.reshape(pv[i:i + a * b], a, b)
+        i += a * b
+    x, ua = sens[:n], sens[n:]
+    Theta = ca.reshape(xc[nc:], m, p)
+    Phi = loop.basis_at(x, ua if na else None)
+    if law == "baseline":
+        u_ad = ca.SX.zeros(p)
+    elif law == "fast_limit":  # e and the error model do not depend on u_ad
+        pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
+        u_ad = derive_fast_limit(loop.reference.n, p).w_limit(pre.e, q["P"], pre.B, pre.Am,
+                                                              q["k"])
+    else:
+        u_ad = Theta.T @ Phi  # eq. (9)
+    eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
+    uc_sat = ca.fmin(ca.fmax(eq.uc, q["lo"]), q["hi"])
+    if law in ("baseline", "fast_limit"):
+        Theta_dot = ca.SX.zeros(m, p)
+    else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma I
+        Theta_dot = law_function(law, loop.reference.n, m, p)(
+            eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B, eq.Am, q["k"])
+    f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
+                    [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
+                    ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
+    memo[("ctrl", law)] = f
+    if law not in ("baseline", "fast_limit"):
+        h = ca.SX.sym("h")
+        nxt = weight_step_function(law, loop.reference.n, m, p)(
+            eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["k"], q["lam"], q["R"])
+        # the weight-flow rates of the stiffness estimate (see weight_rates)
+        a, _, _ = derive_weight_flow(law, loop.reference.n, p).terms(eq.e, q["P"], eq.B,
+                                                                     eq.Am, q["k"])
+        phi2 = ca.sumsqr(Phi)
+        memo[("wstep", law)] = ca.Function(
+            f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
+            [ca.vertcat(xc[:nc], ca.vec(nxt)), ca.vertcat(q["gamma"] * a, q["gamma"] * phi2)],
+            ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
+    return f
+
+
+def _cname(loop: object) -> str:
+    name = "".join(c if c.isalnum() else "_" for c in loop.name).strip("_") or "loop"
+    return name if name[0].isalpha() else f"loop_{name}"
+
+
+@dataclass(frozen=True)
+class LoopFunctions:
+    """The closed loop of one law as Functions.
+
+    Attributes
+    ----------
+    rhs : casadi.Function
+        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
+    out : casadi.Function
+        ``(y, r, gamma, k) -> signals`` recorded at each sample.
+    layout : dict of str to slice
+        Rows of ``out``: ``x``, ``x_m`` (and ``x_m_int``), ``u``, ``u_c``, ``theta_norm``,
+        ``J``; with ``extended``: ``e``, ``Phi``, ``Theta``, ``f``, ``eps``, ``w_tilde``.
+    states : dict of str to slice
+        Parts of ``y``: ``x``, ``u_act``, ``xc``, ``Theta``, ``J``.
+    frozen : casadi.Function or None
+        ``rhs`` with the weights held (their rows of ``y_dot`` zero): the plant half of the
+        exact weight step's splitting. ``None`` for laws without weights.
+    weights : casadi.Function or None
+        ``(y, r, h, gamma, k) -> y_next``: the exact weight step over ``h`` (only the
+        ``Theta`` rows move).
+    """
+
+    rhs: ca.Function
+    out: ca.Function
+    layout: dict[str, slice]
+    states: dict[str, slice]
+    frozen: ca.Function | None = None
+    weights: ca.Function | None = None
+
+
+def _slices(sizes: dict[str, int]) -> dict[str, slice]:
+    out, i = {}, 0
+    for k, s in sizes.items():
+        out[k] = slice(i, i + s)
+        i += s
+    return out
+
+
+def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFunctions:
+    """The closed loop of ``loop`` under ``law`` (cached per loop).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+    extended : bool, optional
+        Also record ``e``, ``Phi``, ``Theta``, the true ``f`` and ``eps``, and
+        ``Theta~' Phi`` (what the theorem checks read).
+
+    Returns
+    -------
+    LoopFunctions
+    """
+    _check_law(law)
+    memo = _cache(loop)
+    if ("loop", law, extended) in memo:
+        return memo[("loop", law, extended)]
+    n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
+    na, k_tr = loop.n_actuator_states, loop.controller.n_tracked
+    states = _slices({"x": n, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})
+    ny = states["J"].stop
+    y, r, u_p = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("u_p", p)
+    gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
+    x, ua = y[states["x"]], y[states["u_act"]]
+    xcf = y[states["xc"].start:states["Theta"].stop]
+    ctrl = controller_function(loop, law)
+    pnum = controller_params(loop, 0.0, 0.0)
+    # the numeric parameters fold into constants; gamma and k stay symbols
+    pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, k)
+    uc, uc_sat, xc_dot = ctrl(xcf, y[:n + na], r, pp)
+    xdot_s, xs, us = loop.truth_expression()
+    x_dot = ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))  # truth plant
+    xm = y[states["xc"].start:states["xc"].start + k_tr]
+    parts = [x_dot]
+    if na:
+        parts.append(ca.DM(np.diag(loop.actuators.rate)) @ (uc_sat - ua))  # eq. (84)
+    J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
+    parts += [xc_dot, J_dot]
+    u_out = ua if na and not loop.actuators.ideal else uc_sat
+    y_dot = ca.vertcat(*parts)
+    rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, k], [y_dot, uc, u_out],
+                      ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+    frozen = weights = None
+    th = states["Theta"]
+    if law not in ("baseline", "fast_limit"):
+        held = ca.vertcat(y_dot[:th.start], ca.SX.zeros(m * p), y_dot[th.stop:])
+        frozen = ca.Function("loop_rhs_held", [y, r, u_p, gamma, k], [held, uc, u_out],
+                             ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+        if law != "ocm" or weight_spectrum(loop) is not None:
+            h = ca.SX.sym("h")
+            xc_next, _ = weight_step_of(loop, law)(xcf, y[:n + na], r, pp, h)
+            y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
+            weights = ca.Function("loop_weights", [y, r, h, gamma, k], [y_next],
+                                  ["y", "r", "h", "gamma", "k"], ["y_next"])
+    yo, ro = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
+    g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("k")
+    _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
+    xco = yo[states["xc"]]
+    # the recorded controller states and the error, from the numeric blocks (u_ad aside)
+    eq = loop.controller.equations(_numeric_blocks(loop), yo[states["x"]], xco, ro,
+                                   ca.SX.zeros(p))
+    record = eq.record
+    Theta_o = ca.reshape(yo[states["Theta"]], m, p)
+    sizes = {"x": n, "x_m": k_tr}
+    if record.numel() > k_tr:
+        sizes["x_m_int"] = record.numel() - k_tr
+    sizes.update(u=p, u_c=p, theta_norm=1, J=1, weight_rates=2)
+    if law in ("baseline", "fast_limit"):
+        rates = ca.SX.zeros(2)
+    else:  # gamma a and gamma |Phi|^2 along the run: the stiffness estimate's inputs
+        xcf_o = yo[states["xc"].start:states["Theta"].stop]
+        pp_o = ca.vertcat(ca.DM(pnum[:-2]), g2, k2)
+        rates = weight_step_of_rates(loop, law)(xcf_o, yo[:n + na], ro, pp_o)
+    sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
+    if extended:
+        xo = yo[states["x"]]
+        Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None)
+        if law == "fast_limit":
+            w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
+        elif law == "baseline":
+            w = ca.SX.zeros(p)
+        else:
+            w = Theta_o.T @ Phi
+        f_true = loop.uncertainty_at(xo) if loop.truth is None else ca.SX.nan(p)
+        if loop.theta_star is not None:
+            W = ca.DM(loop.theta_star)
+            eps = f_true - W.T @ Phi
+            w_tilde = (Theta_o - W).T @ Phi if law not in ("baseline", "fast_limit") \
+                else w - W.T @ Phi
+        else:
+            eps, w_tilde = ca.SX.nan(p), ca.SX.nan(p)
+        sizes.update(e=eq.e.numel(), Phi=m, Theta=m * p, f=p, eps=p, w_tilde=p)
+        sig += [eq.e, Phi, ca.vec(Theta_o), f_true, eps, w_tilde]
+    # dense: the zero-copy buffers read every entry (a structural zero, as the OCM's
+    # damping rate, would otherwise shift the rows)
+    out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.densify(ca.vertcat(*sig))],
+                      ["y", "r", "gamma", "k"], ["out"])
+    fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states, frozen=frozen,
+                        weights=weights)
+    memo[("loop", law, extended)] = fns
+    return fns
+
+
+def _numeric_blocks(loop: object) -> dict[str, ca.DM]:
+    return {k: ca.DM(np.atleast_2d(v).T if np.ndim(v) == 1 else v)
+            for k, v in loop.controller.blocks().items()}
+
+
+def weight_spectrum(loop: object) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`~oc_mod.symbolic.weight_step.spectral_data` of the OCM's ``L / nu`` for
+    ``loop`` (``None`` when it is not diagonalisable: the exact OCM step is then refused).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray) or None
+    """
+    memo = _cache(loop)
+    if "spectrum" not in memo:
+        rm = loop.reference
+        L1 = np.asarray(derive_weight_flow("ocm", rm.n, rm.p).terms(
+            np.zeros(rm.n), rm.P, rm.B, rm.Am, 1.0)[2], dtype=float)
+        try:
+            memo["spectrum"] = spectral_data(L1)
+        except ValueError:
+            memo["spectrum"] = None
+    return memo["spectrum"]
+
+
+def weight_step_of_rates(loop: object, law: str) -> ca.Function:
+    """``(xc, sensors, r, p) -> [gamma a, gamma |Phi|^2]`` of a law with weights.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : {"mrac", "sigma", "emod", "ocm"}
+        A law with weights.
+
+    Returns
+    -------
+    casadi.Function
+    """
+    memo = _cache(loop)
+    if ("rates", law) not in memo:
+        controller_function(loop, law)
+        f = memo[("wstep", law)]
+        xc, sens, r, pv, _ = f.sx_in()
+        memo[("rates", law)] = ca.Function("weight_rates", [xc, sens, r, pv],
+                                           [f(xc, sens, r, pv, 0.0)[1]])
+    return memo[("rates", law)]
+
+
+def weight_step_of(loop: object, law: str) -> ca.Function:
+    """The exact weight step of the controller: ``(xc, sensors, r, p, h) -> (xc_next, rates)``.
+
+    Only ``vec(Theta)`` of ``xc`` moves, by the closed-form step of
+    :func:`~oc_mod.symbolic.weight_step.weight_step_function` with ``e`` and ``Phi`` at
+    ``(xc, sensors, r)``; ``rates = [gamma a, gamma |Phi|^2]`` feed the stiffness estimate.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : {"mrac", "sigma", "emod", "ocm"}
+        A law with weights.
+
+    Returns
+    -------
+    casadi.Function
+
+    Raises
+    ------
+    OcModInputError
+        The OCM on a loop whose ``B' P A_m^-1 B`` is not diagonalisable.
+    """
+    if law in ("baseline", "fast_limit"):
+        raise OcModInputError("weight_step", f"law {law} has no weights to step")
+    if law == "ocm" and weight_spectrum(loop) is None:
+        raise OcModInputError("weight_step", "exact needs B' P A_m^-1 B diagonalisable; it is "
+                              "not on this loop: use weight_step='coupled'")
+    controller_function(loop, law)
+    return _cache(loop)[("wstep", law)]

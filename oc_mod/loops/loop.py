@@ -1,0 +1,399 @@
+"""The adaptive-loop spec: one frozen description of a closed loop of the paper's form.
+
+A loop is the truth plant, the baseline controller (matching gains, or PI + dynamic
+inversion on a design model), the reference and error model ``(A_m, B, Q)`` the law
+uses, the basis ``Phi`` (any callable on a CasADi SX vector), optional actuators, the
+command, initial states, where known the true uncertainty, and the names and units of its
+signals. Every tool of the toolkit takes one (``simulate``, batches, margins, gain
+limits, theorem checks, the fast-adaptation analysis, the generated C, plots).
+
+Nothing of the user's is pickled for hashing: :meth:`AdaptiveLoop.digest` hashes the
+CasADi expressions the callables produce.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields
+from functools import cached_property
+
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.loops._inputs import (
+    column,
+    evaluate_command,
+)
+from oc_mod.loops.baseline import inversion_baseline, matched_baseline
+from oc_mod.loops.control_io import closed_loop_x0, to_nlsys
+from oc_mod.loops.controller import DynamicInversion, MatchedController
+from oc_mod.loops.expressions import LoopExpressions
+from oc_mod.loops.functions import loop_functions
+from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
+from oc_mod.loops.reference import ReferenceModel
+from oc_mod.loops.signals import RESERVED, complete_signals
+from oc_mod.validation import as_matrix, check_positive, frozen
+
+__all__ = ["RESERVED", "AdaptiveLoop"]
+
+@dataclass(frozen=True, eq=False)
+class AdaptiveLoop(LoopExpressions):
+    """A closed loop of the paper's form, consumed by every tool.
+
+    Build one with :meth:`matched` (Section II) or :meth:`dynamic_inversion`
+    (Section III); the fields below are what those fill in.
+
+    Parameters
+    ----------
+    controller : MatchedController or DynamicInversion
+        The baseline controller and reference model.
+    reference : ReferenceModel
+        The error model ``(A_m, B, Q)`` of the adaptive law (``P`` from eq. 23).
+    basis : callable
+        ``Phi(x)`` (or ``Phi(x, u)`` with ``basis_inputs="x,u"``) on CasADi SX vectors,
+        returning an ``m x 1`` expression; ``m`` is inferred.
+    A, B : numpy.ndarray
+        The nominal plant of ``x' = A x + B (u + f(x))`` (n x n, n x p).
+    truth : callable, optional
+        A general truth ``x' = F(x, u)`` (SX in, SX out); ``A, B`` then describe the model
+        the controller is designed on.
+    uncertainty : callable, optional
+        ``f(x)``, p x 1; with ``theta_star`` alone ``f = Theta*' Phi(x)``; with neither the
+        plant has none.
+    theta_star : array_like, shape (m, p), optional
+        The ideal weights, where known (the theorem checks need them).
+    basis_inputs : {"x", "x,u"}
+        What the basis reads: the plant state, or also the actuator positions.
+    actuators : Actuators, optional
+        Rate and position limits.
+    command : callable, optional
+        ``r(t)`` for an array of times (a scalar-time callable works too, more slowly);
+        zero when omitted.
+    x0, xm0 : array_like, optional
+        Initial plant state (zero) and controller state (``x_m(0) = x_0`` for matched
+        loops, rest for dynamic inversion).
+    delay, tf, dt : float
+        Default input delay, horizon and step of a run, s.
+    state_names, state_units, input_names, input_units, command_names, command_units
+        Names and units of the signals (``x1``..., ``u1``..., ``r1``... and ``-``).
+    channels : tuple of Channel, optional
+        Named signals of results (built from the names when omitted).
+    tracking : tuple of (str, str), optional
+        ``(reference channel, tracked channel)`` pairs: the tracking error of the gain
+        limit, the delay margin and the plots.
+    limits : tuple of Limit, optional
+        Where a run counts as diverged (default ``|x| > 1e6``).
+    weight_limit : float
+        Largest ``||Theta||_F`` of a run in range.
+    robustness : Robustness
+        The delay-margin and gain-limit scenario.
+    metrics : callable, optional
+        ``metrics(result) -> dict`` of this loop (generic figures by default).
+    name : str
+        Label.
+    """
+
+    controller: MatchedController | DynamicInversion
+    reference: ReferenceModel
+    basis: Callable
+    A: np.ndarray
+    B: np.ndarray
+    truth: Callable | None = None
+    uncertainty: Callable | None = None
+    theta_star: np.ndarray | None = None
+    basis_inputs: str = "x"
+    actuators: Actuators | None = None
+    command: Callable | None = None
+    x0: np.ndarray | None = None
+    xm0: np.ndarray | None = None
+    delay: float = 0.0
+    tf: float = 20.0
+    dt: float = 1e-3
+    state_names: tuple[str, ...] | None = None
+    state_units: tuple[str, ...] | None = None
+    input_names: tuple[str, ...] | None = None
+    input_units: tuple[str, ...] | None = None
+    command_names: tuple[str, ...] | None = None
+    command_units: tuple[str, ...] | None = None
+    channels: tuple[Channel, ...] | None = None
+    tracking: tuple[tuple[str, str], ...] | None = None
+    limits: tuple[Limit, ...] | None = None
+    weight_limit: float = 1e6
+    robustness: Robustness = field(default_factory=Robustness)
+    metrics: Callable | None = None
+    name: str = "custom"
+
+    # ---------------------------------------------------------------- validation
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        A = as_matrix("A", self.A)
+        if A.shape[0] != A.shape[1]:
+            raise OcModInputError("A", f"must be square, got {A.shape[0]}x{A.shape[1]}")
+        n = A.shape[0]
+        B = as_matrix("B", self.B, (n, None))
+        set_(self, "A", frozen(A))
+        set_(self, "B", frozen(B))
+        p = B.shape[1]
+        if not isinstance(self.controller, (MatchedController, DynamicInversion)):
+            raise OcModInputError("controller", "must be a MatchedController or a "
+                                  "DynamicInversion")
+        if not isinstance(self.reference, ReferenceModel):
+            raise OcModInputError("reference", "must be a ReferenceModel (A_m, B, Q)")
+        if self.reference.p != p:
+            raise OcModInputError("reference", f"its B has {self.reference.p} columns, the "
+                                  f"plant has {p} inputs")
+        if self.basis_inputs not in ("x", "x,u"):
+            raise OcModInputError("basis_inputs", f"must be 'x' or 'x,u', got "
+                                  f"{self.basis_inputs!r}")
+        if self.actuators is not None:
+            if not isinstance(self.actuators, Actuators):
+                raise OcModInputError("actuators", "must be an oc_mod.Actuators")
+            size = self.actuators.size()
+            if size is not None and size != p:
+                raise OcModInputError("actuators", f"describe {size} inputs, the plant has {p}")
+        if self.basis_inputs == "x,u" and not (self.actuators and self.actuators.dynamic):
+            raise OcModInputError("basis_inputs", "'x,u' reads actuator positions: give "
+                                  "actuators with a rate")
+        if not callable(self.basis):
+            raise OcModInputError("basis", "must be a callable Phi(x) returning a CasADi "
+                                  "expression")
+        m = self.basis_expression()[0].size1()
+        if m == 0:
+            raise OcModInputError("basis", "returned an empty vector")
+        if self.theta_star is not None:
+            ts = as_matrix("theta_star", np.reshape(np.asarray(self.theta_star, dtype=float),
+                                                    (m, -1)) if np.size(self.theta_star) == m * p
+                           else self.theta_star, (m, p))
+            set_(self, "theta_star", frozen(ts))
+            if self.basis_inputs != "x" and self.uncertainty is None:
+                raise OcModInputError("theta_star", "f = Theta*' Phi needs a basis of x only; "
+                                      "give uncertainty=")
+        for name in ("truth", "uncertainty", "command", "metrics"):
+            v = getattr(self, name)
+            if v is not None and not callable(v):
+                raise OcModInputError(name, f"must be callable, got {type(v).__name__}")
+        self.truth_expression()  # validates truth and uncertainty
+        set_(self, "x0", column("x0", np.zeros(n) if self.x0 is None else self.x0, n))
+        nc = self.controller.n_state
+        xm0 = self.controller.initial_state(self.x0) if self.xm0 is None else self.xm0
+        set_(self, "xm0", column("xm0", xm0, nc))
+        for name in ("delay", "tf", "dt"):
+            check_positive(name, getattr(self, name), allow_zero=name == "delay")
+        complete_signals(self)
+        check_positive("weight_limit", self.weight_limit)
+        self.command_values(np.array([0.0, self.dt]))  # validates the command
+
+    # ---------------------------------------------------------------- sizes
+    @property
+    def n(self) -> int:
+        """Plant states."""
+        return int(self.A.shape[0])
+
+    @property
+    def p(self) -> int:
+        """Plant inputs."""
+        return int(self.B.shape[1])
+
+    @property
+    def m(self) -> int:
+        """Basis functions."""
+        return int(self.basis_expression()[0].size1())
+
+    @property
+    def n_command(self) -> int:
+        """Command channels."""
+        return self.controller.n_command
+
+    @property
+    def n_actuator_states(self) -> int:
+        """Actuator states (``p`` with rate dynamics, else 0)."""
+        return self.p if self.actuators is not None and self.actuators.dynamic else 0
+
+    @property
+    def P(self) -> np.ndarray:
+        """``P`` of eq. (23) for the error model."""
+        return self.reference.P
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position limits of ``u`` (``-inf``/``inf`` when unlimited)."""
+        return (self.actuators or Actuators()).bounds(self.p)
+
+    # ---------------------------------------------------------------- command
+    def command_values(self, t: np.ndarray) -> np.ndarray:
+        """The command at the times ``t``, shape ``(n_command, len(t))``.
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times, s.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        return evaluate_command(self.command, np.atleast_1d(np.asarray(t, dtype=float)),
+                                 self.n_command, "command")
+
+    # ---------------------------------------------------------------- identity
+    def digest(self) -> str:
+        """A hash of what the loop builds: its CasADi expressions and numbers.
+
+        User callables are not pickled: the Functions they produce are serialised.
+
+        Returns
+        -------
+        str
+        """
+        return self._digest
+
+    @cached_property
+    def _digest(self) -> str:
+        # The OCM loop holds the plant, the truth f, the controller, the basis, the law's
+        # P, B and A_m, and the actuators; of the extended recording only Theta* is not in
+        # it. Its Functions are memoised on the loop, so a later OCM run reuses them.
+        fns = loop_functions(self, "ocm")
+        h = hashlib.sha256()
+        for f in (fns.rhs, fns.out):
+            h.update(f.serialize().encode())
+        h.update(np.asarray(self.reference.Q).tobytes())
+        h.update(b"none" if self.theta_star is None else np.asarray(self.theta_star).tobytes())
+        return h.hexdigest()[:20]
+
+    def __hash__(self) -> int:
+        return hash(self._digest)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, AdaptiveLoop):
+            return NotImplemented
+        same_cmd = self.command is other.command or self.command == other.command
+        return bool(self._digest == other._digest and same_cmd
+                    and np.array_equal(self.x0, other.x0) and np.array_equal(self.xm0, other.xm0)
+                    and (self.delay, self.tf, self.dt) == (other.delay, other.tf, other.dt))
+
+    def __reduce__(self) -> tuple:
+        # user callables (lambdas) reach worker processes by value
+        import cloudpickle
+
+        state = {f.name: getattr(self, f.name) for f in fields(self)}
+        return (_restore, (cloudpickle.dumps(state),))
+
+    def replace(self, **changes: object) -> AdaptiveLoop:
+        """A copy with some fields changed (``dataclasses.replace``).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values.
+
+        Returns
+        -------
+        AdaptiveLoop
+        """
+        if "channels" not in changes and any(k.endswith(("_names", "_units")) for k in changes):
+            changes["channels"] = None
+        return dataclasses.replace(self, **changes)
+
+    def to_nlsys(self, law: object = None) -> object:
+        """This loop under ``law`` as a ``control.NonlinearIOSystem`` (no input delay).
+
+        Parameters
+        ----------
+        law : AdaptiveLaw or None, optional
+            The law (``None``: baseline).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Start it from :meth:`closed_loop_x0`.
+        """
+        return to_nlsys(self, law)
+
+    def closed_loop_x0(self) -> np.ndarray:
+        """The closed loop's initial state (for :meth:`to_nlsys`)."""
+        return closed_loop_x0(self)
+
+    def __repr__(self) -> str:
+        return (f"AdaptiveLoop({self.name!r}, n={self.n}, p={self.p}, m={self.m}, "
+                f"{type(self.controller).__name__})")
+
+    # ---------------------------------------------------------------- constructors
+    @classmethod
+    def matched(cls, A: object = None, B: object = None, Am: object = None, Bm: object = None,
+                Q: object = None, *, basis: Callable, plant: object = None,
+                reference: object = None, theta_star: object = None,
+                uncertainty: Callable | None = None, truth: Callable | None = None,
+                actuators: Actuators | None = None, x0: object = None, xm0: object = None,
+                command: Callable | None = None, delay: float = 0.0, tf: float = 20.0,
+                dt: float = 1e-3, **kw: object) -> AdaptiveLoop:
+        """A Section II loop: ``x' = A x + B (u + f(x))``, ``u = K_x x + K_r r - Theta' Phi``.
+
+        ``K_x`` and ``K_r`` solve the matching conditions ``A + B K_x = A_m`` and
+        ``B K_r = B_m`` (eq. 8).
+
+        Parameters
+        ----------
+        A, B : array_like
+            The plant (or ``plant=``, a ``control.StateSpace`` with ``D = 0``).
+        Am, Bm : array_like
+            The reference model (or ``reference=``, a ``control.StateSpace``).
+        Q : array_like, optional
+            Weight of eq. (12); identity by default.
+        basis : callable
+            ``Phi(x)`` on CasADi symbols.
+        plant, reference : control.StateSpace, optional
+            python-control systems instead of the matrices.
+        theta_star, uncertainty, truth, actuators, x0, xm0, command, delay, tf, dt
+            As for :class:`AdaptiveLoop`.
+        **kw
+            Further :class:`AdaptiveLoop` fields (names, units, robustness, name...).
+
+        Returns
+        -------
+        AdaptiveLoop
+        """
+        ctrl, rm, A = matched_baseline(A, B, Am, Bm, Q, plant, reference)
+        return cls(controller=ctrl, reference=rm, basis=basis, A=A, B=rm.B, truth=truth,
+                   uncertainty=uncertainty, theta_star=theta_star, actuators=actuators,
+                   command=command, x0=x0, xm0=xm0, delay=delay, tf=tf, dt=dt, **kw)
+
+    @classmethod
+    def dynamic_inversion(cls, A: object, B: object, *, basis: Callable, rates: int,
+                          omega: Sequence[float], zeta: Sequence[float],
+                          design: tuple[object, object] | None = None, G: object = None,
+                          q: float = 2.0, **kw: object) -> AdaptiveLoop:
+        """A Section III loop: rate reference (82), PI + dynamic inversion (83).
+
+        Parameters
+        ----------
+        A, B : array_like
+            The truth plant ``x' = A x + B u`` in ``[rates; z]`` (n x n, n x p).
+        basis : callable
+            ``Phi`` on CasADi symbols (``basis_inputs="x,u"`` to read actuator positions).
+        rates : int
+            How many leading states are the controlled rates (``p`` of them).
+        omega, zeta : sequence of float
+            Reference-model frequencies (rad/s) and damping ratios, one per rate.
+        design : (A, B), optional
+            The model the inversion uses; the truth by default.
+        G : array_like, optional
+            Diagonal of the reference input gain; ``K_i`` by default (PAPER_NOTES).
+        q : float
+            ``Q = q I`` (eq. 88 uses 2).
+        **kw
+            Further :class:`AdaptiveLoop` fields.
+
+        Returns
+        -------
+        AdaptiveLoop
+        """
+        ctrl, ref, A, B = inversion_baseline(A, B, rates, omega, zeta, design, G, q)
+        return cls(controller=ctrl, reference=ref, basis=basis, A=A, B=B, **kw)
+
+
+def _restore(blob: bytes) -> AdaptiveLoop:
+    import cloudpickle
+
+    return AdaptiveLoop(**cloudpickle.loads(blob))

@@ -1,0 +1,90 @@
+"""Names, units and channels of a loop's signals, completed from the sizes when omitted."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from oc_mod.errors import OcModInputError
+from oc_mod.loops.parts import Channel, Limit
+
+if TYPE_CHECKING:
+    from oc_mod.loops.loop import AdaptiveLoop
+
+__all__ = ["RESERVED", "complete_signals", "default_channels"]
+
+#: Generic signal names of every result; a channel may not take one (``r`` and
+#: ``tracking_error_l2`` excepted: a loop may name its own, as the GTM's yaw rate).
+RESERVED = frozenset({"x", "x_m", "x_m_int", "u", "u_c", "command", "theta_norm", "J", "e",
+                      "Phi", "Theta", "f", "eps", "w_tilde", "tracking_error"})
+
+
+def complete_signals(loop: AdaptiveLoop) -> None:
+    """Fill in and check the names, units, channels, tracking pairs and limits of ``loop``.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        A loop in its ``__post_init__`` (frozen fields are set in place).
+
+    Raises
+    ------
+    OcModInputError
+        Names of the wrong count, a channel named twice or after a generic signal, a
+        tracking pair that names no channel.
+    """
+    set_ = object.__setattr__
+    n, p = loop.n, loop.p
+    q = loop.controller.n_command
+    names = {"state": (n, loop.state_names, loop.state_units, "x"),
+             "input": (p, loop.input_names, loop.input_units, "u"),
+             "command": (q, loop.command_names, loop.command_units, "r")}
+    for kind, (size, nm, un, stem) in names.items():
+        nm = tuple(f"{stem}{i + 1}" for i in range(size)) if nm is None else tuple(nm)
+        un = ("-",) * size if un is None else tuple(un)
+        if len(nm) != size or len(un) != size:
+            raise OcModInputError(f"{kind}_names", f"need {size} names and units, got "
+                                  f"{len(nm)} and {len(un)}")
+        set_(loop, f"{kind}_names", nm)
+        set_(loop, f"{kind}_units", un)
+    if loop.channels is None:
+        set_(loop, "channels", default_channels(loop))
+    seen: set[str] = set()
+    for c in loop.channels:  # type: ignore[union-attr]
+        if c.name in RESERVED or c.name in seen:
+            raise OcModInputError("channels", f"name {c.name!r} is "
+                                  + ("taken by a generic signal" if c.name in RESERVED
+                                     else "used twice"))
+        seen.add(c.name)
+    if loop.tracking is None:
+        k = loop.controller.n_tracked
+        set_(loop, "tracking", tuple((f"{s}_m", s) for s in loop.state_names[:k]))  # type: ignore[index]
+    for ref, out in loop.tracking:  # type: ignore[union-attr]
+        for c in (ref, out):
+            if c not in seen:
+                raise OcModInputError("tracking", f"{c!r} is not a channel of the loop")
+    if loop.limits is None:
+        set_(loop, "limits", (Limit("|x| beyond 1e+06", "x", tuple(range(n)), 1e6),))
+
+
+def default_channels(loop: AdaptiveLoop) -> tuple[Channel, ...]:
+    """The channels of a loop without its own: states, reference states, inputs, commands.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+
+    Returns
+    -------
+    tuple of Channel
+    """
+    k = loop.controller.n_tracked
+    ch = [Channel(s, u, "x", i) for i, (s, u) in
+          enumerate(zip(loop.state_names, loop.state_units, strict=True))]  # type: ignore[arg-type]
+    ch += [Channel(f"{s}_m", u, "x_m", i) for i, (s, u) in
+           enumerate(zip(loop.state_names[:k], loop.state_units[:k], strict=True))]  # type: ignore[index]
+    for j, (s, u) in enumerate(zip(loop.input_names, loop.input_units, strict=True)):  # type: ignore[arg-type]
+        ch += [Channel(s, u, "u", j), Channel(f"{s}_cmd", u, "u_c", j)]
+    ch += [Channel(s, u, "r", j) for j, (s, u) in
+           enumerate(zip(loop.command_names, loop.command_units, strict=True))]  # type: ignore[arg-type]
+    return tuple(ch)
+

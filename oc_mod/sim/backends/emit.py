@@ -1,0 +1,217 @@
+"""The C of a loop's step with its driver loop, emitted from the step Function's own SX
+algorithm (``Function.instruction_*``): one run as plain doubles, or ``width`` runs in
+lock-step with every work variable a GCC vector (``__attribute__((vector_size))``,
+understood by gcc and clang). :mod:`oc_mod.sim.backends.batch` compiles and loads it."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from oc_mod.errors import OcModInputError
+
+__all__ = ["batch_source"]
+
+# element-wise through libm (few in a step: the vector ops dominate)
+_LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
+          ca.OP_TAN: "tan", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs",
+          ca.OP_ATAN: "atan", ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_SINH: "sinh",
+          ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf",
+          ca.OP_EXPM1: "expm1", ca.OP_LOG1P: "log1p"}
+_LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
+_NZ = "!= splat(0.0)"
+#: Vector C of each operation on its arguments {0}, {1} (CasADi's meaning of each).
+_TEMPLATES = {
+    ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
+    ca.OP_DIV: "{0} / {1}", ca.OP_SQ: "{0} * {0}", ca.OP_NEG: "-{0}", ca.OP_ASSIGN: "{0}",
+    ca.OP_INV: "splat(1.0) / {0}", ca.OP_TWICE: "{0} + {0}",
+    ca.OP_FMIN: "vmin({0}, {1})", ca.OP_FMAX: "vmax({0}, {1})",
+    ca.OP_LT: "truth({0} < {1})", ca.OP_LE: "truth({0} <= {1})",
+    ca.OP_EQ: "truth({0} == {1})", ca.OP_NE: "truth({0} != {1})",
+    ca.OP_NOT: "truth({0} == splat(0.0))",
+    ca.OP_AND: f"truth(({{0}} {_NZ}) & ({{1}} {_NZ}))",
+    ca.OP_OR: f"truth(({{0}} {_NZ}) | ({{1}} {_NZ}))",
+    ca.OP_IF_ELSE_ZERO: f"sel({{0}} {_NZ}, {{1}}, splat(0.0))",
+    **{op: f"v_{fn}({{0}})" for op, fn in _LANE1.items()},
+    **{op: f"v_{fn}({{0}}, {{1}})" for op, fn in _LANE2.items()},
+}
+
+_PRELUDE = """\
+#include <math.h>
+#include <string.h>
+#define W {width}
+typedef double vd __attribute__((vector_size(W * sizeof(double))));
+typedef double vu __attribute__((vector_size(W * sizeof(double)), aligned(8)));
+typedef long long vm __attribute__((vector_size(W * sizeof(double))));
+#define LANE(v, b) (((double*)&(v))[b])
+static inline vd splat(double x) {{ vd r; int b; for (b = 0; b < W; ++b) r[b] = x; return r; }}
+static inline vd sel(vm m, vd x, vd y) {{ return (vd)((m & (vm)x) | (~m & (vm)y)); }}
+static inline vd vmin(vd x, vd y) {{ return sel(x < y, x, y); }}
+static inline vd vmax(vd x, vd y) {{ return sel(x > y, x, y); }}
+static inline vd truth(vm m) {{ return sel(m, splat(1.0), splat(0.0)); }}
+"""
+
+# One run (width 1): plain doubles, which gcc keeps in registers and schedules as scalars
+# (a one-lane vector type it does not: 2.0x the hand-written loop's time, measured).
+_PRELUDE_SCALAR = """\
+#include <math.h>
+#include <string.h>
+#define W 1
+typedef double vd;
+typedef double vu;
+typedef int vm;
+#define LANE(v, b) (((double*)&(v))[b])
+static inline vd splat(double x) {{ return x; }}
+static inline vd sel(vm m, vd x, vd y) {{ return m ? x : y; }}
+static inline vd vmin(vd x, vd y) {{ return x < y ? x : y; }}
+static inline vd vmax(vd x, vd y) {{ return x > y ? x : y; }}
+static inline vd truth(vm m) {{ return m ? 1.0 : 0.0; }}
+"""
+
+
+def _lane_helper(name: str, nargs: int, width: int) -> str:
+    if width == 1:
+        args = "vd x" if nargs == 1 else "vd x, vd y"
+        call = f"{name}(x)" if nargs == 1 else f"{name}(x, y)"
+        return f"static inline vd v_{name}({args}) {{ return {call}; }}\n"
+    if nargs == 1:
+        return (f"static inline vd v_{name}(vd x) {{ vd r; int b; "
+                f"for (b = 0; b < W; ++b) r[b] = {name}(x[b]); return r; }}\n")
+    return (f"static inline vd v_{name}(vd x, vd y) {{ vd r; int b; "
+            f"for (b = 0; b < W; ++b) r[b] = {name}(x[b], y[b]); return r; }}\n")
+
+
+def batch_source(step: ca.Function, width: int) -> str:
+    """C source advancing ``width`` runs of ``step`` in lock-step.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        An SX Function ``(s, R) -> (s_next, out)`` (dense column vectors), such as
+        :attr:`oc_mod.sim.integrate.Horizon.step`.
+    width : int
+        Runs per vector operation (a power of two).
+
+    Returns
+    -------
+    str
+        C defining ``void run(double* s, double* s2, const double* R, double* out, long
+        n, double* stats, double* hist, long H, const long* first, const double* w, long*
+        head)``: ``n`` steps from ``s`` (``[element][run]``, overwritten by the final
+        state; ``s2`` is scratch of the same size), ``R`` the shared command of each step
+        (``[step][element]``), ``out`` the recorded signals (``[run][signal][step]``),
+        ``stats`` each signal's peak and sum (see :class:`BatchRun`); ``hist`` the ring of
+        the last ``H`` delivered inputs, read through each run's taps ``first``, ``w`` and
+        starting at ``*head``, which is left where the run stopped (so a run continues).
+
+    Raises
+    ------
+    OcModInputError
+        ``width`` is not a power of two, or ``step`` is not an SX Function of two
+        vector inputs and two vector outputs.
+    """
+    if not (isinstance(width, int) and width >= 1 and width & (width - 1) == 0):
+        raise OcModInputError("width", f"must be a power of two, got {width!r}")
+    if not step.is_a("SXFunction") or step.n_in() != 3 or step.n_out() != 3 or any(
+            step.size2_in(i) != 1 or step.size2_out(i) != 1 for i in range(3)) \
+            or step.size1_out(2) == 0 or step.size1_in(2) % step.size1_out(2):
+        raise OcModInputError("step", "must be an SX Function (s, R, D) -> (s_next, out, u) "
+                              "of column vectors, D a whole number of inputs u")
+    helpers: dict[str, int] = {}
+    lines = []
+    for k in range(step.n_instructions()):
+        op, i, o = step.instruction_id(k), step.instruction_input(k), step.instruction_output(k)
+        if op == ca.OP_INPUT:
+            src = (f"s[{i[1]}]", f"splat(R[{i[1]}])", f"D[{i[1]}]")[i[0]]
+            lines.append(f"a{o[0]} = {src};")
+        elif op == ca.OP_OUTPUT:
+            dest = ("sn", "out", "uk")[o[0]]
+            lines.append(f"{dest}[{o[1]}] = a{i[0]};")
+        elif op == ca.OP_CONST:
+            lines.append(f"a{o[0]} = splat({float(step.instruction_constant(k))!r});")
+        elif op in _TEMPLATES:
+            if op in _LANE1 or op in _LANE2:
+                helpers[(_LANE1 | _LANE2)[op]] = 1 if op in _LANE1 else 2
+            args = [f"a{j}" for j in i]
+            lines.append(f"a{o[0]} = {_TEMPLATES[op].format(*args)};")
+        else:
+            name = next((n for n, v in vars(ca).items() if n.startswith("OP_") and v == op), op)
+            raise OcModInputError("step", f"operation {name} has no batch translation")
+    ns, nr, no = step.size1_in(0), step.size1_in(1), step.size1_out(1)
+    nu, nd = step.size1_out(2), step.size1_in(2)
+    nst = nd // nu
+    decl = ", ".join(f"a{j}" for j in range(step.sz_w()))
+    body = "\n  ".join(lines)
+    tile = max(1, 524288 // (8 * width * no))  # 512 KiB: in L2 (measured best here)
+    prelude = _PRELUDE_SCALAR.format() if width == 1 else _PRELUDE.format(width=width)
+    return (prelude + "".join(_lane_helper(n, a, width) for n, a in helpers.items())
+            + f"""
+/* {step.name()}: {step.n_instructions()} instructions, {step.sz_w()} work vectors */
+static inline void step(const vu* restrict s, const double* restrict R, const vd* restrict D,
+                        vu* restrict sn, vd* restrict out, vd* restrict uk) {{
+  vd {decl};
+  {body}
+}}
+
+/* Signals are recorded step-major in a tile that stays in cache, then transposed into
+   [run][signal][step]: each run's signals contiguous, as numpy wants them (a direct
+   strided store touches a page per signal per step, and costs more than the step).
+   The delay: hist is a ring of the last H delivered inputs ([slot][input], a vector of
+   runs each), hist[(head + j) % H] = u_(k-1-j); stage i of run b reads taps first[i][b]
+   and the next with weights w[i][0][b], w[i][1][b] (each run its own delay). */
+#define TILE {tile}
+void run(double* s_, double* s2_, const double* R, double* out, long n, double* stats,
+         double* hist_, long H, const long* first, const double* w, long* head_io) {{
+  static _Thread_local vd tile[TILE * {no}];
+  double* peak = stats;             /* [run][signal]: largest |value| (NaN ignored) */
+  double* total = stats + W * {no};  /* [run][signal]: sum (NaN or inf: not finite) */
+  vu* s = (vu*)s_;
+  vu* s2 = (vu*)s2_;
+  vu* hist = (vu*)hist_;
+  vu* t;
+  vd D[{nd}], uk[{nu}];
+  long k0, k, kn, j, head = *head_io;  /* a continued run goes on where it stopped */
+  int b, i, u;
+  for (j = 0; j < 2 * W * {no}; ++j) stats[j] = 0.0;
+  for (j = 0; j < {nd}; ++j) D[j] = splat(0.0);
+  for (k0 = 0; k0 < n; k0 += TILE) {{
+    kn = n - k0 < TILE ? n - k0 : TILE;
+    for (k = 0; k < kn; ++k) {{
+      if (H > 0) {{
+        for (i = 0; i < {nst}; ++i)
+          for (b = 0; b < W; ++b) {{
+            long j0 = (head + first[i * W + b]) % H, j1 = (j0 + 1) % H;
+            double w0 = w[(2 * i) * W + b], w1 = w[(2 * i + 1) * W + b];
+            for (u = 0; u < {nu}; ++u)
+              LANE(D[i * {nu} + u], b) = w0 * LANE(hist[j0 * {nu} + u], b)
+                                         + w1 * LANE(hist[j1 * {nu} + u], b);
+          }}
+      }}
+      step(s, R + (k0 + k) * {nr}, D, s2, tile + k * {no}, uk);
+      if (H > 0) {{
+        head = (head + H - 1) % H;
+        for (u = 0; u < {nu}; ++u) hist[head * {nu} + u] = uk[u];
+      }}
+      t = s; s = s2; s2 = t;
+    }}
+    for (j = 0; j < {no}; ++j)
+      for (b = 0; b < W; ++b) {{
+        /* peak and sum in registers: through the pointers, each step would wait on the
+           last one's store (they may alias out); the sum's order is the steps' */
+        double pk = peak[b * {no} + j], tot = total[b * {no} + j];
+        double* d = out + (b * {no} + j) * n + k0;
+        for (k = 0; k < kn; ++k) {{
+          double x = LANE(tile[k * {no} + j], b), ax = fabs(x);
+          d[k] = x;
+          if (ax > pk) pk = ax;
+          tot += x;
+        }}
+        peak[b * {no} + j] = pk;
+        total[b * {no} + j] = tot;
+      }}
+  }}
+  if (n % 2) memcpy(s_, s2_, sizeof(vu) * {ns});  /* the final state lands in s_ */
+  *head_io = head;
+}}
+
+int width(void) {{ return W; }}
+""")

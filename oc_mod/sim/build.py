@@ -1,0 +1,160 @@
+"""One run's settings on a loop's one step: the simulation's build.
+
+* :func:`loop_stepper` - the loop's one step (:mod:`oc_mod.sim.integrate`), built once per
+  loop, law, method and weight step; the step, delay, gains and horizon are its run-time
+  inputs.
+* :func:`build_loop` - one run's settings on that step.
+* :func:`n_steps_of` - a horizon as a whole number of steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+from oc_mod.errors import OcModInputError
+from oc_mod.limits import check_run_memory
+from oc_mod.loops.functions import (
+    WEIGHT_STEPS,
+    _cache,
+    _check_law,
+    _cname,
+    loop_functions,
+    weight_step_of,
+)
+from oc_mod.sim.integrate import (
+    METHODS,
+    STABILITY_LIMIT,
+    Horizon,
+    buffer_size,
+    build_stepper,
+)
+from oc_mod.validation import check_positive
+
+__all__ = ["build_loop", "loop_stepper", "n_steps_of"]
+
+
+def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
+               method: str = "rk4", extended: bool = False, weight_step: str = "exact"
+               ) -> object:
+    """One run of ``loop`` under ``law``: its step (built once per loop, law, method and
+    weight step, cached by the loop's digest) with this run's step, steps and delay.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+    dt : float
+        Fixed step, s (a run-time input of the step).
+    n_steps : int
+        Steps.
+    delay : float, optional
+        Input delay, s (a run-time input: the history the driver keeps).
+    method : {"rk4", "heun", "euler"}, optional
+        Explicit Runge-Kutta method.
+    extended : bool, optional
+        Record the signals of the theorem checks too.
+    weight_step : {"exact", "coupled"}, optional
+        See :data:`WEIGHT_STEPS` (no effect on laws without weights).
+
+    Returns
+    -------
+    oc_mod.sim.integrate.Horizon
+        With the stepper's ``fns`` (:class:`LoopFunctions`).
+    """
+    _check_law(law)
+    if method not in METHODS:
+        raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
+    dt = check_positive("dt", dt)
+    if loop.actuators is not None and loop.actuators.dynamic:
+        lam = max(loop.actuators.rate)
+        if lam * dt > STABILITY_LIMIT[method]:
+            raise OcModInputError(
+                "dt", f"{dt:g} s is larger than the actuators allow: {method} on a {lam:g} /s "
+                f"actuator is unstable above {STABILITY_LIMIT[method] / lam:.4g} s")
+    if n_steps < 1:
+        raise OcModInputError("tf", "must cover at least one step")
+    delay = check_positive("delay", delay, allow_zero=True)
+    if weight_step not in WEIGHT_STEPS:
+        raise OcModInputError("weight_step", f"must be one of {', '.join(WEIGHT_STEPS)}, got "
+                              f"{weight_step!r}")
+    stepper = loop_stepper(loop, law, method=method, extended=extended,
+                           weight_step=weight_step)
+    n_buffer = buffer_size(delay, dt)
+    check_run_memory(n_steps, stepper.n_state, stepper.n_out, tf=n_steps * dt, dt=dt,
+                     delay_steps=n_buffer)
+    return Horizon(stepper=stepper, dt=dt, n_steps=int(n_steps), delay=delay,
+                   n_buffer=n_buffer)
+
+
+def loop_stepper(loop: object, law: str, *, method: str = "rk4", extended: bool = False,
+                 weight_step: str = "exact") -> object:
+    """The step Function of ``loop`` under ``law`` (cached per loop): every run of the
+    loop and law, at any step, delay, gain and horizon, uses this one.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : str
+        One of :data:`LAWS`.
+    method : {"rk4", "heun", "euler"}, optional
+        Explicit Runge-Kutta method.
+    extended : bool, optional
+        Record the signals of the theorem checks too.
+    weight_step : {"exact", "coupled"}, optional
+        See :data:`WEIGHT_STEPS`.
+
+    Returns
+    -------
+    oc_mod.sim.integrate.Stepper
+    """
+    exact = weight_step == "exact" and law not in ("baseline", "fast_limit")
+    memo = _cache(loop)
+    key = ("stepper", law, method, extended, exact)
+    if key in memo:
+        return memo[key]
+    if exact:
+        weight_step_of(loop, law)  # refuses a loop the exact OCM step cannot take
+    fns = loop_functions(loop, law, extended=extended)
+    st = build_stepper(fns.rhs, fns.out, method=method, name=f"{_cname(loop)}_{law}", fns=fns,
+                       split=(fns.frozen, fns.weights) if exact else None)
+    memo[key] = st
+    return st
+
+
+def n_steps_of(tf: float, dt: float) -> int:
+    """Steps of a horizon ``tf`` at step ``dt``: ``tf`` must be a whole number of steps.
+
+    A horizon that ``dt`` does not divide is refused rather than silently stretched (the
+    last step would end past ``tf``).
+
+    Parameters
+    ----------
+    tf, dt : float
+        Horizon and step, s (positive).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    OcModInputError
+        Naming ``dt`` if it is longer than ``tf`` or does not divide it.
+    """
+    n = tf / dt
+    if not n < 1e12:  # beyond any memory budget (and past int's range at inf)
+        which = "dt" if dt < 1e-9 else "tf"
+        raise OcModInputError(which, f"tf = {tf:g} s at dt = {dt:g} s is {n:.3g} steps: more "
+                              "than any run can hold; " + ("lengthen dt" if which == "dt"
+                                                           else "shorten tf"))
+    if n < 1 - 1e-9:
+        raise OcModInputError("dt", f"{dt:g} s is longer than the horizon tf = {tf:g} s")
+    k = round(n)
+    if abs(n - k) > 1e-9 * n:
+        raise OcModInputError("dt", f"tf = {tf:g} s is not a whole number of steps of {dt:g} s "
+                              f"({n:.6g}): the horizon would end at {math.ceil(n) * dt:g} s; "
+                              "choose dt = tf / N")
+    return max(1, k)

@@ -1,8 +1,0 @@
-"""The adaptive-loop spec every tool takes, and its assembly into CasADi Functions."""
-
-from oc_mod.spec.controller import DynamicInversion, MatchedController
-from oc_mod.spec.loop import AdaptiveLoop
-from oc_mod.spec.parts import Actuators, Channel, Limit, Robustness
-
-__all__ = ["Actuators", "AdaptiveLoop", "Channel", "DynamicInversion", "Limit",
-           "MatchedController", "Robustness"]

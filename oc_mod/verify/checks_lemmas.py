@@ -1,0 +1,248 @@
+"""Checks of Lemmas 1-2 (eqs. 43-64), Theorem 3 (eqs. 65-70) and the OCM equilibrium, on
+the Functions of :mod:`oc_mod.symbolic.lemmas` and :mod:`oc_mod.symbolic.theorem3`; their
+table is :data:`oc_mod.verify.checks_theory.THEORY_CHECKS`."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.integrate as si
+import scipy.linalg as sla
+
+from oc_mod.symbolic import paper
+from oc_mod.symbolic.bounds import derive_bounds
+from oc_mod.symbolic.fast_adaptation import derive_fast_limit
+from oc_mod.symbolic.instances import Instance
+from oc_mod.symbolic.lemmas import derive_lemmas
+from oc_mod.symbolic.optimal_control import derive_ocm
+from oc_mod.symbolic.theorem3 import derive_theorem3
+from oc_mod.verify._checktypes import Pair, dm
+from oc_mod.verify._theory_extra import _c, _excess, _norm, _num, _w_star, _x
+
+
+def _eq47(i: Instance) -> Pair:
+    lm = derive_lemmas(1)
+    y, s = float(i.e[0, 0]), float((i.Phi.T @ i.Gamma @ i.Phi).item())
+    return lm.Vdot_47(y, s), -2 * s * float(lm.V_46(y))
+
+
+def _eq56(i: Instance) -> Pair:
+    y = float(i.e[0, 0])
+    return float(derive_lemmas(1).dlogV_56(y)) * y / 2, 1.0
+
+
+def _s_of_t(i: Instance):
+    w, s0 = 1.0 + float(abs(i.nu)), float((i.Phi.T @ i.Gamma @ i.Phi).item())
+    return lambda t: s0 * (1 + 0.8 * np.sin(w * t))
+
+
+def _eq48(i: Instance) -> Pair:
+    s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
+    sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], rtol=1e-12, atol=1e-14)
+    integral = si.quad(s, 0, T0, epsabs=1e-13)[0]
+    V = derive_lemmas(1).V_46
+    return float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * integral)
+
+
+def _eq48_bound(i: Instance) -> Pair:
+    s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
+    gamma = si.quad(s, 0, T0, epsabs=1e-13)[0] / T0  # the window mean (44), attained
+    sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], rtol=1e-12, atol=1e-14)
+    V = derive_lemmas(1).V_46
+    return _excess(float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * gamma * T0) * (1 + 1e-9))
+
+
+def _lemma2_setup(i: Instance) -> tuple:
+    A, y0 = i.Am, i.e.ravel()
+    g0 = i.eps[0, 0] * np.ones(i.n) + i.Delta.ravel()
+    return A, y0, g0
+
+
+def _eq60(i: Instance) -> Pair:
+    A, y0, g = _lemma2_setup(i)
+    t = 1.3
+    sol = si.solve_ivp(lambda _, y: A @ y + g, (0, t), y0, rtol=1e-12, atol=1e-13)
+    E = sla.expm(A * t)
+    return sol.y[:, -1], E @ y0 + np.linalg.solve(A, (E - np.eye(i.n)) @ g)
+
+
+def _eq61(i: Instance) -> Pair:
+    A, y0, g = _lemma2_setup(i)
+    c, alpha, t = np.abs(g), 1.5, 1.3
+    z_dot = _z_dot(i.n, A, c, alpha)
+    sol = si.solve_ivp(lambda _, z: z_dot(z), (0, t), y0, rtol=1e-12, atol=1e-13)
+    E = sla.expm(A * t)
+    return sol.y[:, -1], E @ y0 - alpha * (E - np.eye(i.n)) @ np.abs(np.linalg.solve(A, c))
+
+
+def _z_dot(n: int, A: np.ndarray, c: np.ndarray, alpha: float):
+    """(59) as a numpy callable: its Function is affine in ``z`` with Jacobian ``A``."""
+    f = derive_lemmas(n).z_dot_59
+    k = _num(f(np.zeros(n), A, c, alpha))
+    return lambda z: A @ z + k
+
+
+def _eq62(i: Instance) -> Pair:
+    A, t = i.Am, 1.3
+    quad = si.quad_vec(lambda tau: sla.expm(A * (t - tau)) @ A, 0, t, epsabs=1e-13)[0]
+    return quad, sla.expm(A * t) - np.eye(i.n)
+
+
+def _lemma2_y_minus_z(i: Instance) -> float:
+    """Largest element of ``y - z`` over 0..8 s, ``g = c sin`` per channel, ``alpha = 1``."""
+    A, y0, g0 = _lemma2_setup(i)
+    c = np.abs(g0)
+    z_dot = _z_dot(i.n, A, c, 1.0)
+    w = 1.0 + np.arange(i.n)
+
+    def rhs(t: float, yz: np.ndarray) -> np.ndarray:
+        y, z = yz[: i.n], yz[i.n:]
+        return np.concatenate([A @ y + c * np.sin(w * t), z_dot(z)])
+
+    ts = np.linspace(0, 8, 161)
+    # DOP853: half RK45's steps at this tolerance (the same counterexamples, 2.6e-10 apart)
+    sol = si.solve_ivp(rhs, (0, 8), np.concatenate([y0, y0]), t_eval=ts, method="DOP853",
+                       rtol=1e-10, atol=1e-12)
+    return float(np.max(sol.y[: i.n] - sol.y[i.n:]))
+
+
+def _eq63(i: Instance) -> Pair:
+    return _excess(_lemma2_y_minus_z(i), 0.0)
+
+
+# --- Theorem 3: (66)-(70), (65) --------------------------------------------------------------
+
+def _cmp_args(i: Instance) -> tuple:
+    x = _x(i)
+    d = np.abs(np.linalg.solve(i.Am, i.B @ x.delta_eps))
+    return (i.e, i.Theta_tilde.T @ i.Phi, d, x.varphi, x.beta, x.gamma, i.P, i.B, i.Am, i.nu)
+
+
+def _eq66(i: Instance) -> Pair:
+    a = _cmp_args(i)
+    t3 = derive_theorem3(i.n, i.m, i.p)
+    ours = t3.comparison(*a)[1]
+    e, wt, _, varphi, beta, gamma, P, B, Am, nu = a
+    return ours, paper.w_tilde_rate_66(*map(dm, (e, wt, varphi, beta)), gamma,
+                                       *map(dm, (P, B, Am)), nu)
+
+
+def _gamma_of(i: Instance) -> float:
+    return float((i.Phi.T @ i.Gamma @ i.Phi).item())
+
+
+def _eq66_printed(i: Instance) -> Pair:
+    """(66) as printed, at an instant with Theta*' Phi = 0 and Theta~' Phi_dot = |Theta~|^2."""
+    t3 = derive_theorem3(i.n, i.m, i.p)
+    zero = np.zeros_like(i.Theta_star)
+    Phi_dot = i.Theta_tilde  # p = 1: Theta~' Phi_dot = |Theta~|^2 > 0
+    exact = _num(t3.w_tilde_rate(i.e, i.Theta_tilde, zero, i.Phi, Phi_dot, i.Gamma, i.P, i.B,
+                                 i.Am, i.nu))
+    beta = np.abs(i.Theta_tilde.T @ Phi_dot)
+    rhs = _num(t3.comparison(i.e, i.Theta_tilde.T @ i.Phi, np.zeros((i.n, 1)), np.zeros((1, 1)),
+                             beta, _gamma_of(i), i.P, i.B, i.Am, i.nu)[1])
+    return _excess(float(np.max(exact - rhs)), 0.0)
+
+
+def _eq66_corrected(i: Instance) -> Pair:
+    """p = 1: the law's rate <= (66) with +beta, varphi = |Theta*' Phi|, gamma = Phi' Gamma Phi."""
+    t3 = derive_theorem3(i.n, i.m, i.p)
+    x = _x(i)
+    exact = _num(t3.w_tilde_rate(i.e, i.Theta_tilde, i.Theta_star, i.Phi, x.Phi_dot, i.Gamma,
+                                 i.P, i.B, i.Am, i.nu))
+    beta = np.abs(i.Theta_tilde.T @ x.Phi_dot)
+    rhs = _num(t3.comparison(i.e, i.Theta_tilde.T @ i.Phi, np.zeros((i.n, 1)),
+                             np.abs(_w_star(i)), -beta, _gamma_of(i), i.P, i.B, i.Am, i.nu)[1])
+    return _excess(float(np.max(exact - rhs)), 0.0)
+
+
+def _eq67(i: Instance) -> Pair:
+    t3 = derive_theorem3(i.n, i.m, i.p)
+    d_signed = np.linalg.solve(i.Am, i.B @ i.eps)  # -B eps = -A_m (A_m^-1 B eps)
+    a = list(_cmp_args(i))
+    a[2] = d_signed
+    return t3.comparison(*a)[0], i.Am @ i.e + i.B @ (i.Theta_tilde.T @ i.Phi - i.eps)
+
+
+def _eq68(i: Instance) -> Pair:
+    t3 = derive_theorem3(i.n, i.m, i.p)
+    a = _cmp_args(i)
+    e_dot = t3.comparison(*a)[0]
+    e_ddot = t3.e_ddot_68(*a)
+    e, _, d, varphi, beta, gamma, P, B, Am, nu = a
+    return paper.eq68(*map(dm, (e,)), e_dot, e_ddot, *map(dm, (d, varphi, beta)), gamma,
+                      *map(dm, (P, B, Am)), nu)
+
+
+def _steady(i: Instance) -> tuple:
+    a = _cmp_args(i)
+    e_ss, w_ss = derive_theorem3(i.n, i.m, i.p).comparison_steady(*a[2:])
+    return a, _num(e_ss)[:, None], _num(w_ss)[:, None]
+
+
+def _eq68_steady(i: Instance) -> Pair:
+    a, e_ss, _ = _steady(i)
+    _, _, d, varphi, beta, gamma, P, B, Am, nu = a
+    z = dm(np.zeros((i.n, 1)))
+    return paper.eq68(dm(e_ss), z, z, *map(dm, (d, varphi, beta)), gamma, *map(dm, (P, B, Am)),
+                      nu)
+
+
+def _eq69(i: Instance) -> Pair:
+    a, e_ss, _ = _steady(i)
+    _, _, d, varphi, beta, gamma, P, B, Am, nu = a
+    return paper.eq69(dm(e_ss), *map(dm, (d, varphi, beta)), gamma, *map(dm, (P, B, Am)), nu)
+
+
+def _b65_args(i: Instance) -> tuple:
+    x, c = _x(i), _c(i)
+    return (c["lambda_max_P"], c["norm_B"], c["norm_Am"], c["sigma_min_AtP_nuPA"], i.nu,
+            _norm(x.varphi), c["norm_Am_inv"], _norm(x.delta_eps), c["norm_inv_K"],
+            _norm(x.beta), x.gamma)
+
+
+def _eq65(i: Instance) -> Pair:
+    _, e_ss, _ = _steady(i)
+    return _excess(_norm(e_ss), float(derive_theorem3(i.n, i.m, i.p).bound_65(*_b65_args(i))))
+
+
+def _eq70(i: Instance) -> Pair:
+    _, _, w_ss = _steady(i)
+    return _excess(_norm(w_ss), float(derive_theorem3(i.n, i.m, i.p).bound_70(*_b65_args(i))))
+
+
+def _eq65_limit(i: Instance) -> Pair:
+    t3 = derive_theorem3(i.n, i.m, i.p)
+    a = _b65_args(i)
+    return t3.bound_65_limit(*a[:9]), t3.bound_65(*a[:10], 1e12 * a[10])
+
+
+# --- the OCM equilibrium ---------------------------------------------------------------------
+
+def _equilibrium(i: Instance) -> tuple:
+    w, e = derive_bounds(i.n, i.m, i.p).ocm_equilibrium(_w_star(i), i.eps, i.P, i.B, i.Am, i.nu)
+    return _num(w)[:, None], _num(e)[:, None]
+
+
+def _eq_zeroes(i: Instance) -> Pair:
+    w, e = _equilibrium(i)
+    # a Theta with Theta' Phi = w: Theta* shifted along Phi
+    Theta = i.Theta_star + i.Phi @ (w - _w_star(i)).T / float((i.Phi.T @ i.Phi).item())
+
+    Theta_dot = derive_ocm(i.n, i.m, i.p).law_11(e, i.Phi, Theta, i.Gamma, i.P, i.B, i.Am, i.nu)
+    e_dot = i.Am @ e + i.B @ (Theta.T @ i.Phi - _w_star(i) - i.eps)
+    return np.concatenate([_num(Theta_dot), e_dot.ravel()]), np.zeros(i.m * i.p + i.n)
+
+
+def _eq_closed(i: Instance) -> Pair:
+    w, e = _equilibrium(i)
+    u = _w_star(i) + i.eps
+    return np.concatenate([w.ravel(), e.ravel()]), np.concatenate(
+        [(u / (1 + i.nu)).ravel(), (i.nu / (1 + i.nu) * np.linalg.solve(i.Am, i.B @ u)).ravel()])
+
+
+def _eq_fast_limit(i: Instance) -> Pair:
+    # The bracket's residual (a backward error), not w_limit(e) - w: solving for w_limit goes
+    # through B' A_m^-T P B, whose condition number put that residual at 2e-10 on one BLAS
+    # kernel and 6e-11 on another, against a tolerance of 1e-9.
+    w, e = _equilibrium(i)
+    return derive_fast_limit(i.n, i.p).bracket_40(e, w, i.P, i.B, i.Am, i.nu), np.zeros((i.p, 1))
