@@ -7,7 +7,8 @@ status 2); what the environment cannot do is an :class:`OcModEnvironmentError` (
 
 from __future__ import annotations
 
-__all__ = ["OcModEnvironmentError", "OcModInputError", "Terminated", "raise_on_sigterm"]
+__all__ = ["ECHO", "OcModEnvironmentError", "OcModInputError", "Terminated", "echo",
+           "raise_on_sigterm"]
 
 
 class _NamedError(Exception):
@@ -62,3 +63,23 @@ def raise_on_sigterm() -> None:
         raise Terminated()
 
     signal.signal(signal.SIGTERM, handler)
+
+
+#: Longest stretch of a bad value echoed back in a message.
+ECHO = 60
+
+
+def echo(text: str) -> str:
+    """``text`` quoted for a message, cut to :data:`ECHO` characters (a 100 000-character
+    value is not printed whole).
+
+    Parameters
+    ----------
+    text : str
+        What the user gave.
+
+    Returns
+    -------
+    str
+    """
+    return repr(text) if len(text) <= ECHO else f"{text[:ECHO]!r}... ({len(text)} characters)"

@@ -101,10 +101,12 @@ def check_run_memory(n_steps: int, n_y: int, n_record: int, *, tf: float, dt: fl
         name = "dt" if dt < 1e-5 else "tf"
         if 2 * run_memory(0, n_y, 0, delay_steps) > need:
             name = "delay"
+        # the remedy names only what is to blame (a margin's tf is its scenario's, no option)
+        remedy = {"dt": "lengthen dt", "tf": "shorten tf or lengthen dt",
+                  "delay": "shorten the delay or lengthen dt"}[name]
         raise OcModInputError(name, f"tf = {tf:g} s at dt = {dt:g} s is {n_steps:.3g} steps, "
                               f"about {need / 2**30:.3g} GiB against a budget of "
-                              f"{have / 2**30:.3g} GiB (OC_MOD_MEMORY_BUDGET): shorten tf or "
-                              "lengthen dt")
+                              f"{have / 2**30:.3g} GiB (OC_MOD_MEMORY_BUDGET): {remedy}")
 
 
 def check_grid_size(n: int, name: str, limit: int = MAX_GRID, *, what: str = "values"
@@ -129,3 +131,60 @@ def check_grid_size(n: int, name: str, limit: int = MAX_GRID, *, what: str = "va
     if n > limit:
         raise OcModInputError(name, f"{n:.4g} {what}, more than the {limit} one sweep may "
                               "have: split it")
+
+
+#: Bytes the symbolic steady state of eq. (23) takes, per n^6 (n error states): its
+#: expressions grow as n^6; measured 0.58, 1.41, 3.07 and 11.6 GB at n = 12, 14, 16, 20.
+SYMBOLIC_BYTES_PER_N6 = 200
+
+
+def check_symbolic_size(n: int, parameter: str = "Am") -> None:
+    """Refuse a reference model whose symbolic ``P`` (eq. 23) would exceed the budget.
+
+    Parameters
+    ----------
+    n : int
+        Error states.
+    parameter : str, optional
+        The input to name.
+
+    Raises
+    ------
+    OcModInputError
+        When ``200 n^6`` bytes exceed :func:`memory_budget`.
+    """
+    need, have = SYMBOLIC_BYTES_PER_N6 * float(n) ** 6, memory_budget()
+    if need > have:
+        largest = int((have / SYMBOLIC_BYTES_PER_N6) ** (1 / 6))
+        raise OcModInputError(parameter, f"has {n} states: the symbolic steady state P of eq. "
+                              f"(23) would take about {need / 2**30:.3g} GiB against a budget "
+                              f"of {have / 2**30:.3g} GiB (OC_MOD_MEMORY_BUDGET); at most "
+                              f"{largest} states fit")
+
+
+#: Bytes of building a loop's Functions, per ``m^2 p`` (``m`` basis functions, ``p``
+#: inputs): the exact weight step's ``Phi Phi'`` terms make it quadratic in ``m``; measured
+#: on a one-state OCM loop, 85 and 183 MB in all at m = 200 and 400 (55 MB at m = 50).
+BUILD_BYTES_PER_M2P = 900
+
+
+def check_build_size(m: int, p: int, parameter: str = "basis") -> None:
+    """Refuse a loop whose Functions would take more than the budget to build.
+
+    Parameters
+    ----------
+    m, p : int
+        Basis functions and inputs.
+    parameter : str, optional
+        The input to name.
+
+    Raises
+    ------
+    OcModInputError
+        When ``900 m^2 p`` bytes exceed :func:`memory_budget`.
+    """
+    need, have = BUILD_BYTES_PER_M2P * float(m) ** 2 * p, memory_budget()
+    if need > have:
+        raise OcModInputError(parameter, f"has {m} functions ({p} inputs): building the loop "
+                              f"would take about {need / 2**30:.3g} GiB against a budget of "
+                              f"{have / 2**30:.3g} GiB (OC_MOD_MEMORY_BUDGET)")

@@ -56,6 +56,9 @@ def check_writable(path: str | Path, parameter: str, *, folder: bool = False) ->
     """
     path = Path(path)
     target = path if folder else path.parent
+    if path.exists() and not (path.is_file() or path.is_dir()):
+        raise OcModEnvironmentError(parameter, f"{path} is not a regular file or folder (a "
+                                    "device or a pipe): name a file to write")
     base = _existing_parent(target)
     if not base.is_dir():
         raise OcModEnvironmentError(parameter, f"cannot write {path}: {base} is not a folder")
@@ -74,17 +77,25 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     Parameters
     ----------
     path : str or pathlib.Path
-        Destination (its folder must exist).
+        Destination (its missing folders are created).
     data : bytes
         Content.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)  # as check_writable allowed
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    except OSError as exc:  # named by the file asked for, not the temporary one
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # readable as the user's other files, not 0600
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
@@ -129,6 +140,8 @@ def atomic_folder(out: str | Path, *, owned: bool = True,
         The temporary folder to write into.
     """
     out = Path(out)
+    if out.is_symlink() and out.resolve().is_dir():
+        out = out.resolve()  # the link stays as it is; the folder it names is the output
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # a folder as the user's others, not mkdtemp's 0700

@@ -4,6 +4,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -232,6 +233,27 @@ def test_unwritable_cache_falls_back_with_one_warning(tmp_path, monkeypatch):
         second = cc.cache_dir()
     assert first == second and first.is_dir() and os.access(first, os.W_OK)
     assert len(rec) == 1
+
+
+def test_the_fallback_cache_is_one_folder_per_user_not_one_per_process(tmp_path, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("OC_MOD_CACHE", str(blocker / "cache"))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    folders = []
+    for _ in range(3):  # three processes' worth: each starts without a fallback
+        monkeypatch.setattr(cc, "_FALLBACK", None)
+        with pytest.warns(RuntimeWarning, match="cannot be created"):
+            folders.append(cc.cache_dir())
+    assert len(set(folders)) == 1 and folders[0].name == f"oc_mod_cache-{os.getuid()}"
+    assert sorted(p.name for p in (tmp_path / "tmp").iterdir()) == [folders[0].name]
+    # a shared folder others can write to is not trusted: a private one instead
+    folders[0].chmod(0o777)
+    monkeypatch.setattr(cc, "_FALLBACK", None)
+    with pytest.warns(RuntimeWarning):
+        private = cc.cache_dir()
+    assert private != folders[0] and private.name.startswith("oc_mod_cache_")
     import casadi as ca
 
     x = ca.SX.sym("x")

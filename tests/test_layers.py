@@ -14,7 +14,7 @@ ORDER = ["base", "symbolic", "laws", "loops", "models", "sim", "analysis", "veri
          "codegen", "app", "top"]
 BASE = {"errors", "validation", "limits", "outputs", "jsonout", "_np", "_version"}
 #: The imports of the package allowed inside a function: (module, imported module).
-LAZY = {("oc_mod.app.cli", "oc_mod.app.commands")}
+LAZY = {("oc_mod.app.cli", "oc_mod.app.commands"), ("oc_mod.app.entry", "oc_mod.app.cli")}
 #: Modules of text templates, exempt from the size limit.
 TEMPLATES = {"oc_mod.codegen.templates"}
 MAX_LINES = 420  # "about 400"

@@ -204,14 +204,18 @@ def test_a_closed_pipe_is_not_an_error():
 # --- the hostile user: random arguments, in and out of range -------------------------------
 
 _NUM = st.sampled_from(["0.1", "1", "60", "0", "-1", "nan", "inf", "1e300", "1e-300", "abc",
-                        ""])
+                        "", "-2e0", "-.5", "1e-320", "9" * 5000, "-1,0.5"])
 _LIGHT = {  # subcommands cheap enough to run with any arguments
-    "analyze": {"--nu": _NUM},
+    "analyze": {"--nu": _NUM, "--system": st.sampled_from(["/dev/zero", "/dev/null", "/nope",
+                                                           "/etc/passwd"])},
     "simulate": {"--law": st.sampled_from(["mrac", "ocm", "baseline", "bogus"]),
                  "--gamma": _NUM, "--nu": _NUM, "--tf": st.sampled_from(["0.2", "0", "-3",
                                                                           "1e9", "x"]),
                  "--dt": st.sampled_from(["0.005", "0.003", "0", "1e-9", "10"]),
-                 "--delay": st.sampled_from(["0", "0.05", "5", "-1"])},
+                 "--delay": st.sampled_from(["0", "0.05", "5", "-1"]),
+                 "--loop": st.sampled_from(["scalar", "two-state", "bogus", "/dev/zero:loop",
+                                            "nofile.py:loop"]),
+                 "--out": st.sampled_from(["/dev/full", "nodir/sub/x", "", "r/"])},
     "campaign": {"--gamma": st.sampled_from(["100", "1,2,...,1e12", "0", "a,b", ""]),
                  "--tf": st.sampled_from(["0.2", "0", "1e9"]),
                  "--delay": st.sampled_from(["0", "0.01", "1e6", "-1"])},

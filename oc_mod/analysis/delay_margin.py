@@ -201,8 +201,8 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
         return probes[0].many([probes[i].law for i in ids], taus, threads=threads,
                               width=width)
 
-    with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law} (lock-step)", disable=not progress,
-              leave=False) as bar:
+    with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law} (lock-step)",
+              disable=None if progress else True, leave=False) as bar:
         results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
     return [_tdm_row(t, r, "batch", p) for t, r, p in zip(tasks, results, probes, strict=True)]
 

@@ -85,7 +85,8 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
     check_grid_size(len(tasks), "grid", MAX_RUNS, what="runs")
     from tqdm.auto import tqdm  # heavy (it probes for notebooks): only for a sweep
 
-    bar = tqdm(total=len(tasks), desc=desc, disable=not progress, leave=False)
+    # disable=None: no bar when stderr is not a terminal (it would run into the next line)
+    bar = tqdm(total=len(tasks), desc=desc, disable=None if progress else True, leave=False)
     try:
         if executor in (None, "serial"):
             out = []

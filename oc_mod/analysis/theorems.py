@@ -322,7 +322,7 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
 def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = (10.0, 100.0,
                  1000.0), nus: tuple[float, ...] = (0.1, 0.5, 1.0), *,
                  executor: object = "process", progress: bool = True,
-                 **kw: object) -> list[dict[str, object]]:
+                 workers: int | None = None, **kw: object) -> list[dict[str, object]]:
     """Every bound on every benchmark over a grid of ``Gamma`` and ``nu``.
 
     Parameters
@@ -336,6 +336,9 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
         See :func:`oc_mod.analysis.sweep.run_sweep`.
     progress : bool, optional
         Progress bar.
+    workers : int, optional
+        Processes of the pool (all cores by default); a pool never has more than the grid
+        has tasks (one per loop and step).
     **kw
         Further :class:`TheoremTask` fields.
 
@@ -356,7 +359,7 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     groups = [tuple(tasks[i] for i in ids) for ids in keyed.values()]
     order = sorted(range(len(groups)), key=lambda i: -_group_cost(groups[i]))
     out = run_sweep(_group_rows, [groups[i] for i in order], executor=executor,
-                    progress=progress, desc="theorems")
+                    workers=workers, progress=progress, desc="theorems")
     per_task: list[list[dict[str, object]]] = [[] for _ in tasks]
     for g, rows in zip(order, out, strict=True):
         for i, r in zip(list(keyed.values())[g], rows, strict=True):

@@ -5,21 +5,40 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import re
 import sys
 import threading
 from collections.abc import Sequence
 
 from oc_mod._version import __version__
 from oc_mod.app.vocabulary import GRID_NOTE, LAW_CHOICES, add_option
-from oc_mod.errors import OcModEnvironmentError, OcModInputError, Terminated, raise_on_sigterm
+from oc_mod.errors import (
+    ECHO,
+    OcModEnvironmentError,
+    OcModInputError,
+    Terminated,
+    echo,
+    raise_on_sigterm,
+)
 
 __all__ = ["main"]
 
 
+#: A value that starts with a minus sign and reads as a number or a list of numbers
+#: (``-2e0``, ``-1,0.5``, ``-.5``): argparse's own test takes only ``-2`` and ``-0.5``, and
+#: reads the rest as an unknown option ("expected one argument").
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,.*)?$")
 class _Parser(argparse.ArgumentParser):
-    """Argument errors as one line and exit status 2, like every input error."""
+    """Argument errors as one line and exit status 2, like every input error; negative
+    numbers are values whatever their form."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self._negative_number_matcher = _NEGATIVE
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        if len(message) > 4 * ECHO:  # an echoed value of any length: one short line
+            message = message[:2 * ECHO] + f"... ({len(message)} characters)"
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -28,7 +47,7 @@ def _number(text: str) -> float:
     try:
         return float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {echo(text)}") from None
 
 
 def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:

@@ -26,7 +26,7 @@ from oc_mod.app.tables import print_rows
 from oc_mod.app.vocabulary import law_parameter_of
 from oc_mod.codegen import write_controller
 from oc_mod.codegen.fmu import fmu_variables, write_fmu
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModInputError, echo
 from oc_mod.laws import DEFAULT_GAMMA, make_law
 from oc_mod.models import ReferenceModel
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
@@ -139,7 +139,7 @@ def _x0(text: str | None) -> list[float] | None:
     try:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise OcModInputError("x0", f"must be numbers separated by commas, got {text!r}") \
+        raise OcModInputError("x0", f"must be numbers separated by commas, got {echo(text)}") \
             from None
 
 
@@ -151,6 +151,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if not args.out.strip() or args.out.endswith(("/", os.sep)) or Path(args.out).is_dir():
             raise OcModInputError("out", f"{args.out!r} is not a file name: give one, e.g. "
                                   "run.npz")
+        given = Path(args.out)
+        if given.exists() and not given.is_file():  # /dev/full would become /dev/full.npz
+            raise OcModInputError("out", f"{args.out} is not a regular file (a device or a "
+                                  "pipe): name a file to write, e.g. run.npz")
         out_path = Path(args.out if args.out.endswith(".npz") else args.out + ".npz")
         _refuse_overwrite(args, out_path)
     if args.plot:
@@ -358,7 +362,8 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
         problems = [_loop(args)]
     rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
                         tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
-                        progress=not args.json, weight_step=args.weight_step)
+                        workers=args.workers, progress=not args.json,
+                        weight_step=args.weight_step)
     if args.out:
         write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
                     Path(args.out))

@@ -19,6 +19,10 @@ from oc_mod.validation import as_matrix
 __all__ = ["inversion_baseline", "matched_baseline"]
 
 
+#: Largest magnitude of a plant or reference-model entry (the gains' limit, 1e15).
+MATRIX_LIMIT = 1e15
+
+
 def matched_baseline(A: object, B: object, Am: object, Bm: object, Q: object, plant: object,
                      reference: object) -> tuple[MatchedController, ReferenceModel, np.ndarray]:
     """The matched controller, the error model and ``A`` of a Section II loop.
@@ -55,6 +59,12 @@ def matched_baseline(A: object, B: object, Am: object, Bm: object, Q: object, pl
     rm = ReferenceModel(Am, B, np.eye(n) if Q is None else Q)
     A = as_matrix("A", A, (rm.n, rm.n))
     Bm = rm.B if Bm is None else as_matrix("Bm", Bm, (rm.n, None))
+    for name, M in (("A", A), ("B", rm.B), ("Am", rm.Am), ("Bm", Bm)):
+        big = float(np.max(np.abs(M)))
+        if big > MATRIX_LIMIT:  # products such as B Kx then lose every digit
+            raise OcModInputError(name, f"has an entry of magnitude {big:g}, beyond "
+                                  f"{MATRIX_LIMIT:g}: outside the range where the loop can be "
+                                  "computed in double precision")
     Kx, *_ = np.linalg.lstsq(rm.B, rm.Am - A, rcond=None)
     if np.max(np.abs(A + rm.B @ Kx - rm.Am)) > 1e-9 * max(1.0, np.max(np.abs(rm.Am))):
         raise OcModInputError("A", "does not satisfy the matching condition A + B Kx = Am "

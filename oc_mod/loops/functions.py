@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.limits import check_build_size
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
 
@@ -116,6 +117,7 @@ def controller_function(loop: object, law: str) -> ca.Function:
     memo = _cache(loop)
     if ("ctrl", law) in memo:
         return memo[("ctrl", law)]
+    check_build_size(loop.m, loop.p)  # before the expressions take the memory
     n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
     na = loop.n_actuator_states
     layout = param_layout(loop)
@@ -229,6 +231,7 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     memo = _cache(loop)
     if ("loop", law, extended) in memo:
         return memo[("loop", law, extended)]
+    check_build_size(loop.m, loop.p)  # before the expressions take the memory
     n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
     na, k_tr = loop.n_actuator_states, loop.controller.n_tracked
     states = _slices({"x": n, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})

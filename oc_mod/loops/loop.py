@@ -163,8 +163,13 @@ class AdaptiveLoop(LoopExpressions):
         if m == 0:
             raise OcModInputError("basis", "returned an empty vector")
         if self.theta_star is not None:
+            if np.size(self.theta_star) != m * p:
+                raise OcModInputError("theta_star", f"must have {m * p} entries ({m} basis "
+                                      f"functions x {p} inputs, shape ({m}, {p})), got "
+                                      f"{np.size(self.theta_star)} of shape "
+                                      f"{np.shape(self.theta_star)}")
             ts = as_matrix("theta_star", np.reshape(np.asarray(self.theta_star, dtype=float),
-                                                    (m, -1)) if np.size(self.theta_star) == m * p
+                                                    (m, -1)) if np.ndim(self.theta_star) < 2
                            else self.theta_star, (m, p))
             set_(self, "theta_star", frozen(ts))
             if self.basis_inputs != "x" and self.uncertainty is None:

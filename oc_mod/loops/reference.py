@@ -17,6 +17,7 @@ import numpy as np
 
 from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
+from oc_mod.limits import check_symbolic_size
 from oc_mod.symbolic import derive_ocm
 from oc_mod.validation import (
     check_full_column_rank,
@@ -32,6 +33,10 @@ __all__ = ["GTM_OMEGA", "GTM_ZETA", "ReferenceModel", "gtm_rate_loop", "rate_loo
 GTM_OMEGA: tuple[float, float, float] = (2.0, 1.5, 1.0)
 #: Section IV: damping ratios of the roll, pitch and yaw reference models.
 GTM_ZETA: tuple[float, float, float] = (2**-0.5, 2**-0.5, 2**-0.5)
+
+
+#: Longest system description read (a 40-state model in JSON is about 60 kB).
+MAX_SYSTEM_BYTES = 16 * 2**20
 
 
 @dataclass(frozen=True)
@@ -77,6 +82,7 @@ class ReferenceModel:
     def P(self) -> np.ndarray:
         """``P`` of eq. (12)/(23), from the derived steady state (symmetrised round-off)."""
 
+        check_symbolic_size(self.n)  # before the derivation, which would take it all
         P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, self.Q))
         if not np.all(np.isfinite(P)):
             raise OcModInputError("Am", "eq. (12) P A_m + A_m' P = -Q has no finite solution in "
@@ -134,18 +140,29 @@ class ReferenceModel:
         """
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
+            with open(path, "rb") as fh:  # at most the cap: /dev/zero is endless
+                raw = fh.read(MAX_SYSTEM_BYTES + 1)
+            if len(raw) > MAX_SYSTEM_BYTES:
+                raise OcModInputError("system", f"{path} is longer than "
+                                      f"{MAX_SYSTEM_BYTES // 2**20} MiB: not a system "
+                                      "description")
+            text = raw.decode("utf-8")
         except OSError as exc:
             raise OcModInputError("system", f"cannot read {path}: {exc.strerror}") from None
         except UnicodeDecodeError:
             raise OcModInputError("system", f"{path} is not a text (JSON) file") from None
         try:
             data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise OcModInputError(
-                "system", f"{path} is not valid JSON ({exc.msg} at line {exc.lineno}, "
-                f"column {exc.colno})"
-            ) from None
+        except RecursionError:
+            raise OcModInputError("system", f"{path} nests deeper than a system description "
+                                  "does (Am, B and Q are matrices: two levels)") from None
+        except ValueError as exc:  # an integer of thousands of digits, not JSONDecodeError
+            if isinstance(exc, json.JSONDecodeError):
+                raise OcModInputError(
+                    "system", f"{path} is not valid JSON ({exc.msg} at line {exc.lineno}, "
+                    f"column {exc.colno})") from None
+            raise OcModInputError("system", f"{path} holds a number Python will not read "
+                                  f"({str(exc).split(':')[0]})") from None
         return cls.from_dict(data, name=path.stem)
 
     def to_dict(self) -> dict[str, object]:

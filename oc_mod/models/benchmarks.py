@@ -192,6 +192,10 @@ def scalar_loop(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: flo
     -------
     AdaptiveLoop
     """
+    for name, v in (("a", a), ("b", b), ("theta_star", theta_star), ("am", am)):
+        if np.ndim(v) != 0 or not np.isfinite(v):
+            raise OcModInputError(name, f"must be one finite number (the scalar loop's), got "
+                                  f"{np.asarray(v).tolist()!r}")
     if b == 0:
         raise OcModInputError("b", "must be non-zero")
     if am >= 0:

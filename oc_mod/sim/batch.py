@@ -149,7 +149,7 @@ def simulate_batch(
             "compiled" if backend == "batch" else "auto") == "compiled" else "vm"
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=n, desc="runs", disable=not progress, leave=False)
+    bar = tqdm(total=n, desc="runs", disable=None if progress else True, leave=False)
     try:
         if backend == "vm":
             out_vm = []

@@ -118,9 +118,11 @@ def initial_state(loop: object, h: object, x0: object = None, xm0: object = None
         arr = np.asarray(v, dtype=float)
         size = sl.stop - sl.start
         where = name if index is None else f"{name}[{index}]"
-        if np.shape(arr) not in ((size,), (size, 1)) or not np.all(np.isfinite(arr)):
-            raise OcModInputError(where, f"must be {size} finite numbers, got shape "
-                                  f"{np.shape(v)}")
+        if np.shape(arr) not in ((size,), (size, 1)):
+            raise OcModInputError(where, f"must be {size} number{'s' * (size != 1)} (one per "
+                                  f"state), got shape {np.shape(v)}")
+        if not np.all(np.isfinite(arr)):
+            raise OcModInputError(where, f"must be finite, got {arr.ravel().tolist()}")
         y0[sl] = arr.ravel()
     return y0
 

@@ -16,6 +16,7 @@ one warning.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import logging
 import os
@@ -124,11 +125,27 @@ def cache_dir() -> Path:
     except OSError as exc:
         problem = f"cannot be created ({exc.strerror})"
     if _FALLBACK is None or not _FALLBACK.is_dir():
-        _FALLBACK = Path(tempfile.mkdtemp(prefix="oc_mod_cache_"))
+        _FALLBACK = _fallback_dir()
         warnings.warn(f"cache folder {path} {problem}: compiled libraries go to {_FALLBACK} "
-                      "for this process (set OC_MOD_CACHE to a writable folder)",
-                      RuntimeWarning, stacklevel=2)
+                      "(set OC_MOD_CACHE to a writable folder)", RuntimeWarning, stacklevel=2)
     return _FALLBACK
+
+
+def _fallback_dir() -> Path:
+    """One fallback cache per user, shared by its processes (not a new folder per process);
+    a private temporary folder, removed at exit, if that one is not the user's alone."""
+    shared = Path(tempfile.gettempdir()) / f"oc_mod_cache-{os.getuid()}"
+    try:
+        shared.mkdir(mode=0o700, exist_ok=True)
+        st = shared.lstat()
+        if shared.is_dir() and not shared.is_symlink() and st.st_uid == os.getuid() \
+                and not st.st_mode & 0o022:
+            return shared
+    except OSError:
+        pass
+    own = Path(tempfile.mkdtemp(prefix="oc_mod_cache_"))
+    atexit.register(shutil.rmtree, own, ignore_errors=True)
+    return own
 
 
 _FALLBACK: Path | None = None
