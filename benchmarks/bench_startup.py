@@ -23,19 +23,22 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+_ENTRY = "from {entry} import main; raise SystemExit(main())"
 CASES = {
     "import casadi, numpy": "import casadi, numpy",
     "import oc_mod": "import oc_mod",
     # the names load on first use: this row is what a script using the API pays
     "import oc_mod; oc_mod.simulate": "import oc_mod; oc_mod.simulate",
-    "oc-mod --version": "import sys; sys.argv = ['oc-mod', '--version']; "
-                        "from oc_mod.app.cli import main; raise SystemExit(main())",
-    "oc-mod --help": "import sys; sys.argv = ['oc-mod', '--help']; "
-                     "from oc_mod.app.cli import main; raise SystemExit(main())",
+    # the executable's entry point, wherever the tree has it (oc_mod.cli before 0.4)
+    "oc-mod --version": "import sys; sys.argv = ['oc-mod', '--version']; " + _ENTRY,
+    "oc-mod --help": "import sys; sys.argv = ['oc-mod', '--help']; " + _ENTRY,
 }
 
 
 def _time(code: str, tree: Path) -> float:
+    entry = "oc_mod.app.entry" if (tree / "oc_mod" / "app" / "entry.py").exists() else \
+        "oc_mod.cli"
+    code = code.replace("{entry}", entry)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", f"import sys; sys.path.insert(0, {str(tree)!r}); "
                     + code], cwd=tree, stdout=subprocess.DEVNULL, check=True)
