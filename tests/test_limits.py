@@ -4,6 +4,7 @@ atomically, Ctrl-C within 2 s."""
 
 import contextlib
 import io
+import multiprocessing
 import os
 import resource
 import signal
@@ -272,6 +273,7 @@ def test_random_arguments_never_trace_back(args):
         finally:
             os.chdir(cwd)
     text = err.getvalue()
+    assert multiprocessing.active_children() == [], args  # no worker left running
     assert code in (0, 2, 3), (args, code, text)
     assert "Traceback" not in text, (args, text)
     if code != 0:
