@@ -73,6 +73,9 @@ class OCMDerivation:
         (23) ``P`` solving (19) with ``P_dot = 0``; inputs ``Am, Q``.
     steady_S : casadi.Function
         (24) ``S`` solving (20) with ``S_dot = 0``; inputs ``Am, B, P``.
+    sweep_rates : casadi.Function
+        (19)-(20) solved for ``P_dot`` and ``S_dot``, the finite-horizon sweep integrated
+        backward from ``P(t_f) = S(t_f) = 0``; inputs ``P, S, Am, B, Q``.
     adjoint_25 : casadi.Function
         (25) the steady swept adjoint with the weighting ``nu`` on its second term.
     law_11 : casadi.Function
@@ -92,6 +95,7 @@ class OCMDerivation:
     eq21: ca.Function
     steady_P: ca.Function
     steady_S: ca.Function
+    sweep_rates: ca.Function
     adjoint_25: ca.Function
     law_11: ca.Function
 
@@ -176,6 +180,11 @@ def derive_ocm(n: int, m: int, p: int) -> OCMDerivation:
     steady_P = ca.Function("steady_P_23", [Am, Q], [P_ss], ["Am", "Q"], ["P"])
     S_ss = solve_linear(ca.substitute(E20, Sdot, ca.SX.zeros(n, p)), S)
     steady_S = ca.Function("steady_S_24", [Am, B, P], [S_ss], ["Am", "B", "P"], ["S"])
+    # The finite-horizon sweep: (19)-(20) solved for the rates (affine in them).
+    sweep_rates = ca.Function(
+        "sweep_rates_19_20", [P, S, Am, B, Q],
+        [solve_linear(E19, Pdot), solve_linear(E20, Sdot)],
+        ["P", "S", "Am", "B", "Q"], ["Pdot", "Sdot"])
 
     # eq. (25): the steady adjoint, with nu weighting its second term.
     p25 = P @ e + nu * (steady_S(Am, B, P) @ w)
@@ -194,5 +203,6 @@ def derive_ocm(n: int, m: int, p: int) -> OCMDerivation:
     return OCMDerivation(
         dims=dims, cost=cost, hamiltonian=hamiltonian, adjoint=adjoint, optimality=optimality,
         gradient_law=gradient_law, sweep_residual=sweep_residual, eq19=eq19, eq20=eq20,
-        eq21=eq21, steady_P=steady_P, steady_S=steady_S, adjoint_25=adjoint_25, law_11=law_11,
+        eq21=eq21, steady_P=steady_P, steady_S=steady_S, sweep_rates=sweep_rates,
+        adjoint_25=adjoint_25, law_11=law_11,
     )
