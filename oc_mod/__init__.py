@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
     from oc_mod.analysis import (
         FastAdaptationAnalysis,
         LoopProbe,
+        adjoint_along_run,
         analyze,
         fast_limit_margin,
         finite_horizon_sweep,
@@ -61,6 +62,7 @@ __all__ = [
     "Robustness",
     "SimulationResult",
     "__version__",
+    "adjoint_along_run",
     "analyze",
     "delay_margin",
     "derive_fast_limit",
@@ -90,6 +92,7 @@ __all__ = [
 _WHERE = {
     "FastAdaptationAnalysis": "oc_mod.analysis",
     "LoopProbe": "oc_mod.analysis",
+    "adjoint_along_run": "oc_mod.analysis",
     "analyze": "oc_mod.analysis",
     "fast_limit_margin": "oc_mod.analysis",
     "finite_horizon_sweep": "oc_mod.analysis",
