@@ -1,12 +1,15 @@
 """Every identity of the derivation, one test each (structural and numeric)."""
 
+import numpy as np
 import pytest
 
 from oc_mod.verify.checks import NUMERIC, _structural
 from oc_mod.verify.checks_theory import THEORY_CHECKS, theory_structural
 
-KEYS = ([s[0] for s in _structural(1, 1, 1) + theory_structural(1, 1, 1)]
-        + [c.key for c in NUMERIC + THEORY_CHECKS])
+# structural rows of every dimension (the fixed Lemma 2 counterexamples come at n = 2)
+KEYS = list(dict.fromkeys(
+    [s[0] for d in ((1, 1, 1), (2, 2, 2)) for s in _structural(*d) + theory_structural(*d)]
+    + [c.key for c in NUMERIC + THEORY_CHECKS]))
 
 # the tests that read the derivation checks share one worker: they are computed once
 pytestmark = pytest.mark.xdist_group("derivation_checks")
@@ -69,3 +72,33 @@ def test_checks_can_fail():
     assert checks.rel(*ev(bad)) > 1e-3
     ev37 = next(c for c in checks.NUMERIC if c.key == "vdot37").evaluate
     assert checks.rel(*ev37(inst)) < 1e-9
+
+
+def test_the_fixed_counterexamples_to_lemma_2_by_simulation():
+    # independent of the checks' grid and quadrature: a bang-bang g integrated by SciPy
+    import scipy.integrate as si
+    import scipy.linalg as sla
+
+    from oc_mod.verify.checks_lemmas import LEMMA2_A, lemma2_counterexamples
+
+    A = np.array(LEMMA2_A)
+    rows = {r[0]: r for r in lemma2_counterexamples()}
+    assert rows["lemma2_mixed_sign"][4] and rows["lemma2_negative"][4]
+    # c = [1, 0]: the first component of (I - e^{At}) |A^-1 c| dips below zero
+    v = np.abs(np.linalg.solve(A, [1.0, 0.0]))
+    low = min(((np.eye(2) - sla.expm(A * t)) @ v)[0] for t in np.linspace(0, 3, 3001))
+    assert low == pytest.approx(-0.0235, abs=5e-4)
+    # c = [0.1, 1] (A^-1 c < 0): g_j = c_j sign([e^{A (T - t)}]_ij) maximises y_i(T)
+    c = np.array([0.1, 1.0])
+    assert np.all(np.linalg.solve(A, c) < 0)
+    lift = np.abs(np.linalg.solve(A, c))
+    worst = 0.0
+    for T in np.linspace(0.2, 4.0, 39):
+        for i in range(2):
+            def rhs(t, y, T=T, i=i):
+                return A @ y + c * np.sign(sla.expm(A * (T - t))[i])
+            y = si.solve_ivp(rhs, (0, T), np.zeros(2), rtol=1e-10, atol=1e-12,
+                             max_step=0.01).y[:, -1]
+            z = (np.eye(2) - sla.expm(A * T)) @ lift  # (61) at alpha = 1, z0 = 0
+            worst = max(worst, y[i] - z[i])
+    assert worst == pytest.approx(0.237, abs=0.01)  # y above z: the lemma fails at alpha = 1

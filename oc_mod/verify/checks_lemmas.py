@@ -4,6 +4,8 @@ table is :data:`oc_mod.verify.checks_theory.THEORY_CHECKS`."""
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.integrate as si
 import scipy.linalg as sla
@@ -246,3 +248,54 @@ def _eq_fast_limit(i: Instance) -> Pair:
     # kernel and 6e-11 on another, against a tolerance of 1e-9.
     w, e = _equilibrium(i)
     return derive_fast_limit(i.n, i.p).bracket_40(e, w, i.P, i.B, i.Am, i.nu), np.zeros((i.p, 1))
+
+
+_L = "lemmas"  # the check group (as in checks_theory)
+#: The matrix of the fixed counterexamples to Lemma 2 (Hurwitz, eigenvalues -2 +- 3i).
+LEMMA2_A = ((-2.0, 3.0), (-3.0, -2.0))
+
+
+def _worst_comparison(A: np.ndarray, c: np.ndarray, t_end: float = 10.0, k: int = 4001
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """``sup_g y(t)`` over ``|g| <= c`` and ``(I - e^{A t}) |A^-1 c|`` on a grid, from
+    ``y0 = z0 = 0``: the largest ``y_i(t)`` any admissible ``g`` reaches is
+    ``int_0^t |e^{A s}| c ds`` (element-wise absolute value: ``g`` bang-bang), and (61)'s
+    ``z(t) = alpha (I - e^{A t}) |A^-1 c|``."""
+    ts = np.linspace(0.0, t_end, k)
+    E = np.array([sla.expm(A * t) for t in ts])
+    reach = np.abs(E) @ c
+    sup_y = np.vstack([np.zeros(len(c)), np.cumsum(0.5 * (reach[1:] + reach[:-1])
+                                                  * (ts[1] - ts[0]), axis=0)])
+    lift = (np.eye(len(c)) - E) @ np.abs(np.linalg.solve(A, c))
+    return sup_y, lift
+
+
+@lru_cache(maxsize=1)
+def lemma2_counterexamples() -> tuple[tuple[str, str, str, str, bool], ...]:
+    """Two fixed counterexamples to Lemma 2 on ``A = [[-2, 3], [-3, -2]]``, as structural
+    rows ``(key, group, eq., statement, ok)`` (``ok``: the counterexample stands).
+
+    Returns
+    -------
+    tuple of tuple
+    """
+    A = np.array(LEMMA2_A)
+    c1 = np.array([1.0, 0.0])  # A^-1 c of mixed sign
+    _, lift1 = _worst_comparison(A, c1)
+    low = float(np.min(lift1[:, 0]))
+    c2 = np.array([0.1, 1.0])  # A^-1 c < 0: the case the proof covers
+    sup_y, lift2 = _worst_comparison(A, c2)
+    gap = float(np.max(sup_y - lift2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = float(np.nanmax(np.where(lift2 > 1e-9, sup_y / lift2, np.nan)[1:]))
+    return (
+        # statements without '|': they are cells of the documents' tables
+        ("lemma2_mixed_sign", _L, "(61), (63)", "A = [[-2, 3], [-3, -2]], c = [1, 0] (A^-1 c "
+         f"of mixed sign): the first component of (I - e^(A t)) abs(A^-1 c) reaches {low:.3g} "
+         "< 0, so with g = 0, y = 0 lies above z(t) = alpha (I - e^(A t)) abs(A^-1 c) there, "
+         "for every alpha > 0", bool(low < 0)),
+        ("lemma2_negative", _L, "(63)", "the same A, c = [0.1, 1] (A^-1 c < 0, the case the "
+         "proof covers), y0 = z0 = 0: a g within abs(g) <= c drives y above z by "
+         f"{gap:.3g} at alpha = 1; y <= z needs alpha >= {need:.3g}",
+         bool(gap > 0 and np.all(np.linalg.solve(A, c2) < 0))),
+    )

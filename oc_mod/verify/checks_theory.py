@@ -43,6 +43,7 @@ from oc_mod.verify.checks_lemmas import (
     _eq_closed,
     _eq_fast_limit,
     _eq_zeroes,
+    lemma2_counterexamples,
 )
 
 __all__ = ["THEORY_CHECKS", "theory_structural"]
@@ -235,7 +236,8 @@ THEORY_CHECKS: tuple[Numeric, ...] = (
 
 
 def theory_structural(n: int, m: int, p: int) -> list[tuple[str, str, str, str, bool]]:
-    """Structural facts of Theorem 3 (CasADi), as ``(key, group, eq., statement, ok)``.
+    """Structural facts of Theorem 3 (CasADi), and at ``n = 2`` the fixed counterexamples
+    to Lemma 2, as ``(key, group, eq., statement, ok)``.
 
     Parameters
     ----------
@@ -254,4 +256,5 @@ def theory_structural(n: int, m: int, p: int) -> list[tuple[str, str, str, str, 
         ("s_comparison_affine", _T3, "(66)-(67)", "the comparison system is affine in (e, "
          "Theta~' Phi): its Jacobian does not depend on them",
          not ca.depends_on(ca.jacobian(f, z), z)),
+        *(lemma2_counterexamples() if n == 2 else ()),  # fixed instances, not dimensions
     ]

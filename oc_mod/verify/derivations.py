@@ -252,9 +252,13 @@ def _lemmas() -> list[_Step]:
               "- I <= 0` element-wise, and the proof splits on the sign of `A^-1 c` as a whole "
               "(mixed signs are left out). For `n = 1` it holds; for Hurwitz matrices with "
               "`n > 1` the comparison `y <= z` fails on most random instances (`g = c sin`, "
-              "`α = 1`, row 'refuted'). Theorem 3 uses it in (67).",
+              "`α = 1`, row 'refuted'), and on two fixed ones: with `A^-1 c` of mixed sign no "
+              "`α` works, and even with `A^-1 c < 0`, the case the proof covers, `α = 1` does "
+              "not (the worst `g` with `|g| <= c` is bang-bang, and reaches "
+              "`∫_0^t |e^{A s}| c ds`). Theorem 3 uses it in (67).",
               (("n=2", lm2.z_dot_59, 0),),
-              ("eq60", "eq61", "eq62", "eq63_scalar", "eq63_matrix")),
+              ("eq60", "eq61", "eq62", "eq63_scalar", "eq63_matrix", "lemma2_mixed_sign",
+               "lemma2_negative")),
     ]
 
 
