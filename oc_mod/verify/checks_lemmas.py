@@ -195,6 +195,27 @@ def _eq69(i: Instance) -> Pair:
     return paper.eq69(dm(e_ss), *map(dm, (d, varphi, beta)), gamma, *map(dm, (P, B, Am)), nu)
 
 
+def _step_68_69(i: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(68)'s steady left side ``M68 = gamma B B' (P + nu A_m^-T P A_m)``, (69)'s
+    ``M69 = A_m' P + nu P A_m``, and the factor ``X = A_m' (gamma B B')^-1`` (square ``B``)."""
+    gamma = _x(i).gamma
+    Am, B, P, nu = i.Am, i.B, i.P, i.nu
+    M = P + nu * np.linalg.solve(Am.T, P @ Am)
+    return gamma * B @ B.T @ M, Am.T @ P + nu * P @ Am, Am.T @ np.linalg.inv(gamma * B @ B.T)
+
+
+def _eq69_step(i: Instance) -> Pair:
+    M68, M69, X = _step_68_69(i)
+    return M69, X @ M68
+
+
+def _eq69_direction(i: Instance) -> Pair:
+    # the inequality carries over only if X has no negative entry: the residual is the most
+    # negative one (0 when none)
+    _, _, X = _step_68_69(i)
+    return np.array([min(float(np.min(X)), 0.0)]), np.zeros(1)
+
+
 def _b65_args(i: Instance) -> tuple:
     x, c = _x(i), _c(i)
     return (c["lambda_max_P"], c["norm_B"], c["norm_Am"], c["sigma_min_AtP_nuPA"], i.nu,

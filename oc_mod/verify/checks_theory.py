@@ -39,6 +39,8 @@ from oc_mod.verify.checks_lemmas import (
     _eq68,
     _eq68_steady,
     _eq69,
+    _eq69_direction,
+    _eq69_step,
     _eq70,
     _eq_closed,
     _eq_fast_limit,
@@ -214,6 +216,13 @@ THEORY_CHECKS: tuple[Numeric, ...] = (
             shown_bound=3e-8),
     Numeric("eq69_square", _T3, "(69)", "n = p: the comparison's steady state satisfies (69)",
             _eq69, tol=1e-7, when=lambda n, m, p: n == p, shown_bound=3e-8),
+    Numeric("eq69_step", _T3, "(68)-(69)", "n = p: (69)'s left side is (68)'s steady one "
+            "times X = A_m' (gamma B B')^-1 (a_m / (gamma b^2) at n = 1)", _eq69_step,
+            when=lambda n, m, p: n == p),
+    Numeric("eq69_direction", _T3, "(68)-(69)", "n = p: X has no negative entry, so (68)'s "
+            "<= carries over to (69) (it does not: a_m / (gamma b^2) < 0 reverses it; (69) "
+            "holds read as an equality)", _eq69_direction, expect=False,
+            when=lambda n, m, p: n == p),
     Numeric("eq69_general", _T3, "(69)", "n > p: the comparison's steady state satisfies (69) "
             "(does not: cancelling B B')", _eq69, expect=False, when=lambda n, m, p: n > p),
     Numeric("eq65", _T3, "(65)", "n = p: ||e|| of (69) <= (65)", _eq65, tol=1e-12,

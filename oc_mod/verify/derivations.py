@@ -287,8 +287,13 @@ def _theorem3() -> list[_Step]:
               "comparison system's own steady state (`comparison_steady_69`, solved by CasADi "
               "for any full-rank `B`; `K' + ν K` has the negative-definite symmetric part "
               "`(1 + ν) B' M B`) zeroes (68)'s steady form for every `B`, and satisfies (69) "
-              "exactly when `n = p`.", (("n=m=p=1", t1.comparison_steady, "e"),),
-              ("eq68_steady", "eq69_square", "eq69_general")),
+              "exactly when `n = p`.\n\n**Printed as an inequality, (69) is reversed.** "
+              "(68) is an inequality; its steady form becomes (69) by multiplying with "
+              "`X = A_m' (γ B B')^-1`, which is `a_m / (γ b^2) < 0` at `n = 1` and has "
+              "negative entries for every square `B` here: the `<=` turns (or, for `n > 1`, "
+              "does not carry over element-wise). Read as an equality, (69) holds.",
+              (("n=m=p=1", t1.comparison_steady, "e"),),
+              ("eq68_steady", "eq69_square", "eq69_general", "eq69_step", "eq69_direction")),
         _Step("Eqs. (65) and (70): the bounds", "(65) bounds `||e||` of (69) by "
               "sub-multiplicativity; it holds on every square-`B` instance, and so does (70) "
               "for the comparison's `Θ~'Φ`. The `Γ -> ∞` form drops the `β/γ` term "
