@@ -258,3 +258,39 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
+
+
+def plot_optimal_front(results: Sequence[tuple[str, object]], out: str | Path) -> Path:
+    """The penalised L2 optimum's front and the laws beside it, one panel per loop.
+
+    Parameters
+    ----------
+    results : sequence of (str, OptimalAdaptation)
+        A title and :func:`oc_mod.analysis.optimal_adaptation.optimal_adaptation`'s result.
+    out : str or pathlib.Path
+        The image to write.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.2), squeeze=False)
+    for ax, (title, r) in zip(axes[0], results, strict=True):
+        ok = [p for p in r.front if p.success]  # a failed solve is never plotted
+        ax.loglog([p.effort for p in ok], [p.J_e for p in ok], "k-o",
+                  label="optimum (knows the command and the truth)")
+        for law, marker in (("mrac", "s"), ("ocm", "^")):
+            pts = [p for p in r.laws if p.law == law]
+            grid = " (Gamma, nu grid)" if law == "ocm" else " (Gamma grid)"
+            ax.loglog([p.effort for p in pts], [p.J_e for p in pts], marker, ls="none",
+                      label=law.upper() + grid)
+        ax.set_xlabel("adaptation effort  int Theta_dot' Theta_dot dt")
+        ax.set_ylabel("J_e = int e' Q e dt")
+        ax.set_title(f"{title}, {r.tf:g} s")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

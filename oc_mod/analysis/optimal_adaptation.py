@@ -1,0 +1,264 @@
+"""Proposition 1 as the optimal control problem it states, made well posed: the weight
+trajectory that minimises the tracking error's L2 norm plus a penalty on the adaptation
+rate, beside what MRAC and the optimal control modification reach.
+
+    minimise   1/2 int_0^tf e' Q e dt  +  rho/2 int_0^tf Theta_dot' W Theta_dot dt
+
+over ``Theta_dot(t)`` (piecewise constant on ``intervals`` steps), subject to the loop's
+own dynamics with the weights held except for ``Theta_dot`` (the loop builder's
+``frozen`` right-hand side: plant, truth, reference model, baseline and the adaptive term
+``Theta' Phi``), the loop's command and initial state: direct multiple shooting, one RK4
+step per interval, solved by IPOPT through ``casadi.Opti``. ``W = I`` and ``Q`` is the
+reference model's. The optimum knows the command and the truth in advance, so it is a
+bound no causal law reaches; each law's own two integrals (``J_e = int e'Qe``, the effort
+``int Theta_dot' Theta_dot``, from its simulation with ``Theta_dot`` by differences) are
+placed against it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import AdaptiveLaw
+from oc_mod.loops.functions import loop_functions
+from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.sim.build import build_loop
+from oc_mod.sim.run import initial_state, simulate, stage_command
+from oc_mod.validation import check_positive
+
+__all__ = ["LawPoint", "OptimalAdaptation", "OptimumPoint", "optimal_adaptation"]
+
+
+@dataclass(frozen=True)
+class OptimumPoint:
+    """One solve of the penalised problem.
+
+    Attributes
+    ----------
+    rho : float
+        Weight of the adaptation effort.
+    J_e, effort : float
+        ``int e'Qe dt`` and ``int Theta_dot' W Theta_dot dt`` of the solution (NaN when the
+        solve failed: a failed solve is reported, never placed on the front).
+    status : str
+        IPOPT's return status.
+    iterations : int
+        IPOPT's iterations.
+    success : bool
+        Whether IPOPT reports a solution.
+    """
+
+    rho: float
+    J_e: float
+    effort: float
+    status: str
+    iterations: int
+    success: bool
+
+
+@dataclass(frozen=True)
+class LawPoint:
+    """A law's own two integrals over the same horizon.
+
+    Attributes
+    ----------
+    law : str
+        ``"mrac"`` or ``"ocm"``.
+    gamma, nu : float
+        Its gains (``nu`` 0 for MRAC).
+    J_e, effort : float
+        ``int e'Qe dt`` and ``int Theta_dot' Theta_dot dt`` of its run.
+    """
+
+    law: str
+    gamma: float
+    nu: float
+    J_e: float
+    effort: float
+
+
+@dataclass(frozen=True)
+class OptimalAdaptation:
+    """The front of the penalised optimum and the laws beside it.
+
+    Attributes
+    ----------
+    front : tuple of OptimumPoint
+        One per ``rho``.
+    laws : tuple of LawPoint
+        MRAC and the OCM over their grids.
+    tf : float
+        Horizon, s.
+    intervals : int
+        Shooting intervals.
+    """
+
+    front: tuple[OptimumPoint, ...]
+    laws: tuple[LawPoint, ...]
+    tf: float
+    intervals: int
+    note: str = field(default=(
+        "the optimum knows the command and the truth in advance: a bound no causal law "
+        "reaches"))
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON form: ``front`` and ``laws`` rows, the horizon and the note."""
+        return {"tf": self.tf, "intervals": self.intervals, "note": self.note,
+                "front": [vars(p) for p in self.front], "laws": [vars(p) for p in self.laws]}
+
+    def law_front(self, law: str = "ocm") -> list[LawPoint]:
+        """The laws' own front: the points of ``law`` no other point of it beats in both
+        ``J_e`` and effort.
+
+        Parameters
+        ----------
+        law : str, optional
+            ``"ocm"`` or ``"mrac"``.
+
+        Returns
+        -------
+        list of LawPoint
+            Sorted by effort.
+        """
+        pts = sorted((p for p in self.laws if p.law == law), key=lambda p: p.effort)
+        out, best = [], np.inf
+        for p in pts:
+            if p.J_e < best:
+                out.append(p)
+                best = p.J_e
+        return out
+
+
+def _integrals(res: object, Q: np.ndarray) -> tuple[float, float]:
+    t = res.t
+    e = np.asarray(res["e"]).reshape(t.size, -1)
+    theta = np.asarray(res["Theta"]).reshape(t.size, -1)
+    je = float(np.trapezoid(np.einsum("ki,ij,kj->k", e, Q, e), t))
+    rate = np.gradient(theta, t, axis=0)
+    return je, float(np.trapezoid(np.sum(rate ** 2, axis=1), t))
+
+
+def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1e-1, 1.0), *,
+                       tf: float | None = None, intervals: int = 400,
+                       mrac_gammas: Sequence[float] = (1.0, 10.0, 100.0),
+                       ocm_gammas: Sequence[float] = (10.0, 100.0),
+                       nus: Sequence[float] = (0.1, 0.5, 1.0),
+                       max_iter: int = 500) -> OptimalAdaptation:
+    """Solve the penalised problem for each ``rho`` and place MRAC and the OCM beside it.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop (its truth, command, initial state and reference model).
+    rho : sequence of float, optional
+        Effort weights, each > 0.
+    tf : float, optional
+        Horizon, s (the loop's, at most 10 s, by default).
+    intervals : int, optional
+        Shooting intervals (one RK4 step each).
+    mrac_gammas, ocm_gammas, nus : sequence of float, optional
+        The laws' grids.
+    max_iter : int, optional
+        IPOPT's iteration limit.
+
+    Returns
+    -------
+    OptimalAdaptation
+
+    Raises
+    ------
+    OcModInputError
+        A non-positive ``rho``, horizon or interval count, or a loop that is not one.
+    """
+    if not isinstance(loop, AdaptiveLoop):
+        raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}")
+    rhos = [check_positive("rho", r) for r in rho]
+    if not rhos:
+        raise OcModInputError("rho", "give at least one value")
+    tf = check_positive("tf", min(loop.tf, 10.0) if tf is None else tf)
+    if int(intervals) < 10:
+        raise OcModInputError("intervals", f"must be at least 10, got {intervals!r}")
+    N = int(intervals)
+    dt = tf / N
+    fns = loop_functions(loop, "mrac", extended=True)
+    h = build_loop(loop, "mrac", dt, N, extended=True)
+    y0 = initial_state(loop, h)
+    R = stage_command(loop, h, dt)  # rows: the command at t_k, t_k + dt/2, t_k + dt
+    nr = loop.n_command
+    th = fns.states["Theta"]
+    ny = y0.size
+    mp = th.stop - th.start
+    Q = np.asarray(loop.reference.Q, dtype=float)
+    e_rows = fns.layout["e"]
+
+    # SX: the expressions keep only what e and y_dot depend on (the recorded |Theta| would
+    # give the solver a NaN derivative at Theta = 0)
+    ys, rs, vs = ca.SX.sym("y", ny), ca.SX.sym("r", nr), ca.SX.sym("v", mp)
+    u_out = fns.frozen(ys, rs, ca.SX.zeros(loop.p), 0.0, 0.0)[2]
+    ydot = fns.frozen(ys, rs, u_out, 0.0, 0.0)[0]
+    ydot = ydot + ca.vertcat(ca.SX.zeros(th.start), vs, ca.SX.zeros(ny - th.stop))
+    f = ca.Function("f", [ys, rs, vs], [ydot])
+    ev = fns.out(ys, rs, 0.0, 0.0)[e_rows.start:e_rows.stop]
+    cost_e = ca.Function("cost_e", [ys, rs], [ca.bilin(ca.DM(Q), ev, ev)])
+    ys, vs = ca.MX.sym("y", ny), ca.MX.sym("v", mp)
+    r0, rh, r1 = ca.MX.sym("r0", nr), ca.MX.sym("rh", nr), ca.MX.sym("r1", nr)
+    k1 = f(ys, r0, vs)
+    k2 = f(ys + dt / 2 * k1, rh, vs)
+    k3 = f(ys + dt / 2 * k2, rh, vs)
+    k4 = f(ys + dt * k3, r1, vs)
+    step = ca.Function("rk4", [ys, r0, rh, r1, vs], [ys + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    stepN = step.map(N)
+    costN = cost_e.map(N + 1)
+    r_nodes = R[:nr, :N + 1]
+    r_half = R[nr:2 * nr, :N]
+
+    front, guess = [], None
+    for rv in sorted(rhos, reverse=True):  # large rho first: each solve warm-starts the next
+        opti = ca.Opti()
+        Y = opti.variable(ny, N + 1)
+        V = opti.variable(mp, N)
+        opti.subject_to(Y[:, 0] == y0)
+        opti.subject_to(Y[:, 1:] == stepN(Y[:, :N], r_nodes[:, :N], r_half, r_nodes[:, 1:], V))
+        c = costN(Y, r_nodes)
+        Je = dt * (ca.sum2(c) - 0.5 * (c[0] + c[N]))  # trapezoid
+        effort = dt * ca.sumsqr(V)  # W = I
+        opti.minimize(0.5 * Je + 0.5 * rv * effort)
+        if guess is not None:
+            opti.set_initial(Y, guess[0])
+            opti.set_initial(V, guess[1])
+        else:
+            opti.set_initial(Y, np.tile(y0[:, None], (1, N + 1)))
+        opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes",
+                                                     "max_iter": int(max_iter)})
+        try:
+            sol = opti.solve()
+            ok, src = True, sol
+        except RuntimeError:
+            ok, src = False, opti.debug
+        stats = opti.stats()
+        status = str(stats.get("return_status", "unknown"))
+        ok = ok and bool(stats.get("success", False))
+        je_v, eff_v = float(src.value(Je)), float(src.value(effort))
+        if ok:
+            guess = (src.value(Y), src.value(V))
+        front.append(OptimumPoint(rho=float(rv), J_e=je_v if ok else float("nan"),
+                                  effort=eff_v if ok else float("nan"), status=status,
+                                  iterations=int(stats.get("iter_count", -1)), success=ok))
+    front.sort(key=lambda p: p.rho)
+
+    laws = []
+    grid = [AdaptiveLaw("mrac", g) for g in mrac_gammas] + [
+        AdaptiveLaw("ocm", g, nu) for g in ocm_gammas for nu in nus]
+    for law in grid:
+        res = simulate(loop, law, tf=tf, extended=True)
+        if not res.stable:
+            continue
+        je_l, eff_l = _integrals(res, Q)
+        laws.append(LawPoint(law=law.kind, gamma=float(law.gamma), nu=float(law.k), J_e=je_l,
+                             effort=eff_l))
+    return OptimalAdaptation(front=tuple(front), laws=tuple(laws), tf=float(tf), intervals=N)

@@ -1,0 +1,73 @@
+"""Proposition 1 as an optimal control problem (issue 24, item 3, and item 4's checks that
+need no closed form): the penalised L2 optimum by IPOPT, and MRAC and the OCM beside it."""
+
+import itertools
+import math
+
+import pytest
+
+from oc_mod import OcModInputError, scalar_loop, wing_rock_loop
+from oc_mod.analysis.optimal_adaptation import optimal_adaptation
+
+RHO = (1e-3, 1e-2, 1e-1, 1.0)
+
+
+@pytest.fixture(scope="module", params=["scalar", "wing-rock"])
+def solved(request):
+    loop = scalar_loop() if request.param == "scalar" else wing_rock_loop()
+    return optimal_adaptation(loop, rho=RHO, tf=10.0)
+
+
+def test_every_solve_succeeds_and_says_so(solved):
+    assert [p.rho for p in solved.front] == list(RHO)
+    for p in solved.front:
+        assert p.success and p.status == "Solve_Succeeded" and p.iterations > 0
+
+
+def test_the_front_trades_tracking_for_effort(solved):
+    # an optimum at a larger rho tracks worse and adapts less: a wrong solve would not
+    Je = [p.J_e for p in solved.front]
+    eff = [p.effort for p in solved.front]
+    assert Je == sorted(Je) and eff == sorted(eff, reverse=True)
+
+
+def test_no_law_beats_the_optimum_at_its_own_price(solved):
+    # every law's run is a feasible weight trajectory: its cost at any rho is no lower than
+    # the optimum's (up to the 25 ms shooting grid against the law's 1 ms run: 3 %)
+    assert len(solved.laws) >= 6
+    for p in solved.front:
+        best = 0.5 * p.J_e + 0.5 * p.rho * p.effort
+        for law in solved.laws:
+            assert best <= 1.03 * (0.5 * law.J_e + 0.5 * p.rho * law.effort), (p, law)
+
+
+def test_the_optimum_converges_with_the_grid():
+    coarse = optimal_adaptation(scalar_loop(), rho=(1e-2,), tf=10.0, intervals=400,
+                                mrac_gammas=(), ocm_gammas=())
+    fine = optimal_adaptation(scalar_loop(), rho=(1e-2,), tf=10.0, intervals=800,
+                              mrac_gammas=(), ocm_gammas=())
+    assert fine.front[0].J_e == pytest.approx(coarse.front[0].J_e, rel=0.01)
+    assert fine.front[0].effort == pytest.approx(coarse.front[0].effort, rel=0.01)
+
+
+def test_a_failed_solve_is_reported_not_placed():
+    r = optimal_adaptation(wing_rock_loop(), rho=(1e-3,), tf=10.0, max_iter=1,
+                           mrac_gammas=(), ocm_gammas=())
+    p = r.front[0]
+    assert not p.success and p.status != "Solve_Succeeded"
+    assert math.isnan(p.J_e) and math.isnan(p.effort)
+    assert r.to_dict()["front"][0]["success"] is False
+
+
+def test_the_laws_own_front_is_not_dominated():
+    r = optimal_adaptation(scalar_loop(), rho=(1e-1,), tf=10.0)
+    front = r.law_front("ocm")
+    assert front and all(a.effort <= b.effort and a.J_e > b.J_e
+                         for a, b in itertools.pairwise(front))
+
+
+@pytest.mark.parametrize("kw, name", [({"rho": (0.0,)}, "rho"), ({"rho": ()}, "rho"),
+                                      ({"tf": -1.0}, "tf"), ({"intervals": 5}, "intervals")])
+def test_bad_settings_are_named(kw, name):
+    with pytest.raises(OcModInputError, match=rf"^{name}:"):
+        optimal_adaptation(scalar_loop(), **kw)
