@@ -92,12 +92,17 @@ def test_the_fixed_counterexamples_to_lemma_2_by_simulation():
     c = np.array([0.1, 1.0])
     assert np.all(np.linalg.solve(A, c) < 0)
     lift = np.abs(np.linalg.solve(A, c))
+    def expm_A(t):  # e^{A t} of this A in closed form: a decaying rotation
+        return np.exp(-2 * t) * np.array([[np.cos(3 * t), np.sin(3 * t)],
+                                          [-np.sin(3 * t), np.cos(3 * t)]])
+
+    np.testing.assert_allclose(expm_A(0.7), sla.expm(A * 0.7), rtol=1e-12, atol=1e-14)
     worst = 0.0
     for T in np.linspace(0.2, 4.0, 39):
         for i in range(2):
             def rhs(t, y, T=T, i=i):
-                return A @ y + c * np.sign(sla.expm(A * (T - t))[i])
-            y = si.solve_ivp(rhs, (0, T), np.zeros(2), rtol=1e-10, atol=1e-12,
+                return A @ y + c * np.sign(expm_A(T - t)[i])
+            y = si.solve_ivp(rhs, (0, T), np.zeros(2), rtol=1e-9, atol=1e-11,
                              max_step=0.01).y[:, -1]
             z = (np.eye(2) - sla.expm(A * T)) @ lift  # (61) at alpha = 1, z0 = 0
             worst = max(worst, y[i] - z[i])
