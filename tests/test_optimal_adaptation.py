@@ -71,3 +71,25 @@ def test_the_laws_own_front_is_not_dominated():
 def test_bad_settings_are_named(kw, name):
     with pytest.raises(OcModInputError, match=rf"^{name}:"):
         optimal_adaptation(scalar_loop(), **kw)
+
+
+def test_the_command_line_gives_the_front_and_the_laws(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    png = tmp_path / "front.png"
+    proc = subprocess.run([sys.executable, "-m", "oc_mod", "optimal", "--loop", "scalar",
+                           "--rho", "0.01,1", "--json", "--plot", str(png)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert [r["rho"] for r in d["front"]] == [0.01, 1.0]
+    assert set(d["front"][0]) == {"rho", "J_e", "effort", "status", "iterations"}
+    ocm = [r for r in d["laws"] if r["law"] == "ocm"]
+    mrac = [r for r in d["laws"] if r["law"] == "mrac"]
+    assert ocm and mrac and "nu" in ocm[0] and "nu" not in mrac[0]
+    assert png.stat().st_size > 10_000
+    again = subprocess.run([sys.executable, "-m", "oc_mod", "optimal", "--loop", "scalar",
+                            "--plot", str(png)], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 2 and "pass --force" in again.stderr  # nothing overwritten

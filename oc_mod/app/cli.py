@@ -208,6 +208,16 @@ def _parser() -> argparse.ArgumentParser:
     _weight_step_arg(f)
     f.set_defaults(func="_cmd_fmu")
 
+    o = sub.add_parser("optimal", help="Proposition 1 as an optimal control problem: the "
+                       "penalised L2 optimum of the weights beside MRAC and the OCM")
+    _loop_args(o)
+    add_option(o, "--rho", f"{GRID_NOTE}; default 1e-3,1e-2,1e-1,1", default="1e-3,1e-2,1e-1,1")
+    add_option(o, "--tf", "default: the loop's, at most 10 s", type=_number, default=None)
+    add_option(o, "--plot", "the front as FILE.png", metavar="FILE.png")
+    add_option(o, "--force", "overwrite --plot", action="store_true")
+    add_option(o, "--json", "one object: front, laws", action="store_true")
+    o.set_defaults(func="_cmd_optimal")
+
     r = sub.add_parser("reproduce", help="reproduce the paper's analysis into a report folder")
     add_option(r, "--out", "report folder (default: oc_mod_report)", default="oc_mod_report")
     add_option(r, "--force", "a non-empty folder not made by oc-mod", action="store_true")

@@ -19,6 +19,7 @@ from oc_mod.analysis.sweep import parse_grid, write_table
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.campaign import campaign
 from oc_mod.app.loopspec import load_loop
+from oc_mod.app.optimal_command import run_optimal as _cmd_optimal  # noqa: F401 (dispatched by name)
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.report import check_output_dir, output_folder
 from oc_mod.app.reproduce import reproduce, run_comparison

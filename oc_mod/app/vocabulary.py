@@ -58,6 +58,7 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
     Option("--law", "adaptive law", "law"),
     *(Option(f"--{name}", meaning, name) for name, meaning in PARAMETER_MEANING.items()),
     Option("--delay", "input delay, s", "delay"),
+    Option("--rho", "weight of the adaptation effort in the penalised L2 problem", "rho"),
     Option("--tf", "horizon, s", "tf"),
     Option("--dt", "step, s", "dt"),
     Option("--method", "integrator over a step", "method",

@@ -1,0 +1,58 @@
+"""``oc-mod optimal``: Proposition 1 as an optimal control problem, on the command line."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from oc_mod import jsonout
+from oc_mod.analysis.optimal_adaptation import optimal_adaptation
+from oc_mod.analysis.sweep import parse_grid
+from oc_mod.app.loopspec import load_loop
+from oc_mod.app.plotting import plot_optimal_front
+from oc_mod.app.tables import print_rows
+from oc_mod.errors import OcModInputError
+from oc_mod.laws import law_fields
+from oc_mod.outputs import check_writable
+
+__all__ = ["run_optimal"]
+
+
+def run_optimal(args: argparse.Namespace) -> int:
+    """Solve the penalised problem for each ``--rho`` and print the front and the laws.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``loop`` (and the scalar loop's ``a``, ``b``, ``theta_star``, ``am``), ``rho``,
+        ``tf``, ``plot``, ``force``, ``json``.
+
+    Returns
+    -------
+    int
+        0, or 1 when a solve failed (reported, not plotted).
+    """
+    if args.plot:
+        plot = Path(args.plot)
+        if plot.suffix.lower() != ".png":
+            raise OcModInputError("plot", f"must name a .png file, got {args.plot!r}")
+        if plot.exists() and not args.force:
+            raise OcModInputError("plot", f"{plot} exists; pass --force to overwrite it")
+        check_writable(plot, "plot")
+    loop = load_loop(args.loop, a=args.a, b=args.b, theta_star=args.theta_star, am=args.am)
+    r = optimal_adaptation(loop, rho=tuple(parse_grid(args.rho, "rho")), tf=args.tf)
+    front = [{"rho": p.rho, "J_e": p.J_e, "effort": p.effort, "status": p.status,
+              "iterations": p.iterations} for p in r.front]
+    laws = [{**law_fields(p.law, p.gamma, p.nu if p.law == "ocm" else None), "J_e": p.J_e,
+             "effort": p.effort, "tf": r.tf} for p in r.laws]
+    if args.plot:
+        plot_optimal_front([(loop.name, r)], args.plot)
+    if args.json:
+        print(jsonout.dumps({"loop": loop.name, "tf": r.tf, "intervals": r.intervals,
+                             "note": r.note, "front": front, "laws": laws}, indent=2))
+    else:
+        print(f"penalised L2 optimum on {loop.name} over {r.tf:g} s ({r.note}):")
+        print_rows(front, ["rho", "J_e", "effort", "status", "iterations"])
+        print("\nthe laws over the same horizon:")
+        print_rows(laws, ["law", "gamma", "nu", "J_e", "effort"])
+    return 0 if all(p.success for p in r.front) else 1
