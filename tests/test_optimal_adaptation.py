@@ -24,6 +24,15 @@ def test_every_solve_succeeds_and_says_so(solved):
         assert p.success and p.status == "Solve_Succeeded" and p.iterations > 0
 
 
+def test_the_solutions_satisfy_the_minimum_principle(solved):
+    # the costate integrated backward along each solution, independent of the solver: the
+    # Hamiltonian is stationary in Theta_dot (measured 9e-5 to 2.3e-3), and IPOPT's
+    # multipliers are that costate (0.7 % to 5.7 %: the shooting grid's error)
+    for p in solved.front:
+        assert p.stationarity < 5e-3, p
+        assert p.multipliers < 0.1, p
+
+
 def test_the_front_trades_tracking_for_effort(solved):
     # an optimum at a larger rho tracks worse and adapts less: a wrong solve would not
     Je = [p.J_e for p in solved.front]
@@ -85,7 +94,8 @@ def test_the_command_line_gives_the_front_and_the_laws(tmp_path):
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout)
     assert [r["rho"] for r in d["front"]] == [0.01, 1.0]
-    assert set(d["front"][0]) == {"rho", "J_e", "effort", "status", "iterations"}
+    assert set(d["front"][0]) == {"rho", "J_e", "effort", "status", "iterations",
+                                  "stationarity", "multipliers"}
     ocm = [r for r in d["laws"] if r["law"] == "ocm"]
     mrac = [r for r in d["laws"] if r["law"] == "mrac"]
     assert ocm and mrac and "nu" in ocm[0] and "nu" not in mrac[0]

@@ -51,6 +51,14 @@ class OptimumPoint:
         IPOPT's iterations.
     success : bool
         Whether IPOPT reports a solution.
+    stationarity : float
+        The minimum principle's check, independent of the solver's multipliers: the costate
+        integrated backward along the solution (``p_dot = -(df/dy)' p - dL/dy``,
+        ``p(t_f) = 0``), and ``max |Theta_dot + p_Theta / rho| / max |Theta_dot|``, the
+        stationarity of the Hamiltonian in ``Theta_dot`` (NaN after a failed solve).
+    multipliers : float
+        ``max |lambda_k - p(t_k)| / max |p|``: the shooting constraints' multipliers against
+        that costate (the adjoint recovered from the solver).
     """
 
     rho: float
@@ -59,6 +67,8 @@ class OptimumPoint:
     status: str
     iterations: int
     success: bool
+    stationarity: float = float("nan")
+    multipliers: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -134,6 +144,34 @@ class OptimalAdaptation:
         return out
 
 
+def _minimum_principle(costate: ca.Function, Y: np.ndarray, V: np.ndarray, lam: np.ndarray,
+                       r_nodes: np.ndarray, r_half: np.ndarray, dt: float, rho: float,
+                       th: slice) -> tuple[float, float]:
+    """The stationarity residual and the multipliers' distance from the costate (see
+    :class:`OptimumPoint`): the costate by RK4 backward on the shooting grid, the state
+    between nodes taken as their mean."""
+    n_int = V.shape[1]
+    P = np.zeros_like(Y)
+    for k in range(n_int - 1, -1, -1):  # backward from p(t_f) = 0
+        ym = 0.5 * (Y[:, k] + Y[:, k + 1])
+        p1 = P[:, k + 1]
+
+        def g(y: np.ndarray, r: np.ndarray, p: np.ndarray) -> np.ndarray:
+            return np.asarray(costate(y, r, p)).ravel()
+
+        k1 = g(Y[:, k + 1], r_nodes[:, k + 1], p1)
+        k2 = g(ym, r_half[:, k], p1 - dt / 2 * k1)
+        k3 = g(ym, r_half[:, k], p1 - dt / 2 * k2)
+        k4 = g(Y[:, k], r_nodes[:, k], p1 - dt * k3)
+        P[:, k] = p1 - dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    p_mid = 0.5 * (P[th, :-1] + P[th, 1:])
+    stat = float(np.max(np.abs(V + p_mid / rho))) / max(float(np.max(np.abs(V))), 1e-300)
+    scale = max(float(np.max(np.abs(P))), 1e-300)
+    # IPOPT's multipliers of Y_(k+1) = F(Y_k, V_k), with its sign, against p(t_(k+1))
+    mult = float(np.max(np.abs(-lam - P[:, 1:]))) / scale
+    return stat, mult
+
+
 def _integrals(res: object, Q: np.ndarray) -> tuple[float, float]:
     t = res.t
     e = np.asarray(res["e"]).reshape(t.size, -1)
@@ -205,6 +243,11 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     f = ca.Function("f", [ys, rs, vs], [ydot])
     ev = fns.out(ys, rs, 0.0, 0.0)[e_rows.start:e_rows.stop]
     cost_e = ca.Function("cost_e", [ys, rs], [ca.bilin(ca.DM(Q), ev, ev)])
+    # the costate of the penalised problem, for the minimum principle's check
+    ps = ca.SX.sym("p", ny)
+    costate = ca.Function("costate", [ys, rs, ps], [
+        -ca.mtimes(ca.jacobian(ydot, ys).T, ps) - ca.gradient(0.5 * ca.bilin(ca.DM(Q), ev, ev),
+                                                               ys)])
     ys, vs = ca.MX.sym("y", ny), ca.MX.sym("v", mp)
     r0, rh, r1 = ca.MX.sym("r0", nr), ca.MX.sym("rh", nr), ca.MX.sym("r1", nr)
     k1 = f(ys, r0, vs)
@@ -244,11 +287,16 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         status = str(stats.get("return_status", "unknown"))
         ok = ok and bool(stats.get("success", False))
         je_v, eff_v = float(src.value(Je)), float(src.value(effort))
+        stat = mult = float("nan")
         if ok:
-            guess = (src.value(Y), src.value(V))
+            guess = (np.reshape(src.value(Y), (ny, N + 1)), np.reshape(src.value(V), (mp, N)))
+            lam = np.reshape(src.value(opti.lam_g)[ny:], (ny, N), order="F")
+            stat, mult = _minimum_principle(costate, guess[0], guess[1], lam, r_nodes, r_half,
+                                            dt, rv, th)
         front.append(OptimumPoint(rho=float(rv), J_e=je_v if ok else float("nan"),
                                   effort=eff_v if ok else float("nan"), status=status,
-                                  iterations=int(stats.get("iter_count", -1)), success=ok))
+                                  iterations=int(stats.get("iter_count", -1)), success=ok,
+                                  stationarity=stat, multipliers=mult))
     front.sort(key=lambda p: p.rho)
 
     laws = []

@@ -42,7 +42,8 @@ def run_optimal(args: argparse.Namespace) -> int:
     loop = load_loop(args.loop, a=args.a, b=args.b, theta_star=args.theta_star, am=args.am)
     r = optimal_adaptation(loop, rho=tuple(parse_grid(args.rho, "rho")), tf=args.tf)
     front = [{"rho": p.rho, "J_e": p.J_e, "effort": p.effort, "status": p.status,
-              "iterations": p.iterations} for p in r.front]
+              "iterations": p.iterations, "stationarity": p.stationarity,
+              "multipliers": p.multipliers} for p in r.front]
     laws = [{**law_fields(p.law, p.gamma, p.nu if p.law == "ocm" else None), "J_e": p.J_e,
              "effort": p.effort, "tf": r.tf} for p in r.laws]
     if args.plot:
