@@ -103,3 +103,32 @@ def test_the_command_line_gives_the_front_and_the_laws(tmp_path):
     again = subprocess.run([sys.executable, "-m", "oc_mod", "optimal", "--loop", "scalar",
                             "--plot", str(png)], capture_output=True, text=True, timeout=300)
     assert again.returncode == 2 and "pass --force" in again.stderr  # nothing overwritten
+
+
+def test_the_linear_quadratic_case_matches_its_riccati_solution():
+    # a constant basis makes the problem linear-quadratic: z = [x, x_m, Theta, 1],
+    # z_dot = F z + G Theta_dot, cost 1/2 int q (x_m - x)^2 + rho Theta_dot^2; its optimum is
+    # 1/2 z0' P(0) z0 with P from the Riccati equation backward from P(t_f) = 0 (SciPy)
+    import numpy as np
+    import scipy.integrate as si
+
+    from oc_mod import AdaptiveLoop
+
+    a, b, am, ts, rho, T = 1.0, 2.0, -1.5, 0.8, 0.1, 5.0
+    loop = AdaptiveLoop.matched([[a]], [[b]], [[am]], [[-am]],
+                                basis=lambda x: [1.0 + 0 * x[0]], theta_star=[[ts]],
+                                command=lambda t: 0.0, x0=[1.0], tf=T, dt=0.001)
+    p = optimal_adaptation(loop, rho=(rho,), tf=T, mrac_gammas=(), ocm_gammas=()).front[0]
+    F = np.array([[am, 0, -b, b * ts], [0, am, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0.0]])
+    G = np.array([[0.0], [0.0], [1.0], [0.0]])
+    C = np.array([[-1.0, 1.0, 0.0, 0.0]])
+    q = float(loop.reference.Q[0, 0])
+
+    def riccati(t, pv):
+        P = pv.reshape(4, 4)
+        return (-(F.T @ P + P @ F + q * C.T @ C - P @ G @ G.T @ P / rho)).ravel()
+
+    P0 = si.solve_ivp(riccati, (T, 0.0), np.zeros(16), rtol=1e-10, atol=1e-12).y[:, -1]
+    z0 = np.array([1.0, float(loop.xm0[0]), 0.0, 1.0])
+    exact = 0.5 * z0 @ P0.reshape(4, 4) @ z0
+    assert 0.5 * p.J_e + 0.5 * rho * p.effort == pytest.approx(exact, rel=1e-3)  # 3e-5 seen
