@@ -303,7 +303,7 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     grid = [AdaptiveLaw("mrac", g) for g in mrac_gammas] + [
         AdaptiveLaw("ocm", g, nu) for g in ocm_gammas for nu in nus]
     for law in grid:
-        res = simulate(loop, law, tf=tf, extended=True)
+        res = simulate(loop, law, tf=tf, extended=True, backend="auto")
         if not res.stable:
             continue
         je_l, eff_l = _integrals(res, Q)

@@ -33,6 +33,7 @@ from oc_mod.verify._markdown import (
     _step_md,
 )
 from oc_mod.verify.checks import CheckResult, run_checks
+from oc_mod.verify.numeric_pages import proposition1_numerically
 
 __all__ = ["render_documents", "write_documents"]
 
@@ -338,6 +339,8 @@ _DOCS: tuple[tuple[str, str, object], ...] = (
     ("05_gtm_rate_loop.md", "The GTM rate loop: eqs. (86)-(90)", _rate_loop),
     ("06_lemmas.md", "Lemmas 1-2: eqs. (43)-(64)", _lemmas),
     ("07_theorem3.md", "Theorem 3 and the OCM equilibrium: eqs. (65)-(70)", _theorem3),
+    ("08_proposition1_numerically.md", "Proposition 1 computed: the sweep, the adjoint, the "
+     "L2 optimum", proposition1_numerically),
 )
 
 
