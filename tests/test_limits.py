@@ -448,7 +448,8 @@ def test_sigterm_during_reproduce_keeps_the_previous_report_and_leaves_nothing(t
     assert proc.returncode == 143, err
     assert err.strip().splitlines()[-1] == "oc-mod reproduce: terminated (SIGTERM)"
     assert (rep / "README.md").read_text() == "the previous report"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache", "rep"]  # no .partial
+    # no .partial (the cache is there if a compile had begun by the signal)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "cache") == ["rep"]
     deadline = time.monotonic() + 5
     while _descendants_running(str(tmp_path / "cache")) and time.monotonic() < deadline:
         time.sleep(0.1)

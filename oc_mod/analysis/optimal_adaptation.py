@@ -186,7 +186,7 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
                        mrac_gammas: Sequence[float] = (1.0, 10.0, 100.0),
                        ocm_gammas: Sequence[float] = (10.0, 100.0),
                        nus: Sequence[float] = (0.1, 0.5, 1.0),
-                       max_iter: int = 500) -> OptimalAdaptation:
+                       max_iter: int = 500, backend: str = "vm") -> OptimalAdaptation:
     """Solve the penalised problem for each ``rho`` and place MRAC and the OCM beside it.
 
     Parameters
@@ -203,6 +203,8 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         The laws' grids.
     max_iter : int, optional
         IPOPT's iteration limit.
+    backend : {"vm", "compiled", "auto"}, optional
+        How the laws' runs are simulated (:func:`oc_mod.simulate`).
 
     Returns
     -------
@@ -303,7 +305,7 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     grid = [AdaptiveLaw("mrac", g) for g in mrac_gammas] + [
         AdaptiveLaw("ocm", g, nu) for g in ocm_gammas for nu in nus]
     for law in grid:
-        res = simulate(loop, law, tf=tf, extended=True, backend="auto")
+        res = simulate(loop, law, tf=tf, extended=True, backend=backend)
         if not res.stable:
             continue
         je_l, eff_l = _integrals(res, Q)

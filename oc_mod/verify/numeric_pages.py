@@ -42,9 +42,9 @@ def proposition1_numerically() -> list[_Step]:
              "---:|---:|\n" + "\n".join(rows))
     adj = []
     for name, loop in (("scalar", scalar_loop()),):  # wing rock's: docs/theorems.md
-        for law in (AdaptiveLaw("ocm", 100.0, 0.5), AdaptiveLaw("mrac", 100.0)):
-            c = adjoint_along_run(simulate(loop, law, extended=True, tf=40.0, dt=0.002,
-                                           backend="auto"))
+        for law in (AdaptiveLaw("ocm", 100.0, 0.5),):  # MRAC's: docs/theorems.md
+            # the VM: the derivation's process compiles nothing (a signal finds no compiler)
+            c = adjoint_along_run(simulate(loop, law, extended=True, tf=40.0, dt=0.002))
             label = "OCM, ν = 0.5" if law.kind == "ocm" else "MRAC"
             adj.append(f"| {name} | {label} | {_g(c.error_sweep)} | {_g(c.error_25)} |")
     adjoint = ("(15) integrated backward from `p(t_f) = 0`, `Δ = e(t_f)`, along 40 s runs at "

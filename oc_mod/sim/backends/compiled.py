@@ -17,6 +17,7 @@ one warning.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import hashlib
 import logging
 import os
@@ -26,7 +27,7 @@ import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import TypeVar
 
@@ -278,7 +279,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
                 problem = f"cannot be loaded ({type(exc).__name__})"
         warnings.warn(f"cached library {lib.name} {problem}: rebuilding it", RuntimeWarning,
                       stacklevel=3)
-    with tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
+    with _build_guard(), tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
         src = write_source(Path(tmp))
         with src.open("a", encoding="utf-8") as fh:  # what it is built for, inside it
             fh.write(f'\nconst char* {KEY_SYMBOL}(void) {{ return "{want}"; }}\n')
@@ -301,6 +302,34 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
     return load(lib), lib, True
 
 
+@contextlib.contextmanager
+def _build_guard() -> Iterator[None]:
+    """A process whose SIGTERM would kill it outright (a pool worker) turns it into
+    :class:`~oc_mod.errors.Terminated` for the whole build, from its folder's creation to
+    the library's rename: the compiler is stopped and the folder removed as the exception
+    leaves, and the process then ends as SIGTERM would have ended it (a pool worker would
+    otherwise wait for its next task). Elsewhere SIGTERM stays as it is."""
+    import signal
+    import threading
+
+    def stop(signum: int, frame: object) -> None:
+        raise Terminated()
+
+    swap = threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    if swap:
+        signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    except Terminated:
+        if swap:  # the build folder is gone by now (its context has exited)
+            os._exit(143)
+        raise
+    finally:
+        if swap:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctrl-C
     import signal
 
@@ -312,22 +341,11 @@ def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctr
 def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
     """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on.
 
-    A process whose SIGTERM would kill it outright (a pool worker) turns it into
-    :class:`~oc_mod.errors.Terminated` while the compiler runs: the compiler is stopped, its
-    ``folder`` removed, and the process ends as SIGTERM would have ended it (a pool worker
-    would otherwise wait for its next task); elsewhere SIGTERM stays as it is (instant).
     Both signals are held while the compiler starts: one that arrived inside ``Popen``
-    would leave a compiler nobody knows of running."""
+    would leave a compiler nobody knows of running. (A pool worker's SIGTERM is turned
+    into :class:`~oc_mod.errors.Terminated` for the whole build by :func:`_build_guard`.)"""
     import signal
-    import threading
 
-    def stop(signum: int, frame: object) -> None:
-        raise Terminated()
-
-    main = threading.current_thread() is threading.main_thread()
-    swap = main and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-    if swap:
-        signal.signal(signal.SIGTERM, stop)
     held = {signal.SIGINT, signal.SIGTERM}
     proc = None
     try:
@@ -338,17 +356,11 @@ def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
         finally:  # a signal held meanwhile is raised now, with the compiler known
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
         out, err = proc.communicate()
-    except BaseException as exc:
+    except BaseException:
         if proc is not None:
             proc.kill()
             proc.wait()
-        if swap and isinstance(exc, Terminated):
-            shutil.rmtree(folder, ignore_errors=True)
-            os._exit(143)
         raise
-    finally:
-        if swap:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
