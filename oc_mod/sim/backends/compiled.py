@@ -17,23 +17,22 @@ one warning.
 from __future__ import annotations
 
 import atexit
-import contextlib
 import hashlib
 import logging
 import os
 import re
 import shutil
-import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
 import casadi as ca
 
-from oc_mod.errors import OcModEnvironmentError, OcModInputError, Terminated
+from oc_mod.errors import OcModEnvironmentError, OcModInputError
+from oc_mod.sim.backends._process import build_guard, run_compiler
 
 __all__ = ["DEFAULT_FLAGS", "KEY_SYMBOL", "CompilerNotFoundError", "cache_dir", "cached_library",
            "clean_generated_c", "compile_function", "find_compiler",
@@ -279,7 +278,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
                 problem = f"cannot be loaded ({type(exc).__name__})"
         warnings.warn(f"cached library {lib.name} {problem}: rebuilding it", RuntimeWarning,
                       stacklevel=3)
-    with _build_guard(), tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
+    with build_guard(), tempfile.TemporaryDirectory(dir=lib.parent, prefix="build-") as tmp:
         src = write_source(Path(tmp))
         with src.open("a", encoding="utf-8") as fh:  # what it is built for, inside it
             fh.write(f'\nconst char* {KEY_SYMBOL}(void) {{ return "{want}"; }}\n')
@@ -288,7 +287,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         # these records under the stage that waits for them)
         _LOG.info("compiling %s (%d kB of C)", stem, src.stat().st_size // 1024)
         t0 = time.perf_counter()
-        proc = _compile([compiler, *flags, str(src), "-o", str(out), "-lm"], Path(tmp))
+        proc = run_compiler([compiler, *flags, str(src), "-o", str(out), "-lm"], Path(tmp))
         _LOG.info("compiled %s in %.1f s", stem, time.perf_counter() - t0)
         if proc.returncode != 0 or not out.exists():
             last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
@@ -302,66 +301,6 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
     return load(lib), lib, True
 
 
-@contextlib.contextmanager
-def _build_guard() -> Iterator[None]:
-    """A process whose SIGTERM would kill it outright (a pool worker) turns it into
-    :class:`~oc_mod.errors.Terminated` for the whole build, from its folder's creation to
-    the library's rename: the compiler is stopped and the folder removed as the exception
-    leaves, and the process then ends as SIGTERM would have ended it (a pool worker would
-    otherwise wait for its next task). Elsewhere SIGTERM stays as it is."""
-    import signal
-    import threading
-
-    def stop(signum: int, frame: object) -> None:
-        raise Terminated()
-
-    swap = threading.current_thread() is threading.main_thread() and \
-        signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-    if swap:
-        signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    except Terminated:
-        if swap:  # the build folder is gone by now (its context has exited)
-            os._exit(143)
-        raise
-    finally:
-        if swap:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctrl-C
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-
-
-def _compile(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
-    """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on.
-
-    Both signals are held while the compiler starts: one that arrived inside ``Popen``
-    would leave a compiler nobody knows of running. (A pool worker's SIGTERM is turned
-    into :class:`~oc_mod.errors.Terminated` for the whole build by :func:`_build_guard`.)"""
-    import signal
-
-    held = {signal.SIGINT, signal.SIGTERM}
-    proc = None
-    try:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-        try:
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True, preexec_fn=_default_signals)
-        finally:  # a signal held meanwhile is raised now, with the compiler known
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
-        out, err = proc.communicate()
-    except BaseException:
-        if proc is not None:
-            proc.kill()
-            proc.wait()
-        raise
-    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 def compile_function(f: ca.Function, *, flags: tuple[str, ...] = DEFAULT_FLAGS,
