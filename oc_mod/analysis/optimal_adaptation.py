@@ -152,13 +152,13 @@ def _minimum_principle(costate: ca.Function, Y: np.ndarray, V: np.ndarray, lam: 
     between nodes taken as their mean."""
     n_int = V.shape[1]
     P = np.zeros_like(Y)
+
+    def g(y: np.ndarray, r: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.asarray(costate(y, r, p)).ravel()
+
     for k in range(n_int - 1, -1, -1):  # backward from p(t_f) = 0
         ym = 0.5 * (Y[:, k] + Y[:, k + 1])
         p1 = P[:, k + 1]
-
-        def g(y: np.ndarray, r: np.ndarray, p: np.ndarray) -> np.ndarray:
-            return np.asarray(costate(y, r, p)).ravel()
-
         k1 = g(Y[:, k + 1], r_nodes[:, k + 1], p1)
         k2 = g(ym, r_half[:, k], p1 - dt / 2 * k1)
         k3 = g(ym, r_half[:, k], p1 - dt / 2 * k2)
