@@ -28,7 +28,7 @@ import time
 import numpy as np
 from timing import best_of
 
-from oc_mod import AdaptiveLaw, gtm_loop, simulate, simulate_batch
+from oc_mod import OCM, gtm_loop, simulate, simulate_batch
 from oc_mod.analysis.delay_margin import tdm_curve
 from oc_mod.sim.backends.batch import BATCH_FLAGS, batch_stepper
 from oc_mod.sim.build import build_loop
@@ -45,8 +45,8 @@ def main() -> None:
     args = ap.parse_args()
     flags = tuple(f"-march={args.march}" if f == "-march=native" else f for f in BATCH_FLAGS)
     n, W, dt, loop = args.runs, args.width, 0.005, gtm_loop()
-    laws = [AdaptiveLaw("ocm", float(g), 0.1) for g in np.linspace(500.0, 2580.0, n)]
-    fns = build_loop(loop, "ocm", dt, round(40.0 / dt))
+    laws = [OCM(float(g), 0.1) for g in np.linspace(500.0, 2580.0, n)]
+    fns = build_loop(loop, OCM(), dt, round(40.0 / dt))
 
     t0 = time.perf_counter()
     stepper = batch_stepper(fns.step, W, flags=flags)
@@ -57,7 +57,7 @@ def main() -> None:
 
     rows: list[tuple[str, float]] = []  # (what, seconds per run)
     Rst = stage_command(loop, fns, dt)
-    S = np.stack([carried_state(fns, np.zeros(fns.n_state), law.gamma, law.k)
+    S = np.stack([carried_state(fns, np.zeros(fns.n_state), law.gamma, law.parameter)
                   for law in laws], axis=1)
     t, _ = best_of(lambda: [simulate(loop, law, dt=dt, backend="vm") for law in laws[:2]],
                    args.repeat)
@@ -104,11 +104,11 @@ def main() -> None:
           f"every signal of {W} runs: {diff:.1e}")
 
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
-    tdm_curve("ocm", 60.0, nus[:1], executor="lockstep", progress=False)  # build outside
+    tdm_curve(None, OCM(60.0), nus[:1], executor="lockstep", progress=False)  # build outside
     curve = []
     for ex, kw in (("serial", {"backend": "compiled"}), ("process", {"workers": 2}),
                    ("lockstep", {"workers": 2})):
-        t, r = best_of(lambda ex=ex, kw=kw: tdm_curve("ocm", 60.0, nus, executor=ex,
+        t, r = best_of(lambda ex=ex, kw=kw: tdm_curve(None, OCM(60.0), nus, executor=ex,
                                                    progress=False, **kw), max(1, args.repeat // 2))
         curve.append((ex, t, [row["tdm_s"] for row in r], sum(row["evaluations"] for row in r)))
     print(f"\nFig. 16 curve (Gamma 60, nu 0.1..1), best of {max(1, args.repeat // 2)}:")

@@ -22,15 +22,16 @@ from pathlib import Path
 import numpy as np
 from timing import best_of
 
-from oc_mod import AdaptiveLaw, gtm_loop, simulate
+from oc_mod import OCM, gtm_loop, simulate
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
 from oc_mod.analysis.sweep import run_sweep
+from oc_mod.laws import MRAC
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, Trim, damaged_gtm, symmetric_part
 from oc_mod.sim.backends.compiled import DEFAULT_FLAGS, find_compiler
 
 HERE = Path(__file__).resolve().parent
-LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
+LAW = OCM(2580.0, 0.1)
 
 
 def _c(name, M):
@@ -65,7 +66,7 @@ def plain_loop(loop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
            + _v("LO", lo) + _v("HI", hi) + _v("RATE", act.rate) + _v("TRIM", trim)
            + _v("TB", tb) + _v("VB", vb)
            + f"#define NB {len(tb)}\n#define DT {dt!r}\n#define NSTEPS {round(40.0 / dt)}\n"
-           f"#define GAMMA {LAW.gamma!r}\n#define NU {LAW.k!r}\n#define REPEAT {repeat}\n")
+           f"#define GAMMA {LAW.gamma!r}\n#define NU {LAW.parameter!r}\n#define REPEAT {repeat}\n")
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "plain_params.h").write_text(hdr)
         exe = Path(tmp) / "plain_loop"
@@ -102,10 +103,10 @@ def main() -> None:
         print(f"| {dt:g} | {sp:.3f} | {vm:.3f} ({vmr:.3f}) | {c:.4f} ({cr:.4f}) | {pl:.4f} | "
               f"{sp / c:.0f} | {cr / pl:.2f} | {diff:.1e} |")
 
-    tasks = [TDMTask("mrac", 60.0)] + [TDMTask("ocm", 60.0, round(0.1 * i, 10))
+    tasks = [TDMTask(MRAC(60.0))] + [TDMTask(OCM(60.0, round(0.1 * i, 10)))
                                        for i in range(1, 11)]
     for b in ("vm", "compiled"):  # warm: build and compile every Function once
-        run_sweep(tdm_task, [TDMTask("ocm", 60.0, 0.5, backend=b), TDMTask("mrac", 60.0,
+        run_sweep(tdm_task, [TDMTask(OCM(60.0, 0.5), backend=b), TDMTask(MRAC(60.0),
                                                                            backend=b)],
                   executor="serial", progress=False)
     print(f"\nFig. 16 curve: {len(tasks)} delay margins (RK4, dt 0.005 s, 1 ms bisection), "
@@ -114,7 +115,7 @@ def main() -> None:
     print("|---|---|---|---|")
     results = {}
     for b in ("vm", "compiled"):
-        tb = [TDMTask(t.law, t.gamma, t.k, backend=b) for t in tasks]
+        tb = [TDMTask(t.law, backend=b) for t in tasks]
         t0 = time.perf_counter()
         ser = run_sweep(tdm_task, tb, executor="serial", progress=False)
         t_ser = time.perf_counter() - t0

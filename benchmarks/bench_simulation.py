@@ -19,10 +19,10 @@ import numpy as np
 from benchmarks_scipy import scipy_run
 from timing import best_of
 
-from oc_mod import AdaptiveLaw, gtm_loop, simulate
+from oc_mod import OCM, gtm_loop, simulate
 from oc_mod.sim.build import build_loop
 
-LAW = AdaptiveLaw("ocm", 2580.0, 0.1)
+LAW = OCM(2580.0, 0.1)
 TF = 40.0
 
 
@@ -37,7 +37,7 @@ def main() -> None:
     args = ap.parse_args()
     loop = gtm_loop()
     loop.P  # noqa: B018 - derive P once, outside the timings
-    build_loop(loop, "ocm", 0.01, 1)  # derive the law Function once
+    build_loop(loop, OCM(), 0.01, 1)  # derive the law Function once
 
     rows = []
     ref = simulate(loop, LAW, tf=TF, dt=0.001)
@@ -46,7 +46,7 @@ def main() -> None:
     for dt in (0.005, 0.001):
         m0 = rss_mb()
         t0 = time.perf_counter()
-        build_loop(loop, "ocm", dt, round(TF / dt))
+        build_loop(loop, OCM(), dt, round(TF / dt))
         build = time.perf_counter() - t0
         mem = rss_mb() - m0
         run, res = best_of(lambda dt=dt: simulate(loop, LAW, tf=TF, dt=dt), args.repeat)
@@ -61,7 +61,7 @@ def main() -> None:
         rows.append((f"solve_ivp RK45 rtol {rtol:g}", 0.0, 0.0, run, sol.nfev, err))
 
     base = {r[0]: r[3] for r in rows}
-    print(f"40 s OCM simulation (Gamma {LAW.gamma:g}, nu {LAW.k:g}), best of {args.repeat}; "
+    print(f"40 s OCM simulation (Gamma {LAW.gamma:g}, nu {LAW.nu:g}), best of {args.repeat}; "
           "error = max |p, q, r| difference (deg/s) from RK4 at dt 0.001, on a 5 ms grid\n")
     print(f"| {'method':30} | build s | build MB | run s | rhs evals | error deg/s | "
           "solve_ivp(1e-3) / this |")

@@ -41,8 +41,17 @@ PROBE = r'''
 import json, resource, subprocess, sys, time
 sys.path.insert(0, sys.argv[2])
 from user_loop import user_loop
-from oc_mod import AdaptiveLaw, simulate
+from oc_mod import simulate
 from oc_mod.analysis.delay_margin import tdm_curve
+try:  # the law family
+    from oc_mod.laws import MRAC, OCM
+    def curve(name, gamma, values, **kw):
+        return tdm_curve(loop, {"mrac": MRAC, "ocm": OCM}[name](gamma), values, **kw)
+except ImportError:  # revisions before it: laws by name, AdaptiveLaw
+    from oc_mod import AdaptiveLaw
+    MRAC = lambda gamma: AdaptiveLaw("mrac", gamma)
+    def curve(name, gamma, values, **kw):
+        return tdm_curve(name, gamma, values, loop=loop, **kw)
 
 kind = sys.argv[1]
 c_bytes = []
@@ -55,7 +64,7 @@ class Popen(_Popen):  # the size of the C each compile is given (run() uses Pope
                 c_bytes.append(os.path.getsize(x))
         super().__init__(args, *a, **k)
 subprocess.Popen = Popen
-loop, mrac = user_loop(), AdaptiveLaw("mrac", 100.0)
+loop, mrac = user_loop(), MRAC(100.0)
 t0 = time.perf_counter()
 out = {}
 if kind == "compile":
@@ -65,15 +74,15 @@ elif kind == "run":
     simulate(loop, mrac, backend="compiled")
     out["run_s"] = min(simulate(loop, mrac, backend="compiled").run_s for _ in range(3))
 elif kind == "margin":
-    r = tdm_curve("mrac", 100.0, [0.0], loop=loop, executor="serial", progress=False)
+    r = curve("mrac", 100.0, [0.0], executor="serial", progress=False)
     out["wall_s"] = time.perf_counter() - t0
     out["tdm_s"] = r[0]["tdm_s"]
 else:  # lockstep / serial, cold then warm
     nus = [0.2, 0.5, 0.8]
-    r = tdm_curve("ocm", 100.0, nus, loop=loop, executor=kind, progress=False)
+    r = curve("ocm", 100.0, nus, executor=kind, progress=False)
     out["cold_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    tdm_curve("ocm", 100.0, nus, loop=loop, executor=kind, progress=False)
+    curve("ocm", 100.0, nus, executor=kind, progress=False)
     out["warm_s"] = time.perf_counter() - t1
     out["tdm_s"] = [row["tdm_s"] for row in r]
 ru = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -126,7 +135,7 @@ def gtm_against_plain(weight_step: str = "coupled", rounds: int = 5
     sys.path.insert(0, str(HERE))
     import bench_codegen
 
-    from oc_mod import gtm_loop
+    from oc_mod import OCM, gtm_loop
     from oc_mod.sim.backends.batch import STEP_COMPILERS, batch_stepper, step_flags
     from oc_mod.sim.backends.compiled import find_compiler
     from oc_mod.sim.build import build_loop
@@ -136,11 +145,11 @@ def gtm_against_plain(weight_step: str = "coupled", rounds: int = 5
     flags = ("-O3", "-march=native", "-ffp-contract=off")
     bench_codegen.DEFAULT_FLAGS = flags
     loop, law, dt = gtm_loop(), bench_codegen.LAW, 0.005
-    h = build_loop(loop, "ocm", dt, round(40.0 / dt), weight_step=weight_step)
+    h = build_loop(loop, OCM(), dt, round(40.0 / dt), weight_step=weight_step)
     cc = find_compiler(STEP_COMPILERS)
     st = batch_stepper(h.step, 1, compiler=cc,
                        flags=step_flags(cc, (*flags, "-fPIC", "-shared", "-Wno-psabi")))
-    S = carried_state(h, initial_state(loop, h), law.gamma, law.k)[:, None]
+    S = carried_state(h, initial_state(loop, h), law.gain, law.parameter)[:, None]
     R = np.ascontiguousarray(stage_command(loop, h, dt).T)
     taps = [delay_taps(0.0, dt, h.stages)[1:]]
     compilers = [c for c in ("gcc", "clang") if shutil.which(c)]

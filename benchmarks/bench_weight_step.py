@@ -27,7 +27,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from timing import best_of
 
-from oc_mod import AdaptiveLaw, gtm_loop, simulate
+from oc_mod import OCM, gtm_loop, simulate
 from oc_mod.loops.functions import loop_functions
 from oc_mod.sim.backends.compiled import compile_function
 
@@ -55,7 +55,7 @@ def buffered_rhs(loop, law):
     buf, ev = f.buffer()
     n = fns.states["J"].stop
     y_in, r_in = np.zeros(n), np.zeros(loop.n_command)
-    u_in, g_in, k_in = np.zeros(loop.p), np.array([law.gamma]), np.array([law.k])
+    u_in, g_in, k_in = np.zeros(loop.p), np.array([law.gamma]), np.array([law.parameter])
     out, uc, uo = np.zeros(n), np.zeros(loop.p), np.zeros(loop.p)
     for i, a in enumerate((y_in, r_in, u_in, g_in, k_in)):
         buf.set_arg(i, memoryview(a))
@@ -102,7 +102,7 @@ def main() -> None:
     print(f"Section IV's 40 s OCM run of the damaged GTM (nu = 0.1), compiled backend, best of "
           f"{args.repeat}; error = max |p, q, r| from RK4 on the weights at dt {DT_REF:g}, deg/s\n")
     for gamma in (2580.0, 1e5):
-        law = AdaptiveLaw("ocm", gamma, 0.1)
+        law = OCM(gamma, 0.1)
         ref = simulate(loop, law, dt=DT_REF, weight_step="coupled", backend="compiled")
         print(f"## Gamma = {gamma:g}\n")
         print("| weight step | dt s | run s | s per simulated s | per step us | error deg/s | "

@@ -26,10 +26,11 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
         theorem_grid,
         theorem_rows,
     )
-    from oc_mod.analysis.delay_search import delay_margin
+    from oc_mod.analysis.delay_margin import delay_margin
+    from oc_mod.app.campaign import campaign
     from oc_mod.codegen import write_controller
     from oc_mod.errors import OcModInputError
-    from oc_mod.laws import AdaptiveLaw
+    from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, SigmaMod
     from oc_mod.loops import Actuators, AdaptiveLoop, Channel, Limit, Robustness
     from oc_mod.models import (
         ReferenceModel,
@@ -51,20 +52,27 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
 from oc_mod._version import __version__
 
 __all__ = [
+    "MRAC",
+    "OCM",
     "Actuators",
-    "AdaptiveLaw",
     "AdaptiveLoop",
+    "Baseline",
     "Channel",
+    "EpsMod",
     "FastAdaptationAnalysis",
+    "FastLimit",
+    "Law",
     "Limit",
     "LoopProbe",
     "OcModInputError",
     "ReferenceModel",
     "Robustness",
+    "SigmaMod",
     "SimulationResult",
     "__version__",
     "adjoint_along_run",
     "analyze",
+    "campaign",
     "delay_margin",
     "derive_fast_limit",
     "derive_ocm",
@@ -104,10 +112,17 @@ _WHERE = {
     "tdm_curve": "oc_mod.analysis",
     "theorem_grid": "oc_mod.analysis",
     "theorem_rows": "oc_mod.analysis",
-    "delay_margin": "oc_mod.analysis.delay_search",
+    "delay_margin": "oc_mod.analysis.delay_margin",
     "write_controller": "oc_mod.codegen",
     "OcModInputError": "oc_mod.errors",
-    "AdaptiveLaw": "oc_mod.laws",
+    "Baseline": "oc_mod.laws",
+    "EpsMod": "oc_mod.laws",
+    "FastLimit": "oc_mod.laws",
+    "Law": "oc_mod.laws",
+    "MRAC": "oc_mod.laws",
+    "OCM": "oc_mod.laws",
+    "SigmaMod": "oc_mod.laws",
+    "campaign": "oc_mod.app.campaign",
     "ReferenceModel": "oc_mod.models",
     "gtm_loop": "oc_mod.models",
     "gtm_rate_loop": "oc_mod.models",

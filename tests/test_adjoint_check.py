@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 import scipy.integrate as si
 
-from oc_mod import AdaptiveLaw, OcModInputError, scalar_loop, simulate, wing_rock_loop
+from oc_mod import MRAC, OCM, OcModInputError, scalar_loop, simulate, wing_rock_loop
 from oc_mod.analysis.adjoint_check import adjoint_along_run
 
 
 @pytest.fixture(scope="module", params=["scalar", "wing-rock"])
 def run(request):
     loop = scalar_loop() if request.param == "scalar" else wing_rock_loop()
-    res = simulate(loop, AdaptiveLaw("ocm", 100.0, 0.5), extended=True, tf=15.0, dt=0.005)
+    res = simulate(loop, OCM(100.0, 0.5), extended=True, tf=15.0, dt=0.005)
     return res, adjoint_along_run(res)
 
 
@@ -48,7 +48,7 @@ def test_the_sweeps_error_is_its_remainder_filtered_backward(run):
 
 
 def test_mrac_is_compared_with_p_equal_P_e():
-    res = simulate(scalar_loop(), AdaptiveLaw("mrac", 100.0), extended=True, tf=12.0, dt=0.005)
+    res = simulate(scalar_loop(), MRAC(100.0), extended=True, tf=12.0, dt=0.005)
     chk = adjoint_along_run(res)
     e = np.asarray(res["e"]).reshape(res.t.size, -1)
     np.testing.assert_allclose(chk.p_25, e @ np.asarray(res.loop.reference.P).T, rtol=1e-12)
@@ -57,8 +57,8 @@ def test_mrac_is_compared_with_p_equal_P_e():
 def test_runs_without_what_the_check_needs_are_refused():
     loop = scalar_loop()
     with pytest.raises(OcModInputError, match="extended recording"):
-        adjoint_along_run(simulate(loop, AdaptiveLaw("ocm", 10.0, 0.5), tf=12.0))
+        adjoint_along_run(simulate(loop, OCM(10.0, 0.5), tf=12.0))
     with pytest.raises(OcModInputError, match="no weights"):
         adjoint_along_run(simulate(loop, None, extended=True, tf=12.0))
     with pytest.raises(OcModInputError, match="shorter than the sweep"):
-        adjoint_along_run(simulate(loop, AdaptiveLaw("ocm", 10.0, 0.5), extended=True, tf=5.0))
+        adjoint_along_run(simulate(loop, OCM(10.0, 0.5), extended=True, tf=5.0))

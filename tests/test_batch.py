@@ -6,14 +6,14 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
+from oc_mod import MRAC, OCM, EpsMod, OcModInputError, SigmaMod, gtm_loop, simulate, simulate_batch
 from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.build import build_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 
-LAWS = [None, AdaptiveLaw("mrac", 60.0), AdaptiveLaw("sigma", 60.0, 0.1),
-        AdaptiveLaw("emod", 800.0, 0.1), AdaptiveLaw("ocm", 2580.0, 0.1)]
+LAWS = [None, MRAC(60.0), SigmaMod(60.0, 0.1),
+        EpsMod(800.0, 0.1), OCM(2580.0, 0.1)]
 
 
 def _same(a, b, rtol=1e-12):
@@ -29,7 +29,7 @@ def _same(a, b, rtol=1e-12):
 def test_every_lane_equals_its_single_compiled_run():
     # 5 kinds mixed in one call, 11 OCM runs: a full group of 8 and a padded one of 3
     gammas = np.linspace(400.0, 2580.0, 11)
-    laws = LAWS + [AdaptiveLaw("ocm", float(g), 0.1 + 0.05 * i) for i, g in enumerate(gammas)]
+    laws = LAWS + [OCM(float(g), 0.1 + 0.05 * i) for i, g in enumerate(gammas)]
     batch = simulate_batch(None, laws, tf=8.0, delay=0.02)
     assert all(r.meta["backend"] == "batch" for r in batch)
     for law, res in zip(laws, batch, strict=True):
@@ -40,7 +40,7 @@ def test_every_lane_equals_its_single_compiled_run():
 def test_per_run_delays_and_initial_states():
     delays = [0.0, 0.013, 0.05, 0.1, 0.1205]
     x0 = np.array([[0.01 * i, 0.0, -0.005 * i] + [0.0] * 6 for i in range(5)])
-    law = AdaptiveLaw("ocm", 60.0, 0.5)
+    law = OCM(60.0, 0.5)
     batch = simulate_batch(None, [law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
     for i, res in enumerate(batch):
         # each lane its own delay history, as simulate keeps it
@@ -54,7 +54,7 @@ def test_per_run_delays_and_initial_states():
 def test_a_diverging_lane_is_cut_and_leaves_the_others_alone():
     # without position limits MRAC at Gamma = 1e5 leaves the model's range at 1.2 s
     loop = gtm_loop(saturation=False)
-    laws = [AdaptiveLaw("mrac", 100.0), AdaptiveLaw("mrac", 1e5), AdaptiveLaw("mrac", 30.0)]
+    laws = [MRAC(100.0), MRAC(1e5), MRAC(30.0)]
     batch = simulate_batch(loop, laws, tf=20.0, width=4)
     assert batch[0].stable and batch[2].stable
     assert not batch[1].stable and 1.0 < batch[1].diverged_at < 1.5
@@ -66,7 +66,7 @@ def test_a_diverging_lane_is_cut_and_leaves_the_others_alone():
 
 @needs_cc
 def test_summaries_reuse_buffers_without_mixing_runs():
-    laws = [AdaptiveLaw("ocm", float(g), 0.1) for g in np.linspace(300.0, 3000.0, 10)]
+    laws = [OCM(float(g), 0.1) for g in np.linspace(300.0, 3000.0, 10)]
 
     def summary(res):
         return float(np.max(np.abs(res["p"]))), float(res["tracking_error_l2"][-1])
@@ -78,7 +78,7 @@ def test_summaries_reuse_buffers_without_mixing_runs():
 
 
 def test_bad_batch_inputs_are_named():
-    law = AdaptiveLaw("ocm", 60.0, 0.1)
+    law = OCM(60.0, 0.1)
     with pytest.raises(OcModInputError, match="delay"):
         simulate_batch(None, [law] * 3, delay=[0.0, 0.1])
     with pytest.raises(OcModInputError, match=r"x0\[1\]"):
@@ -89,7 +89,7 @@ def test_bad_batch_inputs_are_named():
         simulate_batch(None, [law], threads=0)
     with pytest.raises(OcModInputError, match="backend"):
         simulate_batch(None, [law], backend="gpu")
-    f = build_loop(gtm_loop(), "ocm", 0.005, 2).step
+    f = build_loop(gtm_loop(), OCM(), 0.005, 2).step
     with pytest.raises(OcModInputError, match="width"):
         cb.batch_source(f, 6)
     with pytest.raises(OcModInputError, match="step"):
@@ -143,7 +143,7 @@ def test_emitted_c_matches_the_function_on_every_operation(width):
 
 @needs_cc
 def test_lockstep_searches_equal_one_at_a_time_searches():
-    from oc_mod.analysis.delay_search import delay_margin, delay_search, lockstep_delay_margins
+    from oc_mod.analysis.delay_search import delay_search, lockstep_delay_margins, search_margin
     from oc_mod.analysis.stability import Verdict
 
     thresholds = [0.0, 0.0137, 0.05, 0.3, 1.7, 5.0]  # unstable at tau >= threshold
@@ -160,7 +160,7 @@ def test_lockstep_searches_equal_one_at_a_time_searches():
 
     searches = [delay_search(resolution=1e-3, tau_max=2.0) for _ in thresholds]
     together = lockstep_delay_margins(searches, many)
-    alone = [delay_margin(lambda tau, i=i: verdict(i, tau), resolution=1e-3, tau_max=2.0)
+    alone = [search_margin(lambda tau, i=i: verdict(i, tau), resolution=1e-3, tau_max=2.0)
              for i in range(len(thresholds))]
     assert together == alone
     assert sum(calls) == sum(r.evaluations for r in alone) and calls[0] == len(thresholds)
@@ -179,8 +179,8 @@ def test_lockstep_fig16_curve_equals_the_serial_compiled_curve():
     from oc_mod.analysis.delay_margin import tdm_curve
 
     kw = {"resolution": 4e-3, "progress": False}
-    lock = tdm_curve("ocm", 60.0, [0.2, 0.6, 1.0], executor="lockstep", **kw)
-    serial = tdm_curve("ocm", 60.0, [0.2, 0.6, 1.0], executor="serial", backend="compiled",
+    lock = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="lockstep", **kw)
+    serial = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="serial", backend="compiled",
                        **kw)
     assert [r["backend"] for r in lock] == ["batch"] * 3
     for a, b in zip(lock, serial, strict=True):
@@ -201,7 +201,7 @@ def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
     assert [(r["gamma"], r["delay"]) for r in rows] == [(500.0, 0.0), (500.0, 0.02),
                                                         (1000.0, 0.0), (1000.0, 0.02)]
     for r in rows:
-        ref = simulate(None, AdaptiveLaw("ocm", r["gamma"], 0.1), tf=3.0, delay=r["delay"],
+        ref = simulate(None, OCM(r["gamma"], 0.1), tf=3.0, delay=r["delay"],
                        backend="compiled" if shutil.which("gcc") else "vm").metrics()
         for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",
                     "stable"):

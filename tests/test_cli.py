@@ -150,7 +150,7 @@ def test_simulate_bad_arguments(capsys):
 def test_compare_json_and_files(tmp_path, capsys):
     assert main(["compare", "--out", str(tmp_path / "c"), "--tf", "4", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert [r["law"] for r in rows] == ["baseline", "mrac", "emod", "ocm"]
+    assert [r["law"] for r in rows] == ["baseline", "mrac", "eps1", "ocm"]
     assert [r["gamma"] for r in rows] == [0.0, 60.0, 800.0, 2580.0]
     for r in rows:
         for key in SIM_KEYS:

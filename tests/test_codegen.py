@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError, gtm_loop, simulate, simulate_batch
+from oc_mod import MRAC, OCM, EpsMod, OcModInputError, SigmaMod, gtm_loop, simulate, simulate_batch
 from oc_mod.app.cli import main
 from oc_mod.codegen import write_controller
 from oc_mod.loops.discrete import controller_step
@@ -40,11 +40,11 @@ def _python_controller(loop, law, dt, sensors, p):
 
 
 @needs_cc
-@pytest.mark.parametrize(("law", "gamma", "k"), [("ocm", 2580.0, 0.1), ("mrac", 60.0, 0.0),
-                                                 ("emod", 800.0, 0.1), ("baseline", 0.0, 0.0)])
-def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law, gamma, k):
+@pytest.mark.parametrize("law", [OCM(2580.0, 0.1), MRAC(60.0), EpsMod(800.0, 0.1), None],
+                         ids=["ocm", "mrac", "eps1", "baseline"])
+def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law):
     out = tmp_path / "ctrl"
-    write_controller(out, law=law, dt=0.005, gamma=gamma, k=k)
+    write_controller(out, law=law, dt=0.005)
     r = subprocess.run(["make", "-C", str(out), "CC=gcc", f"CFLAGS={STRICT}"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -63,12 +63,13 @@ def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law
     got = np.array([[float(v) for v in line.split()] for line in lines[:-1]])
     xc_c = np.array([float(v) for v in lines[-1].split()])
     loop = gtm_loop()
-    p = controller_params(loop, gamma, k)
+    p = controller_params(loop, 0.0 if law is None else law.gain,
+                          0.0 if law is None else law.parameter)
     want, xc_py = _python_controller(loop, law, 0.005, sensors, p)
     assert got.shape == want.shape == (n, 6)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(xc_c, xc_py, rtol=1e-12, atol=1e-15)
-    if law != "baseline":
+    if law is not None:
         assert np.max(np.abs(xc_py[9:])) > 0  # the weights moved: the law was exercised
 
 
@@ -84,9 +85,9 @@ def test_codegen_refuses_a_user_folder(tmp_path, capsys):
 
 
 @needs_cc
-@pytest.mark.parametrize("law", [None, AdaptiveLaw("mrac", 60.0), AdaptiveLaw("sigma", 60.0, 0.1),
-                                 AdaptiveLaw("emod", 800.0, 0.1), AdaptiveLaw("ocm", 2580.0, 0.1)],
-                         ids=["baseline", "mrac", "sigma", "emod", "ocm"])
+@pytest.mark.parametrize("law", [None, MRAC(60.0), SigmaMod(60.0, 0.1),
+                                 EpsMod(800.0, 0.1), OCM(2580.0, 0.1)],
+                         ids=["baseline", "mrac", "sigma", "eps1", "ocm"])
 def test_compiled_simulation_matches_the_virtual_machine(law):
     vm = simulate(None, law, tf=10.0, delay=0.02)
     c = simulate(None, law, tf=10.0, delay=0.02, backend="compiled")
@@ -99,13 +100,13 @@ def test_compiled_simulation_matches_the_virtual_machine(law):
 @needs_cc
 def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
     # any Function through the CasADi-codegen cache (the exported controller's path)
-    f1 = controller_function(gtm_loop(), "ocm")
+    f1 = controller_function(gtm_loop(), OCM())
     _, built = cc.compile_function(f1)
     _, again = cc.compile_function(f1)
-    f1b = controller_function(gtm_loop(), "ocm")  # same model, rebuilt Function
+    f1b = controller_function(gtm_loop(), OCM())  # same model, rebuilt Function
     _, same = cc.compile_function(f1b)
     changed = gtm_loop(trim=Trim(alpha_deg=6.0))
-    f2 = controller_function(changed, "ocm")
+    f2 = controller_function(changed, OCM())
     _, rebuilt = cc.compile_function(f2)
     _, flags = cc.compile_function(f1, flags=(*cc.DEFAULT_FLAGS, "-O1"))
     assert built and not again and not same and rebuilt and flags
@@ -116,7 +117,7 @@ def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
     # the lock-step batch libraries, through the same cache
     def fresh(loop, flags=cb.BATCH_FLAGS):
         cb._LOADED.clear()  # forget loaded libraries: only the disk cache remains
-        return cb.batch_stepper(build_loop(loop, "ocm", 0.005, 3).step, 4, flags=flags)
+        return cb.batch_stepper(build_loop(loop, OCM(), 0.005, 3).step, 4, flags=flags)
 
     first = fresh(gtm_loop())
     same_b = fresh(gtm_loop())
@@ -144,9 +145,9 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     assert len(msgs) == 1 and "virtual machine" in msgs[0]
     from oc_mod.analysis.gain_limit import gain_limit
 
-    assert gain_limit("ocm", gamma_cap=4.0).backend == "vm"
+    assert gain_limit(None, OCM(), gamma_cap=4.0).backend == "vm"
     # the lock-step batches: the same error, and the same single warning on fallback
-    law = AdaptiveLaw("ocm", 60.0, 0.1)
+    law = OCM(60.0, 0.1)
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
         simulate_batch(None, [law], tf=1.0, backend="batch")
     s = ca.SX.sym("s")

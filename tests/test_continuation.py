@@ -6,7 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError, simulate, simulate_batch
+from oc_mod import MRAC, OCM, EpsMod, OcModInputError, SigmaMod, simulate, simulate_batch
 from oc_mod.models.benchmarks import scalar_loop, wing_rock_loop
 from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.batch import extend_batch
@@ -17,8 +17,8 @@ from oc_mod.sim.run import extend
 has_cc = shutil.which("gcc") is not None or shutil.which("clang") is not None
 needs_cc = pytest.mark.skipif(not has_cc, reason="no C compiler")
 
-LAWS = [AdaptiveLaw("ocm", 50.0, 0.3), AdaptiveLaw("mrac", 30.0), AdaptiveLaw("sigma", 20.0, 0.1),
-        AdaptiveLaw("emod", 40.0, 0.2)]
+LAWS = [OCM(50.0, 0.3), MRAC(30.0), SigmaMod(20.0, 0.1),
+        EpsMod(40.0, 0.2)]
 DELAYS = [0.0, 0.011, 0.037, 0.02]  # none, below one step, several steps
 
 
@@ -63,7 +63,7 @@ def test_lock_step_continuation_equals_fresh_runs_whatever_the_widths():
 
 def test_what_cannot_be_continued_is_refused_by_name(tmp_path):
     loop = scalar_loop()
-    res = simulate(loop, AdaptiveLaw("ocm", 10.0, 0.5), tf=2.0, dt=0.01)
+    res = simulate(loop, OCM(10.0, 0.5), tf=2.0, dt=0.01)
     with pytest.raises(OcModInputError, match="tf: must be past the run's horizon 2"):
         extend(res, 1.0)
     with pytest.raises(OcModInputError, match="tf: must be past"):
@@ -97,7 +97,7 @@ def test_gcc_and_clang_step_libraries_compute_the_same_bits(tmp_path, monkeypatc
     # contraction off and no fast-math: the compiler does not change a single result
     monkeypatch.setenv("OC_MOD_CACHE", str(tmp_path))
     loop = wing_rock_loop()
-    h = build_loop(loop, "ocm", 0.01, 400, delay=0.023)
+    h = build_loop(loop, OCM(), 0.01, 400, delay=0.023)
     outs = []
     for cc in ("gcc", "clang"):
         st = cb.batch_stepper(h.step, 1, compiler=shutil.which(cc))

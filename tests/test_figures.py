@@ -14,6 +14,7 @@ import pytest
 from oc_mod.app.compare import compare
 from oc_mod.app.loopspec import load_loop
 from oc_mod.app.plotting import FIGURES, limits_of, plot_tdm_curve, render_figures
+from oc_mod.laws import MRAC, OCM
 
 
 @pytest.fixture(scope="module")
@@ -86,10 +87,10 @@ def test_fig5_reference_stays_visible_over_ocm(gtm_runs):
 @pytest.mark.parametrize("name", ["scalar", "wing-rock"])
 def test_benchmark_figures_have_units(name, tmp_path):
     from oc_mod import simulate
-    from oc_mod.laws import make_law
+    from oc_mod.laws import MRAC, OCM
 
     loop = load_loop(name)
-    runs = [simulate(loop, make_law("mrac"), tf=2.0), simulate(loop, make_law("ocm"), tf=2.0)]
+    runs = [simulate(loop, MRAC(), tf=2.0), simulate(loop, OCM(), tf=2.0)]
     for stem, fig in render_figures(runs):
         _check_labelled(fig, tmp_path / f"{stem}.png")
         plt.close(fig)
@@ -101,9 +102,9 @@ def test_fig16_shows_mrac_and_linear_theory(tmp_path):
 
     loop = load_loop("scalar")
     # a coarse search: this tests the figure; the margins have their own tests
-    kw = {"loop": loop, "executor": "serial", "progress": False, "resolution": 0.02}
-    ocm = tdm_curve("ocm", 10.0, [0.2, 0.5], **kw)
-    mrac = tdm_curve("mrac", 10.0, [0.0], **kw)
+    kw = {"executor": "serial", "progress": False, "resolution": 0.02}
+    ocm = tdm_curve(loop, OCM(10.0), [0.2, 0.5], **kw)
+    mrac = tdm_curve(loop, MRAC(10.0), **kw)
     linear = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau} for nu in (0.2, 0.5)]
     fig = plot_tdm_curve(ocm, linear=linear, points=mrac)
     _check_labelled(fig, tmp_path / "fig16.png")

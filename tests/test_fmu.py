@@ -18,13 +18,13 @@ from oc_mod import gtm_loop, simulate  # noqa: E402
 from oc_mod.app.cli import main  # noqa: E402
 from oc_mod.app.loopspec import load_loop  # noqa: E402
 from oc_mod.codegen.fmu import fmu_variables, write_fmu  # noqa: E402
-from oc_mod.laws import make_law  # noqa: E402
+from oc_mod.laws import OCM, law_from_name  # noqa: E402
 from oc_mod.sim.sampled import python_controller, simulate_sampled  # noqa: E402
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                               reason="no C compiler")
 
-CASES = [("gtm", "ocm", None), ("scalar", "mrac", None), ("wing-rock", "emod", 0.2),
+CASES = [("gtm", "ocm", None), ("scalar", "mrac", None), ("wing-rock", "eps1", 0.2),
          ("two-state", "sigma", 0.3)]
 
 
@@ -43,7 +43,8 @@ def _inputs(loop, n, dt, seed=3):
 @pytest.mark.parametrize(("name", "law", "k"), CASES, ids=[f"{a}-{b}" for a, b, _ in CASES])
 def test_fmu_validates_and_matches_the_python_controller(tmp_path, name, law, k):
     loop = load_loop(name)
-    path = write_fmu(tmp_path / "c.fmu", loop=loop, law=law, k=k)
+    law = law_from_name(law, None, k)
+    path = write_fmu(tmp_path / "c.fmu", loop=loop, law=law)
     assert validate_fmu(str(path)) == []
     with zipfile.ZipFile(path) as zf:
         names = set(zf.namelist())
@@ -57,7 +58,7 @@ def test_fmu_validates_and_matches_the_python_controller(tmp_path, name, law, k)
     ins = [v["name"] for v in variables if v["causality"] == "input"]
     outs = [v["name"] for v in variables if v["name"].startswith("actuator_command.")]
     params = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
-    pname = {"ocm": "nu", "emod": "mu", "sigma": "sigma"}.get(law)
+    pname = law.parameter_name
     assert set(params) == {"gamma", *([pname] if pname else [])}
     n, dt = 300, loop.dt
     t, s, r = _inputs(loop, n, dt)
@@ -69,7 +70,7 @@ def test_fmu_validates_and_matches_the_python_controller(tmp_path, name, law, k)
                             stop_time=n * dt, step_size=dt, output_interval=dt, input=table,
                             output=[*outs, "status"])
     got = np.column_stack([res[x] for x in outs])
-    step = python_controller(loop, law, k=k)
+    step = python_controller(loop, law)
     want = np.array([step(s[i], r[i]) for i in range(n)])
     # after doStep(t_k) the outputs hold the command computed from the inputs at t_k
     assert got.shape == (n + 1, loop.p)
@@ -77,7 +78,7 @@ def test_fmu_validates_and_matches_the_python_controller(tmp_path, name, law, k)
     scale = max(1.0, float(np.max(np.abs(want))))
     assert np.max(np.abs(got[1:] - want)) <= 1e-12 * scale
     assert np.all(res["status"] == 0)
-    if law != "baseline":
+    if law.adapts:
         assert np.max(np.abs(np.diff(want, axis=0))) > 0  # the commands moved
 
 
@@ -111,26 +112,26 @@ def _fmu_stepper(path, loop, law, dt):
 def test_fmu_in_closed_loop_with_the_gtm_equals_the_python_sampled_loop(tmp_path):
     loop = gtm_loop()
     dt, tf = loop.dt, 10.0
-    path = write_fmu(tmp_path / "gtm.fmu", loop=loop, law="ocm")
-    step, fmu, unzipped = _fmu_stepper(path, loop, "ocm", dt)
+    path = write_fmu(tmp_path / "gtm.fmu", loop=loop, law=OCM())
+    step, fmu, unzipped = _fmu_stepper(path, loop, OCM(), dt)
     try:
         co = simulate_sampled(loop, step, tf=tf)
     finally:
         fmu.terminate()
         fmu.freeInstance()
         shutil.rmtree(unzipped, ignore_errors=True)
-    py = simulate_sampled(loop, python_controller(loop, "ocm"), tf=tf)
+    py = simulate_sampled(loop, python_controller(loop, OCM()), tf=tf)
     scale = float(np.max(np.abs(py.z)))
     assert np.max(np.abs(co.z - py.z)) <= 1e-9 * scale
     assert np.max(np.abs(co.u - py.u)) <= 1e-9 * max(1.0, float(np.max(np.abs(py.u))))
     # The gap to simulate(): it integrates the controller with the plant (the command moves
     # inside each RK4 step), the sampled-data loop holds it over the sample. The gap is a
     # real difference, and it vanishes with the step (first order or faster).
-    cont = simulate(loop, make_law("ocm"), tf=tf)["x"][:, :loop.n]
+    cont = simulate(loop, OCM(), tf=tf)["x"][:, :loop.n]
     gap = np.max(np.abs(py.z[:, :loop.n] - cont))
     fine_dt = dt / 5
-    fine = simulate_sampled(loop, python_controller(loop, "ocm", dt=fine_dt), tf=tf, dt=fine_dt)
-    cont_fine = simulate(loop, make_law("ocm"), tf=tf, dt=fine_dt)["x"][:, :loop.n]
+    fine = simulate_sampled(loop, python_controller(loop, OCM(), dt=fine_dt), tf=tf, dt=fine_dt)
+    cont_fine = simulate(loop, OCM(), tf=tf, dt=fine_dt)["x"][:, :loop.n]
     gap_fine = np.max(np.abs(fine.z[:, :loop.n] - cont_fine))
     assert gap > 1e-4
     assert gap_fine < gap / 4
@@ -139,8 +140,8 @@ def test_fmu_in_closed_loop_with_the_gtm_equals_the_python_sampled_loop(tmp_path
 @needs_cc
 def test_fmu_refuses_a_wrong_step_and_a_bad_gain(tmp_path):
     loop = load_loop("scalar")
-    path = write_fmu(tmp_path / "s.fmu", loop=loop, law="ocm")
-    step, fmu, unzipped = _fmu_stepper(path, loop, "ocm", loop.dt)
+    path = write_fmu(tmp_path / "s.fmu", loop=loop, law=OCM())
+    step, fmu, unzipped = _fmu_stepper(path, loop, OCM(), loop.dt)
     try:
         md = fmpy.read_model_description(str(path))
         vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -165,7 +166,7 @@ def test_fmu_refuses_a_wrong_step_and_a_bad_gain(tmp_path):
 @needs_cc
 def test_fmu_command_line(tmp_path, capsys):
     out = tmp_path / "controller.fmu"
-    assert main(["fmu", "--out", str(out), "--loop", "scalar", "--law", "emod", "--mu",
+    assert main(["fmu", "--out", str(out), "--loop", "scalar", "--law", "eps1", "--mu",
                  "0.3"]) == 0
     assert validate_fmu(str(out)) == []
     md = fmpy.read_model_description(str(out))
@@ -181,7 +182,7 @@ def test_fmu_refuses_calls_out_of_order_and_says_why(tmp_path):
     from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
     loop = load_loop("scalar")
-    path = write_fmu(tmp_path / "s.fmu", loop=loop, law="ocm")
+    path = write_fmu(tmp_path / "s.fmu", loop=loop, law=OCM())
     md = fmpy.read_model_description(str(path))
     unzipped = fmpy.extract(str(path))
     said = []

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from oc_mod.app.cli import main
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
+from oc_mod.laws import OCM
 from oc_mod.limits import check_run_memory, memory_budget, run_memory
 from oc_mod.outputs import atomic_folder, atomic_write_text, check_writable
 
@@ -328,7 +329,7 @@ def test_an_interrupted_codegen_leaves_no_folder(tmp_path, monkeypatch):
 
     monkeypatch.setattr(embed, "_stack_use", interrupted)  # after the source is written
     with pytest.raises(KeyboardInterrupt):
-        embed.write_controller(tmp_path / "c", law="ocm")
+        embed.write_controller(tmp_path / "c", law=OCM())
     assert list(tmp_path.iterdir()) == []
 
 

@@ -12,7 +12,7 @@ import pytest
 import scipy.linalg as sla
 
 import oc_mod
-from oc_mod import AdaptiveLaw, AdaptiveLoop, Robustness
+from oc_mod import MRAC, OCM, AdaptiveLoop, Robustness
 from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_task
 from oc_mod.analysis.gain_limit import GainCriterion
 from oc_mod.analysis.sweep import run_sweep
@@ -51,7 +51,7 @@ def burst(t):
 LOOP = AdaptiveLoop.matched(A, B, Am, Bm, np.eye(3), basis=basis, theta_star=W, x0=X0,
                             command=command, tf=10.0, dt=2e-3, name="contract",
                             robustness=Robustness(command=burst, tf=25.0, tail=12.0, detrend=0))
-LAW = AdaptiveLaw("ocm", 50.0, 0.3)
+LAW = OCM(50.0, 0.3)
 
 
 def _numpy_rk4(law, tf, dt, split=False):
@@ -62,7 +62,7 @@ def _numpy_rk4(law, tf, dt, split=False):
     P = sla.solve_continuous_lyapunov(Am.T, -np.eye(3))  # P Am + Am' P = -Q
     Kx = np.linalg.lstsq(B, Am - A, rcond=None)[0]
     Kr = np.linalg.lstsq(B, Bm, rcond=None)[0]
-    G, nu = law.gamma, law.k
+    G, nu = law.gamma, law.parameter
     K = B.T @ P @ np.linalg.inv(Am) @ B
 
     def f(t, s):
@@ -126,31 +126,38 @@ def test_simulation_equals_an_independent_numpy_rk4(weight_step):
 def test_every_backend_and_the_batch_agree():
     vm = oc_mod.simulate(LOOP, LAW, tf=4.0)
     comp = oc_mod.simulate(LOOP, LAW, tf=4.0, backend="compiled")
-    laws = [LAW, AdaptiveLaw("mrac", 20.0), None]
+    laws = [LAW, MRAC(20.0), None]
     batch = oc_mod.simulate_batch(LOOP, laws, tf=4.0)
     assert batch[0].meta["backend"] == "batch"
     for a, b in ((vm, comp), (comp, batch[0])):
         np.testing.assert_allclose(b["x"], a["x"], rtol=0, atol=1e-12)
     ref = oc_mod.simulate(LOOP, laws[1], tf=4.0, backend="compiled")
     np.testing.assert_allclose(batch[1]["x"], ref["x"], rtol=0, atol=1e-12)
-    rows = campaign("ocm", [50.0, 100.0], [0.3], [0.0, 0.01], loop=LOOP, tf=2.0)
+    rows = campaign(LOOP, OCM(), gammas=[50.0, 100.0], parameters=[0.3], delays=[0.0, 0.01],
+                    tf=2.0)
     assert len(rows) == 4 and all(r["stable"] for r in rows)
-    one = oc_mod.simulate(LOOP, AdaptiveLaw("ocm", 100.0, 0.3), tf=2.0, delay=0.01,
+    one = oc_mod.simulate(LOOP, OCM(100.0, 0.3), tf=2.0, delay=0.01,
                           backend="compiled").metrics()
     assert rows[3]["tracking_error_l2"] == pytest.approx(one["tracking_error_l2"], rel=1e-12)
 
 
 def test_delay_margin_serial_pool_dask_and_lockstep(executors):
-    tasks = [TDMTask("ocm", 50.0, nu, resolution=4e-3, loop=LOOP) for nu in (0.2, 1.0)]
+    tasks = [TDMTask(OCM(50.0, nu), resolution=4e-3, loop=LOOP) for nu in (0.2, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
     pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
     dask = run_sweep(tdm_task, tasks, executor=executors["dask"], progress=False)
     assert serial == pool == dask
     assert all(0 < r["tdm_s"] < 2.0 for r in serial)
     if shutil.which("gcc"):
-        lock = oc_mod.tdm_curve("ocm", 50.0, [0.2, 1.0], loop=LOOP, executor="lockstep",
+        lock = oc_mod.tdm_curve(LOOP, OCM(50.0), [0.2, 1.0], executor="lockstep",
                                 resolution=4e-3, progress=False)
         assert [r["tdm_s"] for r in lock] == [r["tdm_s"] for r in serial]
+    # the one-point form takes the curve's arguments and gives the curve's row
+    one = oc_mod.delay_margin(LOOP, OCM(50.0, 1.0), resolution=4e-3, backend="vm")
+    assert isinstance(one, oc_mod.analysis.delay_margin.Margin) and one.status == "margin"
+    row = oc_mod.tdm_curve(LOOP, OCM(50.0), [1.0], resolution=4e-3, backend="vm",
+                           executor="serial", progress=False)[0]
+    assert one.to_dict() == row and one.tdm_s == serial[1]["tdm_s"]
 
 
 def test_linear_theory_margin_and_the_fast_limit_analysis():
@@ -162,12 +169,12 @@ def test_linear_theory_margin_and_the_fast_limit_analysis():
 
 
 def test_gain_limit_uses_the_loops_tracking_error():
-    g = oc_mod.gain_limit("mrac", loop=LOOP, tf=4.0, gamma_start=4.0, rel_resolution=0.2)
+    g = oc_mod.gain_limit(LOOP, MRAC(), tf=4.0, gamma_start=4.0, rel_resolution=0.2)
     # over 4 s MRAC passes at every gain up to the cap: the run at 1e7 diverges at 2 ms
     # (stiffness ratio 4.0, measured) and passes once confirmed at smaller steps
     assert g.gamma_max is None and g.searched_up_to == 1e7 and g.evaluations > 24
     assert g.limited_by == "loop" and 1.0 < g.stiffness < 2.0
-    short = oc_mod.gain_limit("mrac", loop=LOOP, tf=4.0, gamma_start=4.0, gamma_cap=1e3,
+    short = oc_mod.gain_limit(LOOP, MRAC(), tf=4.0, gamma_start=4.0, gamma_cap=1e3,
                               rel_resolution=0.2,
                               criterion=GainCriterion(hf_factor=0.5, hf_ratio=0.01))
     assert short.gamma_max is not None and "oscillation" in short.reason  # a stricter test
@@ -191,7 +198,7 @@ def test_theorem_checks_take_the_loop():
 @needs_cc
 def test_generated_c_has_the_loops_sizes_and_matches_python(tmp_path):
     out = tmp_path / "c"
-    oc_mod.write_controller(out, loop=LOOP, law="ocm", gamma=50.0, k=0.3)
+    oc_mod.write_controller(out, loop=LOOP, law=OCM(50.0, 0.3))
     head = (out / "oc_mod_controller.h").read_text()
     assert "#define OC_MOD_NSENSOR 3" in head and "#define OC_MOD_NU 2" in head
     assert "#define OC_MOD_NXC 13" in head  # x_m (3) + Theta (5 x 2)
@@ -203,7 +210,7 @@ def test_generated_c_has_the_loops_sizes_and_matches_python(tmp_path):
     lines = subprocess.run([str(out / "controller_demo"), str(n)], input=text, check=True,
                            capture_output=True, text=True).stdout.strip().splitlines()
     got = np.array([[float(v) for v in ln.split()] for ln in lines[:-1]])
-    f = controller_step(LOOP, "ocm", LOOP.dt)
+    f = controller_step(LOOP, OCM(), LOOP.dt)
     p = controller_params(LOOP, 50.0, 0.3)
     xc = np.concatenate([X0, np.zeros(10)])
     want = []

@@ -11,12 +11,13 @@ import shutil
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, AdaptiveLoop, OcModInputError, Robustness, simulate
+from oc_mod import MRAC, OCM, AdaptiveLoop, OcModInputError, Robustness, simulate
 from oc_mod.analysis.delay_margin import QuietAfter, TDMTask, tdm_curve, tdm_task
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.analysis.margin_check import check_margin
 from oc_mod.app.cli import main
+from oc_mod.laws import EpsMod
 from oc_mod.models import gtm_loop, scalar_loop, two_state_loop, wing_rock_loop
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
@@ -27,7 +28,7 @@ NUS = [round(0.1 * i, 10) for i in range(1, 11)]
 @needs_cc
 @pytest.mark.parametrize("gamma", [60.0, 1e3, 1e5])
 def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
-    rows = tdm_curve("ocm", gamma, NUS, executor="lockstep", progress=False)
+    rows = tdm_curve(None, OCM(gamma), NUS, executor="lockstep", progress=False)
     for r in rows:
         assert r["status"] == "margin", r
         assert r["upper_s"] - r["lower_s"] <= r["resolution_s"] + 1e-12
@@ -36,7 +37,7 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
         assert r["verdict_at_upper"] in ("growing oscillation", "saturated oscillation",
                                          "sustained oscillation", "diverged")
         assert r["horizon_at_lower"] >= 35.0 and r["limited_by"] == "loop"
-        c = check_margin(TDMTask("ocm", gamma, r["nu"]).probe(), r, factor=3.0)
+        c = check_margin(TDMTask(OCM(gamma, r["nu"])).probe(), r, factor=3.0)
         assert c["agrees"], (r["nu"], c)
     assert rows[-1]["tdm_s"] > rows[0]["tdm_s"]  # Fig. 16: the margin grows with nu
     if gamma >= 1e4:
@@ -51,7 +52,7 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
 @needs_cc
 def test_gtm_margin_at_a_large_gain_tends_to_the_linear_theory_as_the_step_shrinks():
     lin = fast_limit_margin(GTM, 0.9).tau  # 0.15617 s
-    margins = [tdm_task(TDMTask("ocm", 1e5, 0.9, dt=dt, resolution=5e-4))["tdm_s"]
+    margins = [tdm_task(TDMTask(OCM(1e5, 0.9), dt=dt, resolution=5e-4))["tdm_s"]
                for dt in (0.005, 0.0025, 0.00125)]
     # measured 0.15344, 0.15469, 0.15531 s: the gap halves with the step (first order, the
     # delay's sampling), and the extrapolation to dt = 0 lands on the theory
@@ -66,7 +67,7 @@ def test_gtm_margin_at_a_large_gain_tends_to_the_linear_theory_as_the_step_shrin
 @pytest.mark.parametrize(("gamma", "nu"), [(1e4, 0.5), (1e5, 1.0)])
 def test_benchmark_margins_agree_with_long_runs_and_the_linear_theory(make, gamma, nu):
     loop = make()
-    task = TDMTask("ocm", gamma, nu, loop=loop)
+    task = TDMTask(OCM(gamma, nu), loop=loop)
     r = tdm_task(task)
     assert r["status"] == "margin"
     assert check_margin(task.probe(), r)["agrees"]
@@ -83,16 +84,16 @@ def test_an_endless_command_is_cut_and_said_or_refused():
     loop = AdaptiveLoop.matched([[1.0]], [[1.0]], [[-1.0]], [[1.0]], basis=lambda x: x,
                                 theta_star=np.array([[0.5]]), command=_square, tf=30.0,
                                 name="square")
-    r = tdm_task(TDMTask("ocm", 100.0, 0.3, loop=loop, resolution=0.01))
+    r = tdm_task(TDMTask(OCM(100.0, 0.3), loop=loop, resolution=0.01))
     assert r["scenario"].startswith("built: the loop's command up to 15 s")
     assert r["status"] == "margin" and r["tdm_s"] > 0.05  # not 0.0 from one run
     assert r["evaluations"] > 2
     own = loop.replace(robustness=Robustness(command=_square))
     with pytest.raises(OcModInputError, match=r"command: .*not over before the judged tail"):
-        tdm_task(TDMTask("ocm", 100.0, 0.3, loop=own))
+        tdm_task(TDMTask(OCM(100.0, 0.3), loop=own))
     # the remedy the message names works
     fixed = loop.replace(robustness=Robustness(command=QuietAfter(_square, 15.0)))
-    assert tdm_task(TDMTask("ocm", 100.0, 0.3, loop=fixed, resolution=0.01))["tdm_s"] == \
+    assert tdm_task(TDMTask(OCM(100.0, 0.3), loop=fixed, resolution=0.01))["tdm_s"] == \
         r["tdm_s"]
 
 
@@ -111,8 +112,8 @@ def test_gain_limits_state_their_criterion_and_both_hold_from_long_runs():
     from oc_mod.analysis.delay_margin import LoopProbe
     from oc_mod.analysis.margin_check import long_run
 
-    osc = gain_limit("mrac", kind="oscillation")
-    stab = gain_limit("mrac", kind="stability")
+    osc = gain_limit(None, MRAC(), kind="oscillation")
+    stab = gain_limit(None, MRAC(), kind="stability")
     assert osc.criterion == "oscillation" and stab.criterion == "stability"
     assert osc.status == stab.status == "limit"
     assert osc.gamma_max == pytest.approx(54.4, abs=0.05)  # the high-frequency share's 0.25
@@ -123,8 +124,8 @@ def test_gain_limits_state_their_criterion_and_both_hold_from_long_runs():
     assert stab.gamma_fail / stab.gamma_max - 1 <= 0.01
     # independently: the run below the limit decays over three horizons, the one at the
     # failing gain does not
-    below = long_run(LoopProbe(GTM, AdaptiveLaw("mrac", 0.98 * stab.gamma_max)), 0.0)
-    above = long_run(LoopProbe(GTM, AdaptiveLaw("mrac", stab.gamma_fail)), 0.0)
+    below = long_run(LoopProbe(GTM, MRAC(0.98 * stab.gamma_max)), 0.0)
+    above = long_run(LoopProbe(GTM, MRAC(stab.gamma_fail)), 0.0)
     assert below.ratio <= 1.05 and above.ratio >= 0.95
 
 
@@ -132,7 +133,7 @@ def test_limited_by_is_the_integrator_past_the_bound():
     # eps1 on the scalar loop at dt = 0.01: its runs pass the split step's bound (2) at the
     # largest gains; oc_mod 0.3 reported limited_by "loop" with a ratio of 19.6 here
     for kind in ("oscillation", "stability"):
-        g = gain_limit("emod", loop=scalar_loop(), dt=0.01, kind=kind)
+        g = gain_limit(scalar_loop(), EpsMod(), dt=0.01, kind=kind)
         assert g.stiffness > 2.0
         assert g.limited_by == "integrator", (kind, g)
 
@@ -143,7 +144,7 @@ def test_a_one_state_mrac_margin_compiles_one_library(caplog, monkeypatch, tmp_p
     monkeypatch.setenv("OC_MOD_CACHE", str(tmp_path))  # from an empty cache
     loop = scalar_loop()
     with caplog.at_level(logging.INFO, logger="oc_mod.compile"):
-        rows = tdm_curve("mrac", 100.0, [0.0], loop=loop, executor="serial", progress=False)
+        rows = tdm_curve(loop, MRAC(100.0), [0.0], executor="serial", progress=False)
     assert rows[0]["status"] == "margin" and rows[0]["evaluations"] > 5
     compiles = [r for r in caplog.records if r.getMessage().startswith("compiling")]
     assert len(compiles) == 1  # every delay, step and horizon of the search: one library
@@ -152,7 +153,7 @@ def test_a_one_state_mrac_margin_compiles_one_library(caplog, monkeypatch, tmp_p
 @needs_cc
 @pytest.mark.parametrize(("gamma", "order"), [(1e4, 2), (1e6, 1)])
 def test_the_weight_step_order_numerics_states_is_the_measured_one(gamma, order):
-    law = AdaptiveLaw("ocm", gamma, 0.1)
+    law = OCM(gamma, 0.1)
     ref = simulate(GTM, law, tf=10.0, dt=0.000125, backend="compiled")
     errs, stated = [], set()
     for dt in (0.005, 0.0025, 0.00125):

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from oc_mod import OcModInputError, scalar_loop, wing_rock_loop
+from oc_mod import OCM, OcModInputError, scalar_loop, wing_rock_loop
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
 
 RHO = (1e-3, 1e-2, 1e-1, 1.0)
@@ -70,7 +70,7 @@ def test_a_failed_solve_is_reported_not_placed():
 
 def test_the_laws_own_front_is_not_dominated():
     r = optimal_adaptation(scalar_loop(), rho=(1e-1,), tf=10.0)
-    front = r.law_front("ocm")
+    front = r.law_front(OCM)
     assert front and all(a.effort <= b.effort and a.J_e > b.J_e
                          for a, b in itertools.pairwise(front))
 

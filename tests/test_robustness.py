@@ -7,9 +7,9 @@ import control
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError
+from oc_mod import MRAC, OCM, OcModInputError
 from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_curve, tdm_task
-from oc_mod.analysis.delay_search import delay_margin
+from oc_mod.analysis.delay_search import search_margin
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_delay_margin
 from oc_mod.analysis.stability import OscillationCriterion
@@ -28,7 +28,7 @@ def test_simulated_margin_of_lti_loop_equals_phase_margin_over_crossover():
     _, pm, _, wc = control.margin(L)
     exact = math.radians(pm) / wc
     res = 1e-3
-    r = delay_margin(LoopProbe(SCALAR, None), resolution=res)
+    r = search_margin(LoopProbe(SCALAR, None), resolution=res)
     assert r.status == "margin" and r.upper_s - r.tdm_s <= res
     # A rate within the criterion's tolerance counts as sustained, so the simulated margin
     # sits below the exact one by at most that tolerance over the rate's sensitivity to
@@ -53,7 +53,7 @@ def test_two_state_lti_margin_by_simulation_and_by_the_characteristic_equation()
     L = control.ss(A0, p.B, -Kx, 0)
     _, pm, _, wc = control.margin(L)
     assert math.isclose(exact, math.radians(pm) / wc, rel_tol=1e-6)
-    r = delay_margin(LoopProbe(p, None), resolution=1e-3)
+    r = search_margin(LoopProbe(p, None), resolution=1e-3)
     assert r.tdm_s - 1e-3 <= exact <= r.upper_s + 1e-3
 
 
@@ -89,7 +89,7 @@ def test_simulated_margins_approach_the_linear_limit(nu):
     p = scalar_loop(basis="linear_bias").replace(theta_star=[[0.5], [0.0]])
     limit = fast_limit_margin(p, nu).tau
     assert math.isclose(limit, fast_limit_margin(SCALAR, nu).tau, rel_tol=1e-12)
-    gaps = {g: abs(delay_margin(LoopProbe(p, AdaptiveLaw("ocm", g, nu)),
+    gaps = {g: abs(search_margin(LoopProbe(p, OCM(g, nu)),
                                 resolution=1e-3).tdm_s - limit) for g in (3.0, 100.0)}
     # measured: nu = 0.2: 0.091 -> 0.0001 s; nu = 0.5: 0.0051 -> 0.0005 s
     assert gaps[100.0] <= 2e-3
@@ -135,13 +135,13 @@ def test_gain_limits_are_the_loops_at_either_step():
     weights its 'limit' is RK4's, found only after confirming at smaller steps, and flagged
     as the integrator's (measured 39821 at 5 ms, 20019 at 10 ms: Gamma dt about 200)."""
     for dt in (0.005, 0.01):
-        mrac = gain_limit("mrac", dt=dt)
+        mrac = gain_limit(None, MRAC(), dt=dt)
         assert mrac.gamma_max == pytest.approx(54.4, rel=0.01) and mrac.limited_by == "loop"
         assert "oscillation" in mrac.reason
-        ocm = gain_limit("ocm", dt=dt)
+        ocm = gain_limit(None, OCM(), dt=dt)
         assert ocm.gamma_max is None and ocm.searched_up_to == 1e7 and ocm.limited_by == "loop"
         assert ocm.stiffness < 1.0  # half the exact step's bound
-    coupled = gain_limit("ocm", weight_step="coupled", dt=0.01)
+    coupled = gain_limit(None, OCM(), weight_step="coupled", dt=0.01)
     assert coupled.limited_by == "integrator" and coupled.gamma_max > 1e4
     assert coupled.stiffness > 2.785  # RK4's bound, passed at the failing gain
 
@@ -162,13 +162,13 @@ def test_gain_limit_confirms_below_its_answer(monkeypatch):
         return Verdict(ok, float("nan"), "fake", 0.01, 2.0, dt)
 
     monkeypatch.setattr(gl._Run, "at", fake)
-    r = gl.gain_limit("mrac", loop=SCALAR, dt=0.01)
+    r = gl.gain_limit(SCALAR, MRAC(), dt=0.01)
     # doubling 1, 2, ..., 512 passes and 1024 fails: bisection alone would answer ~1000
     assert r.gamma_max < 600 <= r.gamma_fail < 700 and r.gamma_fail / r.gamma_max < 1.02
 
 
 def test_sweep_same_results_serial_process_and_dask(executors):
-    tasks = [TDMTask("ocm", 20.0, nu, dt=0.002, resolution=5e-3, loop=SCALAR)
+    tasks = [TDMTask(OCM(20.0, nu), dt=0.002, resolution=5e-3, loop=SCALAR)
              for nu in (0.3, 0.6, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
     pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
@@ -208,9 +208,9 @@ def test_bad_sweep_inputs():
     with pytest.raises(OcModInputError, match="delay"):
         LoopProbe(SCALAR)(-0.1)
     with pytest.raises(OcModInputError, match="nu"):
-        tdm_curve("ocm", 10.0, [0.0], executor="serial", progress=False)
+        tdm_curve(None, OCM(10.0), [0.0], executor="serial", progress=False)
     with pytest.raises(OcModInputError, match="resolution"):
-        delay_margin(LoopProbe(SCALAR), resolution=0.0)
+        search_margin(LoopProbe(SCALAR), resolution=0.0)
 
 
 @pytest.mark.parametrize("gamma", [1e3, 3e3, 1e5])
@@ -220,7 +220,7 @@ def test_scalar_margin_at_large_gains_is_the_loops(gamma):
     loop); RK4 on the weights reported 0.2156 s at 1e3 and 0.0444 s at 3e3 at dt = 1 ms.
     With the exact weight step: 0.2731 s at each gain (measured), the verdict the loop's."""
     loop = scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0)
-    r = tdm_task(TDMTask("ocm", gamma, 0.5, dt=1e-3, loop=loop))
+    r = tdm_task(TDMTask(OCM(gamma, 0.5), dt=1e-3, loop=loop))
     assert abs(r["tdm_s"] - math.acos(0.75) / math.sqrt(7.0)) < 2e-3
     assert r["limited_by"] == "loop" and r["weight_step"] == "exact"
     assert r["stiffness_ratio"] < 1.0
@@ -233,7 +233,7 @@ def test_bisection_stops_at_the_floating_point_spacing():
     from oc_mod.analysis.stability import Verdict
 
     t0 = time.perf_counter()
-    r = delay_margin(lambda tau: Verdict(tau < 0.1, math.nan, "fake"), resolution=1e-300)
+    r = search_margin(lambda tau: Verdict(tau < 0.1, math.nan, "fake"), resolution=1e-300)
     assert time.perf_counter() - t0 < 5.0
     assert r.tdm_s < 0.1 <= r.upper_s and r.upper_s - r.tdm_s <= 2 * math.ulp(0.1)
 
@@ -247,4 +247,4 @@ def test_a_delay_as_long_as_the_horizon_is_refused():
     from oc_mod import simulate
 
     with pytest.raises(OcModInputError, match=r"delay: .* not shorter than the horizon"):
-        simulate(SCALAR, AdaptiveLaw("mrac", 10.0), tf=1.0, delay=1.0)
+        simulate(SCALAR, MRAC(10.0), tf=1.0, delay=1.0)

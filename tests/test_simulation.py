@@ -8,7 +8,16 @@ import pytest
 import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 
-from oc_mod import AdaptiveLaw, OcModInputError, SimulationResult, gtm_loop, simulate
+from oc_mod import (
+    MRAC,
+    OCM,
+    EpsMod,
+    OcModInputError,
+    SigmaMod,
+    SimulationResult,
+    gtm_loop,
+    simulate,
+)
 from oc_mod.loops.functions import loop_functions
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, damaged_gtm
@@ -18,12 +27,12 @@ QUIET = PitchDoublets(count=0)
 LINEAR = gtm_loop(command=QUIET, saturation=False)
 
 
-def _layout(loop, law="baseline"):
+def _layout(loop, law=None):
     fns = loop_functions(loop, law)
     return fns, fns.states, fns.states["J"].stop
 
-SECTION_IV = {"baseline": None, "mrac": AdaptiveLaw("mrac", 60.0),
-              "emod": AdaptiveLaw("emod", 800.0, 0.1), "ocm": AdaptiveLaw("ocm", 2580.0, 0.1)}
+SECTION_IV = {"baseline": None, "mrac": MRAC(60.0),
+              "eps1": EpsMod(800.0, 0.1), "ocm": OCM(2580.0, 0.1)}
 
 
 def _state(res: SimulationResult, loop) -> np.ndarray:
@@ -61,8 +70,8 @@ def test_integrator_order_loglog(method, order, dts):
 
 def _scipy_run(loop, law_name, law, tf, delay=0.0):
     """The same loop through solve_ivp (DOP853), from the same rhs Function."""
-    gamma, k = (0.0, 0.0) if law is None else (law.gamma, law.k)
-    fns, st, ny = _layout(loop, law_name)
+    gamma, k = (0.0, 0.0) if law is None else (law.gamma, law.parameter)
+    fns, st, ny = _layout(loop, law)
     f, u_sl = fns.rhs, st["u_act"]
 
     def rhs(t, y):
@@ -158,14 +167,14 @@ def test_design_equal_truth_tracks_reference_exactly():
     assert errs[1] < errs[0] / 5
 
 
-@pytest.mark.parametrize("law_name", ["mrac", "sigma", "emod", "ocm"])
+@pytest.mark.parametrize("law_name", ["mrac", "sigma", "eps1", "ocm"])
 def test_weight_update_is_the_table1_function(law_name):
     loop = gtm_loop()
-    law = {"sigma": AdaptiveLaw("sigma", 50.0, 0.3)}.get(law_name, SECTION_IV.get(law_name))
-    fns, st, ny = _layout(loop, law_name)
+    law = {"sigma": SigmaMod(50.0, 0.3)}.get(law_name, SECTION_IV.get(law_name))
+    fns, st, ny = _layout(loop, law)
     rng = np.random.default_rng(0)
     y = rng.normal(scale=0.05, size=ny)
-    ydot = np.asarray(fns.rhs(y, np.zeros(3), y[st["u_act"]], law.gamma, law.k)[0]).ravel()
+    ydot = np.asarray(fns.rhs(y, np.zeros(3), y[st["u_act"]], law.gamma, law.parameter)[0]).ravel()
     xc = y[st["xc"]]
     S = {"x": y[0:3], "z": y[3:9], "u": y[st["u_act"]], "Theta": y[st["Theta"]],
          "xm": xc[0:3], "ixm": xc[3:6], "ix": xc[6:9]}
@@ -184,14 +193,14 @@ def test_weight_update_is_the_table1_function(law_name):
     if law_name == "ocm":  # eq. (91), typed: -Gamma Phi (e'PB + nu Phi'Theta K_i^-2)
         Ki = -rm.Am[3:, :3]
         eq91 = -law.gamma * np.outer(Phi, e @ loop.P @ rm.B
-                                     + law.k * Phi @ Theta @ np.linalg.matrix_power(
+                                     + law.parameter * Phi @ Theta @ np.linalg.matrix_power(
                                          np.linalg.inv(Ki), 2))
         np.testing.assert_allclose(got, eq91, rtol=1e-10, atol=1e-12)
 
 
 def test_divergence_is_reported_without_nan():
     # Without position limits a huge gain makes RK4 at 5 ms blow up numerically.
-    res = simulate(gtm_loop(saturation=False), AdaptiveLaw("mrac", 1e5), dt=0.005, tf=10.0)
+    res = simulate(gtm_loop(saturation=False), MRAC(1e5), dt=0.005, tf=10.0)
     assert not res.stable
     assert res.diverged_at is not None and 0 < res.diverged_at < 10.0
     assert res.divergence_reason
@@ -207,7 +216,7 @@ def test_save_load_roundtrip(tmp_path):
     p = res.save(tmp_path / "run")
     assert p.suffix == ".npz"
     back = SimulationResult.load(p)
-    assert back.law == "ocm" and back.gamma == 2580.0 and back.stable
+    assert back.law.name == "ocm" and back.law.gain == 2580.0 and back.stable
     for k, v in res.signals.items():
         np.testing.assert_array_equal(back[k], v)
     with pytest.raises(OcModInputError, match="exists"):
@@ -235,11 +244,11 @@ def test_bad_law_and_models():
     with pytest.raises(OcModInputError, match="law"):
         simulate(None, "mrac", tf=1.0)
     with pytest.raises(OcModInputError, match="loop"):
-        simulate(AdaptiveLaw("mrac", 60.0), tf=1.0)
+        simulate(MRAC(60.0), tf=1.0)
     with pytest.raises(OcModInputError, match="loop"):
         simulate(42)
     with pytest.raises(OcModInputError, match="Gamma"):
-        simulate(None, AdaptiveLaw("mrac", np.eye(35)), tf=1.0)
+        simulate(None, MRAC(np.eye(35)), tf=1.0)
     with pytest.raises(OcModInputError, match="A12"):
         dataclasses.replace(damaged_gtm(), A12=np.zeros((3, 5)))
     with pytest.raises(OcModInputError, match="B1"):

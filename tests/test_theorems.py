@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from oc_mod import simulate
 from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, moving_average
 from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_grid, theorem_rows
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import OCM
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def test_scalar_constants_against_closed_forms():
 def test_measured_constants_against_the_run():
     prob = BENCHMARKS["scalar_linear"]
     gamma, nu, T0 = 10.0, 0.5, 2 * math.pi
-    res = simulate(prob, AdaptiveLaw("ocm", gamma, nu), tf=20.0, dt=0.001, extended=True)
+    res = simulate(prob, OCM(gamma, nu), tf=20.0, dt=0.001, extended=True)
     c = measured_constants(prob, res, gamma, nu, T0)
     x = res["x"][:, 0]
     # varphi = sup |theta* x|, gamma = inf of the T0-window mean of Gamma x^2

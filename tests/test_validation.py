@@ -5,8 +5,19 @@ import json
 import numpy as np
 import pytest
 
-from oc_mod import AdaptiveLaw, OcModInputError, ReferenceModel, analyze
+from oc_mod import OcModInputError, ReferenceModel, analyze
 from oc_mod.app.cli import main
+from oc_mod.laws import (
+    MRAC,
+    OCM,
+    Baseline,
+    EpsMod,
+    FastLimit,
+    SigmaMod,
+    as_law,
+    law_from_fields,
+    law_from_name,
+)
 
 AM = [[0.0, 1.0], [-2.0, -3.0]]
 B = [[0.0], [1.0]]
@@ -41,22 +52,42 @@ def test_nu_must_be_positive(nu):
 
 
 @pytest.mark.parametrize(
-    ("args", "param"),
+    ("make", "param"),
     [
-        (("ocm", [[1.0, 2.0], [0.0, 1.0]], 0.1), "Gamma"),
-        (("ocm", [[1.0, 0.0], [0.0, -1.0]], 0.1), "Gamma"),
-        (("ocm", -5.0, 0.1), "Gamma"),
-        (("ocm", 5.0, 0.0), "nu"),
-        (("sigma", 5.0, -1.0), "sigma"),
-        (("emod", 5.0), "mu"),
-        (("mrac", 5.0, 1.0), "k"),
-        (("lms", 5.0, 1.0), "law"),
+        (lambda: OCM([[1.0, 2.0], [0.0, 1.0]], 0.1), "Gamma"),
+        (lambda: OCM([[1.0, 0.0], [0.0, -1.0]], 0.1), "Gamma"),
+        (lambda: OCM(-5.0, 0.1), "Gamma"),
+        (lambda: OCM(5.0, 0.0), "nu"),
+        (lambda: SigmaMod(5.0, -1.0), "sigma"),
+        (lambda: EpsMod(5.0, 0.0), "mu"),
+        (lambda: FastLimit(float("nan")), "nu"),
+        (lambda: law_from_name("mrac", 5.0, 1.0), "parameter"),
+        (lambda: law_from_name("baseline", 5.0), "gamma"),
+        (lambda: law_from_name("lms", 5.0), "law"),
+        (lambda: as_law("ocm"), "law"),
+        (lambda: MRAC(5.0).with_parameter(0.1), "parameter"),
     ],
 )
-def test_adaptive_law_errors(args, param):
+def test_adaptive_law_errors(make, param):
     with pytest.raises(OcModInputError) as info:
-        AdaptiveLaw(*args)
+        make()
     assert info.value.parameter == param
+
+
+def test_each_law_names_its_own_parameter_and_defaults():
+    # Section IV's gains are each class's defaults; the parameter is named by the law
+    assert OCM() == OCM(2580.0, 0.1) and OCM(nu=0.3).nu == 0.3 and OCM(nu=0.3).parameter == 0.3
+    assert EpsMod().fields() == {"law": "eps1", "gamma": 800.0, "mu": 0.1}
+    assert MRAC().fields() == {"law": "mrac", "gamma": 60.0}
+    assert SigmaMod(gamma=10.0).fields() == {"law": "sigma", "gamma": 10.0, "sigma": 0.1}
+    assert FastLimit(0.2).fields() == {"law": "fast_limit", "gamma": 0.0, "nu": 0.2}
+    assert law_from_name("emod") == EpsMod()  # the old name is an alias
+    for law in (Baseline(), MRAC(3.0), SigmaMod(4.0, 0.2), EpsMod(5.0, 0.3), OCM(6.0, 0.4),
+                FastLimit(0.5)):
+        assert law_from_fields(law.fields()) == law
+        assert not hasattr(law, "k")
+    # files written before the law family: "k" for the parameter, "emod" for eps1
+    assert law_from_fields({"law": "emod", "gamma": 800.0, "k": 0.2}) == EpsMod(800.0, 0.2)
 
 
 def _cli(capsys, *argv):

@@ -64,14 +64,14 @@ def test_the_table_names_no_unused_option():
 
 _JSON_RUNS = [
     ["analyze", "--nu", "0.5", "--loop", "scalar"],
-    ["simulate", "--loop", "scalar", "--law", "emod", "--gamma", "50", "--mu", "0.2",
+    ["simulate", "--loop", "scalar", "--law", "eps1", "--gamma", "50", "--mu", "0.2",
      "--delay", "0.01", "--tf", "1", "--dt", "0.002", "--method", "heun"],
     ["campaign", "--loop", "scalar", "--law", "sigma", "--gamma", "10", "--sigma", "0.3",
      "--tf", "1", "--workers", "1"],
     ["tdm", "--loop", "scalar", "--linear", "--nu", "0.5"],
     ["tdm", "--loop", "scalar", "--law", "ocm", "--gamma", "10", "--nu", "0.2",
      "--resolution", "0.05", "--tau-max", "0.5", "--workers", "1"],
-    ["gain-limit", "--loop", "scalar", "--law", "emod", "--mu", "0.3", "--method", "heun"],
+    ["gain-limit", "--loop", "scalar", "--law", "eps1", "--mu", "0.3", "--method", "heun"],
     ["gain-limit", "--loop", "scalar", "--law", "ocm"],
     ["theorems", "--problem", "scalar_linear", "--gamma", "10", "--nu", "0.5", "--workers", "1"],
 ]
@@ -96,8 +96,8 @@ def test_json_keys_are_the_option_names(args):
             except ValueError:
                 assert row[key] == value, (flag, row)
         law = row.get("law")
-        if law in ("ocm", "emod", "sigma"):  # the parameter by its own name, never null
-            pname = {"ocm": "nu", "emod": "mu", "sigma": "sigma"}[law]
+        if law in ("ocm", "eps1", "sigma"):  # the parameter by its own name, never null
+            pname = {"ocm": "nu", "eps1": "mu", "sigma": "sigma"}[law]
             assert row[pname] is not None and row[pname] > 0, row
     if args[0] == "gain-limit" and "ocm" in args and "--nu" not in args:
         assert rows[0]["nu"] == 0.1  # the default it used, not null
@@ -108,7 +108,7 @@ def test_compare_rows_name_each_law_parameter(tmp_path):
                          str(tmp_path / "c"), "--json"])
     assert status == 0
     rows = {r["law"]: r for r in json.loads(text)}
-    assert rows["ocm"]["nu"] == 0.1 and rows["emod"]["mu"] == 0.1
+    assert rows["ocm"]["nu"] == 0.1 and rows["eps1"]["mu"] == 0.1
     assert "nu" not in rows["mrac"] and "mu" not in rows["ocm"]
 
 

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg as sla
 
 import oc_mod
-from oc_mod import AdaptiveLaw, simulate
+from oc_mod import OCM, simulate
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import (
     derive_weight_flow,
@@ -43,7 +43,7 @@ def _expm_step(law, e, Phi, Th, h, gamma, P, B, Am, k):
         (m, p), order="F")
 
 
-@pytest.mark.parametrize("law", ["mrac", "sigma", "emod", "ocm"])
+@pytest.mark.parametrize("law", ["mrac", "sigma", "eps1", "ocm"])
 @pytest.mark.parametrize(("n", "m", "p"), SIZES)
 def test_exact_step_equals_expm_of_the_frozen_weight_ode(law, n, m, p):
     rng = np.random.default_rng(100 * n + 10 * m + p)
@@ -89,14 +89,14 @@ def test_affine_form_of_table_1():
     e, k = rng.normal(size=n), 0.7
     g = B.T @ P @ e
     K = B.T @ P @ np.linalg.inv(Am) @ B
-    want_a = {"mrac": 0.0, "sigma": k, "emod": k * np.linalg.norm(g), "ocm": 0.0}
-    for law in ("mrac", "sigma", "emod", "ocm"):
+    want_a = {"mrac": 0.0, "sigma": k, "eps1": k * np.linalg.norm(g), "ocm": 0.0}
+    for law in ("mrac", "sigma", "eps1", "ocm"):
         flow = derive_weight_flow(law, n, p)
         a, c0, L = (np.asarray(v, float) for v in flow.terms(e, P, B, Am, k))
         np.testing.assert_allclose(a.ravel()[0], want_a[law], atol=1e-14)
         np.testing.assert_allclose(c0.ravel(), g, atol=1e-14)
         np.testing.assert_allclose(L, -k * K.T if law == "ocm" else 0 * K, atol=1e-14)
-        assert flow.has_damping == (law in ("sigma", "emod"))
+        assert flow.has_damping == (law in ("sigma", "eps1"))
         assert flow.has_coupling == (law == "ocm")
 
 
@@ -128,7 +128,7 @@ def _x(law, dt, ws, tf=5.0, backend="compiled"):
 def test_exact_step_is_second_order_at_moderate_gain():
     """Log-log slope of the error at the final time against RK4 on the weights at a tiny
     step (fourth order there: a second method), OCM Gamma = 100."""
-    law = AdaptiveLaw("ocm", 100.0, 0.5)
+    law = OCM(100.0, 0.5)
     ref = _x(law, 1e-5, "coupled")[-1]
     dts = (0.01, 0.005, 0.0025, 0.00125)
     errs = [abs(_x(law, dt, "exact")[-1] - ref) for dt in dts]
@@ -141,7 +141,7 @@ def test_exact_step_at_large_gain_against_a_tiny_step(gamma):
     """At Gamma = 1e4 and 1e6 and dt = 1 ms (Gamma dt up to 1000, far past RK4's 2.785)
     the exact step stays within 1e-3 of RK4 on the weights at a step small enough for RK4
     (measured 1.0e-4 / 2.0e-4); RK4 at 1 ms diverges at 1e6."""
-    law = AdaptiveLaw("ocm", gamma, 0.5)
+    law = OCM(gamma, 0.5)
     fine = 2e-6 if gamma > 1e5 else 2e-5
     ref = _x(law, fine, "coupled", tf=2.0)[:: round(1e-3 / fine)]
     got = _x(law, 1e-3, "exact", tf=2.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import oc_mod
-from oc_mod import AdaptiveLaw, AdaptiveLoop, OcModInputError
+from oc_mod import MRAC, OCM, AdaptiveLoop, OcModInputError
 
 W = [0.8, 0.2314, 0.6918, -0.6245, 0.0095, 0.0214]
 A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
@@ -23,7 +23,7 @@ def user_loop(**kw):
         command=lambda t: [0.35 * np.tanh(5 * np.sin(0.3 * t))], **kw)
 
 
-@pytest.mark.parametrize("law", [AdaptiveLaw("mrac", 100.0), AdaptiveLaw("ocm", 100.0, 0.1)],
+@pytest.mark.parametrize("law", [MRAC(100.0), OCM(100.0, 0.1)],
                          ids=["mrac", "ocm"])
 def test_wing_rock_against_python_control(law):
     loop = user_loop()
@@ -47,12 +47,12 @@ def test_wing_rock_against_python_control(law):
 
 def test_built_in_wing_rock_equals_the_user_loop_and_lanes_equal_runs():
     built = oc_mod.wing_rock_loop()
-    law = AdaptiveLaw("ocm", 100.0, 0.1)
+    law = OCM(100.0, 0.1)
     a = oc_mod.simulate(built, law, tf=5.0)
     b = oc_mod.simulate(user_loop(), law, tf=5.0)
     np.testing.assert_allclose(a["x"], b["x"], rtol=0, atol=1e-13)
     assert set(a.signals) >= {"phi", "p", "phi_m", "p_m", "x", "x_m", "u", "r"}
-    laws = [AdaptiveLaw("mrac", 100.0), law, None]
+    laws = [MRAC(100.0), law, None]
     batch = oc_mod.simulate_batch(built, laws, tf=5.0)
     for lw, res in zip(laws, batch, strict=True):
         single = oc_mod.simulate(built, lw, tf=5.0, backend="compiled")

@@ -120,8 +120,8 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
                               "extended=True)")
     if not res.stable:
         raise OcModInputError("res", f"diverged at {res.diverged_at:g} s: no adjoint to compare")
-    if res.law in ("baseline", "fast_limit"):
-        raise OcModInputError("res", f"law {res.law} has no weights: the sweep's S Theta' Phi "
+    if not res.law.adapts:
+        raise OcModInputError("res", f"law {res.law.name} has no weights: the sweep's S Theta' Phi "
                               "term is undefined")
     rm = res.loop.reference
     n, p = rm.n, rm.p
@@ -149,7 +149,7 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
     p_true = back[:, ::-1].T
     P_ss = np.asarray(rm.P)
     S_ss = np.asarray(d.steady_S(rm.Am, rm.B, P_ss))
-    nu = res.k if res.law == "ocm" else 0.0
+    nu = res.law.parameter if res.law.name == "ocm" else 0.0
     p_sweep = e @ P_ss.T + w @ S_ss.T
     p_25 = e @ P_ss.T + nu * (w @ S_ss.T)
     # where the sweep's error comes from: the terms of (21), each filtered backward

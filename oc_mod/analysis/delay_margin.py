@@ -12,24 +12,25 @@ margins: :mod:`oc_mod.analysis.lti`; a check against longer runs:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from oc_mod.analysis.delay_search import (
     TDMResult,
-    delay_margin,
     delay_search,
     lockstep_delay_margins,
+    search_margin,
 )
 from oc_mod.analysis.probe import LoopProbe, QuietAfter, margin_command, saturated
 from oc_mod.analysis.stability import Verdict
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import KINDS, law_fields, make_law
+from oc_mod.laws import Law, as_law
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.validation import check_positive
 
-__all__ = ["LoopProbe", "QuietAfter", "TDMTask", "margin_command", "saturated", "tdm_curve",
-           "tdm_task"]
+__all__ = ["LoopProbe", "Margin", "QuietAfter", "TDMTask", "delay_margin", "margin_command",
+           "saturated", "tdm_curve", "tdm_task"]
 
 
 @dataclass(frozen=True)
@@ -38,12 +39,8 @@ class TDMTask:
 
     Parameters
     ----------
-    law : str
-        ``baseline``, ``mrac``, ``sigma``, ``emod`` or ``ocm``.
-    gamma : float
-        Adaptive gain.
-    k : float
-        The law's parameter (``nu``, ``mu`` or ``sigma``; 0 for MRAC and baseline).
+    law : Law
+        The law and its gains (not :class:`~oc_mod.laws.FastLimit`).
     dt : float or None
         Step, s (the loop's robustness scenario by default).
     resolution : float
@@ -60,9 +57,7 @@ class TDMTask:
         How the weights are stepped (:func:`oc_mod.simulate`).
     """
 
-    law: str
-    gamma: float
-    k: float = 0.0
+    law: Law
     dt: float | None = None
     resolution: float = 1e-3
     tau_max: float = 2.0
@@ -72,27 +67,140 @@ class TDMTask:
     weight_step: str = "exact"
 
     def __post_init__(self) -> None:
-        if self.law not in KINDS or self.law == "fast_limit":
-            raise OcModInputError("law", f"must be one of baseline, mrac, sigma, emod, ocm, got "
-                                  f"{self.law!r}")
-        check_positive("gamma", self.gamma, allow_zero=self.law == "baseline")
+        law = as_law(self.law)
+        if law.name == "fast_limit":
+            raise OcModInputError("law", "the fast-adaptation limit's margin is the linear "
+                                  "theory's (fast_limit_margin), not a search by simulation")
+        law.gain  # noqa: B018 - a matrix Gamma is refused before any run
+        object.__setattr__(self, "law", law)
         if self.dt is not None:
             check_positive("dt", self.dt)
         check_positive("resolution", self.resolution)
         check_positive("tau_max", self.tau_max)
-        if KINDS[self.law]:
-            check_positive(KINDS[self.law], self.k)
 
     def probe(self, backend: str | None = None) -> LoopProbe:
         """The probe of this task."""
-        law = make_law(self.law, self.gamma, self.k if KINDS[self.law] else None) \
-            if self.law != "baseline" else None
-        return LoopProbe(self.loop, law, dt=self.dt, tf=self.tf,
+        return LoopProbe(self.loop, self.law, dt=self.dt, tf=self.tf,
                          backend=backend or self.backend, weight_step=self.weight_step)
 
 
+@dataclass(frozen=True)
+class Margin:
+    """A delay margin of a loop under a law, with its evidence (:func:`delay_margin`).
+
+    Attributes
+    ----------
+    loop : str
+        The loop's name.
+    law : Law
+        The law and its gains.
+    result : TDMResult
+        The search's answer: ``status``, ``tdm_s`` (None unless a margin), the bracket
+        and the verdicts at its two ends.
+    scenario : str
+        How the margin runs' command was chosen.
+    dt : float
+        Step of the runs, s.
+    weight_step, backend : str
+        How the weights were stepped and where the runs ran.
+    """
+
+    loop: str
+    law: Law
+    result: TDMResult
+    scenario: str
+    dt: float
+    weight_step: str
+    backend: str
+
+    @property
+    def tdm_s(self) -> float | None:
+        """The margin, s (None unless ``status`` is ``"margin"``)."""
+        return self.result.tdm_s
+
+    @property
+    def status(self) -> str:
+        """``"margin"``, ``"stable up to the cap"`` or ``"undecided"``."""
+        return self.result.status
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON row (:func:`tdm_task`): the law's fields, the answer and its evidence.
+
+        Returns
+        -------
+        dict
+        """
+        r = self.result
+        row: dict[str, object] = {"loop": self.loop, **self.law.fields()}
+        lo, hi = r.at_lower, r.at_upper
+        row.update(status=r.status, tdm_s=r.tdm_s, lower_s=r.lower_s, upper_s=r.upper_s,
+                   resolution_s=r.resolution, evaluations=r.evaluations,
+                   verdict_at_lower=lo.reason if lo else None,
+                   rate_at_lower=lo.growth_rate if lo else None,
+                   horizon_at_lower=lo.horizon if lo else None,
+                   verdict_at_upper=r.verdict_at_upper or None,
+                   rate_at_upper=hi.growth_rate if hi else None,
+                   horizon_at_upper=hi.horizon if hi else None,
+                   amplitude_at_upper=hi.amplitude if hi and not hi.stable else None,
+                   frequency_at_upper=hi.frequency if hi and not hi.stable else None,
+                   rate_tolerance=(hi or lo).tolerance if (hi or lo) else None,
+                   limited_by=r.limited_by, stiffness_ratio=r.stiffness,
+                   scenario=self.scenario, weight_step=self.weight_step, dt=self.dt,
+                   backend=self.backend)
+        # a number not measured is None (NaN never compares equal, and JSON has none)
+        return {k: None if isinstance(v, float) and math.isnan(v) else v
+                for k, v in row.items()}
+
+
+def delay_margin(loop: object, law: Law | None, *, dt: float | None = None,
+                 resolution: float = 1e-3, tau_max: float = 2.0, tf: float | None = None,
+                 backend: str = "auto", weight_step: str = "exact") -> Margin:
+    """The delay margin of ``loop`` under ``law`` by simulation, with its evidence.
+
+    :func:`tdm_curve` takes the same arguments (and the law parameter's values).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop or None
+        The loop (None: the damaged GTM).
+    law : Law or None
+        The law and its gains (None: the baseline).
+    dt : float, optional
+        Step, s (the loop's robustness scenario's by default).
+    resolution : float, optional
+        Bisection resolution, s.
+    tau_max : float, optional
+        Largest delay tried, s: a loop stable up to it gets no margin
+        (``"stable up to the cap"``).
+    tf : float, optional
+        Horizon of each run (the scenario's by default).
+    backend : {"auto", "vm", "compiled"}, optional
+        Where the runs run.
+    weight_step : {"exact", "coupled"}, optional
+        How the weights are stepped (:func:`oc_mod.simulate`).
+
+    Returns
+    -------
+    Margin
+    """
+    return _margin(TDMTask(as_law(law), dt=dt, resolution=resolution, tau_max=tau_max,
+                           loop=loop, tf=tf, backend=backend, weight_step=weight_step))
+
+
+def _margin(task: TDMTask) -> Margin:
+    backend = resolve_backend(task.backend)
+    probe = task.probe(backend)
+    r = search_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
+    return _wrap(task, r, backend, probe)
+
+
+def _wrap(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe) -> Margin:
+    return Margin(probe.loop.name, task.law, r, probe.command[1], probe.scenario[0],
+                  task.weight_step, backend)
+
+
 def tdm_task(task: TDMTask) -> dict[str, object]:
-    """Find one delay margin; the row of a Fig. 16 table.
+    """Find one delay margin; the row of a Fig. 16 table (:meth:`Margin.to_dict`).
 
     Parameters
     ----------
@@ -112,50 +220,23 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
         chosen), ``weight_step``, ``dt``, ``backend`` (where the simulations ran). A value
         not measured is ``None``.
     """
-    backend = resolve_backend(task.backend)
-    probe = task.probe(backend)
-    r = delay_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
-    return _tdm_row(task, r, backend, probe)
+    return _margin(task).to_dict()
 
 
-def _tdm_row(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe
-             ) -> dict[str, object]:
-    row: dict[str, object] = {"loop": probe.loop.name,
-                              **law_fields(task.law, task.gamma, task.k)}
-    lo, hi = r.at_lower, r.at_upper
-    row.update(status=r.status, tdm_s=r.tdm_s, lower_s=r.lower_s, upper_s=r.upper_s,
-               resolution_s=r.resolution, evaluations=r.evaluations,
-               verdict_at_lower=lo.reason if lo else None,
-               rate_at_lower=lo.growth_rate if lo else None,
-               horizon_at_lower=lo.horizon if lo else None,
-               verdict_at_upper=r.verdict_at_upper or None,
-               rate_at_upper=hi.growth_rate if hi else None,
-               horizon_at_upper=hi.horizon if hi else None,
-               amplitude_at_upper=hi.amplitude if hi and not hi.stable else None,
-               frequency_at_upper=hi.frequency if hi and not hi.stable else None,
-               rate_tolerance=(hi or lo).tolerance if (hi or lo) else None,
-               limited_by=r.limited_by, stiffness_ratio=r.stiffness,
-               scenario=probe.command[1], weight_step=task.weight_step,
-               dt=probe.scenario[0], backend=backend)
-    # a number that was not measured is None (NaN never compares equal, and JSON has none)
-    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
-
-
-def tdm_curve(law: str, gamma: float, values: list[float], *, loop: object = None,
+def tdm_curve(loop: object, law: Law, values: Sequence[float] | None = None, *,
               executor: object = "process", workers: int | None = None, progress: bool = True,
               **kw: object) -> list[dict[str, object]]:
-    """Delay margin against the law's parameter (Fig. 16 for ``law="ocm"``), in parallel.
+    """Delay margin against the law's parameter (Fig. 16 for OCM), in parallel.
 
     Parameters
     ----------
-    law : str
-        The law.
-    gamma : float
-        Adaptive gain.
-    values : list of float
-        The law's parameter values (``nu`` for OCM); ignored for MRAC and the baseline.
-    loop : AdaptiveLoop, optional
-        The loop (the damaged GTM by default).
+    loop : AdaptiveLoop or None
+        The loop (None: the damaged GTM).
+    law : Law
+        The law and its gains, e.g. ``OCM(gamma=2580)``.
+    values : sequence of float, optional
+        Values of the law's own parameter (``nu`` for OCM), one margin each; omitted (or
+        a law without a parameter): the one margin of ``law`` as given.
     executor : Executor, "process", "serial" or "lockstep", optional
         See :func:`oc_mod.analysis.sweep.run_sweep`. ``"lockstep"``: every value's search
         advanced together in this process, each round's runs one
@@ -166,20 +247,22 @@ def tdm_curve(law: str, gamma: float, values: list[float], *, loop: object = Non
     progress : bool, optional
         Progress bar.
     **kw
-        Further :class:`TDMTask` fields (``dt``, ``resolution``, ``tau_max``, ``tf``).
+        As for :func:`delay_margin`: ``dt``, ``resolution``, ``tau_max``, ``tf``,
+        ``backend``, ``weight_step``.
 
     Returns
     -------
     list of dict
+        One :meth:`Margin.to_dict` row per value.
     """
-    if law in KINDS and KINDS[law] is None:
-        values = [0.0]
-    tasks = [TDMTask(law, float(gamma), float(v), loop=loop, **kw)  # type: ignore[arg-type]
-             for v in values]
+    law = as_law(law)
+    laws = [law] if values is None or law.parameter_name is None else \
+        [law.with_parameter(float(v)) for v in values]
+    tasks = [TDMTask(one, loop=loop, **kw) for one in laws]  # type: ignore[arg-type]
     if executor == "lockstep":
         return _tdm_lockstep(tasks, workers, progress)
     return run_sweep(tdm_task, tasks, executor=executor, workers=workers, progress=progress,
-                     desc=f"TDM {law}")
+                     desc=f"TDM {law.name}")
 
 
 def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
@@ -189,7 +272,7 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
 
     if tasks[0].backend == "vm" or resolve_backend(tasks[0].backend) != "compiled":
         return run_sweep(tdm_task, tasks, executor="serial", progress=progress,
-                         desc=f"TDM {tasks[0].law}")
+                         desc=f"TDM {tasks[0].law.name}")
     probes = [t.probe("compiled") for t in tasks]
     searches = [delay_search(resolution=t.resolution, tau_max=t.tau_max) for t in tasks]
 
@@ -201,8 +284,9 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
         return probes[0].many([probes[i].law for i in ids], taus, threads=threads,
                               width=width)
 
-    with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law} (lock-step)",
+    with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law.name} (lock-step)",
               disable=None if progress else True, leave=False) as bar:
         results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
-    return [_tdm_row(t, r, "batch", p) for t, r, p in zip(tasks, results, probes, strict=True)]
+    return [_wrap(t, r, "batch", p).to_dict()
+            for t, r, p in zip(tasks, results, probes, strict=True)]
 

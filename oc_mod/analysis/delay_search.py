@@ -12,7 +12,7 @@ from oc_mod.analysis.search import Bracket, bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
 from oc_mod.validation import check_positive
 
-__all__ = ["STATUSES", "TDMResult", "delay_margin", "delay_search", "lockstep_delay_margins"]
+__all__ = ["STATUSES", "TDMResult", "delay_search", "lockstep_delay_margins", "search_margin"]
 
 
 #: What a margin search ended in.
@@ -126,9 +126,10 @@ def _verdicts(search: Generator, resolution: float) -> Generator[float, Verdict,
                          at_lo, at_hi)
 
 
-def delay_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
+def search_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
                  tau_max: float = 2.0, tau_start: float = 0.02) -> TDMResult:
-    """Bracket and bisect the largest stable delay.
+    """Bracket and bisect the largest stable delay that ``probe`` finds (any probe: the
+    loop-and-law form is :func:`oc_mod.analysis.delay_margin.delay_margin`).
 
     Parameters
     ----------

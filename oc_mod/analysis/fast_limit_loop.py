@@ -27,7 +27,7 @@ import numpy as np
 
 from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import LAWS, FastLimit
 from oc_mod.loops.functions import loop_functions
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_fast_limit
@@ -104,7 +104,7 @@ class FastLimitLoop:
 @lru_cache(maxsize=32)
 def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
     """``(y, r, nu) -> (y_dot, d y_dot / dy)`` on the kept states, built once per loop."""
-    fns = loop_functions(loop, kind)
+    fns = loop_functions(loop, LAWS[kind]())
     st = fns.states
     ny = st["J"].stop
     y, r, nu = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("nu")
@@ -222,7 +222,7 @@ def settles(loop: object, nu: float, *, tf: float = 40.0, dt: float | None = Non
     xc_eq = lim.equilibrium[len(lim.equilibrium) - nc:]
     delta = amplitude * (1 + np.abs(x_eq)) * np.random.default_rng(0).normal(size=n)
     dt = loop.dt if dt is None else dt
-    res = simulate(loop, AdaptiveLaw.fast_limit(nu), tf=tf, dt=dt, x0=x_eq + delta, xm0=xc_eq,
+    res = simulate(loop, FastLimit(nu), tf=tf, dt=dt, x0=x_eq + delta, xm0=xc_eq,
                    command=lambda t: np.zeros((loop.n_command, np.size(t))), backend=backend)
     how = (f"fast-limit loop at nu = {nu:g} from its equilibrium + {amplitude:g} (1 + |x_eq|) "
            f"in each plant state, zero command, {tf:g} s at dt = {dt:g} s")

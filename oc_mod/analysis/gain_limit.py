@@ -38,7 +38,7 @@ from oc_mod.analysis.delay_margin import LoopProbe
 from oc_mod.analysis.search import bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import DEFAULT_K, KINDS, law_fields, make_law
+from oc_mod.laws import Law, as_law
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.run import resolve_loop, simulate
 from oc_mod.sim.stiffness import confirm
@@ -115,8 +115,8 @@ class GainLimit:
 
     Attributes
     ----------
-    law : str
-        The law.
+    law : Law
+        The law searched (its parameter used; its own ``gamma`` is not).
     dt : float
         Step, s.
     method : str
@@ -132,8 +132,6 @@ class GainLimit:
         Simulations run (confirmations at smaller steps included).
     backend : str
         Where they ran (``vm`` or ``compiled``).
-    k : float
-        The law's parameter used.
     weight_step : str
         How the weights were stepped.
     limited_by : str
@@ -151,7 +149,7 @@ class GainLimit:
         evidence could not judge: ``gamma_fail`` is that gain, and no limit is claimed).
     """
 
-    law: str
+    law: Law
     dt: float
     method: str
     gamma_max: float | None
@@ -159,13 +157,21 @@ class GainLimit:
     reason: str
     evaluations: int
     backend: str = "vm"
-    k: float = 0.0
     weight_step: str = "exact"
     limited_by: str = "loop"
     stiffness: float = 0.0
     searched_up_to: float = math.inf
     criterion: str = "oscillation"
     status: str = "limit"
+
+    def to_dict(self) -> dict[str, object]:
+        """The limit as a JSON row (:func:`gain_limit_row`).
+
+        Returns
+        -------
+        dict
+        """
+        return gain_limit_row(self)
 
 
 class _UndecidedError(Exception):
@@ -175,8 +181,7 @@ class _UndecidedError(Exception):
 
 @dataclass
 class _Run:
-    kind: str
-    k: float
+    law: Law
     dt: float
     method: str
     criterion: GainCriterion
@@ -190,7 +195,7 @@ class _Run:
 
     def at(self, gamma: float, dt: float) -> Verdict:
         self.runs += 1
-        law = make_law(self.kind, gamma, self.k)
+        law = self.law.with_gamma(gamma)
         if self.criterion.kind == "stability":
             return LoopProbe(self.loop, law, dt=dt, backend=self.backend,
                              weight_step=self.weight_step).run_at(0.0, dt)
@@ -215,8 +220,7 @@ class _Run:
         return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.dt else "")
 
 
-def gain_limit(law: str, *, loop: object = None, k: float | None = None,
-               dt: float | None = None, method: str = "rk4",
+def gain_limit(loop: object, law: Law, *, dt: float | None = None, method: str = "rk4",
                criterion: GainCriterion | None = None, gamma_start: float = 1.0,
                gamma_cap: float = 1e7, rel_resolution: float = 0.01, tf: float | None = None,
                backend: str = "auto", weight_step: str = "exact",
@@ -232,12 +236,11 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
 
     Parameters
     ----------
-    law : {"mrac", "sigma", "emod", "ocm"}
-        The law.
-    loop : AdaptiveLoop, optional
-        The loop; the damaged GTM by default.
-    k : float, optional
-        Its parameter (Section IV's: ``mu = 0.1``, ``nu = 0.1``; ``sigma = 0.1``).
+    loop : AdaptiveLoop or None
+        The loop (None: the damaged GTM).
+    law : Law
+        The law with its own parameter, e.g. ``OCM(nu=0.1)``; its ``gamma`` is searched
+        for, not used.
     dt : float, optional
         Step, s (the loop's by default).
     method : str, optional
@@ -268,20 +271,21 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
     """
 
     loop = resolve_loop(loop)
-    if law not in KINDS or law in ("baseline", "fast_limit"):
-        raise OcModInputError("law", f"must be mrac, sigma, emod or ocm, got {law!r}")
+    law = as_law(law)
+    if not law.adapts:
+        raise OcModInputError("law", f"must adapt a gain (MRAC, SigmaMod, EpsMod, OCM), got "
+                              f"{law!r}")
     rb = loop.robustness
     criterion = GainCriterion(rb.hf_factor, rb.hf_ratio) if criterion is None else criterion
     if kind is not None:
         criterion = GainCriterion(criterion.hf_factor, criterion.hf_ratio, kind)
-    k = (DEFAULT_K.get(law, 0.0) if k is None else k) if KINDS[law] else 0.0
     check_positive("rel_resolution", rel_resolution)
     check_positive("gamma_start", gamma_start)
     check_positive("gamma_cap", gamma_cap)
     dt = check_positive("dt", loop.dt if dt is None else dt)
     b = resolve_backend(backend)
     cutoff = criterion.hf_factor * float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
-    run = _Run(law, float(k), dt, method, criterion, loop, loop.tf if tf is None else tf, b,
+    run = _Run(law, dt, method, criterion, loop, loop.tf if tf is None else tf, b,
                cutoff, weight_step)
     lo, hi = gamma_start, 2 * gamma_start
     cap = gamma_cap
@@ -309,12 +313,12 @@ def gain_limit(law: str, *, loop: object = None, k: float | None = None,
     except _UndecidedError as und:
         v = run.verdicts[und.gamma]
         return GainLimit(law, dt, method, None, und.gamma, v.evidence(), run.runs, b,
-                         float(k), weight_step, _limited_by(v), v.stiffness, gamma_cap,
+                         weight_step, _limited_by(v), v.stiffness, gamma_cap,
                          criterion.kind, "undecided")
     none_found = r.lo is not None and not math.isfinite(r.hi)
     at = run.verdicts.get(r.lo if none_found else r.hi)
     return GainLimit(law, dt, method, None if none_found else (0.0 if r.lo is None else r.lo),
-                     r.hi, r.why, run.runs, b, float(k), weight_step, _limited_by(at),
+                     r.hi, r.why, run.runs, b, weight_step, _limited_by(at),
                      at.stiffness if at is not None else 0.0, gamma_cap, criterion.kind,
                      "none up to the cap" if none_found else "limit")
 
@@ -338,7 +342,7 @@ def gain_limit_row(g: GainLimit) -> dict[str, object]:
     -------
     dict
     """
-    fields = law_fields(g.law, None, g.k)
+    fields = g.law.fields()
     del fields["gamma"]  # searched for, not given: gamma_max
     return {**fields, "criterion": g.criterion, "status": g.status,
             "gamma_max": g.gamma_max,

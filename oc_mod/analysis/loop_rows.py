@@ -15,7 +15,7 @@ import numpy as np
 
 from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import OCM
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic.bounds import derive_bounds
 
@@ -96,7 +96,7 @@ def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> l
         Empty if the run diverged.
     """
 
-    res = simulate(loop, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=task.step,
+    res = simulate(loop, OCM(task.gamma, task.nu), tf=task.tf, dt=task.step,
                    backend=task.backend, extended=True, weight_step=task.weight_step,
                    command=lambda t: np.full((loop.n_command, np.size(t)), STEP_COMMAND))
     if res.diverged_at is not None:

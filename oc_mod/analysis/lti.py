@@ -27,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import FastLimit
 from oc_mod.loops.functions import loop_functions
 from oc_mod.loops.parts import Actuators
 from oc_mod.validation import check_positive
@@ -221,7 +222,7 @@ def linear_delay_system(loop: object, nu: float) -> tuple[np.ndarray, np.ndarray
     act = loop.actuators
     if act is not None and act.lower is not None:  # the limit system is linear
         loop = loop.replace(actuators=Actuators(rate=act.rate, ideal=act.ideal))
-    fns = loop_functions(loop, "fast_limit")
+    fns = loop_functions(loop, FastLimit())
     keep = np.r_[0:fns.states["Theta"].start]  # plant, actuators, controller states
     y_eq = equilibrium(fns.rhs, keep, nu)
     return loop_delay_matrices(fns.rhs, keep, nu, y_eq)

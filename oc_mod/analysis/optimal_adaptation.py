@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import MRAC, OCM, Law
 from oc_mod.loops.functions import loop_functions
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.sim.build import build_loop
@@ -77,19 +77,19 @@ class LawPoint:
 
     Attributes
     ----------
-    law : str
-        ``"mrac"`` or ``"ocm"``.
-    gamma, nu : float
-        Its gains (``nu`` 0 for MRAC).
+    law : Law
+        ``MRAC`` or ``OCM`` with its gains.
     J_e, effort : float
         ``int e'Qe dt`` and ``int Theta_dot' Theta_dot dt`` of its run.
     """
 
-    law: str
-    gamma: float
-    nu: float
+    law: Law
     J_e: float
     effort: float
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON row: the law's fields, ``J_e`` and ``effort``."""
+        return {**self.law.fields(), "J_e": self.J_e, "effort": self.effort}
 
 
 @dataclass(frozen=True)
@@ -119,23 +119,23 @@ class OptimalAdaptation:
     def to_dict(self) -> dict[str, object]:
         """The JSON form: ``front`` and ``laws`` rows, the horizon and the note."""
         return {"tf": self.tf, "intervals": self.intervals, "note": self.note,
-                "front": [vars(p) for p in self.front], "laws": [vars(p) for p in self.laws]}
+                "front": [vars(p) for p in self.front], "laws": [p.to_dict() for p in self.laws]}
 
-    def law_front(self, law: str = "ocm") -> list[LawPoint]:
+    def law_front(self, law: type[Law] = OCM) -> list[LawPoint]:
         """The laws' own front: the points of ``law`` no other point of it beats in both
         ``J_e`` and effort.
 
         Parameters
         ----------
-        law : str, optional
-            ``"ocm"`` or ``"mrac"``.
+        law : type, optional
+            :class:`~oc_mod.laws.OCM` or :class:`~oc_mod.laws.MRAC`.
 
         Returns
         -------
         list of LawPoint
             Sorted by effort.
         """
-        pts = sorted((p for p in self.laws if p.law == law), key=lambda p: p.effort)
+        pts = sorted((p for p in self.laws if isinstance(p.law, law)), key=lambda p: p.effort)
         out, best = [], np.inf
         for p in pts:
             if p.J_e < best:
@@ -225,8 +225,8 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         raise OcModInputError("intervals", f"must be at least 10, got {intervals!r}")
     N = int(intervals)
     dt = tf / N
-    fns = loop_functions(loop, "mrac", extended=True)
-    h = build_loop(loop, "mrac", dt, N, extended=True)
+    fns = loop_functions(loop, MRAC(), extended=True)
+    h = build_loop(loop, MRAC(), dt, N, extended=True)
     y0 = initial_state(loop, h)
     R = stage_command(loop, h, dt)  # rows: the command at t_k, t_k + dt/2, t_k + dt
     nr = loop.n_command
@@ -302,13 +302,12 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     front.sort(key=lambda p: p.rho)
 
     laws = []
-    grid = [AdaptiveLaw("mrac", g) for g in mrac_gammas] + [
-        AdaptiveLaw("ocm", g, nu) for g in ocm_gammas for nu in nus]
+    grid: list[Law] = [MRAC(g) for g in mrac_gammas]
+    grid += [OCM(g, nu) for g in ocm_gammas for nu in nus]
     for law in grid:
         res = simulate(loop, law, tf=tf, extended=True, backend=backend)
         if not res.stable:
             continue
         je_l, eff_l = _integrals(res, Q)
-        laws.append(LawPoint(law=law.kind, gamma=float(law.gamma), nu=float(law.k), J_e=je_l,
-                             effort=eff_l))
+        laws.append(LawPoint(law=law, J_e=je_l, effort=eff_l))
     return OptimalAdaptation(front=tuple(front), laws=tuple(laws), tf=float(tf), intervals=N)

@@ -17,7 +17,7 @@ import numpy as np
 
 from oc_mod.analysis.stability import OscillationCriterion, Verdict
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import Law
 from oc_mod.loops._inputs import evaluate_command
 from oc_mod.sim.batch import extend_batch, simulate_batch
 from oc_mod.sim.run import extend, resolve_loop, simulate
@@ -35,7 +35,7 @@ class LoopProbe:
     loop : AdaptiveLoop or None
         The loop (the damaged GTM by default); ``loop.robustness`` sets the command,
         horizon, step and criterion.
-    law : AdaptiveLaw or None
+    law : Law or None
         The law (``None``: baseline).
     dt, tf : float, optional
         Step and horizon instead of the scenario's.
@@ -47,7 +47,7 @@ class LoopProbe:
     """
 
     loop: object = None
-    law: AdaptiveLaw | None = None
+    law: Law | None = None
     dt: float | None = None
     tf: float | None = None
     backend: str = "auto"
@@ -123,7 +123,7 @@ class LoopProbe:
                 return v
         return v  # type: ignore[return-value]
 
-    def many(self, laws: Sequence[AdaptiveLaw | None], taus: Sequence[float], *,
+    def many(self, laws: Sequence[Law | None], taus: Sequence[float], *,
              threads: int | None = None, width: int = 8) -> list[Verdict]:
         """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
 
@@ -134,7 +134,7 @@ class LoopProbe:
 
         Parameters
         ----------
-        laws : sequence of AdaptiveLaw or None
+        laws : sequence of Law or None
             One law per run.
         taus : sequence of float
             One delay per run, s.

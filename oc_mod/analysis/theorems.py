@@ -67,7 +67,7 @@ from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, spectrum_note
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
 from oc_mod.models.gtm_loop import gtm_loop
@@ -192,7 +192,7 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     dt = task.step
     backend = resolve_backend(task.backend)
     task = dataclasses.replace(task, backend=backend)
-    res = simulate(problem, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf, dt=dt,
+    res = simulate(problem, OCM(task.gamma, task.nu), tf=task.tf, dt=dt,
                    backend=backend, extended=True, weight_step=task.weight_step)
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": dt,
             "backend": backend}
@@ -235,7 +235,7 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         "the paper's reading of Theorem 1; not implied by its argument")
     row("1: ultimately |Theta~' Phi| <= w_W", c["w_W"], w_late,
         "the paper's reading of Theorem 1; not implied by its argument")
-    limit = simulate(problem, AdaptiveLaw.fast_limit(task.nu), tf=task.tf, dt=dt,
+    limit = simulate(problem, FastLimit(task.nu), tf=task.tf, dt=dt,
                      backend=backend)
     if limit.diverged_at is None:
         e_inf = limit["tracking_error"]
@@ -304,7 +304,7 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
 
     loop = task.loop
     c = loop_constants(loop, task.nu)
-    res = simulate(loop, AdaptiveLaw("ocm", task.gamma, task.nu), tf=task.tf)
+    res = simulate(loop, OCM(task.gamma, task.nu), tf=task.tf)
     late = res.t >= 0.5 * task.tf
     e = res["tracking_error"].T  # model units (rad/s for the GTM)
     note = (f"Theta* and eps of {loop.name} are unknown: Delta_1, Delta_2 and every bound "

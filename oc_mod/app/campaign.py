@@ -9,12 +9,11 @@ of runs holds a table, not thousands of signal arrays.
 from __future__ import annotations
 
 import itertools
-import math
 import time
 from collections.abc import Sequence
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import Law, as_law
 from oc_mod.limits import MAX_RUNS, check_grid_size
 from oc_mod.sim.batch import simulate_batch
 from oc_mod.sim.run import resolve_loop
@@ -22,25 +21,27 @@ from oc_mod.sim.run import resolve_loop
 __all__ = ["campaign"]
 
 
-def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
-             delays: Sequence[float] = (0.0,), *, loop: object = None,
+def campaign(loop: object, law: Law | None, *, gammas: Sequence[float] | None = None,
+             parameters: Sequence[float] | None = None, delays: Sequence[float] = (0.0,),
              tf: float | None = None, dt: float | None = None, method: str = "rk4", width: int = 8,
              threads: int | None = None, backend: str = "auto",
              progress: bool = False, weight_step: str = "exact") -> list[dict[str, object]]:
-    """Simulate every ``(gamma, k, delay)`` of a grid under one law; one metrics row each.
+    """Simulate every ``(gamma, parameter, delay)`` of a grid under one law; a row each.
 
     Parameters
     ----------
-    law : {"baseline", "mrac", "sigma", "emod", "ocm"}
-        The law (the baseline ignores ``gammas`` and ``ks``).
-    gammas : sequence of float
-        Adaptive gains.
-    ks : sequence of float, optional
-        The law's parameter (``nu``, ``mu`` or ``sigma``; ignored for MRAC).
+    loop : AdaptiveLoop or None
+        The loop (None: the damaged GTM).
+    law : Law or None
+        The law, its gains the grid's where a grid is omitted (None: the baseline, which
+        ignores ``gammas`` and ``parameters``).
+    gammas : sequence of float, optional
+        Adaptive gains (the law's own by default).
+    parameters : sequence of float, optional
+        Values of the law's own parameter (``nu``, ``mu`` or ``sigma``; the law's by
+        default; refused for a law without one).
     delays : sequence of float, optional
         Input delays, s.
-    loop : AdaptiveLoop, optional
-        The loop; the damaged GTM by default.
     tf, dt : float, optional
         Horizon and step, s (the loop's by default).
     method : {"rk4", "heun", "euler"}, optional
@@ -57,17 +58,26 @@ def campaign(law: str, gammas: Sequence[float], ks: Sequence[float] = (0.0,),
     """
 
     loop = resolve_loop(loop)
-    # the product's size before the product: 1e8 runs are refused, not built
-    axes = {"baseline": (delays,), "mrac": (gammas, delays)}.get(law, (gammas, ks, delays))
-    check_grid_size(math.prod(len(a) for a in axes), "grid", MAX_RUNS, what="runs")
-    if law == "baseline":
-        grid = [(None, d) for d in delays]
-    elif law == "mrac":
-        grid = [(AdaptiveLaw("mrac", g), d) for g, d in itertools.product(gammas, delays)]
-    elif law in ("sigma", "emod", "ocm"):
-        grid = [(AdaptiveLaw(law, g, k), d) for g, k, d in itertools.product(gammas, ks, delays)]
+    law = as_law(law)
+    if law.name == "fast_limit":
+        raise OcModInputError("law", "the fast-adaptation limit has no gain to sweep; use OCM")
+    if not law.adapts:
+        gammas, parameters = [None], [None]
     else:
-        raise OcModInputError("law", f"must be baseline, mrac, sigma, emod or ocm, got {law!r}")
+        gammas = [law.gain] if gammas is None else list(gammas)
+        if law.parameter_name is None:
+            if parameters is not None:
+                raise OcModInputError("parameters", f"{law.name} has no modification "
+                                      "parameter")
+            parameters = [None]
+        else:
+            parameters = [law.parameter] if parameters is None else list(parameters)
+    # the product's size before the product: 1e8 runs are refused, not built
+    check_grid_size(len(gammas) * len(parameters) * len(delays), "grid", MAX_RUNS, what="runs")
+    grid = []
+    for g, v, d in itertools.product(gammas, parameters, delays):
+        one = law if g is None else law.with_gamma(g)
+        grid.append((one if v is None else one.with_parameter(v), d))
     if not grid:
         raise OcModInputError("grid", "is empty: nothing to simulate")
 

@@ -59,14 +59,14 @@ def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:
 
 def _law_args(sp: argparse.ArgumentParser, *, grid: bool,
               gamma: str = "Section IV's: 60 MRAC and sigma, 800 eps1, 2580 OCM",
-              k_default: str = "0.1") -> None:
+              parameter_default: str = "0.1") -> None:
     """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma)."""
     add_option(sp, "--law", choices=list(LAW_CHOICES), default="ocm")
     kind = {} if grid else {"type": _number}
     note = f"; {GRID_NOTE}" if grid else ""
     add_option(sp, "--gamma", f"default {gamma}{note}", default=None, **kind)
     for flag in ("--nu", "--mu", "--sigma"):
-        add_option(sp, flag, f"default {k_default}{note}", default=None, **kind)
+        add_option(sp, flag, f"default {parameter_default}{note}", default=None, **kind)
 
 
 def _workers(sp: argparse.ArgumentParser, detail: str) -> None:
@@ -145,7 +145,7 @@ def _parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tdm", help="time-delay margins by simulation (Fig. 16) or linear "
                        "theory, of any loop")
     _loop_args(t)
-    _law_args(t, grid=True, gamma="60", k_default="0.1 (OCM: 0.1,0.2,...,1)")
+    _law_args(t, grid=True, gamma="60", parameter_default="0.1 (OCM: 0.1,0.2,...,1)")
     add_option(t, "--linear", "OCM only", action="store_true")
     add_option(t, "--dt", "the loop's margin scenario: GTM 0.005, benchmarks 0.001",
                type=_number, default=None)
@@ -160,7 +160,7 @@ def _parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on a loop")
     _loop_args(g)
-    add_option(g, "--law", choices=["mrac", "sigma", "emod", "ocm"], required=True)
+    add_option(g, "--law", choices=["mrac", "sigma", "eps1", "ocm"], required=True)
     for flag in ("--nu", "--mu", "--sigma"):
         add_option(g, flag, "default 0.1", type=_number, default=None)
     add_option(g, "--dt", "the loop's (GTM 0.005)", type=_number, default=None)

@@ -28,7 +28,7 @@ from oc_mod.app.vocabulary import law_parameter_of
 from oc_mod.codegen import write_controller
 from oc_mod.codegen.fmu import fmu_variables, write_fmu
 from oc_mod.errors import OcModInputError, echo
-from oc_mod.laws import DEFAULT_GAMMA, make_law
+from oc_mod.laws import law_from_name
 from oc_mod.models import ReferenceModel
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
 from oc_mod.sim.run import simulate
@@ -130,8 +130,9 @@ def _law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
     return pname, getattr(args, pname) if pname else None
 
 
-def _law_from_args(args: argparse.Namespace):
-    return make_law(args.law, args.gamma, _law_parameter(args)[1])
+def _law_from_args(args: argparse.Namespace, gamma: bool = True) -> object:
+    """The law object of ``--law``, ``--gamma`` (unless searched for) and its parameter."""
+    return law_from_name(args.law, args.gamma if gamma else None, _law_parameter(args)[1])
 
 
 def _x0(text: str | None) -> list[float] | None:
@@ -193,11 +194,13 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     _refuse_overwrite(args, *stems)
 
     pname, grid = _law_parameter(args)
-    gammas = parse_grid(args.gamma or str(DEFAULT_GAMMA.get(args.law, 1.0)), "gamma")
-    ks = parse_grid(grid or "0.1", pname) if pname else [0.0]
+    law = law_from_name(args.law)
+    gammas = parse_grid(args.gamma, "gamma") if args.gamma else None
+    values = parse_grid(grid, pname) if pname and grid else None
     delays = parse_grid(args.delay, "delay", positive=False)
     _check_workers(args)
-    rows = campaign(args.law, gammas, ks, delays, loop=_loop(args), tf=args.tf, dt=args.dt,
+    rows = campaign(_loop(args), law, gammas=gammas, parameters=values, delays=delays,
+                    tf=args.tf, dt=args.dt,
                     threads=args.workers, progress=not args.json, weight_step=args.weight_step)
     if args.out:
         write_table(rows, Path(args.out))
@@ -284,14 +287,15 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
                          "method": "linear theory, Gamma -> inf",
                          "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
     else:
-        gammas = parse_grid("60" if args.gamma is None else args.gamma, "gamma")
+        gammas = [None] if law == "baseline" else parse_grid(
+            "60" if args.gamma is None else args.gamma, "gamma")
         default = "0.1,0.2,...,1" if law == "ocm" else "0.1"
         values = parse_grid(default if grid_arg is None else grid_arg, pname) if pname \
-            else [0.0]
+            else None
         executor = "lockstep" if args.lockstep else _executor(args)
         rows = []
         for gamma in gammas:
-            rows += dm.tdm_curve(law, gamma, values, loop=loop, executor=executor,
+            rows += dm.tdm_curve(loop, law_from_name(law, gamma), values, executor=executor,
                                  workers=args.workers, progress=not args.json, dt=args.dt,
                                  resolution=1e-3 if args.resolution is None
                                  else args.resolution,
@@ -331,15 +335,14 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
 
 
 def _cmd_gain_limit(args: argparse.Namespace) -> int:
-    _, k = _law_parameter(args)
     loop = _loop(args)
-    r = gain_limit(args.law, loop=loop, k=k, dt=args.dt, method=args.method,
+    r = gain_limit(loop, _law_from_args(args, gamma=False), dt=args.dt, method=args.method,
                    weight_step=args.weight_step, kind=args.criterion)
     row = {"loop": loop.name, **gain_limit_row(r)}
     if args.json:
         print(jsonout.dumps(row, indent=2))
         return 0
-    head = (f"{r.law} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step), criterion "
+    head = (f"{r.law.name} at dt = {r.dt:g} s ({r.method}, {r.weight_step} weight step), criterion "
             f"{r.criterion}:\n ")
     if r.status == "undecided":
         print(f"{head} undecided at {r.gamma_fail:.4g} ({r.reason}); no limit claimed")
@@ -376,9 +379,8 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
-    _, k = _law_parameter(args)
-    files = write_controller(args.out, loop=_loop(args), law=args.law, dt=args.dt,
-                             method=args.method, gamma=args.gamma, k=k, force=args.force,
+    files = write_controller(args.out, loop=_loop(args), law=_law_from_args(args), dt=args.dt,
+                             method=args.method, force=args.force,
                              weight_step=args.weight_step, temporaries=args.temporaries)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
     print(f"build the example: make -C {args.out} && {args.out}/controller_demo --ramp")
@@ -386,11 +388,11 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
 
 def _cmd_fmu(args: argparse.Namespace) -> int:
-    _, k = _law_parameter(args)
     loop = _loop(args)
-    path = write_fmu(args.out, loop=loop, law=args.law, dt=args.dt, method=args.method,
-                     gamma=args.gamma, k=k, weight_step=args.weight_step, force=args.force)
-    variables = fmu_variables(loop, args.law)
+    law = _law_from_args(args)
+    path = write_fmu(args.out, loop=loop, law=law, dt=args.dt, method=args.method,
+                     weight_step=args.weight_step, force=args.force)
+    variables = fmu_variables(loop, law)
     count = {c: sum(v["causality"] == c for v in variables)
              for c in ("input", "output", "parameter")}
     print(f"wrote {path}: FMI 2.0 co-simulation, {count['input']} inputs, {count['output']} "

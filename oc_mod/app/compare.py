@@ -5,26 +5,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from oc_mod.app.vocabulary import row_law_parameter
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, Law
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import simulate
 
 __all__ = ["SECTION_IV", "compare", "summary_markdown"]
 
 #: Section IV: baseline; MRAC Gamma 60; eps1-mod. mu 0.1 Gamma 800; OCM nu 0.1 Gamma 2580.
-SECTION_IV: tuple[tuple[str, AdaptiveLaw | None], ...] = (
-    ("baseline", None),
-    ("mrac", AdaptiveLaw("mrac", 60.0)),
-    ("emod", AdaptiveLaw("emod", 800.0, 0.1)),
-    ("ocm", AdaptiveLaw("ocm", 2580.0, 0.1)),
-)
+SECTION_IV: tuple[Law, ...] = (Baseline(), MRAC(60.0), EpsMod(800.0, 0.1), OCM(2580.0, 0.1))
 
 LABELS = {"baseline": "baseline (no adaptation)", "mrac": "MRAC", "sigma": "sigma-mod.",
-          "emod": "eps1-mod.", "ocm": "optimal control mod."}
+          "eps1": "eps1-mod.", "ocm": "optimal control mod."}
 
 
 def compare(
-    controllers: Sequence[tuple[str, AdaptiveLaw | None]] = SECTION_IV,
+    laws: Sequence[Law | None] = SECTION_IV,
     *,
     loop: object = None,
     tf: float | None = None,
@@ -35,8 +30,8 @@ def compare(
 
     Parameters
     ----------
-    controllers : sequence of (name, AdaptiveLaw or None)
-        Section IV's four by default.
+    laws : sequence of Law or None
+        Section IV's four by default (None: the baseline).
     loop : AdaptiveLoop, optional
         Shared loop; the damaged GTM by default.
     tf, dt, delay : float, optional
@@ -46,7 +41,7 @@ def compare(
     -------
     list of SimulationResult
     """
-    return [simulate(loop, law, tf=tf, dt=dt, delay=delay) for _, law in controllers]
+    return [simulate(loop, law, tf=tf, dt=dt, delay=delay) for law in laws]
 
 
 _COLUMNS = (

@@ -12,7 +12,6 @@ from oc_mod.app.loopspec import load_loop
 from oc_mod.app.plotting import plot_optimal_front
 from oc_mod.app.tables import print_rows
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import law_fields
 from oc_mod.outputs import check_writable
 
 __all__ = ["run_optimal"]
@@ -44,8 +43,7 @@ def run_optimal(args: argparse.Namespace) -> int:
     front = [{"rho": p.rho, "J_e": p.J_e, "effort": p.effort, "status": p.status,
               "iterations": p.iterations, "stationarity": p.stationarity,
               "multipliers": p.multipliers} for p in r.front]
-    laws = [{**law_fields(p.law, p.gamma, p.nu if p.law == "ocm" else None), "J_e": p.J_e,
-             "effort": p.effort, "tf": r.tf} for p in r.laws]
+    laws = [{**p.to_dict(), "tf": r.tf} for p in r.laws]
     if args.plot:
         plot_optimal_front([(loop.name, r)], args.plot)
     if args.json:

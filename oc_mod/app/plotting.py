@@ -17,7 +17,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from oc_mod.app.compare import LABELS
-from oc_mod.app.vocabulary import law_parameter_of
 from oc_mod.sim.result import SimulationResult
 
 __all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_tdm_curve", "render_figures",
@@ -41,12 +40,13 @@ FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
 
 
 def _label(r: SimulationResult) -> str:
-    name = LABELS.get(r.law, r.law)
-    if r.law == "baseline":
+    law = r.law
+    name = LABELS.get(law.name, law.name)
+    if not law.adapts and law.parameter_name is None:
         return name
-
-    extra = law_parameter_of(r.law)
-    return f"{name}, Gamma = {r.gamma:g}" + (f", {extra} = {r.k:g}" if extra else "")
+    extra = law.parameter_name
+    gain = f", Gamma = {law.gain:g}" if law.adapts else ""
+    return f"{name}{gain}" + (f", {extra} = {law.parameter:g}" if extra else "")
 
 
 def unit_of(res: SimulationResult, signal: str) -> str:
@@ -280,7 +280,7 @@ def plot_optimal_front(results: Sequence[tuple[str, object]], out: str | Path) -
         ax.loglog([p.effort for p in ok], [p.J_e for p in ok], "k-o",
                   label="optimum (knows the command and the truth)")
         for law, marker in (("mrac", "s"), ("ocm", "^")):
-            pts = [p for p in r.laws if p.law == law]
+            pts = [p for p in r.laws if p.law.name == law]
             grid = " (Gamma, nu grid)" if law == "ocm" else " (Gamma grid)"
             ax.loglog([p.effort for p in pts], [p.J_e for p in pts], marker, ls="none",
                       label=law.upper() + grid)

@@ -17,7 +17,7 @@ from typing import TextIO
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.analysis.delay_margin import tdm_curve
-from oc_mod.analysis.gain_limit import gain_limit, gain_limit_row
+from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.analysis.sweep import stop_pool, worker_init, write_table
 from oc_mod.analysis.theorems import theorem_grid
@@ -25,6 +25,7 @@ from oc_mod.app.compare import compare, summary_markdown
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.provenance import StageTimer, provenance
 from oc_mod.app.report import check_output_dir, output_folder, prepare_output_dir
+from oc_mod.laws import MRAC, OCM, EpsMod, SigmaMod
 from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.build import loop_stepper
@@ -126,9 +127,9 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
             _LOG.info("waiting for the Fig. 16 library, compiling since the start")
             prewarm.wait()
         # lock-step batches: the same margins as a process pool, in half the time (measured)
-        fig16 = tdm_curve("ocm", 60.0, nus, executor="lockstep" if executor == "process"
+        fig16 = tdm_curve(None, OCM(60.0), nus, executor="lockstep" if executor == "process"
                           else executor, progress=bars)
-        mrac = tdm_curve("mrac", 60.0, [0.0], executor="serial", progress=False)
+        mrac = tdm_curve(None, MRAC(60.0), executor="serial", progress=False)
         linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau}
                   for nu in nus]
         write_table(fig16 + mrac, out / "fig16_tdm")
@@ -138,8 +139,8 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
     limits = []
     with timer.stage("gain limits of the four laws"):
         for kind in ("stability", "oscillation"):
-            for law in ("mrac", "sigma", "emod", "ocm"):
-                limits.append(gain_limit_row(gain_limit(law, kind=kind)))
+            for law in (MRAC(), SigmaMod(), EpsMod(), OCM()):  # Section IV's parameters
+                limits.append(gain_limit(None, law, kind=kind).to_dict())
         write_table(limits, out / "gain_limits")
     with timer.stage("Theorems 1-3 against simulation"):
         thm = theorem_grid(executor=executor, progress=bars)
@@ -302,7 +303,7 @@ def prewarm() -> None:
     """Build the Fig. 16 lock-step library into the compile cache (the GTM's OCM step at
     the width of ten searches, the library the curve uses)."""
 
-    batch_stepper(loop_stepper(gtm_loop(), "ocm").step, 8)
+    batch_stepper(loop_stepper(gtm_loop(), OCM()).step, 8)
 
 
 @contextmanager

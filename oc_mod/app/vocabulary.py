@@ -11,12 +11,28 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field
 
-from oc_mod.laws import PARAMETER_MEANING, law_fields, law_parameter_of, row_law_parameter
+from oc_mod.laws import ALIASES, LAWS, PARAMETER_MEANING, law_parameter_of, row_law_parameter
 
-__all__ = ["LAW_CHOICES", "OPTIONS", "Option", "add_option", "law_fields", "law_parameter_of",
+__all__ = ["LAW_CHOICES", "OPTIONS", "Option", "add_option", "law_name", "law_parameter_of",
            "row_law_parameter"]
 
-LAW_CHOICES = ("baseline", "mrac", "sigma", "emod", "ocm")
+#: The laws ``--law`` takes (the registry's, the analysis-only fast limit aside).
+LAW_CHOICES = tuple(n for n in LAWS if n != "fast_limit")
+
+
+def law_name(text: str) -> str:
+    """``--law``'s value with its aliases resolved (``emod`` is ``eps1``).
+
+    Parameters
+    ----------
+    text : str
+        As typed.
+
+    Returns
+    -------
+    str
+    """
+    return ALIASES.get(text, text)
 
 GRID_NOTE = "a grid: 0.1,0.5 or 0.1,0.2,...,1"
 
@@ -55,7 +71,7 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
     Option("--system", 'reference model {"Am": [[...]], "B": [[...]], "Q": [[...]]}',
            None, {"metavar": "FILE.json"}),
     Option("--problem", "a theorem benchmark, repeatable", "problem"),
-    Option("--law", "adaptive law", "law"),
+    Option("--law", "adaptive law (emod: eps1)", "law", {"type": law_name}),
     *(Option(f"--{name}", meaning, name) for name, meaning in PARAMETER_MEANING.items()),
     Option("--delay", "input delay, s", "delay"),
     Option("--rho", "weight of the adaptation effort in the penalised L2 problem", "rho"),

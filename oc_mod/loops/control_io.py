@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from oc_mod.laws import law_args
+from oc_mod.laws import Law, as_law
 from oc_mod.loops.functions import loop_functions
 
 __all__ = ["closed_loop_x0", "to_nlsys"]
@@ -28,21 +28,21 @@ def closed_loop_x0(loop: object) -> np.ndarray:
     -------
     numpy.ndarray
     """
-    st = loop_functions(loop, "baseline").states
+    st = loop_functions(loop, None).states
     y0 = np.zeros(st["J"].stop)
     y0[st["x"]] = loop.x0
     y0[st["xc"]] = loop.xm0
     return y0
 
 
-def to_nlsys(loop: object, law: object = None, *, name: str | None = None) -> object:
+def to_nlsys(loop: object, law: Law | None = None, *, name: str | None = None) -> object:
     """``loop`` under ``law`` as a python-control ``NonlinearIOSystem``.
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : AdaptiveLaw or None, optional
+    law : Law or None, optional
         The law (``None``: baseline).
     name : str, optional
         System name (the loop's by default).
@@ -57,8 +57,9 @@ def to_nlsys(loop: object, law: object = None, *, name: str | None = None) -> ob
     import control
 
 
-    kind, gamma, k = law_args(law)
-    fns = loop_functions(loop, kind)
+    law = as_law(law)
+    gamma, k = law.gain, law.parameter
+    fns = loop_functions(loop, law)
     ny = fns.states["J"].stop
     y, r = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
     u_out = fns.rhs(y, r, ca.SX.zeros(loop.p), gamma, k)[2]

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import KINDS, make_law
+from oc_mod.laws import Law, as_law
 from oc_mod.loops.functions import WEIGHT_STEPS, controller_function, weight_step_of
 from oc_mod.symbolic.runge_kutta import METHODS, STABILITY_LIMIT
 from oc_mod.validation import check_positive
@@ -20,7 +20,7 @@ from oc_mod.validation import check_positive
 __all__ = ["controller_settings", "controller_step"]
 
 
-def controller_step(loop: object, law: str, dt: float, method: str = "rk4",
+def controller_step(loop: object, law: Law | None, dt: float, method: str = "rk4",
                     weight_step: str = "exact") -> ca.Function:
     """One sample of the discrete controller: ``(xc, sensors, r, p) -> (uc, uc_sat, xc_next)``.
 
@@ -33,8 +33,8 @@ def controller_step(loop: object, law: str, dt: float, method: str = "rk4",
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
-        The law.
+    law : Law or None
+        The law (its class: the gains are read from ``p``); None: the baseline.
     dt : float
         Sample time, s.
     method : {"rk4", "heun", "euler"}, optional
@@ -50,12 +50,13 @@ def controller_step(loop: object, law: str, dt: float, method: str = "rk4",
     if weight_step not in WEIGHT_STEPS:
         raise OcModInputError("weight_step", f"must be one of {', '.join(WEIGHT_STEPS)}, got "
                               f"{weight_step!r}")
+    law = as_law(law)
     f = controller_function(loop, law)
     c, A, b = METHODS[method]
     xc, s, r, p = f.sx_in()
     n_xc = xc.numel()
     nc = loop.controller.n_state
-    exact = weight_step == "exact" and law not in ("baseline", "fast_limit")
+    exact = weight_step == "exact" and law.adapts
     x0 = xc
     if exact:  # Strang: half a weight step, the rest with the weights held, half again
         wstep = weight_step_of(loop, law)
@@ -84,37 +85,33 @@ def _check_sample_period(loop: object, dt: float, method: str) -> None:
                               f"{limit / lam:.4g} s")
 
 
-def controller_settings(loop: object, law: str, dt: float | None, method: str,
-                        gamma: float | None, k: float | None
-                        ) -> tuple[object, float, float, float]:
-    """The loop, sample time and gains a generated controller is made for, checked.
+def controller_settings(loop: object, law: Law | None, dt: float | None, method: str
+                        ) -> tuple[object, Law, float]:
+    """The loop, law and sample time a generated controller is made for, checked.
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
-        ``baseline``, ``mrac``, ``sigma``, ``emod`` or ``ocm``.
+    law : Law or None
+        The law and its gains (None: the baseline); not :class:`~oc_mod.laws.FastLimit`.
     dt : float or None
         Sample time, s (the loop's step by default).
     method : str
         Integrator of the controller state (its stability bounds ``dt``).
-    gamma, k : float or None
-        Adaptive gain and the law's parameter (Section IV's by default).
 
     Returns
     -------
-    (loop, dt, gamma, k) : tuple
-        ``gamma`` and ``k`` are 0 where the law has none.
+    (loop, law, dt) : tuple
     """
     dt = check_positive("dt", loop.dt if dt is None else dt)
     if dt < 1e-9:  # the embedded step's arithmetic would be round-off
         raise OcModInputError("dt", f"{dt:g} s is below 1e-9 s: not a sample period a "
                               "controller runs at")
     _check_sample_period(loop, dt, method)
-    if law not in KINDS or law == "fast_limit":
-        raise OcModInputError("law", f"must be one of baseline, mrac, sigma, emod, ocm, got "
-                              f"{law!r}")
-    made = make_law(law, gamma, k)
-    return (loop, dt, 0.0 if made is None else float(made.gamma),
-            0.0 if made is None else float(made.k))
+    law = as_law(law)
+    if law.name == "fast_limit":
+        raise OcModInputError("law", "the fast-adaptation limit is an analysis, not a controller "
+                              "to embed: use OCM(gamma, nu)")
+    law.gain  # noqa: B018 - a matrix Gamma is refused here: the embedded gain is a scalar
+    return loop, law, dt

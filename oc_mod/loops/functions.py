@@ -5,9 +5,9 @@
   the basis, the weight update from the Table 1 Function. Its numeric data sit in ``p``
   (:func:`param_layout`), so the generated C is re-parameterised without regeneration;
   the simulation folds them into constants.
-* :func:`loop_functions` - the closed loop ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc,
-  u_out)`` with the plant input ``u_p`` left open for the delay, and the recorded signals
-  ``out(y, r, gamma, k)``; state ``y = [x; u_act; xc; vec(Theta); J]``.
+* :func:`loop_functions` - the closed loop ``rhs(y, r, u_p, gamma, param) -> (y_dot,
+  uc, u_out)`` with the plant input ``u_p`` left open for the delay, and the recorded signals
+  ``out(y, r, gamma, param)``; state ``y = [x; u_act; xc; vec(Theta); J]``.
 * :func:`weight_step_of` - the weights over ``h`` with ``e`` and ``Phi`` held, in closed
   form (:func:`oc_mod.symbolic.weight_step.weight_step_function`), on the controller's
   state; the simulation's Strang splitting and the embedded C use it.
@@ -25,6 +25,8 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import LAWS as _REGISTRY
+from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_build_size
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
@@ -34,8 +36,8 @@ __all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "controller_function", "cont
            "weight_step_of_rates"]
 
 #: Laws a loop is built for: no adaptation, the four of Table 1, and the optimal control
-#: modification at Gamma -> inf (Theta' Phi replaced by its limit (41), nu = k).
-LAWS = ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit")
+#: modification at Gamma -> inf (Theta' Phi replaced by its limit (41)).
+LAWS = tuple(_REGISTRY)
 #: How the weights are stepped: ``"exact"``, the frozen-``e`` weight flow solved in closed
 #: form and split with the plant's step (Strang); ``"coupled"``, integrated with the plant
 #: by the Runge-Kutta method (stable only while the weight dynamics times dt stay inside
@@ -43,9 +45,9 @@ LAWS = ("baseline", "mrac", "sigma", "emod", "ocm", "fast_limit")
 WEIGHT_STEPS = ("exact", "coupled")
 
 
-def _check_law(law: str) -> None:
-    if law not in LAWS:
-        raise OcModInputError("law", f"must be one of {', '.join(LAWS)}, got {law!r}")
+def _kind(law: Law | None) -> str:
+    # the Functions depend on the law's class only; its gains are run-time inputs
+    return as_law(law).name
 
 
 def _cache(loop: object) -> dict:
@@ -69,19 +71,19 @@ def param_layout(loop: object) -> dict[str, tuple[int, int]]:
            for name, v in loop.controller.blocks().items()}
     n_e, p = loop.reference.n, loop.p
     out.update(P=(n_e, n_e), lo=(p, 1), hi=(p, 1), lam=(p, 2), R=(p, 2 * p * p),
-               gamma=(1, 1), k=(1, 1))
+               gamma=(1, 1), param=(1, 1))
     return out
 
 
-def controller_params(loop: object, gamma: float, k: float) -> np.ndarray:
+def controller_params(loop: object, gamma: float, param: float) -> np.ndarray:
     """The numeric parameter vector of ``loop`` (layout :func:`param_layout`).
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    gamma, k : float
-        Adaptive gain and the law's parameter.
+    gamma, param : float
+        Adaptive gain and the law's own parameter (``nu``, ``mu``, ``sigma``; 0 for none).
 
     Returns
     -------
@@ -92,12 +94,12 @@ def controller_params(loop: object, gamma: float, k: float) -> np.ndarray:
     lam, R = spec if spec is not None else (np.full((loop.p, 2), np.nan),
                                             np.full((loop.p, 2 * loop.p**2), np.nan))
     parts = {**loop.controller.blocks(), "P": loop.P, "lo": lo, "hi": hi, "lam": lam, "R": R,
-             "gamma": gamma, "k": k}
+             "gamma": gamma, "param": param}
     return np.concatenate([np.ravel(np.asarray(parts[n], float), order="F")
                            for n in param_layout(loop)])
 
 
-def controller_function(loop: object, law: str) -> ca.Function:
+def controller_function(loop: object, law: Law | None) -> ca.Function:
     """The controller ``(xc, sensors, r, p) -> (uc, uc_sat, xc_dot)``.
 
     ``xc = [controller states; vec(Theta)]``, ``sensors = [x; actuator positions]``.
@@ -106,14 +108,14 @@ def controller_function(loop: object, law: str) -> ca.Function:
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
-        One of :data:`LAWS`.
+    law : Law or None
+        The law (its class: the gains are the Functions' inputs); None: the baseline.
 
     Returns
     -------
     casadi.Function
     """
-    _check_law(law)
+    law = _kind(law)
     memo = _cache(loop)
     if ("ctrl", law) in memo:
         return memo[("ctrl", law)]
@@ -137,7 +139,7 @@ def controller_function(loop: object, law: str) -> ca.Function:
     elif law == "fast_limit":  # e and the error model do not depend on u_ad
         pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
         u_ad = derive_fast_limit(loop.reference.n, p).w_limit(pre.e, q["P"], pre.B, pre.Am,
-                                                              q["k"])
+                                                              q["param"])
     else:
         u_ad = Theta.T @ Phi  # eq. (9)
     eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
@@ -146,7 +148,7 @@ def controller_function(loop: object, law: str) -> ca.Function:
         Theta_dot = ca.SX.zeros(m, p)
     else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma I
         Theta_dot = law_function(law, loop.reference.n, m, p)(
-            eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B, eq.Am, q["k"])
+            eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B, eq.Am, q["param"])
     f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
@@ -154,10 +156,10 @@ def controller_function(loop: object, law: str) -> ca.Function:
     if law not in ("baseline", "fast_limit"):
         h = ca.SX.sym("h")
         nxt = weight_step_function(law, loop.reference.n, m, p)(
-            eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["k"], q["lam"], q["R"])
+            eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["param"], q["lam"], q["R"])
         # the weight-flow rates of the stiffness estimate (see weight_rates)
         a, _, _ = derive_weight_flow(law, loop.reference.n, p).terms(eq.e, q["P"], eq.B,
-                                                                     eq.Am, q["k"])
+                                                                     eq.Am, q["param"])
         phi2 = ca.sumsqr(Phi)
         memo[("wstep", law)] = ca.Function(
             f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
@@ -178,9 +180,9 @@ class LoopFunctions:
     Attributes
     ----------
     rhs : casadi.Function
-        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
+        ``(y, r, u_p, gamma, param) -> (y_dot, uc, u_out)``.
     out : casadi.Function
-        ``(y, r, gamma, k) -> signals`` recorded at each sample.
+        ``(y, r, gamma, param) -> signals`` recorded at each sample.
     layout : dict of str to slice
         Rows of ``out``: ``x``, ``x_m`` (and ``x_m_int``), ``u``, ``u_c``, ``theta_norm``,
         ``J``; with ``extended``: ``e``, ``Phi``, ``Theta``, ``f``, ``eps``, ``w_tilde``.
@@ -190,7 +192,7 @@ class LoopFunctions:
         ``rhs`` with the weights held (their rows of ``y_dot`` zero): the plant half of the
         exact weight step's splitting. ``None`` for laws without weights.
     weights : casadi.Function or None
-        ``(y, r, h, gamma, k) -> y_next``: the exact weight step over ``h`` (only the
+        ``(y, r, h, gamma, param) -> y_next``: the exact weight step over ``h`` (only the
         ``Theta`` rows move).
     """
 
@@ -210,15 +212,16 @@ def _slices(sizes: dict[str, int]) -> dict[str, slice]:
     return out
 
 
-def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFunctions:
+def loop_functions(loop: object, law: Law | None, *, extended: bool = False
+                   ) -> LoopFunctions:
     """The closed loop of ``loop`` under ``law`` (cached per loop).
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
-        One of :data:`LAWS`.
+    law : Law or None
+        The law (its class: the gains are the Functions' inputs); None: the baseline.
     extended : bool, optional
         Also record ``e``, ``Phi``, ``Theta``, the true ``f`` and ``eps``, and
         ``Theta~' Phi`` (what the theorem checks read).
@@ -227,7 +230,7 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     -------
     LoopFunctions
     """
-    _check_law(law)
+    law = _kind(law)
     memo = _cache(loop)
     if ("loop", law, extended) in memo:
         return memo[("loop", law, extended)]
@@ -237,13 +240,13 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     states = _slices({"x": n, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})
     ny = states["J"].stop
     y, r, u_p = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("u_p", p)
-    gamma, k = ca.SX.sym("gamma"), ca.SX.sym("k")
+    gamma, param = ca.SX.sym("gamma"), ca.SX.sym("param")
     x, ua = y[states["x"]], y[states["u_act"]]
     xcf = y[states["xc"].start:states["Theta"].stop]
-    ctrl = controller_function(loop, law)
+    ctrl = controller_function(loop, _REGISTRY[law]())
     pnum = controller_params(loop, 0.0, 0.0)
-    # the numeric parameters fold into constants; gamma and k stay symbols
-    pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, k)
+    # the numeric parameters fold into constants; gamma and the law parameter stay symbols
+    pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, param)
     uc, uc_sat, xc_dot = ctrl(xcf, y[:n + na], r, pp)
     xdot_s, xs, us = loop.truth_expression()
     x_dot = ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))  # truth plant
@@ -255,22 +258,22 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     parts += [xc_dot, J_dot]
     u_out = ua if na and not loop.actuators.ideal else uc_sat
     y_dot = ca.vertcat(*parts)
-    rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, k], [y_dot, uc, u_out],
-                      ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+    rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, param], [y_dot, uc, u_out],
+                      ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
     frozen = weights = None
     th = states["Theta"]
     if law not in ("baseline", "fast_limit"):
         held = ca.vertcat(y_dot[:th.start], ca.SX.zeros(m * p), y_dot[th.stop:])
-        frozen = ca.Function("loop_rhs_held", [y, r, u_p, gamma, k], [held, uc, u_out],
-                             ["y", "r", "u_p", "gamma", "k"], ["y_dot", "uc", "u_out"])
+        frozen = ca.Function("loop_rhs_held", [y, r, u_p, gamma, param], [held, uc, u_out],
+                             ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
         if law != "ocm" or weight_spectrum(loop) is not None:
             h = ca.SX.sym("h")
-            xc_next, _ = weight_step_of(loop, law)(xcf, y[:n + na], r, pp, h)
+            xc_next, _ = weight_step_of(loop, _REGISTRY[law]())(xcf, y[:n + na], r, pp, h)
             y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
-            weights = ca.Function("loop_weights", [y, r, h, gamma, k], [y_next],
-                                  ["y", "r", "h", "gamma", "k"], ["y_next"])
+            weights = ca.Function("loop_weights", [y, r, h, gamma, param], [y_next],
+                                  ["y", "r", "h", "gamma", "param"], ["y_next"])
     yo, ro = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
-    g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("k")
+    g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("param")
     _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
     xco = yo[states["xc"]]
     # the recorded controller states and the error, from the numeric blocks (u_ad aside)
@@ -287,7 +290,7 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     else:  # gamma a and gamma |Phi|^2 along the run: the stiffness estimate's inputs
         xcf_o = yo[states["xc"].start:states["Theta"].stop]
         pp_o = ca.vertcat(ca.DM(pnum[:-2]), g2, k2)
-        rates = weight_step_of_rates(loop, law)(xcf_o, yo[:n + na], ro, pp_o)
+        rates = weight_step_of_rates(loop, _REGISTRY[law]())(xcf_o, yo[:n + na], ro, pp_o)
     sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
     if extended:
         xo = yo[states["x"]]
@@ -311,7 +314,7 @@ def loop_functions(loop: object, law: str, *, extended: bool = False) -> LoopFun
     # dense: the zero-copy buffers read every entry (a structural zero, as the OCM's
     # damping rate, would otherwise shift the rows)
     out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.densify(ca.vertcat(*sig))],
-                      ["y", "r", "gamma", "k"], ["out"])
+                      ["y", "r", "gamma", "param"], ["out"])
     fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states, frozen=frozen,
                         weights=weights)
     memo[("loop", law, extended)] = fns
@@ -348,23 +351,24 @@ def weight_spectrum(loop: object) -> tuple[np.ndarray, np.ndarray] | None:
     return memo["spectrum"]
 
 
-def weight_step_of_rates(loop: object, law: str) -> ca.Function:
+def weight_step_of_rates(loop: object, law: Law) -> ca.Function:
     """``(xc, sensors, r, p) -> [gamma a, gamma |Phi|^2]`` of a law with weights.
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : {"mrac", "sigma", "emod", "ocm"}
-        A law with weights.
+    law : Law
+        A law with weights (MRAC, SigmaMod, EpsMod, OCM).
 
     Returns
     -------
     casadi.Function
     """
+    law = _kind(law)
     memo = _cache(loop)
     if ("rates", law) not in memo:
-        controller_function(loop, law)
+        controller_function(loop, _REGISTRY[law]())
         f = memo[("wstep", law)]
         xc, sens, r, pv, _ = f.sx_in()
         memo[("rates", law)] = ca.Function("weight_rates", [xc, sens, r, pv],
@@ -372,7 +376,7 @@ def weight_step_of_rates(loop: object, law: str) -> ca.Function:
     return memo[("rates", law)]
 
 
-def weight_step_of(loop: object, law: str) -> ca.Function:
+def weight_step_of(loop: object, law: Law) -> ca.Function:
     """The exact weight step of the controller: ``(xc, sensors, r, p, h) -> (xc_next, rates)``.
 
     Only ``vec(Theta)`` of ``xc`` moves, by the closed-form step of
@@ -383,8 +387,8 @@ def weight_step_of(loop: object, law: str) -> ca.Function:
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : {"mrac", "sigma", "emod", "ocm"}
-        A law with weights.
+    law : Law
+        A law with weights (MRAC, SigmaMod, EpsMod, OCM).
 
     Returns
     -------
@@ -395,10 +399,11 @@ def weight_step_of(loop: object, law: str) -> ca.Function:
     OcModInputError
         The OCM on a loop whose ``B' P A_m^-1 B`` is not diagonalisable.
     """
-    if law in ("baseline", "fast_limit"):
+    law = _kind(law)
+    if not _REGISTRY[law].adapts:
         raise OcModInputError("weight_step", f"law {law} has no weights to step")
     if law == "ocm" and weight_spectrum(loop) is None:
         raise OcModInputError("weight_step", "exact needs B' P A_m^-1 B diagonalisable; it is "
                               "not on this loop: use weight_step='coupled'")
-    controller_function(loop, law)
+    controller_function(loop, _REGISTRY[law]())
     return _cache(loop)[("wstep", law)]

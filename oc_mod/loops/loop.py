@@ -22,6 +22,7 @@ from functools import cached_property
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import OCM
 from oc_mod.loops._inputs import (
     column,
     evaluate_command,
@@ -259,7 +260,7 @@ class AdaptiveLoop(LoopExpressions):
         # The OCM loop holds the plant, the truth f, the controller, the basis, the law's
         # P, B and A_m, and the actuators; of the extended recording only Theta* is not in
         # it. Its Functions are memoised on the loop, so a later OCM run reuses them.
-        fns = loop_functions(self, "ocm")
+        fns = loop_functions(self, OCM())
         h = hashlib.sha256()
         for f in (fns.rhs, fns.out):
             h.update(f.serialize().encode())
@@ -306,7 +307,7 @@ class AdaptiveLoop(LoopExpressions):
 
         Parameters
         ----------
-        law : AdaptiveLaw or None, optional
+        law : Law or None, optional
             The law (``None``: baseline).
 
         Returns

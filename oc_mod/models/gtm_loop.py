@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import law_fields
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
 from oc_mod.models.basis import QbarScaling, SigmaPiBasis
@@ -84,7 +83,7 @@ class GTMMetrics:
         da_cmd = s["delta_a_cmd"]
         sat = (da_cmd <= lo + 1e-9) | (da_cmd >= hi - 1e-9)
         return {
-            **law_fields(res.law, res.gamma, res.k), "delay": res.delay,
+            **res.law.fields(), "delay": res.delay,
             "dt": res.dt, "method": res.method, "tf": res.tf, "stable": res.stable,
             "diverged_at": res.diverged_at,
             "peak_roll_rate_deg_s": float(np.max(np.abs(s["p"]))),

@@ -74,7 +74,7 @@ class Checkpoint:
     n_run: int
 
 
-def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: float, *,
+def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, param: float, *,
                 backend: str = "vm", start: Checkpoint | None = None
                 ) -> tuple[np.ndarray, Checkpoint]:
     """Run one horizon, or continue one; return the recorded signals and where it stopped.
@@ -87,7 +87,7 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
         Initial state (the delay history is the delivered input 0); unused with ``start``.
     R : numpy.ndarray, shape (n_command * len(stages), n)
         Command at each stage time of each step to run, stages stacked.
-    gamma, k : float
+    gamma, param : float
         Adaptive gain and law parameter; unused with ``start`` (they ride in its state).
     backend : {"vm", "compiled"}, optional
         CasADi's virtual machine, or the step compiled to C with its driver loop
@@ -102,7 +102,7 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, k: floa
         The signals, shape ``(n_signals, n)``, at the ``n`` steps run, and where it stopped.
     """
     if start is None:
-        s0 = carried_state(h, y0, gamma, k)
+        s0 = carried_state(h, y0, gamma, param)
         nb = h.taps[3]
         past = np.zeros((nb + 1 if nb else 0, h.n_input))
         done = 0

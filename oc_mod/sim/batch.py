@@ -20,7 +20,7 @@ from typing import TypeVar
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw, law_args
+from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
 from oc_mod.loops.functions import loop_functions
 from oc_mod.sim.advance import Checkpoint
@@ -62,7 +62,7 @@ def _per_run(name: str, value: object, n_runs: int, size: int | None) -> list[ob
 
 def simulate_batch(
     loop: object = None,
-    laws: Sequence[AdaptiveLaw | None] = (),
+    laws: Sequence[Law | None] = (),
     *,
     tf: float | None = None,
     dt: float | None = None,
@@ -84,8 +84,8 @@ def simulate_batch(
     ----------
     loop : AdaptiveLoop, optional
         Shared by every run, with its command (the damaged GTM by default).
-    laws : sequence of AdaptiveLaw or None
-        One law per run (kinds may be mixed; ``None`` is the baseline).
+    laws : sequence of Law or None
+        One law per run (laws may be mixed; ``None`` is the baseline).
     tf, dt : float, optional
         Horizon and step, s (the loop's by default).
     delay : float or sequence of float, optional
@@ -120,7 +120,9 @@ def simulate_batch(
         group's wall time shared out over its runs.
     """
     loop = resolve_loop(loop)
-    runs = [law_args(law) for law in laws]
+    runs = [as_law(law) for law in laws]
+    for law in runs:
+        law.gain  # noqa: B018 - a matrix Gamma is refused before any build
     n = len(runs)
     if n == 0:
         raise OcModInputError("laws", "give at least one run")
@@ -135,8 +137,8 @@ def simulate_batch(
                               f"{tf:g} s: no control would reach the plant")
     n_steps = n_steps_of(tf, dt)  # a horizon dt does not divide is refused before any build
 
-    for kind in {r[0] for r in runs}:  # the memory budget, before anything is allocated
-        fns = loop_functions(loop, kind)
+    for law in {r.name: r for r in runs}.values():  # the memory budget, before allocating
+        fns = loop_functions(loop, law)
         check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=tf, dt=dt,
                          delay_steps=math.ceil(max(delays) / dt))
     threads = (os.cpu_count() or 1) if threads is None else int(threads)
@@ -166,7 +168,7 @@ def simulate_batch(
         bar.close()
 
 
-def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: list[float],
+def _run_batches(loop: object, runs: list[Law], delays: list[float],
                  x0s: list, xm0s: list, tf: float, dt: float, method: str,
                  width: int, threads: int,
                  summarize: Callable | None, bar: object, command: object,
@@ -175,25 +177,26 @@ def _run_batches(loop: object, runs: list[tuple[str, float, float]], delays: lis
 
     n_steps = n_steps_of(tf, dt)
     by_kind: dict[str, list[int]] = {}
-    for i, (kind, _, _) in enumerate(runs):
-        by_kind.setdefault(kind, []).append(i)
+    for i, law in enumerate(runs):
+        by_kind.setdefault(law.name, []).append(i)
     jobs = []
-    for kind, idx in by_kind.items():
+    for idx in by_kind.values():
         t0 = time.perf_counter()
-        hs = [build_loop(loop, kind, dt, n_steps, delay=delays[i], method=method,
+        hs = [build_loop(loop, runs[idx[0]], dt, n_steps, delay=delays[i], method=method,
                          weight_step=weight_step) for i in idx]
         h = hs[0]  # every run of the kind shares its stepper; the delay is per run
         stepper = batch_stepper(h.step, width)
         build_s = time.perf_counter() - t0
         R_all = stage_command(loop, h, dt, command)
         S = np.stack([carried_state(hj, initial_state(loop, h, x0s[i], xm0s[i], i),
-                                    runs[i][1], runs[i][2]) for hj, i in zip(hs, idx, strict=True)],
+                                    runs[i].gain, runs[i].parameter)
+                      for hj, i in zip(hs, idx, strict=True)],
                      axis=1)
         taps = [hj.taps[1:] for hj in hs]
         jobs.append(_Group(idx, S, taps, [None] * len(idx), [None] * len(idx), R_all, 0,
                            stepper, h, build_s))
-    return _run_groups(jobs, len(runs), loop, [(k, g, kk, delays[i], tf)
-                                              for i, (k, g, kk) in enumerate(runs)],
+    return _run_groups(jobs, len(runs), loop, [(law, delays[i], tf)
+                                              for i, law in enumerate(runs)],
                        dt, method, width, threads, summarize, bar, command, weight_step)
 
 
@@ -249,7 +252,7 @@ def _run_groups(groups: list[_Group], n: int, loop: object, runs: list[tuple],
                           history=g.history[lanes])
         wall = time.perf_counter() - t1
         for lane, i in enumerate(members):
-            kind_i, gamma, k, delay, tf = runs[i]
+            law_i, delay, tf = runs[i]
             before = g.before[lanes][lane]
             out = ran.out[lane] if before is None else np.hstack([before, ran.out[lane]])
             peak, total = ran.peak[lane], ran.total[lane]
@@ -257,7 +260,7 @@ def _run_groups(groups: list[_Group], n: int, loop: object, runs: list[tuple],
                 peak = np.fmax(peak, np.nanmax(np.abs(before), axis=1, initial=0.0))
                 total = total + before.sum(axis=1)
             res = make_result(
-                out, loop, g.h, r, law=kind_i, gamma=gamma, k=k, delay=delay, dt=dt,
+                out, loop, g.h, r, law=law_i, delay=delay, dt=dt,
                 tf=tf, method=method, build_s=g.build_s, run_s=wall / len(members),
                 meta={"backend": "batch", "width": width},
                 peak=peak, total=total, t=t_all, weight_step=weight_step)
@@ -326,7 +329,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     groups: dict[tuple, _Group] = {}
     for i, (res, (h, R_all, done)) in enumerate(zip(results, plans, strict=True)):
         rec = res.resume
-        key = (res.law, res.dt, res.method, rec.weight_step, rec.extended, done,
+        key = (res.law.name, res.dt, res.method, rec.weight_step, rec.extended, done,
                id(rec.command), h.stepper.step.name())
         g = groups.get(key)
         if g is None:
@@ -347,7 +350,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     if len(weight_steps) > 1 or len({r.dt for r in results}) > 1 \
             or len({r.method for r in results}) > 1:
         raise OcModInputError("results", "must share one step, method and weight step")
-    runs = [(r.law, r.gamma, r.k, r.delay, float(tf)) for r in results]
+    runs = [(r.law, r.delay, float(tf)) for r in results]
     bar = tqdm(total=len(results), disable=True)
     try:
         return _run_groups(list(groups.values()), len(results), loop, runs, first.dt,

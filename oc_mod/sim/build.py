@@ -12,11 +12,11 @@ from __future__ import annotations
 import math
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
 from oc_mod.loops.functions import (
     WEIGHT_STEPS,
     _cache,
-    _check_law,
     _cname,
     loop_functions,
     weight_step_of,
@@ -33,7 +33,7 @@ from oc_mod.validation import check_positive
 __all__ = ["build_loop", "loop_stepper", "n_steps_of"]
 
 
-def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float = 0.0,
+def build_loop(loop: object, law: Law | None, dt: float, n_steps: int, *, delay: float = 0.0,
                method: str = "rk4", extended: bool = False, weight_step: str = "exact"
                ) -> object:
     """One run of ``loop`` under ``law``: its step (built once per loop, law, method and
@@ -43,8 +43,8 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
-        One of :data:`LAWS`.
+    law : Law or None
+        The law (its class: the gains are run-time inputs); None: the baseline.
     dt : float
         Fixed step, s (a run-time input of the step).
     n_steps : int
@@ -63,7 +63,7 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
     oc_mod.sim.integrate.Horizon
         With the stepper's ``fns`` (:class:`LoopFunctions`).
     """
-    _check_law(law)
+    law = as_law(law)
     if method not in METHODS:
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
     dt = check_positive("dt", dt)
@@ -88,7 +88,7 @@ def build_loop(loop: object, law: str, dt: float, n_steps: int, *, delay: float 
                    n_buffer=n_buffer)
 
 
-def loop_stepper(loop: object, law: str, *, method: str = "rk4", extended: bool = False,
+def loop_stepper(loop: object, law: Law | None, *, method: str = "rk4", extended: bool = False,
                  weight_step: str = "exact") -> object:
     """The step Function of ``loop`` under ``law`` (cached per loop): every run of the
     loop and law, at any step, delay, gain and horizon, uses this one.
@@ -97,8 +97,8 @@ def loop_stepper(loop: object, law: str, *, method: str = "rk4", extended: bool 
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
-        One of :data:`LAWS`.
+    law : Law or None
+        The law (its class: the gains are run-time inputs); None: the baseline.
     method : {"rk4", "heun", "euler"}, optional
         Explicit Runge-Kutta method.
     extended : bool, optional
@@ -110,15 +110,16 @@ def loop_stepper(loop: object, law: str, *, method: str = "rk4", extended: bool 
     -------
     oc_mod.sim.integrate.Stepper
     """
-    exact = weight_step == "exact" and law not in ("baseline", "fast_limit")
+    law = as_law(law)
+    exact = weight_step == "exact" and law.adapts
     memo = _cache(loop)
-    key = ("stepper", law, method, extended, exact)
+    key = ("stepper", law.name, method, extended, exact)
     if key in memo:
         return memo[key]
     if exact:
         weight_step_of(loop, law)  # refuses a loop the exact OCM step cannot take
     fns = loop_functions(loop, law, extended=extended)
-    st = build_stepper(fns.rhs, fns.out, method=method, name=f"{_cname(loop)}_{law}", fns=fns,
+    st = build_stepper(fns.rhs, fns.out, method=method, name=f"{_cname(loop)}_{law.name}", fns=fns,
                        split=(fns.frozen, fns.weights) if exact else None)
     memo[key] = st
     return st

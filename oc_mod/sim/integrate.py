@@ -1,8 +1,8 @@
 """Fixed-step integration of a closed loop with an input delay: one step Function per loop.
 
-Any loop given as ``rhs(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)`` (continuous
+Any loop given as ``rhs(y, r, u_p, gamma, param) -> (y_dot, uc, u_out)`` (continuous
 dynamics with the plant input ``u_p`` left open, ``u_out`` what the controller side
-delivers) and ``out(y, r, gamma, k) -> signals`` is stepped by an explicit Runge-Kutta
+delivers) and ``out(y, r, gamma, param) -> signals`` is stepped by an explicit Runge-Kutta
 method (:func:`build_stepper`). The step ``dt``, ``Gamma``, the law's parameter and the
 delay are run-time inputs of that one Function: a driver loop advances it, keeping the
 history of delivered inputs the delay reads (:mod:`oc_mod.sim.advance`). So nothing is
@@ -79,7 +79,7 @@ class Stepper:
     Attributes
     ----------
     step : casadi.Function
-        ``(s, R, D) -> (s_next, out, u)``: carried state ``s = [y; gamma; k; dt; a; b]``,
+        ``(s, R, D) -> (s_next, out, u)``: carried state ``s = [y; gamma; param; dt; a; b]``,
         ``R`` the command at each distinct stage time (stages stacked), ``D`` the delayed
         history part of each stage's plant input (stages stacked); ``out`` the signals at
         the start of the step, ``u`` the input delivered at ``t_k`` (the history's next
@@ -186,9 +186,9 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
     Parameters
     ----------
     rhs : casadi.Function
-        ``(y, r, u_p, gamma, k) -> (y_dot, uc, u_out)``.
+        ``(y, r, u_p, gamma, param) -> (y_dot, uc, u_out)``.
     out : casadi.Function
-        ``(y, r, gamma, k) -> signals``, recorded at the start of each step.
+        ``(y, r, gamma, param) -> signals``, recorded at the start of each step.
     method : {"rk4", "heun", "euler"}, optional
         Explicit Runge-Kutta method.
     name : str, optional
@@ -196,7 +196,7 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
     fns : object, optional
         Attached to the result as ``fns``.
     split : (casadi.Function, casadi.Function), optional
-        ``(rhs_held, weights)``: step the weights exactly (``weights(y, r, h, gamma, k) ->
+        ``(rhs_held, weights)``: step the weights exactly (``weights(y, r, h, gamma, param) ->
         y_next``) in a Strang splitting around ``method`` on ``rhs_held``, the dynamics
         with the weights held. ``rhs`` still gives the delivered input at ``t_k``.
 
@@ -211,20 +211,20 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
     stages = tuple(sorted(set(c) | ({1.0} if split else set())))
     ns = len(stages)
     n_y, n_r, n_u = rhs.size1_in(0), rhs.size1_in(1), rhs.size1_in(2)
-    # gamma, k and dt ride in the carried state: the library's inputs stay three columns
+    # gamma, param and dt ride in the carried state: the library's inputs stay three columns
     s = ca.SX.sym("s", n_y + 3 + 2 * ns)
     R = ca.SX.sym("R", n_r, ns)
     D = ca.SX.sym("D", n_u, ns)
     y = s[:n_y]
     params = s[n_y:]
-    gamma, k, dt = params[0], params[1], params[2]
+    gamma, param, dt = params[0], params[1], params[2]
     a_w, b_w = params[3:3 + ns], params[3 + ns:3 + 2 * ns]
     zero_u = ca.SX.zeros(n_u)
-    u_k = rhs(y, R[:, 0], zero_u, gamma, k)[2]  # delivered input at t_k
+    u_k = rhs(y, R[:, 0], zero_u, gamma, param)[2]  # delivered input at t_k
     y0 = y
     if split:  # Strang: half a weight step, the plant with the weights held, half again
         rhs, weights = split
-        y0 = weights(y, R[:, 0], dt / 2, gamma, k)
+        y0 = weights(y, R[:, 0], dt / 2, gamma, param)
     ks = []
     # the tableau's weights times dt once per step, then one multiply-add per state and
     # stage (dt * (a k) would cost a multiply more each)
@@ -232,16 +232,16 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
         yi = y0 + sum(((A[i][j] * dt) * ks[j] for j in range(i) if A[i][j] != 0.0),
                       ca.SX.zeros(n_y))
         col = stages.index(ci)
-        u_i = rhs(yi, R[:, col], zero_u, gamma, k)[2]
+        u_i = rhs(yi, R[:, col], zero_u, gamma, param)[2]
         # the delayed input: the stage's own and t_k's delivered inputs (a delay below one
         # step) and the history's part D, which the driver interpolates (delay_taps)
         u_p = a_w[col] * u_i + b_w[col] * u_k + D[:, col]
-        ks.append(rhs(yi, R[:, col], u_p, gamma, k)[0])
+        ks.append(rhs(yi, R[:, col], u_p, gamma, param)[0])
     y_next = y0 + sum(((bi * dt) * ki for bi, ki in zip(b, ks, strict=True)), ca.SX.zeros(n_y))
     if split:
-        y_next = weights(y_next, R[:, stages.index(1.0)], dt / 2, gamma, k)
+        y_next = weights(y_next, R[:, stages.index(1.0)], dt / 2, gamma, param)
     s_next = ca.vertcat(y_next, params)
-    sig = out(y, R[:, 0], gamma, k)  # signals at t_k: they share the first stage's work
+    sig = out(y, R[:, 0], gamma, param)  # signals at t_k: they share the first stage's work
     # Common subexpressions (Theta' Phi appears in the command and in the law, the basis in
     # every stage's pieces) are shared: 14 % fewer instructions on the GTM step.
     both = ca.cse(ca.vertcat(s_next, sig, u_k))
@@ -283,8 +283,8 @@ def delay_taps(delay: float, dt: float, stages: tuple[float, ...]
     return np.concatenate([W[0], W[1]]), first, w, n_buffer
 
 
-def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float) -> np.ndarray:
-    """The step's carried state at ``t_0``: ``[y0; gamma; k; dt; a; b]``.
+def carried_state(h: Horizon, y0: np.ndarray, gamma: float, param: float) -> np.ndarray:
+    """The step's carried state at ``t_0``: ``[y0; gamma; param; dt; a; b]``.
 
     Parameters
     ----------
@@ -292,7 +292,7 @@ def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float) -> np.ndar
         The run (its step and delay).
     y0 : numpy.ndarray
         Initial state.
-    gamma, k : float
+    gamma, param : float
         Adaptive gain and law parameter.
 
     Returns
@@ -300,7 +300,7 @@ def carried_state(h: Horizon, y0: np.ndarray, gamma: float, k: float) -> np.ndar
     numpy.ndarray, shape (h.stepper.n_carried,)
     """
     ab = h.taps[0]
-    return np.concatenate([np.asarray(y0, float), [gamma, k, h.dt], ab])
+    return np.concatenate([np.asarray(y0, float), [gamma, param, h.dt], ab])
 
 
 def buffer_size(delay: float, dt: float) -> int:

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import law_fields
+from oc_mod.laws import Law, law_from_fields
 from oc_mod.outputs import atomic_write_bytes
 from oc_mod.sim.stiffness import NEAR, weight_step_order
 
@@ -98,6 +98,11 @@ class Signals(Mapping):
         return len(self._names)
 
 
+#: What :meth:`SimulationResult.save` writes beside the law and the signals.
+_SAVED = ("delay", "dt", "tf", "method", "stable", "diverged_at", "divergence_reason",
+          "build_s", "run_s", "weight_step", "stiffness", "stiffness_bound", "decay_ratio")
+
+
 @dataclass(frozen=True)
 class SimulationResult:
     """The result of :func:`oc_mod.simulate` for any loop.
@@ -108,10 +113,8 @@ class SimulationResult:
         Times, s (cut at divergence).
     signals : Mapping of str to numpy.ndarray
         Every signal by name (see the module text).
-    law : str
-        ``"baseline"``, ``"mrac"``, ``"sigma"``, ``"emod"``, ``"ocm"`` or ``"fast_limit"``.
-    gamma, k : float
-        Adaptive gain and the law's own parameter (0 where unused).
+    law : Law
+        The law and its gains (:class:`oc_mod.laws.Baseline` for no adaptation).
     delay, dt, tf : float
         Input delay, step and requested horizon, s.
     method : str
@@ -147,9 +150,7 @@ class SimulationResult:
 
     t: np.ndarray
     signals: Mapping
-    law: str
-    gamma: float
-    k: float
+    law: Law
     delay: float
     dt: float
     tf: float
@@ -249,10 +250,8 @@ class SimulationResult:
         if path.exists() and not overwrite:
             raise OcModInputError("out", f"{path} exists; choose another name or overwrite it "
                                   "explicitly")
-        meta = {k: getattr(self, k) for k in ("law", "gamma", "k", "delay", "dt", "tf", "method",
-                                               "stable", "diverged_at", "divergence_reason",
-                                               "build_s", "run_s", "weight_step",
-                                               "stiffness", "stiffness_bound", "decay_ratio")}
+        meta = {k: getattr(self, k) for k in _SAVED}
+        meta["law"] = self.law.fields()
         meta["meta"] = self.meta
         buf = io.BytesIO()
         np.savez(buf, t=self.t, __meta__=np.array(json.dumps(meta)),
@@ -282,7 +281,14 @@ class SimulationResult:
         except (OSError, KeyError, ValueError) as exc:
             raise OcModInputError("path", f"{path} is not a result saved by oc-mod "
                                   f"({type(exc).__name__})") from None
-        return cls(t=t, signals=signals, **meta)
+        try:
+            law = law_from_fields(meta.pop("law") if isinstance(meta.get("law"), dict) else
+                                  {k: meta.pop(k, None) for k in ("law", "gamma", "k")})
+            return cls(t=t, signals=signals, law=law,
+                       **{k: meta[k] for k in (*_SAVED, "meta") if k in meta})
+        except (TypeError, OcModInputError) as exc:
+            raise OcModInputError("path", f"{path} is not a result saved by oc-mod ({exc})"
+                                  ) from None
 
 
 def generic_metrics(res: SimulationResult, loop: object = None) -> dict[str, object]:
@@ -299,7 +305,7 @@ def generic_metrics(res: SimulationResult, loop: object = None) -> dict[str, obj
     -------
     dict
     """
-    m: dict[str, object] = {**law_fields(res.law, res.gamma, res.k),
+    m: dict[str, object] = {**res.law.fields(),
                             "delay": res.delay, "dt": res.dt, "method": res.method,
                             "tf": res.tf, "stable": res.stable, "diverged_at": res.diverged_at}
     if loop is not None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import AdaptiveLaw, law_args
+from oc_mod.laws import Law, as_law
 from oc_mod.loops._inputs import evaluate_command
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.gtm_loop import gtm_loop
@@ -76,7 +76,7 @@ def resolve_loop(loop: object) -> object:
         return _default_loop()
     if not isinstance(loop, AdaptiveLoop):
         hint = " (the law comes second: simulate(loop, law))" if isinstance(
-            loop, AdaptiveLaw) else ""
+            loop, Law) else ""
         raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}"
                               + hint)
     return loop
@@ -151,8 +151,8 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
                            for c in h.stages], axis=0)
 
 
-def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law: str,
-                gamma: float, k: float, delay: float, dt: float, tf: float, method: str,
+def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law: Law,
+                delay: float, dt: float, tf: float, method: str,
                 build_s: float, run_s: float, meta: dict, peak: np.ndarray | None = None,
                 total: np.ndarray | None = None, t: np.ndarray | None = None,
                 weight_step: str = "exact") -> SimulationResult:
@@ -168,7 +168,9 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
         The horizon that ran (its signal layout).
     r : numpy.ndarray, shape (n_command, N + 1)
         The command at the samples.
-    law, gamma, k, delay, dt, tf, method, build_s, run_s, meta
+    law : Law
+        The law and its gains.
+    delay, dt, tf, method, build_s, run_s, meta
         The run's settings and timings.
     peak, total : numpy.ndarray, optional
         Per-row peak and sum from a batch run.
@@ -186,21 +188,21 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
     first, reason = first_divergence(out, layout, loop.limits, loop.weight_limit, peak, total)
     if first is not None:
         out, t, r = out[:, :first], t[:first], r[:, :first]
-    if law in ("baseline", "fast_limit"):
+    if not law.adapts:
         weight_step = "none"
     rates = out[layout["weight_rates"]]
-    stiff = stiffness_ratio(loop, law, k, rates, dt, weight_step)
+    stiff = stiffness_ratio(loop, law, rates, dt, weight_step)
     sig = Signals(out, layout, r, loop.channels, loop.controller.n_tracked)
     return SimulationResult(
-        t=t, signals=sig, law=law, gamma=gamma, k=k, delay=delay, dt=dt, tf=tf, method=method,
+        t=t, signals=sig, law=law, delay=delay, dt=dt, tf=tf, method=method,
         stable=first is None, diverged_at=None if first is None else float(dt * first),
         divergence_reason=reason, build_s=build_s, run_s=run_s, meta=meta, loop=loop,
         weight_step=weight_step, stiffness=stiff,
-        decay_ratio=decay_ratio(loop, law, k, rates, dt),
+        decay_ratio=decay_ratio(loop, law, rates, dt),
         stiffness_bound=0.0 if weight_step == "none" else stiffness_bound(weight_step, method))
 
 
-def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
+def simulate(loop: object = None, law: Law | None = None, *,
              tf: float | None = None, dt: float | None = None, delay: float | None = None,
              method: str = "rk4", x0: object = None, xm0: object = None, backend: str = "vm",
              extended: bool = False,
@@ -211,8 +213,9 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     ----------
     loop : AdaptiveLoop, optional
         The loop; the damaged GTM of Section IV by default.
-    law : AdaptiveLaw, "baseline" or None
-        The law and its gains (scalar ``Gamma``); ``None`` for no adaptation.
+    law : Law, optional
+        The law and its gains (scalar ``Gamma``), e.g. ``OCM(gamma=2580, nu=0.1)``;
+        ``None`` (or ``Baseline()``) for no adaptation.
     tf, dt, delay : float, optional
         Horizon, fixed step and input delay, s (the loop's by default).
     method : {"rk4", "heun", "euler"}, optional
@@ -238,7 +241,8 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     SimulationResult
     """
     loop = resolve_loop(loop)
-    kind, gamma, k = law_args(law)
+    law = as_law(law)
+    gamma = law.gain
     tf = check_positive("tf", loop.tf if tf is None else tf)
     dt = check_positive("dt", loop.dt if dt is None else dt)
     delay = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
@@ -248,7 +252,7 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     n_steps = n_steps_of(tf, dt)
     t0 = time.perf_counter()
     backend = resolve_backend(backend)
-    h = build_loop(loop, kind, dt, n_steps, delay=delay, method=method, extended=extended,
+    h = build_loop(loop, law, dt, n_steps, delay=delay, method=method, extended=extended,
                    weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building
 
@@ -257,11 +261,11 @@ def simulate(loop: object = None, law: AdaptiveLaw | str | None = None, *,
     y0 = initial_state(loop, h, x0, xm0)
     R = stage_command(loop, h, dt, command)
     t1 = time.perf_counter()
-    out, cp = run_horizon(h, y0, R, gamma, k, backend=backend)
+    out, cp = run_horizon(h, y0, R, gamma, law.parameter, backend=backend)
     run_s = time.perf_counter() - t1
-    res = make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=kind, gamma=gamma,
-                      k=k, delay=delay, dt=dt, tf=tf, method=method, build_s=build_s,
-                      run_s=run_s, meta={"backend": backend}, weight_step=weight_step)
+    res = make_result(out, loop, h, R[:loop.n_command, :n_steps + 1], law=law, delay=delay,
+                      dt=dt, tf=tf, method=method, build_s=build_s, run_s=run_s,
+                      meta={"backend": backend}, weight_step=weight_step)
     return with_resume(res, Resume(cp, out, command, extended, weight_step, backend))
 
 
@@ -349,13 +353,12 @@ def extend(res: SimulationResult, tf: float) -> SimulationResult:
     h, R, done = extension(res, tf)
     rec = res.resume
     t1 = time.perf_counter()
-    more, cp = run_horizon(h, None, R[:, done:], res.gamma, res.k, backend=rec.backend,
-                           start=rec.checkpoint)
+    more, cp = run_horizon(h, None, R[:, done:], res.law.gain, res.law.parameter,
+                           backend=rec.backend, start=rec.checkpoint)
     run_s = time.perf_counter() - t1
     out = np.hstack([rec.out, more])
     loop = res.loop
-    new = make_result(out, loop, h, R[:loop.n_command], law=res.law, gamma=res.gamma, k=res.k,
-                      delay=res.delay, dt=res.dt, tf=float(tf), method=res.method,
-                      build_s=0.0, run_s=res.run_s + run_s, meta=dict(res.meta),
-                      weight_step=rec.weight_step)
+    new = make_result(out, loop, h, R[:loop.n_command], law=res.law, delay=res.delay,
+                      dt=res.dt, tf=float(tf), method=res.method, build_s=0.0,
+                      run_s=res.run_s + run_s, meta=dict(res.meta), weight_step=rec.weight_step)
     return with_resume(new, replace(rec, checkpoint=cp, out=out))

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import OCM, Law
 from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import _cache, controller_params
 from oc_mod.sim.build import n_steps_of
@@ -49,17 +50,16 @@ def plant_function(loop: object) -> ca.Function:
     return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
 
 
-def python_controller(loop: object, law: str = "ocm", *, dt: float | None = None,
-                      method: str = "rk4", gamma: float | None = None, k: float | None = None,
-                      weight_step: str = "exact") -> Callable[[np.ndarray, np.ndarray],
-                                                              np.ndarray]:
+def python_controller(loop: object, law: Law | None = OCM(), *, dt: float | None = None,
+                      method: str = "rk4", weight_step: str = "exact"
+                      ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """The generated controller's step (the same CasADi Function) as a Python callable.
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    law, dt, method, gamma, k, weight_step : optional
+    law, dt, method, weight_step : optional
         As :func:`oc_mod.codegen.write_controller`.
 
     Returns
@@ -68,9 +68,9 @@ def python_controller(loop: object, law: str = "ocm", *, dt: float | None = None
         ``step(sensors, r) -> uc_sat``; each call is one sample (its state kept inside).
     """
 
-    loop, dt, gamma, k = controller_settings(resolve_loop(loop), law, dt, method, gamma, k)
+    loop, law, dt = controller_settings(resolve_loop(loop), law, dt, method)
     f = controller_step(loop, law, dt, method, weight_step)
-    p = controller_params(loop, gamma, k)
+    p = controller_params(loop, law.gain, law.parameter)
     xc = np.zeros(f.size1_in(0))
     xc[:loop.xm0.size] = loop.xm0
 
@@ -140,7 +140,7 @@ class SampledRun:
 
 
 def simulate_sampled(loop: object = None, step: Callable | None = None, *,
-                     law: str = "ocm", tf: float | None = None, dt: float | None = None,
+                     law: Law | None = OCM(), tf: float | None = None, dt: float | None = None,
                      substeps: int = 1) -> SampledRun:
     """Run ``loop`` with a discrete controller held over each sample of ``dt``.
 
@@ -155,8 +155,8 @@ def simulate_sampled(loop: object = None, step: Callable | None = None, *,
     step : callable, optional
         ``step(sensors, r) -> uc_sat``, one sample per call (a controller FMU, the
         compiled C...); :func:`python_controller` of ``law`` by default.
-    law : str, optional
-        The default controller's law.
+    law : Law, optional
+        The default controller's law (Section IV's OCM).
     tf, dt : float, optional
         Horizon and sample time, s (the loop's).
     substeps : int, optional

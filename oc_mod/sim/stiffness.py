@@ -24,6 +24,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from oc_mod.laws import Law
 from oc_mod.loops.functions import _cache, weight_spectrum
 from oc_mod.sim.integrate import STABILITY_LIMIT
 from oc_mod.symbolic import derive_fast_limit
@@ -68,16 +69,17 @@ def stiffness_bound(weight_step: str, method: str) -> float:
     return 2.0 if weight_step == "exact" else STABILITY_LIMIT[method]
 
 
-def _constants(loop: object, law: str, k: float) -> tuple[float, float, float]:
+def _constants(loop: object, law: Law) -> tuple[float, float, float]:
     """``(nu rho(L1), ||B' P B||, rho(A_f))`` of the loop's error model."""
 
     memo = _cache(loop)
-    key = ("stiff", law, float(k))
+    k = law.parameter
+    key = ("stiff", law.name, k)
     if key not in memo:
         rm = loop.reference
         bpb = float(np.linalg.norm(rm.B.T @ rm.P @ rm.B, 2))
         rho_l = rho_f = 0.0
-        if law == "ocm":
+        if law.name == "ocm":
             spec = weight_spectrum(loop)
             if spec is not None:
                 rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
@@ -88,7 +90,7 @@ def _constants(loop: object, law: str, k: float) -> tuple[float, float, float]:
     return memo[key]
 
 
-def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: float,
+def stiffness_ratio(loop: object, law: Law, rates: np.ndarray, dt: float,
                     weight_step: str) -> float:
     """The largest stiffness ratio of a run.
 
@@ -96,10 +98,8 @@ def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: flo
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
+    law : Law
         The law (0 for laws without weights).
-    k : float
-        The law's parameter.
     rates : numpy.ndarray, shape (2, samples)
         Recorded ``[gamma a, gamma |Phi|^2]``.
     dt : float
@@ -111,9 +111,9 @@ def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: flo
     -------
     float
     """
-    if law in ("baseline", "fast_limit") or rates.size == 0:
+    if not law.adapts or rates.size == 0:
         return 0.0
-    rho_l, bpb, rho_f = _constants(loop, law, k)
+    rho_l, bpb, rho_f = _constants(loop, law)
     ga, gphi2 = np.abs(rates[0]), np.abs(rates[1])
     rate_w = ga + gphi2 * rho_l
     rate_c = np.sqrt(gphi2 * bpb)
@@ -127,17 +127,15 @@ def stiffness_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: flo
     return float(dt * np.max(r)) if r.size else 0.0
 
 
-def decay_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: float) -> float:
+def decay_ratio(loop: object, law: Law, rates: np.ndarray, dt: float) -> float:
     """``dt`` times the weight flow's fastest own decay rate along a run.
 
     Parameters
     ----------
     loop : AdaptiveLoop
         The loop.
-    law : str
+    law : Law
         The law.
-    k : float
-        Its parameter.
     rates : numpy.ndarray, shape (2, samples)
         Recorded ``[gamma a, gamma |Phi|^2]``.
     dt : float
@@ -147,9 +145,9 @@ def decay_ratio(loop: object, law: str, k: float, rates: np.ndarray, dt: float) 
     -------
     float
     """
-    if law in ("baseline", "fast_limit") or rates.size == 0:
+    if not law.adapts or rates.size == 0:
         return 0.0
-    rho_l = _constants(loop, law, k)[0]
+    rho_l = _constants(loop, law)[0]
     r = np.abs(rates[0]) + np.abs(rates[1]) * rho_l
     r = r[np.isfinite(r)]
     return float(dt * np.max(r)) if r.size else 0.0

@@ -2,9 +2,10 @@
 
 Every law is a :class:`casadi.Function`
 
-    ``(e[n], Phi[m], Theta[m x p], Gamma[m x m], P[n x n], B[n x p], Am[n x n], k) -> Theta_dot``
+    ``(e[n], Phi[m], Theta[m x p], Gamma[m x m], P[n x n], B[n x p], Am[n x n], param)
+    -> Theta_dot``
 
-where ``k`` is the law's own scalar (``sigma``, ``mu`` or ``nu``; unused by MRAC), so
+where ``param`` is the law's own scalar (``sigma``, ``mu`` or ``nu``; unused by MRAC), so
 simulation, analysis and code generation can swap laws without changing a call.
 
 MRAC is the gradient law (17) with the adjoint ``p = P e`` (eq. 25 at ``nu = 0``); the
@@ -24,13 +25,13 @@ from oc_mod.symbolic.optimal_control import derive_ocm
 
 __all__ = ["LAW_NAMES", "LAW_PARAMETER", "LawName", "law_function"]
 
-LawName = Literal["mrac", "sigma", "emod", "ocm"]
+LawName = Literal["mrac", "sigma", "eps1", "ocm"]
 LAW_NAMES: tuple[str, ...] = get_args(LawName)
-#: The name of each law's scalar ``k`` (``None`` for MRAC, which has none).
-LAW_PARAMETER: dict[str, str | None] = {"mrac": None, "sigma": "sigma", "emod": "mu",
+#: The name of each law's scalar ``param`` (``None`` for MRAC, which has none).
+LAW_PARAMETER: dict[str, str | None] = {"mrac": None, "sigma": "sigma", "eps1": "mu",
                                         "ocm": "nu"}
 
-_INPUT_NAMES = ["e", "Phi", "Theta", "Gamma", "P", "B", "Am", "k"]
+_INPUT_NAMES = ["e", "Phi", "Theta", "Gamma", "P", "B", "Am", "param"]
 
 
 @lru_cache(maxsize=64)
@@ -39,15 +40,15 @@ def law_function(law: str, n: int, m: int, p: int) -> ca.Function:
 
     Parameters
     ----------
-    law : {"mrac", "sigma", "emod", "ocm"}
-        Which row of Table 1 (``"emod"`` is the eps1-modification).
+    law : {"mrac", "sigma", "eps1", "ocm"}
+        Which row of Table 1 (``"eps1"`` is the eps1-modification).
     n, m, p : int
         States, basis functions, inputs.
 
     Returns
     -------
     casadi.Function
-        Named ``law_<law>`` with inputs ``e, Phi, Theta, Gamma, P, B, Am, k`` and output
+        Named ``law_<law>`` with inputs ``e, Phi, Theta, Gamma, P, B, Am, param`` and output
         ``Theta_dot``.
     """
     if law not in LAW_NAMES:
@@ -55,13 +56,13 @@ def law_function(law: str, n: int, m: int, p: int) -> ca.Function:
     d = derive_ocm(n, m, p)
     e, Phi, Theta = sym("e", n), sym("Phi", m), sym("Theta", m, p)
     Gamma, P, B, Am, k = sym("Gamma", m, m), sym("P", n, n), sym("B", n, p), sym("Am", n, n), \
-        sym("k")
+        sym("param")
     mrac = d.law_11(e, Phi, Theta, Gamma, P, B, Am, 0.0)  # nu = 0: p = P e
     if law == "mrac":
         out = mrac
     elif law == "sigma":
         out = mrac - k * (Gamma @ Theta)  # Table 1: -Gamma (Phi e'PB + sigma Theta)
-    elif law == "emod":
+    elif law == "eps1":
         # Table 1 (see PAPER_NOTES): -Gamma (Phi e'PB + mu ||e'PB|| Theta)
         out = mrac - k * ca.norm_2(B.T @ P.T @ e) * (Gamma @ Theta)
     else:

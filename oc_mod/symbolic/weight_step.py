@@ -44,7 +44,7 @@ _SERIES = 1e-6
 
 @dataclass(frozen=True)
 class WeightFlow:
-    """The frozen-``e`` weight dynamics of one law as Functions of ``(e, P, B, Am, k)``.
+    """The frozen-``e`` weight dynamics of one law as Functions of ``(e, P, B, Am, param)``.
 
     Attributes
     ----------
@@ -69,7 +69,7 @@ def derive_weight_flow(law: str, n: int, p: int) -> WeightFlow:
 
     Parameters
     ----------
-    law : {"mrac", "sigma", "emod", "ocm"}
+    law : {"mrac", "sigma", "eps1", "ocm"}
         Row of Table 1.
     n, p : int
         States and inputs.
@@ -86,7 +86,7 @@ def derive_weight_flow(law: str, n: int, p: int) -> WeightFlow:
     """
     if law not in LAW_NAMES:
         raise ValueError(f"law: must be one of {', '.join(LAW_NAMES)}, got {law!r}")
-    e, P, B, Am, k = sym("e", n), sym("P", n, n), sym("B", n, p), sym("Am", n, n), sym("k")
+    e, P, B, Am, k = sym("e", n), sym("P", n, n), sym("B", n, p), sym("Am", n, n), sym("param")
     w, v = sym("w", p), sym("v", p)
     Theta = ca.horzcat(w, v).T
     out = law_function(law, n, 2, p)(e, ca.vertcat(1, 0), Theta, ca.SX.eye(2), P, B, Am, k)
@@ -108,7 +108,7 @@ def derive_weight_flow(law: str, n: int, p: int) -> WeightFlow:
     if ca.depends_on(L, e):
         raise AssertionError(f"law {law}: L depends on e")
     terms = ca.Function(f"weight_flow_{law}", [e, P, B, Am, k], [a, c0, L],
-                        ["e", "P", "B", "Am", "k"], ["a", "c0", "L"])
+                        ["e", "P", "B", "Am", "param"], ["a", "c0", "L"])
     return WeightFlow(terms, damping, coupling)
 
 
@@ -193,7 +193,7 @@ def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
 
     Parameters
     ----------
-    law : {"mrac", "sigma", "emod", "ocm"}
+    law : {"mrac", "sigma", "eps1", "ocm"}
         Row of Table 1.
     n, m, p : int
         States, basis functions, inputs.
@@ -201,14 +201,14 @@ def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
     Returns
     -------
     casadi.Function
-        ``weight_step_<law>`` with inputs ``e, Phi, Theta, h, gamma, P, B, Am, k, lam, R``
-        (``lam``, ``R``: :func:`spectral_data` of ``L / k``; read by the OCM only) and
+        ``weight_step_<law>`` with inputs ``e, Phi, Theta, h, gamma, P, B, Am, param, lam, R``
+        (``lam``, ``R``: :func:`spectral_data` of ``L / param``; read by the OCM only) and
         output ``Theta_next``.
     """
     flow = derive_weight_flow(law, n, p)
     e, Phi, Theta = sym("e", n), sym("Phi", m), sym("Theta", m, p)
     h, gamma, P, B, Am, k = sym("h"), sym("gamma"), sym("P", n, n), sym("B", n, p), \
-        sym("Am", n, n), sym("k")
+        sym("Am", n, n), sym("param")
     lam, R = sym("lam", p, 2), sym("R", p, 2 * p * p)
     a, c0, L = flow.terms(e, P, B, Am, k)
     if flow.has_damping:  # sigma, eps1: Theta' = -gamma a Theta - gamma Phi c0'
@@ -221,5 +221,5 @@ def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
         F = _phi1_matrix(s * k, lam, R, p) if flow.has_coupling else ca.SX.eye(p)
         nxt = Theta - gamma * h * Phi @ (F @ y0).T
     return ca.Function(f"weight_step_{law}", [e, Phi, Theta, h, gamma, P, B, Am, k, lam, R],
-                       [nxt], ["e", "Phi", "Theta", "h", "gamma", "P", "B", "Am", "k", "lam",
+                       [nxt], ["e", "Phi", "Theta", "h", "gamma", "P", "B", "Am", "param", "lam",
                                "R"], ["Theta_next"])

@@ -136,7 +136,7 @@ def _table1_typed(law: str, i: Instance) -> ca.DM:
         return mrac
     if law == "sigma":
         return mrac - k * Gamma @ Theta
-    if law == "emod":
+    if law == "eps1":
         return mrac - k * ca.norm_2(e.T @ P @ B) * Gamma @ Theta
     return paper.law_table1_ocm(e, Phi, Theta, Gamma, P, B, Am, k)
 

@@ -99,12 +99,12 @@ def _table1() -> list[_Step]:
     steps = []
     text = {
         "mrac": "`Θ_dot = -Γ Φ e' P B`: the gradient law (17) with `p = P e` ((11) at `ν = 0`).",
-        "sigma": "`Θ_dot = -Γ (Φ e' P B + σ Θ)`, `σ = k > 0`.",
-        "emod": "`Θ_dot = -Γ (Φ e' P B + μ ||e' P B|| Θ)`, `μ = k > 0` (the ε1-modification; "
+        "sigma": "`Θ_dot = -Γ (Φ e' P B + σ Θ)`, `σ = param > 0`.",
+        "eps1": "`Θ_dot = -Γ (Φ e' P B + μ ||e' P B|| Θ)`, `μ = param > 0` (the ε1-modification; "
                 "the norm is as PAPER_NOTES reads Table 1).",
-        "ocm": "`Θ_dot = -Γ (Φ e' P B - ν Φ Φ' Θ B' P A_m^-1 B)`, `ν = k > 0`: law (11).",
+        "ocm": "`Θ_dot = -Γ (Φ e' P B - ν Φ Φ' Θ B' P A_m^-1 B)`, `ν = param > 0`: law (11).",
     }
-    for law in ("mrac", "sigma", "emod", "ocm"):
+    for law in ("mrac", "sigma", "eps1", "ocm"):
         f = law_function(law, 1, 1, 1)
         steps.append(_Step(f"Table 1: `{law}`", text[law], (("n=m=p=1", f, 0),),
                            (f"table1_{law}",)))

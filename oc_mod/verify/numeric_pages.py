@@ -8,7 +8,7 @@ from __future__ import annotations
 from oc_mod.analysis.adjoint_check import adjoint_along_run
 from oc_mod.analysis.finite_sweep import finite_horizon_sweep
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
-from oc_mod.laws import AdaptiveLaw
+from oc_mod.laws import OCM
 from oc_mod.models import gtm_loop, scalar_loop, wing_rock_loop
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_ocm
@@ -42,10 +42,10 @@ def proposition1_numerically() -> list[_Step]:
              "---:|---:|\n" + "\n".join(rows))
     adj = []
     for name, loop in (("scalar", scalar_loop()),):  # wing rock's: docs/theorems.md
-        for law in (AdaptiveLaw("ocm", 100.0, 0.5),):  # MRAC's: docs/theorems.md
+        for law in (OCM(100.0, 0.5),):  # MRAC's: docs/theorems.md
             # the VM: the derivation's process compiles nothing (a signal finds no compiler)
             c = adjoint_along_run(simulate(loop, law, extended=True, tf=40.0, dt=0.002))
-            label = "OCM, ν = 0.5" if law.kind == "ocm" else "MRAC"
+            label = "OCM, ν = 0.5" if law.name == "ocm" else "MRAC"
             adj.append(f"| {name} | {label} | {_g(c.error_sweep)} | {_g(c.error_25)} |")
     adjoint = ("(15) integrated backward from `p(t_f) = 0`, `Δ = e(t_f)`, along 40 s runs at "
                "2 ms (the same figures to three digits as at 1 ms; `Γ = 100`), against the "
@@ -56,7 +56,8 @@ def proposition1_numerically() -> list[_Step]:
                "| loop | law | sweep (18) | (25) |\n|---|---|---:|---:|\n" + "\n".join(adj))
     r = optimal_adaptation(scalar_loop(), tf=10.0)
     front = [f"| {_g(p.rho)} | {_g(p.J_e)} | {_g(p.effort)} | {p.status} |" for p in r.front]
-    laws = [f"| {p.law.upper()} | {_g(p.gamma)} | {_g(p.nu) if p.law == 'ocm' else '-'} | "
+    laws = [f"| {p.law.name.upper()} | {_g(p.law.gain)} | "
+            f"{_g(p.law.parameter) if p.law.name == 'ocm' else '-'} | "
             f"{_g(p.J_e)} | {_g(p.effort)} |" for p in r.laws]
     optimum = ("`1/2 ∫ e'Qe dt + ρ/2 ∫ Θ_dot'Θ_dot dt` minimised over the weight trajectory "
                "subject to the scalar benchmark's dynamics, command and initial state over 10 s "
