@@ -3,8 +3,8 @@
 One 40 s OCM simulation (dt 0.005, RK4) per run, ``--runs`` runs over a range of adaptive
 gains, timed side by side in one process (best of ``--repeat``):
 
-* one run per call on CasADi's virtual machine (``simulate(backend="vm")``), serially;
-* one compiled run per call (``simulate(backend="compiled")``, the same step library at
+* one run per call on CasADi's virtual machine (``simulate(numerics=Numerics(backend="vm"))``), serially;
+* one compiled run per call (``simulate(numerics=Numerics(backend="compiled"))``, the same step library at
   width 1), serially;
 * the lock-step library (:mod:`oc_mod.sim.backends.batch`), stepping only, 1 and 2 threads;
 * ``simulate_batch`` end to end (results out, divergence checked), 1 and 2 threads, with
@@ -30,6 +30,7 @@ from timing import best_of
 
 from oc_mod import OCM, gtm_loop, simulate, simulate_batch
 from oc_mod.analysis.delay_margin import tdm_curve
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.batch import BATCH_FLAGS, batch_stepper
 from oc_mod.sim.build import build_loop
 from oc_mod.sim.integrate import carried_state
@@ -59,11 +60,13 @@ def main() -> None:
     Rst = stage_command(loop, fns, dt)
     S = np.stack([carried_state(fns, np.zeros(fns.n_state), law.gamma, law.parameter)
                   for law in laws], axis=1)
-    t, _ = best_of(lambda: [simulate(loop, law, dt=dt, backend="vm") for law in laws[:2]],
+    vm = Numerics(dt=dt, backend="vm")
+    t, _ = best_of(lambda: [simulate(loop, law, numerics=vm) for law in laws[:2]],
                    args.repeat)
     rows.append(("one VM run per call, serial", t / 2))
     # one compiled run per call
-    t, _ = best_of(lambda: [simulate(loop, law, dt=dt, backend="compiled") for law in laws[:8]],
+    cc = Numerics(dt=dt, backend="compiled")
+    t, _ = best_of(lambda: [simulate(loop, law, numerics=cc) for law in laws[:8]],
                 args.repeat)
     rows.append(("one compiled run per call, serial", t / 8))
     # lock-step stepping only, reused output buffers
@@ -86,11 +89,13 @@ def main() -> None:
     for threads in (1, 2):
         for summ, what in ((None, "full results"), (lambda r: r.stable, "summarize")):
             t, _ = best_of(lambda threads=threads, summ=summ: simulate_batch(
-                loop, laws, dt=dt, width=W, threads=threads, summarize=summ), args.repeat)
+                loop, laws, numerics=Numerics(dt=dt), width=W, threads=threads,
+                summarize=summ), args.repeat)
             rows.append((f"simulate_batch, {threads} thread(s), {what}", t / n))
 
-    batch = simulate_batch(loop, laws[:W], dt=dt, width=W)
-    diff = max(float(np.max(np.abs(simulate(loop, law, dt=dt, backend="compiled")[k] - res[k])))
+    batch = simulate_batch(loop, laws[:W], numerics=Numerics(dt=dt), width=W)
+    cc = Numerics(dt=dt, backend="compiled")
+    diff = max(float(np.max(np.abs(simulate(loop, law, numerics=cc)[k] - res[k])))
                for law, res in zip(laws[:W], batch, strict=True) for k in res.signals)
 
     ref = rows[0][1]
@@ -106,7 +111,8 @@ def main() -> None:
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
     tdm_curve(None, OCM(60.0), nus[:1], executor="lockstep", progress=False)  # build outside
     curve = []
-    for ex, kw in (("serial", {"backend": "compiled"}), ("process", {"workers": 2}),
+    for ex, kw in (("serial", {"numerics": Numerics(backend="compiled")}),
+                   ("process", {"workers": 2}),
                    ("lockstep", {"workers": 2})):
         t, r = best_of(lambda ex=ex, kw=kw: tdm_curve(None, OCM(60.0), nus, executor=ex,
                                                    progress=False, **kw), max(1, args.repeat // 2))

@@ -28,6 +28,7 @@ from oc_mod.analysis.sweep import run_sweep
 from oc_mod.laws import MRAC
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, Trim, damaged_gtm, symmetric_part
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.compiled import DEFAULT_FLAGS, find_compiler
 
 HERE = Path(__file__).resolve().parent
@@ -84,9 +85,11 @@ def main() -> None:
     loop = gtm_loop()
     rows = []
     for dt in (0.005, 0.001):
-        simulate(loop, LAW, dt=dt, backend="compiled")  # build and compile outside timing
-        t_vm, vm = best_of(lambda dt=dt: simulate(loop, LAW, dt=dt), args.repeat)
-        t_c, cres = best_of(lambda dt=dt: simulate(loop, LAW, dt=dt, backend="compiled"),
+        # build and compile outside timing
+        simulate(loop, LAW, numerics=Numerics(dt=dt, backend="compiled"))
+        t_vm, vm = best_of(lambda dt=dt: simulate(loop, LAW, numerics=Numerics(dt=dt)), args.repeat)
+        t_c, cres = best_of(lambda dt=dt: simulate(loop, LAW,
+                                                   numerics=Numerics(dt=dt, backend="compiled")),
                          args.repeat)
         t_plain, yT = plain_loop(loop, dt, max(args.repeat, 5))
         pqr = np.radians([cres["p"][-1], cres["q"][-1], cres["r"][-1]])
@@ -106,8 +109,8 @@ def main() -> None:
     tasks = [TDMTask(MRAC(60.0))] + [TDMTask(OCM(60.0, round(0.1 * i, 10)))
                                        for i in range(1, 11)]
     for b in ("vm", "compiled"):  # warm: build and compile every Function once
-        run_sweep(tdm_task, [TDMTask(OCM(60.0, 0.5), backend=b), TDMTask(MRAC(60.0),
-                                                                           backend=b)],
+        run_sweep(tdm_task, [TDMTask(OCM(60.0, 0.5), numerics=Numerics(backend=b)),
+                             TDMTask(MRAC(60.0), numerics=Numerics(backend=b))],
                   executor="serial", progress=False)
     print(f"\nFig. 16 curve: {len(tasks)} delay margins (RK4, dt 0.005 s, 1 ms bisection), "
           f"{os.cpu_count()} cores, libraries already compiled\n")
@@ -115,7 +118,7 @@ def main() -> None:
     print("|---|---|---|---|")
     results = {}
     for b in ("vm", "compiled"):
-        tb = [TDMTask(t.law, backend=b) for t in tasks]
+        tb = [TDMTask(t.law, numerics=Numerics(backend=b)) for t in tasks]
         t0 = time.perf_counter()
         ser = run_sweep(tdm_task, tb, executor="serial", progress=False)
         t_ser = time.perf_counter() - t0

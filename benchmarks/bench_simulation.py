@@ -20,6 +20,7 @@ from benchmarks_scipy import scipy_run
 from timing import best_of
 
 from oc_mod import OCM, gtm_loop, simulate
+from oc_mod.numerics import Numerics
 from oc_mod.sim.build import build_loop
 
 LAW = OCM(2580.0, 0.1)
@@ -40,7 +41,7 @@ def main() -> None:
     build_loop(loop, OCM(), 0.01, 1)  # derive the law Function once
 
     rows = []
-    ref = simulate(loop, LAW, tf=TF, dt=0.001)
+    ref = simulate(loop, LAW, tf=TF, numerics=Numerics(dt=0.001))
     ref_rates = np.vstack([ref["p"], ref["q"], ref["r"]])[:, ::5]  # on the 5 ms grid
 
     for dt in (0.005, 0.001):
@@ -49,7 +50,8 @@ def main() -> None:
         build_loop(loop, OCM(), dt, round(TF / dt))
         build = time.perf_counter() - t0
         mem = rss_mb() - m0
-        run, res = best_of(lambda dt=dt: simulate(loop, LAW, tf=TF, dt=dt), args.repeat)
+        run, res = best_of(lambda dt=dt: simulate(loop, LAW, tf=TF, numerics=Numerics(dt=dt)),
+                           args.repeat)
         rates = np.vstack([res["p"], res["q"], res["r"]])[:, :: round(0.005 / dt)]
         err = float(np.max(np.abs(rates - ref_rates)))
         rows.append((f"CasADi VM, RK4 dt {dt:g}", build, mem, run, round(TF / dt) * 4, err))

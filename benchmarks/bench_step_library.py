@@ -43,6 +43,11 @@ sys.path.insert(0, sys.argv[2])
 from user_loop import user_loop
 from oc_mod import simulate
 from oc_mod.analysis.delay_margin import tdm_curve
+try:  # the settings object
+    from oc_mod.numerics import Numerics
+    COMPILED = {"numerics": Numerics(backend="compiled")}
+except ImportError:  # revisions before it: loose keywords
+    COMPILED = {"backend": "compiled"}
 try:  # the law family
     from oc_mod.laws import MRAC, OCM
     def curve(name, gamma, values, **kw):
@@ -68,11 +73,11 @@ loop, mrac = user_loop(), MRAC(100.0)
 t0 = time.perf_counter()
 out = {}
 if kind == "compile":
-    simulate(loop, mrac, backend="compiled")
+    simulate(loop, mrac, **COMPILED)
     out["wall_s"] = time.perf_counter() - t0
 elif kind == "run":
-    simulate(loop, mrac, backend="compiled")
-    out["run_s"] = min(simulate(loop, mrac, backend="compiled").run_s for _ in range(3))
+    simulate(loop, mrac, **COMPILED)
+    out["run_s"] = min(simulate(loop, mrac, **COMPILED).run_s for _ in range(3))
 elif kind == "margin":
     r = curve("mrac", 100.0, [0.0], executor="serial", progress=False)
     out["wall_s"] = time.perf_counter() - t0

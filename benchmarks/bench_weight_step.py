@@ -29,6 +29,7 @@ from timing import best_of
 
 from oc_mod import OCM, gtm_loop, simulate
 from oc_mod.loops.functions import loop_functions
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.compiled import compile_function
 
 TF = 40.0
@@ -103,7 +104,8 @@ def main() -> None:
           f"{args.repeat}; error = max |p, q, r| from RK4 on the weights at dt {DT_REF:g}, deg/s\n")
     for gamma in (2580.0, 1e5):
         law = OCM(gamma, 0.1)
-        ref = simulate(loop, law, dt=DT_REF, weight_step="coupled", backend="compiled")
+        ref = simulate(loop, law,
+                       numerics=Numerics(dt=DT_REF, weight_step="coupled", backend="compiled"))
         print(f"## Gamma = {gamma:g}\n")
         print("| weight step | dt s | run s | s per simulated s | per step us | error deg/s | "
               "stiffness ratio |")
@@ -115,7 +117,8 @@ def main() -> None:
             if gamma > 1e4 and ws == "coupled":  # RK4 on the weights needs its step for
                 dts += [0.005 / 32, 0.005 / 64]   # stability here
             for dt in dts:
-                runs = [simulate(loop, law, dt=dt, weight_step=ws, backend="compiled")
+                runs = [simulate(loop, law,
+                                 numerics=Numerics(dt=dt, weight_step=ws, backend="compiled"))
                         for _ in range(args.repeat)]
                 res = min(runs, key=lambda r: r.run_s)  # the horizon's evaluation, best of N
                 e = err_vs(res, ref, DT_REF) if res.stable else float("inf")

@@ -41,6 +41,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
         two_state_loop,
         wing_rock_loop,
     )
+    from oc_mod.numerics import Numerics
     from oc_mod.sim import SimulationResult, simulate, simulate_batch
     from oc_mod.symbolic import (
         derive_fast_limit,
@@ -64,6 +65,7 @@ __all__ = [
     "Law",
     "Limit",
     "LoopProbe",
+    "Numerics",
     "OcModInputError",
     "ReferenceModel",
     "Robustness",
@@ -115,6 +117,7 @@ _WHERE = {
     "delay_margin": "oc_mod.analysis.delay_margin",
     "write_controller": "oc_mod.codegen",
     "OcModInputError": "oc_mod.errors",
+    "Numerics": "oc_mod.numerics",
     "Baseline": "oc_mod.laws",
     "EpsMod": "oc_mod.laws",
     "FastLimit": "oc_mod.laws",

@@ -7,12 +7,13 @@ import scipy.integrate as si
 
 from oc_mod import MRAC, OCM, OcModInputError, scalar_loop, simulate, wing_rock_loop
 from oc_mod.analysis.adjoint_check import adjoint_along_run
+from oc_mod.numerics import Numerics
 
 
 @pytest.fixture(scope="module", params=["scalar", "wing-rock"])
 def run(request):
     loop = scalar_loop() if request.param == "scalar" else wing_rock_loop()
-    res = simulate(loop, OCM(100.0, 0.5), extended=True, tf=15.0, dt=0.005)
+    res = simulate(loop, OCM(100.0, 0.5), extended=True, tf=15.0, numerics=Numerics(dt=0.005))
     return res, adjoint_along_run(res)
 
 
@@ -48,7 +49,7 @@ def test_the_sweeps_error_is_its_remainder_filtered_backward(run):
 
 
 def test_mrac_is_compared_with_p_equal_P_e():
-    res = simulate(scalar_loop(), MRAC(100.0), extended=True, tf=12.0, dt=0.005)
+    res = simulate(scalar_loop(), MRAC(100.0), extended=True, tf=12.0, numerics=Numerics(dt=0.005))
     chk = adjoint_along_run(res)
     e = np.asarray(res["e"]).reshape(res.t.size, -1)
     np.testing.assert_allclose(chk.p_25, e @ np.asarray(res.loop.reference.P).T, rtol=1e-12)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from oc_mod import MRAC, OCM, EpsMod, OcModInputError, SigmaMod, gtm_loop, simulate, simulate_batch
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.build import build_loop
 
@@ -33,7 +34,7 @@ def test_every_lane_equals_its_single_compiled_run():
     batch = simulate_batch(None, laws, tf=8.0, delay=0.02)
     assert all(r.meta["backend"] == "batch" for r in batch)
     for law, res in zip(laws, batch, strict=True):
-        _same(simulate(None, law, tf=8.0, delay=0.02, backend="compiled"), res)
+        _same(simulate(None, law, tf=8.0, delay=0.02, numerics=Numerics(backend="compiled")), res)
 
 
 @needs_cc
@@ -44,7 +45,8 @@ def test_per_run_delays_and_initial_states():
     batch = simulate_batch(None, [law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
     for i, res in enumerate(batch):
         # each lane its own delay history, as simulate keeps it
-        ref = simulate(None, law, tf=6.0, delay=delays[i], x0=x0[i], backend="compiled")
+        ref = simulate(None, law, tf=6.0, delay=delays[i], x0=x0[i],
+                       numerics=Numerics(backend="compiled"))
         _same(ref, res)
         assert res.delay == delays[i]
     assert batch[1]["p"][0] == pytest.approx(np.degrees(0.01))
@@ -59,7 +61,7 @@ def test_a_diverging_lane_is_cut_and_leaves_the_others_alone():
     assert batch[0].stable and batch[2].stable
     assert not batch[1].stable and 1.0 < batch[1].diverged_at < 1.5
     for law, res in zip(laws, batch, strict=True):
-        _same(simulate(loop, law, tf=20.0, backend="compiled"), res)
+        _same(simulate(loop, law, tf=20.0, numerics=Numerics(backend="compiled")), res)
         for v in res.signals.values():
             assert np.all(np.isfinite(v))
 
@@ -88,7 +90,7 @@ def test_bad_batch_inputs_are_named():
     with pytest.raises(OcModInputError, match="threads"):
         simulate_batch(None, [law], threads=0)
     with pytest.raises(OcModInputError, match="backend"):
-        simulate_batch(None, [law], backend="gpu")
+        simulate_batch(None, [law], numerics=Numerics(backend="gpu"))
     f = build_loop(gtm_loop(), OCM(), 0.005, 2).step
     with pytest.raises(OcModInputError, match="width"):
         cb.batch_source(f, 6)
@@ -180,8 +182,8 @@ def test_lockstep_fig16_curve_equals_the_serial_compiled_curve():
 
     kw = {"resolution": 4e-3, "progress": False}
     lock = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="lockstep", **kw)
-    serial = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="serial", backend="compiled",
-                       **kw)
+    serial = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="serial",
+                       numerics=Numerics(backend="compiled"), **kw)
     assert [r["backend"] for r in lock] == ["batch"] * 3
     for a, b in zip(lock, serial, strict=True):
         assert {k: v for k, v in a.items() if k != "backend"} == \
@@ -202,7 +204,8 @@ def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
                                                         (1000.0, 0.0), (1000.0, 0.02)]
     for r in rows:
         ref = simulate(None, OCM(r["gamma"], 0.1), tf=3.0, delay=r["delay"],
-                       backend="compiled" if shutil.which("gcc") else "vm").metrics()
+                       numerics=Numerics(backend="compiled" if shutil.which("gcc") else "vm")
+                       ).metrics()
         for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",
                     "stable"):
             assert r[key] == pytest.approx(ref[key], rel=1e-12, abs=1e-12), key

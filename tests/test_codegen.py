@@ -18,6 +18,7 @@ from oc_mod.codegen import write_controller
 from oc_mod.loops.discrete import controller_step
 from oc_mod.loops.functions import controller_function, controller_params
 from oc_mod.models.gtm import Trim
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.backends import compiled as cc
 from oc_mod.sim.build import build_loop
@@ -44,7 +45,7 @@ def _python_controller(loop, law, dt, sensors, p):
                          ids=["ocm", "mrac", "eps1", "baseline"])
 def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law):
     out = tmp_path / "ctrl"
-    write_controller(out, law=law, dt=0.005)
+    write_controller(out, law=law, numerics=Numerics(dt=0.005))
     r = subprocess.run(["make", "-C", str(out), "CC=gcc", f"CFLAGS={STRICT}"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -90,7 +91,7 @@ def test_codegen_refuses_a_user_folder(tmp_path, capsys):
                          ids=["baseline", "mrac", "sigma", "eps1", "ocm"])
 def test_compiled_simulation_matches_the_virtual_machine(law):
     vm = simulate(None, law, tf=10.0, delay=0.02)
-    c = simulate(None, law, tf=10.0, delay=0.02, backend="compiled")
+    c = simulate(None, law, tf=10.0, delay=0.02, numerics=Numerics(backend="compiled"))
     assert c.meta["backend"] == "compiled"
     for name, v in vm.signals.items():
         scale = max(1.0, float(np.max(np.abs(v))))
@@ -133,13 +134,13 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
         cc.find_compiler()
     with pytest.raises(cc.CompilerNotFoundError):
-        simulate(None, None, tf=1.0, backend="compiled")
+        simulate(None, None, tf=1.0, numerics=Numerics(backend="compiled"))
     monkeypatch.setattr(cc, "_WARNED", False)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         assert cc.resolve_backend("auto") == "vm"
         assert cc.resolve_backend("auto") == "vm"
-        res = simulate(None, None, tf=1.0, backend="auto")
+        res = simulate(None, None, tf=1.0, numerics=Numerics(backend="auto"))
     assert res.meta["backend"] == "vm"
     msgs = [str(x.message) for x in w if issubclass(x.category, RuntimeWarning)]
     assert len(msgs) == 1 and "virtual machine" in msgs[0]
@@ -149,7 +150,7 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     # the lock-step batches: the same error, and the same single warning on fallback
     law = OCM(60.0, 0.1)
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
-        simulate_batch(None, [law], tf=1.0, backend="batch")
+        simulate_batch(None, [law], tf=1.0, numerics=Numerics(backend="compiled"))
     s = ca.SX.sym("s")
     with pytest.raises(cc.CompilerNotFoundError):
         cb.batch_stepper(ca.Function("toy", [s, ca.SX.sym("R"), ca.SX.sym("D")],

@@ -8,6 +8,7 @@ import pytest
 
 from oc_mod import MRAC, OCM, EpsMod, OcModInputError, SigmaMod, simulate, simulate_batch
 from oc_mod.models.benchmarks import scalar_loop, wing_rock_loop
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.batch import extend_batch
 from oc_mod.sim.build import build_loop
@@ -30,10 +31,10 @@ def _rows(res: SimulationResult) -> np.ndarray:
 @pytest.mark.parametrize("law,delay", list(zip(LAWS, DELAYS, strict=True)))
 def test_a_continued_run_is_the_longer_run_bit_for_bit(backend, law, delay):
     loop = wing_rock_loop()
-    short = simulate(loop, law, tf=3.0, dt=0.01, delay=delay, backend=backend)
+    short = simulate(loop, law, tf=3.0, numerics=Numerics(dt=0.01, backend=backend), delay=delay)
     once = extend(short, 5.0)
     twice = extend(once, 8.5)
-    whole = simulate(loop, law, tf=8.5, dt=0.01, delay=delay, backend=backend)
+    whole = simulate(loop, law, tf=8.5, numerics=Numerics(dt=0.01, backend=backend), delay=delay)
     assert twice.tf == whole.tf == 8.5 and twice.t.shape == whole.t.shape
     np.testing.assert_array_equal(twice.t, whole.t)
     np.testing.assert_array_equal(_rows(twice), _rows(whole))  # exactly, not to a tolerance
@@ -45,25 +46,25 @@ def test_a_continued_run_is_the_longer_run_bit_for_bit(backend, law, delay):
 @needs_cc
 def test_lock_step_continuation_equals_fresh_runs_whatever_the_widths():
     loop = wing_rock_loop()
-    first = simulate_batch(loop, LAWS, tf=3.0, dt=0.01, delay=DELAYS, width=2)
+    first = simulate_batch(loop, LAWS, tf=3.0, numerics=Numerics(dt=0.01), delay=DELAYS, width=2)
     # continued at another width: each lane's delay history is carried in its own order
     more = extend_batch(first, 6.0, width=4)
-    fresh = simulate_batch(loop, LAWS, tf=6.0, dt=0.01, delay=DELAYS, width=8)
+    fresh = simulate_batch(loop, LAWS, tf=6.0, numerics=Numerics(dt=0.01), delay=DELAYS, width=8)
     for a, b in zip(more, fresh, strict=True):
         np.testing.assert_array_equal(_rows(a), _rows(b))
         assert a.stiffness == b.stiffness
     # and as the serial path continues it
-    serial = extend(simulate(loop, LAWS[2], tf=3.0, dt=0.01, delay=DELAYS[2],
-                             backend="compiled"), 6.0)
+    serial = extend(simulate(loop, LAWS[2], tf=3.0, numerics=Numerics(dt=0.01, backend="compiled"),
+                             delay=DELAYS[2]), 6.0)
     np.testing.assert_array_equal(_rows(serial), _rows(more[2]))
     last = extend_batch(more, 7.0, width=2, summarize=lambda r: float(r["J"][-1]))
     assert last == [float(r["J"][-1]) for r in
-                    simulate_batch(loop, LAWS, tf=7.0, dt=0.01, delay=DELAYS)]
+                    simulate_batch(loop, LAWS, tf=7.0, numerics=Numerics(dt=0.01), delay=DELAYS)]
 
 
 def test_what_cannot_be_continued_is_refused_by_name(tmp_path):
     loop = scalar_loop()
-    res = simulate(loop, OCM(10.0, 0.5), tf=2.0, dt=0.01)
+    res = simulate(loop, OCM(10.0, 0.5), tf=2.0, numerics=Numerics(dt=0.01))
     with pytest.raises(OcModInputError, match="tf: must be past the run's horizon 2"):
         extend(res, 1.0)
     with pytest.raises(OcModInputError, match="tf: must be past"):
@@ -71,12 +72,13 @@ def test_what_cannot_be_continued_is_refused_by_name(tmp_path):
     loaded = SimulationResult.load(res.save(tmp_path / "r.npz"))
     with pytest.raises(OcModInputError, match="res: cannot be continued: it keeps no checkpoint"):
         extend(loaded, 3.0)
-    wild = simulate(scalar_loop(theta_star=50.0), None, tf=5.0, dt=0.01)  # unadapted: diverges
+    # unadapted: diverges
+    wild = simulate(scalar_loop(theta_star=50.0), None, tf=5.0, numerics=Numerics(dt=0.01))
     assert not wild.stable
     with pytest.raises(OcModInputError, match="res: cannot be continued: it diverged at"):
         extend(wild, 6.0)
     with pytest.raises(OcModInputError, match="results: must all be runs of one loop"):
-        extend_batch([res, simulate(scalar_loop(), None, tf=2.0, dt=0.01)], 3.0)
+        extend_batch([res, simulate(scalar_loop(), None, tf=2.0, numerics=Numerics(dt=0.01))], 3.0)
 
 
 def test_step_flags_drop_gccs_own_passes_for_clang(tmp_path):

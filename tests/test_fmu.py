@@ -19,6 +19,7 @@ from oc_mod.app.cli import main  # noqa: E402
 from oc_mod.app.loopspec import load_loop  # noqa: E402
 from oc_mod.codegen.fmu import fmu_variables, write_fmu  # noqa: E402
 from oc_mod.laws import OCM, law_from_name  # noqa: E402
+from oc_mod.numerics import Numerics  # noqa: E402
 from oc_mod.sim.sampled import python_controller, simulate_sampled  # noqa: E402
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
@@ -130,8 +131,9 @@ def test_fmu_in_closed_loop_with_the_gtm_equals_the_python_sampled_loop(tmp_path
     cont = simulate(loop, OCM(), tf=tf)["x"][:, :loop.n]
     gap = np.max(np.abs(py.z[:, :loop.n] - cont))
     fine_dt = dt / 5
-    fine = simulate_sampled(loop, python_controller(loop, OCM(), dt=fine_dt), tf=tf, dt=fine_dt)
-    cont_fine = simulate(loop, OCM(), tf=tf, dt=fine_dt)["x"][:, :loop.n]
+    fine = simulate_sampled(loop, python_controller(loop, OCM(), numerics=Numerics(dt=fine_dt)),
+                            tf=tf, numerics=Numerics(dt=fine_dt))
+    cont_fine = simulate(loop, OCM(), tf=tf, numerics=Numerics(dt=fine_dt))["x"][:, :loop.n]
     gap_fine = np.max(np.abs(fine.z[:, :loop.n] - cont_fine))
     assert gap > 1e-4
     assert gap_fine < gap / 4

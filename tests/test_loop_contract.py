@@ -19,6 +19,7 @@ from oc_mod.analysis.sweep import run_sweep
 from oc_mod.app.campaign import campaign
 from oc_mod.loops.discrete import controller_step
 from oc_mod.loops.functions import controller_params
+from oc_mod.numerics import Numerics
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 
@@ -112,7 +113,7 @@ def test_spec_sizes_and_gains():
 
 @pytest.mark.parametrize("weight_step", ["exact", "coupled"])
 def test_simulation_equals_an_independent_numpy_rk4(weight_step):
-    res = oc_mod.simulate(LOOP, LAW, tf=4.0, weight_step=weight_step)
+    res = oc_mod.simulate(LOOP, LAW, tf=4.0, numerics=Numerics(weight_step=weight_step))
     ref = _numpy_rk4(LAW, 4.0, 2e-3, split=weight_step == "exact")
     assert res["x"].shape == (2001, 3) and res["x_m"].shape == (2001, 3)
     assert res["u"].shape == (2001, 2) and res["r"].shape == (2001, 2)
@@ -125,19 +126,19 @@ def test_simulation_equals_an_independent_numpy_rk4(weight_step):
 @needs_cc
 def test_every_backend_and_the_batch_agree():
     vm = oc_mod.simulate(LOOP, LAW, tf=4.0)
-    comp = oc_mod.simulate(LOOP, LAW, tf=4.0, backend="compiled")
+    comp = oc_mod.simulate(LOOP, LAW, tf=4.0, numerics=Numerics(backend="compiled"))
     laws = [LAW, MRAC(20.0), None]
     batch = oc_mod.simulate_batch(LOOP, laws, tf=4.0)
     assert batch[0].meta["backend"] == "batch"
     for a, b in ((vm, comp), (comp, batch[0])):
         np.testing.assert_allclose(b["x"], a["x"], rtol=0, atol=1e-12)
-    ref = oc_mod.simulate(LOOP, laws[1], tf=4.0, backend="compiled")
+    ref = oc_mod.simulate(LOOP, laws[1], tf=4.0, numerics=Numerics(backend="compiled"))
     np.testing.assert_allclose(batch[1]["x"], ref["x"], rtol=0, atol=1e-12)
     rows = campaign(LOOP, OCM(), gammas=[50.0, 100.0], parameters=[0.3], delays=[0.0, 0.01],
                     tf=2.0)
     assert len(rows) == 4 and all(r["stable"] for r in rows)
     one = oc_mod.simulate(LOOP, OCM(100.0, 0.3), tf=2.0, delay=0.01,
-                          backend="compiled").metrics()
+                          numerics=Numerics(backend="compiled")).metrics()
     assert rows[3]["tracking_error_l2"] == pytest.approx(one["tracking_error_l2"], rel=1e-12)
 
 
@@ -153,10 +154,11 @@ def test_delay_margin_serial_pool_dask_and_lockstep(executors):
                                 resolution=4e-3, progress=False)
         assert [r["tdm_s"] for r in lock] == [r["tdm_s"] for r in serial]
     # the one-point form takes the curve's arguments and gives the curve's row
-    one = oc_mod.delay_margin(LOOP, OCM(50.0, 1.0), resolution=4e-3, backend="vm")
+    one = oc_mod.delay_margin(LOOP, OCM(50.0, 1.0), resolution=4e-3,
+                              numerics=Numerics(backend="vm"))
     assert isinstance(one, oc_mod.analysis.delay_margin.Margin) and one.status == "margin"
-    row = oc_mod.tdm_curve(LOOP, OCM(50.0), [1.0], resolution=4e-3, backend="vm",
-                           executor="serial", progress=False)[0]
+    row = oc_mod.tdm_curve(LOOP, OCM(50.0), [1.0], resolution=4e-3,
+                           numerics=Numerics(backend="vm"), executor="serial", progress=False)[0]
     assert one.to_dict() == row and one.tdm_s == serial[1]["tdm_s"]
 
 

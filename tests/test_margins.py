@@ -19,6 +19,7 @@ from oc_mod.analysis.margin_check import check_margin
 from oc_mod.app.cli import main
 from oc_mod.laws import EpsMod
 from oc_mod.models import gtm_loop, scalar_loop, two_state_loop, wing_rock_loop
+from oc_mod.numerics import Numerics
 
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 GTM = gtm_loop()
@@ -52,7 +53,7 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
 @needs_cc
 def test_gtm_margin_at_a_large_gain_tends_to_the_linear_theory_as_the_step_shrinks():
     lin = fast_limit_margin(GTM, 0.9).tau  # 0.15617 s
-    margins = [tdm_task(TDMTask(OCM(1e5, 0.9), dt=dt, resolution=5e-4))["tdm_s"]
+    margins = [tdm_task(TDMTask(OCM(1e5, 0.9), numerics=Numerics(dt=dt), resolution=5e-4))["tdm_s"]
                for dt in (0.005, 0.0025, 0.00125)]
     # measured 0.15344, 0.15469, 0.15531 s: the gap halves with the step (first order, the
     # delay's sampling), and the extrapolation to dt = 0 lands on the theory
@@ -133,7 +134,7 @@ def test_limited_by_is_the_integrator_past_the_bound():
     # eps1 on the scalar loop at dt = 0.01: its runs pass the split step's bound (2) at the
     # largest gains; oc_mod 0.3 reported limited_by "loop" with a ratio of 19.6 here
     for kind in ("oscillation", "stability"):
-        g = gain_limit(scalar_loop(), EpsMod(), dt=0.01, kind=kind)
+        g = gain_limit(scalar_loop(), EpsMod(), numerics=Numerics(dt=0.01), kind=kind)
         assert g.stiffness > 2.0
         assert g.limited_by == "integrator", (kind, g)
 
@@ -154,10 +155,10 @@ def test_a_one_state_mrac_margin_compiles_one_library(caplog, monkeypatch, tmp_p
 @pytest.mark.parametrize(("gamma", "order"), [(1e4, 2), (1e6, 1)])
 def test_the_weight_step_order_numerics_states_is_the_measured_one(gamma, order):
     law = OCM(gamma, 0.1)
-    ref = simulate(GTM, law, tf=10.0, dt=0.000125, backend="compiled")
+    ref = simulate(GTM, law, tf=10.0, numerics=Numerics(dt=0.000125, backend="compiled"))
     errs, stated = [], set()
     for dt in (0.005, 0.0025, 0.00125):
-        r = simulate(GTM, law, tf=10.0, dt=dt, backend="compiled")
+        r = simulate(GTM, law, tf=10.0, numerics=Numerics(dt=dt, backend="compiled"))
         stated.add(r.numerics()["order"])
         s = round(dt / 0.000125)
         errs.append(max(float(np.max(np.abs(r[c] - ref[c][::s]))) for c in ("p", "q", "r")))

@@ -15,6 +15,7 @@ from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_dela
 from oc_mod.analysis.stability import OscillationCriterion
 from oc_mod.analysis.sweep import parse_grid, run_sweep, write_table
 from oc_mod.models import gtm_loop, scalar_loop, two_state_loop
+from oc_mod.numerics import Numerics
 
 SCALAR = scalar_loop(a=1.0, b=1.0, theta_star=0.5, am=-1.0)
 GTM = gtm_loop()
@@ -135,13 +136,13 @@ def test_gain_limits_are_the_loops_at_either_step():
     weights its 'limit' is RK4's, found only after confirming at smaller steps, and flagged
     as the integrator's (measured 39821 at 5 ms, 20019 at 10 ms: Gamma dt about 200)."""
     for dt in (0.005, 0.01):
-        mrac = gain_limit(None, MRAC(), dt=dt)
+        mrac = gain_limit(None, MRAC(), numerics=Numerics(dt=dt))
         assert mrac.gamma_max == pytest.approx(54.4, rel=0.01) and mrac.limited_by == "loop"
         assert "oscillation" in mrac.reason
-        ocm = gain_limit(None, OCM(), dt=dt)
+        ocm = gain_limit(None, OCM(), numerics=Numerics(dt=dt))
         assert ocm.gamma_max is None and ocm.searched_up_to == 1e7 and ocm.limited_by == "loop"
         assert ocm.stiffness < 1.0  # half the exact step's bound
-    coupled = gain_limit(None, OCM(), weight_step="coupled", dt=0.01)
+    coupled = gain_limit(None, OCM(), numerics=Numerics(weight_step="coupled", dt=0.01))
     assert coupled.limited_by == "integrator" and coupled.gamma_max > 1e4
     assert coupled.stiffness > 2.785  # RK4's bound, passed at the failing gain
 
@@ -162,13 +163,13 @@ def test_gain_limit_confirms_below_its_answer(monkeypatch):
         return Verdict(ok, float("nan"), "fake", 0.01, 2.0, dt)
 
     monkeypatch.setattr(gl._Run, "at", fake)
-    r = gl.gain_limit(SCALAR, MRAC(), dt=0.01)
+    r = gl.gain_limit(SCALAR, MRAC(), numerics=Numerics(dt=0.01))
     # doubling 1, 2, ..., 512 passes and 1024 fails: bisection alone would answer ~1000
     assert r.gamma_max < 600 <= r.gamma_fail < 700 and r.gamma_fail / r.gamma_max < 1.02
 
 
 def test_sweep_same_results_serial_process_and_dask(executors):
-    tasks = [TDMTask(OCM(20.0, nu), dt=0.002, resolution=5e-3, loop=SCALAR)
+    tasks = [TDMTask(OCM(20.0, nu), numerics=Numerics(dt=0.002), resolution=5e-3, loop=SCALAR)
              for nu in (0.3, 0.6, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
     pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
@@ -220,7 +221,7 @@ def test_scalar_margin_at_large_gains_is_the_loops(gamma):
     loop); RK4 on the weights reported 0.2156 s at 1e3 and 0.0444 s at 3e3 at dt = 1 ms.
     With the exact weight step: 0.2731 s at each gain (measured), the verdict the loop's."""
     loop = scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0)
-    r = tdm_task(TDMTask(OCM(gamma, 0.5), dt=1e-3, loop=loop))
+    r = tdm_task(TDMTask(OCM(gamma, 0.5), numerics=Numerics(dt=1e-3), loop=loop))
     assert abs(r["tdm_s"] - math.acos(0.75) / math.sqrt(7.0)) < 2e-3
     assert r["limited_by"] == "loop" and r["weight_step"] == "exact"
     assert r["stiffness_ratio"] < 1.0

@@ -21,6 +21,7 @@ from oc_mod import (
 from oc_mod.loops.functions import loop_functions
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, damaged_gtm
+from oc_mod.numerics import Numerics
 
 X0 = np.r_[0.05, 0.02, -0.03, np.zeros(6)]
 QUIET = PitchDoublets(count=0)
@@ -62,8 +63,9 @@ def _exact_linear(loop, tf: float) -> np.ndarray:
 def test_integrator_order_loglog(method, order, dts):
     tf = 2.0
     exact = _exact_linear(LINEAR, tf)
-    errs = [np.max(np.abs(_state(simulate(LINEAR, None, tf=tf, dt=dt, method=method,
-                                          x0=X0), LINEAR) - exact)) for dt in dts]
+    errs = [np.max(np.abs(_state(simulate(LINEAR, None, tf=tf, x0=X0,
+                                          numerics=Numerics(dt=dt, method=method)), LINEAR)
+                          - exact)) for dt in dts]
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
     assert abs(slope - order) < 0.25, (slope, errs)
 
@@ -85,7 +87,7 @@ def _scipy_run(loop, law_name, law, tf, delay=0.0):
 def test_closed_loop_against_solve_ivp(law_name):
     loop, tf = gtm_loop(), 12.0
     law = SECTION_IV[law_name]
-    res = simulate(loop, law, tf=tf, dt=0.001)
+    res = simulate(loop, law, tf=tf, numerics=Numerics(dt=0.001))
     sol = _scipy_run(loop, law_name, law, tf)
     y = sol.sol(res.t)
     rates = np.degrees(y[:3])
@@ -131,7 +133,7 @@ def test_delay_buffer_against_method_of_steps(tau, tf, dts):
     ref = _method_of_steps(loop, tau, tf)
     errs = []
     for dt in dts:
-        res = simulate(loop, None, tf=tf, dt=dt, delay=tau)
+        res = simulate(loop, None, tf=tf, numerics=Numerics(dt=dt), delay=tau)
         rates = np.degrees(np.column_stack([ref(t)[:3] for t in res.t]))
         got = np.vstack([res["p"], res["q"], res["r"]])
         errs.append(np.max(np.abs(got - rates)))
@@ -162,7 +164,7 @@ def test_design_equal_truth_tracks_reference_exactly():
     errs = []
     for lam in (50.0, 500.0):
         lp = gtm_loop(design=truth, saturation=False, actuators=SurfaceActuators(rate=(lam,) * 3))
-        r = simulate(lp, None, tf=20.0, dt=0.001)
+        r = simulate(lp, None, tf=20.0, numerics=Numerics(dt=0.001))
         errs.append(max(np.max(np.abs(r[a] - r[f"{a}_m"])) for a in "pqr"))
     assert errs[1] < errs[0] / 5
 
@@ -200,7 +202,7 @@ def test_weight_update_is_the_table1_function(law_name):
 
 def test_divergence_is_reported_without_nan():
     # Without position limits a huge gain makes RK4 at 5 ms blow up numerically.
-    res = simulate(gtm_loop(saturation=False), MRAC(1e5), dt=0.005, tf=10.0)
+    res = simulate(gtm_loop(saturation=False), MRAC(1e5), numerics=Numerics(dt=0.005), tf=10.0)
     assert not res.stable
     assert res.diverged_at is not None and 0 < res.diverged_at < 10.0
     assert res.divergence_reason
@@ -226,11 +228,10 @@ def test_save_load_roundtrip(tmp_path):
 
 @pytest.mark.parametrize(("kwargs", "param"), [
     ({"delay": -0.1}, "delay"),
-    ({"dt": 0.06}, "dt"),
-    ({"dt": 0.045, "method": "euler"}, "dt"),
-    ({"dt": 0.0}, "dt"),
+    ({"numerics": Numerics(dt=0.06)}, "dt"),
+    ({"numerics": Numerics(dt=0.045, method="euler")}, "dt"),
+    ({"numerics": "rk4"}, "numerics"),
     ({"tf": -1.0}, "tf"),
-    ({"method": "rk45"}, "method"),
     ({"x0": [1.0, 2.0]}, "x0"),
     ({"xm0": np.zeros((2, 3))}, "xm0"),
 ])

@@ -11,6 +11,7 @@ from oc_mod import simulate
 from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, moving_average
 from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_grid, theorem_rows
 from oc_mod.laws import OCM
+from oc_mod.numerics import Numerics
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +83,7 @@ def test_scalar_constants_against_closed_forms():
 def test_measured_constants_against_the_run():
     prob = BENCHMARKS["scalar_linear"]
     gamma, nu, T0 = 10.0, 0.5, 2 * math.pi
-    res = simulate(prob, OCM(gamma, nu), tf=20.0, dt=0.001, extended=True)
+    res = simulate(prob, OCM(gamma, nu), tf=20.0, numerics=Numerics(dt=0.001), extended=True)
     c = measured_constants(prob, res, gamma, nu, T0)
     x = res["x"][:, 0]
     # varphi = sup |theta* x|, gamma = inf of the T0-window mean of Gamma x^2
@@ -98,10 +99,10 @@ def test_measured_constants_against_the_run():
 
 def test_a_numerically_diverging_run_is_reported():
     # RK4 on the weights at Gamma dt = 1000 diverges; the exact weight step does not
-    rows = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0, dt=0.01,
-                                    weight_step="coupled"))
+    rows = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0,
+                                    numerics=Numerics(dt=0.01, weight_step="coupled")))
     assert rows[0]["holds"] is False and "numerical" in rows[0]["note"]
-    exact = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0, dt=0.01))
+    exact = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0, numerics=Numerics(dt=0.01)))
     assert "diverged" not in exact[0]["note"]
 
 

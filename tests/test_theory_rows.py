@@ -16,6 +16,7 @@ from oc_mod import simulate
 from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop, limit_filters, settles
 from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_rows
 from oc_mod.laws import OCM, FastLimit
+from oc_mod.numerics import Numerics
 from oc_mod.symbolic.bounds import CONSTANT_NAMES, derive_bounds
 from oc_mod.symbolic.theorem3 import derive_theorem3
 
@@ -74,7 +75,7 @@ def test_bias_is_theta_star_phi_over_one_plus_nu_exactly_on_scalar_linear():
     # theta* = 2), so x = x_m / (1 - 2 nu / (1 + nu)) and Theta' Phi = theta* x / (1 + nu)
     loop = BENCHMARKS["scalar_linear"]
     nu = 0.5
-    res = simulate(loop, OCM(100.0, nu), tf=40.0, dt=1e-3, extended=True,
+    res = simulate(loop, OCM(100.0, nu), tf=40.0, numerics=Numerics(dt=1e-3), extended=True,
                    command=lambda t: np.ones((1, np.size(t))))
     x_m = 1.0  # steady x_m of x_m' = -x_m + r
     x = x_m / (1 - 2 * nu / (1 + nu))
@@ -147,7 +148,7 @@ def test_sine_command_drift_of_the_issue():
     loop = BENCHMARKS["scalar_linear"]
     means = {}
     for nu in (0.1, 1.0):
-        res = simulate(loop, FastLimit(nu), tf=40.0, dt=1e-3)
+        res = simulate(loop, FastLimit(nu), tf=40.0, numerics=Numerics(dt=1e-3))
         means[nu] = float(np.mean(res["x"][res.t >= 20.0, 0]))
     assert means[1.0] == pytest.approx(2.2, abs=0.2)
     assert abs(means[0.1]) < 0.05

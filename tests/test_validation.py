@@ -18,6 +18,7 @@ from oc_mod.laws import (
     law_from_fields,
     law_from_name,
 )
+from oc_mod.numerics import Numerics, as_numerics
 
 AM = [[0.0, 1.0], [-2.0, -3.0]]
 B = [[0.0], [1.0]]
@@ -72,6 +73,29 @@ def test_adaptive_law_errors(make, param):
     with pytest.raises(OcModInputError) as info:
         make()
     assert info.value.parameter == param
+
+
+@pytest.mark.parametrize(("kw", "param"), [({"dt": 0.0}, "dt"), ({"dt": float("nan")}, "dt"),
+                                           ({"method": "rk45"}, "method"),
+                                           ({"weight_step": "split"}, "weight_step"),
+                                           ({"backend": "gpu"}, "backend")])
+def test_numerics_names_what_is_wrong(kw, param):
+    with pytest.raises(OcModInputError) as info:
+        Numerics(**kw)
+    assert info.value.parameter == param
+
+
+def test_numerics_is_the_one_list_of_methods_weight_steps_and_backends():
+    from oc_mod.loops.functions import WEIGHT_STEPS
+    from oc_mod.numerics import METHOD_NAMES
+    from oc_mod.symbolic.runge_kutta import METHODS
+
+    assert set(METHOD_NAMES) == set(METHODS) and WEIGHT_STEPS == ("exact", "coupled")
+    nm = Numerics(dt=0.01)
+    assert nm.with_(method="heun") == Numerics(dt=0.01, method="heun") and nm.step(1.0) == 0.01
+    assert Numerics().step(0.005) == 0.005 and Numerics().backend_or("vm") == "vm"
+    with pytest.raises(OcModInputError, match="numerics"):
+        as_numerics({"dt": 0.01})
 
 
 def test_each_law_names_its_own_parameter_and_defaults():

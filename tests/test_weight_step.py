@@ -8,6 +8,7 @@ import scipy.linalg as sla
 
 import oc_mod
 from oc_mod import OCM, simulate
+from oc_mod.numerics import Numerics
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import (
     derive_weight_flow,
@@ -122,7 +123,8 @@ SCALAR = oc_mod.scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0)
 
 
 def _x(law, dt, ws, tf=5.0, backend="compiled"):
-    return simulate(SCALAR, law, tf=tf, dt=dt, weight_step=ws, backend=backend)["x"][:, 0]
+    nm = Numerics(dt=dt, weight_step=ws, backend=backend)
+    return simulate(SCALAR, law, tf=tf, numerics=nm)["x"][:, 0]
 
 
 def test_exact_step_is_second_order_at_moderate_gain():
@@ -147,5 +149,5 @@ def test_exact_step_at_large_gain_against_a_tiny_step(gamma):
     got = _x(law, 1e-3, "exact", tf=2.0)
     assert np.max(np.abs(got - ref)) < 1e-3
     if gamma > 1e5:
-        assert not simulate(SCALAR, law, tf=2.0, dt=1e-3, weight_step="coupled",
-                            backend="compiled").stable
+        nm = Numerics(dt=1e-3, weight_step="coupled", backend="compiled")
+        assert not simulate(SCALAR, law, tf=2.0, numerics=nm).stable

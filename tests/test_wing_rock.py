@@ -7,6 +7,7 @@ import pytest
 
 import oc_mod
 from oc_mod import MRAC, OCM, AdaptiveLoop, OcModInputError
+from oc_mod.numerics import Numerics
 
 W = [0.8, 0.2314, 0.6918, -0.6245, 0.0095, 0.0214]
 A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
@@ -27,8 +28,8 @@ def user_loop(**kw):
                          ids=["mrac", "ocm"])
 def test_wing_rock_against_python_control(law):
     loop = user_loop()
-    res = oc_mod.simulate(loop, law, tf=10.0, dt=1e-3, weight_step="coupled")
-    exact = oc_mod.simulate(loop, law, tf=10.0, dt=1e-3)
+    res = oc_mod.simulate(loop, law, tf=10.0, numerics=Numerics(dt=1e-3, weight_step="coupled"))
+    exact = oc_mod.simulate(loop, law, tf=10.0, numerics=Numerics(dt=1e-3))
     assert res["x"].shape == (10001, 2) and res.t[-1] == pytest.approx(10.0)
     np.testing.assert_allclose(res["x"][0], [1.2, 1.0])
     np.testing.assert_allclose(res["x_m"][0], [1.2, 1.0])  # x_m(0) = x0
@@ -55,7 +56,7 @@ def test_built_in_wing_rock_equals_the_user_loop_and_lanes_equal_runs():
     laws = [MRAC(100.0), law, None]
     batch = oc_mod.simulate_batch(built, laws, tf=5.0)
     for lw, res in zip(laws, batch, strict=True):
-        single = oc_mod.simulate(built, lw, tf=5.0, backend="compiled")
+        single = oc_mod.simulate(built, lw, tf=5.0, numerics=Numerics(backend="compiled"))
         assert np.max(np.abs(single["x"] - res["x"])) <= 1e-12
 
 

@@ -26,6 +26,7 @@ from oc_mod.analysis.stability import Verdict
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.validation import check_positive
 
@@ -41,8 +42,9 @@ class TDMTask:
     ----------
     law : Law
         The law and its gains (not :class:`~oc_mod.laws.FastLimit`).
-    dt : float or None
-        Step, s (the loop's robustness scenario by default).
+    numerics : Numerics or None
+        Step (the loop's robustness scenario's by default), method, weight step and
+        backend (see :class:`LoopProbe`).
     resolution : float
         Bisection resolution, s.
     tau_max : float
@@ -51,20 +53,14 @@ class TDMTask:
         The loop (the damaged GTM by default).
     tf : float or None
         Horizon (the scenario's by default).
-    backend : {"auto", "vm", "compiled"}
-        Where the simulations run (see :class:`LoopProbe`).
-    weight_step : {"exact", "coupled"}
-        How the weights are stepped (:func:`oc_mod.simulate`).
     """
 
     law: Law
-    dt: float | None = None
+    numerics: Numerics | None = None
     resolution: float = 1e-3
     tau_max: float = 2.0
     loop: object = None
     tf: float | None = None
-    backend: str = "auto"
-    weight_step: str = "exact"
 
     def __post_init__(self) -> None:
         law = as_law(self.law)
@@ -73,15 +69,21 @@ class TDMTask:
                                   "theory's (fast_limit_margin), not a search by simulation")
         law.gain  # noqa: B018 - a matrix Gamma is refused before any run
         object.__setattr__(self, "law", law)
-        if self.dt is not None:
-            check_positive("dt", self.dt)
+        nm = as_numerics(self.numerics)
+        object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
         check_positive("resolution", self.resolution)
         check_positive("tau_max", self.tau_max)
 
+    @property
+    def backend(self) -> str:
+        """Where the runs run (``auto`` unless the numerics say)."""
+        return self.numerics.backend  # type: ignore[union-attr, return-value]
+
     def probe(self, backend: str | None = None) -> LoopProbe:
-        """The probe of this task."""
-        return LoopProbe(self.loop, self.law, dt=self.dt, tf=self.tf,
-                         backend=backend or self.backend, weight_step=self.weight_step)
+        """The probe of this task (``backend`` instead of the task's)."""
+        nm = self.numerics if backend is None else self.numerics.with_(  # type: ignore
+            backend=backend)
+        return LoopProbe(self.loop, self.law, numerics=nm, tf=self.tf)
 
 
 @dataclass(frozen=True)
@@ -152,9 +154,9 @@ class Margin:
                 for k, v in row.items()}
 
 
-def delay_margin(loop: object, law: Law | None, *, dt: float | None = None,
-                 resolution: float = 1e-3, tau_max: float = 2.0, tf: float | None = None,
-                 backend: str = "auto", weight_step: str = "exact") -> Margin:
+def delay_margin(loop: object, law: Law | None, *, numerics: Numerics | None = None,
+                 resolution: float = 1e-3, tau_max: float = 2.0, tf: float | None = None
+                 ) -> Margin:
     """The delay margin of ``loop`` under ``law`` by simulation, with its evidence.
 
     :func:`tdm_curve` takes the same arguments (and the law parameter's values).
@@ -165,8 +167,9 @@ def delay_margin(loop: object, law: Law | None, *, dt: float | None = None,
         The loop (None: the damaged GTM).
     law : Law or None
         The law and its gains (None: the baseline).
-    dt : float, optional
-        Step, s (the loop's robustness scenario's by default).
+    numerics : Numerics, optional
+        Step (the loop's robustness scenario's by default), method, weight step, and where
+        the runs run (compiled C when a compiler is present, by default).
     resolution : float, optional
         Bisection resolution, s.
     tau_max : float, optional
@@ -174,17 +177,13 @@ def delay_margin(loop: object, law: Law | None, *, dt: float | None = None,
         (``"stable up to the cap"``).
     tf : float, optional
         Horizon of each run (the scenario's by default).
-    backend : {"auto", "vm", "compiled"}, optional
-        Where the runs run.
-    weight_step : {"exact", "coupled"}, optional
-        How the weights are stepped (:func:`oc_mod.simulate`).
 
     Returns
     -------
     Margin
     """
-    return _margin(TDMTask(as_law(law), dt=dt, resolution=resolution, tau_max=tau_max,
-                           loop=loop, tf=tf, backend=backend, weight_step=weight_step))
+    return _margin(TDMTask(as_law(law), numerics=numerics, resolution=resolution,
+                           tau_max=tau_max, loop=loop, tf=tf))
 
 
 def _margin(task: TDMTask) -> Margin:
@@ -196,7 +195,7 @@ def _margin(task: TDMTask) -> Margin:
 
 def _wrap(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe) -> Margin:
     return Margin(probe.loop.name, task.law, r, probe.command[1], probe.scenario[0],
-                  task.weight_step, backend)
+                  probe.numerics.weight_step, backend)  # type: ignore[union-attr]
 
 
 def tdm_task(task: TDMTask) -> dict[str, object]:
@@ -247,8 +246,7 @@ def tdm_curve(loop: object, law: Law, values: Sequence[float] | None = None, *,
     progress : bool, optional
         Progress bar.
     **kw
-        As for :func:`delay_margin`: ``dt``, ``resolution``, ``tau_max``, ``tf``,
-        ``backend``, ``weight_step``.
+        As for :func:`delay_margin`: ``numerics``, ``resolution``, ``tau_max``, ``tf``.
 
     Returns
     -------

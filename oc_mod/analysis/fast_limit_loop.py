@@ -29,6 +29,7 @@ from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS, FastLimit
 from oc_mod.loops.functions import loop_functions
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_fast_limit
 
@@ -192,8 +193,8 @@ class Settling:
     note: str
 
 
-def settles(loop: object, nu: float, *, tf: float = 40.0, dt: float | None = None,
-            amplitude: float = 1e-3, backend: str = "vm") -> Settling:
+def settles(loop: object, nu: float, *, tf: float = 40.0, numerics: Numerics | None = None,
+            amplitude: float = 1e-3) -> Settling:
     """Simulate the fast-limit loop from a perturbed equilibrium and measure the deviation.
 
     Parameters
@@ -204,12 +205,10 @@ def settles(loop: object, nu: float, *, tf: float = 40.0, dt: float | None = Non
         Modification weight.
     tf : float, optional
         Horizon, s.
-    dt : float, optional
-        Step (the loop's by default).
+    numerics : Numerics, optional
+        Step (the loop's by default), method, backend (the virtual machine by default).
     amplitude : float, optional
         Size of the perturbation of each plant state (relative to ``1 + |x_eq|``).
-    backend : {"vm", "compiled", "auto"}, optional
-        Where the run goes.
 
     Returns
     -------
@@ -221,9 +220,10 @@ def settles(loop: object, nu: float, *, tf: float = 40.0, dt: float | None = Non
     x_eq = lim.equilibrium[:n]
     xc_eq = lim.equilibrium[len(lim.equilibrium) - nc:]
     delta = amplitude * (1 + np.abs(x_eq)) * np.random.default_rng(0).normal(size=n)
-    dt = loop.dt if dt is None else dt
-    res = simulate(loop, FastLimit(nu), tf=tf, dt=dt, x0=x_eq + delta, xm0=xc_eq,
-                   command=lambda t: np.zeros((loop.n_command, np.size(t))), backend=backend)
+    nm = as_numerics(numerics)
+    dt = nm.step(loop.dt)
+    res = simulate(loop, FastLimit(nu), tf=tf, numerics=nm.with_(dt=dt), x0=x_eq + delta,
+                   xm0=xc_eq, command=lambda t: np.zeros((loop.n_command, np.size(t))))
     how = (f"fast-limit loop at nu = {nu:g} from its equilibrium + {amplitude:g} (1 + |x_eq|) "
            f"in each plant state, zero command, {tf:g} s at dt = {dt:g} s")
     if res.diverged_at is not None:

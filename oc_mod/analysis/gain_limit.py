@@ -39,6 +39,7 @@ from oc_mod.analysis.search import bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.run import resolve_loop, simulate
 from oc_mod.sim.stiffness import confirm
@@ -182,14 +183,11 @@ class _UndecidedError(Exception):
 @dataclass
 class _Run:
     law: Law
-    dt: float
-    method: str
+    numerics: Numerics  # dt and backend resolved
     criterion: GainCriterion
     loop: object
     tf: float
-    backend: str
     cutoff: float
-    weight_step: str
     runs: int = 0
     verdicts: dict = field(default_factory=dict)
 
@@ -197,10 +195,9 @@ class _Run:
         self.runs += 1
         law = self.law.with_gamma(gamma)
         if self.criterion.kind == "stability":
-            return LoopProbe(self.loop, law, dt=dt, backend=self.backend,
-                             weight_step=self.weight_step).run_at(0.0, dt)
-        res = simulate(self.loop, law, tf=self.tf, dt=dt, method=self.method,
-                       backend=self.backend, weight_step=self.weight_step)
+            return LoopProbe(self.loop, law, numerics=self.numerics.with_(dt=dt)
+                             ).run_at(0.0, dt)
+        res = simulate(self.loop, law, tf=self.tf, numerics=self.numerics.with_(dt=dt))
         facts = {"stiffness": res.stiffness, "bound": res.stiffness_bound, "dt": dt}
         if not res.stable:
             return Verdict(False, math.nan, f"diverged at {res.diverged_at:g} s "
@@ -214,16 +211,16 @@ class _Run:
     def __call__(self, gamma: float) -> tuple[bool, str]:
         v = self.verdicts.get(gamma)
         if v is None:
-            v = self.verdicts[gamma] = confirm(lambda h: self.at(gamma, h), self.dt)
+            v = self.verdicts[gamma] = confirm(lambda h: self.at(gamma, h),
+                                               self.numerics.dt)  # type: ignore[arg-type]
         if v.stable is None:
             raise _UndecidedError(gamma)
-        return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.dt else "")
+        return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.numerics.dt else "")
 
 
-def gain_limit(loop: object, law: Law, *, dt: float | None = None, method: str = "rk4",
+def gain_limit(loop: object, law: Law, *, numerics: Numerics | None = None,
                criterion: GainCriterion | None = None, gamma_start: float = 1.0,
                gamma_cap: float = 1e7, rel_resolution: float = 0.01, tf: float | None = None,
-               backend: str = "auto", weight_step: str = "exact",
                confirm_points: int = 6, kind: str | None = None) -> GainLimit:
     """Largest ``Gamma`` for which ``law`` passes :class:`GainCriterion` on ``loop``.
 
@@ -241,10 +238,9 @@ def gain_limit(loop: object, law: Law, *, dt: float | None = None, method: str =
     law : Law
         The law with its own parameter, e.g. ``OCM(nu=0.1)``; its ``gamma`` is searched
         for, not used.
-    dt : float, optional
-        Step, s (the loop's by default).
-    method : str, optional
-        Integrator.
+    numerics : Numerics, optional
+        Step (the loop's by default), method, weight step, and where the runs run
+        (compiled C, one library for every gain, when a compiler is present, by default).
     criterion : GainCriterion, optional
         The pass/fail test (``"oscillation"`` with the loop's ``robustness.hf_factor`` and
         ``hf_ratio`` by default).
@@ -256,10 +252,6 @@ def gain_limit(loop: object, law: Law, *, dt: float | None = None, method: str =
         Final ``gamma_fail / gamma_max - 1``.
     tf : float, optional
         Horizon of each run (the loop's by default).
-    backend : {"auto", "vm", "compiled"}, optional
-        ``auto``: compiled C (one library for every gain) when a compiler is present.
-    weight_step : {"exact", "coupled"}, optional
-        How the weights are stepped (:func:`oc_mod.simulate`).
     confirm_points : int, optional
         Gains below the answer that must pass too.
     kind : {"oscillation", "stability"}, optional
@@ -282,11 +274,13 @@ def gain_limit(loop: object, law: Law, *, dt: float | None = None, method: str =
     check_positive("rel_resolution", rel_resolution)
     check_positive("gamma_start", gamma_start)
     check_positive("gamma_cap", gamma_cap)
-    dt = check_positive("dt", loop.dt if dt is None else dt)
-    b = resolve_backend(backend)
+    nm = as_numerics(numerics)
+    dt = nm.step(loop.dt)
+    b = resolve_backend(nm.backend_or("auto"))
+    method, weight_step = nm.method, nm.weight_step
     cutoff = criterion.hf_factor * float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
-    run = _Run(law, dt, method, criterion, loop, loop.tf if tf is None else tf, b,
-               cutoff, weight_step)
+    run = _Run(law, nm.with_(dt=dt, backend=b), criterion, loop,
+               loop.tf if tf is None else tf, cutoff)
     lo, hi = gamma_start, 2 * gamma_start
     cap = gamma_cap
     try:

@@ -16,6 +16,7 @@ import numpy as np
 from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM
+from oc_mod.numerics import Numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic.bounds import derive_bounds
 
@@ -72,7 +73,7 @@ def _fast_limit_evidence(loop: object, nu: float, tf: float, backend: str) -> tu
         ref = fast_limit_closed_loop(loop, nu, "baseline").describe(2)
     except OcModInputError:
         ref = "no equilibrium found"
-    return lim, ref, settles(loop, nu, tf=tf, backend=backend)
+    return lim, ref, settles(loop, nu, tf=tf, numerics=Numerics(backend=backend))
 
 
 def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> list[dict]:
@@ -96,8 +97,8 @@ def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> l
         Empty if the run diverged.
     """
 
-    res = simulate(loop, OCM(task.gamma, task.nu), tf=task.tf, dt=task.step,
-                   backend=task.backend, extended=True, weight_step=task.weight_step,
+    res = simulate(loop, OCM(task.gamma, task.nu), tf=task.tf,
+                   numerics=task.numerics.with_(dt=task.step), extended=True,
                    command=lambda t: np.full((loop.n_command, np.size(t)), STEP_COMMAND))
     if res.diverged_at is not None:
         return []

@@ -76,8 +76,8 @@ def long_run(probe: LoopProbe, tau: float, *, factor: float = 3.0) -> LongRun:
     dt, tf = probe.scenario
     rb = loop.robustness
     T = factor * tf
-    res = simulate(loop, probe.law, tf=T, dt=dt, delay=tau, command=probe.command[0],
-                   weight_step=probe.weight_step, backend=probe.backend)
+    res = simulate(loop, probe.law, tf=T, delay=tau, command=probe.command[0],
+                   numerics=probe.numerics.with_(dt=dt))
     if res.diverged_at is not None:
         return LongRun(tau, T, math.inf, False, res.diverged_at)
     e, _ = res.tracking_channels()

@@ -27,6 +27,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import MRAC, OCM, Law
 from oc_mod.loops.functions import loop_functions
 from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.numerics import Numerics
 from oc_mod.sim.build import build_loop
 from oc_mod.sim.run import initial_state, simulate, stage_command
 from oc_mod.validation import check_positive
@@ -186,7 +187,8 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
                        mrac_gammas: Sequence[float] = (1.0, 10.0, 100.0),
                        ocm_gammas: Sequence[float] = (10.0, 100.0),
                        nus: Sequence[float] = (0.1, 0.5, 1.0),
-                       max_iter: int = 500, backend: str = "vm") -> OptimalAdaptation:
+                       max_iter: int = 500, numerics: Numerics | None = None
+                       ) -> OptimalAdaptation:
     """Solve the penalised problem for each ``rho`` and place MRAC and the OCM beside it.
 
     Parameters
@@ -203,8 +205,9 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         The laws' grids.
     max_iter : int, optional
         IPOPT's iteration limit.
-    backend : {"vm", "compiled", "auto"}, optional
-        How the laws' runs are simulated (:func:`oc_mod.simulate`).
+    numerics : Numerics, optional
+        How the laws' runs are simulated (:func:`oc_mod.simulate`; the loop's step and the
+        virtual machine by default).
 
     Returns
     -------
@@ -305,7 +308,7 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     grid: list[Law] = [MRAC(g) for g in mrac_gammas]
     grid += [OCM(g, nu) for g in ocm_gammas for nu in nus]
     for law in grid:
-        res = simulate(loop, law, tf=tf, extended=True, backend=backend)
+        res = simulate(loop, law, tf=tf, extended=True, numerics=numerics)
         if not res.stable:
             continue
         je_l, eff_l = _integrals(res, Q)

@@ -19,6 +19,7 @@ from oc_mod.analysis.stability import OscillationCriterion, Verdict
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
 from oc_mod.loops._inputs import evaluate_command
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
 from oc_mod.sim.run import extend, resolve_loop, simulate
 from oc_mod.sim.stiffness import HALVINGS, confirm
@@ -37,24 +38,23 @@ class LoopProbe:
         horizon, step and criterion.
     law : Law or None
         The law (``None``: baseline).
-    dt, tf : float, optional
-        Step and horizon instead of the scenario's.
-    backend : {"auto", "vm", "compiled"}
-        ``auto``: compiled C when a compiler is present (one library per loop and law
-        serves every delay and step of a search).
-    weight_step : {"exact", "coupled"}
-        How the weights are stepped (:func:`oc_mod.simulate`).
+    numerics : Numerics, optional
+        Step (the scenario's by default), method, weight step and backend (by default
+        compiled C when a compiler is present: one library per loop and law serves every
+        delay and step of a search).
+    tf : float, optional
+        Horizon instead of the scenario's.
     """
 
     loop: object = None
     law: Law | None = None
-    dt: float | None = None
+    numerics: Numerics | None = None
     tf: float | None = None
-    backend: str = "auto"
-    weight_step: str = "exact"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "loop", resolve_loop(self.loop))  # once, not per run
+        nm = as_numerics(self.numerics)
+        object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
 
     def _loop(self) -> object:
         return self.loop
@@ -64,7 +64,7 @@ class LoopProbe:
         """``(dt, tf)`` of the runs (the first horizon; undecided runs are extended)."""
         loop = self._loop()
         rb = loop.robustness
-        dt = self.dt or rb.dt or loop.dt
+        dt = self.numerics.dt or rb.dt or loop.dt
         tf = self.tf or rb.tf or loop.tf
         return dt, tf
 
@@ -115,8 +115,8 @@ class LoopProbe:
                 continue
             # a longer horizon continues the run where it stopped (the same samples as a
             # run from t = 0, bit for bit), unless there is none to continue
-            res = (simulate(loop, self.law, tf=T, dt=dt, delay=tau, command=self.command[0],
-                            weight_step=self.weight_step, backend=self.backend)
+            res = (simulate(loop, self.law, tf=T, delay=tau, command=self.command[0],
+                            numerics=self.numerics.with_(dt=dt))
                    if res is None else extend(res, T))
             v = self.judge(res)
             if v.stable is not None:
@@ -186,10 +186,10 @@ class LoopProbe:
                                                     threads=threads, width=width), strict=True)
                 if anew:
                     done += zip(anew, simulate_batch(
-                        self._loop(), [laws[i] for i in anew], tf=T, dt=h,
+                        self._loop(), [laws[i] for i in anew], tf=T,
                         delay=[taus[i] for i in anew], threads=threads, width=width,
-                        backend="batch", command=self.command[0],
-                        weight_step=self.weight_step), strict=True)
+                        numerics=self.numerics.with_(dt=h, backend="compiled"),
+                        command=self.command[0]), strict=True)
                 for i, res in done:
                     verdicts[i] = v = self.judge(res)
                     if v.stable is None and res.resume is not None:

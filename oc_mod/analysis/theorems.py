@@ -71,6 +71,7 @@ from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
 from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_theorem1
@@ -123,26 +124,35 @@ class TheoremTask:
         OCM weight.
     tf : float
         Horizon, s.
-    dt : float or None
-        Step, s; by default the largest that divides ``tf`` and is at most ``min(1e-3, 0.25 /
-        Gamma)``, small enough for RK4 on the adaptation (the continuous-time laws are stable
-        for every gain; a divergence at a larger step is numerical).
+    numerics : Numerics or None
+        Step (by default the largest that divides ``tf`` and is at most ``min(1e-3, 0.25 /
+        Gamma)``, small enough for RK4 on the adaptation: the continuous-time laws are
+        stable for every gain, a divergence at a larger step is numerical), method, weight
+        step and backend (compiled C when a compiler is present, by default).
     T0 : float
         Persistent-excitation window, s.
-    backend : {"auto", "vm", "compiled"}
-        Where the runs go (compiled C when a compiler is present, by default).
-    weight_step : {"exact", "coupled"}
-        How the weights are stepped (:func:`oc_mod.simulate`).
     """
 
     problem: object
     gamma: float
     nu: float
     tf: float = 40.0
-    dt: float | None = None
+    numerics: Numerics | None = None
     T0: float = 2 * math.pi
-    backend: str = "auto"
-    weight_step: str = "exact"
+
+    def __post_init__(self) -> None:
+        nm = as_numerics(self.numerics)
+        object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
+
+    @property
+    def backend(self) -> str:
+        """Where the runs go."""
+        return self.numerics.backend  # type: ignore[union-attr, return-value]
+
+    def run_numerics(self) -> Numerics:
+        """The numerics of the task's runs: its step (:attr:`step`) and resolved backend."""
+        return self.numerics.with_(dt=self.step,  # type: ignore[union-attr]
+                                   backend=resolve_backend(self.backend))
 
     @property
     def loop(self) -> object:
@@ -164,8 +174,8 @@ class TheoremTask:
     @property
     def step(self) -> float:
         """The step used."""
-        if self.dt is not None:
-            return self.dt
+        if self.numerics.dt is not None:  # type: ignore[union-attr]
+            return self.numerics.dt  # type: ignore[union-attr]
         # at most min(1e-3, 0.25 / Gamma), and a whole number of steps in tf
         return self.tf / math.ceil(self.tf / min(1e-3, 0.25 / self.gamma) - 1e-9)
 
@@ -189,11 +199,10 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     problem = task.loop
     if not problem.known_uncertainty:
         return structural_rows(task)
-    dt = task.step
-    backend = resolve_backend(task.backend)
-    task = dataclasses.replace(task, backend=backend)
-    res = simulate(problem, OCM(task.gamma, task.nu), tf=task.tf, dt=dt,
-                   backend=backend, extended=True, weight_step=task.weight_step)
+    nm = task.run_numerics()
+    dt, backend = nm.step(0.0), nm.backend
+    task = dataclasses.replace(task, numerics=nm)
+    res = simulate(problem, OCM(task.gamma, task.nu), tf=task.tf, numerics=nm, extended=True)
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": dt,
             "backend": backend}
     if res.diverged_at is not None:
@@ -235,8 +244,7 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
         "the paper's reading of Theorem 1; not implied by its argument")
     row("1: ultimately |Theta~' Phi| <= w_W", c["w_W"], w_late,
         "the paper's reading of Theorem 1; not implied by its argument")
-    limit = simulate(problem, FastLimit(task.nu), tf=task.tf, dt=dt,
-                     backend=backend)
+    limit = simulate(problem, FastLimit(task.nu), tf=task.tf, numerics=nm)
     if limit.diverged_at is None:
         e_inf = limit["tracking_error"]
         diff = float(np.max(np.abs(res["tracking_error"] - e_inf))
@@ -314,7 +322,8 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
              "observed": float(np.max(np.linalg.norm(e[:, late], axis=0))) if res.stable
              else None, "margin": None, "holds": None, "note": note, "constants": c}
             for name in ("1: ultimately |e| <= e_W", "3: limsup |e| (65)")]
-    fl_rows, _ = fast_limit_rows(dataclasses.replace(task, backend="vm"), loop,
+    fl_rows, _ = fast_limit_rows(dataclasses.replace(task, numerics=task.numerics.with_(
+        backend="vm")), loop,
                                   {**base, "dt": loop.dt})
     return rows + [{**r, "constants": c} for r in fl_rows]
 

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import MAX_RUNS, check_grid_size
+from oc_mod.numerics import Numerics
 from oc_mod.sim.batch import simulate_batch
 from oc_mod.sim.run import resolve_loop
 
@@ -23,9 +24,8 @@ __all__ = ["campaign"]
 
 def campaign(loop: object, law: Law | None, *, gammas: Sequence[float] | None = None,
              parameters: Sequence[float] | None = None, delays: Sequence[float] = (0.0,),
-             tf: float | None = None, dt: float | None = None, method: str = "rk4", width: int = 8,
-             threads: int | None = None, backend: str = "auto",
-             progress: bool = False, weight_step: str = "exact") -> list[dict[str, object]]:
+             tf: float | None = None, numerics: Numerics | None = None, width: int = 8,
+             threads: int | None = None, progress: bool = False) -> list[dict[str, object]]:
     """Simulate every ``(gamma, parameter, delay)`` of a grid under one law; a row each.
 
     Parameters
@@ -42,11 +42,9 @@ def campaign(loop: object, law: Law | None, *, gammas: Sequence[float] | None = 
         default; refused for a law without one).
     delays : sequence of float, optional
         Input delays, s.
-    tf, dt : float, optional
-        Horizon and step, s (the loop's by default).
-    method : {"rk4", "heun", "euler"}, optional
-        Integrator.
-    width, threads, backend, progress, weight_step : optional
+    tf : float, optional
+        Horizon, s (the loop's by default).
+    numerics, width, threads, progress : optional
         As for :func:`oc_mod.simulate_batch`.
 
     Returns
@@ -88,10 +86,9 @@ def campaign(loop: object, law: Law | None, *, gammas: Sequence[float] | None = 
         return m
 
     t0 = time.perf_counter()
-    rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, dt=dt,
-                          delay=[g[1] for g in grid], method=method, width=width,
-                          threads=threads, summarize=summary, backend=backend,
-                          progress=progress, weight_step=weight_step)
+    rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, delay=[g[1] for g in grid],
+                          numerics=numerics, width=width, threads=threads, summarize=summary,
+                          progress=progress)
     wall = time.perf_counter() - t0
     for r in rows:
         r["campaign_wall_s"] = wall

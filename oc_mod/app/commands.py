@@ -30,6 +30,7 @@ from oc_mod.codegen.fmu import fmu_variables, write_fmu
 from oc_mod.errors import OcModInputError, echo
 from oc_mod.laws import law_from_name
 from oc_mod.models import ReferenceModel
+from oc_mod.numerics import Numerics
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
 from oc_mod.sim.run import simulate
 from oc_mod.verify.derivations import render_documents
@@ -130,6 +131,14 @@ def _law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
     return pname, getattr(args, pname) if pname else None
 
 
+def _numerics(args: argparse.Namespace) -> Numerics:
+    """The subcommand's --dt, --method, --weight-step and --backend as one settings object
+    (an option the subcommand does not have keeps its default)."""
+    kw = {k: getattr(args, k) for k in ("dt", "method", "weight_step", "backend")
+          if getattr(args, k, None) is not None}
+    return Numerics(**kw)
+
+
 def _law_from_args(args: argparse.Namespace, gamma: bool = True) -> object:
     """The law object of ``--law``, ``--gamma`` (unless searched for) and its parameter."""
     return law_from_name(args.law, args.gamma if gamma else None, _law_parameter(args)[1])
@@ -161,9 +170,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _refuse_overwrite(args, out_path)
     if args.plot:
         check_output_dir(args.plot, force=args.force, parameter="plot")
-    res = simulate(_loop(args), law, tf=args.tf, dt=args.dt, delay=args.delay,
-                   method=args.method, backend=args.backend, x0=_x0(args.x0),
-                   weight_step=args.weight_step)
+    res = simulate(_loop(args), law, tf=args.tf, delay=args.delay, numerics=_numerics(args),
+                   x0=_x0(args.x0))
     if out_path is not None:
         res.save(out_path, overwrite=True)
     plot_dir = None
@@ -200,8 +208,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     delays = parse_grid(args.delay, "delay", positive=False)
     _check_workers(args)
     rows = campaign(_loop(args), law, gammas=gammas, parameters=values, delays=delays,
-                    tf=args.tf, dt=args.dt,
-                    threads=args.workers, progress=not args.json, weight_step=args.weight_step)
+                    tf=args.tf, numerics=_numerics(args), threads=args.workers,
+                    progress=not args.json)
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:
@@ -219,8 +227,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    rows, out = run_comparison(args.out, loop=_loop(args), tf=args.tf, dt=args.dt,
-                               force=args.force)
+    rows, out = run_comparison(args.out, loop=_loop(args), tf=args.tf,
+                               numerics=_numerics(args), force=args.force)
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:
@@ -296,11 +304,11 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         rows = []
         for gamma in gammas:
             rows += dm.tdm_curve(loop, law_from_name(law, gamma), values, executor=executor,
-                                 workers=args.workers, progress=not args.json, dt=args.dt,
+                                 workers=args.workers, progress=not args.json,
+                                 numerics=_numerics(args),
                                  resolution=1e-3 if args.resolution is None
                                  else args.resolution,
-                                 tau_max=2.0 if args.tau_max is None else args.tau_max,
-                                 weight_step=args.weight_step)
+                                 tau_max=2.0 if args.tau_max is None else args.tau_max)
         for r in rows:
             r["method"] = "simulation"
 
@@ -336,8 +344,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
 
 def _cmd_gain_limit(args: argparse.Namespace) -> int:
     loop = _loop(args)
-    r = gain_limit(loop, _law_from_args(args, gamma=False), dt=args.dt, method=args.method,
-                   weight_step=args.weight_step, kind=args.criterion)
+    r = gain_limit(loop, _law_from_args(args, gamma=False), numerics=_numerics(args),
+                   kind=args.criterion)
     row = {"loop": loop.name, **gain_limit_row(r)}
     if args.json:
         print(jsonout.dumps(row, indent=2))
@@ -367,7 +375,7 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
     rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
                         tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
                         workers=args.workers, progress=not args.json,
-                        weight_step=args.weight_step)
+                        numerics=_numerics(args))
     if args.out:
         write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
                     Path(args.out))
@@ -379,9 +387,9 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
-    files = write_controller(args.out, loop=_loop(args), law=_law_from_args(args), dt=args.dt,
-                             method=args.method, force=args.force,
-                             weight_step=args.weight_step, temporaries=args.temporaries)
+    files = write_controller(args.out, loop=_loop(args), law=_law_from_args(args),
+                             numerics=_numerics(args), force=args.force,
+                             temporaries=args.temporaries)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
     print(f"build the example: make -C {args.out} && {args.out}/controller_demo --ramp")
     return 0
@@ -390,8 +398,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 def _cmd_fmu(args: argparse.Namespace) -> int:
     loop = _loop(args)
     law = _law_from_args(args)
-    path = write_fmu(args.out, loop=loop, law=law, dt=args.dt, method=args.method,
-                     weight_step=args.weight_step, force=args.force)
+    path = write_fmu(args.out, loop=loop, law=law, numerics=_numerics(args), force=args.force)
     variables = fmu_variables(loop, law)
     count = {c: sum(v["causality"] == c for v in variables)
              for c in ("input", "output", "parameter")}

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 from oc_mod.app.vocabulary import row_law_parameter
 from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, Law
+from oc_mod.numerics import Numerics
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import simulate
 
@@ -23,8 +24,8 @@ def compare(
     *,
     loop: object = None,
     tf: float | None = None,
-    dt: float | None = None,
     delay: float | None = None,
+    numerics: Numerics | None = None,
 ) -> list[SimulationResult]:
     """Simulate each controller on the same loop.
 
@@ -34,14 +35,16 @@ def compare(
         Section IV's four by default (None: the baseline).
     loop : AdaptiveLoop, optional
         Shared loop; the damaged GTM by default.
-    tf, dt, delay : float, optional
-        Horizon, step and input delay, s (the loop's by default).
+    tf, delay : float, optional
+        Horizon and input delay, s (the loop's by default).
+    numerics : Numerics, optional
+        Step, method, weight step, backend (:func:`oc_mod.simulate`'s by default).
 
     Returns
     -------
     list of SimulationResult
     """
-    return [simulate(loop, law, tf=tf, dt=dt, delay=delay) for law in laws]
+    return [simulate(loop, law, tf=tf, delay=delay, numerics=numerics) for law in laws]
 
 
 _COLUMNS = (

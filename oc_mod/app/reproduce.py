@@ -27,6 +27,7 @@ from oc_mod.app.provenance import StageTimer, provenance
 from oc_mod.app.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.laws import MRAC, OCM, EpsMod, SigmaMod
 from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.build import loop_stepper
 from oc_mod.verify.checks import run_checks
@@ -60,7 +61,7 @@ class ReproduceSummary:
 
 
 def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = None,
-                   dt: float | None = None, force: bool = False
+                   numerics: Numerics | None = None, force: bool = False
                    ) -> tuple[list[dict[str, object]], Path]:
     """Section IV's comparison: four runs, the Figs. 5-15 analogues and a summary table.
 
@@ -70,8 +71,10 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
         Folder (created, or rewritten if oc-mod made it).
     loop : AdaptiveLoop, optional
         The loop; the damaged GTM by default.
-    tf, dt : float, optional
-        Horizon and step, s (the loop's by default).
+    tf : float, optional
+        Horizon, s (the loop's by default).
+    numerics : Numerics, optional
+        Step and method of the runs (:func:`oc_mod.simulate`'s by default).
     force : bool, optional
         Write into a non-empty folder oc-mod did not make.
 
@@ -82,7 +85,7 @@ def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = N
     """
 
     check_output_dir(out, force=force)  # before the runs; the folder is made after them
-    results = compare(loop=loop, tf=tf, dt=dt)
+    results = compare(loop=loop, tf=tf, numerics=numerics)
     tf, dt = results[0].tf, results[0].dt
     rows = [r.metrics() for r in results]
     final = Path(out)

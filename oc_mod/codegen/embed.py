@@ -29,6 +29,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, Law
 from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import controller_params, param_layout
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_folder, check_writable
 from oc_mod.sim.backends.compiled import CompilerNotFoundError, clean_generated_c, find_compiler
 from oc_mod.sim.run import resolve_loop
@@ -56,8 +57,8 @@ def _params_header(loop: object, p: list[float], law: Law) -> str:
 
 
 def write_controller(out: str | Path, *, loop: object = None, law: Law | None = OCM(),
-                     dt: float | None = None, method: str = "rk4", force: bool = False,
-                     weight_step: str = "exact", temporaries: str = "stack") -> list[Path]:
+                     numerics: Numerics | None = None, force: bool = False,
+                     temporaries: str = "stack") -> list[Path]:
     """Write the embeddable controller of ``loop`` into ``out``.
 
     Parameters
@@ -69,15 +70,13 @@ def write_controller(out: str | Path, *, loop: object = None, law: Law | None = 
     law : Law or None, optional
         The law and the gains written in the parameter header (Section IV's OCM by
         default; None: the baseline).
-    dt : float, optional
-        Sample time, s (the loop's step by default).
-    method : {"rk4", "heun", "euler"}, optional
-        Integrator of the controller state over a sample.
+    numerics : Numerics, optional
+        ``dt``: the sample time, s (the loop's step by default); ``method``: the integrator
+        of the controller state over a sample; ``weight_step``: ``exact``, the weights
+        stepped in closed form over a sample (stable at any gain), or ``coupled``,
+        integrated with the controller state by the method. ``backend`` does not apply.
     force : bool, optional
         Write into a non-empty folder.
-    weight_step : {"exact", "coupled"}, optional
-        ``exact``: the weights stepped in closed form over a sample (stable at any gain);
-        ``coupled``: integrated with the controller state by ``method``.
     temporaries : {"stack", "workspace"}, optional
         Where the generated step keeps its temporaries: local variables, or the caller's
         workspace (CasADi's ``avoid_stack``; the workspace grows, the stack shrinks).
@@ -93,7 +92,11 @@ def write_controller(out: str | Path, *, loop: object = None, law: Law | None = 
                               "or pass --force")
 
     check_writable(out, "out", folder=True)
-    loop, law, dt = controller_settings(resolve_loop(loop), law, dt, method)
+    nm = as_numerics(numerics)
+    method, weight_step = nm.method, nm.weight_step
+    if nm.backend is not None:
+        raise OcModInputError("backend", "does not apply to generated C (it is the backend)")
+    loop, law, dt = controller_settings(resolve_loop(loop), law, nm.dt, method)
     if temporaries not in ("stack", "workspace"):
         raise OcModInputError("temporaries", f"must be stack or workspace, got {temporaries!r}")
     f = controller_step(loop, law, dt, method, weight_step)

@@ -27,6 +27,7 @@ from oc_mod.codegen.templates import FMU_C
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
 from oc_mod.laws import OCM, PARAMETER_MEANING, PARAMETER_RANGE, Law, as_law
 from oc_mod.loops.discrete import controller_settings
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_write_bytes, check_writable
 from oc_mod.sim.backends.compiled import find_compiler
 from oc_mod.sim.run import resolve_loop
@@ -151,8 +152,7 @@ def _model_description(loop: object, law: Law, guid: str, dt: float,
 
 
 def write_fmu(out: str | Path, *, loop: object = None, law: Law | None = OCM(),
-              dt: float | None = None, method: str = "rk4", weight_step: str = "exact",
-              force: bool = False) -> Path:
+              numerics: Numerics | None = None, force: bool = False) -> Path:
     """Write the controller of ``loop`` as an FMI 2.0 co-simulation FMU.
 
     Parameters
@@ -164,12 +164,9 @@ def write_fmu(out: str | Path, *, loop: object = None, law: Law | None = OCM(),
     law : Law or None, optional
         The law, its gains the parameters' start values (Section IV's OCM by default;
         None: the baseline).
-    dt : float, optional
-        Sample time and communication step, s (the loop's step by default).
-    method : {"rk4", "heun", "euler"}, optional
-        Integrator of the controller state over a sample.
-    weight_step : {"exact", "coupled"}, optional
-        How the weights advance over a sample (see :func:`write_controller`).
+    numerics : Numerics, optional
+        ``dt``: the sample time and communication step, s (the loop's step by default);
+        the method and weight step of a sample (see :func:`write_controller`).
     force : bool, optional
         Replace an existing file.
 
@@ -195,12 +192,12 @@ def write_fmu(out: str | Path, *, loop: object = None, law: Law | None = OCM(),
         raise OcModEnvironmentError("out", f"the FMU's binary is built for linux64; this host "
                                     f"is {platform.system()} {platform.machine()}")
     cc = find_compiler()
-    loop, law, dt = controller_settings(resolve_loop(loop), law, dt, method)
+    nm = as_numerics(numerics)
+    loop, law, dt = controller_settings(resolve_loop(loop), law, nm.dt, nm.method)
     variables = fmu_variables(loop, law)
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "sources"
-        write_controller(src, loop=loop, law=law, dt=dt, method=method,
-                         weight_step=weight_step)
+        write_controller(src, loop=loop, law=law, numerics=nm.with_(dt=dt))
         for extra in ("main.c", "Makefile"):
             (src / extra).unlink()
         digest = hashlib.sha256()

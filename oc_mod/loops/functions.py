@@ -28,6 +28,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS as _REGISTRY
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_build_size
+from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
 
@@ -42,7 +43,7 @@ LAWS = tuple(_REGISTRY)
 #: form and split with the plant's step (Strang); ``"coupled"``, integrated with the plant
 #: by the Runge-Kutta method (stable only while the weight dynamics times dt stay inside
 #: the method's region).
-WEIGHT_STEPS = ("exact", "coupled")
+WEIGHT_STEPS = _WEIGHT_STEPS
 
 
 def _kind(law: Law | None) -> str:

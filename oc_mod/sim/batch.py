@@ -23,6 +23,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
 from oc_mod.loops.functions import loop_functions
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.advance import Checkpoint
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.backends.compiled import resolve_backend
@@ -65,18 +66,15 @@ def simulate_batch(
     laws: Sequence[Law | None] = (),
     *,
     tf: float | None = None,
-    dt: float | None = None,
     delay: float | Sequence[float] | None = None,
-    method: str = "rk4",
+    numerics: Numerics | None = None,
     x0: object = None,
     xm0: object = None,
     width: int = 8,
     threads: int | None = None,
     summarize: Callable[[SimulationResult], T] | None = None,
-    backend: str = "auto",
     progress: bool = False,
     command: object = None,
-    weight_step: str = "exact",
 ) -> list[SimulationResult] | list[T]:
     """Simulate many runs of ``loop`` in lock-step groups of compiled C.
 
@@ -86,12 +84,15 @@ def simulate_batch(
         Shared by every run, with its command (the damaged GTM by default).
     laws : sequence of Law or None
         One law per run (laws may be mixed; ``None`` is the baseline).
-    tf, dt : float, optional
-        Horizon and step, s (the loop's by default).
+    tf : float, optional
+        Horizon, s (the loop's by default).
     delay : float or sequence of float, optional
         Input delay of every run, or one per run, s.
-    method : {"rk4", "heun", "euler"}, optional
-        Integrator.
+    numerics : Numerics, optional
+        Step, method and weight step as for :func:`oc_mod.simulate`; ``backend``:
+        ``compiled``, lock-step compiled C (a compiler is required); ``vm``, one
+        :func:`oc_mod.simulate` per run on CasADi's virtual machine; ``auto`` (the
+        default), compiled when a C compiler is present, else ``vm`` with one warning.
     x0, xm0 : array_like, optional
         Initial plant and controller states, shared, or one row per run.
     width : int, optional
@@ -102,16 +103,10 @@ def simulate_batch(
         ``summarize(result)`` is returned instead of each result, computed in the worker
         thread as soon as its group is done; the signal buffers are then reused from group
         to group. What it returns must not keep views of the result's signals.
-    backend : {"auto", "batch", "vm"}, optional
-        ``batch``: lock-step compiled C (a compiler is required). ``vm``: one
-        :func:`oc_mod.simulate` per run on CasADi's virtual machine. ``auto``: ``batch``
-        when a C compiler is present, else ``vm`` with one warning.
     progress : bool, optional
         A progress bar over the runs (tqdm).
     command : callable, optional
         A command instead of the loop's.
-    weight_step : {"exact", "coupled"}, optional
-        As for :func:`oc_mod.simulate`.
 
     Returns
     -------
@@ -126,8 +121,10 @@ def simulate_batch(
     n = len(runs)
     if n == 0:
         raise OcModInputError("laws", "give at least one run")
+    nm = as_numerics(numerics)
+    method, weight_step = nm.method, nm.weight_step
     tf = check_positive("tf", loop.tf if tf is None else tf)
-    dt = check_positive("dt", loop.dt if dt is None else dt)
+    dt = nm.step(loop.dt)
     delays = [check_positive(f"delay[{i}]", d, allow_zero=True)
               for i, d in enumerate(_per_run("delay", loop.delay if delay is None else delay,
                                              n, None))]
@@ -144,11 +141,7 @@ def simulate_batch(
     threads = (os.cpu_count() or 1) if threads is None else int(threads)
     if threads < 1:
         raise OcModInputError("threads", f"must be at least 1, got {threads}")
-    if backend not in ("auto", "batch", "vm"):
-        raise OcModInputError("backend", f"must be auto, batch or vm, got {backend!r}")
-    if backend != "vm":
-        backend = "batch" if resolve_backend(
-            "compiled" if backend == "batch" else "auto") == "compiled" else "vm"
+    backend = "vm" if resolve_backend(nm.backend_or("auto")) == "vm" else "batch"
     from tqdm.auto import tqdm
 
     bar = tqdm(total=n, desc="runs", disable=None if progress else True, leave=False)
@@ -156,9 +149,9 @@ def simulate_batch(
         if backend == "vm":
             out_vm = []
             for i, law in enumerate(laws):
-                res = simulate(loop, law, tf=tf, dt=dt, delay=delays[i], method=method,
-                               x0=x0s[i], xm0=xm0s[i], command=command,
-                               weight_step=weight_step)
+                res = simulate(loop, law, tf=tf, delay=delays[i],
+                               numerics=nm.with_(dt=dt, backend="vm"), x0=x0s[i],
+                               xm0=xm0s[i], command=command)
                 out_vm.append(res if summarize is None else summarize(res))
                 bar.update()
             return out_vm

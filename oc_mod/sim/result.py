@@ -162,7 +162,7 @@ class SimulationResult:
     run_s: float = 0.0
     meta: dict = field(default_factory=dict)
     loop: object = field(default=None, repr=False, compare=False)
-    weight_step: str = "coupled"
+    weight_step: str = "exact"
     stiffness: float = 0.0
     stiffness_bound: float = 0.0
     decay_ratio: float = 0.0

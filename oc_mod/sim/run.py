@@ -20,6 +20,7 @@ from oc_mod.laws import Law, as_law
 from oc_mod.loops._inputs import evaluate_command
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.advance import Checkpoint, run_horizon
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.backends.compiled import resolve_backend
@@ -203,10 +204,9 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
 
 
 def simulate(loop: object = None, law: Law | None = None, *,
-             tf: float | None = None, dt: float | None = None, delay: float | None = None,
-             method: str = "rk4", x0: object = None, xm0: object = None, backend: str = "vm",
-             extended: bool = False,
-             command: object = None, weight_step: str = "exact") -> SimulationResult:
+             tf: float | None = None, delay: float | None = None,
+             numerics: Numerics | None = None, x0: object = None, xm0: object = None,
+             extended: bool = False, command: object = None) -> SimulationResult:
     """Simulate ``loop`` under one adaptive law.
 
     Parameters
@@ -216,25 +216,23 @@ def simulate(loop: object = None, law: Law | None = None, *,
     law : Law, optional
         The law and its gains (scalar ``Gamma``), e.g. ``OCM(gamma=2580, nu=0.1)``;
         ``None`` (or ``Baseline()``) for no adaptation.
-    tf, dt, delay : float, optional
-        Horizon, fixed step and input delay, s (the loop's by default).
-    method : {"rk4", "heun", "euler"}, optional
-        Integrator.
+    tf, delay : float, optional
+        Horizon and input delay, s (the loop's by default).
+    numerics : Numerics, optional
+        Step (the loop's by default), method (RK4), weight step (``exact``: the weights
+        stepped in closed form with ``e`` and ``Phi`` held, split with the plant's step,
+        stable at any ``Gamma``; ``coupled``: integrated with the plant by the method, the
+        toolkit's numbers before 0.3) and backend (by default CasADi's virtual machine;
+        ``compiled``: the loop's step compiled to C with its driver loop, one cached library
+        per loop, law and method whatever the step, delay, gains and horizon,
+        :mod:`oc_mod.sim.backends.batch`). The result's ``stiffness`` says how close the run
+        came to the step's stability bound.
     x0, xm0 : array_like, optional
         Initial plant and controller states (the loop's by default).
-    backend : {"vm", "compiled", "auto"}, optional
-        CasADi's virtual machine, the loop's step compiled to C with its driver loop (one
-        cached library per loop, law and method, whatever the step, delay, gains and
-        horizon: :mod:`oc_mod.sim.backends.batch`), or compiled when a compiler is present.
     extended : bool, optional
         Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
     command : callable, optional
         A command instead of the loop's.
-    weight_step : {"exact", "coupled"}, optional
-        ``exact``: the weights stepped in closed form with ``e`` and ``Phi`` held, split
-        with the plant's step (stable at any ``Gamma``); ``coupled``: integrated with the
-        plant by ``method`` (the toolkit's numbers before 0.3). The result's
-        ``stiffness`` says how close the run came to the step's stability bound.
 
     Returns
     -------
@@ -243,15 +241,17 @@ def simulate(loop: object = None, law: Law | None = None, *,
     loop = resolve_loop(loop)
     law = as_law(law)
     gamma = law.gain
+    nm = as_numerics(numerics)
+    method, weight_step = nm.method, nm.weight_step
     tf = check_positive("tf", loop.tf if tf is None else tf)
-    dt = check_positive("dt", loop.dt if dt is None else dt)
+    dt = nm.step(loop.dt)
     delay = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
     if delay >= tf:
         raise OcModInputError("delay", f"{delay:g} s is not shorter than the horizon tf = "
                               f"{tf:g} s: no control would reach the plant")
     n_steps = n_steps_of(tf, dt)
     t0 = time.perf_counter()
-    backend = resolve_backend(backend)
+    backend = resolve_backend(nm.backend_or("vm"))
     h = build_loop(loop, law, dt, n_steps, delay=delay, method=method, extended=extended,
                    weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building

@@ -18,6 +18,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, Law
 from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import _cache, controller_params
+from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
 from oc_mod.sim.run import resolve_loop
@@ -50,8 +51,8 @@ def plant_function(loop: object) -> ca.Function:
     return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
 
 
-def python_controller(loop: object, law: Law | None = OCM(), *, dt: float | None = None,
-                      method: str = "rk4", weight_step: str = "exact"
+def python_controller(loop: object, law: Law | None = OCM(), *,
+                      numerics: Numerics | None = None
                       ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """The generated controller's step (the same CasADi Function) as a Python callable.
 
@@ -59,7 +60,7 @@ def python_controller(loop: object, law: Law | None = OCM(), *, dt: float | None
     ----------
     loop : AdaptiveLoop
         The loop.
-    law, dt, method, weight_step : optional
+    law, numerics : optional
         As :func:`oc_mod.codegen.write_controller`.
 
     Returns
@@ -68,8 +69,9 @@ def python_controller(loop: object, law: Law | None = OCM(), *, dt: float | None
         ``step(sensors, r) -> uc_sat``; each call is one sample (its state kept inside).
     """
 
-    loop, law, dt = controller_settings(resolve_loop(loop), law, dt, method)
-    f = controller_step(loop, law, dt, method, weight_step)
+    nm = as_numerics(numerics)
+    loop, law, dt = controller_settings(resolve_loop(loop), law, nm.dt, nm.method)
+    f = controller_step(loop, law, dt, nm.method, nm.weight_step)
     p = controller_params(loop, law.gain, law.parameter)
     xc = np.zeros(f.size1_in(0))
     xc[:loop.xm0.size] = loop.xm0
@@ -140,8 +142,8 @@ class SampledRun:
 
 
 def simulate_sampled(loop: object = None, step: Callable | None = None, *,
-                     law: Law | None = OCM(), tf: float | None = None, dt: float | None = None,
-                     substeps: int = 1) -> SampledRun:
+                     law: Law | None = OCM(), tf: float | None = None,
+                     numerics: Numerics | None = None, substeps: int = 1) -> SampledRun:
     """Run ``loop`` with a discrete controller held over each sample of ``dt``.
 
     At each sample ``t_k`` the controller reads the plant state ``z_k`` and the command
@@ -157,8 +159,11 @@ def simulate_sampled(loop: object = None, step: Callable | None = None, *,
         compiled C...); :func:`python_controller` of ``law`` by default.
     law : Law, optional
         The default controller's law (Section IV's OCM).
-    tf, dt : float, optional
-        Horizon and sample time, s (the loop's).
+    tf : float, optional
+        Horizon, s (the loop's).
+    numerics : Numerics, optional
+        ``dt``: the sample time, s (the loop's step); the method and weight step of the
+        default controller.
     substeps : int, optional
         RK4 steps of the plant per sample.
 
@@ -168,12 +173,13 @@ def simulate_sampled(loop: object = None, step: Callable | None = None, *,
     """
 
     loop = resolve_loop(loop)
-    dt = loop.dt if dt is None else float(dt)
+    nm = as_numerics(numerics)
+    dt = nm.step(loop.dt)
     tf = loop.tf if tf is None else float(tf)
     n_steps = n_steps_of(tf, dt)
     if int(substeps) != substeps or substeps < 1:
         raise OcModInputError("substeps", f"must be a positive integer, got {substeps!r}")
-    step = python_controller(loop, law, dt=dt) if step is None else step
+    step = python_controller(loop, law, numerics=nm.with_(dt=dt)) if step is None else step
     advance = plant_sample(loop, dt, int(substeps))
     t = dt * np.arange(n_steps + 1)
     r = np.atleast_2d(loop.command_values(t).T)  # (N + 1, n_command)

@@ -10,6 +10,7 @@ from oc_mod.analysis.finite_sweep import finite_horizon_sweep
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
 from oc_mod.laws import OCM
 from oc_mod.models import gtm_loop, scalar_loop, wing_rock_loop
+from oc_mod.numerics import Numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_ocm
 from oc_mod.verify._markdown import _Step
@@ -44,7 +45,8 @@ def proposition1_numerically() -> list[_Step]:
     for name, loop in (("scalar", scalar_loop()),):  # wing rock's: docs/theorems.md
         for law in (OCM(100.0, 0.5),):  # MRAC's: docs/theorems.md
             # the VM: the derivation's process compiles nothing (a signal finds no compiler)
-            c = adjoint_along_run(simulate(loop, law, extended=True, tf=40.0, dt=0.002))
+            c = adjoint_along_run(simulate(loop, law, extended=True, tf=40.0,
+                                           numerics=Numerics(dt=0.002)))
             label = "OCM, ν = 0.5" if law.name == "ocm" else "MRAC"
             adj.append(f"| {name} | {label} | {_g(c.error_sweep)} | {_g(c.error_25)} |")
     adjoint = ("(15) integrated backward from `p(t_f) = 0`, `Δ = e(t_f)`, along 40 s runs at "
