@@ -3,8 +3,8 @@
 One 40 s OCM simulation (dt 0.005, RK4) per run, ``--runs`` runs over a range of adaptive
 gains, timed side by side in one process (best of ``--repeat``):
 
-* one run per call on CasADi's virtual machine (``simulate(numerics=Numerics(backend="vm"))``), serially;
-* one compiled run per call (``simulate(numerics=Numerics(backend="compiled"))``, the same step library at
+* one run per call on CasADi's virtual machine (``Numerics(backend="vm")``), serially;
+* one compiled run per call (``Numerics(backend="compiled")``, the same step library at
   width 1), serially;
 * the lock-step library (:mod:`oc_mod.sim.backends.batch`), stepping only, 1 and 2 threads;
 * ``simulate_batch`` end to end (results out, divergence checked), 1 and 2 threads, with

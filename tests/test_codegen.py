@@ -117,7 +117,7 @@ def test_cache_rebuilds_when_the_model_changes_and_not_otherwise():
 
     # the lock-step batch libraries, through the same cache
     def fresh(loop, flags=cb.BATCH_FLAGS):
-        cb._LOADED.clear()  # forget loaded libraries: only the disk cache remains
+        # a bare Function keeps no loaded library: only the disk cache remains
         return cb.batch_stepper(build_loop(loop, OCM(), 0.005, 3).step, 4, flags=flags)
 
     first = fresh(gtm_loop())

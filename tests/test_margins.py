@@ -11,7 +11,7 @@ import shutil
 import numpy as np
 import pytest
 
-from oc_mod import MRAC, OCM, AdaptiveLoop, OcModInputError, Robustness, simulate
+from oc_mod import MRAC, OCM, AdaptiveLoop, OcModInputError, Robustness, memo, simulate
 from oc_mod.analysis.delay_margin import QuietAfter, TDMTask, tdm_curve, tdm_task
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
@@ -143,6 +143,7 @@ def test_limited_by_is_the_integrator_past_the_bound():
 def test_a_one_state_mrac_margin_compiles_one_library(caplog, monkeypatch, tmp_path):
     # oc_mod 0.3 compiled a library per step size and delay buffer: over 180 s and 2 GB
     monkeypatch.setenv("OC_MOD_CACHE", str(tmp_path))  # from an empty cache
+    memo.clear()  # and nothing loaded in this process
     loop = scalar_loop()
     with caplog.at_level(logging.INFO, logger="oc_mod.compile"):
         rows = tdm_curve(loop, MRAC(100.0), [0.0], executor="serial", progress=False)

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -29,6 +28,7 @@ from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS, FastLimit
 from oc_mod.loops.functions import loop_functions
+from oc_mod.memo import cached
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_fast_limit
@@ -102,7 +102,7 @@ class FastLimitLoop:
         return ", ".join(one(complex(v)) for v in self.eigenvalues[:k])
 
 
-@lru_cache(maxsize=32)
+@cached
 def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
     """``(y, r, nu) -> (y_dot, d y_dot / dy)`` on the kept states, built once per loop."""
     fns = loop_functions(loop, LAWS[kind]())
@@ -120,7 +120,7 @@ def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str
     return F, keep, names, ny
 
 
-@lru_cache(maxsize=64)
+@cached
 def fast_limit_closed_loop(loop: object, nu: float, kind: str = "fast_limit") -> FastLimitLoop:
     """The whole loop in the fast-adaptation limit, linearised at its equilibrium.
 
@@ -273,7 +273,7 @@ class LimitFilters:
         return float(np.linalg.norm(self.W_L @ G - np.eye(self.B.shape[1]), 2))
 
 
-@lru_cache(maxsize=64)
+@cached
 def limit_filters(loop: object, nu: float, samples: int = 4000) -> LimitFilters:
     """The filters of the fast limit from the derived ``A_f`` and ``W_L`` (kept per loop and
     ``nu``: they do not depend on ``Gamma``, and a theorem grid asks for them at every gain).

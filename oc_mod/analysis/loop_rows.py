@@ -9,13 +9,12 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
 from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM
+from oc_mod.memo import cached
 from oc_mod.numerics import Numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic.bounds import derive_bounds
@@ -63,7 +62,7 @@ def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict],
     return rows, lim
 
 
-@lru_cache(maxsize=64)
+@cached
 def _fast_limit_evidence(loop: object, nu: float, tf: float, backend: str) -> tuple:
     """The linearised limit, the loop without adaptation and the simulated settling: they do
     not depend on ``Gamma``, so a theorem grid computes them once per loop and ``nu``."""

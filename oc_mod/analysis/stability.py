@@ -40,12 +40,12 @@ turn into growth after 50 s). Where the evidence cannot decide, the verdict says
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from oc_mod.memo import cached
 from oc_mod.sim.stiffness import NEAR
 from oc_mod.validation import check_positive
 
@@ -158,7 +158,7 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
     return float(xc @ (y - y.mean()) / (xc @ xc))
 
 
-@functools.lru_cache(maxsize=64)
+@cached
 def _projector(n: int, degree: int) -> np.ndarray:
     """Orthonormal basis (n x degree+1) of the polynomials of ``degree`` on ``n`` evenly
     spaced samples: a window's trend is ``E Q Q'``."""

@@ -306,7 +306,7 @@ def prewarm() -> None:
     """Build the Fig. 16 lock-step library into the compile cache (the GTM's OCM step at
     the width of ten searches, the library the curve uses)."""
 
-    batch_stepper(loop_stepper(gtm_loop(), OCM()).step, 8)
+    batch_stepper(loop_stepper(gtm_loop(), OCM()), 8)
 
 
 @contextmanager

@@ -28,6 +28,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS as _REGISTRY
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_build_size
+from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
@@ -52,8 +53,8 @@ def _kind(law: Law | None) -> str:
 
 
 def _cache(loop: object) -> dict:
-    # per-loop memo in the instance dict (a frozen dataclass allows it, as cached_property)
-    return loop.__dict__.setdefault("_build_memo", {})
+    # the loop's part of the one memo, keyed by its digest (oc_mod.memo)
+    return loop_memo(loop)
 
 
 def param_layout(loop: object) -> dict[str, tuple[int, int]]:

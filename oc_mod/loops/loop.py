@@ -14,7 +14,6 @@ CasADi expressions the callables produce.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from functools import cached_property
@@ -22,7 +21,6 @@ from functools import cached_property
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import OCM
 from oc_mod.loops._inputs import (
     column,
     evaluate_command,
@@ -30,8 +28,8 @@ from oc_mod.loops._inputs import (
 from oc_mod.loops.baseline import inversion_baseline, matched_baseline
 from oc_mod.loops.control_io import closed_loop_x0, to_nlsys
 from oc_mod.loops.controller import DynamicInversion, MatchedController
+from oc_mod.loops.digest import loop_digest
 from oc_mod.loops.expressions import LoopExpressions
-from oc_mod.loops.functions import loop_functions
 from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
 from oc_mod.loops.reference import ReferenceModel
 from oc_mod.loops.signals import RESERVED, complete_signals
@@ -257,16 +255,7 @@ class AdaptiveLoop(LoopExpressions):
 
     @cached_property
     def _digest(self) -> str:
-        # The OCM loop holds the plant, the truth f, the controller, the basis, the law's
-        # P, B and A_m, and the actuators; of the extended recording only Theta* is not in
-        # it. Its Functions are memoised on the loop, so a later OCM run reuses them.
-        fns = loop_functions(self, OCM())
-        h = hashlib.sha256()
-        for f in (fns.rhs, fns.out):
-            h.update(f.serialize().encode())
-        h.update(np.asarray(self.reference.Q).tobytes())
-        h.update(b"none" if self.theta_star is None else np.asarray(self.theta_star).tobytes())
-        return h.hexdigest()[:20]
+        return loop_digest(self)
 
     def __hash__(self) -> int:
         return hash(self._digest)

@@ -111,7 +111,7 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, param: 
     R = np.asarray(R, dtype=float)
     n = R.shape[1]
     if backend == "compiled":
-        res = batch_stepper(h.step, 1).run(s0[:, None], R.T, taps=[h.taps[1:]],
+        res = batch_stepper(h.stepper, 1).run(s0[:, None], R.T, taps=[h.taps[1:]],
                                            history=[past])
         return res.out[0], Checkpoint(res.state[:, 0].copy(), res.history[0], done + n)
     if backend != "vm":

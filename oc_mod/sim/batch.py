@@ -178,7 +178,7 @@ def _run_batches(loop: object, runs: list[Law], delays: list[float],
         hs = [build_loop(loop, runs[idx[0]], dt, n_steps, delay=delays[i], method=method,
                          weight_step=weight_step) for i in idx]
         h = hs[0]  # every run of the kind shares its stepper; the delay is per run
-        stepper = batch_stepper(h.step, width)
+        stepper = batch_stepper(h.stepper, width)
         build_s = time.perf_counter() - t0
         R_all = stage_command(loop, h, dt, command)
         S = np.stack([carried_state(hj, initial_state(loop, h, x0s[i], xm0s[i], i),
@@ -328,7 +328,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
         if g is None:
             t0 = time.perf_counter()
             g = groups[key] = _Group([], np.zeros((h.stepper.n_carried, 0)), [], [], [], R_all,
-                                     done, batch_stepper(h.step, width), h,
+                                     done, batch_stepper(h.stepper, width), h,
                                      time.perf_counter() - t0)
         g.idx.append(i)
         g.S = np.hstack([g.S, rec.checkpoint.state[:, None]])

@@ -101,6 +101,9 @@ class Stepper:
     #: The virtual machine's folds of this step, one per delay taps
     #: (:func:`oc_mod.sim.advance.run_horizon`).
     folds: dict = field(default_factory=dict, compare=False, repr=False)
+    #: Its compiled batch libraries, loaded, by (width, flags, compiler)
+    #: (:func:`oc_mod.sim.backends.batch.batch_stepper`).
+    libraries: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def n_out(self) -> int:

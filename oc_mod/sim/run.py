@@ -9,7 +9,6 @@ never a NaN.
 
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import dataclass, replace
 
@@ -19,6 +18,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.loops._inputs import evaluate_command
 from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.memo import cached
 from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.advance import Checkpoint, run_horizon
@@ -83,7 +83,7 @@ def resolve_loop(loop: object) -> object:
     return loop
 
 
-@functools.cache
+@cached
 def _default_loop() -> object:
     # one default GTM for the process: its digest and Functions are built once, not per call
     return gtm_loop()
@@ -256,7 +256,7 @@ def simulate(loop: object = None, law: Law | None = None, *,
                    weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building
 
-        batch_stepper(h.step, 1)
+        batch_stepper(h.stepper, 1)
     build_s = time.perf_counter() - t0
     y0 = initial_state(loop, h, x0, xm0)
     R = stage_command(loop, h, dt, command)

@@ -20,11 +20,11 @@ this package re-types a bound.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import solve_linear, sym
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
 from oc_mod.symbolic.optimal_control import derive_ocm
@@ -202,7 +202,7 @@ def _larger_root(q: ca.SX, x: ca.SX) -> ca.SX:
     return (-b + ca.sqrt(b**2 - 4 * a * c)) / (2 * a)
 
 
-@lru_cache(maxsize=32)
+@cached
 def derive_bounds(n: int, m: int, p: int) -> Bounds:
     """Build the Functions of the bounds for ``n`` states, ``m`` basis functions, ``p`` inputs.
 

@@ -15,10 +15,10 @@ for square ``B`` it reduces to (42).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import solve_linear, sym
 from oc_mod.symbolic.optimal_control import derive_ocm
 
@@ -58,7 +58,7 @@ class FastLimit:
     A_f_with_f: ca.Function
 
 
-@lru_cache(maxsize=32)
+@cached
 def derive_fast_limit(n: int, p: int) -> FastLimit:
     """Derive the fast-adaptation limit of law (11) for ``n`` states and ``p`` inputs.
 

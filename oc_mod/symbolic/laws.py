@@ -15,11 +15,11 @@ sigma- and eps1-modifications add their damping terms (Table 1) to MRAC.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import Literal, get_args
 
 import casadi as ca
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import sym
 from oc_mod.symbolic.optimal_control import derive_ocm
 
@@ -34,7 +34,7 @@ LAW_PARAMETER: dict[str, str | None] = {"mrac": None, "sigma": "sigma", "eps1": 
 _INPUT_NAMES = ["e", "Phi", "Theta", "Gamma", "P", "B", "Am", "param"]
 
 
-@lru_cache(maxsize=64)
+@cached
 def law_function(law: str, n: int, m: int, p: int) -> ca.Function:
     """The Table 1 adaptive law ``law`` as a Function of the common shape.
 

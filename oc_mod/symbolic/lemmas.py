@@ -16,10 +16,10 @@ z`` fails (the checks show a counterexample).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import sym
 
 __all__ = ["Lemmas", "derive_lemmas"]
@@ -47,7 +47,7 @@ class Lemmas:
     z_dot_59: ca.Function
 
 
-@lru_cache(maxsize=8)
+@cached
 def derive_lemmas(n: int) -> Lemmas:
     """Build the Functions of Lemmas 1-2 (Lemma 2 for ``n`` states).
 

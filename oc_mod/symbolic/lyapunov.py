@@ -11,10 +11,10 @@ definition.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import quad, sym
 from oc_mod.symbolic.optimal_control import derive_ocm
 
@@ -44,7 +44,7 @@ class Theorem1:
     MN: ca.Function
 
 
-@lru_cache(maxsize=32)
+@cached
 def derive_theorem1(n: int, m: int, p: int) -> Theorem1:
     """Build the Functions of Theorem 1 for dimensions ``n, m, p``.
 

@@ -11,10 +11,10 @@ in :mod:`oc_mod.symbolic.paper` and are used only to check these.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import quad, solve_linear, sym
 
 __all__ = ["Dims", "OCMDerivation", "derive_ocm"]
@@ -100,7 +100,7 @@ class OCMDerivation:
     law_11: ca.Function
 
 
-@lru_cache(maxsize=32)
+@cached
 def derive_ocm(n: int, m: int, p: int) -> OCMDerivation:
     """Derive Proposition 1 (eqs. 13-25 and 11) for dimensions ``n, m, p``.
 

@@ -27,10 +27,10 @@ What is derived, and where the argument needs a square ``B``:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import solve_linear, sym
 from oc_mod.symbolic.bounds import _scalars, scalar_function
 from oc_mod.symbolic.optimal_control import derive_ocm
@@ -88,7 +88,7 @@ def _scalar_bounds() -> dict[str, ca.Function]:
             "bound_70": scalar_function("bound_70", b70, c, "bound")}
 
 
-@lru_cache(maxsize=32)
+@cached
 def derive_theorem3(n: int, m: int, p: int) -> Theorem3:
     """Build the Functions of Theorem 3 for dimensions ``n, m, p``.
 

@@ -28,11 +28,11 @@ to ``-L^-1 c0``, the fast-adaptation limit (41) for a general ``B``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from oc_mod.memo import cached
 from oc_mod.symbolic._util import sym
 from oc_mod.symbolic.laws import LAW_NAMES, law_function
 
@@ -60,7 +60,7 @@ class WeightFlow:
     has_coupling: bool
 
 
-@lru_cache(maxsize=64)
+@cached
 def derive_weight_flow(law: str, n: int, p: int) -> WeightFlow:
     """Read the affine form of ``law`` off its Table 1 Function (by differentiation).
 
@@ -187,7 +187,7 @@ def _phi1_matrix(s: ca.SX, lam: ca.SX | np.ndarray, R: ca.SX | np.ndarray, p: in
     return out
 
 
-@lru_cache(maxsize=64)
+@cached
 def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
     """The exact weight step of ``law``: ``Theta`` after ``h`` with ``e`` and ``Phi`` held.
 

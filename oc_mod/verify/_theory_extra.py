@@ -5,11 +5,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from oc_mod._np import to_np
+from oc_mod.memo import cached
 from oc_mod.symbolic.bounds import structural_constants
 from oc_mod.symbolic.instances import Instance
 from oc_mod.verify._checktypes import Pair
@@ -27,7 +27,7 @@ class _Extra:
     F: np.ndarray
 
 
-@lru_cache(maxsize=512)
+@cached
 def _extra_of(key: int, n: int, m: int, p: int) -> _Extra:
     rng = np.random.default_rng(key)
     return _Extra(J=rng.normal(size=(m, n)), xm_dot=rng.normal(size=(n, 1)),

@@ -19,12 +19,12 @@ some instance fails, and reports the largest residual and how many failed).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
 from oc_mod._np import to_np
+from oc_mod.memo import cached
 from oc_mod.models.reference import gtm_rate_loop
 from oc_mod.symbolic import paper
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
@@ -389,7 +389,7 @@ def run_checks(
     return list(_run_checks(tuple(tuple(d) for d in dims), instances, seed, perturb_ulps))
 
 
-@lru_cache(maxsize=4)
+@cached
 def _run_checks(dims: tuple[tuple[int, int, int], ...], instances: int, seed: int,
                 perturb_ulps: int) -> tuple[CheckResult, ...]:
     rng = np.random.default_rng(seed)

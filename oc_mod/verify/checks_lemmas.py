@@ -4,12 +4,11 @@ table is :data:`oc_mod.verify.checks_theory.THEORY_CHECKS`."""
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 import scipy.integrate as si
 import scipy.linalg as sla
 
+from oc_mod.memo import cached
 from oc_mod.symbolic import paper
 from oc_mod.symbolic.bounds import derive_bounds
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
@@ -291,7 +290,7 @@ def _worst_comparison(A: np.ndarray, c: np.ndarray, t_end: float = 10.0, k: int 
     return sup_y, lift
 
 
-@lru_cache(maxsize=1)
+@cached
 def lemma2_counterexamples() -> tuple[tuple[str, str, str, str, bool], ...]:
     """Two fixed counterexamples to Lemma 2 on ``A = [[-2, 3], [-3, -2]]``, as structural
     rows ``(key, group, eq., statement, ok)`` (``ok``: the counterexample stands).

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
-import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
@@ -222,14 +221,17 @@ class BatchStepper:
         return BatchRun(s, out, stats[0], stats[1], tuple(past))
 
 
-def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] = BATCH_FLAGS,
+def batch_stepper(step: object, width: int = 8, *, flags: tuple[str, ...] = BATCH_FLAGS,
                   compiler: str | None = None) -> BatchStepper:
     """Compile (once per hash) and load the batch library of ``step``.
 
     Parameters
     ----------
-    step : casadi.Function
-        ``(s, R) -> (s_next, out)``, see :func:`batch_source`.
+    step : Stepper or casadi.Function
+        A loop's step (:class:`oc_mod.sim.integrate.Stepper`: the library loaded is kept
+        with it, in the loop's memo, :mod:`oc_mod.memo`), or a bare step Function
+        ``(s, R) -> (s_next, out)`` (see :func:`batch_source`; loaded from the verified disk
+        cache at each call).
     width : int, optional
         Runs per group; 8 fills one AVX-512 register (measured fastest here, see
         ``benchmarks/bench_batch.py``).
@@ -252,10 +254,13 @@ def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] =
     """
     cc = compiler or find_compiler(STEP_COMPILERS)  # a clear error first, even when cached
     flags = step_flags(cc, flags)
-    key = (id(step), width, flags, cc)
-    hit = _LOADED.get(key)
-    if hit is not None:
-        return hit[1]
+    kept = getattr(step, "libraries", None)  # a Stepper's loaded libraries
+    key = (width, flags, cc)
+    if kept is not None:
+        hit = kept.get(key)
+        if hit is not None:
+            return hit
+        step = step.step  # type: ignore[attr-defined]
     src = batch_source(step, width)
 
     def write(folder: Path) -> Path:
@@ -269,10 +274,6 @@ def batch_stepper(step: ca.Function, width: int = 8, *, flags: tuple[str, ...] =
     stepper, _, built = cached_library(f"batch_{step.name()}_w{width}", (src, _processor()),
                                        write, load, compiler=cc, flags=flags)
     stepper.built = built
-    if len(_LOADED) > 32:
-        _LOADED.pop(next(iter(_LOADED)))
-    _LOADED[key] = (step, stepper)  # step kept alive: its id is not reused
+    if kept is not None:
+        kept[key] = stepper
     return stepper
-
-
-_LOADED: dict[tuple, tuple[ca.Function, BatchStepper]] = {}

@@ -1,0 +1,127 @@
+"""The one in-process memo: what the toolkit builds once and reuses, in one bounded store.
+
+Two kinds of entry share it:
+
+* **per loop**, keyed by the loop's digest (:meth:`oc_mod.AdaptiveLoop.digest`, a hash of
+  what the loop builds, never ``id()``): its closed-loop Functions for each law, its step
+  Functions with their virtual-machine folds and loaded step libraries, and the
+  analyses of :func:`cached` functions that take the loop. Two loops with one digest
+  build the same Functions, so they share them. At most :data:`MAX_LOOPS` loops are kept
+  (least recently used first out).
+* **per call** of a :func:`cached` function (the symbolic derivations, keyed by their
+  sizes; analyses keyed by their loop's digest and arguments). At most
+  :data:`MAX_ENTRIES` are kept.
+
+On disk there is one more cache, of compiled libraries, verified before every load
+(:func:`oc_mod.sim.backends.compiled.cached_library`). Nothing else is memoised.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+__all__ = ["MAX_ENTRIES", "MAX_LOOPS", "cached", "clear", "loop_memo", "stats"]
+
+#: Loops whose built Functions are kept.
+MAX_LOOPS = 16
+#: Results of :func:`cached` calls kept.
+MAX_ENTRIES = 2048
+
+_LOOPS: OrderedDict[str, dict] = OrderedDict()
+_CALLS: OrderedDict[tuple, Any] = OrderedDict()
+_LOCK = threading.RLock()  # the batch runs' worker threads read the memo too
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def loop_memo(loop: object) -> dict:
+    """The memo of ``loop``'s built Functions (one dict per digest).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    dict
+    """
+    key = loop.digest()  # type: ignore[attr-defined]
+    with _LOCK:
+        memo = _LOOPS.get(key)
+        if memo is None:
+            memo = _LOOPS[key] = {}
+            while len(_LOOPS) > MAX_LOOPS:
+                _LOOPS.popitem(last=False)
+        else:
+            _LOOPS.move_to_end(key)
+        return memo
+
+
+def _key(value: object) -> object:
+    digest = getattr(value, "digest", None)
+    if callable(digest) and type(value).__name__ == "AdaptiveLoop":
+        return ("loop", digest())
+    return value
+
+
+def cached(fn: F) -> F:
+    """Memoise ``fn`` in the one store: a loop argument by its digest, others by value.
+
+    Parameters
+    ----------
+    fn : callable
+        A function of hashable arguments (and loops) whose result depends on them only.
+
+    Returns
+    -------
+    callable
+        ``fn`` memoised, with ``cache_clear()``.
+    """
+    name = f"{fn.__module__}.{fn.__qualname__}"
+
+    @functools.wraps(fn)
+    def wrapper(*args: object, **kwargs: object) -> object:
+        key = (name, tuple(_key(a) for a in args),
+               tuple(sorted((k, _key(v)) for k, v in kwargs.items())))
+        with _LOCK:
+            if key in _CALLS:
+                _CALLS.move_to_end(key)
+                return _CALLS[key]
+        value = fn(*args, **kwargs)
+        with _LOCK:
+            _CALLS[key] = value
+            while len(_CALLS) > MAX_ENTRIES:
+                _CALLS.popitem(last=False)
+        return value
+
+    def cache_clear() -> None:
+        with _LOCK:
+            for k in [k for k in _CALLS if k[0] == name]:
+                del _CALLS[k]
+
+    wrapper.cache_clear = cache_clear  # type: ignore[attr-defined]
+    return wrapper  # type: ignore[return-value]
+
+
+def clear() -> None:
+    """Forget everything memoised in this process (the disk cache stays)."""
+    with _LOCK:
+        _LOOPS.clear()
+        _CALLS.clear()
+
+
+def stats() -> dict[str, int]:
+    """How much is memoised: loops and call results.
+
+    Returns
+    -------
+    dict
+        ``loops`` and ``calls``.
+    """
+    with _LOCK:
+        return {"loops": len(_LOOPS), "calls": len(_CALLS)}
