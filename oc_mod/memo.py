@@ -22,9 +22,9 @@ import functools
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
-__all__ = ["MAX_ENTRIES", "MAX_LOOPS", "cached", "clear", "loop_memo", "stats"]
+__all__ = ["MAX_ENTRIES", "MAX_LOOPS", "Digested", "cached", "clear", "loop_memo", "stats"]
 
 #: Loops whose built Functions are kept.
 MAX_LOOPS = 16
@@ -38,7 +38,15 @@ _LOCK = threading.RLock()  # the batch runs' worker threads read the memo too
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def loop_memo(loop: object) -> dict:
+class Digested(Protocol):
+    """What the memo keys a loop by (an :class:`oc_mod.AdaptiveLoop`)."""
+
+    def digest(self) -> str:
+        """A hash of what the loop builds."""
+        ...
+
+
+def loop_memo(loop: Digested) -> dict:
     """The memo of ``loop``'s built Functions (one dict per digest).
 
     Parameters
@@ -50,7 +58,7 @@ def loop_memo(loop: object) -> dict:
     -------
     dict
     """
-    key = loop.digest()  # type: ignore[attr-defined]
+    key = loop.digest()
     with _LOCK:
         memo = _LOOPS.get(key)
         if memo is None:

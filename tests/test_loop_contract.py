@@ -184,15 +184,15 @@ def test_gain_limit_uses_the_loops_tracking_error():
 
 def test_theorem_checks_take_the_loop():
     rows = oc_mod.theorem_rows(oc_mod.analysis.theorems.TheoremTask(LOOP, 100.0, 1.0, tf=8.0))
-    names = {r["theorem"] for r in rows}
+    names = {r.theorem for r in rows}
     assert "1: V decreases outside |e| > e_W" in names
-    v = next(r for r in rows if r["theorem"].startswith("1: V decreases"))
-    assert v["holds"] is True and v["problem"] == "contract"
+    v = next(r for r in rows if r.theorem.startswith("1: V decreases"))
+    assert v.holds is True and v.problem == "contract"
     # n > p: (65) and (70) are not derived; the limit's peak-to-peak bound needs no square B
-    assert all(r["bound"] is None for r in rows if r["theorem"].startswith("3:")
-               and "peak-to-peak" not in r["theorem"])
-    p2p = next(r for r in rows if "peak-to-peak" in r["theorem"])
-    assert p2p["bound"] is not None
+    assert all(r.bound is None for r in rows if r.theorem.startswith("3:")
+               and "peak-to-peak" not in r.theorem)
+    p2p = next(r for r in rows if "peak-to-peak" in r.theorem)
+    assert p2p.bound is not None
     assert {"2: fast-limit closed loop with Theta*' Phi(x) stable",
             "OCM: Theta' Phi -> Theta*' Phi / (1 + nu)"} <= names
 

@@ -13,7 +13,8 @@ from oc_mod.analysis.delay_search import search_margin
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_delay_margin
 from oc_mod.analysis.stability import OscillationCriterion
-from oc_mod.analysis.sweep import parse_grid, run_sweep, write_table
+from oc_mod.analysis.sweep import run_sweep
+from oc_mod.app.tables import parse_grid, write_table
 from oc_mod.models import gtm_loop, scalar_loop, two_state_loop
 from oc_mod.numerics import Numerics
 

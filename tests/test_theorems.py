@@ -101,9 +101,9 @@ def test_a_numerically_diverging_run_is_reported():
     # RK4 on the weights at Gamma dt = 1000 diverges; the exact weight step does not
     rows = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0,
                                     numerics=Numerics(dt=0.01, weight_step="coupled")))
-    assert rows[0]["holds"] is False and "numerical" in rows[0]["note"]
+    assert rows[0].holds is False and "numerical" in rows[0].note
     exact = theorem_rows(TheoremTask("scalar_linear", 1e5, 1.0, tf=5.0, numerics=Numerics(dt=0.01)))
-    assert "diverged" not in exact[0]["note"]
+    assert "diverged" not in exact[0].note
 
 
 @given(st.lists(st.floats(0.0, 1e6), min_size=1, max_size=400), st.integers(1, 400))

@@ -86,20 +86,20 @@ def test_bias_is_theta_star_phi_over_one_plus_nu_exactly_on_scalar_linear():
 
 def test_gamma_inf_form_of_65_fails_at_small_gain_and_holds_at_large():
     small = next(r for r in theorem_rows(TheoremTask("scalar_linear", 10.0, 0.1))
-                 if r["theorem"] == LIMIT65)
+                 if r.theorem == LIMIT65)
     # the issue's figures: 0.235 observed against 0.184
-    assert small["holds"] is False
-    assert small["observed"] == pytest.approx(0.235, abs=1e-3)
-    assert small["bound"] == pytest.approx(0.184, abs=1e-3)
+    assert small.holds is False
+    assert small.observed == pytest.approx(0.235, abs=1e-3)
+    assert small.bound == pytest.approx(0.184, abs=1e-3)
     large = next(r for r in theorem_rows(TheoremTask("scalar_linear", 1000.0, 0.1))
-                 if r["theorem"] == LIMIT65)
-    assert large["holds"] is True
+                 if r.theorem == LIMIT65)
+    assert large.holds is True
 
 
 def test_70_note_shows_the_spectrum_against_the_filter():
     rows = theorem_rows(TheoremTask("scalar_linear", 1000.0, 0.1))
-    r = next(r for r in rows if r["theorem"] == "3: limsup |Theta~' Phi| (70)")
-    assert r["holds"] is False and "spectrum" in r["note"] and "low-pass" in r["note"]
+    r = next(r for r in rows if r.theorem == "3: limsup |Theta~' Phi| (70)")
+    assert r.holds is False and "spectrum" in r.note and "low-pass" in r.note
 
 
 def test_filters_against_the_scalar_closed_form():
@@ -173,12 +173,12 @@ def test_each_bound_is_a_derived_function():
 
 def test_rows_evaluate_the_functions():
     rows = theorem_rows(TheoremTask("scalar_tanh", 100.0, 1.0))
-    c = rows[0]["constants"]
-    r = next(r for r in rows if r["theorem"] == "P1: |Delta| (26)")
+    c = rows[0].constants
+    r = next(r for r in rows if r.theorem == "P1: |Delta| (26)")
     b = derive_bounds(1, 2, 1).bound_26(c["lambda_max_P"], c["norm_B"], c["lambda_min_Q"],
                                         c["varphi"], c["delta_eps"], c["sigma_t"],
                                         c["sigma_min_Am"])
-    assert r["bound"] == float(b)
+    assert r.bound == float(b)
 
 
 def _arithmetic_on_constants(tree: ast.AST) -> list[int]:
@@ -212,9 +212,9 @@ def test_the_retyping_detector_can_fail():
 def test_docs_theorems_lists_every_row(root):
     # docs/theorems.md names every row the theorem checks produce
     text = (root / "docs" / "theorems.md").read_text(encoding="utf-8").replace("\\|", "|")
-    names = {r["theorem"] for r in theorem_rows(TheoremTask("scalar_linear", 10.0, 1.0,
+    names = {r.theorem for r in theorem_rows(TheoremTask("scalar_linear", 10.0, 1.0,
                                                             tf=10.0))}
-    names |= {r["theorem"] for r in theorem_rows(TheoremTask("two_state_tanh", 10.0, 1.0,
+    names |= {r.theorem for r in theorem_rows(TheoremTask("two_state_tanh", 10.0, 1.0,
                                                              tf=10.0))}
     missing = [n for n in names if f"`{n}`" not in text]
     assert not missing, missing
@@ -229,3 +229,13 @@ def test_cli_problem_choices_are_the_benchmarks():
     parser = sub.choices["theorems"]
     problem = next(a for a in parser._actions if a.dest == "problem")
     assert set(problem.choices) == {*BENCHMARKS, "gtm"}
+
+
+def test_a_theorem_row_is_the_grid_row_it_came_from():
+    from oc_mod.analysis.theorems import TheoremRow, theorem_grid
+
+    grid = theorem_grid(["scalar_linear"], (10.0,), (0.5,), executor="serial", progress=False,
+                        tf=10.0)
+    rows = theorem_rows(TheoremTask("scalar_linear", 10.0, 0.5, tf=10.0))
+    assert [r.to_dict() for r in rows] == grid  # same keys, same order, same values
+    assert all(TheoremRow.from_dict(d) == r for d, r in zip(grid, rows, strict=True))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from oc_mod.analysis.delay_search import (
     TDMResult,
@@ -29,6 +30,9 @@ from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.validation import check_positive
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["LoopProbe", "Margin", "QuietAfter", "TDMTask", "delay_margin", "margin_command",
            "saturated", "tdm_curve", "tdm_task"]
@@ -59,7 +63,7 @@ class TDMTask:
     numerics: Numerics | None = None
     resolution: float = 1e-3
     tau_max: float = 2.0
-    loop: object = None
+    loop: AdaptiveLoop | None = None
     tf: float | None = None
 
     def __post_init__(self) -> None:
@@ -154,7 +158,7 @@ class Margin:
                 for k, v in row.items()}
 
 
-def delay_margin(loop: object, law: Law | None, *, numerics: Numerics | None = None,
+def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | None = None,
                  resolution: float = 1e-3, tau_max: float = 2.0, tf: float | None = None
                  ) -> Margin:
     """The delay margin of ``loop`` under ``law`` by simulation, with its evidence.
@@ -222,7 +226,7 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
     return _margin(task).to_dict()
 
 
-def tdm_curve(loop: object, law: Law, values: Sequence[float] | None = None, *,
+def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = None, *,
               executor: object = "process", workers: int | None = None, progress: bool = True,
               **kw: object) -> list[dict[str, object]]:
     """Delay margin against the law's parameter (Fig. 16 for OCM), in parallel.

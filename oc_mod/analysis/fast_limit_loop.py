@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -32,6 +33,9 @@ from oc_mod.memo import cached
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_fast_limit
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["SETTLE_RATE", "STABLE_TOL", "FastLimitLoop", "LimitFilters", "Settling",
            "fast_limit_closed_loop", "limit_filters", "settles"]
@@ -103,7 +107,7 @@ class FastLimitLoop:
 
 
 @cached
-def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
+def _reduced(loop: AdaptiveLoop, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
     """``(y, r, nu) -> (y_dot, d y_dot / dy)`` on the kept states, built once per loop."""
     fns = loop_functions(loop, LAWS[kind]())
     st = fns.states
@@ -121,7 +125,8 @@ def _reduced(loop: object, kind: str) -> tuple[ca.Function, list[int], tuple[str
 
 
 @cached
-def fast_limit_closed_loop(loop: object, nu: float, kind: str = "fast_limit") -> FastLimitLoop:
+def fast_limit_closed_loop(loop: AdaptiveLoop, nu: float, kind: str = "fast_limit"
+                           ) -> FastLimitLoop:
     """The whole loop in the fast-adaptation limit, linearised at its equilibrium.
 
     Memoised per ``(loop, nu, kind)``: the rows, :func:`settles` and the derivation
@@ -193,7 +198,7 @@ class Settling:
     note: str
 
 
-def settles(loop: object, nu: float, *, tf: float = 40.0, numerics: Numerics | None = None,
+def settles(loop: AdaptiveLoop, nu: float, *, tf: float = 40.0, numerics: Numerics | None = None,
             amplitude: float = 1e-3) -> Settling:
     """Simulate the fast-limit loop from a perturbed equilibrium and measure the deviation.
 
@@ -274,7 +279,7 @@ class LimitFilters:
 
 
 @cached
-def limit_filters(loop: object, nu: float, samples: int = 4000) -> LimitFilters:
+def limit_filters(loop: AdaptiveLoop, nu: float, samples: int = 4000) -> LimitFilters:
     """The filters of the fast limit from the derived ``A_f`` and ``W_L`` (kept per loop and
     ``nu``: they do not depend on ``Gamma``, and a theorem grid asks for them at every gain).
 

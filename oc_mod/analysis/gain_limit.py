@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,6 +46,10 @@ from oc_mod.sim.run import resolve_loop, simulate
 from oc_mod.sim.stiffness import confirm
 from oc_mod.validation import check_positive
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+    from oc_mod.sim.result import SimulationResult
+
 __all__ = ["CRITERIA", "GainCriterion", "GainLimit", "gain_limit", "gain_limit_row",
            "hf_oscillation_ratio"]
 
@@ -52,7 +57,7 @@ __all__ = ["CRITERIA", "GainCriterion", "GainLimit", "gain_limit", "gain_limit_r
 CRITERIA = ("stability", "oscillation")
 
 
-def hf_oscillation_ratio(res: object, cutoff: float) -> float:
+def hf_oscillation_ratio(res: SimulationResult, cutoff: float) -> float:
     """RMS of the tracking error above ``cutoff`` (rad/s) over the references' RMS.
 
     Parameters
@@ -185,7 +190,7 @@ class _Run:
     law: Law
     numerics: Numerics  # dt and backend resolved
     criterion: GainCriterion
-    loop: object
+    loop: AdaptiveLoop
     tf: float
     cutoff: float
     runs: int = 0
@@ -218,7 +223,7 @@ class _Run:
         return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.numerics.dt else "")
 
 
-def gain_limit(loop: object, law: Law, *, numerics: Numerics | None = None,
+def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None,
                criterion: GainCriterion | None = None, gamma_start: float = 1.0,
                gamma_cap: float = 1e7, rel_resolution: float = 0.01, tf: float | None = None,
                confirm_points: int = 6, kind: str | None = None) -> GainLimit:

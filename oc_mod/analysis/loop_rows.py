@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
@@ -19,6 +21,10 @@ from oc_mod.numerics import Numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic.bounds import derive_bounds
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.analysis.theorems import TheoremTask
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["EQUILIBRIUM_RTOL", "STEP_COMMAND", "equilibrium_rows", "fast_limit_rows"]
 
 #: How close the OCM's final ``Theta' Phi`` and ``|e|`` must be to the derived equilibrium.
@@ -27,7 +33,7 @@ EQUILIBRIUM_RTOL = 0.02
 STEP_COMMAND = 1.0
 
 
-def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict], object]:
+def fast_limit_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict) -> tuple[list[dict], object]:
     """The two rows of Theorem 2 with ``Theta*' Phi(x)`` in the loop, and the linearisation.
 
     Parameters
@@ -63,7 +69,7 @@ def fast_limit_rows(task: object, loop: object, base: dict) -> tuple[list[dict],
 
 
 @cached
-def _fast_limit_evidence(loop: object, nu: float, tf: float, backend: str) -> tuple:
+def _fast_limit_evidence(loop: AdaptiveLoop, nu: float, tf: float, backend: str) -> tuple:
     """The linearised limit, the loop without adaptation and the simulated settling: they do
     not depend on ``Gamma``, so a theorem grid computes them once per loop and ``nu``."""
 
@@ -75,7 +81,8 @@ def _fast_limit_evidence(loop: object, nu: float, tf: float, backend: str) -> tu
     return lim, ref, settles(loop, nu, tf=tf, numerics=Numerics(backend=backend))
 
 
-def equilibrium_rows(task: object, loop: object, base: dict, settled: bool) -> list[dict]:
+def equilibrium_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict, settled: bool
+                     ) -> list[dict]:
     """The OCM equilibrium under a step command: the bias of ``Theta' Phi`` and the scale of
     ``e``.
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -31,6 +32,9 @@ from oc_mod.laws import FastLimit
 from oc_mod.loops.functions import loop_functions
 from oc_mod.loops.parts import Actuators
 from oc_mod.validation import check_positive
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["LTIDelayMargin", "equilibrium", "fast_limit_margin", "linear_delay_system",
            "loop_delay_matrices", "lti_delay_margin", "scalar_delay_margin"]
@@ -202,7 +206,7 @@ def loop_delay_matrices(rhs: ca.Function, keep: np.ndarray, k: float = 0.0,
     return Jy[np.ix_(keep, keep)], (Ju @ Jo)[np.ix_(keep, keep)]
 
 
-def linear_delay_system(loop: object, nu: float) -> tuple[np.ndarray, np.ndarray]:
+def linear_delay_system(loop: AdaptiveLoop, nu: float) -> tuple[np.ndarray, np.ndarray]:
     """``(A0, A1)`` of ``loop`` at ``Gamma -> inf`` (OCM, weight ``nu``), no position limits,
     linearised about its equilibrium; the weights and the cost state are left out.
 
@@ -228,7 +232,7 @@ def linear_delay_system(loop: object, nu: float) -> tuple[np.ndarray, np.ndarray
     return loop_delay_matrices(fns.rhs, keep, nu, y_eq)
 
 
-def fast_limit_margin(loop: object, nu: float, omega_min: float | None = None
+def fast_limit_margin(loop: AdaptiveLoop, nu: float, omega_min: float | None = None
                       ) -> LTIDelayMargin:
     """Linear-theory delay margin of ``loop``: OCM at ``Gamma -> inf``, no saturation.
 

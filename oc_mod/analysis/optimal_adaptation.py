@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -31,6 +32,9 @@ from oc_mod.numerics import Numerics
 from oc_mod.sim.build import build_loop
 from oc_mod.sim.run import initial_state, simulate, stage_command
 from oc_mod.validation import check_positive
+
+if TYPE_CHECKING:  # types for signatures only
+    from oc_mod.sim.result import SimulationResult
 
 __all__ = ["LawPoint", "OptimalAdaptation", "OptimumPoint", "optimal_adaptation"]
 
@@ -173,7 +177,7 @@ def _minimum_principle(costate: ca.Function, Y: np.ndarray, V: np.ndarray, lam: 
     return stat, mult
 
 
-def _integrals(res: object, Q: np.ndarray) -> tuple[float, float]:
+def _integrals(res: SimulationResult, Q: np.ndarray) -> tuple[float, float]:
     t = res.t
     e = np.asarray(res["e"]).reshape(t.size, -1)
     theta = np.asarray(res["Theta"]).reshape(t.size, -1)

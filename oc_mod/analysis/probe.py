@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,10 @@ from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
 from oc_mod.sim.run import extend, resolve_loop, simulate
 from oc_mod.sim.stiffness import HALVINGS, confirm
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+    from oc_mod.sim.result import SimulationResult
 
 __all__ = ["LoopProbe", "QuietAfter", "margin_command", "saturated"]
 
@@ -46,7 +51,7 @@ class LoopProbe:
         Horizon instead of the scenario's.
     """
 
-    loop: object = None
+    loop: AdaptiveLoop | None = None
     law: Law | None = None
     numerics: Numerics | None = None
     tf: float | None = None
@@ -56,7 +61,7 @@ class LoopProbe:
         nm = as_numerics(self.numerics)
         object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
 
-    def _loop(self) -> object:
+    def _loop(self) -> AdaptiveLoop:
         return self.loop
 
     @property
@@ -196,7 +201,7 @@ class LoopProbe:
                         kept[i] = res
         return verdicts  # type: ignore[return-value]
 
-    def judge(self, res: object) -> Verdict:
+    def judge(self, res: SimulationResult) -> Verdict:
         """The verdict on one result: tracking error on the quiet tail, saturation.
 
         Parameters
@@ -240,7 +245,7 @@ class QuietAfter:
         return f"QuietAfter({self.command!r}, t_end={self.t_end:g})"
 
 
-def margin_command(loop: object, tf: float, criterion: OscillationCriterion
+def margin_command(loop: AdaptiveLoop, tf: float, criterion: OscillationCriterion
                    ) -> tuple[object, str]:
     """The command of the margin runs, checked to end before the judged tail.
 
@@ -291,7 +296,7 @@ def margin_command(loop: object, tf: float, criterion: OscillationCriterion
                                     "(it does not end by itself)")
 
 
-def saturated(res: object, loop: object) -> np.ndarray | None:
+def saturated(res: SimulationResult, loop: AdaptiveLoop) -> np.ndarray | None:
     """Per sample: an input command at or beyond a position limit (``None``: no limits).
 
     Compared in the command channels' units (``u_c`` channels) with a 1e-9 tolerance.

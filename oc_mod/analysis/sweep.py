@@ -3,27 +3,21 @@
 Tasks are independent; they run on any :class:`concurrent.futures.Executor`: a process
 pool on this machine by default, or a ``dask.distributed`` cluster through
 ``Client.get_executor()`` when one machine is not enough. Results come back in task
-order whatever the executor, with a progress bar on long sweeps, and are written as CSV
-and JSON.
+order whatever the executor, with a progress bar on long sweeps (the tables are written by
+the application, :mod:`oc_mod.app.tables`).
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from pathlib import Path
 from typing import Any
 
-from oc_mod import jsonout
 from oc_mod.errors import OcModInputError
 from oc_mod.limits import MAX_RUNS, check_grid_size
-from oc_mod.outputs import Staged, staged_outputs
 
-__all__ = ["parse_grid", "run_sweep", "stop_pool", "worker_init", "write_table"]
+__all__ = ["run_sweep", "stop_pool", "worker_init"]
 
 
 def worker_init() -> None:
@@ -135,92 +129,3 @@ def stop_pool(ex: ProcessPoolExecutor) -> None:
     # would leave it behind
     for proc in procs:
         proc.join(timeout=10)
-
-
-def write_table(rows: Sequence[dict[str, Any]], stem: str | Path, *,
-                stage: Staged | None = None) -> tuple[Path, Path]:
-    """Write ``rows`` as ``stem.csv`` and ``stem.json``, both or neither.
-
-    Parameters
-    ----------
-    rows : sequence of dict
-        One dict per row; the CSV's columns are the union of their keys, in first-seen
-        order.
-    stem : str or pathlib.Path
-        Path without extension.
-    stage : oc_mod.outputs.Staged, optional
-        Stage them with a command's other outputs (committed with those) instead.
-
-    Returns
-    -------
-    (csv_path, json_path)
-    """
-    stem = Path(stem)
-    cols: list[str] = []
-    for r in rows:
-        cols += [k for k in r if k not in cols]
-    csv_path, json_path = Path(f"{stem}.csv"), Path(f"{stem}.json")  # stems keep their dots
-    buf = io.StringIO(newline="")
-    w = csv.DictWriter(buf, fieldnames=cols)
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: r.get(k, "") for k in cols})
-    if stage is not None:
-        stage.write_text(csv_path, buf.getvalue())
-        stage.write_text(json_path, jsonout.dumps(list(rows), indent=2))
-        return csv_path, json_path
-    with staged_outputs() as own:  # an interrupted write leaves no half table, nor one alone
-        own.write_text(csv_path, buf.getvalue())
-        own.write_text(json_path, jsonout.dumps(list(rows), indent=2))
-    return csv_path, json_path
-
-
-def parse_grid(text: str, name: str, *, positive: bool = True) -> list[float]:
-    """Parse ``"0.1,0.2,0.5"`` or an arithmetic range ``"0.1,0.2,...,1"``.
-
-    Parameters
-    ----------
-    text : str
-        The grid.
-    name : str
-        Parameter name for errors.
-    positive : bool, optional
-        Require every value > 0 (else >= 0).
-
-    Returns
-    -------
-    list of float
-    """
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    if not parts:
-        raise OcModInputError(name, "grid is empty")
-    if "..." not in parts:
-        check_grid_size(len(parts), name)
-    if "..." in parts:
-        i = parts.index("...")
-        if i != 2 or len(parts) != 4:
-            raise OcModInputError(name, f"range must read 'a,b,...,c', got {text!r}")
-        try:
-            a, b, c = float(parts[0]), float(parts[1]), float(parts[3])
-        except ValueError:
-            raise OcModInputError(name, f"not numbers in {text[:80]!r}") from None
-        if not all(math.isfinite(v) for v in (a, b, c)):
-            raise OcModInputError(name, f"a range's ends and step must be finite numbers, got "
-                                  f"{text[:80]!r}")
-        step = b - a
-        if step <= 0 or c < a:
-            raise OcModInputError(name, f"range {text!r} must increase")
-        n = math.floor((c - a) / step + 1e-9)
-        check_grid_size(n + 1, name)
-        values = [round(a + j * step, 12) for j in range(n + 1)]
-    else:
-        try:
-            values = [float(p) for p in parts]
-        except ValueError:
-            raise OcModInputError(name, f"not numbers in {text!r}") from None
-    for v in values:
-        if not math.isfinite(v) or (v <= 0 if positive else v < 0):
-            raise OcModInputError(name, f"every value must be {'> 0' if positive else '>= 0'}, "
-                                  f"got {v:g}" + (" (nu = 0 is MRAC: use --law mrac)"
-                                                  if name == "nu" and v == 0 else ""))
-    return values

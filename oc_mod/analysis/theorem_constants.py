@@ -12,14 +12,20 @@ same sups over the second half of the run (``*_late``) for the statements about
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from oc_mod.symbolic.bounds import derive_bounds, structural_constants
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+    from oc_mod.sim.result import SimulationResult
+
 __all__ = ["loop_constants", "measured_constants", "moving_average", "spectrum_note"]
 
 
-def loop_constants(loop: object, nu: float) -> dict[str, float]:
+def loop_constants(loop: AdaptiveLoop, nu: float) -> dict[str, float]:
     """The structural constants of ``loop``'s error model.
 
     Parameters
@@ -62,7 +68,7 @@ def _sup(v: np.ndarray) -> float:
     return float(np.linalg.norm(np.max(np.abs(v), axis=1))) if v.size else 0.0
 
 
-def measured_constants(loop: object, res: object, gamma: float, nu: float,
+def measured_constants(loop: AdaptiveLoop, res: SimulationResult, gamma: float, nu: float,
                        T0: float) -> dict[str, float]:
     """Every constant of the bounds, the measured ones from the run ``res``.
 
@@ -109,7 +115,7 @@ def measured_constants(loop: object, res: object, gamma: float, nu: float,
     return c
 
 
-def spectrum_note(res: object, loop: object, filters: object) -> str:
+def spectrum_note(res: SimulationResult, loop: AdaptiveLoop, filters: object) -> str:
     """The measured spectrum of ``Theta~' Phi`` against the filter (69) assumes.
 
     The step (68)-(69) takes the steady state of a comparison system driven by constants:

@@ -58,6 +58,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -66,6 +67,7 @@ from oc_mod.analysis.fast_limit_loop import limit_filters
 from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, spectrum_note
+from oc_mod.analysis.theorem_row import TheoremRow
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.loop import AdaptiveLoop
@@ -78,7 +80,11 @@ from oc_mod.symbolic import derive_theorem1
 from oc_mod.symbolic.bounds import derive_bounds
 from oc_mod.symbolic.theorem3 import derive_theorem3
 
-__all__ = ["BENCHMARKS", "TheoremTask", "structural_rows", "theorem_grid", "theorem_rows"]
+if TYPE_CHECKING:  # types for signatures only
+    from oc_mod.sim.result import SimulationResult
+
+__all__ = ["BENCHMARKS", "TheoremRow", "TheoremTask", "structural_rows", "theorem_grid",
+           "theorem_rows"]
 
 #: The benchmark loops: a linear basis (grows with the state) and a bounded one, and the
 #: wing-rock benchmark (nonlinear basis, n = 2 > p = 1).
@@ -92,7 +98,7 @@ BENCHMARKS: dict[str, object] = {
 }
 
 
-def _vdot_at(problem: object, res: object, gamma: float, nu: float,
+def _vdot_at(problem: AdaptiveLoop, res: SimulationResult, gamma: float, nu: float,
              idx: np.ndarray) -> np.ndarray:
     """CasADi's ``V_dot`` (Theorem 1) at the samples ``idx`` of the run."""
     rm = problem.reference
@@ -155,7 +161,7 @@ class TheoremTask:
                                    backend=resolve_backend(self.backend))
 
     @property
-    def loop(self) -> object:
+    def loop(self) -> AdaptiveLoop:
         """The loop of the task."""
         if isinstance(self.problem, AdaptiveLoop):
             return self.problem
@@ -180,7 +186,7 @@ class TheoremTask:
         return self.tf / math.ceil(self.tf / min(1e-3, 0.25 / self.gamma) - 1e-9)
 
 
-def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
+def theorem_rows(task: TheoremTask) -> list[TheoremRow]:
     """Run one benchmark and report every bound against what it did.
 
     Parameters
@@ -190,11 +196,14 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
 
     Returns
     -------
-    list of dict
-        ``problem``, ``theorem``, ``gamma``, ``nu``, ``bound``, ``observed``, ``margin``
-        (bound minus observed), ``holds`` (``None`` where no bound is derived or its premise
-        fails), ``note``, ``constants``.
+    list of TheoremRow
+        One per statement (``holds`` None where no bound is derived or its premise fails).
     """
+    return [TheoremRow.from_dict(r) for r in _theorem_dicts(task)]
+
+
+def _theorem_dicts(task: TheoremTask) -> list[dict[str, object]]:
+    """The rows of :func:`theorem_rows` as the grid's JSON rows."""
 
     problem = task.loop
     if not problem.known_uncertainty:
@@ -292,7 +301,7 @@ def theorem_rows(task: TheoremTask) -> list[dict[str, object]]:
     return rows
 
 
-def _bounds_of(loop: object) -> object:
+def _bounds_of(loop: AdaptiveLoop) -> object:
     return derive_bounds(loop.reference.n, loop.m, loop.p)
 
 
@@ -378,7 +387,7 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
 
 def _group_rows(tasks: tuple[TheoremTask, ...]) -> list[list[dict[str, object]]]:
     """:func:`theorem_rows` of each task, in order (one sweep task: see theorem_grid)."""
-    return [theorem_rows(t) for t in tasks]
+    return [_theorem_dicts(t) for t in tasks]
 
 
 def _group_cost(tasks: tuple[TheoremTask, ...]) -> float:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
@@ -19,10 +20,14 @@ from oc_mod.numerics import Numerics
 from oc_mod.sim.batch import simulate_batch
 from oc_mod.sim.run import resolve_loop
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+    from oc_mod.sim.result import SimulationResult
+
 __all__ = ["campaign"]
 
 
-def campaign(loop: object, law: Law | None, *, gammas: Sequence[float] | None = None,
+def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | None = None,
              parameters: Sequence[float] | None = None, delays: Sequence[float] = (0.0,),
              tf: float | None = None, numerics: Numerics | None = None, width: int = 8,
              threads: int | None = None, progress: bool = False) -> list[dict[str, object]]:
@@ -79,7 +84,7 @@ def campaign(loop: object, law: Law | None, *, gammas: Sequence[float] | None = 
     if not grid:
         raise OcModInputError("grid", "is empty: nothing to simulate")
 
-    def summary(res: object) -> dict[str, object]:
+    def summary(res: SimulationResult) -> dict[str, object]:
         m = res.metrics()  # type: ignore[attr-defined]
         m.update(backend=res.meta["backend"], run_ms=1e3 * res.run_s)  # type: ignore[attr-defined]
         m.pop("run_s")

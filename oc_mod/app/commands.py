@@ -7,15 +7,15 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 import oc_mod.analysis.delay_margin as dm
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
-from oc_mod.analysis.gain_limit import gain_limit, gain_limit_row
+from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
-from oc_mod.analysis.sweep import parse_grid, write_table
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.campaign import campaign
 from oc_mod.app.loopspec import load_loop
@@ -23,7 +23,7 @@ from oc_mod.app.optimal_command import run_optimal as _cmd_optimal  # noqa: F401
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.report import check_output_dir, output_folder
 from oc_mod.app.reproduce import reproduce, run_comparison
-from oc_mod.app.tables import print_rows
+from oc_mod.app.tables import parse_grid, print_rows, write_table
 from oc_mod.app.vocabulary import law_parameter_of
 from oc_mod.codegen import write_controller
 from oc_mod.codegen.fmu import fmu_variables, write_fmu
@@ -36,8 +36,12 @@ from oc_mod.sim.run import simulate
 from oc_mod.verify.derivations import render_documents
 from oc_mod.verify.doc_check import check_documents
 
+if TYPE_CHECKING:  # types for signatures only
+    from oc_mod.laws import Law
+    from oc_mod.loops.loop import AdaptiveLoop
 
-def _loop(args: argparse.Namespace) -> object:
+
+def _loop(args: argparse.Namespace) -> AdaptiveLoop:
     return load_loop(getattr(args, "loop", None), a=getattr(args, "a", None),
                      b=getattr(args, "b", None), theta_star=getattr(args, "theta_star", None),
                      am=getattr(args, "am", None))
@@ -139,7 +143,7 @@ def _numerics(args: argparse.Namespace) -> Numerics:
     return Numerics(**kw)
 
 
-def _law_from_args(args: argparse.Namespace, gamma: bool = True) -> object:
+def _law_from_args(args: argparse.Namespace, gamma: bool = True) -> Law:
     """The law object of ``--law``, ``--gamma`` (unless searched for) and its parameter."""
     return law_from_name(args.law, args.gamma if gamma else None, _law_parameter(args)[1])
 
@@ -346,7 +350,7 @@ def _cmd_gain_limit(args: argparse.Namespace) -> int:
     loop = _loop(args)
     r = gain_limit(loop, _law_from_args(args, gamma=False), numerics=_numerics(args),
                    kind=args.criterion)
-    row = {"loop": loop.name, **gain_limit_row(r)}
+    row = {"loop": loop.name, **r.to_dict()}
     if args.json:
         print(jsonout.dumps(row, indent=2))
         return 0

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from oc_mod.app.vocabulary import row_law_parameter
 from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, Law
 from oc_mod.numerics import Numerics
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import simulate
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["SECTION_IV", "compare", "summary_markdown"]
 
@@ -22,7 +26,7 @@ LABELS = {"baseline": "baseline (no adaptation)", "mrac": "MRAC", "sigma": "sigm
 def compare(
     laws: Sequence[Law | None] = SECTION_IV,
     *,
-    loop: object = None,
+    loop: AdaptiveLoop | None = None,
     tf: float | None = None,
     delay: float | None = None,
     numerics: Numerics | None = None,

@@ -7,10 +7,9 @@ from pathlib import Path
 
 from oc_mod import jsonout
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
-from oc_mod.analysis.sweep import parse_grid
 from oc_mod.app.loopspec import load_loop
 from oc_mod.app.plotting import plot_optimal_front
-from oc_mod.app.tables import print_rows
+from oc_mod.app.tables import parse_grid, print_rows
 from oc_mod.errors import OcModInputError
 from oc_mod.outputs import check_writable
 

@@ -12,19 +12,20 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.analysis.delay_margin import tdm_curve
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
-from oc_mod.analysis.sweep import stop_pool, worker_init, write_table
+from oc_mod.analysis.sweep import stop_pool, worker_init
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.compare import compare, summary_markdown
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.provenance import StageTimer, provenance
 from oc_mod.app.report import check_output_dir, output_folder, prepare_output_dir
+from oc_mod.app.tables import write_table
 from oc_mod.laws import MRAC, OCM, EpsMod, SigmaMod
 from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.numerics import Numerics
@@ -32,6 +33,9 @@ from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.build import loop_stepper
 from oc_mod.verify.checks import run_checks
 from oc_mod.verify.derivations import write_documents
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["ReproduceSummary", "derivation_stage", "prewarm", "reproduce", "run_comparison"]
 
@@ -60,7 +64,7 @@ class ReproduceSummary:
     text: str
 
 
-def run_comparison(out: str | Path, *, loop: object = None, tf: float | None = None,
+def run_comparison(out: str | Path, *, loop: AdaptiveLoop | None = None, tf: float | None = None,
                    numerics: Numerics | None = None, force: bool = False
                    ) -> tuple[list[dict[str, object]], Path]:
     """Section IV's comparison: four runs, the Figs. 5-15 analogues and a summary table.

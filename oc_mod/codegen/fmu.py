@@ -19,6 +19,7 @@ import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
 from oc_mod._version import __version__
@@ -32,6 +33,9 @@ from oc_mod.outputs import atomic_write_bytes, check_writable
 from oc_mod.sim.backends.compiled import find_compiler
 from oc_mod.sim.run import resolve_loop
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["MODEL_IDENTIFIER", "fmu_variables", "write_fmu"]
 
 MODEL_IDENTIFIER = "oc_mod_controller"
@@ -42,7 +46,7 @@ _HEADERS = ("oc_mod_ctrl.h", "oc_mod_controller.h", "oc_mod_params.h")
 _FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
 
 
-def fmu_variables(loop: object, law: Law | None) -> list[dict[str, object]]:
+def fmu_variables(loop: AdaptiveLoop, law: Law | None) -> list[dict[str, object]]:
     """The FMU's variables in value-reference order (Reals, then the Integer ``status``).
 
     Parameters
@@ -102,7 +106,7 @@ def _convention(variables: list[dict]) -> str:
     return "structured" if ok else "flat"
 
 
-def _model_description(loop: object, law: Law, guid: str, dt: float,
+def _model_description(loop: AdaptiveLoop, law: Law, guid: str, dt: float,
                        variables: list[dict]) -> str:
 
     start = {"gamma": law.gain, law.parameter_name or "": law.parameter}
@@ -151,7 +155,7 @@ def _model_description(loop: object, law: Law, guid: str, dt: float,
     return "\n".join(lines)
 
 
-def write_fmu(out: str | Path, *, loop: object = None, law: Law | None = OCM(),
+def write_fmu(out: str | Path, *, loop: AdaptiveLoop | None = None, law: Law | None = OCM(),
               numerics: Numerics | None = None, force: bool = False) -> Path:
     """Write the controller of ``loop`` as an FMI 2.0 co-simulation FMU.
 

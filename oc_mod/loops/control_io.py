@@ -8,15 +8,20 @@ nonlinear systems have none): compare with ``simulate(..., delay=0)``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from oc_mod.laws import Law, as_law
 from oc_mod.loops.functions import loop_functions
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["closed_loop_x0", "to_nlsys"]
 
 
-def closed_loop_x0(loop: object) -> np.ndarray:
+def closed_loop_x0(loop: AdaptiveLoop) -> np.ndarray:
     """The closed loop's initial state ``[x0; 0; xm0; 0; 0]``.
 
     Parameters
@@ -35,7 +40,7 @@ def closed_loop_x0(loop: object) -> np.ndarray:
     return y0
 
 
-def to_nlsys(loop: object, law: Law | None = None, *, name: str | None = None) -> object:
+def to_nlsys(loop: AdaptiveLoop, law: Law | None = None, *, name: str | None = None) -> object:
     """``loop`` under ``law`` as a python-control ``NonlinearIOSystem``.
 
     Parameters

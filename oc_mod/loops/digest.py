@@ -5,16 +5,20 @@ it (:mod:`oc_mod.memo`)."""
 from __future__ import annotations
 
 import hashlib
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from oc_mod.loops.functions import param_layout
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["loop_digest"]
 
 
-def loop_digest(loop: object) -> str:
+def loop_digest(loop: AdaptiveLoop) -> str:
     """A hash of the loop's truth plant, basis, true ``f``, controller equations and numbers.
 
     The controller's equations are hashed on symbolic parameters, with every number they

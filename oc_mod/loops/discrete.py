@@ -8,6 +8,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
 import numpy as np
 
@@ -17,10 +19,13 @@ from oc_mod.loops.functions import WEIGHT_STEPS, controller_function, weight_ste
 from oc_mod.symbolic.runge_kutta import METHODS, STABILITY_LIMIT
 from oc_mod.validation import check_positive
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["controller_settings", "controller_step"]
 
 
-def controller_step(loop: object, law: Law | None, dt: float, method: str = "rk4",
+def controller_step(loop: AdaptiveLoop, law: Law | None, dt: float, method: str = "rk4",
                     weight_step: str = "exact") -> ca.Function:
     """One sample of the discrete controller: ``(xc, sensors, r, p) -> (uc, uc_sat, xc_next)``.
 
@@ -74,7 +79,7 @@ def controller_step(loop: object, law: Law | None, dt: float, method: str = "rk4
                        ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_next"])
 
 
-def _check_sample_period(loop: object, dt: float, method: str) -> None:
+def _check_sample_period(loop: AdaptiveLoop, dt: float, method: str) -> None:
     """The controller integrates its reference model with ``method`` at ``dt``: refuse a
     period at which that integration is unstable."""
     lam = float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
@@ -85,7 +90,7 @@ def _check_sample_period(loop: object, dt: float, method: str) -> None:
                               f"{limit / lam:.4g} s")
 
 
-def controller_settings(loop: object, law: Law | None, dt: float | None, method: str
+def controller_settings(loop: AdaptiveLoop, law: Law | None, dt: float | None, method: str
                         ) -> tuple[object, Law, float]:
     """The loop, law and sample time a generated controller is made for, checked.
 

@@ -20,6 +20,7 @@ The simulation's step is built from these in :mod:`oc_mod.sim.build`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -32,6 +33,9 @@ from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
 from oc_mod.symbolic import derive_fast_limit, law_function
 from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "controller_function", "controller_params",
            "loop_functions", "param_layout", "weight_spectrum", "weight_step_of",
@@ -52,12 +56,12 @@ def _kind(law: Law | None) -> str:
     return as_law(law).name
 
 
-def _cache(loop: object) -> dict:
+def _cache(loop: AdaptiveLoop) -> dict:
     # the loop's part of the one memo, keyed by its digest (oc_mod.memo)
     return loop_memo(loop)
 
 
-def param_layout(loop: object) -> dict[str, tuple[int, int]]:
+def param_layout(loop: AdaptiveLoop) -> dict[str, tuple[int, int]]:
     """The parameter vector of the controller: block name -> (rows, cols), column-major.
 
     Parameters
@@ -77,7 +81,7 @@ def param_layout(loop: object) -> dict[str, tuple[int, int]]:
     return out
 
 
-def controller_params(loop: object, gamma: float, param: float) -> np.ndarray:
+def controller_params(loop: AdaptiveLoop, gamma: float, param: float) -> np.ndarray:
     """The numeric parameter vector of ``loop`` (layout :func:`param_layout`).
 
     Parameters
@@ -101,7 +105,7 @@ def controller_params(loop: object, gamma: float, param: float) -> np.ndarray:
                            for n in param_layout(loop)])
 
 
-def controller_function(loop: object, law: Law | None) -> ca.Function:
+def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     """The controller ``(xc, sensors, r, p) -> (uc, uc_sat, xc_dot)``.
 
     ``xc = [controller states; vec(Theta)]``, ``sensors = [x; actuator positions]``.
@@ -170,7 +174,7 @@ def controller_function(loop: object, law: Law | None) -> ca.Function:
     return f
 
 
-def _cname(loop: object) -> str:
+def _cname(loop: AdaptiveLoop) -> str:
     name = "".join(c if c.isalnum() else "_" for c in loop.name).strip("_") or "loop"
     return name if name[0].isalpha() else f"loop_{name}"
 
@@ -214,7 +218,7 @@ def _slices(sizes: dict[str, int]) -> dict[str, slice]:
     return out
 
 
-def loop_functions(loop: object, law: Law | None, *, extended: bool = False
+def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = False
                    ) -> LoopFunctions:
     """The closed loop of ``loop`` under ``law`` (cached per loop).
 
@@ -323,12 +327,12 @@ def loop_functions(loop: object, law: Law | None, *, extended: bool = False
     return fns
 
 
-def _numeric_blocks(loop: object) -> dict[str, ca.DM]:
+def _numeric_blocks(loop: AdaptiveLoop) -> dict[str, ca.DM]:
     return {k: ca.DM(np.atleast_2d(v).T if np.ndim(v) == 1 else v)
             for k, v in loop.controller.blocks().items()}
 
 
-def weight_spectrum(loop: object) -> tuple[np.ndarray, np.ndarray] | None:
+def weight_spectrum(loop: AdaptiveLoop) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`~oc_mod.symbolic.weight_step.spectral_data` of the OCM's ``L / nu`` for
     ``loop`` (``None`` when it is not diagonalisable: the exact OCM step is then refused).
 
@@ -353,7 +357,7 @@ def weight_spectrum(loop: object) -> tuple[np.ndarray, np.ndarray] | None:
     return memo["spectrum"]
 
 
-def weight_step_of_rates(loop: object, law: Law) -> ca.Function:
+def weight_step_of_rates(loop: AdaptiveLoop, law: Law) -> ca.Function:
     """``(xc, sensors, r, p) -> [gamma a, gamma |Phi|^2]`` of a law with weights.
 
     Parameters
@@ -378,7 +382,7 @@ def weight_step_of_rates(loop: object, law: Law) -> ca.Function:
     return memo[("rates", law)]
 
 
-def weight_step_of(loop: object, law: Law) -> ca.Function:
+def weight_step_of(loop: AdaptiveLoop, law: Law) -> ca.Function:
     """The exact weight step of the controller: ``(xc, sensors, r, p, h) -> (xc_next, rates)``.
 
     Only ``vec(Theta)`` of ``xc`` moves, by the closed-form step of

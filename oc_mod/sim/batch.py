@@ -15,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -42,6 +42,11 @@ from oc_mod.sim.run import (
 )
 from oc_mod.validation import check_positive
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+    from oc_mod.sim.backends.batch import BatchStepper
+    from oc_mod.sim.integrate import Horizon
+
 __all__ = ["extend_batch", "simulate_batch"]
 
 T = TypeVar("T")
@@ -62,7 +67,7 @@ def _per_run(name: str, value: object, n_runs: int, size: int | None) -> list[ob
 
 
 def simulate_batch(
-    loop: object = None,
+    loop: AdaptiveLoop | None = None,
     laws: Sequence[Law | None] = (),
     *,
     tf: float | None = None,
@@ -161,7 +166,7 @@ def simulate_batch(
         bar.close()
 
 
-def _run_batches(loop: object, runs: list[Law], delays: list[float],
+def _run_batches(loop: AdaptiveLoop, runs: list[Law], delays: list[float],
                  x0s: list, xm0s: list, tf: float, dt: float, method: str,
                  width: int, threads: int,
                  summarize: Callable | None, bar: object, command: object,
@@ -204,12 +209,12 @@ class _Group:
     before: list  # each run's signals so far (None: a fresh run)
     R_all: np.ndarray  # stage command of the whole horizon
     done: int  # steps already run
-    stepper: object
-    h: object
+    stepper: BatchStepper
+    h: Horizon
     build_s: float
 
 
-def _run_groups(groups: list[_Group], n: int, loop: object, runs: list[tuple],
+def _run_groups(groups: list[_Group], n: int, loop: AdaptiveLoop, runs: list[tuple],
                 dt: float, method: str, width: int, threads: int, summarize: Callable | None,
                 bar: object, command: object, weight_step: str) -> list:
     """Advance every group in lock-step lanes of ``width``, ``threads`` at a time; each run's

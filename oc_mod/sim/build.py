@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
@@ -25,17 +26,21 @@ from oc_mod.sim.integrate import (
     METHODS,
     STABILITY_LIMIT,
     Horizon,
+    Stepper,
     buffer_size,
     build_stepper,
 )
 from oc_mod.validation import check_positive
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["build_loop", "loop_stepper", "n_steps_of"]
 
 
-def build_loop(loop: object, law: Law | None, dt: float, n_steps: int, *, delay: float = 0.0,
+def build_loop(loop: AdaptiveLoop, law: Law | None, dt: float, n_steps: int, *, delay: float = 0.0,
                method: str = "rk4", extended: bool = False, weight_step: str = "exact"
-               ) -> object:
+               ) -> Horizon:
     """One run of ``loop`` under ``law``: its step (built once per loop, law, method and
     weight step, cached by the loop's digest) with this run's step, steps and delay.
 
@@ -88,8 +93,8 @@ def build_loop(loop: object, law: Law | None, dt: float, n_steps: int, *, delay:
                    n_buffer=n_buffer)
 
 
-def loop_stepper(loop: object, law: Law | None, *, method: str = "rk4", extended: bool = False,
-                 weight_step: str = "exact") -> object:
+def loop_stepper(loop: AdaptiveLoop, law: Law | None, *, method: str = "rk4",
+                 extended: bool = False, weight_step: str = "exact") -> Stepper:
     """The step Function of ``loop`` under ``law`` (cached per loop): every run of the
     loop and law, at any step, delay, gain and horizon, uses this one.
 

@@ -20,6 +20,7 @@ import json
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, law_from_fields
 from oc_mod.outputs import atomic_write_bytes
 from oc_mod.sim.stiffness import NEAR, weight_step_order
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 __all__ = ["Signals", "SimulationResult", "first_divergence"]
 
@@ -161,7 +165,7 @@ class SimulationResult:
     build_s: float = 0.0
     run_s: float = 0.0
     meta: dict = field(default_factory=dict)
-    loop: object = field(default=None, repr=False, compare=False)
+    loop: AdaptiveLoop = field(default=None, repr=False, compare=False)
     weight_step: str = "exact"
     stiffness: float = 0.0
     stiffness_bound: float = 0.0
@@ -190,7 +194,7 @@ class SimulationResult:
         err = np.vstack([self[a] - self[b] for a, b in pairs])
         return err, ref
 
-    def metrics(self, loop: object = None) -> dict[str, object]:
+    def metrics(self, loop: AdaptiveLoop | None = None) -> dict[str, object]:
         """Summary figures (the JSON of ``oc-mod simulate`` and ``compare``).
 
         Parameters
@@ -291,7 +295,7 @@ class SimulationResult:
                                   ) from None
 
 
-def generic_metrics(res: SimulationResult, loop: object = None) -> dict[str, object]:
+def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> dict[str, object]:
     """Figures of any run: peaks of the state channels, tracking RMS errors, saturation.
 
     Parameters

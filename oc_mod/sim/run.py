@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +29,9 @@ from oc_mod.sim.build import build_loop, n_steps_of
 from oc_mod.sim.result import Signals, SimulationResult, first_divergence
 from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
 from oc_mod.validation import check_positive
+
+if TYPE_CHECKING:  # types for signatures only
+    from oc_mod.sim.integrate import Horizon
 
 __all__ = ["Resume", "extend", "initial_state", "make_result", "resolve_loop", "simulate",
            "stage_command"]
@@ -61,7 +65,7 @@ class Resume:
     backend: str
 
 
-def resolve_loop(loop: object) -> object:
+def resolve_loop(loop: AdaptiveLoop | None) -> AdaptiveLoop:
     """``loop``, or the damaged GTM when ``None``; a clear error for anything else.
 
     Parameters
@@ -84,12 +88,12 @@ def resolve_loop(loop: object) -> object:
 
 
 @cached
-def _default_loop() -> object:
+def _default_loop() -> AdaptiveLoop:
     # one default GTM for the process: its digest and Functions are built once, not per call
     return gtm_loop()
 
 
-def initial_state(loop: object, h: object, x0: object = None, xm0: object = None,
+def initial_state(loop: AdaptiveLoop, h: Horizon, x0: object = None, xm0: object = None,
                   index: int | None = None) -> np.ndarray:
     """The closed loop's state at t = 0: ``[x0; actuators at rest; xm0; Theta = 0; J = 0]``.
 
@@ -128,7 +132,7 @@ def initial_state(loop: object, h: object, x0: object = None, xm0: object = None
     return y0
 
 
-def stage_command(loop: object, h: object, dt: float, command: object = None) -> np.ndarray:
+def stage_command(loop: AdaptiveLoop, h: Horizon, dt: float, command: object = None) -> np.ndarray:
     """The command at every stage time of every step, stages stacked (rows).
 
     Parameters
@@ -152,7 +156,7 @@ def stage_command(loop: object, h: object, dt: float, command: object = None) ->
                            for c in h.stages], axis=0)
 
 
-def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law: Law,
+def make_result(out: np.ndarray, loop: AdaptiveLoop, h: Horizon, r: np.ndarray, *, law: Law,
                 delay: float, dt: float, tf: float, method: str,
                 build_s: float, run_s: float, meta: dict, peak: np.ndarray | None = None,
                 total: np.ndarray | None = None, t: np.ndarray | None = None,
@@ -203,7 +207,7 @@ def make_result(out: np.ndarray, loop: object, h: object, r: np.ndarray, *, law:
         stiffness_bound=0.0 if weight_step == "none" else stiffness_bound(weight_step, method))
 
 
-def simulate(loop: object = None, law: Law | None = None, *,
+def simulate(loop: AdaptiveLoop | None = None, law: Law | None = None, *,
              tf: float | None = None, delay: float | None = None,
              numerics: Numerics | None = None, x0: object = None, xm0: object = None,
              extended: bool = False, command: object = None) -> SimulationResult:

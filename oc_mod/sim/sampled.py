@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -23,11 +24,14 @@ from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
 from oc_mod.sim.run import resolve_loop
 
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
+
 __all__ = ["SampledRun", "plant_function", "plant_sample", "python_controller",
            "simulate_sampled"]
 
 
-def plant_function(loop: object) -> ca.Function:
+def plant_function(loop: AdaptiveLoop) -> ca.Function:
     """The plant with its actuators: ``(z, uc_sat) -> z_dot``, ``z = [x; actuator states]``.
 
     Parameters
@@ -51,7 +55,7 @@ def plant_function(loop: object) -> ca.Function:
     return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
 
 
-def python_controller(loop: object, law: Law | None = OCM(), *,
+def python_controller(loop: AdaptiveLoop, law: Law | None = OCM(), *,
                       numerics: Numerics | None = None
                       ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """The generated controller's step (the same CasADi Function) as a Python callable.
@@ -85,7 +89,7 @@ def python_controller(loop: object, law: Law | None = OCM(), *,
     return step
 
 
-def plant_sample(loop: object, dt: float, substeps: int = 1) -> ca.Function:
+def plant_sample(loop: AdaptiveLoop, dt: float, substeps: int = 1) -> ca.Function:
     """The plant over one sample with the command held: ``(z, uc_sat) -> z_next`` by RK4.
 
     Built once per loop, step and ``substeps`` (one Function call per sample).
@@ -141,7 +145,7 @@ class SampledRun:
     u: np.ndarray
 
 
-def simulate_sampled(loop: object = None, step: Callable | None = None, *,
+def simulate_sampled(loop: AdaptiveLoop | None = None, step: Callable | None = None, *,
                      law: Law | None = OCM(), tf: float | None = None,
                      numerics: Numerics | None = None, substeps: int = 1) -> SampledRun:
     """Run ``loop`` with a discrete controller held over each sample of ``dt``.

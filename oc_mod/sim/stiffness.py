@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -28,6 +28,9 @@ from oc_mod.laws import Law
 from oc_mod.loops.functions import _cache, weight_spectrum
 from oc_mod.sim.integrate import STABILITY_LIMIT
 from oc_mod.symbolic import derive_fast_limit
+
+if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.loops.loop import AdaptiveLoop
 
 V = TypeVar("V")
 
@@ -69,7 +72,7 @@ def stiffness_bound(weight_step: str, method: str) -> float:
     return 2.0 if weight_step == "exact" else STABILITY_LIMIT[method]
 
 
-def _constants(loop: object, law: Law) -> tuple[float, float, float]:
+def _constants(loop: AdaptiveLoop, law: Law) -> tuple[float, float, float]:
     """``(nu rho(L1), ||B' P B||, rho(A_f))`` of the loop's error model."""
 
     memo = _cache(loop)
@@ -90,7 +93,7 @@ def _constants(loop: object, law: Law) -> tuple[float, float, float]:
     return memo[key]
 
 
-def stiffness_ratio(loop: object, law: Law, rates: np.ndarray, dt: float,
+def stiffness_ratio(loop: AdaptiveLoop, law: Law, rates: np.ndarray, dt: float,
                     weight_step: str) -> float:
     """The largest stiffness ratio of a run.
 
@@ -127,7 +130,7 @@ def stiffness_ratio(loop: object, law: Law, rates: np.ndarray, dt: float,
     return float(dt * np.max(r)) if r.size else 0.0
 
 
-def decay_ratio(loop: object, law: Law, rates: np.ndarray, dt: float) -> float:
+def decay_ratio(loop: AdaptiveLoop, law: Law, rates: np.ndarray, dt: float) -> float:
     """``dt`` times the weight flow's fastest own decay rate along a run.
 
     Parameters
