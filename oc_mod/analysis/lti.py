@@ -224,8 +224,8 @@ def linear_delay_system(loop: AdaptiveLoop, nu: float) -> tuple[np.ndarray, np.n
 
     nu = check_positive("nu", nu)
     act = loop.actuators
-    if act is not None and act.lower is not None:  # the limit system is linear
-        loop = loop.replace(actuators=Actuators(rate=act.rate, ideal=act.ideal))
+    if act is not None and (act.lower is not None or act.rate_limit is not None):  # linear
+        loop = loop.replace(actuators=Actuators(bandwidth=act.bandwidth, ideal=act.ideal))
     fns = loop_functions(loop, FastLimit())
     keep = np.r_[0:fns.states["Theta"].start]  # plant, actuators, controller states
     y_eq = equilibrium(fns.rhs, keep, nu)

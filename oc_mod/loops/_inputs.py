@@ -3,7 +3,7 @@ python-control systems and commands, each refused with an error naming the param
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -12,7 +12,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.validation import frozen
 
 __all__ = ["as_sx", "call_on_symbols", "column", "evaluate_command", "finite_somewhere",
-           "ss_matrices"]
+           "ss_matrices", "ss_names"]
 
 
 def column(name: str, value: object, size: int | None = None) -> np.ndarray:
@@ -61,27 +61,69 @@ def call_on_symbols(name: str, fn: Callable, *args: ca.SX) -> object:
                               ) from None
 
 
-def ss_matrices(name: str, sys: object, rows: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``(A, B)`` of a python-control ``StateSpace`` without feedthrough."""
+def ss_matrices(name: str, sys: object, rows: int | None = None, *, full_state: bool = True
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of a continuous-time python-control ``StateSpace``: a discrete-time
+    system, a feedthrough, or (``full_state``: the plant, whose state the law feeds back) an
+    output matrix ``C != I`` is refused, never silently read as something else."""
     if not all(hasattr(sys, k) for k in ("A", "B", "C", "D")):
         raise OcModInputError(name, f"must be a control.StateSpace, got {type(sys).__name__}")
-    A, B, D = (np.atleast_2d(np.asarray(getattr(sys, k), dtype=float)) for k in "ABD")
+    dt = getattr(sys, "dt", 0)
+    if dt not in (0, None) and dt is not False:  # python-control: 0 continuous, True/> 0 discrete
+        raise OcModInputError(name, f"is discrete-time (dt = {dt}); the loop's plant and "
+                              "reference are continuous-time: give the continuous system "
+                              "(dt = 0)")
+    A, B, C, D = (np.atleast_2d(np.asarray(getattr(sys, k), dtype=float)) for k in "ABCD")
     if D.size and np.any(D != 0):
         raise OcModInputError(name, "has a feedthrough D != 0; the loop's plant and reference "
                               "are strictly proper")
+    if full_state and (C.shape != (A.shape[0], A.shape[0]) or np.any(C != np.eye(A.shape[0]))):
+        raise OcModInputError(name, f"has an output matrix C that is not the identity (shape "
+                              f"{C.shape[0]}x{C.shape[1]}): the law feeds back the full state; "
+                              "give the system with C = I (its outputs are its states)")
     if rows is not None and A.shape[0] != rows:
         raise OcModInputError(name, f"has {A.shape[0]} states, expected {rows}")
     return A, B
 
 
-def finite_somewhere(name: str, expr: ca.SX, args: ca.SX) -> None:
+def ss_names(sys: object, kind: str) -> tuple[str, ...] | None:
+    """The state or input labels a ``StateSpace`` was given, or None for python-control's
+    defaults (``x[0]``, ``u[0]``...): the loop's own defaults stand then.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        The system.
+    kind : {"state", "input"}
+        Which labels.
+
+    Returns
+    -------
+    tuple of str or None
+    """
+    labels = getattr(sys, f"{kind}_labels", None)
+    if not labels:
+        return None
+    default = {"state": "x", "input": "u"}[kind]
+    if all(lab == f"{default}[{i}]" for i, lab in enumerate(labels)):
+        return None
+    return tuple(str(lab) for lab in labels)
+
+
+def finite_somewhere(name: str, expr: ca.SX, args: ca.SX,
+                     at: Sequence[np.ndarray] = ()) -> None:
     """Refuse an expression that is NaN or infinite at every one of a few points: what a
-    callable gives when it converts a CasADi symbol with float() or math (NaN, silently)."""
+    callable gives when it converts a CasADi symbol with float() or math (NaN, silently).
+    The points are ``at`` (the loop's own states, where known), zero and three random
+    ones."""
     f = ca.Function("probe", [args], [expr])
     rng = np.random.default_rng(0)
-    points = [np.zeros(args.numel())] + [0.3 * rng.normal(size=args.numel()) for _ in range(3)]
+    points = [np.asarray(p, dtype=float) for p in at]
+    points += [np.zeros(args.numel())] + [0.3 * rng.normal(size=args.numel())
+                                          for _ in range(3)]
     if not any(np.all(np.isfinite(np.asarray(f(pt), dtype=float))) for pt in points):
-        raise OcModInputError(name, "is NaN or infinite at every point tried (float() or math "
+        raise OcModInputError(name, "is NaN or infinite at every point tried (the loop's x0, zero "
+                              "and three random points; float() or math "
                               "on a CasADi symbol gives NaN: use casadi functions such as "
                               "ca.sin, ca.fabs)")
 

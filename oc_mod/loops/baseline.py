@@ -52,7 +52,8 @@ def matched_baseline(A: object, B: object, Am: object, Bm: object, Q: object, pl
     if reference is not None:
         if Am is not None or Bm is not None:
             raise OcModInputError("reference", "give reference= or Am and Bm, not both")
-        Am, Bm = ss_matrices("reference", reference, rows=n)
+        # its C is not read: the error is on the whole state, x - x_m
+        Am, Bm = ss_matrices("reference", reference, rows=n, full_state=False)
     if Am is None:
         raise OcModInputError("Am", "the reference model is missing: give Am and Bm, or "
                               "reference=")

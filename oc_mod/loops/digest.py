@@ -56,7 +56,7 @@ def loop_digest(loop: AdaptiveLoop) -> str:
     numbers = [*loop.controller.blocks().values(), rm.P, rm.Q, rm.B, rm.Am, *loop.bounds,
                [loop.controller.n_tracked, loop.n_command]]
     if act is not None:
-        numbers += [[] if act.rate is None else act.rate, [float(act.ideal)]]
+        numbers += [act.bandwidth or [], act.rate_limit or [], [float(act.ideal)]]
     numbers.append([] if loop.theta_star is None else loop.theta_star)
     for v in numbers:
         a = np.asarray(v, dtype=float)

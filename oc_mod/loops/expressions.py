@@ -6,6 +6,7 @@ from __future__ import annotations
 from functools import cached_property
 
 import casadi as ca
+import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.loops._inputs import as_sx, call_on_symbols, finite_somewhere
@@ -33,8 +34,17 @@ class LoopExpressions:
         allowed = {str(s) for s in ca.symvar(ca.vertcat(*args))}
         if any(str(s) not in allowed for s in free):
             raise OcModInputError("basis", "depends on symbols other than its argument")
-        finite_somewhere("basis", Phi, ca.vertcat(*args))
+        finite_somewhere("basis", Phi, ca.vertcat(*args), self._probe_points(args))
         return Phi, x, u
+
+    def _probe_points(self, args: tuple) -> list[np.ndarray]:
+        # the loop's initial state (a basis may be defined only where the loop flies, as
+        # log(x - 0.5) is), with zero inputs
+        x0 = getattr(self, "x0", None)
+        if x0 is None or np.size(x0) != self.n:
+            return []
+        return [np.concatenate([np.ravel(np.asarray(x0, dtype=float)),
+                                np.zeros(sum(a.numel() for a in args[1:]))])]
 
     def basis_at(self, x: ca.SX, u: ca.SX | None = None) -> ca.SX:
         """``Phi`` at the expressions ``x`` (and ``u``).

@@ -259,7 +259,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     xm = y[states["xc"].start:states["xc"].start + k_tr]
     parts = [x_dot]
     if na:
-        parts.append(ca.DM(np.diag(loop.actuators.rate)) @ (uc_sat - ua))  # eq. (84)
+        parts.append(loop.actuators.state_rate(uc_sat, ua))  # eq. (84), rate-limited
     J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
     parts += [xc_dot, J_dot]
     u_out = ua if na and not loop.actuators.ideal else uc_sat

@@ -24,6 +24,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.loops._inputs import (
     column,
     evaluate_command,
+    ss_names,
 )
 from oc_mod.loops.baseline import inversion_baseline, matched_baseline
 from oc_mod.loops.control_io import closed_loop_x0, to_nlsys
@@ -350,6 +351,12 @@ class AdaptiveLoop(LoopExpressions):
         AdaptiveLoop
         """
         ctrl, rm, A = matched_baseline(A, B, Am, Bm, Q, plant, reference)
+        # the names a python-control system carries reach the results (unless given here)
+        for key, sys, kind in (("state_names", plant, "state"), ("input_names", plant, "input"),
+                               ("command_names", reference, "input")):
+            names = None if sys is None else ss_names(sys, kind)
+            if names is not None and kw.get(key) is None:
+                kw[key] = names
         return cls(controller=ctrl, reference=rm, basis=basis, A=A, B=rm.B, truth=truth,
                    uncertainty=uncertainty, theta_star=theta_star, actuators=actuators,
                    command=command, x0=x0, xm0=xm0, delay=delay, tf=tf, dt=dt, **kw)

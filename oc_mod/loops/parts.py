@@ -7,6 +7,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
@@ -17,36 +18,51 @@ __all__ = ["Actuators", "Channel", "Limit", "Robustness"]
 
 @dataclass(frozen=True, eq=False)
 class Actuators:
-    """Actuators between the controller and the plant (84): rate and position limits.
+    """Actuators between the controller and the plant (84): a first-order bandwidth, a rate
+    limit and position limits, each named as what it is.
+
+    The actuator state follows ``u_act' = clip(bandwidth (sat(u_c) - u_act), -rate_limit,
+    rate_limit)``, ``sat`` the position limits (eq. 84 with a rate limit). The explicit
+    Runge-Kutta step combines clipped stage derivatives with positive weights, so a sampled
+    actuator never moves faster than its rate limit.
 
     Parameters
     ----------
-    rate : sequence of float or None
+    bandwidth : sequence of float or None
         First-order bandwidths ``Lambda`` (1/s), one per input; ``None``: no dynamics (the
         plant receives the saturated command).
     lower, upper : sequence of float or None
-        Position limits on the model's input ``u``; ``None``: unlimited.
+        Position limits on the model's input ``u`` (its units); ``None``: unlimited.
     ideal : bool
         The plant receives ``sat(u_c)`` even though the actuator state is integrated (it
         then only feeds a basis that reads actuator positions).
-    names : sequence of str, optional
-        Input names, for results and the generated C.
+    rate_limit : sequence of float or None
+        Largest actuator rate, in the input's units per second, one per input (needs
+        ``bandwidth``: a rate-limited actuator has a state); ``None``: unlimited.
     """
 
-    rate: tuple[float, ...] | None = None
+    bandwidth: tuple[float, ...] | None = None
     lower: tuple[float, ...] | None = None
     upper: tuple[float, ...] | None = None
     ideal: bool = False
+    rate_limit: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("rate", "lower", "upper"):
+        for name in ("bandwidth", "lower", "upper", "rate_limit"):
             v = getattr(self, name)
             if v is not None:
                 arr = np.ravel(np.asarray(v, dtype=float))
                 object.__setattr__(self, name, tuple(float(a) for a in arr))
-        if self.rate is not None:
-            for i, r in enumerate(self.rate):
-                check_positive(f"rate[{i}]", r)
+        for name in ("bandwidth", "rate_limit"):
+            for i, r in enumerate(getattr(self, name) or ()):
+                check_positive(f"{name}[{i}]", r)
+        if self.rate_limit is not None:
+            if self.bandwidth is None:
+                raise OcModInputError("rate_limit", "a rate-limited actuator has a state: give "
+                                      "its bandwidth= too (1/s, one per input)")
+            if len(self.rate_limit) != len(self.bandwidth):
+                raise OcModInputError("rate_limit", f"needs one entry per input "
+                                      f"({len(self.bandwidth)}), got {len(self.rate_limit)}")
         if (self.lower is None) != (self.upper is None):
             raise OcModInputError("actuators", "give both lower and upper limits, or neither")
         if self.lower is not None:
@@ -59,7 +75,7 @@ class Actuators:
 
     def size(self) -> int | None:
         """Inputs described (``None`` if nothing fixes it)."""
-        for v in (self.rate, self.lower):
+        for v in (self.bandwidth, self.lower):
             if v is not None:
                 return len(v)
         return None
@@ -67,7 +83,27 @@ class Actuators:
     @property
     def dynamic(self) -> bool:
         """Whether the actuators have a state."""
-        return self.rate is not None
+        return self.bandwidth is not None
+
+    def state_rate(self, command: ca.SX, state: ca.SX) -> ca.SX:
+        """``u_act'``: the bandwidth toward ``command``, clipped at the rate limit.
+
+        Parameters
+        ----------
+        command : casadi.SX
+            The position-limited command ``sat(u_c)``.
+        state : casadi.SX
+            The actuator positions.
+
+        Returns
+        -------
+        casadi.SX
+        """
+        rate = ca.DM(np.diag(self.bandwidth)) @ (command - state)  # eq. (84)
+        if self.rate_limit is None:
+            return rate
+        limit = ca.DM(np.asarray(self.rate_limit, dtype=float))
+        return ca.fmin(ca.fmax(rate, -limit), limit)
 
     def bounds(self, p: int) -> tuple[np.ndarray, np.ndarray]:
         """``(lower, upper)`` as arrays of ``p`` (``-inf``/``inf`` when unlimited).

@@ -147,7 +147,7 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
         raise OcModInputError("qbar_scaling", "must be normalized, raw or none, got "
                               f"{qbar_scaling!r}")
     lo, hi = act.perturbation_limits(trim)
-    spec_act = Actuators(rate=act.rate, lower=lo if saturation else None,
+    spec_act = Actuators(bandwidth=act.rate, lower=lo if saturation else None,
                          upper=hi if saturation else None, ideal=act.ideal)
     rate_lim, ang_lim = 573.0, 57.3
     return AdaptiveLoop.dynamic_inversion(

@@ -73,7 +73,7 @@ def build_loop(loop: AdaptiveLoop, law: Law | None, dt: float, n_steps: int, *, 
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
     dt = check_positive("dt", dt)
     if loop.actuators is not None and loop.actuators.dynamic:
-        lam = max(loop.actuators.rate)
+        lam = max(loop.actuators.bandwidth)
         if lam * dt > STABILITY_LIMIT[method]:
             raise OcModInputError(
                 "dt", f"{dt:g} s is larger than the actuators allow: {method} on a {lam:g} /s "

@@ -319,6 +319,13 @@ def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> 
         for a, b in loop.tracking:
             d = res[a] - res[b]
             m[f"rms_error_{b}"] = float(np.sqrt(np.mean(d**2))) if d.size else float("nan")
+        act = loop.actuators
+        if act is not None and act.dynamic and not act.ideal and res.t.size > 1:
+            # the actuators' rate between samples (never above a rate limit: the RK step
+            # combines clipped stage rates with positive weights)
+            du = np.abs(np.diff(res["u"], axis=0)) / res.dt
+            for j, name in enumerate(loop.input_names):
+                m[f"peak_rate_{name}"] = float(np.max(du[:, j]))
         lo, hi = loop.bounds
         uc = res["u_c"]
         for j, name in enumerate(loop.input_names):

@@ -51,7 +51,7 @@ def plant_function(loop: AdaptiveLoop) -> ca.Function:
     xdot_s, xs, us = loop.truth_expression()
     parts = [ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))]
     if na:
-        parts.append(ca.DM(np.diag(loop.actuators.rate)) @ (uc - ua))  # eq. (84)
+        parts.append(loop.actuators.state_rate(uc, ua))  # eq. (84), rate-limited
     return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
 
 

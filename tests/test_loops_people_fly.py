@@ -1,0 +1,89 @@
+"""Issue 22's loops: a rate-limited short-period loop, python-control systems taken as they
+are (or refused with one line), a basis defined only where the loop flies."""
+
+import math
+
+import casadi as ca
+import control
+import numpy as np
+import pytest
+
+import oc_mod
+from oc_mod import MRAC, OCM, Actuators, AdaptiveLoop, OcModInputError
+
+DEG = math.pi / 180
+A = np.array([[-1.2, 1.0], [-6.0, -1.8]])  # short period: alpha, q (rad, rad/s)
+B = np.array([[-0.15], [-14.0]])  # elevator, rad
+KX = np.array([[0.4, 0.12]])
+AM = A + B @ KX
+BM = B @ np.linalg.inv((np.linalg.inv(AM) @ B)[0:1, :])  # unit DC gain on alpha
+
+
+def _short_period(rate_limit):
+    act = Actuators(bandwidth=(20.0,), lower=(-25 * DEG,), upper=(25 * DEG,),
+                    rate_limit=rate_limit)
+    return AdaptiveLoop.matched(
+        A=A, B=B, Am=AM, Bm=BM, basis=lambda x: ca.vertcat(x[0], x[1], x[0] ** 2),
+        theta_star=[[0.8], [0.1], [2.0]], actuators=act, delay=0.02, tf=20.0, dt=1e-3,
+        command=lambda t: 5 * DEG * np.sign(np.sin(0.5 * t)),
+        state_names=("alpha", "q"), input_names=("de",), command_names=("alpha_cmd",))
+
+
+@pytest.mark.parametrize("law", [MRAC(100.0), OCM(100.0, 0.2)], ids=["mrac", "ocm"])
+def test_a_60_deg_s_rate_limit_is_never_exceeded(law):
+    free = oc_mod.simulate(_short_period(None), law).metrics()["peak_rate_de"]
+    limited = oc_mod.simulate(_short_period((60 * DEG,)), law)
+    peak = limited.metrics()["peak_rate_de"]
+    assert limited.stable
+    assert free > 3 * 60 * DEG  # without the limit the elevator moves at ~218 deg/s
+    # RK4 combines clipped stage rates with positive weights: at most the limit, round-off
+    assert peak <= 60 * DEG * (1 + 1e-12)
+    assert peak >= 60 * DEG * (1 - 1e-9)  # and the limit is reached: the test can fail
+
+
+def test_a_rate_limit_needs_a_bandwidth_and_one_entry_per_input():
+    with pytest.raises(OcModInputError, match="^rate_limit: .*bandwidth"):
+        Actuators(rate_limit=(1.0,))
+    with pytest.raises(OcModInputError, match="^rate_limit: .*one entry per input"):
+        Actuators(bandwidth=(20.0,), rate_limit=(1.0, 2.0))
+    with pytest.raises(OcModInputError, match=r"^rate_limit\[0\]"):
+        Actuators(bandwidth=(20.0,), rate_limit=(-1.0,))
+
+
+def test_python_control_systems_keep_their_names():
+    plant = control.ss([[-1.0]], [[0.5]], [[1.0]], [[0.0]], states=["alpha"], inputs=["de"],
+                       outputs=["alpha"])
+    ref = control.ss([[-2.0]], [[2.0]], [[1.0]], [[0.0]], inputs=["alpha_cmd"])
+    loop = AdaptiveLoop.matched(plant=plant, reference=ref, basis=lambda x: [x[0]],
+                                theta_star=[[0.2]], tf=2.0,
+                                command=lambda t: np.sign(np.sin(0.3 * t)))
+    res = oc_mod.simulate(loop, MRAC(1.0))
+    assert (loop.state_names, loop.input_names, loop.command_names) == (
+        ("alpha",), ("de",), ("alpha_cmd",))
+    assert {"alpha", "alpha_m", "de", "alpha_cmd"} <= set(res.signals)
+    # python-control's default labels (x[0], u[0]) leave the loop's own defaults
+    plain = AdaptiveLoop.matched(plant=control.ss([[-1.0]], [[0.5]], [[1.0]], [[0.0]]),
+                                 Am=[[-2.0]], Bm=[[2.0]], basis=lambda x: [x[0]])
+    assert plain.state_names == ("x1",)
+
+
+@pytest.mark.parametrize(("system", "words"), [
+    (control.ss([[-1.0]], [[0.5]], [[1.0]], [[0.0]], dt=0.01), "discrete-time (dt = 0.01)"),
+    (control.ss([[-1.0]], [[0.5]], [[2.0]], [[0.0]]), "output matrix C that is not the ident"),
+    (control.ss([[-1.0, 0.0], [0.0, -2.0]], [[0.5], [1.0]], [[1.0, 0.0]], [[0.0]]),
+     "C that is not the identity (shape 1x2)"),
+])
+def test_a_system_that_would_be_read_as_another_is_refused(system, words):
+    with pytest.raises(OcModInputError) as info:
+        AdaptiveLoop.matched(plant=system, Am=-2.0 * np.eye(system.nstates),
+                             Bm=np.ones((system.nstates, 1)), basis=lambda x: [x[0]])
+    assert info.value.parameter == "plant" and words in str(info.value)
+
+
+def test_a_basis_defined_only_where_the_loop_flies_is_taken():
+    kw = {"A": [[1.0]], "B": [[1.0]], "Am": [[-1.0]], "Bm": [[1.0]], "tf": 1.0,
+          "basis": lambda x: [ca.log(x[0] - 0.5)]}
+    loop = AdaptiveLoop.matched(x0=[1.0], **kw)  # log(x - 0.5) is finite at x0 = 1
+    assert loop.m == 1 and oc_mod.simulate(loop, MRAC(1.0), tf=0.2).stable
+    with pytest.raises(OcModInputError, match="^basis: .*the loop's x0"):
+        AdaptiveLoop.matched(**kw)  # x0 = 0: NaN at every point tried
