@@ -87,3 +87,25 @@ def test_a_basis_defined_only_where_the_loop_flies_is_taken():
     assert loop.m == 1 and oc_mod.simulate(loop, MRAC(1.0), tf=0.2).stable
     with pytest.raises(OcModInputError, match="^basis: .*the loop's x0"):
         AdaptiveLoop.matched(**kw)  # x0 = 0: NaN at every point tried
+
+
+def test_a_command_table_is_interpolated_as_python_control_does():
+    from scipy.interpolate import interp1d
+
+    from oc_mod.loops._inputs import TableCommand
+
+    T = np.linspace(0.0, 10.0, 101)  # python-control's example samples its command at 0.1 s
+    U = np.sign(np.sin(2 * np.pi * 0.05 * T))[None, :]
+    t = np.linspace(-0.5, 10.7, 997)  # inside, between the points, and beyond both ends
+    ref = interp1d(T, U, fill_value="extrapolate")(t)  # python-control's stated equivalent
+    np.testing.assert_allclose(TableCommand(T, U)(t), ref, rtol=0, atol=1e-14)
+    loop = AdaptiveLoop.matched(A=[[-1.0]], B=[[0.5]], Am=[[-2.0]], Bm=[[2.0]],
+                                basis=lambda x: [x[0]], command=(T, U[0]), tf=10.0, dt=0.01)
+    res = oc_mod.simulate(loop, MRAC(1.0))
+    np.testing.assert_allclose(res["r"][:, 0], np.interp(res.t, T, U[0]), rtol=0, atol=1e-14)
+    again = oc_mod.simulate(loop, MRAC(1.0), command=(T, 2 * U))  # a table per run, too
+    np.testing.assert_allclose(again["r"][:, 0], 2 * res["r"][:, 0], rtol=0, atol=1e-14)
+    with pytest.raises(OcModInputError, match="^command: .*increasing"):
+        TableCommand([0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
+    with pytest.raises(OcModInputError, match="^command: .*one column per time"):
+        TableCommand([0.0, 1.0], [1.0, 2.0, 3.0])

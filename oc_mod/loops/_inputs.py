@@ -11,8 +11,8 @@ import numpy as np
 from oc_mod.errors import OcModInputError
 from oc_mod.validation import frozen
 
-__all__ = ["as_sx", "call_on_symbols", "column", "evaluate_command", "finite_somewhere",
-           "ss_matrices", "ss_names"]
+__all__ = ["TableCommand", "as_command", "as_sx", "call_on_symbols", "column",
+           "evaluate_command", "finite_somewhere", "ss_matrices", "ss_names"]
 
 
 def column(name: str, value: object, size: int | None = None) -> np.ndarray:
@@ -128,8 +128,73 @@ def finite_somewhere(name: str, expr: ca.SX, args: ca.SX,
                               "ca.sin, ca.fabs)")
 
 
+class TableCommand:
+    """A command given as a table ``(T, U)``, interpolated as python-control does.
+
+    Between the table's times the command is interpolated linearly; before the first and
+    after the last it is extrapolated linearly from the first or last two points (as
+    ``control.input_output_response`` does, ``interp1d(T, U, fill_value="extrapolate")``).
+
+    Parameters
+    ----------
+    T : array_like, shape (N,)
+        Increasing times, s (at least two).
+    U : array_like, shape (q, N) or (N,)
+        The command at those times, one row per command channel.
+    """
+
+    def __init__(self, T: object, U: object) -> None:
+        T_ = np.asarray(T, dtype=float)
+        if T_.ndim != 1 or T_.size < 2:
+            raise OcModInputError("command", f"a table's times T must be a vector of at least "
+                                  f"two, got shape {T_.shape}")
+        if not np.all(np.isfinite(T_)) or np.any(np.diff(T_) <= 0):
+            raise OcModInputError("command", "a table's times T must be finite and increasing")
+        U_ = np.atleast_2d(np.asarray(U, dtype=float))
+        if U_.shape[-1] != T_.size:
+            raise OcModInputError("command", f"a table's values U must have one column per "
+                                  f"time ({T_.size}), got shape {U_.shape}")
+        if not np.all(np.isfinite(U_)):
+            raise OcModInputError("command", "a table's values U must be finite")
+        self.T, self.U = T_, U_
+        self.T.flags.writeable = self.U.flags.writeable = False
+
+    def __call__(self, t: object) -> np.ndarray:
+        """The command at ``t`` (an array of times): ``(q, len(t))``."""
+        t_ = np.atleast_1d(np.asarray(t, dtype=float))
+        idx = np.clip(np.searchsorted(self.T, t_, side="left"), 1, self.T.size - 1)
+        w = (t_ - self.T[idx - 1]) / (self.T[idx] - self.T[idx - 1])
+        return self.U[:, idx - 1] * (1.0 - w) + self.U[:, idx] * w
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, TableCommand) and np.array_equal(self.T, other.T) and \
+            np.array_equal(self.U, other.U)
+
+    def __hash__(self) -> int:
+        return hash((self.T.tobytes(), self.U.tobytes()))
+
+
+def as_command(command: object) -> object:
+    """``command`` as a callable: a ``(T, U)`` table becomes a :class:`TableCommand`.
+
+    Parameters
+    ----------
+    command : callable, tuple (T, U) or None
+        The command.
+
+    Returns
+    -------
+    callable or None
+    """
+    if isinstance(command, tuple) and len(command) == 2 and not callable(command[0]):
+        return TableCommand(*command)
+    return command
+
+
 def evaluate_command(command: Callable | None, t: np.ndarray, q: int, name: str) -> np.ndarray:
-    """``command(t)`` as a finite ``(q, len(t))`` array, vectorised when it can be."""
+    """``command(t)`` as a finite ``(q, len(t))`` array, vectorised when it can be (a
+    ``(T, U)`` table is interpolated as python-control does, :class:`TableCommand`)."""
+    command = as_command(command)  # type: ignore[assignment]
     N = t.size
     if command is None:
         return np.zeros((q, N))

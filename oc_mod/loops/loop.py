@@ -22,6 +22,7 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.loops._inputs import (
+    as_command,
     column,
     evaluate_command,
     ss_names,
@@ -68,9 +69,10 @@ class AdaptiveLoop(LoopExpressions):
         What the basis reads: the plant state, or also the actuator positions.
     actuators : Actuators, optional
         Rate and position limits.
-    command : callable, optional
-        ``r(t)`` for an array of times (a scalar-time callable works too, more slowly);
-        zero when omitted.
+    command : callable or tuple (T, U), optional
+        ``r(t)`` for an array of times (a scalar-time callable works too, more slowly), or a
+        table ``(T, U)`` interpolated linearly as python-control does
+        (``TableCommand``); zero when omitted.
     x0, xm0 : array_like, optional
         Initial plant state (zero) and controller state (``x_m(0) = x_0`` for matched
         loops, rest for dynamic inversion).
@@ -175,6 +177,7 @@ class AdaptiveLoop(LoopExpressions):
             if self.basis_inputs != "x" and self.uncertainty is None:
                 raise OcModInputError("theta_star", "f = Theta*' Phi needs a basis of x only; "
                                       "give uncertainty=")
+        set_(self, "command", as_command(self.command))  # a (T, U) table: interpolated
         for name in ("truth", "uncertainty", "command", "metrics"):
             v = getattr(self, name)
             if v is not None and not callable(v):

@@ -235,8 +235,8 @@ def simulate(loop: AdaptiveLoop | None = None, law: Law | None = None, *,
         Initial plant and controller states (the loop's by default).
     extended : bool, optional
         Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
-    command : callable, optional
-        A command instead of the loop's.
+    command : callable or tuple (T, U), optional
+        A command instead of the loop's (a table is interpolated as python-control does).
 
     Returns
     -------
