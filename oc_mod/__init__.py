@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
     from oc_mod.app.campaign import campaign
     from oc_mod.codegen import write_controller
     from oc_mod.errors import OcModInputError
-    from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, SigmaMod
+    from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, Projected, SigmaMod
     from oc_mod.loops import Actuators, AdaptiveLoop, Channel, Limit, Robustness
     from oc_mod.models import (
         ReferenceModel,
@@ -67,6 +67,7 @@ __all__ = [
     "LoopProbe",
     "Numerics",
     "OcModInputError",
+    "Projected",
     "ReferenceModel",
     "Robustness",
     "SigmaMod",
@@ -124,6 +125,7 @@ _WHERE = {
     "Law": "oc_mod.laws",
     "MRAC": "oc_mod.laws",
     "OCM": "oc_mod.laws",
+    "Projected": "oc_mod.laws",
     "SigmaMod": "oc_mod.laws",
     "campaign": "oc_mod.app.campaign",
     "ReferenceModel": "oc_mod.models",

@@ -15,6 +15,7 @@ import pytest
 from oc_mod import MRAC, OCM, EpsMod, OcModInputError, SigmaMod, gtm_loop, simulate, simulate_batch
 from oc_mod.app.cli import main
 from oc_mod.codegen import write_controller
+from oc_mod.laws import Projected
 from oc_mod.loops.discrete import controller_step
 from oc_mod.loops.functions import controller_function, controller_params
 from oc_mod.models.gtm import Trim
@@ -27,8 +28,8 @@ needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not insta
 STRICT = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
 
 
-def _python_controller(loop, law, dt, sensors, p):
-    f = controller_step(loop, law, dt)
+def _python_controller(loop, law, dt, sensors, p, weight_step="exact"):
+    f = controller_step(loop, law, dt, weight_step=weight_step)
     xc = np.zeros(f.size1_in(0))
     xc[:loop.xm0.size] = loop.xm0
     ns = f.size1_in(1)
@@ -41,11 +42,13 @@ def _python_controller(loop, law, dt, sensors, p):
 
 
 @needs_cc
-@pytest.mark.parametrize("law", [OCM(2580.0, 0.1), MRAC(60.0), EpsMod(800.0, 0.1), None],
-                         ids=["ocm", "mrac", "eps1", "baseline"])
+@pytest.mark.parametrize("law", [OCM(2580.0, 0.1), MRAC(60.0), EpsMod(800.0, 0.1), None,
+                                 Projected(OCM(60.0, 0.1), bound=0.5)],
+                         ids=["ocm", "mrac", "eps1", "baseline", "ocm_proj"])
 def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law):
     out = tmp_path / "ctrl"
-    write_controller(out, law=law, numerics=Numerics(dt=0.005))
+    ws = "coupled" if isinstance(law, Projected) else "exact"  # no closed form under Proj
+    write_controller(out, law=law, numerics=Numerics(dt=0.005, weight_step=ws))
     r = subprocess.run(["make", "-C", str(out), "CC=gcc", f"CFLAGS={STRICT}"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -66,12 +69,16 @@ def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law
     loop = gtm_loop()
     p = controller_params(loop, 0.0 if law is None else law.gain,
                           0.0 if law is None else law.parameter)
-    want, xc_py = _python_controller(loop, law, 0.005, sensors, p)
+    want, xc_py = _python_controller(loop, law, 0.005, sensors, p, ws)
     assert got.shape == want.shape == (n, 6)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(xc_c, xc_py, rtol=1e-12, atol=1e-15)
     if law is not None:
         assert np.max(np.abs(xc_py[9:])) > 0  # the weights moved: the law was exercised
+    if isinstance(law, Projected):  # each column of Theta within the bound, in C as well
+        cols = np.reshape(xc_c[9:], (loop.m, loop.p), order="F")
+        # (unprojected: 1.38; a fixed step overshoots by O(dt^2 |Theta_dot|^2 / bound))
+        assert 0.5 * (1 - 1e-3) <= np.max(np.linalg.norm(cols, axis=0)) <= 0.5 * (1 + 1e-6)
 
 
 def test_codegen_refuses_a_user_folder(tmp_path, capsys):

@@ -42,9 +42,9 @@ def test_a_60_deg_s_rate_limit_is_never_exceeded(law):
 
 
 def test_a_rate_limit_needs_a_bandwidth_and_one_entry_per_input():
-    with pytest.raises(OcModInputError, match="^rate_limit: .*bandwidth"):
+    with pytest.raises(OcModInputError, match=r"^rate_limit: .*bandwidth"):
         Actuators(rate_limit=(1.0,))
-    with pytest.raises(OcModInputError, match="^rate_limit: .*one entry per input"):
+    with pytest.raises(OcModInputError, match=r"^rate_limit: .*one entry per input"):
         Actuators(bandwidth=(20.0,), rate_limit=(1.0, 2.0))
     with pytest.raises(OcModInputError, match=r"^rate_limit\[0\]"):
         Actuators(bandwidth=(20.0,), rate_limit=(-1.0,))
@@ -85,7 +85,7 @@ def test_a_basis_defined_only_where_the_loop_flies_is_taken():
           "basis": lambda x: [ca.log(x[0] - 0.5)]}
     loop = AdaptiveLoop.matched(x0=[1.0], **kw)  # log(x - 0.5) is finite at x0 = 1
     assert loop.m == 1 and oc_mod.simulate(loop, MRAC(1.0), tf=0.2).stable
-    with pytest.raises(OcModInputError, match="^basis: .*the loop's x0"):
+    with pytest.raises(OcModInputError, match=r"^basis: .*the loop's x0"):
         AdaptiveLoop.matched(**kw)  # x0 = 0: NaN at every point tried
 
 
@@ -105,7 +105,7 @@ def test_a_command_table_is_interpolated_as_python_control_does():
     np.testing.assert_allclose(res["r"][:, 0], np.interp(res.t, T, U[0]), rtol=0, atol=1e-14)
     again = oc_mod.simulate(loop, MRAC(1.0), command=(T, 2 * U))  # a table per run, too
     np.testing.assert_allclose(again["r"][:, 0], 2 * res["r"][:, 0], rtol=0, atol=1e-14)
-    with pytest.raises(OcModInputError, match="^command: .*increasing"):
+    with pytest.raises(OcModInputError, match=r"^command: .*increasing"):
         TableCommand([0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
-    with pytest.raises(OcModInputError, match="^command: .*one column per time"):
+    with pytest.raises(OcModInputError, match=r"^command: .*one column per time"):
         TableCommand([0.0, 1.0], [1.0, 2.0, 3.0])

@@ -17,6 +17,7 @@ from oc_mod.laws.family import (
     Law,
     SigmaMod,
 )
+from oc_mod.laws.projected import Projected
 from oc_mod.laws.registry import (
     ALIASES,
     KINDS,
@@ -28,6 +29,23 @@ from oc_mod.laws.registry import (
     row_law_parameter,
 )
 
-__all__ = ["ALIASES", "KINDS", "LAWS", "MRAC", "OCM", "PARAMETER_MEANING", "PARAMETER_RANGE",
-           "Baseline", "EpsMod", "FastLimit", "Law", "SigmaMod", "as_law", "law_from_fields",
-           "law_from_name", "law_parameter_of", "row_law_parameter"]
+__all__ = [
+    "ALIASES",
+    "KINDS",
+    "LAWS",
+    "MRAC",
+    "OCM",
+    "PARAMETER_MEANING",
+    "PARAMETER_RANGE",
+    "Baseline",
+    "EpsMod",
+    "FastLimit",
+    "Law",
+    "Projected",
+    "SigmaMod",
+    "as_law",
+    "law_from_fields",
+    "law_from_name",
+    "law_parameter_of",
+    "row_law_parameter",
+]

@@ -77,6 +77,18 @@ class Law:
     parameter_name: ClassVar[str | None] = None
     adapts: ClassVar[bool] = True
     title: ClassVar[str]
+    #: Whether the weights have a closed-form step with ``e`` and ``Phi`` held.
+    exact_step: ClassVar[bool] = True
+
+    @property
+    def key(self) -> tuple:
+        """What the law's Functions depend on (not its gains): the memo's key."""
+        return (self.name,)
+
+    @property
+    def base_name(self) -> str:
+        """The Table 1 row the law's weight flow follows (its own name here)."""
+        return self.name
 
     def _check(self) -> None:
         if "gamma" in self.__dataclass_fields__:  # type: ignore[attr-defined]
@@ -193,6 +205,22 @@ class Law:
             raise OcModInputError("law", f"{self.name} has no weight update")
         return law_function(self.name, n, m, p)
 
+    def update(self, e: ca.SX, Phi: ca.SX, Theta: ca.SX, Gamma: ca.SX, P: ca.SX, B: ca.SX,
+               Am: ca.SX, param: ca.SX) -> ca.SX:
+        """``Theta_dot`` as an expression of the loop's symbols (:meth:`function`'s inputs).
+
+        Parameters
+        ----------
+        e, Phi, Theta, Gamma, P, B, Am, param : casadi.SX
+            As :func:`oc_mod.symbolic.law_function` takes them.
+
+        Returns
+        -------
+        casadi.SX
+        """
+        n, m, p = e.numel(), Phi.numel(), Theta.size2()
+        return self.function(n, m, p)(e, Phi, Theta, Gamma, P, B, Am, param)
+
     def weight_step(self, n: int, m: int, p: int) -> ca.Function:
         """The law's exact weight step with ``e`` and ``Phi`` held
         (:func:`oc_mod.symbolic.weight_step.weight_step_function`).
@@ -208,6 +236,9 @@ class Law:
         """
         if not self.adapts:
             raise OcModInputError("law", f"{self.name} has no weight update")
+        if not self.exact_step:
+            raise OcModInputError("weight_step", f"{self.name} has no closed-form weight step: "
+                                  "use Numerics(weight_step='coupled')")
         return weight_step_function(self.name, n, m, p)
 
     def theta_dot(self, e: object, Phi: object, Theta: object, P: object, B: object,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws.family import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, SigmaMod
+from oc_mod.laws.projected import Projected
 
 __all__ = ["ALIASES", "KINDS", "LAWS", "as_law", "law_from_fields", "law_from_name",
            "law_parameter_of", "row_law_parameter"]
@@ -79,8 +80,12 @@ def law_from_fields(row: dict) -> Law:
     gamma = row.get("gamma") if "gamma" in cls.__dataclass_fields__ else None  # type: ignore
     pname = cls.parameter_name
     value = None if pname is None else row.get(pname, row.get("k"))
-    return law_from_name(cls.name, None if gamma is None else float(gamma),
-                         None if value is None else float(value))
+    law = law_from_name(cls.name, None if gamma is None else float(gamma),
+                        None if value is None else float(value))
+    if row.get("projection_bound") is not None:  # a projected law (its fields say so)
+        return Projected(law, float(row["projection_bound"]),
+                         float(row.get("projection_band", 0.1)))
+    return law
 
 
 def as_law(law: object) -> Law:

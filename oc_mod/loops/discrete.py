@@ -62,6 +62,9 @@ def controller_step(loop: AdaptiveLoop, law: Law | None, dt: float, method: str 
     n_xc = xc.numel()
     nc = loop.controller.n_state
     exact = weight_step == "exact" and law.adapts
+    if exact and not law.exact_step:
+        raise OcModInputError("weight_step", f"{law.name} has no closed-form weight step: use "
+                              "Numerics(weight_step='coupled')")
     x0 = xc
     if exact:  # Strang: half a weight step, the rest with the weights held, half again
         wstep = weight_step_of(loop, law)

@@ -29,10 +29,11 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS as _REGISTRY
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_build_size
+from oc_mod.loops.params import controller_params, param_layout, weight_spectrum
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
-from oc_mod.symbolic import derive_fast_limit, law_function
-from oc_mod.symbolic.weight_step import derive_weight_flow, spectral_data, weight_step_function
+from oc_mod.symbolic import derive_fast_limit
+from oc_mod.symbolic.weight_step import derive_weight_flow, weight_step_function
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -51,58 +52,9 @@ LAWS = tuple(_REGISTRY)
 WEIGHT_STEPS = _WEIGHT_STEPS
 
 
-def _kind(law: Law | None) -> str:
-    # the Functions depend on the law's class only; its gains are run-time inputs
-    return as_law(law).name
-
-
 def _cache(loop: AdaptiveLoop) -> dict:
     # the loop's part of the one memo, keyed by its digest (oc_mod.memo)
     return loop_memo(loop)
-
-
-def param_layout(loop: AdaptiveLoop) -> dict[str, tuple[int, int]]:
-    """The parameter vector of the controller: block name -> (rows, cols), column-major.
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop
-        The loop.
-
-    Returns
-    -------
-    dict
-    """
-    out = {name: np.atleast_2d(v).shape if np.ndim(v) == 2 else (np.size(v), 1)
-           for name, v in loop.controller.blocks().items()}
-    n_e, p = loop.reference.n, loop.p
-    out.update(P=(n_e, n_e), lo=(p, 1), hi=(p, 1), lam=(p, 2), R=(p, 2 * p * p),
-               gamma=(1, 1), param=(1, 1))
-    return out
-
-
-def controller_params(loop: AdaptiveLoop, gamma: float, param: float) -> np.ndarray:
-    """The numeric parameter vector of ``loop`` (layout :func:`param_layout`).
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop
-        The loop.
-    gamma, param : float
-        Adaptive gain and the law's own parameter (``nu``, ``mu``, ``sigma``; 0 for none).
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    lo, hi = loop.bounds
-    spec = weight_spectrum(loop)
-    lam, R = spec if spec is not None else (np.full((loop.p, 2), np.nan),
-                                            np.full((loop.p, 2 * loop.p**2), np.nan))
-    parts = {**loop.controller.blocks(), "P": loop.P, "lo": lo, "hi": hi, "lam": lam, "R": R,
-             "gamma": gamma, "param": param}
-    return np.concatenate([np.ravel(np.asarray(parts[n], float), order="F")
-                           for n in param_layout(loop)])
 
 
 def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
@@ -121,10 +73,11 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     -------
     casadi.Function
     """
-    law = _kind(law)
+    law = as_law(law)
+    key = law.key
     memo = _cache(loop)
-    if ("ctrl", law) in memo:
-        return memo[("ctrl", law)]
+    if ("ctrl", key) in memo:
+        return memo[("ctrl", key)]
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
     n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
     na = loop.n_actuator_states
@@ -140,9 +93,9 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     x, ua = sens[:n], sens[n:]
     Theta = ca.reshape(xc[nc:], m, p)
     Phi = loop.basis_at(x, ua if na else None)
-    if law == "baseline":
+    if law.name == "baseline":
         u_ad = ca.SX.zeros(p)
-    elif law == "fast_limit":  # e and the error model do not depend on u_ad
+    elif law.name == "fast_limit":  # e and the error model do not depend on u_ad
         pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
         u_ad = derive_fast_limit(loop.reference.n, p).w_limit(pre.e, q["P"], pre.B, pre.Am,
                                                               q["param"])
@@ -150,27 +103,32 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
         u_ad = Theta.T @ Phi  # eq. (9)
     eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
     uc_sat = ca.fmin(ca.fmax(eq.uc, q["lo"]), q["hi"])
-    if law in ("baseline", "fast_limit"):
+    if not law.adapts:
         Theta_dot = ca.SX.zeros(m, p)
-    else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma I
-        Theta_dot = law_function(law, loop.reference.n, m, p)(
-            eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B, eq.Am, q["param"])
+    else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma I; a modifier's on top
+        Theta_dot = law.update(eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B,
+                               eq.Am, q["param"])
     f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
-    memo[("ctrl", law)] = f
-    if law not in ("baseline", "fast_limit"):
-        h = ca.SX.sym("h")
-        nxt = weight_step_function(law, loop.reference.n, m, p)(
-            eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["param"], q["lam"], q["R"])
+    memo[("ctrl", key)] = f
+    if law.adapts:
         # the weight-flow rates of the stiffness estimate (see weight_rates)
-        a, _, _ = derive_weight_flow(law, loop.reference.n, p).terms(eq.e, q["P"], eq.B,
-                                                                     eq.Am, q["param"])
-        phi2 = ca.sumsqr(Phi)
-        memo[("wstep", law)] = ca.Function(
-            f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
-            [ca.vertcat(xc[:nc], ca.vec(nxt)), ca.vertcat(q["gamma"] * a, q["gamma"] * phi2)],
-            ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
+        a, _, _ = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
+            eq.e, q["P"], eq.B, eq.Am, q["param"])
+        rates = ca.vertcat(q["gamma"] * a, q["gamma"] * ca.sumsqr(Phi))
+        if law.exact_step:
+            h = ca.SX.sym("h")
+            nxt = weight_step_function(law.name, loop.reference.n, m, p)(
+                eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["param"], q["lam"],
+                q["R"])
+            memo[("wstep", key)] = ca.Function(
+                f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
+                [ca.vertcat(xc[:nc], ca.vec(nxt)), rates],
+                ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
+        else:
+            memo[("rates_direct", key)] = ca.Function("weight_rates", [xc, sens, r, pv],
+                                                      [rates])
     return f
 
 
@@ -236,10 +194,11 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     -------
     LoopFunctions
     """
-    law = _kind(law)
+    law = as_law(law)
+    key = law.key
     memo = _cache(loop)
-    if ("loop", law, extended) in memo:
-        return memo[("loop", law, extended)]
+    if ("loop", key, extended) in memo:
+        return memo[("loop", key, extended)]
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
     n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
     na, k_tr = loop.n_actuator_states, loop.controller.n_tracked
@@ -249,7 +208,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     gamma, param = ca.SX.sym("gamma"), ca.SX.sym("param")
     x, ua = y[states["x"]], y[states["u_act"]]
     xcf = y[states["xc"].start:states["Theta"].stop]
-    ctrl = controller_function(loop, _REGISTRY[law]())
+    ctrl = controller_function(loop, law)
     pnum = controller_params(loop, 0.0, 0.0)
     # the numeric parameters fold into constants; gamma and the law parameter stay symbols
     pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, param)
@@ -268,13 +227,13 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
                       ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
     frozen = weights = None
     th = states["Theta"]
-    if law not in ("baseline", "fast_limit"):
+    if law.adapts:
         held = ca.vertcat(y_dot[:th.start], ca.SX.zeros(m * p), y_dot[th.stop:])
         frozen = ca.Function("loop_rhs_held", [y, r, u_p, gamma, param], [held, uc, u_out],
                              ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
-        if law != "ocm" or weight_spectrum(loop) is not None:
+        if law.exact_step and (law.name != "ocm" or weight_spectrum(loop) is not None):
             h = ca.SX.sym("h")
-            xc_next, _ = weight_step_of(loop, _REGISTRY[law]())(xcf, y[:n + na], r, pp, h)
+            xc_next, _ = weight_step_of(loop, law)(xcf, y[:n + na], r, pp, h)
             y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
             weights = ca.Function("loop_weights", [y, r, h, gamma, param], [y_next],
                                   ["y", "r", "h", "gamma", "param"], ["y_next"])
@@ -291,19 +250,19 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     if record.numel() > k_tr:
         sizes["x_m_int"] = record.numel() - k_tr
     sizes.update(u=p, u_c=p, theta_norm=1, J=1, weight_rates=2)
-    if law in ("baseline", "fast_limit"):
+    if not law.adapts:
         rates = ca.SX.zeros(2)
     else:  # gamma a and gamma |Phi|^2 along the run: the stiffness estimate's inputs
         xcf_o = yo[states["xc"].start:states["Theta"].stop]
         pp_o = ca.vertcat(ca.DM(pnum[:-2]), g2, k2)
-        rates = weight_step_of_rates(loop, _REGISTRY[law]())(xcf_o, yo[:n + na], ro, pp_o)
+        rates = weight_step_of_rates(loop, law)(xcf_o, yo[:n + na], ro, pp_o)
     sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
     if extended:
         xo = yo[states["x"]]
         Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None)
-        if law == "fast_limit":
+        if law.name == "fast_limit":
             w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
-        elif law == "baseline":
+        elif law.name == "baseline":
             w = ca.SX.zeros(p)
         else:
             w = Theta_o.T @ Phi
@@ -311,7 +270,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
         if loop.theta_star is not None:
             W = ca.DM(loop.theta_star)
             eps = f_true - W.T @ Phi
-            w_tilde = (Theta_o - W).T @ Phi if law not in ("baseline", "fast_limit") \
+            w_tilde = (Theta_o - W).T @ Phi if law.adapts \
                 else w - W.T @ Phi
         else:
             eps, w_tilde = ca.SX.nan(p), ca.SX.nan(p)
@@ -323,38 +282,13 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
                       ["y", "r", "gamma", "param"], ["out"])
     fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states, frozen=frozen,
                         weights=weights)
-    memo[("loop", law, extended)] = fns
+    memo[("loop", key, extended)] = fns
     return fns
 
 
 def _numeric_blocks(loop: AdaptiveLoop) -> dict[str, ca.DM]:
     return {k: ca.DM(np.atleast_2d(v).T if np.ndim(v) == 1 else v)
             for k, v in loop.controller.blocks().items()}
-
-
-def weight_spectrum(loop: AdaptiveLoop) -> tuple[np.ndarray, np.ndarray] | None:
-    """:func:`~oc_mod.symbolic.weight_step.spectral_data` of the OCM's ``L / nu`` for
-    ``loop`` (``None`` when it is not diagonalisable: the exact OCM step is then refused).
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop
-        The loop.
-
-    Returns
-    -------
-    (numpy.ndarray, numpy.ndarray) or None
-    """
-    memo = _cache(loop)
-    if "spectrum" not in memo:
-        rm = loop.reference
-        L1 = np.asarray(derive_weight_flow("ocm", rm.n, rm.p).terms(
-            np.zeros(rm.n), rm.P, rm.B, rm.Am, 1.0)[2], dtype=float)
-        try:
-            memo["spectrum"] = spectral_data(L1)
-        except ValueError:
-            memo["spectrum"] = None
-    return memo["spectrum"]
 
 
 def weight_step_of_rates(loop: AdaptiveLoop, law: Law) -> ca.Function:
@@ -371,15 +305,18 @@ def weight_step_of_rates(loop: AdaptiveLoop, law: Law) -> ca.Function:
     -------
     casadi.Function
     """
-    law = _kind(law)
+    law = as_law(law)
+    key = law.key
     memo = _cache(loop)
-    if ("rates", law) not in memo:
-        controller_function(loop, _REGISTRY[law]())
-        f = memo[("wstep", law)]
+    if ("rates", key) not in memo:
+        controller_function(loop, law)
+        if not law.exact_step:
+            return memo[("rates_direct", key)]
+        f = memo[("wstep", key)]
         xc, sens, r, pv, _ = f.sx_in()
-        memo[("rates", law)] = ca.Function("weight_rates", [xc, sens, r, pv],
+        memo[("rates", key)] = ca.Function("weight_rates", [xc, sens, r, pv],
                                            [f(xc, sens, r, pv, 0.0)[1]])
-    return memo[("rates", law)]
+    return memo[("rates", key)]
 
 
 def weight_step_of(loop: AdaptiveLoop, law: Law) -> ca.Function:
@@ -405,11 +342,14 @@ def weight_step_of(loop: AdaptiveLoop, law: Law) -> ca.Function:
     OcModInputError
         The OCM on a loop whose ``B' P A_m^-1 B`` is not diagonalisable.
     """
-    law = _kind(law)
-    if not _REGISTRY[law].adapts:
-        raise OcModInputError("weight_step", f"law {law} has no weights to step")
-    if law == "ocm" and weight_spectrum(loop) is None:
+    law = as_law(law)
+    if not law.adapts:
+        raise OcModInputError("weight_step", f"law {law.name} has no weights to step")
+    if not law.exact_step:
+        raise OcModInputError("weight_step", f"{law.name} has no closed-form weight step: "
+                              "use Numerics(weight_step='coupled')")
+    if law.name == "ocm" and weight_spectrum(loop) is None:
         raise OcModInputError("weight_step", "exact needs B' P A_m^-1 B diagonalisable; it is "
                               "not on this loop: use weight_step='coupled'")
-    controller_function(loop, _REGISTRY[law]())
-    return _cache(loop)[("wstep", law)]
+    controller_function(loop, law)
+    return _cache(loop)[("wstep", law.key)]

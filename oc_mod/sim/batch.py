@@ -139,7 +139,7 @@ def simulate_batch(
                               f"{tf:g} s: no control would reach the plant")
     n_steps = n_steps_of(tf, dt)  # a horizon dt does not divide is refused before any build
 
-    for law in {r.name: r for r in runs}.values():  # the memory budget, before allocating
+    for law in {r.key: r for r in runs}.values():  # the memory budget, before allocating
         fns = loop_functions(loop, law)
         check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=tf, dt=dt,
                          delay_steps=math.ceil(max(delays) / dt))
@@ -174,9 +174,9 @@ def _run_batches(loop: AdaptiveLoop, runs: list[Law], delays: list[float],
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
 
     n_steps = n_steps_of(tf, dt)
-    by_kind: dict[str, list[int]] = {}
-    for i, law in enumerate(runs):
-        by_kind.setdefault(law.name, []).append(i)
+    by_kind: dict[tuple, list[int]] = {}
+    for i, law in enumerate(runs):  # one step Function per law key (class, projection bound)
+        by_kind.setdefault(law.key, []).append(i)
     jobs = []
     for idx in by_kind.values():
         t0 = time.perf_counter()
@@ -327,7 +327,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     groups: dict[tuple, _Group] = {}
     for i, (res, (h, R_all, done)) in enumerate(zip(results, plans, strict=True)):
         rec = res.resume
-        key = (res.law.name, res.dt, res.method, rec.weight_step, rec.extended, done,
+        key = (res.law.key, res.dt, res.method, rec.weight_step, rec.extended, done,
                id(rec.command), h.stepper.step.name())
         g = groups.get(key)
         if g is None:

@@ -117,8 +117,11 @@ def loop_stepper(loop: AdaptiveLoop, law: Law | None, *, method: str = "rk4",
     """
     law = as_law(law)
     exact = weight_step == "exact" and law.adapts
+    if exact and not law.exact_step:
+        raise OcModInputError("weight_step", f"{law.name} has no closed-form weight step: use "
+                              "Numerics(weight_step='coupled')")
     memo = _cache(loop)
-    key = ("stepper", law.name, method, extended, exact)
+    key = ("stepper", law.key, method, extended, exact)
     if key in memo:
         return memo[key]
     if exact:

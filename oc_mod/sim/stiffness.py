@@ -77,12 +77,12 @@ def _constants(loop: AdaptiveLoop, law: Law) -> tuple[float, float, float]:
 
     memo = _cache(loop)
     k = law.parameter
-    key = ("stiff", law.name, k)
+    key = ("stiff", law.base_name, k)
     if key not in memo:
         rm = loop.reference
         bpb = float(np.linalg.norm(rm.B.T @ rm.P @ rm.B, 2))
         rho_l = rho_f = 0.0
-        if law.name == "ocm":
+        if law.base_name == "ocm":
             spec = weight_spectrum(loop)
             if spec is not None:
                 rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
