@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -203,7 +203,7 @@ class _Run:
             return LoopProbe(self.loop, law, numerics=self.numerics.with_(dt=dt)
                              ).run_at(0.0, dt)
         res = simulate(self.loop, law, tf=self.tf, numerics=self.numerics.with_(dt=dt))
-        facts = {"stiffness": res.stiffness, "bound": res.stiffness_bound, "dt": dt}
+        facts: dict[str, Any] = {"stiffness": res.stiffness, "bound": res.stiffness_bound, "dt": dt}
         if not res.stable:
             return Verdict(False, math.nan, f"diverged at {res.diverged_at:g} s "
                            f"({res.divergence_reason})", **facts)

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -306,8 +307,9 @@ class OscillationCriterion:
             cyc.append(bool(np.any(late)) and (np.count_nonzero(np.diff(late) == 1) >= 2
                                                or float(np.max(amp)) > self.settle_ratio * peak))
         tol = self.tolerance(half)
-        ev = {"horizon": tf, "amplitude": float(np.max(amp)), "frequency": _frequency(tt, E),
-              "tolerance": tol, "window": (q0 + max(n_w - 3, 0) * half, tf)}
+        ev: dict[str, Any] = {"horizon": tf, "amplitude": float(np.max(amp)),
+                              "frequency": _frequency(tt, E), "tolerance": tol,
+                              "window": (q0 + max(n_w - 3, 0) * half, tf)}
         if ev["amplitude"] < self.floor:
             return Verdict(True, float("nan"), "settled", **ev)
 

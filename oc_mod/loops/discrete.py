@@ -94,7 +94,7 @@ def _check_sample_period(loop: AdaptiveLoop, dt: float, method: str) -> None:
 
 
 def controller_settings(loop: AdaptiveLoop, law: Law | None, dt: float | None, method: str
-                        ) -> tuple[object, Law, float]:
+                        ) -> tuple[AdaptiveLoop, Law, float]:
     """The loop, law and sample time a generated controller is made for, checked.
 
     Parameters

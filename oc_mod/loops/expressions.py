@@ -3,7 +3,9 @@ once from the user's callables on the loop's own symbols."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -16,6 +18,22 @@ __all__ = ["LoopExpressions"]
 
 class LoopExpressions:
     """The expression half of :class:`~oc_mod.loops.loop.AdaptiveLoop` (a mixin)."""
+
+    if TYPE_CHECKING:  # what the loop provides
+        A: np.ndarray
+        B: np.ndarray
+        basis: Callable
+        basis_inputs: str
+        truth: Callable | None
+        uncertainty: Callable | None
+        theta_star: np.ndarray | None
+        x0: np.ndarray
+
+        @property
+        def n(self) -> int: ...
+
+        @property
+        def p(self) -> int: ...
 
     @cached_property
     def _symbols(self) -> tuple[ca.SX, ca.SX]:

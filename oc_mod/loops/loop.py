@@ -17,6 +17,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -108,20 +109,21 @@ class AdaptiveLoop(LoopExpressions):
     basis_inputs: str = "x"
     actuators: Actuators | None = None
     command: Callable | None = None
-    x0: np.ndarray | None = None
-    xm0: np.ndarray | None = None
+    # given or not, these are set by __post_init__: never None on a loop
+    x0: np.ndarray = None  # type: ignore[assignment]
+    xm0: np.ndarray = None  # type: ignore[assignment]
     delay: float = 0.0
     tf: float = 20.0
     dt: float = 1e-3
-    state_names: tuple[str, ...] | None = None
-    state_units: tuple[str, ...] | None = None
-    input_names: tuple[str, ...] | None = None
-    input_units: tuple[str, ...] | None = None
-    command_names: tuple[str, ...] | None = None
-    command_units: tuple[str, ...] | None = None
-    channels: tuple[Channel, ...] | None = None
-    tracking: tuple[tuple[str, str], ...] | None = None
-    limits: tuple[Limit, ...] | None = None
+    state_names: tuple[str, ...] = None  # type: ignore[assignment]
+    state_units: tuple[str, ...] = None  # type: ignore[assignment]
+    input_names: tuple[str, ...] = None  # type: ignore[assignment]
+    input_units: tuple[str, ...] = None  # type: ignore[assignment]
+    command_names: tuple[str, ...] = None  # type: ignore[assignment]
+    command_units: tuple[str, ...] = None  # type: ignore[assignment]
+    channels: tuple[Channel, ...] = None  # type: ignore[assignment]
+    tracking: tuple[tuple[str, str], ...] = None  # type: ignore[assignment]
+    limits: tuple[Limit, ...] = None  # type: ignore[assignment]
     weight_limit: float = 1e6
     robustness: Robustness = field(default_factory=Robustness)
     metrics: Callable | None = None
@@ -279,7 +281,7 @@ class AdaptiveLoop(LoopExpressions):
         state = {f.name: getattr(self, f.name) for f in fields(self)}
         return (_restore, (cloudpickle.dumps(state),))
 
-    def replace(self, **changes: object) -> AdaptiveLoop:
+    def replace(self, **changes: Any) -> AdaptiveLoop:
         """A copy with some fields changed (``dataclasses.replace``).
 
         Parameters

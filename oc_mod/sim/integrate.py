@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -97,7 +98,7 @@ class Stepper:
     n_state: int
     n_input: int
     n_command: int
-    fns: object = None
+    fns: Any = None  # the loop builder's LoopFunctions (this layer knows none)
     #: The virtual machine's folds of this step, one per delay taps
     #: (:func:`oc_mod.sim.advance.run_horizon`).
     folds: dict = field(default_factory=dict, compare=False, repr=False)

@@ -31,6 +31,7 @@ from oc_mod.sim.stiffness import NEAR, weight_step_order
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
+    from oc_mod.sim.run import Resume
 
 __all__ = ["Signals", "SimulationResult", "first_divergence"]
 
@@ -170,7 +171,7 @@ class SimulationResult:
     stiffness: float = 0.0
     stiffness_bound: float = 0.0
     decay_ratio: float = 0.0
-    resume: object = field(default=None, repr=False, compare=False)
+    resume: Resume | None = field(default=None, repr=False, compare=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Signal ``name``."""

@@ -16,14 +16,17 @@ terminal error of (13), ``Am``, ``B``, ``P``, ``Q``, ``S``, ``Gamma`` the matric
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
 from oc_mod.symbolic._util import quad
 from oc_mod.symbolic.bounds import structural_constants
 
-#: Any matrix the functions accept: CasADi SX or DM, or numpy.
-Mat = ca.SX | ca.DM | np.ndarray | float
+#: Any matrix the functions accept: CasADi SX or DM, numpy, or a float. Typed as Any: the
+#: operators (@, .T) are CasADi's or numpy's, which a union of the four cannot express.
+Mat = Any
 
 __all__ = [
     "Q_of",
