@@ -109,3 +109,45 @@ def test_a_command_table_is_interpolated_as_python_control_does():
         TableCommand([0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
     with pytest.raises(OcModInputError, match=r"^command: .*one column per time"):
         TableCommand([0.0, 1.0], [1.0, 2.0, 3.0])
+
+
+def _feedforward_loop(inputs):
+    # python-control's examples/mrac_siso_lyapunov.py: plant x' = -x + 0.5 u, reference
+    # x_m' = -2 x_m + 2 r, a 0.05 Hz square wave sampled at 0.1 s; designed on b = 1 (the sign)
+    T = np.arange(0.0, 100.0 + 1e-9, 0.1)
+    U = np.where(np.sin(2 * np.pi * 0.05 * T) >= 0, 1.0, -1.0)
+    basis = (lambda x: ca.vertcat(x[0])) if inputs == "x" else (
+        lambda x, r: ca.vertcat(x[0], r[0]))
+    loop = AdaptiveLoop.matched(A=[[-1.0]], B=[[1.0]], Am=[[-2.0]], Bm=[[2.0]],
+                                truth=lambda x, u: -x + 0.5 * u, basis=basis,
+                                basis_inputs=inputs, command=(T, U), tf=100.0, dt=0.01)
+    return loop, T, U
+
+
+def test_a_basis_that_reads_the_command_adapts_the_feedforward_gain():
+    from scipy.integrate import solve_ivp
+
+    loop, T, U = _feedforward_loop("x,r")
+    gamma = 5.0
+    # coupled: RK4 on the weights too, fourth order (the exact weight step is split, second)
+    res = oc_mod.simulate(loop, MRAC(gamma), extended=True,
+                          numerics=oc_mod.Numerics(weight_step="coupled"))
+
+    def rhs(t, s):  # the same loop by hand: u = Kx x + Kr r - Theta' [x; r], e = x_m - x
+        x, xm, th = s[0], s[1], s[2:]
+        r = np.interp(t, T, U)
+        e = xm - x
+        u = -1.0 * x + 2.0 * r - th @ [x, r]
+        return [-x + 0.5 * u, -2.0 * xm + 2.0 * r, *(-gamma * np.array([x, r]) * e * 0.25)]
+
+    sol = solve_ivp(rhs, (0.0, 100.0), [0.0, 0.0, 0.0, 0.0], t_eval=res.t, method="DOP853",
+                    rtol=1e-11, atol=1e-13, max_step=0.01)
+    np.testing.assert_allclose(res["x"][:, 0], sol.y[0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(res["Theta"][-1], sol.y[2:, -1], rtol=0, atol=1e-6)
+    # with the command in the regressor the feedforward gain adapts: Theta -> [1, -2]
+    # (u = -2 x + 4 r); without it the error stays (measured 0.067 against 0.180 rms)
+    plain, _, _ = _feedforward_loop("x")
+    rms = {k: float(np.sqrt(np.mean((r["x"][:, 0] - r["x_m"][:, 0]) ** 2)))
+           for k, r in (("x,r", res), ("x", oc_mod.simulate(plain, MRAC(gamma))))}
+    assert rms["x,r"] < 0.5 * rms["x"]
+    assert np.linalg.norm(res["Theta"][-1] - [1.0, -2.0]) < 0.5 * np.linalg.norm([1.0, -2.0])

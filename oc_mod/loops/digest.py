@@ -39,8 +39,9 @@ def loop_digest(loop: AdaptiveLoop) -> str:
     n, na = loop.n, loop.n_actuator_states
     xdot, xs, us = loop.truth_expression()
     x, ua = ca.SX.sym("x", n), ca.SX.sym("u_act", na)
+    rb = ca.SX.sym("r", loop.n_command)
     fns = [ca.Function("truth", [xs, us], [xdot]),
-           ca.Function("basis", [x, ua], [loop.basis_at(x, ua if na else None)])]
+           ca.Function("basis", [x, ua, rb], [loop.basis_at(x, ua if na else None, rb)])]
     if loop.truth is None:
         fns.append(ca.Function("f", [x], [loop.uncertainty_at(x)]))
     q = {name: ca.SX.sym(name, a, b) for name, (a, b) in param_layout(loop).items()}

@@ -35,6 +35,9 @@ class LoopExpressions:
         @property
         def p(self) -> int: ...
 
+        @property
+        def n_command(self) -> int: ...
+
     @cached_property
     def _symbols(self) -> tuple[ca.SX, ca.SX]:
         return ca.SX.sym("x", self.n), ca.SX.sym("u", self.p)
@@ -46,14 +49,15 @@ class LoopExpressions:
     @cached_property
     def _basis(self) -> tuple[ca.SX, ca.SX, ca.SX]:
         x, u = self._symbols
-        args = (x,) if self.basis_inputs == "x" else (x, u)
+        r = ca.SX.sym("r", self.n_command)  # "x,r": the command enters the regressor
+        args = {"x": (x,), "x,u": (x, u), "x,r": (x, r)}[self.basis_inputs]
         Phi = as_sx("basis", call_on_symbols("basis", self.basis, *args), 0)
         free = set(ca.symvar(Phi)) if Phi.numel() else set()
         allowed = {str(s) for s in ca.symvar(ca.vertcat(*args))}
         if any(str(s) not in allowed for s in free):
             raise OcModInputError("basis", "depends on symbols other than its argument")
         finite_somewhere("basis", Phi, ca.vertcat(*args), self._probe_points(args))
-        return Phi, x, u
+        return Phi, x, args[1] if len(args) > 1 else u
 
     def _probe_points(self, args: tuple) -> list[np.ndarray]:
         # the loop's initial state (a basis may be defined only where the loop flies, as
@@ -64,8 +68,8 @@ class LoopExpressions:
         return [np.concatenate([np.ravel(np.asarray(x0, dtype=float)),
                                 np.zeros(sum(a.numel() for a in args[1:]))])]
 
-    def basis_at(self, x: ca.SX, u: ca.SX | None = None) -> ca.SX:
-        """``Phi`` at the expressions ``x`` (and ``u``).
+    def basis_at(self, x: ca.SX, u: ca.SX | None = None, r: ca.SX | None = None) -> ca.SX:
+        """``Phi`` at the expressions ``x`` (and ``u`` or ``r``).
 
         Parameters
         ----------
@@ -73,15 +77,20 @@ class LoopExpressions:
             Plant state.
         u : casadi.SX, optional
             Actuator positions (``basis_inputs="x,u"``).
+        r : casadi.SX, optional
+            The command (``basis_inputs="x,r"``: adaptive feedforward).
 
         Returns
         -------
         casadi.SX
         """
-        Phi, xs, us = self.basis_expression()
+        Phi, xs, second = self.basis_expression()
         if self.basis_inputs == "x":
             return ca.substitute(Phi, xs, x)
-        return ca.substitute(Phi, ca.vertcat(xs, us), ca.vertcat(x, u))
+        other = r if self.basis_inputs == "x,r" else u
+        if other is None:
+            raise OcModInputError("basis", f"reads {self.basis_inputs[2:]}: give it")
+        return ca.substitute(Phi, ca.vertcat(xs, second), ca.vertcat(x, other))
 
     def uncertainty_at(self, x: ca.SX) -> ca.SX:
         """The true ``f(x)`` (p x 1) of the plant form ``A x + B (u + f(x))``.

@@ -92,7 +92,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
         i += a * b
     x, ua = sens[:n], sens[n:]
     Theta = ca.reshape(xc[nc:], m, p)
-    Phi = loop.basis_at(x, ua if na else None)
+    Phi = loop.basis_at(x, ua if na else None, r)
     if law.name == "baseline":
         u_ad = ca.SX.zeros(p)
     elif law.name == "fast_limit":  # e and the error model do not depend on u_ad
@@ -259,7 +259,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
     if extended:
         xo = yo[states["x"]]
-        Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None)
+        Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None, ro)
         if law.name == "fast_limit":
             w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
         elif law.name == "baseline":

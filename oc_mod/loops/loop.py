@@ -54,7 +54,8 @@ class AdaptiveLoop(LoopExpressions):
     reference : ReferenceModel
         The error model ``(A_m, B, Q)`` of the adaptive law (``P`` from eq. 23).
     basis : callable
-        ``Phi(x)`` (or ``Phi(x, u)`` with ``basis_inputs="x,u"``) on CasADi SX vectors,
+        ``Phi(x)`` (or ``Phi(x, u)`` with ``basis_inputs="x,u"``, ``Phi(x, r)`` with
+        ``"x,r"``: adaptive feedforward, the command in the regressor) on CasADi SX vectors,
         returning an ``m x 1`` expression; ``m`` is inferred.
     A, B : numpy.ndarray
         The nominal plant of ``x' = A x + B (u + f(x))`` (n x n, n x p).
@@ -66,8 +67,9 @@ class AdaptiveLoop(LoopExpressions):
         plant has none.
     theta_star : array_like, shape (m, p), optional
         The ideal weights, where known (the theorem checks need them).
-    basis_inputs : {"x", "x,u"}
-        What the basis reads: the plant state, or also the actuator positions.
+    basis_inputs : {"x", "x,u", "x,r"}
+        What the basis reads: the plant state, or also the actuator positions, or also
+        the command (adaptive feedforward: ``K_r`` adapted through ``Theta``).
     actuators : Actuators, optional
         Rate and position limits.
     command : callable or tuple (T, U), optional
@@ -148,8 +150,8 @@ class AdaptiveLoop(LoopExpressions):
         if self.reference.p != p:
             raise OcModInputError("reference", f"its B has {self.reference.p} columns, the "
                                   f"plant has {p} inputs")
-        if self.basis_inputs not in ("x", "x,u"):
-            raise OcModInputError("basis_inputs", f"must be 'x' or 'x,u', got "
+        if self.basis_inputs not in ("x", "x,u", "x,r"):
+            raise OcModInputError("basis_inputs", f"must be 'x', 'x,u' or 'x,r', got "
                                   f"{self.basis_inputs!r}")
         if self.actuators is not None:
             if not isinstance(self.actuators, Actuators):
