@@ -34,7 +34,8 @@ def executors():
             distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                      dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        yield {"process": pool, "dask": client.get_executor()}
+        yield {"process": pool, "dask": client.get_executor(),
+               "dask_address": cluster.scheduler_address}
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -260,6 +260,7 @@ def _command(draw):
 @settings(max_examples=150, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 def test_random_arguments_never_trace_back(args):
+    before = set(multiprocessing.active_children())  # a session's Dask cluster, say
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
         os.chdir(tmp)
@@ -274,7 +275,7 @@ def test_random_arguments_never_trace_back(args):
         finally:
             os.chdir(cwd)
     text = err.getvalue()
-    assert multiprocessing.active_children() == [], args  # no worker left running
+    assert set(multiprocessing.active_children()) <= before, args  # the command left none
     assert code in (0, 2, 3), (args, code, text)
     assert "Traceback" not in text, (args, text)
     if code != 0:

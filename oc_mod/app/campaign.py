@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from typing import TYPE_CHECKING
 
 from oc_mod.errors import OcModInputError
@@ -30,7 +31,8 @@ __all__ = ["campaign"]
 def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | None = None,
              parameters: Sequence[float] | None = None, delays: Sequence[float] = (0.0,),
              tf: float | None = None, numerics: Numerics | None = None, width: int = 8,
-             threads: int | None = None, progress: bool = False) -> list[dict[str, object]]:
+             threads: int | None = None, progress: bool = False,
+             executor: Executor | None = None) -> list[dict[str, object]]:
     """Simulate every ``(gamma, parameter, delay)`` of a grid under one law; a row each.
 
     Parameters
@@ -51,6 +53,10 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
         Horizon, s (the loop's by default).
     numerics, width, threads, progress : optional
         As for :func:`oc_mod.simulate_batch`.
+    executor : concurrent.futures.Executor, optional
+        Where the batches run, one lock-step batch of ``width`` runs a task (a
+        ``dask.distributed`` client's executor, a process pool); this process by default.
+        The rows are the same.
 
     Returns
     -------
@@ -84,17 +90,30 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
     if not grid:
         raise OcModInputError("grid", "is empty: nothing to simulate")
 
-    def summary(res: SimulationResult) -> dict[str, object]:
-        m = res.metrics()  # type: ignore[attr-defined]
-        m.update(backend=res.meta["backend"], run_ms=1e3 * res.run_s)  # type: ignore[attr-defined]
-        m.pop("run_s")
-        return m
-
     t0 = time.perf_counter()
-    rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, delay=[g[1] for g in grid],
-                          numerics=numerics, width=width, threads=threads, summarize=summary,
-                          progress=progress)
+    if executor is None:
+        rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, delay=[g[1] for g in grid],
+                              numerics=numerics, width=width, threads=threads,
+                              summarize=_summary, progress=progress)
+    else:  # one lock-step batch a task; the lanes give what single runs give
+        tasks = [(loop, grid[i:i + width], tf, numerics, width)
+                 for i in range(0, len(grid), width)]
+        rows = [r for part in executor.map(_batch_rows, tasks) for r in part]
     wall = time.perf_counter() - t0
     for r in rows:
         r["campaign_wall_s"] = wall
     return rows
+
+
+def _summary(res: SimulationResult) -> dict[str, object]:
+    m = res.metrics()
+    m.update(backend=res.meta["backend"], run_ms=1e3 * res.run_s)
+    m.pop("run_s")
+    return m
+
+
+def _batch_rows(task: tuple) -> list[dict[str, object]]:
+    """One lock-step batch of a campaign, run where the executor puts it."""
+    loop, part, tf, numerics, width = task
+    return simulate_batch(loop, [g[0] for g in part], tf=tf, delay=[g[1] for g in part],
+                          numerics=numerics, width=width, threads=1, summarize=_summary)

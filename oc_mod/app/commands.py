@@ -18,26 +18,27 @@ from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.campaign import campaign
+from oc_mod.app.cluster import scheduler_executor
+from oc_mod.app.law_options import law_from_args as _law_from_args
+from oc_mod.app.law_options import law_parameter as _law_parameter
+from oc_mod.app.law_options import numerics_of as _numerics
 from oc_mod.app.loopspec import load_loop
 from oc_mod.app.optimal_command import run_optimal as _cmd_optimal  # noqa: F401 (dispatched by name)
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.report import check_output_dir, output_folder
 from oc_mod.app.reproduce import reproduce, run_comparison
 from oc_mod.app.tables import parse_grid, print_rows, write_table
-from oc_mod.app.vocabulary import law_parameter_of
 from oc_mod.codegen import write_controller
 from oc_mod.codegen.fmu import fmu_variables, write_fmu
 from oc_mod.errors import OcModInputError, echo
 from oc_mod.laws import law_from_name
 from oc_mod.models import ReferenceModel
-from oc_mod.numerics import Numerics
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
 from oc_mod.sim.run import simulate
 from oc_mod.verify.derivations import render_documents
 from oc_mod.verify.doc_check import check_documents
 
 if TYPE_CHECKING:  # types for signatures only
-    from oc_mod.laws import Law
     from oc_mod.loops.loop import AdaptiveLoop
 
 
@@ -124,30 +125,6 @@ def _cmd_derive(args: argparse.Namespace) -> int:
     return 0
 
 
-def _law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
-    """The law's parameter by its own name (--nu, --mu, --sigma); the others are refused."""
-    pname = law_parameter_of(args.law)
-    for other in ("nu", "mu", "sigma"):
-        if other != pname and getattr(args, other, None) is not None:
-            raise OcModInputError(other, f"does not apply to --law {args.law}")
-    if args.law == "baseline" and getattr(args, "gamma", None) is not None:
-        raise OcModInputError("gamma", "does not apply to --law baseline")
-    return pname, getattr(args, pname) if pname else None
-
-
-def _numerics(args: argparse.Namespace) -> Numerics:
-    """The subcommand's --dt, --method, --weight-step and --backend as one settings object
-    (an option the subcommand does not have keeps its default)."""
-    kw = {k: getattr(args, k) for k in ("dt", "method", "weight_step", "backend")
-          if getattr(args, k, None) is not None}
-    return Numerics(**kw)
-
-
-def _law_from_args(args: argparse.Namespace, gamma: bool = True) -> Law:
-    """The law object of ``--law``, ``--gamma`` (unless searched for) and its parameter."""
-    return law_from_name(args.law, args.gamma if gamma else None, _law_parameter(args)[1])
-
-
 def _x0(text: str | None) -> list[float] | None:
     if text is None:
         return None
@@ -211,9 +188,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     values = parse_grid(grid, pname) if pname and grid else None
     delays = parse_grid(args.delay, "delay", positive=False)
     _check_workers(args)
-    rows = campaign(_loop(args), law, gammas=gammas, parameters=values, delays=delays,
-                    tf=args.tf, numerics=_numerics(args), threads=args.workers,
-                    progress=not args.json)
+    with scheduler_executor(args.scheduler) as cluster:
+        rows = campaign(_loop(args), law, gammas=gammas, parameters=values, delays=delays,
+                        tf=args.tf, numerics=_numerics(args), threads=args.workers,
+                        progress=not args.json, executor=cluster)
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:
@@ -306,13 +284,17 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             else None
         executor = "lockstep" if args.lockstep else _executor(args)
         rows = []
-        for gamma in gammas:
-            rows += dm.tdm_curve(loop, law_from_name(law, gamma), values, executor=executor,
-                                 workers=args.workers, progress=not args.json,
-                                 numerics=_numerics(args),
-                                 resolution=1e-3 if args.resolution is None
-                                 else args.resolution,
-                                 tau_max=2.0 if args.tau_max is None else args.tau_max)
+        with scheduler_executor(args.scheduler) as cluster:
+            if cluster is not None and args.lockstep:
+                raise OcModInputError("lockstep", "advances the searches in this process; with "
+                                      "a scheduler each margin is one task")
+            for gamma in gammas:
+                rows += dm.tdm_curve(loop, law_from_name(law, gamma), values,
+                                     executor=cluster or executor, workers=args.workers,
+                                     progress=not args.json, numerics=_numerics(args),
+                                     resolution=1e-3 if args.resolution is None
+                                     else args.resolution,
+                                     tau_max=2.0 if args.tau_max is None else args.tau_max)
         for r in rows:
             r["method"] = "simulation"
 
@@ -376,10 +358,11 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
         if problems:
             raise OcModInputError("loop", "give --loop or --problem, not both")
         problems = [_loop(args)]
-    rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
-                        tuple(parse_grid(args.nu, "nu")), executor=_executor(args),
-                        workers=args.workers, progress=not args.json,
-                        numerics=_numerics(args))
+    with scheduler_executor(args.scheduler) as cluster:
+        rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
+                            tuple(parse_grid(args.nu, "nu")),
+                            executor=cluster or _executor(args), workers=args.workers,
+                            progress=not args.json, numerics=_numerics(args))
     if args.out:
         write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
                     Path(args.out))

@@ -95,6 +95,9 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
     Option("--workers", "parallel workers, all cores by default, 1 runs serially: processes, "
            "or threads where runs advance in compiled lock-step batches (which release the "
            "GIL)", None, {"metavar": "N"}),
+    Option("--scheduler", "address of a running dask.distributed scheduler ($DASK_SCHEDULER_"
+           "ADDRESS by default): the work goes to its workers, the results equal a local run",
+           None, {"metavar": "ADDRESS"}),
     Option("--out", "where to write"),
     Option("--plot", "write figures"),
     Option("--check", "regenerate into a temporary folder and compare"),
