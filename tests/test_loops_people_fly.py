@@ -26,7 +26,8 @@ def _short_period(rate_limit):
         A=A, B=B, Am=AM, Bm=BM, basis=lambda x: ca.vertcat(x[0], x[1], x[0] ** 2),
         theta_star=[[0.8], [0.1], [2.0]], actuators=act, delay=0.02, tf=20.0, dt=1e-3,
         command=lambda t: 5 * DEG * np.sign(np.sin(0.5 * t)),
-        state_names=("alpha", "q"), input_names=("de",), command_names=("alpha_cmd",))
+        state_names=("alpha", "q"), input_names=("de",), command_names=("alpha_cmd",),
+        input_units=("rad",))
 
 
 @pytest.mark.parametrize("law", [MRAC(100.0), OCM(100.0, 0.2)], ids=["mrac", "ocm"])
@@ -151,3 +152,24 @@ def test_a_basis_that_reads_the_command_adapts_the_feedforward_gain():
            for k, r in (("x,r", res), ("x", oc_mod.simulate(plain, MRAC(gamma))))}
     assert rms["x,r"] < 0.5 * rms["x"]
     assert np.linalg.norm(res["Theta"][-1] - [1.0, -2.0]) < 0.5 * np.linalg.norm([1.0, -2.0])
+
+
+def test_the_plots_show_the_rate_and_its_limit():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from oc_mod.app.plotting import render_figures
+
+    res = oc_mod.simulate(_short_period((60 * DEG,)), MRAC(100.0), tf=4.0)
+    figs = dict(render_figures([res]))
+    ax = figs["rate_de"].axes[0]
+    assert "rate of de (rad/s)" == ax.get_ylabel()
+    limits = [line for line in ax.get_lines() if line.get_linestyle() == ":"]
+    assert sorted(float(line.get_ydata()[0]) for line in limits) == pytest.approx(
+        [-60 * DEG, 60 * DEG])
+    drawn = ax.get_lines()[0].get_ydata()
+    assert np.max(np.abs(drawn)) <= 60 * DEG * (1 + 1e-12)  # the curve is the run's rate
+    for fig in figs.values():
+        plt.close(fig)

@@ -19,8 +19,8 @@ import numpy as np
 from oc_mod.app.compare import LABELS
 from oc_mod.sim.result import SimulationResult
 
-__all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_tdm_curve", "render_figures",
-           "save_figures", "unit_of"]
+__all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_rate", "plot_tdm_curve",
+           "render_figures", "save_figures", "unit_of"]
 
 #: (file stem, paper figure, title, signal, reference signal or None)
 FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
@@ -202,9 +202,53 @@ def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, p
     (stem, figure) : tuple of (str, matplotlib.figure.Figure)
         The file stem and the figure; the caller closes it.
     """
-    for stem, fig_no, title, sig, ref in figures_of(results[0]):
+    figures = figures_of(results[0])
+    for stem, fig_no, title, sig, ref in figures:
         full = f"{title} ({fig_no} analogue)" if fig_no else title
         yield stem, plot_figure(results, sig, full, ref, quantity=title)
+    loop = results[0].loop
+    act = loop.actuators if loop is not None else None
+    # a loop's actuator rates beside its inputs (the GTM's report keeps the paper's figures)
+    if figures is not FIGURES and act is not None and act.dynamic and not act.ideal:
+        for j, name in enumerate(loop.input_names):
+            yield f"rate_{name}", plot_rate(results, j)
+
+
+def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
+    """The rate of actuator ``j`` between samples, with its rate limit if it has one.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs of one loop with actuator states.
+    j : int
+        Which input.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    loop = results[0].loop
+    name = loop.input_names[j]
+    base = unit_of(results[0], name)
+    unit = "1/s" if base in ("-", "") else f"{base}/s"
+    fig, ax = plt.subplots(figsize=(9.5, 4.2), layout="constrained")
+    for r in results:
+        if r.t.size > 1:
+            rate = np.diff(r["u"][:, j]) / r.dt  # the actuator state's rate over each step
+            ax.plot(r.t[1:], rate, lw=1.1, label=_label(r) + ("" if r.stable else
+                                                               " (diverged)"))
+    limit = loop.actuators.rate_limit
+    if limit is not None:
+        for v in (-limit[j], limit[j]):
+            ax.axhline(v, color="tab:red", ls=":", lw=1.4, zorder=3,
+                       label=f"rate limit (+-{limit[j]:.3g} {unit})" if v > 0 else None)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"rate of {name} ({unit})")
+    ax.set_title(f"Actuator rate of {name}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
 
 
 def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None,
