@@ -4,12 +4,11 @@ Two kinds of entry share it:
 
 * **per loop**, keyed by the loop's digest (:meth:`oc_mod.AdaptiveLoop.digest`, a hash of
   what the loop builds, never ``id()``): its closed-loop Functions for each law, its step
-  Functions with their virtual-machine folds and loaded step libraries, and the
-  analyses of :func:`cached` functions that take the loop. Two loops with one digest
-  build the same Functions, so they share them. At most :data:`MAX_LOOPS` loops are kept
+  Functions with their virtual-machine folds and loaded step libraries. Two loops with one
+  digest build the same Functions, so they share them. At most :data:`MAX_LOOPS` loops are kept
   (least recently used first out).
 * **per call** of a :func:`cached` function (the symbolic derivations, keyed by their
-  sizes; analyses keyed by their loop's digest and arguments). At most
+  sizes; analyses keyed by their loop, as equal loops compare, and arguments). At most
   :data:`MAX_ENTRIES` are kept.
 
 On disk there is one more cache, of compiled libraries, verified before every load
@@ -70,20 +69,16 @@ def loop_memo(loop: Digested) -> dict:
         return memo
 
 
-def _key(value: object) -> object:
-    digest = getattr(value, "digest", None)
-    if callable(digest) and type(value).__name__ == "AdaptiveLoop":
-        return ("loop", digest())
-    return value
-
-
 def cached(fn: F) -> F:
-    """Memoise ``fn`` in the one store: a loop argument by its digest, others by value.
+    """Memoise ``fn`` in the one store, keyed by its arguments' values.
+
+    A loop argument is keyed by the whole loop (its hash is its digest; equal loops also
+    share command, initial states, delay, horizon and step, which an analysis may read).
 
     Parameters
     ----------
     fn : callable
-        A function of hashable arguments (and loops) whose result depends on them only.
+        A function of hashable arguments whose result depends on them only.
 
     Returns
     -------
@@ -94,8 +89,7 @@ def cached(fn: F) -> F:
 
     @functools.wraps(fn)
     def wrapper(*args: object, **kwargs: object) -> object:
-        key = (name, tuple(_key(a) for a in args),
-               tuple(sorted((k, _key(v)) for k, v in kwargs.items())))
+        key = (name, args, tuple(sorted(kwargs.items())))
         with _LOCK:
             if key in _CALLS:
                 _CALLS.move_to_end(key)

@@ -118,20 +118,6 @@ class Projected(Law):
         """
         return replace(self, law=self.law.with_parameter(value))
 
-    def gamma_matrix(self, m: int) -> np.ndarray:
-        """The projected law's ``Gamma`` as an m x m matrix.
-
-        Parameters
-        ----------
-        m : int
-            Basis functions.
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        return self.law.gamma_matrix(m)
-
     def function(self, n: int, m: int, p: int) -> ca.Function:
         """``Proj(Theta, law(...))`` as a Function of the Table 1 shape.
 

@@ -126,9 +126,8 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
                 f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
                 [ca.vertcat(xc[:nc], ca.vec(nxt)), rates],
                 ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
-        else:
-            memo[("rates_direct", key)] = ca.Function("weight_rates", [xc, sens, r, pv],
-                                                      [rates])
+        else:  # no weight step to read them from
+            memo[("rates", key)] = ca.Function("weight_rates", [xc, sens, r, pv], [rates])
     return f
 
 
@@ -310,8 +309,7 @@ def weight_step_of_rates(loop: AdaptiveLoop, law: Law) -> ca.Function:
     memo = _cache(loop)
     if ("rates", key) not in memo:
         controller_function(loop, law)
-        if not law.exact_step:
-            return memo[("rates_direct", key)]
+    if ("rates", key) not in memo:  # an exact law's: its weight step's second output
         f = memo[("wstep", key)]
         xc, sens, r, pv, _ = f.sx_in()
         memo[("rates", key)] = ca.Function("weight_rates", [xc, sens, r, pv],
