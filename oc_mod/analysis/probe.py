@@ -19,7 +19,7 @@ import numpy as np
 from oc_mod.analysis.stability import OscillationCriterion, Verdict
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
-from oc_mod.loops._inputs import evaluate_command
+from oc_mod.loops._inputs import CommandLike, evaluate_command
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
 from oc_mod.sim.run import extend, resolve_loop, simulate
@@ -234,7 +234,7 @@ class QuietAfter:
         When it ends, s.
     """
 
-    def __init__(self, command: object, t_end: float) -> None:
+    def __init__(self, command: CommandLike, t_end: float) -> None:
         self.command, self.t_end = command, float(t_end)
 
     def __call__(self, t: object) -> np.ndarray:

@@ -20,6 +20,7 @@ import numpy as np
 from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
 from oc_mod.symbolic.laws import law_function
+from oc_mod.symbolic.types import Expr
 from oc_mod.symbolic.weight_step import weight_step_function
 from oc_mod.validation import as_matrix, check_positive, check_spd
 
@@ -205,8 +206,8 @@ class Law:
             raise OcModInputError("law", f"{self.name} has no weight update")
         return law_function(self.name, n, m, p)
 
-    def update(self, e: ca.SX, Phi: ca.SX, Theta: ca.SX, Gamma: ca.SX, P: ca.SX, B: ca.SX,
-               Am: ca.SX, param: ca.SX) -> ca.SX:
+    def update(self, e: ca.SX, Phi: ca.SX, Theta: ca.SX, Gamma: ca.SX, P: Expr, B: Expr,
+               Am: Expr, param: ca.SX) -> ca.SX:
         """``Theta_dot`` as an expression of the loop's symbols (:meth:`function`'s inputs).
 
         Parameters

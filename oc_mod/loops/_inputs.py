@@ -4,6 +4,7 @@ python-control systems and commands, each refused with an error naming the param
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any, TypeAlias
 
 import casadi as ca
 import numpy as np
@@ -11,7 +12,7 @@ import numpy as np
 from oc_mod.errors import OcModInputError
 from oc_mod.validation import frozen
 
-__all__ = ["TableCommand", "as_command", "as_sx", "call_on_symbols", "column",
+__all__ = ["CommandLike", "TableCommand", "as_command", "as_sx", "call_on_symbols", "column",
            "evaluate_command", "finite_somewhere", "ss_matrices", "ss_names"]
 
 
@@ -28,7 +29,7 @@ def column(name: str, value: object, size: int | None = None) -> np.ndarray:
     return frozen(arr)
 
 
-def as_sx(name: str, value: object, rows: int) -> ca.SX:
+def as_sx(name: str, value: Any, rows: int) -> ca.SX:
     """A callable's result as an SX column of ``rows``, or a clear error."""
     if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray)
                                             and value.dtype == object):
@@ -174,7 +175,11 @@ class TableCommand:
         return hash((self.T.tobytes(), self.U.tobytes()))
 
 
-def as_command(command: object) -> object:
+CommandLike: TypeAlias = Callable[..., Any] | tuple[Any, Any] | None
+"""A command: ``r(t)`` (callable), a ``(T, U)`` table (python-control's form), or None."""
+
+
+def as_command(command: CommandLike) -> Callable[..., Any] | None:
     """``command`` as a callable: a ``(T, U)`` table becomes a :class:`TableCommand`.
 
     Parameters
@@ -186,15 +191,18 @@ def as_command(command: object) -> object:
     -------
     callable or None
     """
-    if isinstance(command, tuple) and len(command) == 2 and not callable(command[0]):
-        return TableCommand(*command)
+    if isinstance(command, tuple):
+        if len(command) == 2 and not callable(command[0]):
+            return TableCommand(*command)
+        raise OcModInputError("command", f"a tuple must be a (T, U) table, got "
+                              f"{len(command)} item(s)")
     return command
 
 
-def evaluate_command(command: Callable | None, t: np.ndarray, q: int, name: str) -> np.ndarray:
+def evaluate_command(command: CommandLike, t: np.ndarray, q: int, name: str) -> np.ndarray:
     """``command(t)`` as a finite ``(q, len(t))`` array, vectorised when it can be (a
     ``(T, U)`` table is interpolated as python-control does, :class:`TableCommand`)."""
-    command = as_command(command)  # type: ignore[assignment]
+    command = as_command(command)
     N = t.size
     if command is None:
         return np.zeros((q, N))

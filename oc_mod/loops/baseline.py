@@ -7,6 +7,7 @@ PI + dynamic inversion on a design model (eqs. 82-83), with the reference model 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -23,8 +24,8 @@ __all__ = ["inversion_baseline", "matched_baseline"]
 MATRIX_LIMIT = 1e15
 
 
-def matched_baseline(A: object, B: object, Am: object, Bm: object, Q: object, plant: object,
-                     reference: object) -> tuple[MatchedController, ReferenceModel, np.ndarray]:
+def matched_baseline(A: Any, B: Any, Am: Any, Bm: Any, Q: Any, plant: Any,
+                     reference: Any) -> tuple[MatchedController, ReferenceModel, np.ndarray]:
     """The matched controller, the error model and ``A`` of a Section II loop.
 
     Parameters
@@ -77,8 +78,8 @@ def matched_baseline(A: object, B: object, Am: object, Bm: object, Q: object, pl
     return MatchedController(Kx, Kr, rm.Am, Bm, rm.B), rm, A
 
 
-def inversion_baseline(A: object, B: object, rates: int, omega: Sequence[float],
-                       zeta: Sequence[float], design: tuple[object, object] | None, G: object,
+def inversion_baseline(A: Any, B: Any, rates: int, omega: Sequence[float],
+                       zeta: Sequence[float], design: tuple[Any, Any] | None, G: Any,
                        q: float) -> tuple[DynamicInversion, ReferenceModel, np.ndarray,
                                           np.ndarray]:
     """The PI + dynamic-inversion controller, its error model, ``A`` and ``B``.

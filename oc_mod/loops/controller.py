@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.symbolic.types import Expr
 from oc_mod.validation import as_matrix, frozen
 
 __all__ = ["ControllerEquations", "DynamicInversion", "MatchedController"]
@@ -53,8 +54,8 @@ class ControllerEquations:
     x_m: ca.SX
     y: ca.SX
     record: ca.SX
-    Am: ca.SX
-    B: ca.SX
+    Am: Expr
+    B: Expr
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,7 +109,7 @@ class MatchedController:
         """``x_m(0) = x_0``."""
         return np.array(x0, dtype=float)
 
-    def equations(self, q: dict[str, ca.SX], x: ca.SX, xc: ca.SX, r: ca.SX,
+    def equations(self, q: dict[str, Expr], x: ca.SX, xc: ca.SX, r: ca.SX,
                   u_ad: ca.SX) -> ControllerEquations:
         """Eqs. (6), (7) and the error of (10).
 
@@ -199,7 +200,7 @@ class DynamicInversion:
         """Reference model and integrators at rest (trim)."""
         return np.zeros(self.n_state)
 
-    def equations(self, q: dict[str, ca.SX], x: ca.SX, xc: ca.SX, r: ca.SX,
+    def equations(self, q: dict[str, Expr], x: ca.SX, xc: ca.SX, r: ca.SX,
                   u_ad: ca.SX) -> ControllerEquations:
         """Eqs. (82), (83) and the error of (85).
 

@@ -5,7 +5,7 @@ it (:mod:`oc_mod.memo`)."""
 from __future__ import annotations
 
 import hashlib
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -54,7 +54,7 @@ def loop_digest(loop: AdaptiveLoop) -> str:
     for f in fns:
         h.update(f.serialize().encode())
     rm, act = loop.reference, loop.actuators
-    numbers = [*loop.controller.blocks().values(), rm.P, rm.Q, rm.B, rm.Am, *loop.bounds,
+    numbers: list[Any] = [*loop.controller.blocks().values(), rm.P, rm.Q, rm.B, rm.Am, *loop.bounds,
                [loop.controller.n_tracked, loop.n_command]]
     if act is not None:
         numbers += [act.bandwidth or [], act.rate_limit or [], [float(act.ideal)]]

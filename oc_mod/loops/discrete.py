@@ -69,7 +69,7 @@ def controller_step(loop: AdaptiveLoop, law: Law | None, dt: float, method: str 
     if exact:  # Strang: half a weight step, the rest with the weights held, half again
         wstep = weight_step_of(loop, law)
         x0 = wstep(xc, s, r, p, dt / 2)[0]
-    ks = []
+    ks: list[ca.SX] = []
     for i in range(len(c)):
         xi = x0 + dt * sum((A[i][j] * ks[j] for j in range(i)), ca.SX.zeros(n_xc))
         kd = f(xi, s, r, p)[2]

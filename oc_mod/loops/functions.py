@@ -114,9 +114,9 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     memo[("ctrl", key)] = f
     if law.adapts:
         # the weight-flow rates of the stiffness estimate (see weight_rates)
-        a, _, _ = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
-            eq.e, q["P"], eq.B, eq.Am, q["param"])
-        rates = ca.vertcat(q["gamma"] * a, q["gamma"] * ca.sumsqr(Phi))
+        a_term = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
+            eq.e, q["P"], eq.B, eq.Am, q["param"])[0]
+        rates = ca.vertcat(q["gamma"] * a_term, q["gamma"] * ca.sumsqr(Phi))
         if law.exact_step:
             h = ca.SX.sym("h")
             nxt = weight_step_function(law.name, loop.reference.n, m, p)(
@@ -216,11 +216,12 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     x_dot = ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))  # truth plant
     xm = y[states["xc"].start:states["xc"].start + k_tr]
     parts = [x_dot]
-    if na:
-        parts.append(loop.actuators.state_rate(uc_sat, ua))  # eq. (84), rate-limited
+    act = loop.actuators
+    if na and act is not None:  # na > 0 only with actuators
+        parts.append(act.state_rate(uc_sat, ua))  # eq. (84), rate-limited
     J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
     parts += [xc_dot, J_dot]
-    u_out = ua if na and not loop.actuators.ideal else uc_sat
+    u_out = ua if na and act is not None and not act.ideal else uc_sat
     y_dot = ca.vertcat(*parts)
     rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, param], [y_dot, uc, u_out],
                       ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])

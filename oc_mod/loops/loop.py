@@ -22,7 +22,9 @@ from typing import Any
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import Law
 from oc_mod.loops._inputs import (
+    CommandLike,
     as_command,
     column,
     evaluate_command,
@@ -110,7 +112,7 @@ class AdaptiveLoop(LoopExpressions):
     theta_star: np.ndarray | None = None
     basis_inputs: str = "x"
     actuators: Actuators | None = None
-    command: Callable | None = None
+    command: CommandLike = None  # a (T, U) table becomes a callable (__post_init__)
     # given or not, these are set by __post_init__: never None on a loop
     x0: np.ndarray = None  # type: ignore[assignment]
     xm0: np.ndarray = None  # type: ignore[assignment]
@@ -299,7 +301,7 @@ class AdaptiveLoop(LoopExpressions):
             changes["channels"] = None
         return dataclasses.replace(self, **changes)
 
-    def to_nlsys(self, law: object = None) -> object:
+    def to_nlsys(self, law: Law | None = None) -> Any:
         """This loop under ``law`` as a ``control.NonlinearIOSystem`` (no input delay).
 
         Parameters
@@ -324,13 +326,13 @@ class AdaptiveLoop(LoopExpressions):
 
     # ---------------------------------------------------------------- constructors
     @classmethod
-    def matched(cls, A: object = None, B: object = None, Am: object = None, Bm: object = None,
-                Q: object = None, *, basis: Callable, plant: object = None,
-                reference: object = None, theta_star: object = None,
+    def matched(cls, A: Any = None, B: Any = None, Am: Any = None, Bm: Any = None,
+                Q: Any = None, *, basis: Callable, plant: Any = None,
+                reference: Any = None, theta_star: Any = None,
                 uncertainty: Callable | None = None, truth: Callable | None = None,
-                actuators: Actuators | None = None, x0: object = None, xm0: object = None,
-                command: Callable | None = None, delay: float = 0.0, tf: float = 20.0,
-                dt: float = 1e-3, **kw: object) -> AdaptiveLoop:
+                actuators: Actuators | None = None, x0: Any = None, xm0: Any = None,
+                command: CommandLike = None, delay: float = 0.0, tf: float = 20.0,
+                dt: float = 1e-3, **kw: Any) -> AdaptiveLoop:
         """A Section II loop: ``x' = A x + B (u + f(x))``, ``u = K_x x + K_r r - Theta' Phi``.
 
         ``K_x`` and ``K_r`` solve the matching conditions ``A + B K_x = A_m`` and
@@ -369,10 +371,10 @@ class AdaptiveLoop(LoopExpressions):
                    command=command, x0=x0, xm0=xm0, delay=delay, tf=tf, dt=dt, **kw)
 
     @classmethod
-    def dynamic_inversion(cls, A: object, B: object, *, basis: Callable, rates: int,
+    def dynamic_inversion(cls, A: Any, B: Any, *, basis: Callable, rates: int,
                           omega: Sequence[float], zeta: Sequence[float],
-                          design: tuple[object, object] | None = None, G: object = None,
-                          q: float = 2.0, **kw: object) -> AdaptiveLoop:
+                          design: tuple[Any, Any] | None = None, G: Any = None,
+                          q: float = 2.0, **kw: Any) -> AdaptiveLoop:
         """A Section III loop: rate reference (82), PI + dynamic inversion (83).
 
         Parameters

@@ -99,6 +99,8 @@ class Actuators:
         -------
         casadi.SX
         """
+        if self.bandwidth is None:
+            raise OcModInputError("actuators", "an actuator without bandwidth= has no state")
         rate = ca.DM(np.diag(self.bandwidth)) @ (command - state)  # eq. (84)
         if self.rate_limit is None:
             return rate

@@ -83,7 +83,7 @@ class ReferenceModel:
         """``P`` of eq. (12)/(23), from the derived steady state (symmetrised round-off)."""
 
         check_symbolic_size(self.n)  # before the derivation, which would take it all
-        P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, self.Q))
+        P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, np.asarray(self.Q)))
         if not np.all(np.isfinite(P)):
             raise OcModInputError("Am", "eq. (12) P A_m + A_m' P = -Q has no finite solution in "
                                   "double precision (entries of A_m or Q too large or too "
@@ -168,7 +168,7 @@ class ReferenceModel:
     def to_dict(self) -> dict[str, object]:
         """The model as JSON-ready nested lists."""
         return {"name": self.name, "Am": self.Am.tolist(), "B": self.B.tolist(),
-                "Q": self.Q.tolist()}
+                "Q": np.asarray(self.Q).tolist()}
 
 
 def rate_loop_gains(

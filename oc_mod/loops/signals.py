@@ -59,9 +59,9 @@ def complete_signals(loop: AdaptiveLoop) -> None:
         k = loop.controller.n_tracked
         set_(loop, "tracking", tuple((f"{s}_m", s) for s in loop.state_names[:k]))  # type: ignore[index]
     for ref, out in loop.tracking:  # type: ignore[union-attr]
-        for c in (ref, out):
-            if c not in seen:
-                raise OcModInputError("tracking", f"{c!r} is not a channel of the loop")
+        for name in (ref, out):
+            if name not in seen:
+                raise OcModInputError("tracking", f"{name!r} is not a channel of the loop")
     if loop.limits is None:
         set_(loop, "limits", (Limit("|x| beyond 1e+06", "x", tuple(range(n)), 1e6),))
 

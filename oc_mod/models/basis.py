@@ -8,6 +8,7 @@ from typing import Literal
 import casadi as ca
 
 from oc_mod.models.gtm import FT, Trim
+from oc_mod.symbolic.types import Expr
 
 __all__ = ["BASIS_SIZE", "QbarScaling", "SigmaPiBasis", "basis_trim_values", "sigma_pi_basis",
            "sigma_pi_basis_values"]
@@ -45,7 +46,7 @@ def basis_trim_values(trim: Trim, scaling: QbarScaling = "normalized") -> list[f
             trim.altitude_ft * FT, qref, 0.0 if scaling == "none" else 1.0]
 
 
-def sigma_pi_basis_values(x: ca.SX, z: ca.SX, u: ca.SX, values: ca.SX) -> ca.SX:
+def sigma_pi_basis_values(x: ca.SX, z: ca.SX, u: ca.SX, values: Expr) -> ca.SX:
     """Eqs. (74)-(77) with the trim as symbols or numbers (for generated code).
 
     Parameters

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -149,9 +149,9 @@ class SineError:
         return W.T @ self.basis(x) + self.amplitude * ca.sin(x[0]) * ca.DM.ones(W.shape[1])
 
 
-def _benchmark(A: object, B: object, Am: object, Bm: object, theta_star: np.ndarray,
-               basis: Basis, eps_amplitude: float, command: object, name: str,
-               **kw: object) -> AdaptiveLoop:
+def _benchmark(A: Any, B: Any, Am: Any, Bm: Any, theta_star: np.ndarray,
+               basis: Basis, eps_amplitude: float, command: Any, name: str,
+               **kw: Any) -> AdaptiveLoop:
     eps_amplitude = check_positive("eps_amplitude", eps_amplitude, allow_zero=True)
     phi = PolynomialBasis(basis)
     ts = tuple(tuple(float(v) for v in row) for row in np.atleast_2d(theta_star))
@@ -164,7 +164,7 @@ def _benchmark(A: object, B: object, Am: object, Bm: object, theta_star: np.ndar
 
 def scalar_loop(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: float = -1.0,
                 *, basis: Basis = "linear", eps_amplitude: float = 0.0,
-                command: object = None, **kw: object) -> AdaptiveLoop:
+                command: Any = None, **kw: Any) -> AdaptiveLoop:
     """The scalar plant ``x' = a x + b (u + theta* x)``, reference ``x_m' = a_m x_m + b_m r``.
 
     ``b_m = -a_m b`` (so that ``K_r = -a_m / b``... unit steady-state gain). With
@@ -206,7 +206,7 @@ def scalar_loop(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: flo
 
 
 def two_state_loop(*, basis: Basis = "linear", eps_amplitude: float = 0.0,
-                   command: object = None, **kw: object) -> AdaptiveLoop:
+                   command: Any = None, **kw: Any) -> AdaptiveLoop:
     """A two-state plant, ``x = [position, rate]``, with an unstable uncertainty.
 
     ``A = [[0, 1], [0, 0]]``, ``B = [0; 1]``, ``A_m = [[0, 1], [-4, -2.8]]``,
@@ -239,8 +239,8 @@ def wing_rock_basis(x: ca.SX) -> ca.SX:
     return ca.vertcat(1, x[0], x[1], ca.fabs(x[0]) * x[1], ca.fabs(x[1]) * x[1], x[0] ** 3)
 
 
-def wing_rock_loop(*, omega: float = 2.0, zeta: float = 0.7, x0: object = (1.2, 1.0),
-                   command: object = None, **kw: object) -> AdaptiveLoop:
+def wing_rock_loop(*, omega: float = 2.0, zeta: float = 0.7, x0: Any = (1.2, 1.0),
+                   command: Any = None, **kw: Any) -> AdaptiveLoop:
     """The wing-rock benchmark: ``phi' = p``, ``p' = u + W' Phi(x)``.
 
     Roll angle and rate of a slender delta wing; ``W`` is :data:`WING_ROCK_W`, the

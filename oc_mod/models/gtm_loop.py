@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.loops._inputs import CommandLike
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
 from oc_mod.models.basis import QbarScaling, SigmaPiBasis
@@ -75,8 +77,11 @@ class GTMMetrics:
     trim: Trim
     actuators: SurfaceActuators
 
-    def __call__(self, res: object) -> dict[str, object]:
-        """The figures of ``res`` (a GTM :class:`~oc_mod.sim.result.SimulationResult`)."""
+    def __call__(self, res: Any) -> dict[str, object]:
+        """The figures of ``res`` (a GTM :class:`~oc_mod.sim.result.SimulationResult`).
+
+        ``res`` is typed ``Any``: the result type lives in ``sim/``, a layer above this one.
+        """
         s = res.signals
         lo, hi = (np.degrees(v) + self.trim.delta_a_deg
                   for v in (x[0] for x in self.actuators.perturbation_limits(self.trim)))
@@ -105,7 +110,7 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
              trim: Trim | None = None, actuators: SurfaceActuators | None = None,
              omega: tuple[float, float, float] = GTM_OMEGA,
              zeta: tuple[float, float, float] = GTM_ZETA, q: float = 2.0,
-             qbar_scaling: QbarScaling = "normalized", command: object = None,
+             qbar_scaling: QbarScaling = "normalized", command: CommandLike = None,
              saturation: bool = True, x0: object = None, tf: float = 40.0,
              dt: float = 0.005) -> AdaptiveLoop:
     """The damaged-GTM loop (Section IV's defaults throughout).
@@ -147,8 +152,8 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
         raise OcModInputError("qbar_scaling", "must be normalized, raw or none, got "
                               f"{qbar_scaling!r}")
     lo, hi = act.perturbation_limits(trim)
-    spec_act = Actuators(bandwidth=act.rate, lower=lo if saturation else None,
-                         upper=hi if saturation else None, ideal=act.ideal)
+    spec_act = Actuators(bandwidth=act.rate, lower=tuple(lo) if saturation else None,
+                         upper=tuple(hi) if saturation else None, ideal=act.ideal)
     rate_lim, ang_lim = 573.0, 57.3
     return AdaptiveLoop.dynamic_inversion(
         truth.A, truth.B, design=(design.A, design.B), rates=3, omega=omega, zeta=zeta, q=q,

@@ -8,6 +8,7 @@ history in its carried state, and the fold called as often as the horizon needs.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -74,7 +75,7 @@ class Checkpoint:
     n_run: int
 
 
-def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, param: float, *,
+def run_horizon(h: Horizon, y0: np.ndarray | None, R: np.ndarray, gamma: float, param: float, *,
                 backend: str = "vm", start: Checkpoint | None = None
                 ) -> tuple[np.ndarray, Checkpoint]:
     """Run one horizon, or continue one; return the recorded signals and where it stopped.
@@ -102,6 +103,8 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, param: 
         The signals, shape ``(n_signals, n)``, at the ``n`` steps run, and where it stopped.
     """
     if start is None:
+        if y0 is None:
+            raise OcModInputError("y0", "a fresh run needs its initial state (or start=)")
         s0 = carried_state(h, y0, gamma, param)
         nb = h.taps[3]
         past = np.zeros((nb + 1 if nb else 0, h.n_input))
@@ -126,12 +129,15 @@ def run_horizon(h: Horizon, y0: np.ndarray, R: np.ndarray, gamma: float, param: 
     S = np.empty((CHUNK, fold.size1_out(0)))  # every step's state: the last is carried on
     s = np.concatenate([s0, past.ravel()])  # the fold's history: [u_(k-1); u_(k-2); ...]
     buf, evaluate = fold.buffer()
-    buf.set_res(0, memoryview(S))
+    # CasADi's typemap reads the size from the buffer (its stub lists it as an argument)
+    set_arg: Callable[..., None] = buf.set_arg
+    set_res: Callable[..., None] = buf.set_res
+    set_res(0, S.data)
     for j in range(chunks):
         blk = slice(j * CHUNK, (j + 1) * CHUNK)
-        buf.set_arg(0, memoryview(s))
-        buf.set_arg(1, memoryview(Rc[blk]))
-        buf.set_res(1, memoryview(out[blk]))
+        set_arg(0, s.data)
+        set_arg(1, Rc[blk].data)
+        set_res(1, out[blk].data)
         evaluate()
         s = S[-1].copy()
     end = S[n - 1 - (chunks - 1) * CHUNK]  # the state after step n, not the padding's

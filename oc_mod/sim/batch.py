@@ -15,13 +15,14 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
+from oc_mod.loops._inputs import CommandLike
 from oc_mod.loops.functions import loop_functions
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.advance import Checkpoint
@@ -36,6 +37,7 @@ from oc_mod.sim.run import (
     initial_state,
     make_result,
     resolve_loop,
+    resumable,
     simulate,
     stage_command,
     with_resume,
@@ -79,7 +81,7 @@ def simulate_batch(
     threads: int | None = None,
     summarize: Callable[[SimulationResult], T] | None = None,
     progress: bool = False,
-    command: object = None,
+    command: CommandLike = None,
 ) -> list[SimulationResult] | list[T]:
     """Simulate many runs of ``loop`` in lock-step groups of compiled C.
 
@@ -152,8 +154,8 @@ def simulate_batch(
     bar = tqdm(total=n, desc="runs", disable=None if progress else True, leave=False)
     try:
         if backend == "vm":
-            out_vm = []
-            for i, law in enumerate(laws):
+            out_vm: list[Any] = []
+            for i, law in enumerate(runs):
                 res = simulate(loop, law, tf=tf, delay=delays[i],
                                numerics=nm.with_(dt=dt, backend="vm"), x0=x0s[i],
                                xm0=xm0s[i], command=command)
@@ -169,7 +171,7 @@ def simulate_batch(
 def _run_batches(loop: AdaptiveLoop, runs: list[Law], delays: list[float],
                  x0s: list, xm0s: list, tf: float, dt: float, method: str,
                  width: int, threads: int,
-                 summarize: Callable | None, bar: object, command: object,
+                 summarize: Callable | None, bar: object, command: CommandLike,
                  weight_step: str = "exact") -> list:
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
 
@@ -216,7 +218,7 @@ class _Group:
 
 def _run_groups(groups: list[_Group], n: int, loop: AdaptiveLoop, runs: list[tuple],
                 dt: float, method: str, width: int, threads: int, summarize: Callable | None,
-                bar: object, command: object, weight_step: str) -> list:
+                bar: object, command: CommandLike, weight_step: str) -> list:
     """Advance every group in lock-step lanes of ``width``, ``threads`` at a time; each run's
     result (continued ones with their earlier signals in front)."""
     from concurrent.futures import ThreadPoolExecutor
@@ -316,7 +318,8 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     results = list(results)
     if not results:
         raise OcModInputError("results", "give at least one run")
-    loop = results[0].loop
+    recs = [resumable(r) for r in results]  # a clear error first for one that cannot go on
+    loop = recs[0][1]
     if any(r.loop is not loop for r in results):
         raise OcModInputError("results", "must all be runs of one loop")
     threads = (os.cpu_count() or 1) if threads is None else int(threads)
@@ -325,8 +328,8 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     shared: dict = {}
     plans = [extension(r, tf, shared) for r in results]
     groups: dict[tuple, _Group] = {}
-    for i, (res, (h, R_all, done)) in enumerate(zip(results, plans, strict=True)):
-        rec = res.resume
+    for i, (res, (h, R_all, done), (rec, _)) in enumerate(zip(results, plans, recs,
+                                                              strict=True)):
         key = (res.law.key, res.dt, res.method, rec.weight_step, rec.extended, done,
                id(rec.command), h.stepper.step.name())
         g = groups.get(key)
@@ -341,10 +344,10 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
         g.history.append(rec.checkpoint.history)
         g.before.append(rec.out)
     first = results[0]
-    commands = {id(r.resume.command): r.resume.command for r in results}
+    commands = {id(rec.command): rec.command for rec, _ in recs}
     if len(commands) > 1:
         raise OcModInputError("results", "must all share one command")
-    weight_steps = {r.resume.weight_step for r in results}
+    weight_steps = {rec.weight_step for rec, _ in recs}
     if len(weight_steps) > 1 or len({r.dt for r in results}) > 1 \
             or len({r.method for r in results}) > 1:
         raise OcModInputError("results", "must share one step, method and weight step")
@@ -353,6 +356,6 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     try:
         return _run_groups(list(groups.values()), len(results), loop, runs, first.dt,
                            first.method, width, threads, summarize, bar,
-                           first.resume.command, first.resume.weight_step)
+                           recs[0][0].command, recs[0][0].weight_step)
     finally:
         bar.close()

@@ -73,7 +73,7 @@ def build_loop(loop: AdaptiveLoop, law: Law | None, dt: float, n_steps: int, *, 
         raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
     dt = check_positive("dt", dt)
     if loop.actuators is not None and loop.actuators.dynamic:
-        lam = max(loop.actuators.bandwidth)
+        lam = max(loop.actuators.bandwidth or (0.0,))  # dynamic: it has one
         if lam * dt > STABILITY_LIMIT[method]:
             raise OcModInputError(
                 "dt", f"{dt:g} s is larger than the actuators allow: {method} on a {lam:g} /s "
@@ -127,8 +127,12 @@ def loop_stepper(loop: AdaptiveLoop, law: Law | None, *, method: str = "rk4",
     if exact:
         weight_step_of(loop, law)  # refuses a loop the exact OCM step cannot take
     fns = loop_functions(loop, law, extended=extended)
+    split = None
+    if exact:  # a law with an exact step has both (loop_functions)
+        assert fns.frozen is not None and fns.weights is not None
+        split = (fns.frozen, fns.weights)
     st = build_stepper(fns.rhs, fns.out, method=method, name=f"{_cname(loop)}_{law.name}", fns=fns,
-                       split=(fns.frozen, fns.weights) if exact else None)
+                       split=split)
     memo[key] = st
     return st
 

@@ -172,7 +172,7 @@ class Horizon:
         return self.n_steps + 1
 
     @property
-    def fns(self) -> object:
+    def fns(self) -> Any:
         """What the loop builder attached."""
         return self.stepper.fns
 
@@ -183,7 +183,7 @@ class Horizon:
 
 
 def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
-                  name: str = "loop", fns: object = None,
+                  name: str = "loop", fns: Any = None,
                   split: tuple[ca.Function, ca.Function] | None = None) -> Stepper:
     """One step of ``rhs`` by ``method``, every run setting a run-time input.
 
@@ -229,7 +229,7 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
     if split:  # Strang: half a weight step, the plant with the weights held, half again
         rhs, weights = split
         y0 = weights(y, R[:, 0], dt / 2, gamma, param)
-    ks = []
+    ks: list[ca.SX] = []
     # the tableau's weights times dt once per step, then one multiply-add per state and
     # stage (dt * (a k) would cost a multiply more each)
     for i, ci in enumerate(c):

@@ -166,7 +166,7 @@ class SimulationResult:
     build_s: float = 0.0
     run_s: float = 0.0
     meta: dict = field(default_factory=dict)
-    loop: AdaptiveLoop = field(default=None, repr=False, compare=False)
+    loop: AdaptiveLoop | None = field(default=None, repr=False, compare=False)
     weight_step: str = "exact"
     stiffness: float = 0.0
     stiffness_bound: float = 0.0

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
-from oc_mod.loops._inputs import evaluate_command
+from oc_mod.loops._inputs import CommandLike, evaluate_command
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.memo import cached
 from oc_mod.models.gtm_loop import gtm_loop
@@ -33,8 +33,8 @@ from oc_mod.validation import check_positive
 if TYPE_CHECKING:  # types for signatures only
     from oc_mod.sim.integrate import Horizon
 
-__all__ = ["Resume", "extend", "initial_state", "make_result", "resolve_loop", "simulate",
-           "stage_command"]
+__all__ = ["Resume", "extend", "initial_state", "make_result", "resolve_loop", "resumable",
+           "simulate", "stage_command"]
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class Resume:
 
     checkpoint: Checkpoint
     out: np.ndarray
-    command: object
+    command: CommandLike
     extended: bool
     weight_step: str
     backend: str
@@ -93,7 +93,7 @@ def _default_loop() -> AdaptiveLoop:
     return gtm_loop()
 
 
-def initial_state(loop: AdaptiveLoop, h: Horizon, x0: object = None, xm0: object = None,
+def initial_state(loop: AdaptiveLoop, h: Horizon, x0: Any = None, xm0: Any = None,
                   index: int | None = None) -> np.ndarray:
     """The closed loop's state at t = 0: ``[x0; actuators at rest; xm0; Theta = 0; J = 0]``.
 
@@ -132,7 +132,8 @@ def initial_state(loop: AdaptiveLoop, h: Horizon, x0: object = None, xm0: object
     return y0
 
 
-def stage_command(loop: AdaptiveLoop, h: Horizon, dt: float, command: object = None) -> np.ndarray:
+def stage_command(loop: AdaptiveLoop, h: Horizon, dt: float,
+                  command: CommandLike = None) -> np.ndarray:
     """The command at every stage time of every step, stages stacked (rows).
 
     Parameters
@@ -210,7 +211,7 @@ def make_result(out: np.ndarray, loop: AdaptiveLoop, h: Horizon, r: np.ndarray, 
 def simulate(loop: AdaptiveLoop | None = None, law: Law | None = None, *,
              tf: float | None = None, delay: float | None = None,
              numerics: Numerics | None = None, x0: object = None, xm0: object = None,
-             extended: bool = False, command: object = None) -> SimulationResult:
+             extended: bool = False, command: CommandLike = None) -> SimulationResult:
     """Simulate ``loop`` under one adaptive law.
 
     Parameters
@@ -290,8 +291,34 @@ def with_resume(res: SimulationResult, rec: Resume) -> SimulationResult:
     return res if not res.stable else replace(res, resume=rec)
 
 
+def resumable(res: SimulationResult) -> tuple[Resume, AdaptiveLoop]:
+    """``res``'s checkpoint and loop, or a clear error when it cannot be continued.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A run.
+
+    Returns
+    -------
+    (Resume, AdaptiveLoop)
+
+    Raises
+    ------
+    OcModInputError
+        It diverged, or keeps no checkpoint.
+    """
+    rec, loop = res.resume, res.loop
+    if rec is None or loop is None:
+        why = (f"it diverged at {res.diverged_at:g} s" if not res.stable else
+               "it keeps no checkpoint (loaded from a file, or a batch run whose buffers "
+               "were shared)")
+        raise OcModInputError("res", f"cannot be continued: {why}")
+    return rec, loop
+
+
 def extension(res: SimulationResult, tf: float, commands: dict | None = None
-              ) -> tuple[object, np.ndarray, int]:
+              ) -> tuple[Horizon, np.ndarray, int]:
     """What continuing ``res`` to ``tf`` needs: the longer run's horizon, its stage command
     and the number of steps already run (checks included).
 
@@ -309,13 +336,7 @@ def extension(res: SimulationResult, tf: float, commands: dict | None = None
     -------
     (Horizon, numpy.ndarray, int)
     """
-    rec = res.resume
-    if rec is None:
-        why = (f"it diverged at {res.diverged_at:g} s" if not res.stable else
-               "it keeps no checkpoint (loaded from a file, or a batch run whose buffers "
-               "were shared)")
-        raise OcModInputError("res", f"cannot be continued: {why}")
-    loop = res.loop
+    rec, loop = resumable(res)
     tf = check_positive("tf", tf)
     n_steps = n_steps_of(tf, res.dt)
     done = rec.checkpoint.n_run
@@ -355,13 +376,12 @@ def extend(res: SimulationResult, tf: float) -> SimulationResult:
         past its horizon.
     """
     h, R, done = extension(res, tf)
-    rec = res.resume
+    rec, loop = resumable(res)
     t1 = time.perf_counter()
     more, cp = run_horizon(h, None, R[:, done:], res.law.gain, res.law.parameter,
                            backend=rec.backend, start=rec.checkpoint)
     run_s = time.perf_counter() - t1
     out = np.hstack([rec.out, more])
-    loop = res.loop
     new = make_result(out, loop, h, R[:loop.n_command], law=res.law, delay=res.delay,
                       dt=res.dt, tf=float(tf), method=res.method, build_s=0.0,
                       run_s=res.run_s + run_s, meta=dict(res.meta), weight_step=rec.weight_step)

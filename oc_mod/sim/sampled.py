@@ -47,11 +47,12 @@ def plant_function(loop: AdaptiveLoop) -> ca.Function:
     n, na = loop.n, loop.n_actuator_states
     z, uc = ca.SX.sym("z", n + na), ca.SX.sym("uc_sat", loop.p)
     x, ua = z[:n], z[n:]
-    u_p = ua if na and not loop.actuators.ideal else uc  # what the plant receives
+    act = loop.actuators  # na > 0 only with actuators
+    u_p = ua if na and act is not None and not act.ideal else uc  # what the plant receives
     xdot_s, xs, us = loop.truth_expression()
     parts = [ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))]
-    if na:
-        parts.append(loop.actuators.state_rate(uc, ua))  # eq. (84), rate-limited
+    if na and act is not None:
+        parts.append(act.state_rate(uc, ua))  # eq. (84), rate-limited
     return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
 
 

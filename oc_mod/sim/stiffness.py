@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 
@@ -32,7 +32,24 @@ from oc_mod.symbolic import derive_fast_limit
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
 
-V = TypeVar("V")
+
+
+class Judged(Protocol):
+    """What :func:`confirm` reads of a verdict (a dataclass: it returns a changed copy)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+    @property
+    def stable(self) -> bool: ...
+
+    @property
+    def near_bound(self) -> bool: ...
+
+    @property
+    def past_bound(self) -> bool: ...
+
+
+V = TypeVar("V", bound=Judged)
 
 __all__ = ["HALVINGS", "NEAR", "ORDERS", "STIFF_DECAY", "confirm", "decay_ratio", "stiffness_bound",
            "stiffness_ratio", "weight_step_order"]

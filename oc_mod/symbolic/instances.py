@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -78,8 +79,9 @@ def nudged(inst: Instance, ulps: int) -> Instance:
             y = np.nextafter(y, np.inf if ulps > 0 else -np.inf)
         return np.where(np.asarray(x) == 0, x, y)  # a zero is structure (B = [0; 1]), kept
 
-    return replace(inst, **{f.name: nudge(getattr(inst, f.name)) for f in fields(inst)
-                            if f.name not in ("n", "m", "p", "key")})
+    changes: dict[str, Any] = {f.name: nudge(getattr(inst, f.name)) for f in fields(inst)
+                               if f.name not in ("n", "m", "p", "key")}
+    return replace(inst, **changes)
 
 
 def _spd(rng: np.random.Generator, k: int) -> np.ndarray:

@@ -28,13 +28,17 @@ import platform
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
+import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.sim.backends.compiled import cached_library, find_compiler, is_clang
 from oc_mod.sim.backends.emit import batch_source
+
+if TYPE_CHECKING:  # the step type, for signatures only (integrate.py does not import this)
+    from oc_mod.sim.integrate import Stepper
 
 __all__ = ["BATCH_FLAGS", "STEP_COMPILERS", "BatchRun", "BatchStepper", "batch_source",
            "batch_stepper", "step_flags"]
@@ -217,11 +221,12 @@ class BatchStepper:
                       Rc.shape[0], stats.ctypes.data, hist.ctypes.data, H, first.ctypes.data,
                       w.ctypes.data, ctypes.byref(head))
         order = (head.value + np.arange(H)) % H if H else np.zeros(0, dtype=int)
-        past = [hist[order[:lengths[b]], :, b].copy() for b in range(self.width)]
-        return BatchRun(s, out, stats[0], stats[1], tuple(past))
+        kept_inputs = [hist[order[:lengths[b]], :, b].copy() for b in range(self.width)]
+        return BatchRun(s, out, stats[0], stats[1], tuple(kept_inputs))
 
 
-def batch_stepper(step: object, width: int = 8, *, flags: tuple[str, ...] = BATCH_FLAGS,
+def batch_stepper(step: Stepper | ca.Function, width: int = 8, *,
+                  flags: tuple[str, ...] = BATCH_FLAGS,
                   compiler: str | None = None) -> BatchStepper:
     """Compile (once per hash) and load the batch library of ``step``.
 
@@ -254,24 +259,25 @@ def batch_stepper(step: object, width: int = 8, *, flags: tuple[str, ...] = BATC
     """
     cc = compiler or find_compiler(STEP_COMPILERS)  # a clear error first, even when cached
     flags = step_flags(cc, flags)
-    kept = getattr(step, "libraries", None)  # a Stepper's loaded libraries
-    key = (width, flags, cc)
-    if kept is not None:
+    kept, key = None, (width, flags, cc)
+    if not isinstance(step, ca.Function):  # a Stepper: its loaded libraries are kept with it
+        kept = step.libraries
         hit = kept.get(key)
         if hit is not None:
             return hit
-        step = step.step  # type: ignore[attr-defined]
-    src = batch_source(step, width)
+        step = step.step
+    fn: ca.Function = step
+    src = batch_source(fn, width)
 
     def write(folder: Path) -> Path:
         (folder / "batch.c").write_text(src)
         return folder / "batch.c"
 
     def load(lib: Path) -> BatchStepper:
-        return BatchStepper(lib, width, step.size1_in(0), step.size1_in(1),
-                            step.size1_out(1), False, step.size1_out(2), step.size1_in(2))
+        return BatchStepper(lib, width, fn.size1_in(0), fn.size1_in(1),
+                            fn.size1_out(1), False, fn.size1_out(2), fn.size1_in(2))
 
-    stepper, _, built = cached_library(f"batch_{step.name()}_w{width}", (src, _processor()),
+    stepper, _, built = cached_library(f"batch_{fn.name()}_w{width}", (src, _processor()),
                                        write, load, compiler=cc, flags=flags)
     stepper.built = built
     if kept is not None:

@@ -56,8 +56,8 @@ class CompilerNotFoundError(OcModEnvironmentError):
         super().__init__("C compiler", f"none found (looked for {tried}); install gcc or set "
                          "CC, or use the CasADi virtual machine")
 
-    def __reduce__(self) -> tuple[type, tuple[str]]:
-        return (type(self), ())
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:  # type: ignore[override]
+        return (type(self), ())  # type: ignore[return-value]  # __init__ rebuilds the text
 
 
 def find_compiler(prefer: tuple[str, ...] = ("cc", "gcc", "clang")) -> str:
@@ -197,7 +197,7 @@ def _request(key: Iterable[str], compiler: str, flags: tuple[str, ...]) -> str:
     """The SHA-256 of everything a library is built from: its name's hash, and the key
     compiled into it (:data:`KEY_SYMBOL`)."""
     h = hashlib.sha256()
-    for part in (*key, Path(compiler).name, " ".join(flags), ca.__version__, _LAYOUT):
+    for part in (*key, Path(compiler).name, " ".join(flags), ca.CasadiMeta.version(), _LAYOUT):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
