@@ -36,6 +36,8 @@ from oc_mod.sim.build import build_loop
 from oc_mod.sim.integrate import carried_state
 from oc_mod.sim.run import stage_command
 
+GTM = gtm_loop()
+
 
 def main() -> None:
     ap = argparse.ArgumentParser()
@@ -109,12 +111,12 @@ def main() -> None:
           f"every signal of {W} runs: {diff:.1e}")
 
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
-    tdm_curve(None, OCM(60.0), nus[:1], executor="lockstep", progress=False)  # build outside
+    tdm_curve(GTM, OCM(60.0), nus[:1], executor="lockstep", progress=False)  # build outside
     curve = []
     for ex, kw in (("serial", {"numerics": Numerics(backend="compiled")}),
                    ("process", {"workers": 2}),
                    ("lockstep", {"workers": 2})):
-        t, r = best_of(lambda ex=ex, kw=kw: tdm_curve(None, OCM(60.0), nus, executor=ex,
+        t, r = best_of(lambda ex=ex, kw=kw: tdm_curve(GTM, OCM(60.0), nus, executor=ex,
                                                    progress=False, **kw), max(1, args.repeat // 2))
         curve.append((ex, t, [row["tdm_s"] for row in r], sum(row["evaluations"] for row in r)))
     print(f"\nFig. 16 curve (Gamma 60, nu 0.1..1), best of {max(1, args.repeat // 2)}:")

@@ -31,6 +31,8 @@ from oc_mod.models.gtm import SurfaceActuators, Trim, damaged_gtm, symmetric_par
 from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.compiled import DEFAULT_FLAGS, find_compiler
 
+GTM = gtm_loop()
+
 HERE = Path(__file__).resolve().parent
 LAW = OCM(2580.0, 0.1)
 
@@ -106,11 +108,11 @@ def main() -> None:
         print(f"| {dt:g} | {sp:.3f} | {vm:.3f} ({vmr:.3f}) | {c:.4f} ({cr:.4f}) | {pl:.4f} | "
               f"{sp / c:.0f} | {cr / pl:.2f} | {diff:.1e} |")
 
-    tasks = [TDMTask(MRAC(60.0))] + [TDMTask(OCM(60.0, round(0.1 * i, 10)))
+    tasks = [TDMTask(GTM, MRAC(60.0))] + [TDMTask(GTM, OCM(60.0, round(0.1 * i, 10)))
                                        for i in range(1, 11)]
     for b in ("vm", "compiled"):  # warm: build and compile every Function once
-        run_sweep(tdm_task, [TDMTask(OCM(60.0, 0.5), numerics=Numerics(backend=b)),
-                             TDMTask(MRAC(60.0), numerics=Numerics(backend=b))],
+        run_sweep(tdm_task, [TDMTask(GTM, OCM(60.0, 0.5), numerics=Numerics(backend=b)),
+                             TDMTask(GTM, MRAC(60.0), numerics=Numerics(backend=b))],
                   executor="serial", progress=False)
     print(f"\nFig. 16 curve: {len(tasks)} delay margins (RK4, dt 0.005 s, 1 ms bisection), "
           f"{os.cpu_count()} cores, libraries already compiled\n")
@@ -118,7 +120,7 @@ def main() -> None:
     print("|---|---|---|---|")
     results = {}
     for b in ("vm", "compiled"):
-        tb = [TDMTask(t.law, numerics=Numerics(backend=b)) for t in tasks]
+        tb = [TDMTask(GTM, t.law, numerics=Numerics(backend=b)) for t in tasks]
         t0 = time.perf_counter()
         ser = run_sweep(tdm_task, tb, executor="serial", progress=False)
         t_ser = time.perf_counter() - t0

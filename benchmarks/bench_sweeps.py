@@ -16,13 +16,16 @@ import time
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.laws import MRAC, OCM
+from oc_mod.models import gtm_loop
+
+GTM = gtm_loop()
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, default=os.cpu_count())
     args = ap.parse_args()
-    tasks = [TDMTask(MRAC(60.0))] + [TDMTask(OCM(60.0, round(0.1 * i, 10)))
+    tasks = [TDMTask(GTM, MRAC(60.0))] + [TDMTask(GTM, OCM(60.0, round(0.1 * i, 10)))
                                        for i in range(1, 11)]
     t0 = time.perf_counter()
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)

@@ -11,6 +11,8 @@ from oc_mod.numerics import Numerics
 from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.build import build_loop
 
+GTM = gtm_loop()
+
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 
 LAWS = [None, MRAC(60.0), SigmaMod(60.0, 0.1),
@@ -31,10 +33,10 @@ def test_every_lane_equals_its_single_compiled_run():
     # 5 kinds mixed in one call, 11 OCM runs: a full group of 8 and a padded one of 3
     gammas = np.linspace(400.0, 2580.0, 11)
     laws = LAWS + [OCM(float(g), 0.1 + 0.05 * i) for i, g in enumerate(gammas)]
-    batch = simulate_batch(None, laws, tf=8.0, delay=0.02)
+    batch = simulate_batch(GTM, laws, tf=8.0, delay=0.02)
     assert all(r.meta["backend"] == "batch" for r in batch)
     for law, res in zip(laws, batch, strict=True):
-        _same(simulate(None, law, tf=8.0, delay=0.02, numerics=Numerics(backend="compiled")), res)
+        _same(simulate(GTM, law, tf=8.0, delay=0.02, numerics=Numerics(backend="compiled")), res)
 
 
 @needs_cc
@@ -42,10 +44,10 @@ def test_per_run_delays_and_initial_states():
     delays = [0.0, 0.013, 0.05, 0.1, 0.1205]
     x0 = np.array([[0.01 * i, 0.0, -0.005 * i] + [0.0] * 6 for i in range(5)])
     law = OCM(60.0, 0.5)
-    batch = simulate_batch(None, [law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
+    batch = simulate_batch(GTM, [law] * 5, tf=6.0, delay=delays, x0=x0, width=4)
     for i, res in enumerate(batch):
         # each lane its own delay history, as simulate keeps it
-        ref = simulate(None, law, tf=6.0, delay=delays[i], x0=x0[i],
+        ref = simulate(GTM, law, tf=6.0, delay=delays[i], x0=x0[i],
                        numerics=Numerics(backend="compiled"))
         _same(ref, res)
         assert res.delay == delays[i]
@@ -73,8 +75,8 @@ def test_summaries_reuse_buffers_without_mixing_runs():
     def summary(res):
         return float(np.max(np.abs(res["p"]))), float(res["tracking_error_l2"][-1])
 
-    full = simulate_batch(None, laws, tf=5.0, width=4, threads=2)
-    short = simulate_batch(None, laws, tf=5.0, width=4, threads=2, summarize=summary)
+    full = simulate_batch(GTM, laws, tf=5.0, width=4, threads=2)
+    short = simulate_batch(GTM, laws, tf=5.0, width=4, threads=2, summarize=summary)
     assert short == [summary(r) for r in full]
     assert len(set(short)) == len(laws)
 
@@ -82,15 +84,15 @@ def test_summaries_reuse_buffers_without_mixing_runs():
 def test_bad_batch_inputs_are_named():
     law = OCM(60.0, 0.1)
     with pytest.raises(OcModInputError, match="delay"):
-        simulate_batch(None, [law] * 3, delay=[0.0, 0.1])
+        simulate_batch(GTM, [law] * 3, delay=[0.0, 0.1])
     with pytest.raises(OcModInputError, match=r"x0\[1\]"):
-        simulate_batch(None, [law] * 2, x0=[[0.0] * 9, [0.0, np.nan] + [0.0] * 7])
+        simulate_batch(GTM, [law] * 2, x0=[[0.0] * 9, [0.0, np.nan] + [0.0] * 7])
     with pytest.raises(OcModInputError, match="laws"):
-        simulate_batch(None, [])
+        simulate_batch(GTM, [])
     with pytest.raises(OcModInputError, match="threads"):
-        simulate_batch(None, [law], threads=0)
+        simulate_batch(GTM, [law], threads=0)
     with pytest.raises(OcModInputError, match="backend"):
-        simulate_batch(None, [law], numerics=Numerics(backend="gpu"))
+        simulate_batch(GTM, [law], numerics=Numerics(backend="gpu"))
     f = build_loop(gtm_loop(), OCM(), 0.005, 2).step
     with pytest.raises(OcModInputError, match="width"):
         cb.batch_source(f, 6)
@@ -181,8 +183,8 @@ def test_lockstep_fig16_curve_equals_the_serial_compiled_curve():
     from oc_mod.analysis.delay_margin import tdm_curve
 
     kw = {"resolution": 4e-3, "progress": False}
-    lock = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="lockstep", **kw)
-    serial = tdm_curve(None, OCM(60.0), [0.2, 0.6, 1.0], executor="serial",
+    lock = tdm_curve(GTM, OCM(60.0), [0.2, 0.6, 1.0], executor="lockstep", **kw)
+    serial = tdm_curve(GTM, OCM(60.0), [0.2, 0.6, 1.0], executor="serial",
                        numerics=Numerics(backend="compiled"), **kw)
     assert [r["backend"] for r in lock] == ["batch"] * 3
     for a, b in zip(lock, serial, strict=True):
@@ -203,7 +205,7 @@ def test_campaign_command_rows_match_single_runs(tmp_path, capsys):
     assert [(r["gamma"], r["delay"]) for r in rows] == [(500.0, 0.0), (500.0, 0.02),
                                                         (1000.0, 0.0), (1000.0, 0.02)]
     for r in rows:
-        ref = simulate(None, OCM(r["gamma"], 0.1), tf=3.0, delay=r["delay"],
+        ref = simulate(GTM, OCM(r["gamma"], 0.1), tf=3.0, delay=r["delay"],
                        numerics=Numerics(backend="compiled" if shutil.which("gcc") else "vm")
                        ).metrics()
         for key in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s", "tracking_error_l2",

@@ -24,6 +24,8 @@ from oc_mod.sim.backends import batch as cb
 from oc_mod.sim.backends import compiled as cc
 from oc_mod.sim.build import build_loop
 
+GTM = gtm_loop()
+
 needs_cc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 STRICT = "-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
 
@@ -48,7 +50,7 @@ def _python_controller(loop, law, dt, sensors, p, weight_step="exact"):
 def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law):
     out = tmp_path / "ctrl"
     ws = "coupled" if isinstance(law, Projected) else "exact"  # no closed form under Proj
-    write_controller(out, law=law, numerics=Numerics(dt=0.005, weight_step=ws))
+    write_controller(out, loop=GTM, law=law, numerics=Numerics(dt=0.005, weight_step=ws))
     r = subprocess.run(["make", "-C", str(out), "CC=gcc", f"CFLAGS={STRICT}"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -89,7 +91,7 @@ def test_codegen_refuses_a_user_folder(tmp_path, capsys):
     assert (tmp_path / "notes.txt").read_text() == "mine"
     assert (tmp_path / "oc_mod_controller.h").exists()
     with pytest.raises(OcModInputError, match="law"):
-        write_controller(tmp_path / "x", law="lms")
+        write_controller(tmp_path / "x", loop=GTM, law="lms")
 
 
 @needs_cc
@@ -97,8 +99,8 @@ def test_codegen_refuses_a_user_folder(tmp_path, capsys):
                                  EpsMod(800.0, 0.1), OCM(2580.0, 0.1)],
                          ids=["baseline", "mrac", "sigma", "eps1", "ocm"])
 def test_compiled_simulation_matches_the_virtual_machine(law):
-    vm = simulate(None, law, tf=10.0, delay=0.02)
-    c = simulate(None, law, tf=10.0, delay=0.02, numerics=Numerics(backend="compiled"))
+    vm = simulate(GTM, law, tf=10.0, delay=0.02)
+    c = simulate(GTM, law, tf=10.0, delay=0.02, numerics=Numerics(backend="compiled"))
     assert c.meta["backend"] == "compiled"
     for name, v in vm.signals.items():
         scale = max(1.0, float(np.max(np.abs(v))))
@@ -141,23 +143,23 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
         cc.find_compiler()
     with pytest.raises(cc.CompilerNotFoundError):
-        simulate(None, None, tf=1.0, numerics=Numerics(backend="compiled"))
+        simulate(GTM, None, tf=1.0, numerics=Numerics(backend="compiled"))
     monkeypatch.setattr(cc, "_WARNED", False)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         assert cc.resolve_backend("auto") == "vm"
         assert cc.resolve_backend("auto") == "vm"
-        res = simulate(None, None, tf=1.0, numerics=Numerics(backend="auto"))
+        res = simulate(GTM, None, tf=1.0, numerics=Numerics(backend="auto"))
     assert res.meta["backend"] == "vm"
     msgs = [str(x.message) for x in w if issubclass(x.category, RuntimeWarning)]
     assert len(msgs) == 1 and "virtual machine" in msgs[0]
     from oc_mod.analysis.gain_limit import gain_limit
 
-    assert gain_limit(None, OCM(), gamma_cap=4.0).backend == "vm"
+    assert gain_limit(GTM, OCM(), gamma_cap=4.0).backend == "vm"
     # the lock-step batches: the same error, and the same single warning on fallback
     law = OCM(60.0, 0.1)
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):
-        simulate_batch(None, [law], tf=1.0, numerics=Numerics(backend="compiled"))
+        simulate_batch(GTM, [law], tf=1.0, numerics=Numerics(backend="compiled"))
     s = ca.SX.sym("s")
     with pytest.raises(cc.CompilerNotFoundError):
         cb.batch_stepper(ca.Function("toy", [s, ca.SX.sym("R"), ca.SX.sym("D")],
@@ -165,7 +167,7 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     monkeypatch.setattr(cc, "_WARNED", False)
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
-        res = simulate_batch(None, [law, None], tf=1.0)
+        res = simulate_batch(GTM, [law, None], tf=1.0)
     assert [r.meta["backend"] for r in res] == ["vm", "vm"]
     assert sum(issubclass(x.category, RuntimeWarning) for x in w) == 1
 

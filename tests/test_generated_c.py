@@ -13,6 +13,9 @@ import pytest
 import oc_mod
 from oc_mod.app.cli import main
 from oc_mod.laws import OCM
+from oc_mod.models import gtm_loop
+
+GTM = gtm_loop()
 
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wmissing-prototypes",
           "-Wmissing-declarations", "-Wconversion", "-Wshadow", "-Wdouble-promotion"]
@@ -22,7 +25,7 @@ SOURCES = ["main.c", "oc_mod_controller.c", "oc_mod_ctrl.c"]
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp("ctrl") / "c"
-    oc_mod.write_controller(out, law=OCM())
+    oc_mod.write_controller(out, loop=GTM, law=OCM())
     return out
 
 
@@ -121,8 +124,8 @@ def test_sanitizers_and_valgrind_find_nothing(generated, tmp_path):
 
 def test_the_stack_use_is_measured_and_the_workspace_option_moves_temporaries(tmp_path):
     a, b = tmp_path / "stack", tmp_path / "ws"
-    oc_mod.write_controller(a, law=OCM())
-    oc_mod.write_controller(b, law=OCM(), temporaries="workspace")
+    oc_mod.write_controller(a, loop=GTM, law=OCM())
+    oc_mod.write_controller(b, loop=GTM, law=OCM(), temporaries="workspace")
     ha, hb = (p / "oc_mod_controller.h" for p in (a, b))
     assert "Stack: at most" in ha.read_text() and "bytes per call" in ha.read_text()
     assert "caller's workspace" in hb.read_text()

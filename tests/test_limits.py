@@ -22,7 +22,10 @@ from oc_mod.app.cli import main
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
 from oc_mod.laws import OCM
 from oc_mod.limits import check_run_memory, memory_budget, run_memory
+from oc_mod.models import gtm_loop
 from oc_mod.outputs import atomic_folder, atomic_write_text, check_writable
+
+GTM = gtm_loop()
 
 
 def _cli(*args, env=None, timeout=120, preexec_fn=None):
@@ -330,7 +333,7 @@ def test_an_interrupted_codegen_leaves_no_folder(tmp_path, monkeypatch):
 
     monkeypatch.setattr(embed, "_stack_use", interrupted)  # after the source is written
     with pytest.raises(KeyboardInterrupt):
-        embed.write_controller(tmp_path / "c", law=OCM())
+        embed.write_controller(tmp_path / "c", loop=GTM, law=OCM())
     assert list(tmp_path.iterdir()) == []
 
 
@@ -338,7 +341,7 @@ def test_a_saved_result_is_written_whole(tmp_path, monkeypatch):
     from oc_mod import simulate
     from oc_mod.sim.result import SimulationResult
 
-    res = simulate(None, None, tf=0.1)
+    res = simulate(GTM, None, tf=0.1)
     path = res.save(tmp_path / "run.npz")
     back = SimulationResult.load(path)
     assert back.tf == res.tf and list(tmp_path.iterdir()) == [path]

@@ -143,7 +143,7 @@ def test_every_backend_and_the_batch_agree():
 
 
 def test_delay_margin_serial_pool_dask_and_lockstep(executors):
-    tasks = [TDMTask(OCM(50.0, nu), resolution=4e-3, loop=LOOP) for nu in (0.2, 1.0)]
+    tasks = [TDMTask(LOOP, OCM(50.0, nu), resolution=4e-3) for nu in (0.2, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
     pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
     dask = run_sweep(tdm_task, tasks, executor=executors["dask"], progress=False)

@@ -29,7 +29,7 @@ NUS = [round(0.1 * i, 10) for i in range(1, 11)]
 @needs_cc
 @pytest.mark.parametrize("gamma", [60.0, 1e3, 1e5])
 def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
-    rows = tdm_curve(None, OCM(gamma), NUS, executor="lockstep", progress=False)
+    rows = tdm_curve(GTM, OCM(gamma), NUS, executor="lockstep", progress=False)
     for r in rows:
         assert r["status"] == "margin", r
         assert r["upper_s"] - r["lower_s"] <= r["resolution_s"] + 1e-12
@@ -38,7 +38,7 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
         assert r["verdict_at_upper"] in ("growing oscillation", "saturated oscillation",
                                          "sustained oscillation", "diverged")
         assert r["horizon_at_lower"] >= 35.0 and r["limited_by"] == "loop"
-        c = check_margin(TDMTask(OCM(gamma, r["nu"])).probe(), r, factor=3.0)
+        c = check_margin(TDMTask(GTM, OCM(gamma, r["nu"])).probe(), r, factor=3.0)
         assert c["agrees"], (r["nu"], c)
     assert rows[-1]["tdm_s"] > rows[0]["tdm_s"]  # Fig. 16: the margin grows with nu
     if gamma >= 1e4:
@@ -53,8 +53,8 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
 @needs_cc
 def test_gtm_margin_at_a_large_gain_tends_to_the_linear_theory_as_the_step_shrinks():
     lin = fast_limit_margin(GTM, 0.9).tau  # 0.15617 s
-    margins = [tdm_task(TDMTask(OCM(1e5, 0.9), numerics=Numerics(dt=dt), resolution=5e-4))["tdm_s"]
-               for dt in (0.005, 0.0025, 0.00125)]
+    margins = [tdm_task(TDMTask(GTM, OCM(1e5, 0.9), numerics=Numerics(dt=dt),
+                                resolution=5e-4))["tdm_s"] for dt in (0.005, 0.0025, 0.00125)]
     # measured 0.15344, 0.15469, 0.15531 s: the gap halves with the step (first order, the
     # delay's sampling), and the extrapolation to dt = 0 lands on the theory
     assert margins[0] < margins[1] < margins[2] <= lin + 5e-4
@@ -68,7 +68,7 @@ def test_gtm_margin_at_a_large_gain_tends_to_the_linear_theory_as_the_step_shrin
 @pytest.mark.parametrize(("gamma", "nu"), [(1e4, 0.5), (1e5, 1.0)])
 def test_benchmark_margins_agree_with_long_runs_and_the_linear_theory(make, gamma, nu):
     loop = make()
-    task = TDMTask(OCM(gamma, nu), loop=loop)
+    task = TDMTask(loop, OCM(gamma, nu))
     r = tdm_task(task)
     assert r["status"] == "margin"
     assert check_margin(task.probe(), r)["agrees"]
@@ -85,16 +85,16 @@ def test_an_endless_command_is_cut_and_said_or_refused():
     loop = AdaptiveLoop.matched([[1.0]], [[1.0]], [[-1.0]], [[1.0]], basis=lambda x: x,
                                 theta_star=np.array([[0.5]]), command=_square, tf=30.0,
                                 name="square")
-    r = tdm_task(TDMTask(OCM(100.0, 0.3), loop=loop, resolution=0.01))
+    r = tdm_task(TDMTask(loop, OCM(100.0, 0.3), resolution=0.01))
     assert r["scenario"].startswith("built: the loop's command up to 15 s")
     assert r["status"] == "margin" and r["tdm_s"] > 0.05  # not 0.0 from one run
     assert r["evaluations"] > 2
     own = loop.replace(robustness=Robustness(command=_square))
     with pytest.raises(OcModInputError, match=r"command: .*not over before the judged tail"):
-        tdm_task(TDMTask(OCM(100.0, 0.3), loop=own))
+        tdm_task(TDMTask(own, OCM(100.0, 0.3)))
     # the remedy the message names works
     fixed = loop.replace(robustness=Robustness(command=QuietAfter(_square, 15.0)))
-    assert tdm_task(TDMTask(OCM(100.0, 0.3), loop=fixed, resolution=0.01))["tdm_s"] == \
+    assert tdm_task(TDMTask(fixed, OCM(100.0, 0.3), resolution=0.01))["tdm_s"] == \
         r["tdm_s"]
 
 
@@ -113,8 +113,8 @@ def test_gain_limits_state_their_criterion_and_both_hold_from_long_runs():
     from oc_mod.analysis.delay_margin import LoopProbe
     from oc_mod.analysis.margin_check import long_run
 
-    osc = gain_limit(None, MRAC(), kind="oscillation")
-    stab = gain_limit(None, MRAC(), kind="stability")
+    osc = gain_limit(GTM, MRAC(), kind="oscillation")
+    stab = gain_limit(GTM, MRAC(), kind="stability")
     assert osc.criterion == "oscillation" and stab.criterion == "stability"
     assert osc.status == stab.status == "limit"
     assert osc.gamma_max == pytest.approx(54.4, abs=0.05)  # the high-frequency share's 0.25

@@ -137,13 +137,13 @@ def test_gain_limits_are_the_loops_at_either_step():
     weights its 'limit' is RK4's, found only after confirming at smaller steps, and flagged
     as the integrator's (measured 39821 at 5 ms, 20019 at 10 ms: Gamma dt about 200)."""
     for dt in (0.005, 0.01):
-        mrac = gain_limit(None, MRAC(), numerics=Numerics(dt=dt))
+        mrac = gain_limit(GTM, MRAC(), numerics=Numerics(dt=dt))
         assert mrac.gamma_max == pytest.approx(54.4, rel=0.01) and mrac.limited_by == "loop"
         assert "oscillation" in mrac.reason
-        ocm = gain_limit(None, OCM(), numerics=Numerics(dt=dt))
+        ocm = gain_limit(GTM, OCM(), numerics=Numerics(dt=dt))
         assert ocm.gamma_max is None and ocm.searched_up_to == 1e7 and ocm.limited_by == "loop"
         assert ocm.stiffness < 1.0  # half the exact step's bound
-    coupled = gain_limit(None, OCM(), numerics=Numerics(weight_step="coupled", dt=0.01))
+    coupled = gain_limit(GTM, OCM(), numerics=Numerics(weight_step="coupled", dt=0.01))
     assert coupled.limited_by == "integrator" and coupled.gamma_max > 1e4
     assert coupled.stiffness > 2.785  # RK4's bound, passed at the failing gain
 
@@ -170,7 +170,7 @@ def test_gain_limit_confirms_below_its_answer(monkeypatch):
 
 
 def test_sweep_same_results_serial_process_and_dask(executors):
-    tasks = [TDMTask(OCM(20.0, nu), numerics=Numerics(dt=0.002), resolution=5e-3, loop=SCALAR)
+    tasks = [TDMTask(SCALAR, OCM(20.0, nu), numerics=Numerics(dt=0.002), resolution=5e-3)
              for nu in (0.3, 0.6, 1.0)]
     serial = run_sweep(tdm_task, tasks, executor="serial", progress=False)
     pool = run_sweep(tdm_task, tasks, executor=executors["process"], progress=False)
@@ -210,7 +210,7 @@ def test_bad_sweep_inputs():
     with pytest.raises(OcModInputError, match="delay"):
         LoopProbe(SCALAR)(-0.1)
     with pytest.raises(OcModInputError, match="nu"):
-        tdm_curve(None, OCM(10.0), [0.0], executor="serial", progress=False)
+        tdm_curve(GTM, OCM(10.0), [0.0], executor="serial", progress=False)
     with pytest.raises(OcModInputError, match="resolution"):
         search_margin(LoopProbe(SCALAR), resolution=0.0)
 
@@ -222,7 +222,7 @@ def test_scalar_margin_at_large_gains_is_the_loops(gamma):
     loop); RK4 on the weights reported 0.2156 s at 1e3 and 0.0444 s at 3e3 at dt = 1 ms.
     With the exact weight step: 0.2731 s at each gain (measured), the verdict the loop's."""
     loop = scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0)
-    r = tdm_task(TDMTask(OCM(gamma, 0.5), numerics=Numerics(dt=1e-3), loop=loop))
+    r = tdm_task(TDMTask(loop, OCM(gamma, 0.5), numerics=Numerics(dt=1e-3)))
     assert abs(r["tdm_s"] - math.acos(0.75) / math.sqrt(7.0)) < 2e-3
     assert r["limited_by"] == "loop" and r["weight_step"] == "exact"
     assert r["stiffness_ratio"] < 1.0

@@ -23,6 +23,8 @@ from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, damaged_gtm
 from oc_mod.numerics import Numerics
 
+GTM = gtm_loop()
+
 X0 = np.r_[0.05, 0.02, -0.03, np.zeros(6)]
 QUIET = PitchDoublets(count=0)
 LINEAR = gtm_loop(command=QUIET, saturation=False)
@@ -146,9 +148,9 @@ def test_delay_buffer_against_method_of_steps(tau, tf, dts):
 
 
 def test_delay_changes_the_response_and_zero_delay_is_no_delay():
-    a = simulate(None, None, tf=5.0)
-    b = simulate(None, None, tf=5.0, delay=1e-12)
-    c = simulate(None, None, tf=5.0, delay=0.1)
+    a = simulate(GTM, None, tf=5.0)
+    b = simulate(GTM, None, tf=5.0, delay=1e-12)
+    c = simulate(GTM, None, tf=5.0, delay=0.1)
     assert np.max(np.abs(a["p"] - b["p"])) < 1e-9
     assert np.max(np.abs(a["p"] - c["p"])) > 0.1
 
@@ -214,7 +216,7 @@ def test_divergence_is_reported_without_nan():
 
 
 def test_save_load_roundtrip(tmp_path):
-    res = simulate(None, SECTION_IV["ocm"], tf=2.0)
+    res = simulate(GTM, SECTION_IV["ocm"], tf=2.0)
     p = res.save(tmp_path / "run")
     assert p.suffix == ".npz"
     back = SimulationResult.load(p)
@@ -237,19 +239,22 @@ def test_save_load_roundtrip(tmp_path):
 ])
 def test_bad_simulation_parameters(kwargs, param):
     with pytest.raises(OcModInputError) as info:
-        simulate(None, None, **{"tf": 1.0, **kwargs})
+        simulate(GTM, None, **{"tf": 1.0, **kwargs})
     assert info.value.parameter == param
 
 
 def test_bad_law_and_models():
     with pytest.raises(OcModInputError, match="law"):
-        simulate(None, "mrac", tf=1.0)
+        simulate(GTM, "mrac", tf=1.0)
     with pytest.raises(OcModInputError, match="loop"):
         simulate(MRAC(60.0), tf=1.0)
     with pytest.raises(OcModInputError, match="loop"):
         simulate(42)
+    # the Python API has no default loop (the command line's is chosen in app/)
+    with pytest.raises(OcModInputError, match=r"loop: is missing.*gtm_loop\(\)"):
+        simulate(None, MRAC(60.0))  # type: ignore[arg-type]
     with pytest.raises(OcModInputError, match="Gamma"):
-        simulate(None, MRAC(np.eye(35)), tf=1.0)
+        simulate(GTM, MRAC(np.eye(35)), tf=1.0)
     with pytest.raises(OcModInputError, match="A12"):
         dataclasses.replace(damaged_gtm(), A12=np.zeros((3, 5)))
     with pytest.raises(OcModInputError, match="B1"):

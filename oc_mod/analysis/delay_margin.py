@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from oc_mod.analysis.delay_search import (
@@ -29,6 +30,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.run import check_loop
 from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -44,29 +46,30 @@ class TDMTask:
 
     Parameters
     ----------
+    loop : AdaptiveLoop
+        The loop.
     law : Law
         The law and its gains (not :class:`~oc_mod.laws.FastLimit`).
-    numerics : Numerics or None
+    numerics : Numerics, optional
         Step (the loop's robustness scenario's by default), method, weight step and
         backend (see :class:`LoopProbe`).
     resolution : float
         Bisection resolution, s.
     tau_max : float
         Largest delay tried, s.
-    loop : AdaptiveLoop or None
-        The loop (the damaged GTM by default).
     tf : float or None
         Horizon (the scenario's by default).
     """
 
+    loop: AdaptiveLoop
     law: Law
-    numerics: Numerics | None = None
+    numerics: Numerics = field(default_factory=Numerics)
     resolution: float = 1e-3
     tau_max: float = 2.0
-    loop: AdaptiveLoop | None = None
     tf: float | None = None
 
     def __post_init__(self) -> None:
+        check_loop(self.loop)
         law = as_law(self.law)
         if law.name == "fast_limit":
             raise OcModInputError("law", "the fast-adaptation limit's margin is the linear "
@@ -85,8 +88,7 @@ class TDMTask:
 
     def probe(self, backend: str | None = None) -> LoopProbe:
         """The probe of this task (``backend`` instead of the task's)."""
-        nm = self.numerics if backend is None else self.numerics.with_(  # type: ignore
-            backend=backend)
+        nm = self.numerics if backend is None else self.numerics.with_(backend=backend)
         return LoopProbe(self.loop, self.law, numerics=nm, tf=self.tf)
 
 
@@ -167,8 +169,8 @@ def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | No
 
     Parameters
     ----------
-    loop : AdaptiveLoop or None
-        The loop (None: the damaged GTM).
+    loop : AdaptiveLoop
+        The loop.
     law : Law or None
         The law and its gains (None: the baseline).
     numerics : Numerics, optional
@@ -186,8 +188,8 @@ def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | No
     -------
     Margin
     """
-    return _margin(TDMTask(as_law(law), numerics=numerics, resolution=resolution,
-                           tau_max=tau_max, loop=loop, tf=tf))
+    return _margin(TDMTask(loop, as_law(law), numerics=as_numerics(numerics),
+                           resolution=resolution, tau_max=tau_max, tf=tf))
 
 
 def _margin(task: TDMTask) -> Margin:
@@ -199,7 +201,7 @@ def _margin(task: TDMTask) -> Margin:
 
 def _wrap(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe) -> Margin:
     return Margin(probe.loop.name, task.law, r, probe.command[1], probe.scenario[0],
-                  probe.numerics.weight_step, backend)  # type: ignore[union-attr]
+                  probe.numerics.weight_step, backend)
 
 
 def tdm_task(task: TDMTask) -> dict[str, object]:
@@ -227,19 +229,23 @@ def tdm_task(task: TDMTask) -> dict[str, object]:
 
 
 def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = None, *,
-              executor: object = "process", workers: int | None = None, progress: bool = True,
-              **kw: object) -> list[dict[str, object]]:
+              numerics: Numerics | None = None, resolution: float = 1e-3,
+              tau_max: float = 2.0, tf: float | None = None,
+              executor: Executor | str = "process", workers: int | None = None,
+              progress: bool = True) -> list[dict[str, object]]:
     """Delay margin against the law's parameter (Fig. 16 for OCM), in parallel.
 
     Parameters
     ----------
-    loop : AdaptiveLoop or None
-        The loop (None: the damaged GTM).
+    loop : AdaptiveLoop
+        The loop.
     law : Law
         The law and its gains, e.g. ``OCM(gamma=2580)``.
     values : sequence of float, optional
         Values of the law's own parameter (``nu`` for OCM), one margin each; omitted (or
         a law without a parameter): the one margin of ``law`` as given.
+    numerics, resolution, tau_max, tf : optional
+        As for :func:`delay_margin`.
     executor : Executor, "process", "serial" or "lockstep", optional
         See :func:`oc_mod.analysis.sweep.run_sweep`. ``"lockstep"``: every value's search
         advanced together in this process, each round's runs one
@@ -249,8 +255,6 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
         Process-pool size (threads for ``"lockstep"``).
     progress : bool, optional
         Progress bar.
-    **kw
-        As for :func:`delay_margin`: ``numerics``, ``resolution``, ``tau_max``, ``tf``.
 
     Returns
     -------
@@ -260,7 +264,9 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
     law = as_law(law)
     laws = [law] if values is None or law.parameter_name is None else \
         [law.with_parameter(float(v)) for v in values]
-    tasks = [TDMTask(one, loop=loop, **kw) for one in laws]  # type: ignore[arg-type]
+    nm = as_numerics(numerics)
+    tasks = [TDMTask(loop, one, numerics=nm, resolution=resolution, tau_max=tau_max, tf=tf)
+             for one in laws]
     if executor == "lockstep":
         return _tdm_lockstep(tasks, workers, progress)
     return run_sweep(tdm_task, tasks, executor=executor, workers=workers, progress=progress,

@@ -42,7 +42,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
-from oc_mod.sim.run import resolve_loop, simulate
+from oc_mod.sim.run import check_loop, simulate
 from oc_mod.sim.stiffness import confirm
 from oc_mod.validation import check_positive
 
@@ -239,7 +239,7 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     Parameters
     ----------
     loop : AdaptiveLoop or None
-        The loop (None: the damaged GTM).
+        The loop.
     law : Law
         The law with its own parameter, e.g. ``OCM(nu=0.1)``; its ``gamma`` is searched
         for, not used.
@@ -267,7 +267,7 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     GainLimit
     """
 
-    loop = resolve_loop(loop)
+    loop = check_loop(loop)
     law = as_law(law)
     if not law.adapts:
         raise OcModInputError("law", f"must adapt a gain (MRAC, SigmaMod, EpsMod, OCM), got "

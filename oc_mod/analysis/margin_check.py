@@ -23,6 +23,7 @@ import numpy as np
 from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, saturated, tdm_curve
 from oc_mod.analysis.stability import _detrended
 from oc_mod.laws import OCM
+from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.sim.run import simulate
 from oc_mod.validation import check_positive
 
@@ -140,11 +141,13 @@ def _main() -> None:  # pragma: no cover - a command for the docs' figures
     ap.add_argument("--factor", type=float, default=3.0)
     args = ap.parse_args()
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
-    rows = tdm_curve(None, OCM(args.gamma), nus, executor="lockstep", progress=False)
+    gtm = gtm_loop()  # the figures of docs/robustness.md are the GTM's
+    rows = tdm_curve(gtm, OCM(args.gamma), nus, executor="lockstep", progress=False)
     print(f"| nu | status | tdm_s | upper_s | verdict at upper | lower x{args.factor:g} | "
           f"upper x{args.factor:g} | agrees |\n|---|---|---|---|---|---|---|---|")
     for r in rows:
-        c = check_margin(TDMTask(OCM(args.gamma, r["nu"])).probe(), r, factor=args.factor)
+        c = check_margin(TDMTask(gtm, OCM(args.gamma, float(r["nu"]))).probe(), r,
+                         factor=args.factor)
 
         def f(x: object) -> str:
             return "-" if x is None else f"{x:.3g}"

@@ -11,7 +11,7 @@ confirming a failure near the step's stability bound at smaller steps. The searc
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,7 +22,7 @@ from oc_mod.laws import Law
 from oc_mod.loops._inputs import CommandLike, evaluate_command
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
-from oc_mod.sim.run import extend, resolve_loop, simulate
+from oc_mod.sim.run import check_loop, extend, simulate
 from oc_mod.sim.stiffness import HALVINGS, confirm
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -38,9 +38,8 @@ class LoopProbe:
 
     Parameters
     ----------
-    loop : AdaptiveLoop or None
-        The loop (the damaged GTM by default); ``loop.robustness`` sets the command,
-        horizon, step and criterion.
+    loop : AdaptiveLoop
+        The loop; ``loop.robustness`` sets the command, horizon, step and criterion.
     law : Law or None
         The law (``None``: baseline).
     numerics : Numerics, optional
@@ -51,23 +50,20 @@ class LoopProbe:
         Horizon instead of the scenario's.
     """
 
-    loop: AdaptiveLoop | None = None
+    loop: AdaptiveLoop
     law: Law | None = None
-    numerics: Numerics | None = None
+    numerics: Numerics = field(default_factory=Numerics)
     tf: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "loop", resolve_loop(self.loop))  # once, not per run
+        check_loop(self.loop)
         nm = as_numerics(self.numerics)
         object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
-
-    def _loop(self) -> AdaptiveLoop:
-        return self.loop
 
     @property
     def scenario(self) -> tuple[float, float]:
         """``(dt, tf)`` of the runs (the first horizon; undecided runs are extended)."""
-        loop = self._loop()
+        loop = self.loop
         rb = loop.robustness
         dt = self.numerics.dt or rb.dt or loop.dt
         tf = self.tf or rb.tf or loop.tf
@@ -76,7 +72,7 @@ class LoopProbe:
     @property
     def criterion(self) -> OscillationCriterion:
         """The instability test of the scenario."""
-        rb = self._loop().robustness
+        rb = self.loop.robustness
         return OscillationCriterion(tail=rb.tail, floor=rb.floor, detrend=rb.detrend,
                                     settle_ratio=rb.settle_ratio, change=rb.change,
                                     cap=rb.cap)
@@ -87,7 +83,7 @@ class LoopProbe:
         key = "_command"
         hit = self.__dict__.get(key)
         if hit is None:
-            hit = margin_command(self._loop(), self.scenario[1], self.criterion)
+            hit = margin_command(self.loop, self.scenario[1], self.criterion)
             object.__setattr__(self, key, hit)
         return hit
 
@@ -111,7 +107,7 @@ class LoopProbe:
         -------
         Verdict
         """
-        loop = self._loop()
+        loop = self.loop
         crit = self.criterion
         horizons = crit.horizons(self.scenario[1])
         v, res = first, None
@@ -191,7 +187,7 @@ class LoopProbe:
                                                     threads=threads, width=width), strict=True)
                 if anew:
                     done += zip(anew, simulate_batch(
-                        self._loop(), [laws[i] for i in anew], tf=T,
+                        self.loop, [laws[i] for i in anew], tf=T,
                         delay=[taus[i] for i in anew], threads=threads, width=width,
                         numerics=self.numerics.with_(dt=h, backend="compiled"),
                         command=self.command[0]), strict=True)
@@ -213,7 +209,7 @@ class LoopProbe:
         -------
         Verdict
         """
-        loop = self._loop()
+        loop = self.loop
         err, _ = res.tracking_channels()
         crit = self.criterion
         tf0 = self.scenario[1]

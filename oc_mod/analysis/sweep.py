@@ -92,8 +92,13 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
         if own and executor != "process":
             raise OcModInputError("executor", f"must be an Executor, 'process' or 'serial', got "
                                   f"{executor!r}")
-        ex = (ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1,
-                                  initializer=worker_init) if own else executor)
+        ex: Executor
+        if isinstance(executor, str):
+            pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1,
+                                       initializer=worker_init)
+            ex = pool
+        else:
+            ex = executor
         done = False
         try:
             futures = {ex.submit(fn, t): i for i, t in enumerate(tasks)}
@@ -106,8 +111,8 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
         finally:
             if own and done:
                 ex.shutdown()
-            elif own:  # interrupted or failed: stop the workers now, not after their tasks
-                stop_pool(ex)
+            elif isinstance(ex, ProcessPoolExecutor) and own:
+                stop_pool(ex)  # interrupted or failed: stop the workers now, not after their tasks
     finally:
         bar.close()
 

@@ -19,7 +19,7 @@ from oc_mod.laws import Law, as_law
 from oc_mod.limits import MAX_RUNS, check_grid_size
 from oc_mod.numerics import Numerics
 from oc_mod.sim.batch import simulate_batch
-from oc_mod.sim.run import resolve_loop
+from oc_mod.sim.run import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -37,8 +37,8 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
 
     Parameters
     ----------
-    loop : AdaptiveLoop or None
-        The loop (None: the damaged GTM).
+    loop : AdaptiveLoop
+        The loop.
     law : Law or None
         The law, its gains the grid's where a grid is omitted (None: the baseline, which
         ignores ``gammas`` and ``parameters``).
@@ -66,7 +66,7 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
         group's wall time).
     """
 
-    loop = resolve_loop(loop)
+    loop = check_loop(loop)
     law = as_law(law)
     if law.name == "fast_limit":
         raise OcModInputError("law", "the fast-adaptation limit has no gain to sweep; use OCM")

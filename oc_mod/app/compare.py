@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from oc_mod.app.loopspec import default_loop
 from oc_mod.app.vocabulary import row_law_parameter
 from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, Law
 from oc_mod.numerics import Numerics
@@ -38,7 +39,7 @@ def compare(
     laws : sequence of Law or None
         Section IV's four by default (None: the baseline).
     loop : AdaptiveLoop, optional
-        Shared loop; the damaged GTM by default.
+        Shared loop; the damaged GTM by default (:func:`oc_mod.app.loopspec.default_loop`).
     tf, delay : float, optional
         Horizon and input delay, s (the loop's by default).
     numerics : Numerics, optional
@@ -48,7 +49,8 @@ def compare(
     -------
     list of SimulationResult
     """
-    return [simulate(loop, law, tf=tf, delay=delay, numerics=numerics) for law in laws]
+    shared = default_loop() if loop is None else loop
+    return [simulate(shared, law, tf=tf, delay=delay, numerics=numerics) for law in laws]
 
 
 _COLUMNS = (

@@ -19,15 +19,30 @@ from pathlib import Path
 
 from oc_mod.errors import ECHO, OcModInputError
 from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.memo import cached
 from oc_mod.models import gtm_loop, scalar_loop, two_state_loop, wing_rock_loop
 
-__all__ = ["BUILTIN_LOOPS", "LOOP_TIMEOUT", "load_loop", "loop_timeout"]
+__all__ = ["BUILTIN_LOOPS", "LOOP_TIMEOUT", "default_loop", "load_loop", "loop_timeout"]
 
 #: The loops the command line knows by name.
 BUILTIN_LOOPS: tuple[str, ...] = ("gtm", "scalar", "two-state", "wing-rock")
 #: Seconds a loop file may take to load (``$OC_MOD_LOOP_TIMEOUT`` overrides it): the GTM
 #: builds in about a second, so a file still running after a minute is stuck.
 LOOP_TIMEOUT = 60.0
+
+
+@cached
+def default_loop() -> AdaptiveLoop:
+    """The application's default loop: the damaged GTM of Section IV (one per process).
+
+    The Python API takes its loop as an argument; the command line and the main job choose
+    this one when none is named.
+
+    Returns
+    -------
+    AdaptiveLoop
+    """
+    return gtm_loop()
 
 
 def loop_timeout() -> float:
@@ -107,7 +122,7 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
         raise OcModInputError(given[0].replace("_", "-"), f"applies to --loop scalar only, not "
                               f"{spec!r}")
     if spec == "gtm":
-        return gtm_loop()
+        return default_loop()
     if spec == "scalar":
         return scalar_loop(**{k: v for k, v in scalar_args.items() if v is not None})
     if spec == "two-state":

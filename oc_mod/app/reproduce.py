@@ -22,12 +22,12 @@ from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.analysis.sweep import stop_pool, worker_init
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.compare import compare, summary_markdown
+from oc_mod.app.loopspec import default_loop
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.provenance import StageTimer, provenance
 from oc_mod.app.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.app.tables import write_table
 from oc_mod.laws import MRAC, OCM, EpsMod, SigmaMod
-from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.build import loop_stepper
@@ -126,7 +126,7 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
 
     timer = timer or StageTimer(3)
     out = prepare_output_dir(out, force=True)
-    gtm = gtm_loop()
+    gtm = default_loop()
     nus = [round(0.1 * i, 10) for i in range(1, 11)]
     bars = timer.stream is not None
     with timer.stage("Fig. 16: delay margins by simulation and linear theory"):
@@ -134,9 +134,9 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
             _LOG.info("waiting for the Fig. 16 library, compiling since the start")
             prewarm.wait()
         # lock-step batches: the same margins as a process pool, in half the time (measured)
-        fig16 = tdm_curve(None, OCM(60.0), nus, executor="lockstep" if executor == "process"
+        fig16 = tdm_curve(gtm, OCM(60.0), nus, executor="lockstep" if executor == "process"
                           else executor, progress=bars)
-        mrac = tdm_curve(None, MRAC(60.0), executor="serial", progress=False)
+        mrac = tdm_curve(gtm, MRAC(60.0), executor="serial", progress=False)
         linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau}
                   for nu in nus]
         write_table(fig16 + mrac, out / "fig16_tdm")
@@ -147,7 +147,7 @@ def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer
     with timer.stage("gain limits of the four laws"):
         for kind in ("stability", "oscillation"):
             for law in (MRAC(), SigmaMod(), EpsMod(), OCM()):  # Section IV's parameters
-                limits.append(gain_limit(None, law, kind=kind).to_dict())
+                limits.append(gain_limit(gtm, law, kind=kind).to_dict())
         write_table(limits, out / "gain_limits")
     with timer.stage("Theorems 1-3 against simulation"):
         thm = theorem_grid(executor=executor, progress=bars)
@@ -310,7 +310,7 @@ def prewarm() -> None:
     """Build the Fig. 16 lock-step library into the compile cache (the GTM's OCM step at
     the width of ten searches, the library the curve uses)."""
 
-    batch_stepper(loop_stepper(gtm_loop(), OCM()), 8)
+    batch_stepper(loop_stepper(default_loop(), OCM()), 8)
 
 
 @contextmanager

@@ -33,7 +33,7 @@ from oc_mod.loops.functions import controller_params, param_layout
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_folder, check_writable
 from oc_mod.sim.backends.compiled import CompilerNotFoundError, clean_generated_c, find_compiler
-from oc_mod.sim.run import resolve_loop
+from oc_mod.sim.run import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -60,7 +60,7 @@ def _params_header(loop: AdaptiveLoop, p: list[float], law: Law) -> str:
     return "\n".join(lines)
 
 
-def write_controller(out: str | Path, *, loop: AdaptiveLoop | None = None, law: Law | None = OCM(),
+def write_controller(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
                      numerics: Numerics | None = None, force: bool = False,
                      temporaries: str = "stack") -> list[Path]:
     """Write the embeddable controller of ``loop`` into ``out``.
@@ -69,8 +69,8 @@ def write_controller(out: str | Path, *, loop: AdaptiveLoop | None = None, law: 
     ----------
     out : str or pathlib.Path
         Folder; must not exist or be empty unless ``force``.
-    loop : AdaptiveLoop, optional
-        The loop (sizes, names and parameters); the damaged GTM by default.
+    loop : AdaptiveLoop
+        The loop (sizes, names and parameters).
     law : Law or None, optional
         The law and the gains written in the parameter header (Section IV's OCM by
         default; None: the baseline).
@@ -100,7 +100,7 @@ def write_controller(out: str | Path, *, loop: AdaptiveLoop | None = None, law: 
     method, weight_step = nm.method, nm.weight_step
     if nm.backend is not None:
         raise OcModInputError("backend", "does not apply to generated C (it is the backend)")
-    loop, law, dt = controller_settings(resolve_loop(loop), law, nm.dt, method)
+    loop, law, dt = controller_settings(check_loop(loop), law, nm.dt, method)
     if temporaries not in ("stack", "workspace"):
         raise OcModInputError("temporaries", f"must be stack or workspace, got {temporaries!r}")
     f = controller_step(loop, law, dt, method, weight_step)

@@ -31,7 +31,7 @@ from oc_mod.loops.discrete import controller_settings
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_write_bytes, check_writable
 from oc_mod.sim.backends.compiled import find_compiler
-from oc_mod.sim.run import resolve_loop
+from oc_mod.sim.run import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -155,7 +155,7 @@ def _model_description(loop: AdaptiveLoop, law: Law, guid: str, dt: float,
     return "\n".join(lines)
 
 
-def write_fmu(out: str | Path, *, loop: AdaptiveLoop | None = None, law: Law | None = OCM(),
+def write_fmu(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
               numerics: Numerics | None = None, force: bool = False) -> Path:
     """Write the controller of ``loop`` as an FMI 2.0 co-simulation FMU.
 
@@ -163,8 +163,8 @@ def write_fmu(out: str | Path, *, loop: AdaptiveLoop | None = None, law: Law | N
     ----------
     out : str or pathlib.Path
         The ``.fmu`` file; an existing one is replaced only with ``force``.
-    loop : AdaptiveLoop, optional
-        The loop; the damaged GTM by default.
+    loop : AdaptiveLoop
+        The loop.
     law : Law or None, optional
         The law, its gains the parameters' start values (Section IV's OCM by default;
         None: the baseline).
@@ -197,7 +197,7 @@ def write_fmu(out: str | Path, *, loop: AdaptiveLoop | None = None, law: Law | N
                                     f"is {platform.system()} {platform.machine()}")
     cc = find_compiler()
     nm = as_numerics(numerics)
-    loop, law, dt = controller_settings(resolve_loop(loop), law, nm.dt, nm.method)
+    loop, law, dt = controller_settings(check_loop(loop), law, nm.dt, nm.method)
     variables = fmu_variables(loop, law)
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "sources"

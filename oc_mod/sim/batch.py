@@ -33,10 +33,10 @@ from oc_mod.sim.integrate import carried_state
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import (
     Resume,
+    check_loop,
     extension,
     initial_state,
     make_result,
-    resolve_loop,
     resumable,
     simulate,
     stage_command,
@@ -69,7 +69,7 @@ def _per_run(name: str, value: object, n_runs: int, size: int | None) -> list[ob
 
 
 def simulate_batch(
-    loop: AdaptiveLoop | None = None,
+    loop: AdaptiveLoop,
     laws: Sequence[Law | None] = (),
     *,
     tf: float | None = None,
@@ -87,8 +87,8 @@ def simulate_batch(
 
     Parameters
     ----------
-    loop : AdaptiveLoop, optional
-        Shared by every run, with its command (the damaged GTM by default).
+    loop : AdaptiveLoop
+        Shared by every run, with its command.
     laws : sequence of Law or None
         One law per run (laws may be mixed; ``None`` is the baseline).
     tf : float, optional
@@ -121,7 +121,7 @@ def simulate_batch(
         In the order of ``laws``; ``meta["backend"]`` is ``"batch"``, ``run_s`` the
         group's wall time shared out over its runs.
     """
-    loop = resolve_loop(loop)
+    loop = check_loop(loop)
     runs = [as_law(law) for law in laws]
     for law in runs:
         law.gain  # noqa: B018 - a matrix Gamma is refused before any build

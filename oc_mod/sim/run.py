@@ -19,8 +19,6 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.loops._inputs import CommandLike, evaluate_command
 from oc_mod.loops.loop import AdaptiveLoop
-from oc_mod.memo import cached
-from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.advance import Checkpoint, run_horizon
 from oc_mod.sim.backends.batch import batch_stepper
@@ -33,8 +31,16 @@ from oc_mod.validation import check_positive
 if TYPE_CHECKING:  # types for signatures only
     from oc_mod.sim.integrate import Horizon
 
-__all__ = ["Resume", "extend", "initial_state", "make_result", "resolve_loop", "resumable",
-           "simulate", "stage_command"]
+__all__ = [
+    "Resume",
+    "check_loop",
+    "extend",
+    "initial_state",
+    "make_result",
+    "resumable",
+    "simulate",
+    "stage_command",
+]
 
 
 @dataclass(frozen=True)
@@ -65,32 +71,32 @@ class Resume:
     backend: str
 
 
-def resolve_loop(loop: AdaptiveLoop | None) -> AdaptiveLoop:
-    """``loop``, or the damaged GTM when ``None``; a clear error for anything else.
+def check_loop(loop: AdaptiveLoop) -> AdaptiveLoop:
+    """``loop``, or a clear error when it is not a loop.
 
     Parameters
     ----------
-    loop : AdaptiveLoop or None
+    loop : AdaptiveLoop
         The loop.
 
     Returns
     -------
     AdaptiveLoop
+
+    Raises
+    ------
+    OcModInputError
+        ``loop`` is missing or not an :class:`~oc_mod.loops.loop.AdaptiveLoop`.
     """
     if loop is None:
-        return _default_loop()
+        raise OcModInputError("loop", "is missing: give an AdaptiveLoop (oc_mod.gtm_loop() is "
+                              "the paper's damaged GTM)")
     if not isinstance(loop, AdaptiveLoop):
         hint = " (the law comes second: simulate(loop, law))" if isinstance(
             loop, Law) else ""
         raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}"
                               + hint)
     return loop
-
-
-@cached
-def _default_loop() -> AdaptiveLoop:
-    # one default GTM for the process: its digest and Functions are built once, not per call
-    return gtm_loop()
 
 
 def initial_state(loop: AdaptiveLoop, h: Horizon, x0: Any = None, xm0: Any = None,
@@ -208,7 +214,7 @@ def make_result(out: np.ndarray, loop: AdaptiveLoop, h: Horizon, r: np.ndarray, 
         stiffness_bound=0.0 if weight_step == "none" else stiffness_bound(weight_step, method))
 
 
-def simulate(loop: AdaptiveLoop | None = None, law: Law | None = None, *,
+def simulate(loop: AdaptiveLoop, law: Law | None = None, *,
              tf: float | None = None, delay: float | None = None,
              numerics: Numerics | None = None, x0: object = None, xm0: object = None,
              extended: bool = False, command: CommandLike = None) -> SimulationResult:
@@ -216,8 +222,8 @@ def simulate(loop: AdaptiveLoop | None = None, law: Law | None = None, *,
 
     Parameters
     ----------
-    loop : AdaptiveLoop, optional
-        The loop; the damaged GTM of Section IV by default.
+    loop : AdaptiveLoop
+        The loop (:func:`oc_mod.gtm_loop` for the damaged GTM of Section IV).
     law : Law, optional
         The law and its gains (scalar ``Gamma``), e.g. ``OCM(gamma=2580, nu=0.1)``;
         ``None`` (or ``Baseline()``) for no adaptation.
@@ -243,7 +249,7 @@ def simulate(loop: AdaptiveLoop | None = None, law: Law | None = None, *,
     -------
     SimulationResult
     """
-    loop = resolve_loop(loop)
+    loop = check_loop(loop)
     law = as_law(law)
     gamma = law.gain
     nm = as_numerics(numerics)

@@ -22,7 +22,7 @@ from oc_mod.loops.functions import _cache, controller_params
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
-from oc_mod.sim.run import resolve_loop
+from oc_mod.sim.run import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -75,7 +75,7 @@ def python_controller(loop: AdaptiveLoop, law: Law | None = OCM(), *,
     """
 
     nm = as_numerics(numerics)
-    loop, law, dt = controller_settings(resolve_loop(loop), law, nm.dt, nm.method)
+    loop, law, dt = controller_settings(check_loop(loop), law, nm.dt, nm.method)
     f = controller_step(loop, law, dt, nm.method, nm.weight_step)
     p = controller_params(loop, law.gain, law.parameter)
     xc = np.zeros(f.size1_in(0))
@@ -146,7 +146,7 @@ class SampledRun:
     u: np.ndarray
 
 
-def simulate_sampled(loop: AdaptiveLoop | None = None, step: Callable | None = None, *,
+def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
                      law: Law | None = OCM(), tf: float | None = None,
                      numerics: Numerics | None = None, substeps: int = 1) -> SampledRun:
     """Run ``loop`` with a discrete controller held over each sample of ``dt``.
@@ -157,8 +157,8 @@ def simulate_sampled(loop: AdaptiveLoop | None = None, step: Callable | None = N
 
     Parameters
     ----------
-    loop : AdaptiveLoop, optional
-        The loop; the damaged GTM by default.
+    loop : AdaptiveLoop
+        The loop.
     step : callable, optional
         ``step(sensors, r) -> uc_sat``, one sample per call (a controller FMU, the
         compiled C...); :func:`python_controller` of ``law`` by default.
@@ -177,7 +177,7 @@ def simulate_sampled(loop: AdaptiveLoop | None = None, step: Callable | None = N
     SampledRun
     """
 
-    loop = resolve_loop(loop)
+    loop = check_loop(loop)
     nm = as_numerics(numerics)
     dt = nm.step(loop.dt)
     tf = loop.tf if tf is None else float(tf)
