@@ -80,12 +80,12 @@ class Numerics:
         """
         return check_positive("dt", default) if self.dt is None else float(self.dt)
 
-    def backend_or(self, default: str) -> str:
+    def backend_or(self, default: Backend) -> Backend:
         """``backend``, or the tool's ``default`` when it is not set.
 
         Parameters
         ----------
-        default : str
+        default : {"vm", "compiled", "auto"}
             The tool's own default.
 
         Returns

@@ -151,7 +151,7 @@ class Margin:
                    horizon_at_upper=hi.horizon if hi else None,
                    amplitude_at_upper=hi.amplitude if hi and not hi.stable else None,
                    frequency_at_upper=hi.frequency if hi and not hi.stable else None,
-                   rate_tolerance=(hi or lo).tolerance if (hi or lo) else None,
+                   rate_tolerance=next((v.tolerance for v in (hi, lo) if v), None),
                    limited_by=r.limited_by, stiffness_ratio=r.stiffness,
                    scenario=self.scenario, weight_step=self.weight_step, dt=self.dt,
                    backend=self.backend)

@@ -99,7 +99,8 @@ def _limited_by(v: Verdict | None) -> str:
     return "loop"
 
 
-def _verdicts(search: Generator, resolution: float) -> Generator[float, Verdict, TDMResult]:
+def _verdicts(search: Generator[float, tuple[bool, str], Bracket], resolution: float
+              ) -> Generator[float, Verdict, TDMResult]:
     tau = next(search)
     seen: dict[float, Verdict] = {}
     try:
@@ -111,12 +112,13 @@ def _verdicts(search: Generator, resolution: float) -> Generator[float, Verdict,
                 stable = [t for t, w in seen.items() if w.stable]
                 lo = max(stable) if stable else None
                 return TDMResult(None, tau, resolution, len(seen), v.reason, _limited_by(v),
-                                 v.stiffness, "undecided", lo, seen.get(lo), v)
+                                 v.stiffness, "undecided", lo,
+                                 None if lo is None else seen.get(lo), v)
             tau = search.send((v.stable, v.reason))
     except StopIteration as stop:
         b: Bracket = stop.value
         lo = b.lo
-        at_lo, at_hi = seen.get(lo), seen.get(b.hi)
+        at_lo, at_hi = None if lo is None else seen.get(lo), seen.get(b.hi)
         if not math.isfinite(b.hi):  # the cap: stable up to it, which is not a margin
             return TDMResult(None, b.hi, resolution, b.evaluations, "", _limited_by(at_lo),
                              at_lo.stiffness if at_lo else 0.0, "stable up to the cap", lo,
@@ -148,7 +150,7 @@ def search_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3
     TDMResult
     """
     search = delay_search(resolution=resolution, tau_max=tau_max, tau_start=tau_start)
-    return drive(search, probe)  # type: ignore[arg-type]
+    return drive(search, probe)
 
 
 def lockstep_delay_margins(searches: Sequence[Generator[float, Verdict, TDMResult]],

@@ -158,7 +158,7 @@ def fast_limit_closed_loop(loop: AdaptiveLoop, nu: float, kind: str = "fast_limi
     for _ in range(60):
         val, J = (to_np(v) for v in F(y, r0, nu))
         val = val.ravel()
-        if np.linalg.norm(val) <= 1e-12 * max(1.0, np.linalg.norm(y)):
+        if np.linalg.norm(val) <= 1e-12 * max(1.0, float(np.linalg.norm(y))):
             break
         y[keep] -= np.linalg.lstsq(J, val, rcond=None)[0]
     else:

@@ -238,7 +238,7 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
 
     Parameters
     ----------
-    loop : AdaptiveLoop or None
+    loop : AdaptiveLoop
         The loop.
     law : Law
         The law with its own parameter, e.g. ``OCM(nu=0.1)``; its ``gamma`` is searched

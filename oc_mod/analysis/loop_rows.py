@@ -13,11 +13,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from oc_mod.analysis.fast_limit_loop import SETTLE_RATE, fast_limit_closed_loop, settles
+from oc_mod.analysis.fast_limit_loop import (
+    SETTLE_RATE,
+    FastLimitLoop,
+    fast_limit_closed_loop,
+    settles,
+)
+from oc_mod.analysis.theorem_constants import known_theta_star
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM
 from oc_mod.memo import cached
-from oc_mod.numerics import Numerics
+from oc_mod.numerics import Backend, Numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic.bounds import derive_bounds
 
@@ -33,7 +39,8 @@ EQUILIBRIUM_RTOL = 0.02
 STEP_COMMAND = 1.0
 
 
-def fast_limit_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict) -> tuple[list[dict], object]:
+def fast_limit_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict
+                    ) -> tuple[list[dict], FastLimitLoop]:
     """The two rows of Theorem 2 with ``Theta*' Phi(x)`` in the loop, and the linearisation.
 
     Parameters
@@ -69,7 +76,8 @@ def fast_limit_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict) -> tuple[
 
 
 @cached
-def _fast_limit_evidence(loop: AdaptiveLoop, nu: float, tf: float, backend: str) -> tuple:
+def _fast_limit_evidence(loop: AdaptiveLoop, nu: float, tf: float, backend: Backend
+                         ) -> tuple:
     """The linearised limit, the loop without adaptation and the simulated settling: they do
     not depend on ``Gamma``, so a theorem grid computes them once per loop and ``nu``."""
 
@@ -110,13 +118,13 @@ def equilibrium_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict, settled:
         return []
     rm, m, p = loop.reference, loop.m, loop.p
     Phi, eps = res["Phi"][-1], res["eps"][-1]
-    w_star = loop.theta_star.T @ Phi
+    w_star = known_theta_star(loop).T @ Phi
     w = res["Theta"][-1].reshape(m, p, order="F").T @ Phi
     w_eq, e_eq = (np.asarray(v, float).ravel() for v in derive_bounds(rm.n, m, p)
                   .ocm_equilibrium(w_star, eps, rm.P, rm.B, rm.Am, task.nu))
     late = res.t >= 0.5 * task.tf
     e_late = float(np.max(np.linalg.norm(res["e"][late], axis=1)))
-    dw = float(np.linalg.norm(w - w_eq) / max(np.linalg.norm(w_eq), 1e-300))
+    dw = float(np.linalg.norm(w - w_eq)) / max(float(np.linalg.norm(w_eq)), 1e-300)
     de = abs(e_late - float(np.linalg.norm(e_eq))) / max(float(np.linalg.norm(e_eq)), 1e-300)
     shape = "" if settled else ("; the fast-limit loop is not stable, so the state has no "
                                 "equilibrium (it ramps): the ratio tends to the formula as "

@@ -146,7 +146,9 @@ def _main() -> None:  # pragma: no cover - a command for the docs' figures
     print(f"| nu | status | tdm_s | upper_s | verdict at upper | lower x{args.factor:g} | "
           f"upper x{args.factor:g} | agrees |\n|---|---|---|---|---|---|---|---|")
     for r in rows:
-        c = check_margin(TDMTask(gtm, OCM(args.gamma, float(r["nu"]))).probe(), r,
+        nu = r["nu"]
+        assert isinstance(nu, float)  # the curve's rows carry the law's parameter
+        c = check_margin(TDMTask(gtm, OCM(args.gamma, nu)).probe(), r,
                          factor=args.factor)
 
         def f(x: object) -> str:

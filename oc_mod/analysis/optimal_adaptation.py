@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -246,8 +246,11 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     # SX: the expressions keep only what e and y_dot depend on (the recorded |Theta| would
     # give the solver a NaN derivative at Theta = 0)
     ys, rs, vs = ca.SX.sym("y", ny), ca.SX.sym("r", nr), ca.SX.sym("v", mp)
-    u_out = fns.frozen(ys, rs, ca.SX.zeros(loop.p), 0.0, 0.0)[2]
-    ydot = fns.frozen(ys, rs, u_out, 0.0, 0.0)[0]
+    frozen = fns.frozen  # the loop with the weights as states, without their law
+    if frozen is None:
+        raise OcModInputError("loop", "has no weights to optimise (no basis)")
+    u_out = frozen(ys, rs, ca.SX.zeros(loop.p), 0.0, 0.0)[2]
+    ydot = frozen(ys, rs, u_out, 0.0, 0.0)[0]
     ydot = ydot + ca.vertcat(ca.SX.zeros(th.start), vs, ca.SX.zeros(ny - th.stop))
     f = ca.Function("f", [ys, rs, vs], [ydot])
     ev = fns.out(ys, rs, 0.0, 0.0)[e_rows.start:e_rows.stop]
@@ -257,13 +260,13 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     costate = ca.Function("costate", [ys, rs, ps], [
         -ca.mtimes(ca.jacobian(ydot, ys).T, ps) - ca.gradient(0.5 * ca.bilin(ca.DM(Q), ev, ev),
                                                                ys)])
-    ys, vs = ca.MX.sym("y", ny), ca.MX.sym("v", mp)
+    ym, vm = ca.MX.sym("y", ny), ca.MX.sym("v", mp)
     r0, rh, r1 = ca.MX.sym("r0", nr), ca.MX.sym("rh", nr), ca.MX.sym("r1", nr)
-    k1 = f(ys, r0, vs)
-    k2 = f(ys + dt / 2 * k1, rh, vs)
-    k3 = f(ys + dt / 2 * k2, rh, vs)
-    k4 = f(ys + dt * k3, r1, vs)
-    step = ca.Function("rk4", [ys, r0, rh, r1, vs], [ys + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    k1 = f(ym, r0, vm)
+    k2 = f(ym + dt / 2 * k1, rh, vm)
+    k3 = f(ym + dt / 2 * k2, rh, vm)
+    k4 = f(ym + dt * k3, r1, vm)
+    step = ca.Function("rk4", [ym, r0, rh, r1, vm], [ym + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     stepN = step.map(N)
     costN = cost_e.map(N + 1)
     r_nodes = R[:nr, :N + 1]
@@ -287,9 +290,10 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
             opti.set_initial(Y, np.tile(y0[:, None], (1, N + 1)))
         opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes",
                                                      "max_iter": int(max_iter)})
+        src: Any  # the solution, or the solver's last iterate
         try:
-            sol = opti.solve()
-            ok, src = True, sol
+            src = opti.solve()
+            ok = True
         except RuntimeError:
             ok, src = False, opti.debug
         stats = opti.stats()
@@ -298,8 +302,9 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         je_v, eff_v = float(src.value(Je)), float(src.value(effort))
         stat = mult = float("nan")
         if ok:
-            guess = (np.reshape(src.value(Y), (ny, N + 1)), np.reshape(src.value(V), (mp, N)))
-            lam = np.reshape(src.value(opti.lam_g)[ny:], (ny, N), order="F")
+            guess = (np.reshape(np.asarray(src.value(Y)), (ny, N + 1)),
+                     np.reshape(np.asarray(src.value(V)), (mp, N)))
+            lam = np.reshape(np.asarray(src.value(opti.lam_g))[ny:], (ny, N), order="F")
             stat, mult = _minimum_principle(costate, guess[0], guess[1], lam, r_nodes, r_half,
                                             dt, rv, th)
         front.append(OptimumPoint(rho=float(rv), J_e=je_v if ok else float("nan"),

@@ -15,11 +15,12 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from oc_mod.analysis.stability import OscillationCriterion, Verdict
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
-from oc_mod.loops._inputs import CommandLike, evaluate_command
+from oc_mod.loops._inputs import CommandLike, as_command, evaluate_command
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
 from oc_mod.sim.run import check_loop, extend, simulate
@@ -78,7 +79,7 @@ class LoopProbe:
                                     cap=rb.cap)
 
     @property
-    def command(self) -> tuple[object, str]:
+    def command(self) -> tuple[CommandLike, str]:
         """The margin runs' command and how it was chosen (:func:`margin_command`)."""
         key = "_command"
         hit = self.__dict__.get(key)
@@ -122,7 +123,8 @@ class LoopProbe:
             v = self.judge(res)
             if v.stable is not None:
                 return v
-        return v  # type: ignore[return-value]
+        assert v is not None  # horizons is never empty
+        return v
 
     def many(self, laws: Sequence[Law | None], taus: Sequence[float], *,
              threads: int | None = None, width: int = 8) -> list[Verdict]:
@@ -174,14 +176,14 @@ class LoopProbe:
         (runs at one step share a batch)."""
         horizons = self.criterion.horizons(self.scenario[1])
         verdicts: list[Verdict | None] = [None] * len(taus)
-        kept: dict[int, object] = {}  # the undecided runs, continued at the next horizon
+        kept: dict[int, SimulationResult] = {}  # the undecided runs, continued at the next horizon
         for T in horizons:
             open_ = [i for i, v in enumerate(verdicts) if v is None or v.stable is None]
             for h in sorted({steps[i] for i in open_}):
                 at_h = [i for i in open_ if steps[i] == h]
                 go_on = [i for i in at_h if i in kept]
                 anew = [i for i in at_h if i not in kept]
-                done = []
+                done: list[tuple[int, SimulationResult]] = []
                 if go_on:
                     done += zip(go_on, extend_batch([kept.pop(i) for i in go_on], T,
                                                     threads=threads, width=width), strict=True)
@@ -231,18 +233,21 @@ class QuietAfter:
     """
 
     def __init__(self, command: CommandLike, t_end: float) -> None:
-        self.command, self.t_end = command, float(t_end)
+        fn = as_command(command)
+        if fn is None:
+            raise OcModInputError("command", "QuietAfter needs a command to cut")
+        self.command, self.t_end = fn, float(t_end)
 
-    def __call__(self, t: object) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        return np.where(t < self.t_end, np.asarray(self.command(t), dtype=float), 0.0)
+    def __call__(self, t: npt.ArrayLike) -> np.ndarray:
+        ts = np.asarray(t, dtype=float)
+        return np.where(ts < self.t_end, np.asarray(self.command(ts), dtype=float), 0.0)
 
     def __repr__(self) -> str:
         return f"QuietAfter({self.command!r}, t_end={self.t_end:g})"
 
 
 def margin_command(loop: AdaptiveLoop, tf: float, criterion: OscillationCriterion
-                   ) -> tuple[object, str]:
+                   ) -> tuple[CommandLike, str]:
     """The command of the margin runs, checked to end before the judged tail.
 
     A margin judges the quiet tail ``[tf - tail, cap * tf]``, so the command must

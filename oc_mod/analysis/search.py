@@ -10,6 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Generator
 from dataclasses import dataclass
+from typing import TypeVar
+
+S = TypeVar("S")  # what a search is sent
+R = TypeVar("R")  # what it returns
 
 __all__ = ["Bracket", "bracket_bisect", "drive"]
 
@@ -90,20 +94,21 @@ def bracket_bisect(first: float, second: float, cap: float, *, grow: Callable[[f
     return Bracket(lo, hi, n, why)
 
 
-def drive(search: Generator[float, tuple[bool, str], Bracket],
-          probe: Callable[[float], tuple[bool, str]]) -> Bracket:
+def drive(search: Generator[float, S, R], probe: Callable[[float], S]) -> R:
     """Run ``search`` to its end with ``probe`` judging one point at a time.
 
     Parameters
     ----------
     search : generator
-        From :func:`bracket_bisect`.
+        From :func:`bracket_bisect` (sent ``(passed, why)``), or any search that yields
+        points, is sent ``probe``'s answers and returns its result.
     probe : callable
-        ``probe(point) -> (passed, why)``.
+        ``probe(point) -> (passed, why)`` for :func:`bracket_bisect`.
 
     Returns
     -------
     Bracket
+        Or what ``search`` returns.
     """
     try:
         point = next(search)

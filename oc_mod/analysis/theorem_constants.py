@@ -12,17 +12,38 @@ same sups over the second half of the run (``*_late``) for the statements about
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from oc_mod.errors import OcModInputError
 from oc_mod.symbolic.bounds import derive_bounds, structural_constants
 
 if TYPE_CHECKING:  # the loop type, for signatures only
+    from oc_mod.analysis.fast_limit_loop import LimitFilters
     from oc_mod.loops.loop import AdaptiveLoop
     from oc_mod.sim.result import SimulationResult
 
-__all__ = ["loop_constants", "measured_constants", "moving_average", "spectrum_note"]
+__all__ = ["known_theta_star", "loop_constants", "measured_constants", "moving_average",
+           "spectrum_note"]
+
+
+def known_theta_star(loop: AdaptiveLoop) -> np.ndarray:
+    """``Theta*`` of ``loop``, or a clear error when the loop does not know it.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    numpy.ndarray, shape (m, p)
+    """
+    if loop.theta_star is None:
+        raise OcModInputError("theta_star", f"of {loop.name} is unknown: the bounds and the "
+                              "equilibrium need it (AdaptiveLoop(theta_star=...))")
+    return loop.theta_star
 
 
 def loop_constants(loop: AdaptiveLoop, nu: float) -> dict[str, float]:
@@ -69,7 +90,7 @@ def _sup(v: np.ndarray) -> float:
 
 
 def measured_constants(loop: AdaptiveLoop, res: SimulationResult, gamma: float, nu: float,
-                       T0: float) -> dict[str, float]:
+                       T0: float) -> dict[str, Any]:
     """Every constant of the bounds, the measured ones from the run ``res``.
 
     Parameters
@@ -90,18 +111,19 @@ def measured_constants(loop: AdaptiveLoop, res: SimulationResult, gamma: float, 
         (``None`` when the run is shorter than ``T0``), ``beta``, ``varphi_late``,
         ``delta_eps_late``, ``Delta_1``, ``Delta_2``, ``e_W``, ``w_W``.
     """
-    c: dict[str, float | None] = dict(loop_constants(loop, nu))
+    c: dict[str, Any] = dict(loop_constants(loop, nu))  # floats; None where unmeasured
     m, p = loop.m, loop.p
+    theta_star = known_theta_star(loop)
     Phi, eps = res["Phi"].T, res["eps"].T
     Theta = res["Theta"].T.reshape(m, p, -1, order="F")
     w = np.einsum("mpt,mt->pt", Theta, Phi)  # Theta' Phi
-    w_star = loop.theta_star.T @ Phi
+    w_star = theta_star.T @ Phi
     dt = res.dt
     late = res.t >= 0.5 * res.t[-1]
     c["delta_eps"], c["varphi"] = _sup(eps), _sup(w_star)
     c["delta_eps_late"], c["varphi_late"] = _sup(eps[:, late]), _sup(w_star[:, late])
     c["sigma_t"] = _sup(np.gradient(w, dt, axis=1))
-    Theta_t = Theta - loop.theta_star[:, :, None]
+    Theta_t = Theta - theta_star[:, :, None]
     c["beta"] = _sup(np.einsum("mpt,mt->pt", Theta_t, np.gradient(Phi, dt, axis=1)))
     pgp = gamma * np.sum(Phi**2, axis=0)  # Phi' Gamma Phi, Gamma = gamma I
     n_w = max(1, round(T0 / dt))
@@ -115,7 +137,7 @@ def measured_constants(loop: AdaptiveLoop, res: SimulationResult, gamma: float, 
     return c
 
 
-def spectrum_note(res: SimulationResult, loop: AdaptiveLoop, filters: object) -> str:
+def spectrum_note(res: SimulationResult, loop: AdaptiveLoop, filters: LimitFilters) -> str:
     """The measured spectrum of ``Theta~' Phi`` against the filter (69) assumes.
 
     The step (68)-(69) takes the steady state of a comparison system driven by constants:
@@ -138,12 +160,12 @@ def spectrum_note(res: SimulationResult, loop: AdaptiveLoop, filters: object) ->
     """
     late = res.t >= 0.5 * res.t[-1]
     wt = res["w_tilde"][late]
-    u = (res["Phi"][late] @ loop.theta_star) + res["eps"][late]
+    u = (res["Phi"][late] @ known_theta_star(loop)) + res["eps"][late]
     wt, u = wt - wt.mean(axis=0), u - u.mean(axis=0)
     W, U = np.fft.rfft(wt, axis=0), np.fft.rfft(u, axis=0)
     f = np.fft.rfftfreq(wt.shape[0], res.dt) * 2 * np.pi
     k = 1 + int(np.argmax(np.linalg.norm(W[1:], axis=1)))
-    measured = float(np.linalg.norm(W[k]) / max(np.linalg.norm(U[k]), 1e-300))
+    measured = float(np.linalg.norm(W[k])) / max(float(np.linalg.norm(U[k])), 1e-300)
     # power at frequencies Theta*' Phi + eps does not carry: made by the loop itself (the
     # adaptation rate Phi' Gamma Phi varies along the period), no linear filter's doing
     pw, pu = np.sum(np.abs(W) ** 2, axis=1), np.sum(np.abs(U) ** 2, axis=1)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 __all__ = ["TheoremRow"]
 
@@ -59,10 +60,10 @@ class TheoremRow:
         -------
         TheoremRow
         """
-        return cls(**{k: row.get(k) for k in ("problem", "theorem", "gamma", "nu", "dt",
-                                                "bound", "observed", "margin", "holds",
-                                                "note")},
-                   constants=row.get("constants") or {}, backend=row.get("backend"))
+        fields: dict[str, Any] = {k: row.get(k) for k in (
+            "problem", "theorem", "gamma", "nu", "dt", "bound", "observed", "margin", "holds",
+            "note")}
+        return cls(**fields, constants=row.get("constants") or {}, backend=row.get("backend"))
 
     def to_dict(self) -> dict[str, object]:
         """The JSON row (the keys in the tables' order).

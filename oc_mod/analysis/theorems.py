@@ -57,8 +57,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -66,18 +67,23 @@ import numpy as np
 from oc_mod.analysis.fast_limit_loop import limit_filters
 from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
 from oc_mod.analysis.sweep import run_sweep
-from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, spectrum_note
+from oc_mod.analysis.theorem_constants import (
+    known_theta_star,
+    loop_constants,
+    measured_constants,
+    spectrum_note,
+)
 from oc_mod.analysis.theorem_row import TheoremRow
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
 from oc_mod.models.gtm_loop import gtm_loop
-from oc_mod.numerics import Numerics, as_numerics
+from oc_mod.numerics import Backend, Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_theorem1
-from oc_mod.symbolic.bounds import derive_bounds
+from oc_mod.symbolic.bounds import Bounds, derive_bounds
 from oc_mod.symbolic.theorem3 import derive_theorem3
 
 if TYPE_CHECKING:  # types for signatures only
@@ -88,7 +94,7 @@ __all__ = ["BENCHMARKS", "TheoremRow", "TheoremTask", "structural_rows", "theore
 
 #: The benchmark loops: a linear basis (grows with the state) and a bounded one, and the
 #: wing-rock benchmark (nonlinear basis, n = 2 > p = 1).
-BENCHMARKS: dict[str, object] = {
+BENCHMARKS: dict[str, AdaptiveLoop] = {
     "scalar_linear": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0),
     "scalar_tanh": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0, basis="tanh_bias",
                                eps_amplitude=0.1),
@@ -108,10 +114,11 @@ def _vdot_at(problem: AdaptiveLoop, res: SimulationResult, gamma: float, nu: flo
         return np.zeros(0)
     f = derive_theorem1(n, m, p).Vdot
     Theta = res["Theta"].T[:, idx].reshape(m, p, N, order="F")
-    Theta_t = Theta - problem.theta_star[:, :, None]
+    theta_star = known_theta_star(problem)
+    Theta_t = Theta - theta_star[:, :, None]
     out = f.map(N)(res["e"].T[:, idx],
                    np.concatenate([Theta_t[:, :, k] for k in range(N)], axis=1),
-                   np.tile(problem.theta_star, (1, N)), res["Phi"].T[:, idx],
+                   np.tile(theta_star, (1, N)), res["Phi"].T[:, idx],
                    res["eps"].T[:, idx], rm.Am, rm.B, rm.P, nu, gamma * np.eye(m))
     return np.asarray(ca.DM(out)).ravel()
 
@@ -139,11 +146,11 @@ class TheoremTask:
         Persistent-excitation window, s.
     """
 
-    problem: object
+    problem: str | AdaptiveLoop
     gamma: float
     nu: float
     tf: float = 40.0
-    numerics: Numerics | None = None
+    numerics: Numerics = dataclasses.field(default_factory=Numerics)
     T0: float = 2 * math.pi
 
     def __post_init__(self) -> None:
@@ -151,14 +158,13 @@ class TheoremTask:
         object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
 
     @property
-    def backend(self) -> str:
+    def backend(self) -> Backend:
         """Where the runs go."""
-        return self.numerics.backend  # type: ignore[union-attr, return-value]
+        return self.numerics.backend_or("auto")  # set in __post_init__
 
     def run_numerics(self) -> Numerics:
         """The numerics of the task's runs: its step (:attr:`step`) and resolved backend."""
-        return self.numerics.with_(dt=self.step,  # type: ignore[union-attr]
-                                   backend=resolve_backend(self.backend))
+        return self.numerics.with_(dt=self.step, backend=resolve_backend(self.backend))
 
     @property
     def loop(self) -> AdaptiveLoop:
@@ -234,9 +240,9 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, object]]:
         "bounded independently of the loop and the measured varphi depends on the horizon; ")
     rows = []
 
-    def row(theorem: str, bound: float | None, observed: float, note: str = "",
+    def row(theorem: str, bound: float | None, observed: float | None, note: str = "",
             holds: bool | None = None, gated: bool = False) -> None:
-        if bound is not None and holds is None:
+        if bound is not None and observed is not None and holds is None:
             holds = bool(observed <= bound)
         if gated and premise:
             holds, note = None, premise + note
@@ -285,7 +291,8 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, object]]:
         for name in ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)",
                      "3: limsup |e| (65), Gamma -> inf form"):
             row(name, None, e_late if "e|" in name else w_late, why)
-    u_late = np.max(np.abs(res["Phi"][late] @ problem.theta_star + res["eps"][late]), axis=0)
+    u_late = np.max(np.abs(res["Phi"][late] @ known_theta_star(problem) + res["eps"][late]),
+                    axis=0)
     eps_late = np.max(np.abs(res["eps"][late]), axis=0)
     row("3: limsup |Theta~' Phi| as Gamma -> inf (peak-to-peak)",
         float(np.linalg.norm(filt.l1_w @ u_late + eps_late)), w_late,
@@ -301,7 +308,7 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, object]]:
     return rows
 
 
-def _bounds_of(loop: AdaptiveLoop) -> object:
+def _bounds_of(loop: AdaptiveLoop) -> Bounds:
     return derive_bounds(loop.reference.n, loop.m, loop.p)
 
 
@@ -339,8 +346,8 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
 
 def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = (10.0, 100.0,
                  1000.0), nus: tuple[float, ...] = (0.1, 0.5, 1.0), *,
-                 executor: object = "process", progress: bool = True,
-                 workers: int | None = None, **kw: object) -> list[dict[str, object]]:
+                 executor: Executor | str = "process", progress: bool = True,
+                 workers: int | None = None, **kw: Any) -> list[dict[str, object]]:
     """Every bound on every benchmark over a grid of ``Gamma`` and ``nu``.
 
     Parameters

@@ -63,7 +63,7 @@ class ReferenceModel:
 
     Am: np.ndarray
     B: np.ndarray
-    Q: np.ndarray | None = None
+    Q: np.ndarray = None  # type: ignore[assignment]  # 2 I when not given (__post_init__)
     name: str = "custom"
 
     def __post_init__(self) -> None:
@@ -83,7 +83,7 @@ class ReferenceModel:
         """``P`` of eq. (12)/(23), from the derived steady state (symmetrised round-off)."""
 
         check_symbolic_size(self.n)  # before the derivation, which would take it all
-        P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, np.asarray(self.Q)))
+        P = to_np(derive_ocm(self.n, 1, self.p).steady_P(self.Am, self.Q))
         if not np.all(np.isfinite(P)):
             raise OcModInputError("Am", "eq. (12) P A_m + A_m' P = -Q has no finite solution in "
                                   "double precision (entries of A_m or Q too large or too "
@@ -123,7 +123,8 @@ class ReferenceModel:
         for key in ("Am", "B"):
             if key not in data:
                 raise OcModInputError(key, "is missing from the system description")
-        return cls(Am=data["Am"], B=data["B"], Q=data.get("Q"), name=str(data.get("name", name)))
+        Q = {"Q": data["Q"]} if data.get("Q") is not None else {}
+        return cls(Am=data["Am"], B=data["B"], name=str(data.get("name", name)), **Q)
 
     @classmethod
     def from_json(cls, path: str | Path) -> ReferenceModel:
@@ -168,7 +169,7 @@ class ReferenceModel:
     def to_dict(self) -> dict[str, object]:
         """The model as JSON-ready nested lists."""
         return {"name": self.name, "Am": self.Am.tolist(), "B": self.B.tolist(),
-                "Q": np.asarray(self.Q).tolist()}
+                "Q": self.Q.tolist()}
 
 
 def rate_loop_gains(

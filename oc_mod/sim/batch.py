@@ -82,7 +82,7 @@ def simulate_batch(
     summarize: Callable[[SimulationResult], T] | None = None,
     progress: bool = False,
     command: CommandLike = None,
-) -> list[SimulationResult] | list[T]:
+) -> list[Any]:
     """Simulate many runs of ``loop`` in lock-step groups of compiled C.
 
     Parameters
@@ -284,7 +284,7 @@ def _run_groups(groups: list[_Group], n: int, loop: AdaptiveLoop, runs: list[tup
 
 def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int = 8,
                  threads: int | None = None, summarize: Callable[[SimulationResult], T] | None
-                 = None) -> list[SimulationResult] | list[T]:
+                 = None) -> list[Any]:
     """Continue many runs to a longer horizon in lock-step groups of compiled C: what
     :func:`oc_mod.sim.run.extend` gives each, without simulating their past again.
 
