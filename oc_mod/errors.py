@@ -20,7 +20,7 @@ class _NamedError(Exception):
         self.problem = problem
         super().__init__(f"{parameter}: {problem}")
 
-    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+    def __reduce__(self) -> tuple[type, tuple[str, ...]]:
         return (type(self), (self.parameter, self.problem))
 
 

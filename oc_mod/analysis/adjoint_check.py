@@ -12,6 +12,7 @@ the whole run and over the part that ends one sweep settling time before ``t_f``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -68,7 +69,7 @@ class AdjointCheck:
     contributions: dict
     closure: float
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The figures as a JSON row."""
         return {"settled_before": self.settled_before, "error_sweep": self.error_sweep,
                 "error_25": self.error_25, "error_sweep_all": self.error_sweep_all,

@@ -15,7 +15,7 @@ import math
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from oc_mod.analysis.delay_search import (
     TDMResult,
@@ -84,7 +84,7 @@ class TDMTask:
     @property
     def backend(self) -> str:
         """Where the runs run (``auto`` unless the numerics say)."""
-        return self.numerics.backend  # type: ignore[union-attr, return-value]
+        return self.numerics.backend_or("auto")
 
     def probe(self, backend: str | None = None) -> LoopProbe:
         """The probe of this task (``backend`` instead of the task's)."""
@@ -131,7 +131,7 @@ class Margin:
         """``"margin"``, ``"stable up to the cap"`` or ``"undecided"``."""
         return self.result.status
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The JSON row (:func:`tdm_task`): the law's fields, the answer and its evidence.
 
         Returns
@@ -139,7 +139,7 @@ class Margin:
         dict
         """
         r = self.result
-        row: dict[str, object] = {"loop": self.loop, **self.law.fields()}
+        row: dict[str, Any] = {"loop": self.loop, **self.law.fields()}
         lo, hi = r.at_lower, r.at_upper
         row.update(status=r.status, tdm_s=r.tdm_s, lower_s=r.lower_s, upper_s=r.upper_s,
                    resolution_s=r.resolution, evaluations=r.evaluations,
@@ -204,7 +204,7 @@ def _wrap(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe) -> Margin
                   probe.numerics.weight_step, backend)
 
 
-def tdm_task(task: TDMTask) -> dict[str, object]:
+def tdm_task(task: TDMTask) -> dict[str, Any]:
     """Find one delay margin; the row of a Fig. 16 table (:meth:`Margin.to_dict`).
 
     Parameters
@@ -232,7 +232,7 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
               numerics: Numerics | None = None, resolution: float = 1e-3,
               tau_max: float = 2.0, tf: float | None = None,
               executor: Executor | str = "process", workers: int | None = None,
-              progress: bool = True) -> list[dict[str, object]]:
+              progress: bool = True) -> list[dict[str, Any]]:
     """Delay margin against the law's parameter (Fig. 16 for OCM), in parallel.
 
     Parameters
@@ -274,7 +274,7 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
 
 
 def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
-                  ) -> list[dict[str, object]]:
+                  ) -> list[dict[str, Any]]:
     from tqdm.auto import tqdm
 
 

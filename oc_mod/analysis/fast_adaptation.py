@@ -7,6 +7,7 @@ closed-loop matrix from :func:`oc_mod.symbolic.derive_fast_limit`; nothing is re
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,9 +80,9 @@ class FastAdaptationAnalysis:
     spr_margin: float
     lyapunov_residual: float
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary; complex eigenvalues as ``[re, im]`` pairs."""
-        out: dict[str, object] = {"system": self.model.name, "n": self.model.n,
+        out: dict[str, Any] = {"system": self.model.name, "n": self.model.n,
                                   "p": self.model.p}
         for key, value in asdict(self).items():
             if key == "model":

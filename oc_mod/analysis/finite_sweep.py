@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -75,7 +76,7 @@ class FiniteSweep:
     rate_P: float
     rate_S: float
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The figures as a JSON row (no arrays)."""
         return {"tol": self.tol, "slowest_eigenvalue": self.slowest,
                 "time_to_go_P": self.time_to_go_P, "predicted_P": self.predicted_P,

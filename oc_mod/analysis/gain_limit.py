@@ -170,7 +170,7 @@ class GainLimit:
     criterion: str = "oscillation"
     status: str = "limit"
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The limit as a JSON row (:func:`gain_limit_row`).
 
         Returns
@@ -217,7 +217,7 @@ class _Run:
         v = self.verdicts.get(gamma)
         if v is None:
             v = self.verdicts[gamma] = confirm(lambda h: self.at(gamma, h),
-                                               self.numerics.dt)  # type: ignore[arg-type]
+                                               self.numerics.step(self.loop.dt))  # resolved
         if v.stable is None:
             raise _UndecidedError(gamma)
         return v.stable, v.reason + (f" (at dt {v.dt:g})" if v.dt != self.numerics.dt else "")
@@ -329,7 +329,7 @@ def _limited_by(v: Verdict | None) -> str:
     return "integrator" if v.limited_by == "integrator" or v.past_bound else "loop"
 
 
-def gain_limit_row(g: GainLimit) -> dict[str, object]:
+def gain_limit_row(g: GainLimit) -> dict[str, Any]:
     """A :class:`GainLimit` as a table row (its criterion and evidence included).
 
     Parameters

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +96,7 @@ def long_run(probe: LoopProbe, tau: float, *, factor: float = 3.0) -> LongRun:
     return LongRun(tau, T, ratio, late, None)
 
 
-def check_margin(probe: LoopProbe, row: dict, *, factor: float = 3.0) -> dict[str, object]:
+def check_margin(probe: LoopProbe, row: dict, *, factor: float = 3.0) -> dict[str, Any]:
     """Whether ``factor``-times-longer runs agree with a margin row's two ends.
 
     Parameters
@@ -114,7 +115,7 @@ def check_margin(probe: LoopProbe, row: dict, *, factor: float = 3.0) -> dict[st
         ``upper_agrees`` (``None`` where the row has no such end), ``agrees``.
     """
     change = probe.loop.robustness.change
-    out: dict[str, object] = {"factor": factor}
+    out: dict[str, Any] = {"factor": factor}
     lo, hi = row.get("lower_s"), row.get("upper_s")
     if lo is not None and math.isfinite(lo):
         r = long_run(probe, lo, factor=factor)

@@ -92,7 +92,7 @@ class LawPoint:
     J_e: float
     effort: float
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The JSON row: the law's fields, ``J_e`` and ``effort``."""
         return {**self.law.fields(), "J_e": self.J_e, "effort": self.effort}
 
@@ -121,7 +121,7 @@ class OptimalAdaptation:
         "the optimum knows the command and the truth in advance: a bound no causal law "
         "reaches"))
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The JSON form: ``front`` and ``laws`` rows, the horizon and the note."""
         return {"tf": self.tf, "intervals": self.intervals, "note": self.note,
                 "front": [vars(p) for p in self.front], "laws": [p.to_dict() for p in self.laws]}

@@ -197,7 +197,9 @@ class LoopProbe:
                     verdicts[i] = v = self.judge(res)
                     if v.stable is None and res.resume is not None:
                         kept[i] = res
-        return verdicts  # type: ignore[return-value]
+        judged = [v for v in verdicts if v is not None]
+        assert len(judged) == len(verdicts)  # every run is judged at the first horizon
+        return judged
 
     def judge(self, res: SimulationResult) -> Verdict:
         """The verdict on one result: tracking error on the quiet tail, saturation.

@@ -65,14 +65,14 @@ class TheoremRow:
             "note")}
         return cls(**fields, constants=row.get("constants") or {}, backend=row.get("backend"))
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The JSON row (the keys in the tables' order).
 
         Returns
         -------
         dict
         """
-        out: dict[str, object] = {"problem": self.problem, "gamma": self.gamma, "nu": self.nu,
+        out: dict[str, Any] = {"problem": self.problem, "gamma": self.gamma, "nu": self.nu,
                                   "dt": self.dt}
         if self.backend is not None:
             out["backend"] = self.backend

@@ -186,8 +186,8 @@ class TheoremTask:
     @property
     def step(self) -> float:
         """The step used."""
-        if self.numerics.dt is not None:  # type: ignore[union-attr]
-            return self.numerics.dt  # type: ignore[union-attr]
+        if self.numerics.dt is not None:
+            return self.numerics.dt
         # at most min(1e-3, 0.25 / Gamma), and a whole number of steps in tf
         return self.tf / math.ceil(self.tf / min(1e-3, 0.25 / self.gamma) - 1e-9)
 
@@ -208,7 +208,7 @@ def theorem_rows(task: TheoremTask) -> list[TheoremRow]:
     return [TheoremRow.from_dict(r) for r in _theorem_dicts(task)]
 
 
-def _theorem_dicts(task: TheoremTask) -> list[dict[str, object]]:
+def _theorem_dicts(task: TheoremTask) -> list[dict[str, Any]]:
     """The rows of :func:`theorem_rows` as the grid's JSON rows."""
 
     problem = task.loop
@@ -312,7 +312,7 @@ def _bounds_of(loop: AdaptiveLoop) -> Bounds:
     return derive_bounds(loop.reference.n, loop.m, loop.p)
 
 
-def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
+def structural_rows(task: TheoremTask) -> list[dict[str, Any]]:
     """A loop whose ``Theta*`` is unknown (the GTM): its structural constants, no bound, and
     Theorem 2 with the true uncertainty in the loop.
 
@@ -347,7 +347,7 @@ def structural_rows(task: TheoremTask) -> list[dict[str, object]]:
 def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = (10.0, 100.0,
                  1000.0), nus: tuple[float, ...] = (0.1, 0.5, 1.0), *,
                  executor: Executor | str = "process", progress: bool = True,
-                 workers: int | None = None, **kw: Any) -> list[dict[str, object]]:
+                 workers: int | None = None, **kw: Any) -> list[dict[str, Any]]:
     """Every bound on every benchmark over a grid of ``Gamma`` and ``nu``.
 
     Parameters
@@ -376,7 +376,7 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     # law and horizon) and, within the loop, the Gamma-free fast-limit rows, which a task per
     # grid point would build again in every worker (the pool was twice as slow as one
     # process). Tasks keep their order in the result.
-    tasks = [TheoremTask(p, g, nu, **kw) for p in names  # type: ignore[arg-type]
+    tasks = [TheoremTask(p, g, nu, **kw) for p in names
              for g in gammas for nu in nus]
     keyed: dict[tuple, list[int]] = {}
     for i, t in enumerate(tasks):
@@ -385,14 +385,14 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     order = sorted(range(len(groups)), key=lambda i: -_group_cost(groups[i]))
     out = run_sweep(_group_rows, [groups[i] for i in order], executor=executor,
                     workers=workers, progress=progress, desc="theorems")
-    per_task: list[list[dict[str, object]]] = [[] for _ in tasks]
+    per_task: list[list[dict[str, Any]]] = [[] for _ in tasks]
     for g, rows in zip(order, out, strict=True):
         for i, r in zip(list(keyed.values())[g], rows, strict=True):
             per_task[i] = r
     return [r for rows in per_task for r in rows]
 
 
-def _group_rows(tasks: tuple[TheoremTask, ...]) -> list[list[dict[str, object]]]:
+def _group_rows(tasks: tuple[TheoremTask, ...]) -> list[list[dict[str, Any]]]:
     """:func:`theorem_rows` of each task, in order (one sweep task: see theorem_grid)."""
     return [_theorem_dicts(t) for t in tasks]
 

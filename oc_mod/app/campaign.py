@@ -12,7 +12,7 @@ import itertools
 import time
 from collections.abc import Sequence
 from concurrent.futures import Executor
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
@@ -32,7 +32,7 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
              parameters: Sequence[float] | None = None, delays: Sequence[float] = (0.0,),
              tf: float | None = None, numerics: Numerics | None = None, width: int = 8,
              threads: int | None = None, progress: bool = False,
-             executor: Executor | None = None) -> list[dict[str, object]]:
+             executor: Executor | None = None) -> list[dict[str, Any]]:
     """Simulate every ``(gamma, parameter, delay)`` of a grid under one law; a row each.
 
     Parameters
@@ -70,21 +70,20 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
     law = as_law(law)
     if law.name == "fast_limit":
         raise OcModInputError("law", "the fast-adaptation limit has no gain to sweep; use OCM")
-    if not law.adapts:
-        gammas, parameters = [None], [None]
-    else:
-        gammas = [law.gain] if gammas is None else list(gammas)
+    gs: list[float | None] = [None]  # None: the law as given
+    vs: list[float | None] = [None]
+    if law.adapts:
+        gs = [law.gain] if gammas is None else list(gammas)
         if law.parameter_name is None:
             if parameters is not None:
                 raise OcModInputError("parameters", f"{law.name} has no modification "
                                       "parameter")
-            parameters = [None]
         else:
-            parameters = [law.parameter] if parameters is None else list(parameters)
+            vs = [law.parameter] if parameters is None else list(parameters)
     # the product's size before the product: 1e8 runs are refused, not built
-    check_grid_size(len(gammas) * len(parameters) * len(delays), "grid", MAX_RUNS, what="runs")
+    check_grid_size(len(gs) * len(vs) * len(delays), "grid", MAX_RUNS, what="runs")
     grid = []
-    for g, v, d in itertools.product(gammas, parameters, delays):
+    for g, v, d in itertools.product(gs, vs, delays):
         one = law if g is None else law.with_gamma(g)
         grid.append((one if v is None else one.with_parameter(v), d))
     if not grid:
@@ -105,14 +104,14 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
     return rows
 
 
-def _summary(res: SimulationResult) -> dict[str, object]:
+def _summary(res: SimulationResult) -> dict[str, Any]:
     m = res.metrics()
     m.update(backend=res.meta["backend"], run_ms=1e3 * res.run_s)
     m.pop("run_s")
     return m
 
 
-def _batch_rows(task: tuple) -> list[dict[str, object]]:
+def _batch_rows(task: tuple) -> list[dict[str, Any]]:
     """One lock-step batch of a campaign, run where the executor puts it."""
     loop, part, tf, numerics, width = task
     return simulate_batch(loop, [g[0] for g in part], tf=tf, delay=[g[1] for g in part],

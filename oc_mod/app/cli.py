@@ -9,6 +9,7 @@ import re
 import sys
 import threading
 from collections.abc import Sequence
+from typing import Any
 
 from oc_mod._version import __version__
 from oc_mod.app.vocabulary import GRID_NOTE, LAW_CHOICES, add_option
@@ -73,7 +74,8 @@ def _workers(sp: argparse.ArgumentParser, detail: str) -> None:
     add_option(sp, "--workers", detail, type=int, default=None)
 
 
-def _outputs(sp: argparse.ArgumentParser, out: str, force: str, json: str, **out_kw) -> None:
+def _outputs(sp: argparse.ArgumentParser, out: str, force: str, json: str, **out_kw: Any
+             ) -> None:
     add_option(sp, "--out", out, **({"metavar": "STEM"} if out.startswith("STEM") else {}),
                **out_kw)
     add_option(sp, "--force", force, action="store_true")

@@ -7,7 +7,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -197,8 +197,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.json:
         print(jsonout.dumps(rows, indent=2))
         return 0
-    metric_keys = [k for k in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s")
-                   if k in rows[0]] or [k for k in rows[0] if k.startswith("rms_error_")]
+    metric_keys: list[str] = [k for k in ("peak_roll_rate_deg_s", "pitch_rate_rms_error_deg_s")
+                              if k in rows[0]] or [k for k in rows[0]
+                                                   if k.startswith("rms_error_")]
     print_rows(rows, ["law", "gamma", *([pname] if pname else []), "delay", "stable",
                        "diverged_at", *metric_keys, "tracking_error_l2"])
     wall = rows[0]["campaign_wall_s"]
@@ -245,7 +246,7 @@ def _check_workers(args: argparse.Namespace) -> None:
         raise OcModInputError("workers", f"must be at least 1, got {args.workers}")
 
 
-def _executor(args: argparse.Namespace):
+def _executor(args: argparse.Namespace) -> str:
     _check_workers(args)
     return "serial" if args.workers == 1 else "process"
 
@@ -269,7 +270,7 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             if getattr(args, name, None) is not None:
                 raise OcModInputError(name, "does not apply to --linear (the Gamma -> inf "
                                       "limit, exact)")
-        rows = []
+        rows: list[dict[str, Any]] = []
         for nu in parse_grid("0.1,0.2,...,1" if args.nu is None else args.nu, "nu"):
             lin = fast_limit_margin(loop, nu)
             rows.append({"loop": loop.name, "law": "ocm", "gamma": None, "nu": nu,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from oc_mod.app.loopspec import default_loop
 from oc_mod.app.vocabulary import row_law_parameter
@@ -66,7 +66,7 @@ _COLUMNS = (
 )
 
 
-def summary_markdown(rows: Sequence[dict[str, object]]) -> str:
+def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
     """The metrics of several runs as a Markdown table.
 
     Parameters

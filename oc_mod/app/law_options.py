@@ -4,6 +4,7 @@ parameter by its own name, ``--dt``, ``--method``, ``--weight-step``, ``--backen
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, law_from_name, law_parameter_of
@@ -12,7 +13,7 @@ from oc_mod.numerics import Numerics
 __all__ = ["law_from_args", "law_parameter", "numerics_of"]
 
 
-def law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
+def law_parameter(args: argparse.Namespace) -> tuple[str | None, Any]:
     """The law's parameter by its own name (--nu, --mu, --sigma); the others are refused.
 
     Parameters
@@ -22,8 +23,9 @@ def law_parameter(args: argparse.Namespace) -> tuple[str | None, object]:
 
     Returns
     -------
-    (str or None, object)
-        The parameter's name and its value as given (None: not given).
+    (str or None, float or str or None)
+        The parameter's name and its value as given: a number, or a grid's text where the
+        subcommand sweeps it (None: not given).
     """
     pname = law_parameter_of(args.law)
     for other in ("nu", "mu", "sigma"):

@@ -16,6 +16,7 @@ import signal
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from oc_mod.errors import ECHO, OcModInputError
 from oc_mod.loops.loop import AdaptiveLoop
@@ -100,7 +101,7 @@ def _short(exc: BaseException) -> str:
 
 
 def load_loop(spec: str | None, *, a: float | None = None, b: float | None = None,
-              theta_star: float | None = None, am: float | None = None) -> object:
+              theta_star: float | None = None, am: float | None = None) -> AdaptiveLoop:
     """The loop named by ``spec``.
 
     Parameters
@@ -124,7 +125,8 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
     if spec == "gtm":
         return default_loop()
     if spec == "scalar":
-        return scalar_loop(**{k: v for k, v in scalar_args.items() if v is not None})
+        given_args: dict[str, Any] = {k: v for k, v in scalar_args.items() if v is not None}
+        return scalar_loop(**given_args)
     if spec == "two-state":
         return two_state_loop()
     if spec == "wing-rock":

@@ -16,7 +16,10 @@ if "matplotlib.pyplot" not in sys.modules:  # a script or the CLI: files only, n
 import matplotlib.pyplot as plt
 import numpy as np
 
+from oc_mod.analysis.optimal_adaptation import OptimalAdaptation
 from oc_mod.app.compare import LABELS
+from oc_mod.errors import OcModInputError
+from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.sim.result import SimulationResult
 
 __all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_rate", "plot_tdm_curve",
@@ -87,7 +90,9 @@ def limits_of(res: SimulationResult, signal: str) -> tuple[float, float] | None:
     (low, high) or None
     """
     loop = res.loop
-    for c in getattr(loop, "channels", None) or ():
+    if loop is None:
+        return None
+    for c in loop.channels:
         if c.name == signal and c.source in ("u", "u_c"):
             lo, hi = (float(b[c.index]) for b in loop.bounds)
             if not (np.isfinite(lo) or np.isfinite(hi)):
@@ -113,11 +118,20 @@ def figures_of(res: SimulationResult) -> tuple[tuple[str, str, str, str, str | N
     if all(f[3] in res.signals for f in FIGURES) and all(
             f[4] is None or f[4] in res.signals for f in FIGURES):
         return FIGURES
-    loop = res.loop
-    out = [(f"{b}", "", b, b, a) for a, b in loop.tracking]
+    loop = _loop_of(res)
+    out: list[tuple[str, str, str, str, str | None]] = [
+        (f"{b}", "", b, b, a) for a, b in loop.tracking]
     out += [(f"input_{u}", "", f"input {u}", u, None) for u in loop.input_names]
     out.append(("tracking_error_norm", "", "Tracking-error L2 norm", "tracking_error_l2", None))
     return tuple(out)
+
+
+def _loop_of(res: SimulationResult) -> AdaptiveLoop:
+    """The run's loop (a figure needs its channels, units and limits)."""
+    if res.loop is None:
+        raise OcModInputError("res", "keeps no loop (loaded from a file?): its figures need "
+                              "the loop's channels; simulate it again")
+    return res.loop
 
 
 def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
@@ -209,7 +223,8 @@ def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, p
     loop = results[0].loop
     act = loop.actuators if loop is not None else None
     # a loop's actuator rates beside its inputs (the GTM's report keeps the paper's figures)
-    if figures is not FIGURES and act is not None and act.dynamic and not act.ideal:
+    if loop is not None and figures is not FIGURES and act is not None and act.dynamic \
+            and not act.ideal:
         for j, name in enumerate(loop.input_names):
             yield f"rate_{name}", plot_rate(results, j)
 
@@ -228,7 +243,7 @@ def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
     -------
     matplotlib.figure.Figure
     """
-    loop = results[0].loop
+    loop = _loop_of(results[0])
     name = loop.input_names[j]
     base = unit_of(results[0], name)
     unit = "1/s" if base in ("-", "") else f"{base}/s"
@@ -238,7 +253,7 @@ def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
             rate = np.diff(r["u"][:, j]) / r.dt  # the actuator state's rate over each step
             ax.plot(r.t[1:], rate, lw=1.1, label=_label(r) + ("" if r.stable else
                                                                " (diverged)"))
-    limit = loop.actuators.rate_limit
+    limit = None if loop.actuators is None else loop.actuators.rate_limit
     if limit is not None:
         for v in (-limit[j], limit[j]):
             ax.axhline(v, color="tab:red", ls=":", lw=1.4, zorder=3,
@@ -304,7 +319,8 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     return fig
 
 
-def plot_optimal_front(results: Sequence[tuple[str, object]], out: str | Path) -> Path:
+def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: str | Path
+                       ) -> Path:
     """The penalised L2 optimum's front and the laws beside it, one panel per loop.
 
     Parameters

@@ -11,7 +11,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from oc_mod._version import __version__
 from oc_mod.sim.backends.batch import STEP_COMPILERS
@@ -50,7 +50,7 @@ def _compiler() -> str | None:
     return f"{cc}: {first[0]}" if first else cc
 
 
-def provenance() -> dict[str, object]:
+def provenance() -> dict[str, Any]:
     """The software and machine a run used.
 
     Returns
@@ -67,7 +67,7 @@ def provenance() -> dict[str, object]:
     import scipy
 
     return {"oc_mod": __version__, "git_commit": _git_commit(),
-            "python": sys.version.split()[0], "casadi": casadi.__version__,
+            "python": sys.version.split()[0], "casadi": casadi.CasadiMeta.version(),
             "numpy": numpy.__version__, "scipy": scipy.__version__,
             "control": control.__version__, "compiler": _compiler(),
             "platform": platform.platform(), "machine": platform.machine()}

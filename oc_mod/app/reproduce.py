@@ -7,12 +7,12 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
@@ -66,7 +66,7 @@ class ReproduceSummary:
 
 def run_comparison(out: str | Path, *, loop: AdaptiveLoop | None = None, tf: float | None = None,
                    numerics: Numerics | None = None, force: bool = False
-                   ) -> tuple[list[dict[str, object]], Path]:
+                   ) -> tuple[list[dict[str, Any]], Path]:
     """Section IV's comparison: four runs, the Figs. 5-15 analogues and a summary table.
 
     Parameters
@@ -102,7 +102,8 @@ def run_comparison(out: str | Path, *, loop: AdaptiveLoop | None = None, tf: flo
     return rows, final
 
 
-def run_robustness(out: Path, *, executor: object = "process", timer: StageTimer | None = None,
+def run_robustness(out: Path, *, executor: Executor | str = "process",
+                   timer: StageTimer | None = None,
                    prewarm: subprocess.Popen | None = None) -> list[str]:
     """Fig. 16 (simulation and linear theory), the gain limits and the theorem table.
 
@@ -292,7 +293,7 @@ def derivation_stage(out: str) -> tuple[int, int, float]:
 
 
 @contextmanager
-def _in_background(fn: object, *args: object) -> Iterator[Future]:
+def _in_background(fn: Callable[..., Any], *args: Any) -> Iterator[Future]:
     """``fn(*args)`` in a process of its own; stopped at once if the body fails or is
     interrupted (its worker ignores Ctrl-C, see :func:`oc_mod.analysis.sweep.worker_init`)."""
     ex = ProcessPoolExecutor(max_workers=1, initializer=worker_init)

@@ -19,7 +19,7 @@ import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 from xml.sax.saxutils import quoteattr
 
 from oc_mod._version import __version__
@@ -46,7 +46,7 @@ _HEADERS = ("oc_mod_ctrl.h", "oc_mod_controller.h", "oc_mod_params.h")
 _FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
 
 
-def fmu_variables(loop: AdaptiveLoop, law: Law | None) -> list[dict[str, object]]:
+def fmu_variables(loop: AdaptiveLoop, law: Law | None) -> list[dict[str, Any]]:
     """The FMU's variables in value-reference order (Reals, then the Integer ``status``).
 
     Parameters
@@ -65,7 +65,7 @@ def fmu_variables(loop: AdaptiveLoop, law: Law | None) -> list[dict[str, object]
     def unit(u: str) -> str | None:
         return None if u in ("-", "") else u
 
-    out: list[dict[str, object]] = []
+    out: list[dict[str, Any]] = []
 
     def add(name: str, causality: str, u: str | None, desc: str, kind: str = "Real") -> None:
         vr = sum(v["type"] == kind for v in out)

@@ -12,7 +12,7 @@ names are for the command line and saved files only (:mod:`oc_mod.laws.registry`
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
@@ -123,7 +123,7 @@ class Law:
                                   "(Gamma = gamma I)")
         return float(g)
 
-    def fields(self) -> dict[str, object]:
+    def fields(self) -> dict[str, Any]:
         """The law's part of an output row: ``law``, ``gamma`` and its parameter by name.
 
         Returns
@@ -131,7 +131,7 @@ class Law:
         dict
         """
         g = getattr(self, "gamma", 0.0)
-        row: dict[str, object] = {"law": self.name,
+        row: dict[str, Any] = {"law": self.name,
                                   "gamma": float(g) if np.ndim(g) == 0 else np.asarray(g).tolist()}
         if self.parameter_name is not None:
             row[self.parameter_name] = self.parameter

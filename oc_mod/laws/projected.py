@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
@@ -50,12 +50,12 @@ class Projected(Law):
         object.__setattr__(self, "bound", check_positive("bound", self.bound))
         object.__setattr__(self, "band", check_positive("band", self.band))
 
-    @property  # type: ignore[override]
+    @property
     def name(self) -> str:  # type: ignore[override]
         """``<law>_proj``."""
         return f"{self.law.name}_proj"
 
-    @property  # type: ignore[override]
+    @property
     def parameter_name(self) -> str | None:  # type: ignore[override]
         """The projected law's parameter name."""
         return self.law.parameter_name
@@ -80,7 +80,7 @@ class Projected(Law):
         """The projected law's Table 1 row."""
         return self.law.base_name
 
-    def fields(self) -> dict[str, object]:
+    def fields(self) -> dict[str, Any]:
         """The projected law's row with ``projection_bound`` and ``projection_band``.
 
         Returns

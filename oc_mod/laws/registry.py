@@ -8,6 +8,8 @@ that a tool was given a law object.
 
 from __future__ import annotations
 
+from typing import Any
+
 from oc_mod.errors import OcModInputError
 from oc_mod.laws.family import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, SigmaMod
 from oc_mod.laws.projected import Projected
@@ -50,7 +52,7 @@ def law_from_name(name: str, gamma: float | None = None, parameter: float | None
     Law
     """
     cls = _law_class(name)
-    kw: dict[str, object] = {}
+    kw: dict[str, Any] = {}
     if gamma is not None:
         if "gamma" not in cls.__dataclass_fields__:  # type: ignore[attr-defined]
             raise OcModInputError("gamma", f"does not apply to the {cls.name} law")

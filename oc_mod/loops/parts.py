@@ -65,10 +65,10 @@ class Actuators:
                                       f"({len(self.bandwidth)}), got {len(self.rate_limit)}")
         if (self.lower is None) != (self.upper is None):
             raise OcModInputError("actuators", "give both lower and upper limits, or neither")
-        if self.lower is not None:
-            if len(self.lower) != len(self.upper):  # type: ignore[arg-type]
+        if self.lower is not None and self.upper is not None:
+            if len(self.lower) != len(self.upper):
                 raise OcModInputError("actuators", "lower and upper need one entry per input")
-            for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):  # type: ignore[arg-type]
+            for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):
                 if not lo < 0.0 < hi:
                     raise OcModInputError(f"limits[{i}]", f"need lower < 0 < upper (the "
                                           f"model's u is a perturbation), got {lo:g}, {hi:g}")

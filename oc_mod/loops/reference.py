@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -166,14 +167,14 @@ class ReferenceModel:
                                   f"({str(exc).split(':')[0]})") from None
         return cls.from_dict(data, name=path.stem)
 
-    def to_dict(self) -> dict[str, object]:
+    def to_dict(self) -> dict[str, Any]:
         """The model as JSON-ready nested lists."""
         return {"name": self.name, "Am": self.Am.tolist(), "B": self.B.tolist(),
                 "Q": self.Q.tolist()}
 
 
 def rate_loop_gains(
-    omega: Sequence[float] = GTM_OMEGA, zeta: Sequence[float] = GTM_ZETA
+    omega: Sequence[float] | np.ndarray = GTM_OMEGA, zeta: Sequence[float] | np.ndarray = GTM_ZETA
 ) -> tuple[np.ndarray, np.ndarray]:
     """Reference-model gains of eq. (82): ``K_p = diag(2 zeta omega)``, ``K_i = diag(omega^2)``.
 
@@ -198,7 +199,8 @@ def rate_loop_gains(
 
 
 def gtm_rate_loop(
-    omega: Sequence[float] = GTM_OMEGA, zeta: Sequence[float] = GTM_ZETA, q: float = 2.0
+    omega: Sequence[float] | np.ndarray = GTM_OMEGA, zeta: Sequence[float] | np.ndarray = GTM_ZETA,
+    q: float = 2.0
 ) -> ReferenceModel:
     """The GTM rate-loop error model, eqs. (86)-(87), with ``Q = q I``.
 

@@ -49,7 +49,7 @@ def complete_signals(loop: AdaptiveLoop) -> None:
     if loop.channels is None:
         set_(loop, "channels", default_channels(loop))
     seen: set[str] = set()
-    for c in loop.channels:  # type: ignore[union-attr]
+    for c in loop.channels:
         if c.name in RESERVED or c.name in seen:
             raise OcModInputError("channels", f"name {c.name!r} is "
                                   + ("taken by a generic signal" if c.name in RESERVED
@@ -57,8 +57,8 @@ def complete_signals(loop: AdaptiveLoop) -> None:
         seen.add(c.name)
     if loop.tracking is None:
         k = loop.controller.n_tracked
-        set_(loop, "tracking", tuple((f"{s}_m", s) for s in loop.state_names[:k]))  # type: ignore[index]
-    for ref, out in loop.tracking:  # type: ignore[union-attr]
+        set_(loop, "tracking", tuple((f"{s}_m", s) for s in loop.state_names[:k]))
+    for ref, out in loop.tracking:
         for name in (ref, out):
             if name not in seen:
                 raise OcModInputError("tracking", f"{name!r} is not a channel of the loop")
@@ -79,12 +79,12 @@ def default_channels(loop: AdaptiveLoop) -> tuple[Channel, ...]:
     """
     k = loop.controller.n_tracked
     ch = [Channel(s, u, "x", i) for i, (s, u) in
-          enumerate(zip(loop.state_names, loop.state_units, strict=True))]  # type: ignore[arg-type]
+          enumerate(zip(loop.state_names, loop.state_units, strict=True))]
     ch += [Channel(f"{s}_m", u, "x_m", i) for i, (s, u) in
-           enumerate(zip(loop.state_names[:k], loop.state_units[:k], strict=True))]  # type: ignore[index]
-    for j, (s, u) in enumerate(zip(loop.input_names, loop.input_units, strict=True)):  # type: ignore[arg-type]
+           enumerate(zip(loop.state_names[:k], loop.state_units[:k], strict=True))]
+    for j, (s, u) in enumerate(zip(loop.input_names, loop.input_units, strict=True)):
         ch += [Channel(s, u, "u", j), Channel(f"{s}_cmd", u, "u_c", j)]
     ch += [Channel(s, u, "r", j) for j, (s, u) in
-           enumerate(zip(loop.command_names, loop.command_units, strict=True))]  # type: ignore[arg-type]
+           enumerate(zip(loop.command_names, loop.command_units, strict=True))]
     return tuple(ch)
 

@@ -77,7 +77,7 @@ class GTMMetrics:
     trim: Trim
     actuators: SurfaceActuators
 
-    def __call__(self, res: Any) -> dict[str, object]:
+    def __call__(self, res: Any) -> dict[str, Any]:
         """The figures of ``res`` (a GTM :class:`~oc_mod.sim.result.SimulationResult`).
 
         ``res`` is typed ``Any``: the result type lives in ``sim/``, a layer above this one.

@@ -171,7 +171,7 @@ def simulate_batch(
 def _run_batches(loop: AdaptiveLoop, runs: list[Law], delays: list[float],
                  x0s: list, xm0s: list, tf: float, dt: float, method: str,
                  width: int, threads: int,
-                 summarize: Callable | None, bar: object, command: CommandLike,
+                 summarize: Callable | None, bar: Any, command: CommandLike,
                  weight_step: str = "exact") -> list:
     """The lock-step part of :func:`simulate_batch` (inputs checked there)."""
 
@@ -218,7 +218,7 @@ class _Group:
 
 def _run_groups(groups: list[_Group], n: int, loop: AdaptiveLoop, runs: list[tuple],
                 dt: float, method: str, width: int, threads: int, summarize: Callable | None,
-                bar: object, command: CommandLike, weight_step: str) -> list:
+                bar: Any, command: CommandLike, weight_step: str) -> list:
     """Advance every group in lock-step lanes of ``width``, ``threads`` at a time; each run's
     result (continued ones with their earlier signals in front)."""
     from concurrent.futures import ThreadPoolExecutor
@@ -271,7 +271,7 @@ def _run_groups(groups: list[_Group], n: int, loop: AdaptiveLoop, runs: list[tup
                                               "compiled"))
             results[i] = res if summarize is None else summarize(res)
         with lock:
-            bar.update(len(members))  # type: ignore[attr-defined]
+            bar.update(len(members))
 
     if threads == 1 or len(jobs) == 1:
         for job in jobs:

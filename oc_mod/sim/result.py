@@ -20,7 +20,7 @@ import json
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -195,7 +195,7 @@ class SimulationResult:
         err = np.vstack([self[a] - self[b] for a, b in pairs])
         return err, ref
 
-    def metrics(self, loop: AdaptiveLoop | None = None) -> dict[str, object]:
+    def metrics(self, loop: AdaptiveLoop | None = None) -> dict[str, Any]:
         """Summary figures (the JSON of ``oc-mod simulate`` and ``compare``).
 
         Parameters
@@ -213,7 +213,7 @@ class SimulationResult:
             return {**loop.metrics(self), **self.numerics()}
         return {**generic_metrics(self, loop), **self.numerics()}
 
-    def numerics(self) -> dict[str, object]:
+    def numerics(self) -> dict[str, Any]:
         """How the run was integrated, how accurate its step is, and whether the integrator
         limited it.
 
@@ -296,7 +296,7 @@ class SimulationResult:
                                   ) from None
 
 
-def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> dict[str, object]:
+def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> dict[str, Any]:
     """Figures of any run: peaks of the state channels, tracking RMS errors, saturation.
 
     Parameters
@@ -310,7 +310,7 @@ def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> 
     -------
     dict
     """
-    m: dict[str, object] = {**res.law.fields(),
+    m: dict[str, Any] = {**res.law.fields(),
                             "delay": res.delay, "dt": res.dt, "method": res.method,
                             "tf": res.tf, "stable": res.stable, "diverged_at": res.diverged_at}
     if loop is not None:

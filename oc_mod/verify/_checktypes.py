@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -109,7 +110,7 @@ class Numeric:
         return self.tol / 100 if self.shown_bound is None else self.shown_bound
 
 
-def rel(a: object, b: object) -> float:
+def rel(a: Any, b: Any) -> float:
     """``max|a - b| / max(1, max|b|)``."""
     a, b = np.atleast_1d(to_np(a)), np.atleast_1d(to_np(b))
     return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -40,7 +41,7 @@ def _x(i: Instance) -> _Extra:
     return _extra_of(i.key, i.n, i.m, i.p)
 
 
-def _num(v: object) -> np.ndarray:
+def _num(v: Any) -> np.ndarray:
     return np.atleast_1d(to_np(v)).astype(float).ravel()
 
 

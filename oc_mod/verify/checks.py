@@ -25,13 +25,13 @@ import numpy as np
 
 from oc_mod._np import to_np
 from oc_mod.memo import cached
-from oc_mod.models.reference import gtm_rate_loop
+from oc_mod.models.reference import ReferenceModel, gtm_rate_loop
 from oc_mod.symbolic import paper
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
 from oc_mod.symbolic.instances import Instance, nudged, random_instance
 from oc_mod.symbolic.laws import LAW_NAMES, law_function
 from oc_mod.symbolic.lyapunov import derive_theorem1
-from oc_mod.symbolic.optimal_control import derive_ocm
+from oc_mod.symbolic.optimal_control import OCMDerivation, derive_ocm
 from oc_mod.verify._checktypes import CheckResult, Numeric, Pair, dm, rel
 from oc_mod.verify.checks_theory import THEORY_CHECKS, theory_structural
 
@@ -47,7 +47,7 @@ def _h_args(i: Instance) -> list:
     return [i.e, i.Theta_tilde, i.Phi, i.adj, i.Am, i.B, i.Q, i.Delta, i.eps]
 
 
-def _d(i: Instance):
+def _d(i: Instance) -> OCMDerivation:
     return derive_ocm(i.n, i.m, i.p)
 
 
@@ -204,7 +204,7 @@ def _w_limit_zero(i: Instance) -> Pair:
 def _eq41(i: Instance) -> Pair:
     fl = derive_fast_limit(i.n, i.p)
     return (dm(i.B) @ fl.w_limit(i.e, i.P, i.B, i.Am, i.nu),
-            paper.fast_limit_41(*map(dm, (i.e, i.P, i.Am)), i.nu))
+            paper.fast_limit_41(dm(i.e), dm(i.P), dm(i.Am), i.nu))
 
 
 def _eq42(i: Instance) -> Pair:
@@ -219,11 +219,11 @@ def _thm2_poles(i: Instance) -> Pair:
     return np.concatenate([got.real, got.imag]), np.concatenate([want.real, want.imag])
 
 
-def _rate_loop(i: Instance):
+def _rate_loop(i: Instance) -> ReferenceModel:
     return gtm_rate_loop(omega=i.omega, zeta=i.zeta, q=2.0)
 
 
-def _gains(i: Instance):
+def _gains(i: Instance) -> tuple[np.ndarray, np.ndarray]:
     return np.diag(2 * i.zeta * i.omega), np.diag(i.omega**2)
 
 
@@ -386,7 +386,8 @@ def run_checks(
     The checks are a pure function of the arguments, so the results are kept per process
     (``derive --check`` and ``reproduce`` in one test session compute them once).
     """
-    return list(_run_checks(tuple(tuple(d) for d in dims), instances, seed, perturb_ulps))
+    shapes = tuple((int(n), int(m), int(p)) for n, m, p in dims)
+    return list(_run_checks(shapes, instances, seed, perturb_ulps))
 
 
 @cached
@@ -396,7 +397,6 @@ def _run_checks(dims: tuple[tuple[int, int, int], ...], instances: int, seed: in
     by_dims = {d: [nudged(random_instance(rng, *d), perturb_ulps) for _ in range(instances)]
                for d in dims}
     results: list[CheckResult] = []
-
     structural: dict[str, list] = {}
     for d in dims:
         for key, group, eq, statement, ok in _structural(*d) + theory_structural(*d):

@@ -4,6 +4,8 @@ table is :data:`oc_mod.verify.checks_theory.THEORY_CHECKS`."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.integrate as si
 import scipy.linalg as sla
@@ -31,7 +33,7 @@ def _eq56(i: Instance) -> Pair:
     return float(derive_lemmas(1).dlogV_56(y)) * y / 2, 1.0
 
 
-def _s_of_t(i: Instance):
+def _s_of_t(i: Instance) -> Callable[[float], float]:
     w, s0 = 1.0 + float(abs(i.nu)), float((i.Phi.T @ i.Gamma @ i.Phi).item())
     return lambda t: s0 * (1 + 0.8 * np.sin(w * t))
 
@@ -75,7 +77,8 @@ def _eq61(i: Instance) -> Pair:
     return sol.y[:, -1], E @ y0 - alpha * (E - np.eye(i.n)) @ np.abs(np.linalg.solve(A, c))
 
 
-def _z_dot(n: int, A: np.ndarray, c: np.ndarray, alpha: float):
+def _z_dot(n: int, A: np.ndarray, c: np.ndarray, alpha: float
+           ) -> Callable[[np.ndarray], np.ndarray]:
     """(59) as a numpy callable: its Function is affine in ``z`` with Jacobian ``A``."""
     f = derive_lemmas(n).z_dot_59
     k = _num(f(np.zeros(n), A, c, alpha))
@@ -123,8 +126,8 @@ def _eq66(i: Instance) -> Pair:
     t3 = derive_theorem3(i.n, i.m, i.p)
     ours = t3.comparison(*a)[1]
     e, wt, _, varphi, beta, gamma, P, B, Am, nu = a
-    return ours, paper.w_tilde_rate_66(*map(dm, (e, wt, varphi, beta)), gamma,
-                                       *map(dm, (P, B, Am)), nu)
+    return ours, paper.w_tilde_rate_66(dm(e), dm(wt), dm(varphi), dm(beta), gamma, dm(P),
+                                       dm(B), dm(Am), nu)
 
 
 def _gamma_of(i: Instance) -> float:
@@ -170,8 +173,8 @@ def _eq68(i: Instance) -> Pair:
     e_dot = t3.comparison(*a)[0]
     e_ddot = t3.e_ddot_68(*a)
     e, _, d, varphi, beta, gamma, P, B, Am, nu = a
-    return paper.eq68(*map(dm, (e,)), e_dot, e_ddot, *map(dm, (d, varphi, beta)), gamma,
-                      *map(dm, (P, B, Am)), nu)
+    return paper.eq68(dm(e), e_dot, e_ddot, dm(d), dm(varphi), dm(beta), gamma, dm(P), dm(B),
+                      dm(Am), nu)
 
 
 def _steady(i: Instance) -> tuple:
@@ -184,14 +187,14 @@ def _eq68_steady(i: Instance) -> Pair:
     a, e_ss, _ = _steady(i)
     _, _, d, varphi, beta, gamma, P, B, Am, nu = a
     z = dm(np.zeros((i.n, 1)))
-    return paper.eq68(dm(e_ss), z, z, *map(dm, (d, varphi, beta)), gamma, *map(dm, (P, B, Am)),
+    return paper.eq68(dm(e_ss), z, z, dm(d), dm(varphi), dm(beta), gamma, dm(P), dm(B), dm(Am),
                       nu)
 
 
 def _eq69(i: Instance) -> Pair:
     a, e_ss, _ = _steady(i)
     _, _, d, varphi, beta, gamma, P, B, Am, nu = a
-    return paper.eq69(dm(e_ss), *map(dm, (d, varphi, beta)), gamma, *map(dm, (P, B, Am)), nu)
+    return paper.eq69(dm(e_ss), dm(d), dm(varphi), dm(beta), gamma, dm(P), dm(B), dm(Am), nu)
 
 
 def _step_68_69(i: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

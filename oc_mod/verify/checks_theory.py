@@ -10,6 +10,9 @@ instances, and the residuals of the other documents, do not change.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
@@ -75,7 +78,7 @@ def _rate_args(i: Instance) -> tuple:
             i.nu)
 
 
-def _eq22(form: object):
+def _eq22(form: Callable[..., Any]) -> Callable[[Instance], Pair]:
     def ev(i: Instance) -> Pair:
         args = _rate_args(i)
         return derive_bounds(i.n, i.m, i.p).w_rate_22(*args), form(*map(dm, args))

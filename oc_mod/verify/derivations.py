@@ -13,7 +13,7 @@ printed digit, the text between them exactly; every identity must still pass.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -329,7 +329,7 @@ def _rate_loop() -> list[_Step]:
                   ("eq88", "eq89", "eq90", "rate_loop_A_f"))]
 
 
-_DOCS: tuple[tuple[str, str, object], ...] = (
+_DOCS: tuple[tuple[str, str, Callable[[], list[_Step]]], ...] = (
     ("01_proposition1.md", "Proposition 1: the optimal control modification, eqs. (13)-(26), (11)",
      _proposition1),
     ("02_table1_laws.md", "Table 1: the adaptive laws", _table1),

@@ -18,8 +18,8 @@ from oc_mod.verify._markdown import _Step
 __all__ = ["proposition1_numerically"]
 
 
-def _g(x: float) -> str:
-    return f"{x:.3g}"
+def _g(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3g}"
 
 
 def proposition1_numerically() -> list[_Step]:

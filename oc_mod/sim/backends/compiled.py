@@ -56,8 +56,8 @@ class CompilerNotFoundError(OcModEnvironmentError):
         super().__init__("C compiler", f"none found (looked for {tried}); install gcc or set "
                          "CC, or use the CasADi virtual machine")
 
-    def __reduce__(self) -> tuple[type, tuple[str, str]]:  # type: ignore[override]
-        return (type(self), ())  # type: ignore[return-value]  # __init__ rebuilds the text
+    def __reduce__(self) -> tuple[type, tuple[str, ...]]:
+        return (type(self), ())  # __init__ rebuilds the text
 
 
 def find_compiler(prefer: tuple[str, ...] = ("cc", "gcc", "clang")) -> str:
