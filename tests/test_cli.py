@@ -83,6 +83,13 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     ocm = [r for r in fig16 if r["law"] == "ocm"]
     assert [round(r["nu"], 6) for r in ocm] == [round(0.1 * i, 6) for i in range(1, 11)]
     assert ocm[-1]["tdm_s"] > ocm[0]["tdm_s"]  # Fig. 16: the margin grows with nu
+    # docs/theorems.md's counts of the OCM equilibrium rows (step: each loop's command peak)
+    thm = json.loads((out / "robustness" / "theorems.json").read_text())
+    bias = [r for r in thm if r["theorem"] == "OCM: Theta' Phi -> Theta*' Phi / (1 + nu)"]
+    scale = [r for r in thm if r["theorem"] == "OCM: limsup |e| scales with nu / (1 + nu)"]
+    assert len(bias) == len(scale) == 45 and all(r["holds"] for r in bias)
+    assert [(r["problem"], r["gamma"], r["nu"]) for r in scale if not r["holds"]] == \
+        [("wing_rock", 10.0, 0.1)]
     assert (out / "compare" / "summary.json").exists()
     text = (out / "README.md").read_text()
     assert "Fig. 16" in text and "Gain limits" in text and "Theorem checks" in text

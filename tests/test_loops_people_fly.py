@@ -173,3 +173,136 @@ def test_the_plots_show_the_rate_and_its_limit():
     assert np.max(np.abs(drawn)) <= 60 * DEG * (1 + 1e-12)  # the curve is the run's rate
     for fig in figs.values():
         plt.close(fig)
+
+
+# ---------------------------------------------------------------- unknown effectiveness
+A2 = np.array([[0.0, 1.0], [-1.0, -0.5]])
+B2 = np.array([[1.0, 0.0], [0.5, 1.0]])
+AM2 = np.array([[-2.0, 1.0], [-1.0, -3.0]])
+
+
+def _two_input(**kw):
+    return AdaptiveLoop.matched(A=A2, B=B2, Am=AM2, Bm=np.eye(2), Q=np.eye(2),
+                                basis=lambda x: ca.vertcat(x[0] * x[1], ca.tanh(x[1])),
+                                theta_star=[[0.3, -0.2], [0.1, 0.4]], **kw)
+
+
+@pytest.mark.parametrize("Lambda, words", [
+    ([[1.0, 0.2], [0.0, 1.0]], "diagonal"), ([1.0, -0.5], "positive"), ([1.0, 0.0], "positive"),
+    ([1.0, 2.0, 3.0], "2 diagonal entries"), (np.full((3, 3), 0.5), "2x2"),
+    ([1.0, np.nan], "finite"),
+])
+def test_a_control_effectiveness_that_is_not_diagonal_and_positive_is_refused(Lambda, words):
+    with pytest.raises(OcModInputError, match=r"^Lambda: .*" + words):
+        _two_input(Lambda=Lambda)
+
+
+def test_the_truth_plant_carries_the_effectiveness_the_law_does_not_know():
+    lam = np.diag([0.5, 2.0])
+    loop = _two_input(Lambda=[0.5, 2.0])
+    f = ca.Function("f", list(loop.truth_expression()[1:]), [loop.truth_expression()[0]])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x, u = rng.normal(size=2), rng.normal(size=2)
+        fx = np.array([[0.3, -0.2], [0.1, 0.4]]).T @ np.array([x[0] * x[1], np.tanh(x[1])])
+        np.testing.assert_allclose(np.ravel(f(x, u)), A2 @ x + B2 @ lam @ (u + fx),
+                                   rtol=1e-12, atol=1e-12)
+    # the law's error model keeps the designer's B; the theorem checks say Theta* is not
+    # the whole story
+    np.testing.assert_array_equal(loop.reference.B, B2)
+    assert not loop.known_uncertainty
+    # Lambda = I is the loop without it (same digest); another Lambda is another loop
+    assert _two_input(Lambda=[1.0, 1.0]).digest() == _two_input().digest()
+    assert loop.digest() != _two_input().digest()
+    with pytest.raises(OcModInputError, match=r"^Lambda: .*truth"):
+        AdaptiveLoop.matched(A=A2, B=B2, Am=AM2, Bm=np.eye(2), basis=lambda x: x,
+                             truth=lambda x, u: A2 @ x + B2 @ u, Lambda=[0.5, 1.0])
+
+
+@pytest.mark.parametrize("baseline", [True, False])
+def test_the_ideal_adaptive_gains_match_the_reference_model(baseline):
+    lam = np.diag([0.5, 2.0])
+    loop = _two_input(Lambda=[0.5, 2.0], adaptive_gains=True, baseline=baseline)
+    assert loop.basis_inputs == "x,r" and loop.m == 2 + 2 + 2
+    ts, ctrl = loop.theta_star, loop.controller
+    # u = Kx x + Kr r - Theta' [x; r; Phi]: with Theta = Theta* the loop is the reference
+    # model and the uncertainty is cancelled
+    np.testing.assert_allclose(A2 + B2 @ lam @ (ctrl.Kx - ts[:2].T), AM2, atol=1e-12)
+    np.testing.assert_allclose(B2 @ lam @ (ctrl.Kr - ts[2:4].T), np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(ts[4:], [[0.3, -0.2], [0.1, 0.4]])
+    if not baseline:
+        assert not ctrl.Kx.any() and not ctrl.Kr.any()
+
+
+def test_adaptive_gains_recover_the_tracking_a_halved_effectiveness_costs():
+    cmd = lambda t: np.vstack([np.sign(np.sin(0.5 * t)), 0.5 * np.cos(0.3 * t)])  # noqa: E731
+    rms = {}
+    for name, kw in (("nominal", {}), ("halved", {"Lambda": 0.5}),
+                     ("halved, adaptive gains", {"Lambda": 0.5, "adaptive_gains": True})):
+        loop = _two_input(command=cmd, tf=40.0, dt=0.002, **kw)
+        res = oc_mod.simulate(loop, MRAC(20.0))
+        late = res.t > 20.0
+        rms[name] = float(np.sqrt(np.mean(res.generic("tracking_error")[late] ** 2)))
+    # measured: 0.0115 nominal, 0.0733 halved, 0.0335 halved with the gains adapted
+    assert rms["halved"] > 4 * rms["nominal"]
+    assert rms["halved, adaptive gains"] < 0.6 * rms["halved"]
+
+
+def test_a_channel_may_take_a_generic_name():
+    loop = AdaptiveLoop.matched(A=[[-1.0]], B=[[1.0]], Am=[[-2.0]], Bm=[[2.0]],
+                                basis=lambda x: x, state_names=("x",), input_names=("u",),
+                                command_names=("e",), command=lambda t: np.ones_like(t))
+    res = oc_mod.simulate(loop, MRAC(5.0), tf=2.0, extended=True)
+    assert res["x"].shape == (res.t.size,)  # the channel, 1-D
+    assert res.generic("x").shape == (res.t.size, 1)  # the generic state, 2-D
+    np.testing.assert_array_equal(res["x"], res.generic("x")[:, 0])
+    np.testing.assert_array_equal(res["e"], 1.0)  # the command channel named e
+    np.testing.assert_allclose(res.generic("e")[:, 0], res.generic("x_m")[:, 0]
+                               - res.generic("x")[:, 0])
+    with pytest.raises(OcModInputError, match="used twice"):
+        AdaptiveLoop.matched(A=[[-1.0]], B=[[1.0]], Am=[[-2.0]], Bm=[[2.0]],
+                             basis=lambda x: x, state_names=("x",), input_names=("x",))
+
+
+@pytest.mark.parametrize("tau", [0.02, 0.0237])  # whole samples, and a fraction of one
+def test_the_sampled_loop_takes_the_input_delay(tau):
+    from oc_mod.numerics import Numerics
+    from oc_mod.sim.sampled import python_controller, simulate_sampled
+
+    loop = oc_mod.scalar_loop()
+    gaps = {}
+    for dt in (0.004, 0.001):
+        nm = Numerics(dt=dt)
+        cont = oc_mod.simulate(loop, OCM(), tf=5.0, delay=tau, numerics=nm).generic("x")
+        for d in (tau, 0.0):
+            run = simulate_sampled(loop, python_controller(loop, OCM(), numerics=nm), tf=5.0,
+                                   delay=d, numerics=nm)
+            gaps[dt, d] = float(np.max(np.abs(run.z[:, :1] - cont)))
+    # measured 1.22e-3 / 3.0e-4 (20 ms) and 1.26e-3 / 3.1e-4 (23.7 ms) at 4 / 1 ms: the
+    # zero-order hold's gap to the continuous loop, first order in the step; 1.1e-2 and
+    # 1.3e-2 when the delay is ignored
+    assert gaps[0.004, tau] < 2e-3
+    assert gaps[0.001, tau] < gaps[0.004, tau] / 3
+    assert gaps[0.004, 0.0] > 5 * gaps[0.004, tau]
+
+
+def test_the_theorem_step_takes_the_loop_scale():
+    import dataclasses
+
+    from oc_mod.analysis.theorems import TheoremTask, theorem_rows
+
+    loop = dataclasses.replace(_short_period(None), delay=0.0)
+
+    def ocm_rows(**kw):
+        rows = [r.to_dict() for r in theorem_rows(TheoremTask(loop, 100.0, 0.2, tf=60.0, **kw))]
+        return [r for r in rows if r["theorem"].startswith("OCM:")]
+
+    # by default the step is the loop's command peak, 5 deg of alpha: both rows hold
+    # (measured 0.1 % and 0.5 % from the derived equilibrium)
+    rows = ocm_rows()
+    assert len(rows) == 2 and all(r["holds"] for r in rows)
+    assert "step command [0.087266]" in rows[0]["note"]
+    # a step of 1 loop unit is 57 deg of alpha: the run leaves the loop's range, no row
+    assert ocm_rows(step_command=1.0) == []
+    with pytest.raises(OcModInputError, match=r"^step_command"):
+        ocm_rows(step_command=(1.0, 2.0))

@@ -11,4 +11,6 @@ def test_readme_python_blocks_run(root):
     for block in blocks:
         exec(compile(block, "README.md", "exec"), ns)
     assert ns["res"]["x"].shape == (60001, 2)
+    # the unknown-effectiveness block's gains, as its comment says (ideal -2 and 4)
+    assert abs(ns["k_x"] - -1.92) < 0.01 and abs(ns["k_r"] - 3.92) < 0.01
     assert ns["resp"].outputs.shape == (2, 501)

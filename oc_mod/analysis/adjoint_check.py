@@ -127,10 +127,10 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
     rm = res.loop.reference
     n, p = rm.n, rm.p
     t = np.asarray(res.t, dtype=float)
-    e = np.asarray(res["e"], dtype=float).reshape(t.size, n)
-    Phi = np.asarray(res["Phi"], dtype=float).reshape(t.size, -1)
+    e = np.asarray(res.generic("e"), dtype=float).reshape(t.size, n)
+    Phi = np.asarray(res.generic("Phi"), dtype=float).reshape(t.size, -1)
     m = Phi.shape[1]
-    Theta = np.asarray(res["Theta"], dtype=float).reshape(t.size, m * p)
+    Theta = np.asarray(res.generic("Theta"), dtype=float).reshape(t.size, m * p)
     w = np.einsum("kip,ki->kp", Theta.reshape(t.size, m, p, order="F"), Phi)
     d = derive_ocm(n, m, p)
     tf = float(t[-1])
@@ -154,8 +154,8 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
     p_sweep = e @ P_ss.T + w @ S_ss.T
     p_25 = e @ P_ss.T + nu * (w @ S_ss.T)
     # where the sweep's error comes from: the terms of (21), each filtered backward
-    f = np.asarray(res["f"], dtype=float).reshape(t.size, p)
-    eps = np.asarray(res["eps"], dtype=float).reshape(t.size, p)
+    f = np.asarray(res.generic("f"), dtype=float).reshape(t.size, p)
+    eps = np.asarray(res.generic("eps"), dtype=float).reshape(t.size, p)
     w_star = f - eps
     w_dot = np.gradient(w, t, axis=0)
     Am, B, Q = (np.asarray(M, float) for M in (rm.Am, rm.B, rm.Q))

@@ -233,7 +233,7 @@ def settles(loop: AdaptiveLoop, nu: float, *, tf: float = 40.0, numerics: Numeri
            f"in each plant state, zero command, {tf:g} s at dt = {dt:g} s")
     if res.diverged_at is not None:
         return Settling(None, False, tf, dt, f"{how}: diverged at {res.diverged_at:g} s")
-    dev = np.linalg.norm(res["x"] - x_eq, axis=1)
+    dev = np.linalg.norm(res.generic("x") - x_eq, axis=1)
     t = res.t
     # below the floor the deviation is the round-off of the equilibrium itself: measure
     # up to where it gets there

@@ -31,12 +31,58 @@ if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.analysis.theorems import TheoremTask
     from oc_mod.loops.loop import AdaptiveLoop
 
-__all__ = ["EQUILIBRIUM_RTOL", "STEP_COMMAND", "equilibrium_rows", "fast_limit_rows"]
+__all__ = ["EQUILIBRIUM_RTOL", "command_scale", "equilibrium_rows", "fast_limit_rows",
+           "step_of"]
 
 #: How close the OCM's final ``Theta' Phi`` and ``|e|`` must be to the derived equilibrium.
 EQUILIBRIUM_RTOL = 0.02
-#: The step command of the OCM equilibrium rows (every channel).
-STEP_COMMAND = 1.0
+
+
+def command_scale(loop: AdaptiveLoop) -> np.ndarray:
+    """Each command channel's peak ``|r|`` over the loop's own command and horizon (sampled
+    at its step): the default step of the OCM equilibrium rows, in the loop's units (1 for
+    a loop without a command).
+
+    A step of 1 loop unit suits the benchmarks, but on a loop in radians it drives the
+    actuators onto their stops; the loop's own command says what it is built to follow.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_command,)
+    """
+    t = loop.dt * np.arange(round(loop.tf / loop.dt) + 1)
+    peak = np.max(np.abs(loop.command_values(t)), axis=1)
+    return peak if np.any(peak > 0) else np.ones(loop.n_command)
+
+
+def step_of(step_command: float | tuple[float, ...] | None, loop: AdaptiveLoop) -> np.ndarray:
+    """The equilibrium rows' step: as given (one value or one per channel), or
+    :func:`command_scale`.
+
+    Parameters
+    ----------
+    step_command : float, tuple of float or None
+        :attr:`oc_mod.analysis.theorems.TheoremTask.step_command`.
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_command,)
+    """
+    if step_command is None:
+        return command_scale(loop)
+    arr = np.broadcast_to(np.asarray(step_command, dtype=float), (loop.n_command,)) \
+        if np.size(step_command) in (1, loop.n_command) else None
+    if arr is None or not np.all(np.isfinite(arr)):
+        raise OcModInputError("step_command", f"must be one finite number or one per command "
+                              f"channel ({loop.n_command}), got {step_command!r}")
+    return np.array(arr)
 
 
 def fast_limit_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict
@@ -111,19 +157,20 @@ def equilibrium_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict, settled:
         Empty if the run diverged.
     """
 
+    step = step_of(task.step_command, loop)
     res = simulate(loop, OCM(task.gamma, task.nu), tf=task.tf,
                    numerics=task.numerics.with_(dt=task.step), extended=True,
-                   command=lambda t: np.full((loop.n_command, np.size(t)), STEP_COMMAND))
+                   command=lambda t: np.repeat(step[:, None], np.size(t), axis=1))
     if res.diverged_at is not None:
         return []
     rm, m, p = loop.reference, loop.m, loop.p
-    Phi, eps = res["Phi"][-1], res["eps"][-1]
+    Phi, eps = res.generic("Phi")[-1], res.generic("eps")[-1]
     w_star = known_theta_star(loop).T @ Phi
-    w = res["Theta"][-1].reshape(m, p, order="F").T @ Phi
+    w = res.generic("Theta")[-1].reshape(m, p, order="F").T @ Phi
     w_eq, e_eq = (np.asarray(v, float).ravel() for v in derive_bounds(rm.n, m, p)
                   .ocm_equilibrium(w_star, eps, rm.P, rm.B, rm.Am, task.nu))
     late = res.t >= 0.5 * task.tf
-    e_late = float(np.max(np.linalg.norm(res["e"][late], axis=1)))
+    e_late = float(np.max(np.linalg.norm(res.generic("e")[late], axis=1)))
     dw = float(np.linalg.norm(w - w_eq)) / max(float(np.linalg.norm(w_eq)), 1e-300)
     de = abs(e_late - float(np.linalg.norm(e_eq))) / max(float(np.linalg.norm(e_eq)), 1e-300)
     shape = "" if settled else ("; the fast-limit loop is not stable, so the state has no "
@@ -134,7 +181,7 @@ def equilibrium_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict, settled:
     rows = [{**base, "theorem": "OCM: Theta' Phi -> Theta*' Phi / (1 + nu)",
              "bound": EQUILIBRIUM_RTOL, "observed": dw, "margin": EQUILIBRIUM_RTOL - dw,
              "holds": dw <= EQUILIBRIUM_RTOL,
-             "note": f"step command {STEP_COMMAND:g}: final Theta' Phi = {_vec(w)} against the "
+             "note": f"step command {_vec(step)}: final Theta' Phi = {_vec(w)} against the "
                      f"derived equilibrium (K' + nu K)^-1 K' (Theta*' Phi + eps) = {_vec(w_eq)} "
                      f"(Theta*' Phi / (1 + nu) = {_vec(w_star / (1 + nu))}); observed is the "
                      f"relative distance; Theta does not converge to Theta*{shape}",

@@ -179,8 +179,8 @@ def _minimum_principle(costate: ca.Function, Y: np.ndarray, V: np.ndarray, lam: 
 
 def _integrals(res: SimulationResult, Q: np.ndarray) -> tuple[float, float]:
     t = res.t
-    e = np.asarray(res["e"]).reshape(t.size, -1)
-    theta = np.asarray(res["Theta"]).reshape(t.size, -1)
+    e = np.asarray(res.generic("e")).reshape(t.size, -1)
+    theta = np.asarray(res.generic("Theta")).reshape(t.size, -1)
     je = float(np.trapezoid(np.einsum("ki,ij,kj->k", e, Q, e), t))
     rate = np.gradient(theta, t, axis=0)
     return je, float(np.trapezoid(np.sum(rate ** 2, axis=1), t))

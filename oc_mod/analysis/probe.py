@@ -325,6 +325,6 @@ def saturated(res: SimulationResult, loop: AdaptiveLoop) -> np.ndarray | None:
         if c is not None:
             cmd, l, h = res[c.name], c.convert(np.array(lo[j])), c.convert(np.array(hi[j]))
         else:
-            cmd, l, h = res["u_c"][:, j], lo[j], hi[j]
+            cmd, l, h = res.generic("u_c")[:, j], lo[j], hi[j]
         sat |= (cmd <= l + 1e-9) | (cmd >= h - 1e-9)
     return sat

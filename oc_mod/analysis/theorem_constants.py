@@ -114,8 +114,8 @@ def measured_constants(loop: AdaptiveLoop, res: SimulationResult, gamma: float, 
     c: dict[str, Any] = dict(loop_constants(loop, nu))  # floats; None where unmeasured
     m, p = loop.m, loop.p
     theta_star = known_theta_star(loop)
-    Phi, eps = res["Phi"].T, res["eps"].T
-    Theta = res["Theta"].T.reshape(m, p, -1, order="F")
+    Phi, eps = res.generic("Phi").T, res.generic("eps").T
+    Theta = res.generic("Theta").T.reshape(m, p, -1, order="F")
     w = np.einsum("mpt,mt->pt", Theta, Phi)  # Theta' Phi
     w_star = theta_star.T @ Phi
     dt = res.dt
@@ -159,8 +159,8 @@ def spectrum_note(res: SimulationResult, loop: AdaptiveLoop, filters: LimitFilte
     str
     """
     late = res.t >= 0.5 * res.t[-1]
-    wt = res["w_tilde"][late]
-    u = (res["Phi"][late] @ known_theta_star(loop)) + res["eps"][late]
+    wt = res.generic("w_tilde")[late]
+    u = (res.generic("Phi")[late] @ known_theta_star(loop)) + res.generic("eps")[late]
     wt, u = wt - wt.mean(axis=0), u - u.mean(axis=0)
     W, U = np.fft.rfft(wt, axis=0), np.fft.rfft(u, axis=0)
     f = np.fft.rfftfreq(wt.shape[0], res.dt) * 2 * np.pi

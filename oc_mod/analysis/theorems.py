@@ -113,13 +113,13 @@ def _vdot_at(problem: AdaptiveLoop, res: SimulationResult, gamma: float, nu: flo
     if N == 0:
         return np.zeros(0)
     f = derive_theorem1(n, m, p).Vdot
-    Theta = res["Theta"].T[:, idx].reshape(m, p, N, order="F")
+    Theta = res.generic("Theta").T[:, idx].reshape(m, p, N, order="F")
     theta_star = known_theta_star(problem)
     Theta_t = Theta - theta_star[:, :, None]
-    out = f.map(N)(res["e"].T[:, idx],
+    out = f.map(N)(res.generic("e").T[:, idx],
                    np.concatenate([Theta_t[:, :, k] for k in range(N)], axis=1),
-                   np.tile(theta_star, (1, N)), res["Phi"].T[:, idx],
-                   res["eps"].T[:, idx], rm.Am, rm.B, rm.P, nu, gamma * np.eye(m))
+                   np.tile(theta_star, (1, N)), res.generic("Phi").T[:, idx],
+                   res.generic("eps").T[:, idx], rm.Am, rm.B, rm.P, nu, gamma * np.eye(m))
     return np.asarray(ca.DM(out)).ravel()
 
 
@@ -144,6 +144,10 @@ class TheoremTask:
         step and backend (compiled C when a compiler is present, by default).
     T0 : float
         Persistent-excitation window, s.
+    step_command : float or sequence of float, optional
+        The step of the OCM equilibrium rows, in the loop's command units (one value, or
+        one per command channel); by default each channel's peak over the loop's own
+        command (:func:`oc_mod.analysis.loop_rows.command_scale`).
     """
 
     problem: str | AdaptiveLoop
@@ -152,6 +156,7 @@ class TheoremTask:
     tf: float = 40.0
     numerics: Numerics = dataclasses.field(default_factory=Numerics)
     T0: float = 2 * math.pi
+    step_command: float | tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         nm = as_numerics(self.numerics)
@@ -228,8 +233,8 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, Any]]:
                  "constants": {}}]
     c = measured_constants(problem, res, task.gamma, task.nu, task.T0)
     late = res.t >= 0.5 * task.tf
-    e_norm = np.linalg.norm(res["e"], axis=1)
-    w_norm = np.linalg.norm(res["w_tilde"], axis=1)
+    e_norm = np.linalg.norm(res.generic("e"), axis=1)
+    w_norm = np.linalg.norm(res.generic("w_tilde"), axis=1)
     e_late, w_late = float(np.max(e_norm[late])), float(np.max(w_norm[late]))
     outside = np.flatnonzero(e_norm > c["e_W"])
     vdot = _vdot_at(problem, res, task.gamma, task.nu, outside)
@@ -261,8 +266,8 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, Any]]:
         "the paper's reading of Theorem 1; not implied by its argument")
     limit = simulate(problem, FastLimit(task.nu), tf=task.tf, numerics=nm)
     if limit.diverged_at is None:
-        e_inf = limit["tracking_error"]
-        diff = float(np.max(np.abs(res["tracking_error"] - e_inf))
+        e_inf = limit.generic("tracking_error")
+        diff = float(np.max(np.abs(res.generic("tracking_error") - e_inf))
                      / max(np.max(np.abs(e_inf)), 1e-12))
         row("2: limit reached", 0.1, diff, "max|e - e_limit| / max|e_limit|, a Gamma -> inf "
             "statement", gated=True)
@@ -291,9 +296,9 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, Any]]:
         for name in ("3: limsup |e| (65)", "3: limsup |Theta~' Phi| (70)",
                      "3: limsup |e| (65), Gamma -> inf form"):
             row(name, None, e_late if "e|" in name else w_late, why)
-    u_late = np.max(np.abs(res["Phi"][late] @ known_theta_star(problem) + res["eps"][late]),
-                    axis=0)
-    eps_late = np.max(np.abs(res["eps"][late]), axis=0)
+    Phi_late, eps_l = res.generic("Phi")[late], res.generic("eps")[late]
+    u_late = np.max(np.abs(Phi_late @ known_theta_star(problem) + eps_l), axis=0)
+    eps_late = np.max(np.abs(res.generic("eps")[late]), axis=0)
     row("3: limsup |Theta~' Phi| as Gamma -> inf (peak-to-peak)",
         float(np.linalg.norm(filt.l1_w @ u_late + eps_late)), w_late,
         "|Theta~' Phi| <= L1(H) limsup|Theta*' Phi + eps| + limsup|eps| with H = W_L G - I the "
@@ -330,7 +335,7 @@ def structural_rows(task: TheoremTask) -> list[dict[str, Any]]:
     c = loop_constants(loop, task.nu)
     res = simulate(loop, OCM(task.gamma, task.nu), tf=task.tf)
     late = res.t >= 0.5 * task.tf
-    e = res["tracking_error"].T  # model units (rad/s for the GTM)
+    e = res.generic("tracking_error").T  # model units (rad/s for the GTM)
     note = (f"Theta* and eps of {loop.name} are unknown: Delta_1, Delta_2 and every bound "
             "need them; the structural constants are reported")
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": res.dt}

@@ -250,7 +250,7 @@ def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
     fig, ax = plt.subplots(figsize=(9.5, 4.2), layout="constrained")
     for r in results:
         if r.t.size > 1:
-            rate = np.diff(r["u"][:, j]) / r.dt  # the actuator state's rate over each step
+            rate = np.diff(r.generic("u")[:, j]) / r.dt  # the actuator state's rate over each step
             ax.plot(r.t[1:], rate, lw=1.1, label=_label(r) + ("" if r.stable else
                                                                " (diverged)"))
     limit = None if loop.actuators is None else loop.actuators.rate_limit

@@ -10,10 +10,11 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.validation import frozen
+from oc_mod.validation import as_matrix, frozen
 
-__all__ = ["CommandLike", "TableCommand", "as_command", "as_sx", "call_on_symbols", "column",
-           "evaluate_command", "finite_somewhere", "ss_matrices", "ss_names"]
+__all__ = ["CommandLike", "TableCommand", "as_command", "as_sx", "call_on_symbols",
+           "check_theta_star", "column", "evaluate_command", "finite_somewhere", "ss_labels",
+           "ss_matrices", "ss_names"]
 
 
 def column(name: str, value: object, size: int | None = None) -> np.ndarray:
@@ -239,3 +240,59 @@ def _shape(arr: np.ndarray, q: int, N: int) -> np.ndarray | None:
         raise OcModInputError("command", f"must give {q} value(s) per time, got shape "
                               f"{arr.shape} for {N} times")
     return None
+
+
+def check_theta_star(theta_star: Any, m: int, p: int, basis_inputs: str,
+                     uncertainty: Callable | None) -> np.ndarray | None:
+    """``Theta*`` as an ``m x p`` matrix (a vector of ``m * p`` entries is one column per
+    input), or ``None`` when it is unknown.
+
+    Parameters
+    ----------
+    theta_star : array_like or None
+        The ideal weights.
+    m, p : int
+        Basis functions and inputs.
+    basis_inputs : str
+        What the basis reads (``f = Theta*' Phi`` needs a basis of ``x`` alone).
+    uncertainty : callable or None
+        The loop's own ``f(x)``.
+
+    Returns
+    -------
+    numpy.ndarray or None
+    """
+    if theta_star is None:
+        return None
+    if np.size(theta_star) != m * p:
+        raise OcModInputError("theta_star", f"must have {m * p} entries ({m} basis functions "
+                              f"x {p} inputs, shape ({m}, {p})), got {np.size(theta_star)} "
+                              f"of shape {np.shape(theta_star)}")
+    ts = as_matrix("theta_star", np.reshape(np.asarray(theta_star, dtype=float), (m, -1))
+                   if np.ndim(theta_star) < 2 else theta_star, (m, p))
+    if basis_inputs != "x" and uncertainty is None:
+        raise OcModInputError("theta_star", "f = Theta*' Phi needs a basis of x only; give "
+                              "uncertainty=")
+    return frozen(ts)
+
+
+def ss_labels(plant: Any, reference: Any) -> dict[str, tuple[str, ...]]:
+    """The state, input and command names python-control systems carry (those it made up
+    itself, ``x[0]``..., are left out), as :class:`~oc_mod.AdaptiveLoop` fields.
+
+    Parameters
+    ----------
+    plant, reference : control.StateSpace or None
+        The systems given to :meth:`~oc_mod.AdaptiveLoop.matched`.
+
+    Returns
+    -------
+    dict
+    """
+    out: dict[str, tuple[str, ...]] = {}
+    for key, sys, kind in (("state_names", plant, "state"), ("input_names", plant, "input"),
+                           ("command_names", reference, "input")):
+        names = None if sys is None else ss_names(sys, kind)
+        if names is not None:
+            out[key] = names
+    return out

@@ -25,13 +25,14 @@ MATRIX_LIMIT = 1e15
 
 
 def matched_baseline(A: Any, B: Any, Am: Any, Bm: Any, Q: Any, plant: Any,
-                     reference: Any) -> tuple[MatchedController, ReferenceModel, np.ndarray]:
+                     reference: Any, *, baseline: bool = True
+                     ) -> tuple[MatchedController, ReferenceModel, np.ndarray]:
     """The matched controller, the error model and ``A`` of a Section II loop.
 
     Parameters
     ----------
-    A, B, Am, Bm, Q, plant, reference
-        As for :meth:`oc_mod.AdaptiveLoop.matched`.
+    A, B, Am, Bm, Q, plant, reference, baseline
+        As for :meth:`oc_mod.AdaptiveLoop.matched` (``baseline=False``: ``K_x = K_r = 0``).
 
     Returns
     -------
@@ -67,6 +68,9 @@ def matched_baseline(A: Any, B: Any, Am: Any, Bm: Any, Q: Any, plant: Any,
             raise OcModInputError(name, f"has an entry of magnitude {big:g}, beyond "
                                   f"{MATRIX_LIMIT:g}: outside the range where the loop can be "
                                   "computed in double precision")
+    if not baseline:  # u = -Theta' Phi alone: the law must find every gain
+        Z = np.zeros((rm.p, rm.n))
+        return MatchedController(Z, np.zeros((rm.p, Bm.shape[1])), rm.Am, Bm, rm.B), rm, A
     Kx, *_ = np.linalg.lstsq(rm.B, rm.Am - A, rcond=None)
     if np.max(np.abs(A + rm.B @ Kx - rm.Am)) > 1e-9 * max(1.0, np.max(np.abs(rm.Am))):
         raise OcModInputError("A", "does not satisfy the matching condition A + B Kx = Am "

@@ -54,8 +54,8 @@ def loop_digest(loop: AdaptiveLoop) -> str:
     for f in fns:
         h.update(f.serialize().encode())
     rm, act = loop.reference, loop.actuators
-    numbers: list[Any] = [*loop.controller.blocks().values(), rm.P, rm.Q, rm.B, rm.Am, *loop.bounds,
-               [loop.controller.n_tracked, loop.n_command]]
+    numbers: list[Any] = [*loop.controller.blocks().values(), rm.P, rm.Q, rm.B, rm.Am,
+                          *loop.bounds, [loop.controller.n_tracked, loop.n_command]]
     if act is not None:
         numbers += [act.bandwidth or [], act.rate_limit or [], [float(act.ideal)]]
     numbers.append([] if loop.theta_star is None else loop.theta_star)

@@ -27,6 +27,7 @@ class LoopExpressions:
         truth: Callable | None
         uncertainty: Callable | None
         theta_star: np.ndarray | None
+        Lambda: np.ndarray | None
         x0: np.ndarray
 
         @property
@@ -125,13 +126,16 @@ class LoopExpressions:
         if self.truth is not None:
             xdot = as_sx("truth", call_on_symbols("truth", self.truth, x, u), self.n)
         else:
-            xdot = self.A @ x + self.B @ (u + self._uncertainty)  # eq. (1)
+            # eq. (1), with the effectiveness the law does not know (loops.effectiveness)
+            BL = self.B if self.Lambda is None else self.B @ self.Lambda
+            xdot = self.A @ x + BL @ (u + self._uncertainty)
         finite_somewhere("truth" if self.truth is not None else "uncertainty", xdot,
                           ca.vertcat(x, u))
         return xdot, x, u
 
     @property
     def known_uncertainty(self) -> bool:
-        """Whether ``Theta*`` is known (the theorem checks need it)."""
-        return self.theta_star is not None
+        """Whether ``Theta*`` is known and the law's ``B`` is the plant's (the theorem
+        checks need both)."""
+        return self.theta_star is not None and self.Lambda is None
 

@@ -26,14 +26,16 @@ from oc_mod.laws import Law
 from oc_mod.loops._inputs import (
     CommandLike,
     as_command,
+    check_theta_star,
     column,
     evaluate_command,
-    ss_names,
+    ss_labels,
 )
 from oc_mod.loops.baseline import inversion_baseline, matched_baseline
 from oc_mod.loops.control_io import closed_loop_x0, to_nlsys
 from oc_mod.loops.controller import DynamicInversion, MatchedController
 from oc_mod.loops.digest import loop_digest
+from oc_mod.loops.effectiveness import check_effectiveness, regressor_parts
 from oc_mod.loops.expressions import LoopExpressions
 from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
 from oc_mod.loops.reference import ReferenceModel
@@ -69,6 +71,10 @@ class AdaptiveLoop(LoopExpressions):
         plant has none.
     theta_star : array_like, shape (m, p), optional
         The ideal weights, where known (the theorem checks need them).
+    Lambda : float, sequence or array_like (p, p), optional
+        The control effectiveness of the plant ``x' = A x + B Lambda (u + f(x))``:
+        diagonal and positive, unknown to the law (which uses ``B``); ``I`` by default
+        (:mod:`oc_mod.loops.effectiveness`).
     basis_inputs : {"x", "x,u", "x,r"}
         What the basis reads: the plant state, or also the actuator positions, or also
         the command (adaptive feedforward: ``K_r`` adapted through ``Theta``).
@@ -110,6 +116,7 @@ class AdaptiveLoop(LoopExpressions):
     truth: Callable | None = None
     uncertainty: Callable | None = None
     theta_star: np.ndarray | None = None
+    Lambda: np.ndarray | None = None
     basis_inputs: str = "x"
     actuators: Actuators | None = None
     command: CommandLike = None  # a (T, U) table becomes a callable (__post_init__)
@@ -170,19 +177,9 @@ class AdaptiveLoop(LoopExpressions):
         m = self.basis_expression()[0].size1()
         if m == 0:
             raise OcModInputError("basis", "returned an empty vector")
-        if self.theta_star is not None:
-            if np.size(self.theta_star) != m * p:
-                raise OcModInputError("theta_star", f"must have {m * p} entries ({m} basis "
-                                      f"functions x {p} inputs, shape ({m}, {p})), got "
-                                      f"{np.size(self.theta_star)} of shape "
-                                      f"{np.shape(self.theta_star)}")
-            ts = as_matrix("theta_star", np.reshape(np.asarray(self.theta_star, dtype=float),
-                                                    (m, -1)) if np.ndim(self.theta_star) < 2
-                           else self.theta_star, (m, p))
-            set_(self, "theta_star", frozen(ts))
-            if self.basis_inputs != "x" and self.uncertainty is None:
-                raise OcModInputError("theta_star", "f = Theta*' Phi needs a basis of x only; "
-                                      "give uncertainty=")
+        set_(self, "theta_star", check_theta_star(self.theta_star, m, p, self.basis_inputs,
+                                                  self.uncertainty))
+        set_(self, "Lambda", check_effectiveness(self.Lambda, p, self.truth))
         set_(self, "command", as_command(self.command))  # a (T, U) table: interpolated
         for name in ("truth", "uncertainty", "command", "metrics"):
             v = getattr(self, name)
@@ -327,8 +324,9 @@ class AdaptiveLoop(LoopExpressions):
     # ---------------------------------------------------------------- constructors
     @classmethod
     def matched(cls, A: Any = None, B: Any = None, Am: Any = None, Bm: Any = None,
-                Q: Any = None, *, basis: Callable, plant: Any = None,
-                reference: Any = None, theta_star: Any = None,
+                Q: Any = None, *, basis: Callable | None = None, plant: Any = None,
+                reference: Any = None, theta_star: Any = None, Lambda: Any = None,
+                baseline: bool = True, adaptive_gains: bool = False,
                 uncertainty: Callable | None = None, truth: Callable | None = None,
                 actuators: Actuators | None = None, x0: Any = None, xm0: Any = None,
                 command: CommandLike = None, delay: float = 0.0, tf: float = 20.0,
@@ -346,10 +344,20 @@ class AdaptiveLoop(LoopExpressions):
             The reference model (or ``reference=``, a ``control.StateSpace``).
         Q : array_like, optional
             Weight of eq. (12); identity by default.
-        basis : callable
-            ``Phi(x)`` on CasADi symbols.
+        basis : callable, optional
+            ``Phi(x)`` on CasADi symbols (optional with ``adaptive_gains``).
         plant, reference : control.StateSpace, optional
             python-control systems instead of the matrices.
+        Lambda : float, sequence or array_like, optional
+            The plant's unknown control effectiveness: ``x' = A x + B Lambda (u + f)``.
+        baseline : bool, optional
+            ``False``: no baseline gains (``K_x = K_r = 0``, ``u = -Theta' Phi`` from the
+            start), for a plant only ``sign(B)`` of which is known.
+        adaptive_gains : bool, optional
+            Adapt the state and feedforward gains too: the regressor is ``[x; r; Phi(x)]``
+            (:class:`~oc_mod.loops.effectiveness.GainRegressor`), the law's ``Theta`` their
+            corrections, and ``theta_star`` (of ``Phi``) is extended to the regressor's
+            ideal weights when the matching conditions have a solution.
         theta_star, uncertainty, truth, actuators, x0, xm0, command, delay, tf, dt
             As for :class:`AdaptiveLoop`.
         **kw
@@ -359,16 +367,14 @@ class AdaptiveLoop(LoopExpressions):
         -------
         AdaptiveLoop
         """
-        ctrl, rm, A = matched_baseline(A, B, Am, Bm, Q, plant, reference)
-        # the names a python-control system carries reach the results (unless given here)
-        for key, sys, kind in (("state_names", plant, "state"), ("input_names", plant, "input"),
-                               ("command_names", reference, "input")):
-            names = None if sys is None else ss_names(sys, kind)
-            if names is not None and kw.get(key) is None:
-                kw[key] = names
+        ctrl, rm, A = matched_baseline(A, B, Am, Bm, Q, plant, reference, baseline=baseline)
+        basis, theta_star, uncertainty = regressor_parts(
+            ctrl, A, basis, theta_star, uncertainty, truth, Lambda, adaptive_gains, kw)
+        kw = {**ss_labels(plant, reference), **{k: v for k, v in kw.items() if v is not None}}
         return cls(controller=ctrl, reference=rm, basis=basis, A=A, B=rm.B, truth=truth,
-                   uncertainty=uncertainty, theta_star=theta_star, actuators=actuators,
-                   command=command, x0=x0, xm0=xm0, delay=delay, tf=tf, dt=dt, **kw)
+                   uncertainty=uncertainty, theta_star=theta_star, Lambda=Lambda,
+                   actuators=actuators, command=command, x0=x0, xm0=xm0, delay=delay, tf=tf,
+                   dt=dt, **kw)
 
     @classmethod
     def dynamic_inversion(cls, A: Any, B: Any, *, basis: Callable, rates: int,

@@ -12,8 +12,9 @@ if TYPE_CHECKING:
 
 __all__ = ["RESERVED", "complete_signals", "default_channels"]
 
-#: Generic signal names of every result; a channel may not take one (``r`` and
-#: ``tracking_error_l2`` excepted: a loop may name its own, as the GTM's yaw rate).
+#: Generic signal names of every result. A channel may take one (the GTM's yaw rate ``r``,
+#: a user's state ``x``): it then hides the generic signal from ``res[name]``, and
+#: ``res.generic(name)`` reads it (:class:`oc_mod.sim.result.Signals`).
 RESERVED = frozenset({"x", "x_m", "x_m_int", "u", "u_c", "command", "theta_norm", "J", "e",
                       "Phi", "Theta", "f", "eps", "w_tilde", "tracking_error"})
 
@@ -50,10 +51,8 @@ def complete_signals(loop: AdaptiveLoop) -> None:
         set_(loop, "channels", default_channels(loop))
     seen: set[str] = set()
     for c in loop.channels:
-        if c.name in RESERVED or c.name in seen:
-            raise OcModInputError("channels", f"name {c.name!r} is "
-                                  + ("taken by a generic signal" if c.name in RESERVED
-                                     else "used twice"))
+        if c.name in seen:
+            raise OcModInputError("channels", f"name {c.name!r} is used twice")
         seen.add(c.name)
     if loop.tracking is None:
         k = loop.controller.n_tracked

@@ -101,7 +101,7 @@ class GTMMetrics:
             "peak_sideslip_deg": float(np.max(np.abs(s["beta"]))),
             "aileron_saturated_fraction": float(np.mean(sat)),
             "rudder_range_deg": [float(np.min(s["delta_r"])), float(np.max(s["delta_r"]))],
-            "weight_norm_final": float(s["theta_norm"][-1]),
+            "weight_norm_final": float(res.generic("theta_norm")[-1]),
             "build_s": res.build_s, "run_s": res.run_s,
         }
 

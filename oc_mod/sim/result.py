@@ -10,14 +10,16 @@ serves them by name, converted on first access:
   ``w_tilde``;
 * the loop's named channels (:class:`oc_mod.loops.Channel`), 1-D, in their units: the
   GTM's ``p, q, r, phi, ...`` in degrees, a user's ``phi``, ``p``... A channel name wins
-  over a generic one (the GTM's yaw rate ``r``; its command stays ``command``).
+  over a generic one (the GTM's yaw rate ``r``, a user's state ``x`` or input ``u``); the
+  generic signal is then :meth:`SimulationResult.generic` (the toolkit reads every generic
+  signal so).
 """
 
 from __future__ import annotations
 
 import io
 import json
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,6 +29,7 @@ import numpy as np
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, law_from_fields
 from oc_mod.outputs import atomic_write_bytes
+from oc_mod.sim.signals import GENERIC_PREFIX, Signals
 from oc_mod.sim.stiffness import NEAR, weight_step_order
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -34,74 +37,6 @@ if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.sim.run import Resume
 
 __all__ = ["Signals", "SimulationResult", "first_divergence"]
-
-_VECTORS = ("x", "x_m", "x_m_int", "u", "u_c", "e", "Phi", "Theta", "f", "eps", "w_tilde")
-_SCALARS = ("theta_norm", "J")
-
-
-class Signals(Mapping):
-    """The signals of one run, by name, computed on first access (see the module text).
-
-    Parameters
-    ----------
-    out : numpy.ndarray, shape (n_signals, n_samples)
-        The recorded rows.
-    layout : dict of str to slice
-        Rows of each generic signal.
-    r : numpy.ndarray, shape (n_command, n_samples)
-        The command.
-    channels : sequence of Channel
-        The loop's named channels.
-    n_tracked : int
-        Leading states the reference ``x_m`` tracks.
-    """
-
-    def __init__(self, out: np.ndarray, layout: dict[str, slice], r: np.ndarray,
-                 channels: tuple = (), n_tracked: int = 0) -> None:
-        self._out, self._layout, self._r = out, layout, r
-        self._channels = {c.name: c for c in channels}
-        self._k = n_tracked
-        self._memo: dict[str, np.ndarray] = {}
-        names = [n for n in (*_VECTORS, *_SCALARS) if n in layout]
-        names += ["r", "command", "tracking_error_l2", "tracking_error"]
-        self._names = list(dict.fromkeys([*self._channels, *names]))
-
-    def _generic(self, name: str) -> np.ndarray:
-        if name in ("r", "command"):
-            return self._r.T
-        if name == "tracking_error_l2":
-            return np.sqrt(np.maximum(self._out[self._layout["J"]][0], 0.0))
-        if name == "tracking_error":
-            return self._generic("x_m") - self._generic("x")[:, :self._k]
-        rows = self._out[self._layout[name]]
-        return rows[0] if name in _SCALARS else rows.T
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        hit = self._memo.get(name)
-        if hit is not None:
-            return hit
-        c = self._channels.get(name)
-        if c is not None:
-            v = c.convert(self._generic(c.source) if c.source in ("tracking_error_l2",)
-                          else self._source_row(c.source, c.index))
-        elif name in self._names:
-            v = self._generic(name)
-        else:
-            raise KeyError(f"{name!r}: the signals are {', '.join(self._names)}")
-        self._memo[name] = v
-        return v
-
-    def _source_row(self, source: str, index: int) -> np.ndarray:
-        if source in ("r", "command"):
-            return self._r[index]
-        return self._out[self._layout[source]][index]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._names)
-
-    def __len__(self) -> int:
-        return len(self._names)
-
 
 #: What :meth:`SimulationResult.save` writes beside the law and the signals.
 _SAVED = ("delay", "dt", "tf", "method", "stable", "diverged_at", "divergence_reason",
@@ -176,6 +111,24 @@ class SimulationResult:
     def __getitem__(self, name: str) -> np.ndarray:
         """Signal ``name``."""
         return self.signals[name]
+
+    def generic(self, name: str) -> np.ndarray:
+        """The generic signal ``name`` (``x``, ``x_m``, ``u``, ``u_c``, ``e``, ``Theta``...),
+        even where a channel of the loop has the same name.
+
+        Parameters
+        ----------
+        name : str
+            A generic signal's name (see the module text).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        sig = self.signals
+        if isinstance(sig, Signals):
+            return sig.generic(name)
+        return sig.get(GENERIC_PREFIX + name, sig[name])  # a loaded result: saved apart if hidden
 
     def tracking_channels(self) -> tuple[np.ndarray, np.ndarray]:
         """``(error, reference)``: tracked-channel errors and references, ``(k, samples)``.
@@ -259,8 +212,10 @@ class SimulationResult:
         meta["law"] = self.law.fields()
         meta["meta"] = self.meta
         buf = io.BytesIO()
-        np.savez(buf, t=self.t, __meta__=np.array(json.dumps(meta)),
-                 **{f"sig_{k}": v for k, v in self.signals.items()})
+        hidden = self.signals.shadowed() if isinstance(self.signals, Signals) else []
+        arrays: dict[str, Any] = {f"sig_{k}": v for k, v in self.signals.items()}
+        arrays.update({f"sig_{GENERIC_PREFIX}{k}": self.generic(k) for k in hidden})
+        np.savez(buf, t=self.t, __meta__=np.array(json.dumps(meta)), **arrays)
 
         atomic_write_bytes(path, buf.getvalue())  # an interrupted save leaves no half file
         return path
@@ -314,7 +269,7 @@ def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> 
                             "delay": res.delay, "dt": res.dt, "method": res.method,
                             "tf": res.tf, "stable": res.stable, "diverged_at": res.diverged_at}
     if loop is not None:
-        x = res["x"]
+        x = res.generic("x")
         for i, name in enumerate(loop.state_names):
             m[f"peak_{name}"] = float(np.max(np.abs(x[:, i]))) if x.size else float("nan")
         for a, b in loop.tracking:
@@ -324,18 +279,18 @@ def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> 
         if act is not None and act.dynamic and not act.ideal and res.t.size > 1:
             # the actuators' rate between samples (never above a rate limit: the RK step
             # combines clipped stage rates with positive weights)
-            du = np.abs(np.diff(res["u"], axis=0)) / res.dt
+            du = np.abs(np.diff(res.generic("u"), axis=0)) / res.dt
             for j, name in enumerate(loop.input_names):
                 m[f"peak_rate_{name}"] = float(np.max(du[:, j]))
         lo, hi = loop.bounds
-        uc = res["u_c"]
+        uc = res.generic("u_c")
         for j, name in enumerate(loop.input_names):
             if np.isfinite(lo[j]) or np.isfinite(hi[j]):
                 sat = (uc[:, j] <= lo[j] + 1e-12) | (uc[:, j] >= hi[j] - 1e-12)
                 m[f"saturated_fraction_{name}"] = float(np.mean(sat)) if sat.size else 0.0
     te = res["tracking_error_l2"]
     m["tracking_error_l2"] = float(te[-1]) if te.size else float("nan")
-    tn = res["theta_norm"]
+    tn = res.generic("theta_norm")
     m["weight_norm_final"] = float(tn[-1]) if tn.size else float("nan")
     m.update(build_s=res.build_s, run_s=res.run_s)
     return m

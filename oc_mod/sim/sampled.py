@@ -23,6 +23,7 @@ from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
 from oc_mod.sim.run import check_loop
+from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -148,12 +149,16 @@ class SampledRun:
 
 def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
                      law: Law | None = OCM(), tf: float | None = None,
-                     numerics: Numerics | None = None, substeps: int = 1) -> SampledRun:
+                     delay: float | None = None, numerics: Numerics | None = None,
+                     substeps: int = 1) -> SampledRun:
     """Run ``loop`` with a discrete controller held over each sample of ``dt``.
 
     At each sample ``t_k`` the controller reads the plant state ``z_k`` and the command
     ``r(t_k)`` and returns ``u_k``; the plant is integrated over ``[t_k, t_k + dt]`` by RK4
-    (``substeps`` steps) with ``u_k`` held.
+    (``substeps`` steps) with the held input it receives then: ``u_k`` without delay, and
+    with an input delay ``tau`` the held input of ``tau`` earlier, which switches from
+    ``u_(k-d-1)`` to ``u_(k-d)`` at ``t_k + f dt`` for ``tau = (d + f) dt`` (zero before
+    the first sample, as :func:`oc_mod.simulate` starts).
 
     Parameters
     ----------
@@ -166,6 +171,8 @@ def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
         The default controller's law (Section IV's OCM).
     tf : float, optional
         Horizon, s (the loop's).
+    delay : float, optional
+        Input delay, s (the loop's).
     numerics : Numerics, optional
         ``dt``: the sample time, s (the loop's step); the method and weight step of the
         default controller.
@@ -184,8 +191,13 @@ def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
     n_steps = n_steps_of(tf, dt)
     if int(substeps) != substeps or substeps < 1:
         raise OcModInputError("substeps", f"must be a positive integer, got {substeps!r}")
+    tau = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
     step = python_controller(loop, law, numerics=nm.with_(dt=dt)) if step is None else step
+    d = int(np.floor(tau / dt + 1e-9))  # whole samples of delay (round-off tolerated)
+    f = tau / dt - d if tau / dt - d > 1e-9 else 0.0  # the rest, as a fraction of dt
     advance = plant_sample(loop, dt, int(substeps))
+    first, rest = (plant_sample(loop, f * dt, int(substeps)),
+                   plant_sample(loop, (1 - f) * dt, int(substeps))) if f else (None, None)
     t = dt * np.arange(n_steps + 1)
     r = np.atleast_2d(loop.command_values(t).T)  # (N + 1, n_command)
     if r.shape[0] != t.size:
@@ -193,9 +205,18 @@ def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
     z = np.zeros((n_steps + 1, loop.n + loop.n_actuator_states))
     z[0, :loop.n] = loop.x0
     u = np.zeros((n_steps, loop.p))
+    rest_u = np.zeros(loop.p)
+
+    def held(k: int) -> np.ndarray:  # the controller's output of sample k (0 before t = 0)
+        return u[k] if k >= 0 else rest_u
+
     for i in range(n_steps):
         u[i] = step(z[i], r[i])
-        zi = np.asarray(advance(z[i], u[i])).ravel()
+        if first is not None and rest is not None:  # the held input switches at t_i + f dt
+            zh = first(z[i], held(i - d - 1))
+            zi = np.asarray(rest(zh, held(i - d))).ravel()
+        else:
+            zi = np.asarray(advance(z[i], held(i - d))).ravel()
         if not np.all(np.isfinite(zi)):
             raise FloatingPointError(f"the sampled-data loop diverged at t = {t[i + 1]:g} s "
                                      "(a state is not finite)")

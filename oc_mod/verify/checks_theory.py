@@ -24,6 +24,7 @@ from oc_mod.symbolic.instances import Instance
 from oc_mod.symbolic.theorem3 import derive_theorem3
 from oc_mod.verify._checktypes import Numeric, Pair, dm
 from oc_mod.verify._theory_extra import _c, _excess, _norm, _w_star, _x
+from oc_mod.verify.checks_effectiveness import EFFECTIVENESS_CHECKS
 from oc_mod.verify.checks_lemmas import (
     _eq47,
     _eq48,
@@ -244,6 +245,7 @@ THEORY_CHECKS: tuple[Numeric, ...] = (
     Numeric("ocm_equilibrium_fast", _T3, "(41)", "the OCM equilibrium is the fast limit's: "
             "(e, Theta' Phi) zeroes the bracket of (40), whose root is w_limit(e)",
             _eq_fast_limit),
+    *EFFECTIVENESS_CHECKS,
 )
 
 

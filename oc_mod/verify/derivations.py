@@ -24,6 +24,7 @@ from oc_mod.analysis.theorems import BENCHMARKS
 from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.symbolic import derive_fast_limit, derive_ocm, derive_theorem1, law_function
 from oc_mod.symbolic.bounds import derive_bounds
+from oc_mod.symbolic.effectiveness import derive_effectiveness
 from oc_mod.symbolic.lemmas import derive_lemmas
 from oc_mod.symbolic.theorem3 import derive_theorem3
 from oc_mod.verify._markdown import (
@@ -115,6 +116,7 @@ def _theorem1() -> list[_Step]:
     b1 = derive_bounds(1, 1, 1)
     t1 = derive_theorem1(1, 1, 1)
     t2 = derive_theorem1(2, 1, 1)
+    eff = derive_effectiveness(1, 1, 1)
     return [
         _Step("Eq. (30): Lyapunov function", "`V = e' P e + trace(Θ~' Γ^-1 Θ~)`.",
               (("n=2, m=p=1", t2.V, 0),), ()),
@@ -151,6 +153,19 @@ def _theorem1() -> list[_Step]:
               "weight error orthogonal to `Φ` is free, so `W` is not compact in `(e, Θ~)` as the "
               "theorem says, and 'trajectories approach W' is not implied.",
               (("constants", b1.radii_W, "e_W"),), ("W_radii", "W_outside")),
+        _Step("Unknown control effectiveness (toolkit extension, not in the paper)",
+              "The plant `x' = A x + B Λ (u + f(x))`, `Λ` diagonal, positive and unknown: the "
+              "law keeps the designer's `B`, (10) becomes `e_dot = A_m e + B Λ (Θ~' Φ - ε)` and "
+              "(30) `V = e' P e + trace(Θ~' Γ^-1 Θ~ Λ)`. CasADi's `V_dot` along them and (11) "
+              "loses its cross term for any such `Λ` (only `sign(Λ) = I` is used): MRAC keeps "
+              "`V_dot = -e' Q e - 2 e' P B Λ ε`. The OCM term becomes `2 ν w' (B' P A_m^-1 B Λ) "
+              "w~`: its sign needs `sym(B' P A_m^-1 B Λ) < 0` where the paper uses `M < 0` "
+              "(34). That holds for `Λ = λ I` (the argument with its constants scaled by `λ`) "
+              "and is refuted for a general diagonal `Λ` when `p >= 2` (row 'refuted'): there "
+              "Theorem 1 does not carry over, and a loop with such a `Λ` is a case for "
+              "simulation, not for the bound.", (("n=m=p=1", eff.Vdot_reduced, 0),),
+              ("lambda_vdot", "lambda_vdot_mrac", "lambda_scalar_sign",
+               "lambda_diagonal_sign")),
     ]
 
 
