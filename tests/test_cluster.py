@@ -38,6 +38,16 @@ def test_through_the_scheduler_equals_the_local_run(executors, capsys, monkeypat
     assert _untimed(_rows(capsys, argv)) == _untimed(local)
 
 
+def test_a_gain_limit_through_the_scheduler_equals_the_local_run(executors, capsys):
+    argv = ["gain-limit", "--loop", "scalar", "--law", "mrac", "--criterion", "oscillation",
+            "--json"]
+    local = _rows(capsys, argv)
+    remote = _rows(capsys, [*argv, "--scheduler", executors["dask_address"]])
+    assert {k: v for k, v in remote.items() if k not in TIMING} == \
+        {k: v for k, v in local.items() if k not in TIMING}
+    assert local["evaluations"] >= 2  # a search ran (25 gains, measured)
+
+
 def test_no_scheduler_at_the_address_is_one_line():
     with pytest.raises(OcModInputError, match=r"^scheduler: no scheduler answered"), \
             scheduler_executor("tcp://127.0.0.1:9", timeout=2.0):

@@ -171,6 +171,7 @@ def _parser() -> argparse.ArgumentParser:
     add_option(g, "--method")
     add_option(g, "--criterion")
     add_option(g, "--json", "one object", action="store_true")
+    add_option(g, "--scheduler", "the search as one task")
     _weight_step_arg(g)
     g.set_defaults(func="_cmd_gain_limit", gamma=None)
 

@@ -331,8 +331,12 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
 
 def _cmd_gain_limit(args: argparse.Namespace) -> int:
     loop = _loop(args)
-    r = gain_limit(loop, _law_from_args(args, gamma=False), numerics=_numerics(args),
-                   kind=args.criterion)
+    law, nm = _law_from_args(args, gamma=False), _numerics(args)
+    with scheduler_executor(args.scheduler) as cluster:
+        # a search is sequential (each gain depends on the last verdict): on a cluster it
+        # runs as one task, the step library built where it runs, from the verified cache
+        r = gain_limit(loop, law, numerics=nm, kind=args.criterion) if cluster is None else \
+            cluster.submit(gain_limit, loop, law, numerics=nm, kind=args.criterion).result()
     row = {"loop": loop.name, **r.to_dict()}
     if args.json:
         print(jsonout.dumps(row, indent=2))
