@@ -7,7 +7,7 @@ import control
 import numpy as np
 import pytest
 
-from oc_mod import MRAC, OCM, OcModInputError
+from oc_mod import MRAC, OCM, OcModInputError, simulate
 from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, tdm_curve, tdm_task
 from oc_mod.analysis.delay_search import search_margin
 from oc_mod.analysis.gain_limit import gain_limit
@@ -250,3 +250,18 @@ def test_a_delay_as_long_as_the_horizon_is_refused():
 
     with pytest.raises(OcModInputError, match=r"delay: .* not shorter than the horizon"):
         simulate(SCALAR, MRAC(10.0), tf=1.0, delay=1.0)
+
+
+def test_past_the_scalar_margin_the_weight_is_pinned_at_the_fast_limit_value():
+    # docs/robustness.md: after the command ends e ~ -x, the fixed point of (11) is
+    # Theta = -a_m / (nu b) = 2, and a growing oscillation speeds its own adaptation
+    loop = scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0)
+    res = simulate(loop, OCM(10.0, 0.5), tf=60.0, delay=0.29, numerics=Numerics(dt=0.001),
+                   extended=True, command=loop.robustness.command)
+    t, x = res.t, res.generic("x")[:, 0]
+    theta, e = res.generic("Theta")[:, 0], res.generic("e")[:, 0]
+    late = t >= 30.0
+    assert np.median(e[late] / x[late]) == pytest.approx(-1.0, abs=1e-3)
+    assert np.mean(theta[late]) == pytest.approx(2.0, abs=1e-3)
+    rate = [np.mean(10.0 * x[(t >= a) & (t < a + 10.0)] ** 2) for a in (20.0, 30.0, 40.0)]
+    assert rate[1] > 10 * rate[0] and rate[2] > 10 * rate[1]  # growing, ever faster adapted

@@ -114,3 +114,17 @@ def test_moving_average_equals_the_convolution(x, n):
     ref = np.convolve(x, np.ones(n) / n, mode="valid")
     np.testing.assert_allclose(moving_average(x, n), ref, rtol=1e-9,
                                atol=1e-12 * max(1.0, float(np.max(x))))
+
+
+@pytest.mark.parametrize("nu", [0.1, 0.5])
+def test_the_ocm_bias_on_a_state_basis_is_not_nu_over_one_plus_nu(nu):
+    # scalar_linear: x' = x + (u + 2 x), x_m' = -x_m + r, Phi = x. At the OCM equilibrium
+    # Theta' Phi = Theta*' Phi / (1 + nu) with Theta*' Phi = 2 x taken at the equilibrium
+    # state, so e = x_m - x = -2 nu x / (1 + nu) and x = r (1 + nu) / (1 - nu):
+    # |e| = 2 nu r / (1 - nu), a closed form written here
+    loop, r = BENCHMARKS["scalar_linear"], 1.5
+    res = simulate(loop, OCM(100.0, nu), tf=40.0, numerics=Numerics(dt=1e-3),
+                   command=lambda t: np.full((1, np.size(t)), r))
+    e_late = float(np.max(np.abs(res.generic("tracking_error")[res.t >= 20.0])))
+    assert e_late == pytest.approx(2 * nu * r / (1 - nu), rel=1e-3)
+    assert e_late != pytest.approx(nu / (1 + nu) * 2 * r, rel=0.05)  # the printed scaling

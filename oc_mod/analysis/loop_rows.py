@@ -192,7 +192,10 @@ def equilibrium_rows(task: TheoremTask, loop: AdaptiveLoop, base: dict, settled:
              "note": f"step command: limsup |e| = {e_late:.5g} against the derived equilibrium's "
                      f"|e| = {np.linalg.norm(e_eq):.5g}; limsup |e| (1 + nu) / nu = "
                      f"{e_late * (1 + nu) / nu:.5g} against |A_m^-1 B (Theta*' Phi + eps)| = "
-                     f"{scale:.5g} (p = 1: equal; nearly independent of Gamma){shape}",
+                     f"{scale:.5g} (p = 1: equal; nearly independent of Gamma). Theta*' Phi is "
+                     f"taken at the equilibrium state, which moves with nu when Phi depends on "
+                     f"x, so |e| is nu / (1 + nu) times a nu-dependent factor (Phi = x on "
+                     f"scalar_linear: |e| = 2 nu r / (1 - nu)){shape}",
              "constants": {}}]
     return rows
 
