@@ -81,3 +81,52 @@ def test_a_model_of_the_wrong_kind_is_named():
 def test_a_horizon_too_short_gives_no_time_to_go():
     r = finite_horizon_sweep(scalar_loop(), horizon=1.0, tol=1e-6)
     assert r.time_to_go_P is None and r.to_dict()["time_to_go_S"] is None
+
+
+# ---------------------------------------------------------------- law (17) at a finite horizon
+def test_the_steady_variant_is_law_11_as_simulate_runs_it():
+    from oc_mod import OCM, Numerics, scalar_loop, simulate
+    from oc_mod.analysis.finite_law import finite_horizon_run
+
+    loop = scalar_loop()
+    ss = finite_horizon_run(loop, OCM(100.0, 0.5), 10.0, dt=1e-3, steady=True)
+    ref = simulate(loop, OCM(100.0, 0.5), tf=10.0, extended=True,
+                   numerics=Numerics(dt=1e-3, weight_step="coupled"))
+    np.testing.assert_allclose(ss.e, ref.generic("e"), atol=1e-12)
+    np.testing.assert_allclose(ss.Theta, ref.generic("Theta"), atol=1e-12)
+
+
+def test_the_finite_horizon_law_departs_only_in_the_last_seconds():
+    from oc_mod import OCM, scalar_loop
+    from oc_mod.analysis.finite_law import finite_horizon_run
+
+    loop = scalar_loop()
+    fin = finite_horizon_run(loop, OCM(100.0, 0.5), 40.0, dt=1e-3)
+    ss = finite_horizon_run(loop, OCM(100.0, 0.5), 40.0, dt=1e-3, steady=True)
+    early = fin.t <= 30.0  # S settles 7.6 s before the end (the sweep above)
+    assert np.max(np.abs(fin.e[early] - ss.e[early])) < 1e-5  # measured 1.4e-6
+    assert np.max(np.abs(fin.e[~early] - ss.e[~early])) > 1e-2  # measured 0.038
+
+
+@pytest.mark.parametrize("name, tf, ratio", [("scalar", 2.0, 0.32), ("scalar", 40.0, 0.98),
+                                             ("wing rock", 1.0, 2.02),
+                                             ("wing rock", 40.0, 1.02)])
+def test_the_cost_of_the_steady_assumption_as_docs_theorems_gives_it(name, tf, ratio):
+    from oc_mod import OCM, scalar_loop, wing_rock_loop
+    from oc_mod.analysis.finite_law import horizon_cost
+
+    loop = scalar_loop() if name == "scalar" else wing_rock_loop()
+    (row,) = horizon_cost(loop, OCM(100.0, 0.5), (tf,), dt=1e-3)
+    assert round(row["ratio"], 2) == ratio
+
+
+def test_the_finite_horizon_law_refuses_what_it_does_not_cover():
+    from oc_mod import MRAC, OCM, OcModInputError, gtm_loop, scalar_loop
+    from oc_mod.analysis.finite_law import finite_horizon_run
+
+    with pytest.raises(OcModInputError, match=r"^loop"):
+        finite_horizon_run(gtm_loop(), OCM(), 1.0)
+    with pytest.raises(OcModInputError, match=r"^law"):
+        finite_horizon_run(scalar_loop(), MRAC(10.0), 1.0)
+    with pytest.raises(OcModInputError, match=r"^dt"):
+        finite_horizon_run(scalar_loop(), OCM(10.0, 0.5), 1.0, dt=0.3)
