@@ -132,3 +132,34 @@ def test_the_linear_quadratic_case_matches_its_riccati_solution():
     z0 = np.array([1.0, float(loop.xm0[0]), 0.0, 1.0])
     exact = 0.5 * z0 @ P0.reshape(4, 4) @ z0
     assert 0.5 * p.J_e + 0.5 * rho * p.effort == pytest.approx(exact, rel=1e-3)  # 3e-5 seen
+
+
+def test_the_adjoint_recovered_from_the_multipliers_is_15_integrated_backward():
+    # the linear-quadratic case above: with a constant basis the paper's adjoint (15),
+    # p_dot = -A_m' p - Q e with p(t_f) = 0, is exact, and p = -lambda_x (e = x_m - x, and
+    # only x is steered); IPOPT's multipliers give lambda at the nodes, a discrete adjoint
+    import numpy as np
+    import scipy.integrate as si
+
+    from oc_mod import AdaptiveLoop
+
+    a, b, am, ts, rho, T = 1.0, 2.0, -1.5, 0.8, 0.1, 5.0
+    loop = AdaptiveLoop.matched([[a]], [[b]], [[am]], [[-am]],
+                                basis=lambda x: [1.0 + 0 * x[0]], theta_star=[[ts]],
+                                command=lambda t: 0.0, x0=[1.0], tf=T, dt=0.001)
+    q = float(loop.reference.Q[0, 0])
+    errors = []
+    for intervals in (400, 800):
+        pt = optimal_adaptation(loop, rho=(rho,), tf=T, intervals=intervals, mrac_gammas=(),
+                                ocm_gammas=()).front[0]
+        t = np.linspace(0.0, T, intervals + 1)
+        e = pt.nodes[1] - pt.nodes[0]  # x_m - x (states [x, x_m, Theta, J])
+        sol = si.solve_ivp(lambda tt, p, t=t, e=e: [-am * p[0] - q * np.interp(tt, t, e)],
+                           (T, 0.0),
+                           [0.0], dense_output=True, rtol=1e-10, atol=1e-12,
+                           max_step=T / intervals)
+        p15 = sol.sol(t[1:])[0]
+        errors.append(float(np.max(np.abs(-pt.adjoint[0] - p15)) / np.max(np.abs(p15))))
+    # measured 1.4 % and 0.7 %: the multipliers converge to (15) at first order in the grid
+    assert errors[0] < 0.03
+    assert errors[1] < 0.6 * errors[0]

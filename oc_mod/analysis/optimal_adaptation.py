@@ -64,6 +64,12 @@ class OptimumPoint:
     multipliers : float
         ``max |lambda_k - p(t_k)| / max |p|``: the shooting constraints' multipliers against
         that costate (the adjoint recovered from the solver).
+    nodes : numpy.ndarray or None
+        The solution's loop states at the shooting nodes ``t_0 .. t_N`` (states x nodes);
+        not in the JSON rows.
+    adjoint : numpy.ndarray or None
+        The adjoint recovered from IPOPT's multipliers, at ``t_1 .. t_N`` (states x N, the
+        loop's state order); not in the JSON rows.
     """
 
     rho: float
@@ -74,6 +80,8 @@ class OptimumPoint:
     success: bool
     stationarity: float = float("nan")
     multipliers: float = float("nan")
+    nodes: np.ndarray | None = field(default=None, repr=False, compare=False)
+    adjoint: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
@@ -124,7 +132,9 @@ class OptimalAdaptation:
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: ``front`` and ``laws`` rows, the horizon and the note."""
         return {"tf": self.tf, "intervals": self.intervals, "note": self.note,
-                "front": [vars(p) for p in self.front], "laws": [p.to_dict() for p in self.laws]}
+                "front": [{k: v for k, v in vars(p).items() if k not in ("nodes", "adjoint")}
+                          for p in self.front],
+                "laws": [p.to_dict() for p in self.laws]}
 
     def law_front(self, law: type[Law] = OCM) -> list[LawPoint]:
         """The laws' own front: the points of ``law`` no other point of it beats in both
@@ -301,6 +311,7 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         ok = ok and bool(stats.get("success", False))
         je_v, eff_v = float(src.value(Je)), float(src.value(effort))
         stat = mult = float("nan")
+        lam = None
         if ok:
             guess = (np.reshape(np.asarray(src.value(Y)), (ny, N + 1)),
                      np.reshape(np.asarray(src.value(V)), (mp, N)))
@@ -310,7 +321,9 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
         front.append(OptimumPoint(rho=float(rv), J_e=je_v if ok else float("nan"),
                                   effort=eff_v if ok else float("nan"), status=status,
                                   iterations=int(stats.get("iter_count", -1)), success=ok,
-                                  stationarity=stat, multipliers=mult))
+                                  stationarity=stat, multipliers=mult,
+                                  nodes=guess[0] if ok and guess is not None else None,
+                                  adjoint=None if lam is None else -lam))
     front.sort(key=lambda p: p.rho)
 
     laws = []
