@@ -45,8 +45,9 @@ def _python_controller(loop, law, dt, sensors, p, weight_step="exact"):
 
 @needs_cc
 @pytest.mark.parametrize("law", [OCM(2580.0, 0.1), MRAC(60.0), EpsMod(800.0, 0.1), None,
-                                 Projected(OCM(60.0, 0.1), bound=0.5)],
-                         ids=["ocm", "mrac", "eps1", "baseline", "ocm_proj"])
+                                 Projected(OCM(60.0, 0.1), bound=0.5),
+                                 OCM(np.diag(np.linspace(1000.0, 3000.0, 35)), 0.1)],
+                         ids=["ocm", "mrac", "eps1", "baseline", "ocm_proj", "ocm_matrix"])
 def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law):
     out = tmp_path / "ctrl"
     ws = "coupled" if isinstance(law, Projected) else "exact"  # no closed form under Proj

@@ -26,7 +26,7 @@ needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc")
                               reason="no C compiler")
 
 CASES = [("gtm", "ocm", None), ("scalar", "mrac", None), ("wing-rock", "eps1", 0.2),
-         ("two-state", "sigma", 0.3)]
+         ("two-state", "sigma", 0.3), ("two-state", "ocm-matrix", 0.3)]
 
 
 def _inputs(loop, n, dt, seed=3):
@@ -44,7 +44,10 @@ def _inputs(loop, n, dt, seed=3):
 @pytest.mark.parametrize(("name", "law", "k"), CASES, ids=[f"{a}-{b}" for a, b, _ in CASES])
 def test_fmu_validates_and_matches_the_python_controller(tmp_path, name, law, k):
     loop = load_loop(name)
-    law = law_from_name(law, None, k)
+    if law == "ocm-matrix":  # a matrix Gamma = gamma G: gamma the FMU's parameter, G fixed
+        law = OCM(np.array([[50.0, 12.0], [12.0, 20.0]]), k)
+    else:
+        law = law_from_name(law, None, k)
     path = write_fmu(tmp_path / "c.fmu", loop=loop, law=law)
     assert validate_fmu(str(path)) == []
     with zipfile.ZipFile(path) as zf:

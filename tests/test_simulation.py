@@ -254,10 +254,70 @@ def test_bad_law_and_models():
     with pytest.raises(OcModInputError, match=r"loop: is missing.*gtm_loop\(\)"):
         simulate(None, MRAC(60.0))  # type: ignore[arg-type]
     with pytest.raises(OcModInputError, match="Gamma"):
-        simulate(GTM, MRAC(np.eye(35)), tf=1.0)
+        simulate(GTM, MRAC(np.eye(34)), tf=1.0)  # the GTM has 35 basis functions
     with pytest.raises(OcModInputError, match="A12"):
         dataclasses.replace(damaged_gtm(), A12=np.zeros((3, 5)))
     with pytest.raises(OcModInputError, match="B1"):
         dataclasses.replace(damaged_gtm(), B1=np.zeros((3, 3)))
     with pytest.raises(OcModInputError, match="rate"):
         SurfaceActuators(rate=(50.0, -1.0, 50.0))
+
+
+# ---------------------------------------------------------------- a matrix adaptive gain
+def _two_state_by_hand(law, tf):
+    """The two-state benchmark under ``law`` written out in numpy (Phi = x, f = Theta*' x),
+    Theta_dot from the law's own Table 1 row with its matrix Gamma, by solve_ivp."""
+    from scipy.integrate import solve_ivp
+
+    from oc_mod import two_state_loop
+
+    loop = two_state_loop()
+    c, rm, ts = loop.controller, loop.reference, np.asarray(loop.theta_star)
+    n, m, p = loop.n, loop.m, loop.p
+
+    def rhs(t, y):
+        x, xm, Theta = y[:n], y[n:2 * n], y[2 * n:].reshape(m, p, order="F")
+        r = np.ravel(loop.command(t))
+        u = c.Kx @ x + c.Kr @ r - Theta.T @ x
+        x_dot = loop.A @ x + loop.B @ (u + ts.T @ x)
+        Theta_dot = law.theta_dot(xm - x, x, Theta, rm.P, rm.B, rm.Am)
+        return np.concatenate([x_dot, rm.Am @ xm + c.Bm @ r, Theta_dot.ravel(order="F")])
+
+    y0 = np.concatenate([loop.x0, loop.xm0, np.zeros(m * p)])
+    return loop, solve_ivp(rhs, (0.0, tf), y0, method="DOP853", rtol=1e-11, atol=1e-13,
+                           dense_output=True, max_step=0.01)
+
+
+GAMMA_MATRIX = np.array([[50.0, 12.0], [12.0, 20.0]])
+
+
+@pytest.mark.parametrize("law", [MRAC(GAMMA_MATRIX), OCM(GAMMA_MATRIX, 0.3),
+                                 SigmaMod(GAMMA_MATRIX, 0.1)], ids=["mrac", "ocm", "sigma"])
+def test_a_matrix_gain_against_the_loop_written_by_hand(law):
+    loop, sol = _two_state_by_hand(law, 10.0)
+    ref = sol.sol(np.arange(0, 10001) * 1e-3)[:2].T
+    for ws, tol in (("coupled", 1e-8), ("exact", 2e-6)):  # measured 1e-12 and 3e-7
+        res = simulate(loop, law, tf=10.0, numerics=Numerics(dt=1e-3, weight_step=ws))
+        assert np.max(np.abs(res.generic("x") - ref)) < tol, ws
+    # Gamma = gamma G: the scale varies at run time, the shape is the law's
+    assert law.gain == pytest.approx(np.max(np.linalg.eigvalsh(GAMMA_MATRIX)))
+    np.testing.assert_allclose(law.with_gamma(2 * law.gain).gamma, 2 * GAMMA_MATRIX)
+
+
+def test_a_matrix_gain_gamma_i_is_the_scalar_gain_and_every_backend_agrees():
+    from oc_mod import simulate_batch, two_state_loop
+    from oc_mod.laws import law_from_fields
+
+    loop = two_state_loop()
+    a = simulate(loop, OCM(30.0, 0.3), tf=5.0)
+    b = simulate(loop, OCM(30.0 * np.eye(2), 0.3), tf=5.0)
+    np.testing.assert_array_equal(a.generic("x"), b.generic("x"))
+    law = OCM(GAMMA_MATRIX, 0.3)
+    vm = simulate(loop, law, tf=5.0)
+    for res in (simulate(loop, law, tf=5.0, numerics=Numerics(backend="compiled")),
+                simulate_batch(loop, [law, law.with_gamma(10.0)], tf=5.0)[0]):
+        np.testing.assert_allclose(res.generic("x"), vm.generic("x"), atol=1e-12)
+    # saved and read back with its matrix
+    back = law_from_fields(vm.law.fields())
+    np.testing.assert_array_equal(back.gamma, GAMMA_MATRIX)
+    assert back.key == law.key != OCM(30.0, 0.3).key

@@ -74,7 +74,6 @@ class TDMTask:
         if law.name == "fast_limit":
             raise OcModInputError("law", "the fast-adaptation limit's margin is the linear "
                                   "theory's (fast_limit_margin), not a search by simulation")
-        law.gain  # noqa: B018 - a matrix Gamma is refused before any run
         object.__setattr__(self, "law", law)
         nm = as_numerics(self.numerics)
         object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))

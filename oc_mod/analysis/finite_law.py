@@ -128,7 +128,9 @@ def finite_horizon_run(loop: AdaptiveLoop, law: OCM, tf: float, *, dt: float | N
     xm_dot = ca.DM(ctrl.Am) @ xm + ca.DM(ctrl.Bm) @ r  # eq. (6)
     e = xm - x
     p_sweep = ca.reshape(Pv, n, n) @ e + nu * ca.reshape(Sv, n, p) @ (Theta.T @ Phi)  # (18)
-    Theta_dot = -gamma * Phi @ (p_sweep.T @ ca.DM(rm.B))  # (17): -Gamma dH/dTheta
+    G = law.gamma_shape  # Gamma = gamma G
+    GPhi = Phi if G is None else ca.DM(G) @ Phi
+    Theta_dot = -gamma * GPhi @ (p_sweep.T @ ca.DM(rm.B))  # (17): -Gamma dH/dTheta
     y = ca.vertcat(x, xm, th)
     f = ca.Function("f", [y, r, Pv, Sv], [ca.vertcat(x_dot, xm_dot, ca.vec(Theta_dot))])
     c, A, b = METHODS["rk4"]

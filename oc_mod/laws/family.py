@@ -83,8 +83,20 @@ class Law:
 
     @property
     def key(self) -> tuple:
-        """What the law's Functions depend on (not its gains): the memo's key."""
-        return (self.name,)
+        """What the law's Functions depend on (not its gains): the memo's key (a matrix
+        ``Gamma``'s shape is in them)."""
+        G = self.gamma_shape
+        return (self.name,) if G is None else (self.name, "Gamma", G.tobytes())
+
+    @property
+    def gamma_shape(self) -> np.ndarray | None:
+        """``G`` of a matrix gain ``Gamma = gamma G`` (``G``'s largest eigenvalue 1, so that
+        ``gamma`` bounds every direction's rate); None for a scalar gain (``G = I``)."""
+        g = getattr(self, "gamma", 0.0)
+        if np.ndim(g) == 0:
+            return None
+        G = np.asarray(g, dtype=float)
+        return G / float(np.max(np.linalg.eigvalsh(G)))
 
     @property
     def base_name(self) -> str:
@@ -116,11 +128,12 @@ class Law:
 
     @property
     def gain(self) -> float:
-        """``gamma`` as the simulation takes it: a scalar (0.0 for a law without weights)."""
+        """The scalar ``gamma`` every tool varies at run time (0.0 for a law without
+        weights): the gain, or for a matrix ``Gamma = gamma G`` its largest eigenvalue (``G``
+        is then fixed in the law's Functions, :attr:`gamma_shape`)."""
         g = getattr(self, "gamma", 0.0)
         if np.ndim(g) != 0:
-            raise OcModInputError("Gamma", "the simulation takes a scalar adaptive gain "
-                                  "(Gamma = gamma I)")
+            return float(np.max(np.linalg.eigvalsh(np.asarray(g, dtype=float))))
         return float(g)
 
     def fields(self) -> dict[str, Any]:
@@ -131,19 +144,21 @@ class Law:
         dict
         """
         g = getattr(self, "gamma", 0.0)
-        row: dict[str, Any] = {"law": self.name,
-                                  "gamma": float(g) if np.ndim(g) == 0 else np.asarray(g).tolist()}
+        row: dict[str, Any] = {"law": self.name, "gamma": self.gain}
+        if np.ndim(g) != 0:  # the whole matrix beside its scale
+            row["gamma_matrix"] = np.asarray(g).tolist()
         if self.parameter_name is not None:
             row[self.parameter_name] = self.parameter
         return row
 
-    def with_gamma(self, gamma: float) -> Law:
+    def with_gamma(self, gamma: float | np.ndarray) -> Law:
         """The same law at another adaptive gain.
 
         Parameters
         ----------
         gamma : float
-            The new ``Gamma`` (> 0).
+            The new ``Gamma`` (> 0); for a matrix gain, the new scale of its shape
+            (``Gamma = gamma G``).
 
         Returns
         -------
@@ -151,7 +166,9 @@ class Law:
         """
         if "gamma" not in self.__dataclass_fields__:  # type: ignore[attr-defined]
             raise OcModInputError("gamma", f"{self.name} has no adaptive gain")
-        return replace(self, gamma=gamma)  # type: ignore[type-var]
+        G = self.gamma_shape
+        new = gamma if G is None or np.ndim(gamma) != 0 else float(gamma) * G
+        return replace(self, gamma=new)  # type: ignore[type-var]
 
     def with_parameter(self, value: float) -> Law:
         """The same law with another value of its own parameter.
@@ -240,7 +257,9 @@ class Law:
         if not self.exact_step:
             raise OcModInputError("weight_step", f"{self.name} has no closed-form weight step: "
                                   "use Numerics(weight_step='coupled')")
-        return weight_step_function(self.name, n, m, p)
+        G = self.gamma_shape
+        return weight_step_function(self.name, n, m, p,
+                                    None if G is None else tuple(map(tuple, G.tolist())))
 
     def theta_dot(self, e: object, Phi: object, Theta: object, P: object, B: object,
                   Am: object) -> np.ndarray:

@@ -90,7 +90,7 @@ class Projected(Law):
         return {**self.law.fields(), "projection_bound": float(self.bound),
                 "projection_band": float(self.band)}
 
-    def with_gamma(self, gamma: float) -> Law:
+    def with_gamma(self, gamma: float | np.ndarray) -> Law:
         """The same projection of the law at another gain.
 
         Parameters

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from oc_mod.errors import OcModInputError
 from oc_mod.laws.family import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, SigmaMod
 from oc_mod.laws.projected import Projected
@@ -84,6 +86,8 @@ def law_from_fields(row: dict) -> Law:
     value = None if pname is None else row.get(pname, row.get("k"))
     law = law_from_name(cls.name, None if gamma is None else float(gamma),
                         None if value is None else float(value))
+    if row.get("gamma_matrix") is not None:  # a matrix gain (its scale is "gamma")
+        law = law.with_gamma(np.asarray(row["gamma_matrix"], dtype=float))
     if row.get("projection_bound") is not None:  # a projected law (its fields say so)
         return Projected(law, float(row["projection_bound"]),
                          float(row.get("projection_band", 0.1)))

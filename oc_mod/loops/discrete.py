@@ -121,5 +121,4 @@ def controller_settings(loop: AdaptiveLoop, law: Law | None, dt: float | None, m
     if law.name == "fast_limit":
         raise OcModInputError("law", "the fast-adaptation limit is an analysis, not a controller "
                               "to embed: use OCM(gamma, nu)")
-    law.gain  # noqa: B018 - a matrix Gamma is refused here: the embedded gain is a scalar
     return loop, law, dt

@@ -103,10 +103,14 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
         u_ad = Theta.T @ Phi  # eq. (9)
     eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
     uc_sat = ca.fmin(ca.fmax(eq.uc, q["lo"]), q["hi"])
+    G = law.gamma_shape  # Gamma = gamma G: G fixed in the Functions, gamma a run-time input
+    if G is not None:
+        law.gamma_matrix(m)  # its size checked against the basis
+    Gm = ca.SX.eye(m) if G is None else ca.DM(G)
     if not law.adapts:
         Theta_dot = ca.SX.zeros(m, p)
-    else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma I; a modifier's on top
-        Theta_dot = law.update(eq.e, Phi, Theta, q["gamma"] * ca.SX.eye(m), q["P"], eq.B,
+    else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma G; a modifier's on top
+        Theta_dot = law.update(eq.e, Phi, Theta, q["gamma"] * Gm, q["P"], eq.B,
                                eq.Am, q["param"])
     f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
@@ -116,10 +120,12 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
         # the weight-flow rates of the stiffness estimate (see weight_rates)
         a_term = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
             eq.e, q["P"], eq.B, eq.Am, q["param"])[0]
-        rates = ca.vertcat(q["gamma"] * a_term, q["gamma"] * ca.sumsqr(Phi))
+        # the weight flow's rates; G's largest eigenvalue is 1, so gamma a bounds the decay
+        rates = ca.vertcat(q["gamma"] * a_term, q["gamma"] * (Phi.T @ Gm @ Phi))
         if law.exact_step:
             h = ca.SX.sym("h")
-            nxt = weight_step_function(law.name, loop.reference.n, m, p)(
+            shape = None if G is None else tuple(map(tuple, G.tolist()))
+            nxt = weight_step_function(law.name, loop.reference.n, m, p, shape)(
                 eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["param"], q["lam"],
                 q["R"])
             memo[("wstep", key)] = ca.Function(

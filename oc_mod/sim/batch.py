@@ -123,8 +123,6 @@ def simulate_batch(
     """
     loop = check_loop(loop)
     runs = [as_law(law) for law in laws]
-    for law in runs:
-        law.gain  # noqa: B018 - a matrix Gamma is refused before any build
     n = len(runs)
     if n == 0:
         raise OcModInputError("laws", "give at least one run")

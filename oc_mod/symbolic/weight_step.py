@@ -188,8 +188,13 @@ def _phi1_matrix(s: ca.SX, lam: ca.SX | np.ndarray, R: ca.SX | np.ndarray, p: in
 
 
 @cached
-def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
+def weight_step_function(law: str, n: int, m: int, p: int,
+                         shape: tuple[tuple[float, ...], ...] | None = None) -> ca.Function:
     """The exact weight step of ``law``: ``Theta`` after ``h`` with ``e`` and ``Phi`` held.
+
+    With ``Gamma = gamma G`` the weights of MRAC and the OCM move along ``G Phi`` at the
+    rate ``gamma Phi' G Phi``; those of sigma and eps1 decay as ``exp(-gamma a h G)``,
+    evaluated on ``G``'s eigenvectors (``G`` is a constant of the Function).
 
     Parameters
     ----------
@@ -197,6 +202,8 @@ def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
         Row of Table 1.
     n, m, p : int
         States, basis functions, inputs.
+    shape : tuple of tuple of float, optional
+        ``G`` (m x m, symmetric positive definite); ``I`` by default.
 
     Returns
     -------
@@ -211,15 +218,25 @@ def weight_step_function(law: str, n: int, m: int, p: int) -> ca.Function:
         sym("Am", n, n), sym("param")
     lam, R = sym("lam", p, 2), sym("R", p, 2 * p * p)
     a, c0, L = flow.terms(e, P, B, Am, k)
-    if flow.has_damping:  # sigma, eps1: Theta' = -gamma a Theta - gamma Phi c0'
+    G = None if shape is None else np.asarray(shape, dtype=float)
+    GPhi = Phi if G is None else ca.DM(G) @ Phi
+    if flow.has_damping:  # sigma, eps1: Theta' = -gamma a G Theta - gamma G Phi c0'
         x = -gamma * a * h
-        decay, _ = phi1(x)
-        nxt = ca.exp(x) * Theta - gamma * h * decay * (Phi @ c0.T)
-    else:  # MRAC, OCM: Theta moves along Phi only
+        if G is None:
+            decay, _ = phi1(x)
+            nxt = ca.exp(x) * Theta - gamma * h * decay * (Phi @ c0.T)
+        else:  # exp(x G) and phi1(x G) on G's eigenvectors: V diag(f(x d)) V'
+            d, V = np.linalg.eigh(G)
+            Vd = ca.DM(V)
+            ex = ca.vertcat(*[ca.exp(x * di) for di in d])
+            ph = ca.vertcat(*[phi1(x * di)[0] for di in d])
+            nxt = Vd @ ca.diag(ex) @ (Vd.T @ Theta) \
+                - gamma * h * (Vd @ ca.diag(ph) @ (Vd.T @ GPhi)) @ c0.T
+    else:  # MRAC, OCM: Theta moves along G Phi only
         y0 = c0 + L @ (Theta.T @ Phi)
-        s = gamma * h * ca.sumsqr(Phi)
+        s = gamma * h * (Phi.T @ GPhi)
         F = _phi1_matrix(s * k, lam, R, p) if flow.has_coupling else ca.SX.eye(p)
-        nxt = Theta - gamma * h * Phi @ (F @ y0).T
+        nxt = Theta - gamma * h * GPhi @ (F @ y0).T
     return ca.Function(f"weight_step_{law}", [e, Phi, Theta, h, gamma, P, B, Am, k, lam, R],
                        [nxt], ["e", "Phi", "Theta", "h", "gamma", "P", "B", "Am", "param", "lam",
                                "R"], ["Theta_next"])
