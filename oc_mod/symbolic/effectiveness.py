@@ -26,6 +26,7 @@ import casadi as ca
 
 from oc_mod.memo import cached
 from oc_mod.symbolic._util import quad, sym
+from oc_mod.symbolic.laws import law_function
 from oc_mod.symbolic.optimal_control import derive_ocm
 
 __all__ = ["Effectiveness", "derive_effectiveness"]
@@ -33,6 +34,9 @@ __all__ = ["Effectiveness", "derive_effectiveness"]
 #: Input names of the ``Vdot`` Functions.
 INPUTS = ["e", "Theta_tilde", "Theta_star", "Phi", "eps", "Am", "B", "P", "nu", "Gamma",
           "lam"]
+#: Input names of the damped laws' ``Vdot`` Functions (``param``: ``sigma`` or ``mu``).
+DAMPED_INPUTS = ["e", "Theta_tilde", "Theta_star", "Phi", "eps", "Am", "B", "P", "param",
+                 "Gamma", "lam"]
 
 
 @dataclass(frozen=True)
@@ -53,12 +57,20 @@ class Effectiveness:
     sym_K_Lambda : casadi.Function
         ``sym(B' P A_m^-1 B Lambda)``, the matrix whose sign the OCM term needs; inputs
         ``P, Am, B, lam``.
+    Vdot_damped : casadi.Function
+        ``dV/dt`` along the sigma- and eps1-modifications (Table 1) with ``Lambda``, by
+        CasADi; outputs ``sigma``, ``eps1``; inputs :data:`DAMPED_INPUTS`.
+    Vdot_damped_reduced : casadi.Function
+        Their reduced forms: ``-e' Q e - 2 e' P B Lambda eps - 2 c trace(Theta~' Theta
+        Lambda)`` with ``c = sigma``, or ``mu ||e' P B||``.
     """
 
     V: ca.Function
     Vdot: ca.Function
     Vdot_reduced: ca.Function
     sym_K_Lambda: ca.Function
+    Vdot_damped: ca.Function
+    Vdot_damped_reduced: ca.Function
 
 
 @cached
@@ -95,6 +107,17 @@ def derive_effectiveness(n: int, m: int, p: int) -> Effectiveness:
     reduced = -quad(e, Q) - 2 * e.T @ P @ B @ L @ eps + 2 * nu * w.T @ K @ L @ w_t
     KL = K @ L
     args = [e, Theta_t, Theta_star, Phi, eps, Am, B, P, nu, Gamma, lam]
+    # the damped rows of Table 1 on the designer's B: their terms -Gamma c Theta stay
+    # negative in Theta~ for any positive diagonal Lambda (trace(Theta~' Theta~ Lambda) > 0)
+    k = sym("param")
+    damped, reduced_d = [], []
+    for name in ("sigma", "eps1"):
+        f = law_function(name, n, m, p)(e, Phi, Theta, Gamma, P, B, Am, k)
+        damped.append(ca.jtimes(V, z, ca.vertcat(e_dot, ca.vec(f))))
+        c = k if name == "sigma" else k * ca.norm_2(B.T @ P.T @ e)
+        reduced_d.append(-quad(e, Q) - 2 * e.T @ P @ B @ L @ eps
+                         - 2 * c * ca.trace(Theta_t.T @ Theta @ L))
+    dargs = [e, Theta_t, Theta_star, Phi, eps, Am, B, P, k, Gamma, lam]
     return Effectiveness(
         V=ca.Function("V_lambda", [e, Theta_t, P, Gamma, lam], [V],
                       ["e", "Theta_tilde", "P", "Gamma", "lam"], ["V"]),
@@ -102,4 +125,8 @@ def derive_effectiveness(n: int, m: int, p: int) -> Effectiveness:
         Vdot_reduced=ca.Function("Vdot_lambda_reduced", args, [reduced], INPUTS, ["Vdot"]),
         sym_K_Lambda=ca.Function("sym_K_Lambda", [P, Am, B, lam], [0.5 * (KL + KL.T)],
                                  ["P", "Am", "B", "lam"], ["S"]),
+        Vdot_damped=ca.Function("Vdot_lambda_damped", dargs, damped, DAMPED_INPUTS,
+                                ["sigma", "eps1"]),
+        Vdot_damped_reduced=ca.Function("Vdot_lambda_damped_reduced", dargs, reduced_d,
+                                        DAMPED_INPUTS, ["sigma", "eps1"]),
     )

@@ -43,6 +43,13 @@ def _vdot_mrac(i: Instance) -> Pair:
     return f.Vdot(*_args(i, 0.0)), -(e.T @ Q @ e) - 2 * e.T @ P @ B @ np.diag(lam) @ eps
 
 
+def _vdot_damped(i: Instance) -> Pair:
+    f = derive_effectiveness(i.n, i.m, i.p)
+    a = _args(i, abs(i.nu) + 0.1)  # sigma or mu > 0 in the nu slot
+    return (np.concatenate([np.ravel(to_np(v)) for v in f.Vdot_damped(*a)]),
+            np.concatenate([np.ravel(to_np(v)) for v in f.Vdot_damped_reduced(*a)]))
+
+
 def _largest(i: Instance, lam: np.ndarray) -> float:
     S = to_np(derive_effectiveness(i.n, i.m, i.p).sym_K_Lambda(i.P, i.Am, i.B, lam))
     return float(np.linalg.eigvalsh(0.5 * (S + S.T))[-1])
@@ -65,6 +72,10 @@ EFFECTIVENESS_CHECKS: tuple[Numeric, ...] = (
             "cross term cancels for any positive diagonal Lambda)", _vdot),
     Numeric("lambda_vdot_mrac", _G, "(30)-(37) with Lambda", "MRAC (nu = 0): Vdot = -e' Q e - "
             "2 e' P B Lambda eps, the known-B form with eps weighted by Lambda", _vdot_mrac),
+    Numeric("lambda_vdot_damped", _G, "(30)-(37) with Lambda", "sigma and eps1 (Table 1): "
+            "Vdot = -e' Q e - 2 e' P B Lambda eps - 2 c trace(Theta~' Theta Lambda), c = "
+            "sigma or mu ||e' P B||: the damping keeps its sign for any positive diagonal "
+            "Lambda", _vdot_damped),
     Numeric("lambda_scalar_sign", _G, "(34) with Lambda", "Lambda = lambda I: sym(B' P A_m^-1 "
             "B Lambda) = lambda sym(B' P A_m^-1 B) is negative definite: the OCM argument "
             "holds, its constants scaled by lambda", _scalar_sign, tol=0.0),

@@ -158,13 +158,15 @@ def _theorem1() -> list[_Step]:
               "law keeps the designer's `B`, (10) becomes `e_dot = A_m e + B Λ (Θ~' Φ - ε)` and "
               "(30) `V = e' P e + trace(Θ~' Γ^-1 Θ~ Λ)`. CasADi's `V_dot` along them and (11) "
               "loses its cross term for any such `Λ` (only `sign(Λ) = I` is used): MRAC keeps "
-              "`V_dot = -e' Q e - 2 e' P B Λ ε`. The OCM term becomes `2 ν w' (B' P A_m^-1 B Λ) "
+              "`V_dot = -e' Q e - 2 e' P B Λ ε`, and the σ- and ε1-modifications add "
+              "`-2 c trace(Θ~' Θ Λ)` (`c = σ` or `μ ||e' P B||`), negative in `Θ~` as without "
+              "`Λ`. The OCM term becomes `2 ν w' (B' P A_m^-1 B Λ) "
               "w~`: its sign needs `sym(B' P A_m^-1 B Λ) < 0` where the paper uses `M < 0` "
               "(34). That holds for `Λ = λ I` (the argument with its constants scaled by `λ`) "
               "and is refuted for a general diagonal `Λ` when `p >= 2` (row 'refuted'): there "
               "Theorem 1 does not carry over, and a loop with such a `Λ` is a case for "
               "simulation, not for the bound.", (("n=m=p=1", eff.Vdot_reduced, 0),),
-              ("lambda_vdot", "lambda_vdot_mrac", "lambda_scalar_sign",
+              ("lambda_vdot", "lambda_vdot_mrac", "lambda_vdot_damped", "lambda_scalar_sign",
                "lambda_diagonal_sign")),
     ]
 
