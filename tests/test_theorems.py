@@ -128,3 +128,22 @@ def test_the_ocm_bias_on_a_state_basis_is_not_nu_over_one_plus_nu(nu):
     e_late = float(np.max(np.abs(res.generic("tracking_error")[res.t >= 20.0])))
     assert e_late == pytest.approx(2 * nu * r / (1 - nu), rel=1e-3)
     assert e_late != pytest.approx(nu / (1 + nu) * 2 * r, rel=0.05)  # the printed scaling
+
+
+def test_the_command_line_takes_the_equilibrium_step(capsys):
+    import json
+
+    from oc_mod.app.cli import main
+
+    base = ["theorems", "--problem", "scalar_linear", "--gamma", "100", "--nu", "0.5",
+            "--workers", "1", "--json"]
+    notes = {}
+    for extra in ([], ["--step-command", "1"]):
+        assert main([*base, *extra]) == 0
+        rows = json.loads(capsys.readouterr().out)
+        (row,) = [r for r in rows if r["theorem"] == "OCM: Theta' Phi -> Theta*' Phi / (1 + nu)"]
+        notes[bool(extra)] = row["note"]
+    assert notes[False].startswith("step command [1.4987]")  # the loop's command peak
+    assert notes[True].startswith("step command [1]")
+    assert main([*base, "--step-command", "0"]) == 2  # refused by name
+    assert "step-command" in capsys.readouterr().err

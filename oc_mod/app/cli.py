@@ -183,6 +183,8 @@ def _parser() -> argparse.ArgumentParser:
                         "wing_rock", "gtm"])
     add_option(h, "--gamma", f"default 10,100,1000; {GRID_NOTE}", default="10,100,1000")
     add_option(h, "--nu", f"default 0.1,0.5,1; {GRID_NOTE}", default="0.1,0.5,1")
+    add_option(h, "--step-command", "default each channel's peak over the loop's own command",
+               default=None)
     _workers(h, "here processes")
     add_option(h, "--scheduler", "one loop and step a task")
     _outputs(h, "STEM.csv and STEM.json", "the --out files", "one object per row")

@@ -364,10 +364,13 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
             raise OcModInputError("loop", "give --loop or --problem, not both")
         problems = [_loop(args)]
     with scheduler_executor(args.scheduler) as cluster:
+        step = None if args.step_command is None else tuple(
+            parse_grid(args.step_command, "step-command"))
         rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
                             tuple(parse_grid(args.nu, "nu")),
                             executor=cluster or _executor(args), workers=args.workers,
-                            progress=not args.json, numerics=_numerics(args))
+                            progress=not args.json, numerics=_numerics(args),
+                            step_command=step)
     if args.out:
         write_table([{k: v for k, v in r.items() if k != "constants"} for r in rows],
                     Path(args.out))

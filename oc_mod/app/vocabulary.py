@@ -90,6 +90,8 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
            "most the loop's hf_ratio, 0.25)", "criterion",
            {"choices": ["stability", "oscillation"], "default": "stability"}),
     Option("--tau-max", "largest delay searched, s"),
+    Option("--step-command", "the step of the OCM equilibrium rows, in the loop's command "
+           "units (one value, or one per command channel)", None, {"metavar": "V1,V2,..."}),
     Option("--lockstep", "advance every search together in compiled lock-step batches"),
     Option("--temporaries", "where the generated step keeps its temporaries"),
     Option("--workers", "parallel workers, all cores by default, 1 runs serially: processes, "
