@@ -8,12 +8,8 @@ import math
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-if "matplotlib.pyplot" not in sys.modules:  # a script or the CLI: files only, no window
-    matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from oc_mod.analysis.optimal_adaptation import OptimalAdaptation
@@ -22,8 +18,23 @@ from oc_mod.errors import OcModInputError
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.sim.result import SimulationResult
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 __all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_rate", "plot_tdm_curve",
            "render_figures", "save_figures", "unit_of"]
+
+def _pyplot() -> Any:
+    """matplotlib.pyplot, imported on the first figure: the command line's start-up does
+    not pay for it (about 1 s of a refused command's time otherwise)."""
+    import matplotlib
+
+    if "matplotlib.pyplot" not in sys.modules:  # a script or the CLI: files only, no window
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
 
 #: (file stem, paper figure, title, signal, reference signal or None)
 FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
@@ -135,7 +146,7 @@ def _loop_of(res: SimulationResult) -> AdaptiveLoop:
 
 
 def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
-                reference: str | None = None, quantity: str | None = None) -> plt.Figure:
+                reference: str | None = None, quantity: str | None = None) -> Figure:
     """One signal of several runs against time, with the reference model's if given.
 
     Parameters
@@ -155,7 +166,7 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(9.5, 4.2), layout="constrained")
+    fig, ax = _pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
     for r in results:
         ax.plot(r.t, r[signal], lw=1.1, label=_label(r) + ("" if r.stable else " (diverged)"))
     unit = unit_of(results[0], signal)
@@ -198,12 +209,12 @@ def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[P
     for stem, fig in render_figures(results):
         path = out / f"{stem}.png"
         fig.savefig(path, dpi=110)
-        plt.close(fig)
+        _pyplot().close(fig)
         paths.append(path)
     return paths
 
 
-def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, plt.Figure]]:
+def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, Figure]]:
     """The figures of ``results`` (:func:`figures_of`), one at a time.
 
     Parameters
@@ -229,7 +240,7 @@ def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, p
             yield f"rate_{name}", plot_rate(results, j)
 
 
-def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
+def plot_rate(results: Sequence[SimulationResult], j: int) -> Figure:
     """The rate of actuator ``j`` between samples, with its rate limit if it has one.
 
     Parameters
@@ -247,7 +258,7 @@ def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
     name = loop.input_names[j]
     base = unit_of(results[0], name)
     unit = "1/s" if base in ("-", "") else f"{base}/s"
-    fig, ax = plt.subplots(figsize=(9.5, 4.2), layout="constrained")
+    fig, ax = _pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
     for r in results:
         if r.t.size > 1:
             rate = np.diff(r.generic("u")[:, j]) / r.dt  # the actuator state's rate over each step
@@ -268,7 +279,7 @@ def plot_rate(results: Sequence[SimulationResult], j: int) -> plt.Figure:
 
 def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None,
                    points: Sequence[dict] | None = None,
-                   title: str = "Estimated time-delay margin (Fig. 16 analogue)") -> plt.Figure:
+                   title: str = "Estimated time-delay margin (Fig. 16 analogue)") -> Figure:
     """Delay margin against ``nu`` (Fig. 16): one curve per ``Gamma``, the linear-theory
     limit and single points (MRAC's) if given.
 
@@ -288,7 +299,7 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(7, 4.2), layout="constrained")
+    fig, ax = _pyplot().subplots(figsize=(7, 4.2), layout="constrained")
     gains: dict[float, list[dict]] = {}
     for r in rows:
         gains.setdefault(r["gamma"], []).append(r)
@@ -334,7 +345,8 @@ def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: st
     -------
     pathlib.Path
     """
-    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.2), squeeze=False)
+    fig, axes = _pyplot().subplots(1, len(results), figsize=(5.2 * len(results), 4.2),
+                                   squeeze=False)
     for ax, (title, r) in zip(axes[0], results, strict=True):
         ok = [p for p in r.front if p.success]  # a failed solve is never plotted
         ax.loglog([p.effort for p in ok], [p.J_e for p in ok], "k-o",
@@ -352,5 +364,5 @@ def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: st
     fig.tight_layout()
     out = Path(out)
     fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _pyplot().close(fig)
     return out
