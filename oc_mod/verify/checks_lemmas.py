@@ -7,7 +7,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import scipy.integrate as si
 import scipy.linalg as sla
 
 from oc_mod.memo import cached
@@ -39,17 +38,21 @@ def _s_of_t(i: Instance) -> Callable[[float], float]:
 
 
 def _eq48(i: Instance) -> Pair:
+    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
     s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
-    sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], rtol=1e-12, atol=1e-14)
+    sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], method="DOP853",
+                       rtol=1e-12, atol=1e-14)
     integral = si.quad(s, 0, T0, epsabs=1e-13)[0]
     V = derive_lemmas(1).V_46
     return float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * integral)
 
 
 def _eq48_bound(i: Instance) -> Pair:
+    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
     s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
     gamma = si.quad(s, 0, T0, epsabs=1e-13)[0] / T0  # the window mean (44), attained
-    sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], rtol=1e-12, atol=1e-14)
+    sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], method="DOP853",
+                       rtol=1e-12, atol=1e-14)
     V = derive_lemmas(1).V_46
     return _excess(float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * gamma * T0) * (1 + 1e-9))
 
@@ -61,18 +64,22 @@ def _lemma2_setup(i: Instance) -> tuple:
 
 
 def _eq60(i: Instance) -> Pair:
+    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
     A, y0, g = _lemma2_setup(i)
     t = 1.3
-    sol = si.solve_ivp(lambda _, y: A @ y + g, (0, t), y0, rtol=1e-12, atol=1e-13)
+    sol = si.solve_ivp(lambda _, y: A @ y + g, (0, t), y0, method="DOP853", rtol=1e-12,
+                       atol=1e-13)
     E = sla.expm(A * t)
     return sol.y[:, -1], E @ y0 + np.linalg.solve(A, (E - np.eye(i.n)) @ g)
 
 
 def _eq61(i: Instance) -> Pair:
+    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
     A, y0, g = _lemma2_setup(i)
     c, alpha, t = np.abs(g), 1.5, 1.3
     z_dot = _z_dot(i.n, A, c, alpha)
-    sol = si.solve_ivp(lambda _, z: z_dot(z), (0, t), y0, rtol=1e-12, atol=1e-13)
+    sol = si.solve_ivp(lambda _, z: z_dot(z), (0, t), y0, method="DOP853", rtol=1e-12,
+                       atol=1e-13)
     E = sla.expm(A * t)
     return sol.y[:, -1], E @ y0 - alpha * (E - np.eye(i.n)) @ np.abs(np.linalg.solve(A, c))
 
@@ -86,6 +93,7 @@ def _z_dot(n: int, A: np.ndarray, c: np.ndarray, alpha: float
 
 
 def _eq62(i: Instance) -> Pair:
+    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
     A, t = i.Am, 1.3
     quad = si.quad_vec(lambda tau: sla.expm(A * (t - tau)) @ A, 0, t, epsabs=1e-13)[0]
     return quad, sla.expm(A * t) - np.eye(i.n)
@@ -93,6 +101,7 @@ def _eq62(i: Instance) -> Pair:
 
 def _lemma2_y_minus_z(i: Instance) -> float:
     """Largest element of ``y - z`` over 0..8 s, ``g = c sin`` per channel, ``alpha = 1``."""
+    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
     A, y0, g0 = _lemma2_setup(i)
     c = np.abs(g0)
     z_dot = _z_dot(i.n, A, c, 1.0)
@@ -285,7 +294,7 @@ def _worst_comparison(A: np.ndarray, c: np.ndarray, t_end: float = 10.0, k: int 
     ``int_0^t |e^{A s}| c ds`` (element-wise absolute value: ``g`` bang-bang), and (61)'s
     ``z(t) = alpha (I - e^{A t}) |A^-1 c|``."""
     ts = np.linspace(0.0, t_end, k)
-    E = np.array([sla.expm(A * t) for t in ts])
+    E = sla.expm(A[None] * ts[:, None, None])  # stacked: bitwise the per-t loop, 2x faster
     reach = np.abs(E) @ c
     sup_y = np.vstack([np.zeros(len(c)), np.cumsum(0.5 * (reach[1:] + reach[:-1])
                                                   * (ts[1] - ts[0]), axis=0)])
