@@ -1,5 +1,6 @@
 """The GTM loop simulation against exact solutions and a second integrator."""
 
+import bisect
 import dataclasses
 
 import casadi as ca
@@ -106,13 +107,20 @@ def _method_of_steps(loop, tau, tf):
     f, u_sl = fns.rhs, st["u_act"]
     segs, y0, t0 = [], np.zeros(ny), 0.0
 
+    ends = []  # segment i covers [start_i, ends[i]]; contiguous, so bisect finds it
+
+    def seg(t):
+        # the earliest segment that holds t (within 1e-12), as a scan from the first would
+        i = bisect.bisect_left(ends, t - 1e-12)
+        a, b, s = segs[i]
+        assert a - 1e-12 <= t <= b + 1e-12, t
+        return a, b, s
+
     def u_past(t):
         if t <= 0:
             return np.zeros(3)
-        for a, b, s in segs:
-            if a - 1e-12 <= t <= b + 1e-12:
-                return s(min(max(t, a), b))[u_sl]
-        raise AssertionError(t)
+        a, b, s = seg(t)
+        return s(min(max(t, a), b))[u_sl]
 
     while t0 < tf - 1e-12:
         t1 = min(t0 + tau, tf)
@@ -123,8 +131,9 @@ def _method_of_steps(loop, tau, tf):
         sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=1e-11, atol=1e-13,
                         dense_output=True, max_step=0.005)
         segs.append((t0, t1, sol.sol))
+        ends.append(t1)
         y0, t0 = sol.y[:, -1], t1
-    return lambda t: next(s for a, b, s in segs if a - 1e-12 <= t <= b + 1e-12)(t)
+    return lambda t: seg(t)[2](t)
 
 
 @pytest.mark.parametrize(("tau", "tf", "dts"), [(0.05, 4.0, (0.002, 0.001)),
@@ -294,10 +303,11 @@ GAMMA_MATRIX = np.array([[50.0, 12.0], [12.0, 20.0]])
 @pytest.mark.parametrize("law", [MRAC(GAMMA_MATRIX), OCM(GAMMA_MATRIX, 0.3),
                                  SigmaMod(GAMMA_MATRIX, 0.1)], ids=["mrac", "ocm", "sigma"])
 def test_a_matrix_gain_against_the_loop_written_by_hand(law):
-    loop, sol = _two_state_by_hand(law, 10.0)
-    ref = sol.sol(np.arange(0, 10001) * 1e-3)[:2].T
-    for ws, tol in (("coupled", 1e-8), ("exact", 2e-6)):  # measured 1e-12 and 3e-7
-        res = simulate(loop, law, tf=10.0, numerics=Numerics(dt=1e-3, weight_step=ws))
+    # 5 s: the largest gaps are in the first transient (the same to three digits over 10 s)
+    loop, sol = _two_state_by_hand(law, 5.0)
+    ref = sol.sol(np.arange(0, 5001) * 1e-3)[:2].T
+    for ws, tol in (("coupled", 1e-8), ("exact", 2e-6)):  # measured 7e-13 and 3.1e-7
+        res = simulate(loop, law, tf=5.0, numerics=Numerics(dt=1e-3, weight_step=ws))
         assert np.max(np.abs(res.generic("x") - ref)) < tol, ws
     # Gamma = gamma G: the scale varies at run time, the shape is the law's
     assert law.gain == pytest.approx(np.max(np.linalg.eigvalsh(GAMMA_MATRIX)))
