@@ -2,8 +2,17 @@ import os
 from pathlib import Path
 
 import pytest
+from threadpoolctl import threadpool_limits
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# BLAS on one thread in every worker and every process a test starts (CLI runs, the
+# notebooks' kernels): pytest-xdist already runs a worker per core, and OpenBLAS's threads
+# on top of them spin on the other's core, as in oc_mod's own pool workers
+# (oc_mod.analysis.sweep.worker_init). Measured on 2 cores beside two busy processes: the
+# notebook's theorem grid 16.0 s with two BLAS threads, 5.3 s with one.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+_BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")  # those loaded already
 
 ROOT = Path(__file__).resolve().parents[1]
 
