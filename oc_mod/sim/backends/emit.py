@@ -170,8 +170,9 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
   vu* t;
   vd D[{nd}], uk[{nu}];
   long k0, k, kn, j, head = *head_io;  /* a continued run goes on where it stopped */
+  static _Thread_local double pk_[W * {no}], tot_[W * {no}];  /* [signal][run] */
   int b, i, u;
-  for (j = 0; j < 2 * W * {no}; ++j) stats[j] = 0.0;
+  for (j = 0; j < W * {no}; ++j) pk_[j] = tot_[j] = 0.0;
   for (j = 0; j < {nd}; ++j) D[j] = splat(0.0);
   for (k0 = 0; k0 < n; k0 += TILE) {{
     kn = n - k0 < TILE ? n - k0 : TILE;
@@ -187,6 +188,16 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
           }}
       }}
       step(s, R + (k0 + k) * {nr}, D, s2, tile + k * {no}, uk);
+      {{ /* each signal's peak and sum from the step's row while it is in L1, one vector
+            operation over the signals ([signal][run] as the row): the sum's order is the
+            steps', as a pass over each signal's record would add them */
+        const double* x = (const double*)(tile + k * {no});
+        for (j = 0; j < W * {no}; ++j) {{
+          double ax = fabs(x[j]);
+          pk_[j] = ax > pk_[j] ? ax : pk_[j];  /* NaN never wins: it is not > */
+          tot_[j] += x[j];
+        }}
+      }}
       if (H > 0) {{
         head = (head + H - 1) % H;
         for (u = 0; u < {nu}; ++u) hist[head * {nu} + u] = uk[u];
@@ -195,20 +206,15 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
     }}
     for (j = 0; j < {no}; ++j)
       for (b = 0; b < W; ++b) {{
-        /* peak and sum in registers: through the pointers, each step would wait on the
-           last one's store (they may alias out); the sum's order is the steps' */
-        double pk = peak[b * {no} + j], tot = total[b * {no} + j];
         double* d = out + (b * {no} + j) * n + k0;
-        for (k = 0; k < kn; ++k) {{
-          double x = LANE(tile[k * {no} + j], b), ax = fabs(x);
-          d[k] = x;
-          if (ax > pk) pk = ax;
-          tot += x;
-        }}
-        peak[b * {no} + j] = pk;
-        total[b * {no} + j] = tot;
+        for (k = 0; k < kn; ++k) d[k] = LANE(tile[k * {no} + j], b);
       }}
   }}
+  for (j = 0; j < {no}; ++j)
+    for (b = 0; b < W; ++b) {{
+      peak[b * {no} + j] = pk_[j * W + b];
+      total[b * {no} + j] = tot_[j * W + b];
+    }}
   if (n % 2) memcpy(s_, s2_, sizeof(vu) * {ns});  /* the final state lands in s_ */
   *head_io = head;
 }}
