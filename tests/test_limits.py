@@ -81,7 +81,9 @@ def test_a_horizon_dt_does_not_divide_is_refused(tf, dt, message):
     assert message in err.getvalue() and "error: dt:" in err.getvalue()
 
 
-def test_unwritable_outputs_are_refused_before_computing(tmp_path):
+def test_unwritable_outputs_are_refused_before_computing(tmp_path, capsys):
+    # in this process (a command's start-up each would be most of the test's time); the
+    # exit status of a process is checked on the last one
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
     for args in (["simulate", "--out", str(a_file / "run.npz")],
@@ -91,13 +93,17 @@ def test_unwritable_outputs_are_refused_before_computing(tmp_path):
                  ["derive", "--out", str(a_file / "docs")],
                  ["reproduce", "--out", str(a_file / "report")],
                  ["simulate", "--out", "/sys/oc_mod_run.npz"]):
-        proc, wall = _cli(*args)
-        assert proc.returncode in (2, 3), (args, proc.stderr)
-        assert proc.stderr.strip().splitlines()[-1].startswith(f"oc-mod {args[0]}: error: ")
-        assert "Traceback" not in proc.stderr
-        assert wall < 30, args  # refused before the work
+        t0 = time.perf_counter()
+        status = main(args)
+        wall = time.perf_counter() - t0
+        err = capsys.readouterr().err
+        assert status in (2, 3), (args, err)
+        assert err.strip().splitlines()[-1].startswith(f"oc-mod {args[0]}: error: ")
+        assert "Traceback" not in err
+        assert wall < 20, args  # refused before the work (measured 0.01 to 2.5 s)
     proc, _ = _cli("simulate", "--out", "/sys/oc_mod_run.npz")
     assert proc.returncode == 3  # the environment: the folder does not take a file
+    assert proc.stderr.strip().splitlines()[-1].startswith("oc-mod simulate: error: out:")
 
 
 def test_check_writable_and_atomic_writes(tmp_path):
