@@ -9,6 +9,10 @@ import pytest
 from oc_mod import OCM, OcModInputError, scalar_loop, wing_rock_loop
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
 
+# one worker for the module: its fixtures (the solved fronts) are computed once, not on each
+# worker that runs one of its tests
+pytestmark = pytest.mark.xdist_group("test_optimal_adaptation")
+
 RHO = (1e-3, 1e-2, 1e-1, 1.0)
 
 

@@ -9,6 +9,10 @@ import control as ct
 import numpy as np
 import pytest
 
+# one worker for the module: its fixtures (python-control's reference runs and the law
+# table) are computed once, not on each worker that runs one of its tests
+pytestmark = pytest.mark.xdist_group("test_python_control_example")
+
 ROOT = Path(__file__).resolve().parents[1]
 spec = importlib.util.spec_from_file_location("python_control_mrac",
                                               ROOT / "examples" / "python_control_mrac.py")

@@ -13,6 +13,10 @@ from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_grid, theo
 from oc_mod.laws import OCM
 from oc_mod.numerics import Numerics
 
+# one worker for the module: its fixtures (the theorem rows) are computed once, not on each
+# worker that runs one of its tests
+pytestmark = pytest.mark.xdist_group("test_theorems")
+
 
 @pytest.fixture(scope="module")
 def grid():

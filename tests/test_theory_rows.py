@@ -20,6 +20,10 @@ from oc_mod.numerics import Numerics
 from oc_mod.symbolic.bounds import CONSTANT_NAMES, derive_bounds
 from oc_mod.symbolic.theorem3 import derive_theorem3
 
+# one worker for the module: its fixtures (the rows) are computed once, not on each
+# worker that runs one of its tests
+pytestmark = pytest.mark.xdist_group("test_theory_rows")
+
 CLOSED_LOOP = "2: fast-limit closed loop with Theta*' Phi(x) stable"
 SIMULATED = "2: fast-limit closed loop settles (simulation)"
 BIAS = "OCM: Theta' Phi -> Theta*' Phi / (1 + nu)"
