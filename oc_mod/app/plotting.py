@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_rate", "plot_tdm_curve",
            "render_figures", "save_figures", "unit_of"]
 
+
 def _pyplot() -> Any:
     """matplotlib.pyplot, imported on the first figure: the command line's start-up does
     not pay for it (about 1 s of a refused command's time otherwise)."""

@@ -5,6 +5,7 @@ table is :data:`oc_mod.verify.checks_theory.THEORY_CHECKS`."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -37,8 +38,16 @@ def _s_of_t(i: Instance) -> Callable[[float], float]:
     return lambda t: s0 * (1 + 0.8 * np.sin(w * t))
 
 
+def _integrate() -> Any:
+    """scipy.integrate, imported by the first check that integrates: at the top it cost
+    every command of the CLI about 1 s of start-up (this module is on reproduce's path)."""
+    import scipy.integrate
+
+    return scipy.integrate
+
+
 def _eq48(i: Instance) -> Pair:
-    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
+    si = _integrate()
     s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
     sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], method="DOP853",
                        rtol=1e-12, atol=1e-14)
@@ -48,7 +57,7 @@ def _eq48(i: Instance) -> Pair:
 
 
 def _eq48_bound(i: Instance) -> Pair:
-    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
+    si = _integrate()
     s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
     gamma = si.quad(s, 0, T0, epsabs=1e-13)[0] / T0  # the window mean (44), attained
     sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], method="DOP853",
@@ -64,7 +73,7 @@ def _lemma2_setup(i: Instance) -> tuple:
 
 
 def _eq60(i: Instance) -> Pair:
-    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
+    si = _integrate()
     A, y0, g = _lemma2_setup(i)
     t = 1.3
     sol = si.solve_ivp(lambda _, y: A @ y + g, (0, t), y0, method="DOP853", rtol=1e-12,
@@ -74,7 +83,7 @@ def _eq60(i: Instance) -> Pair:
 
 
 def _eq61(i: Instance) -> Pair:
-    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
+    si = _integrate()
     A, y0, g = _lemma2_setup(i)
     c, alpha, t = np.abs(g), 1.5, 1.3
     z_dot = _z_dot(i.n, A, c, alpha)
@@ -93,7 +102,7 @@ def _z_dot(n: int, A: np.ndarray, c: np.ndarray, alpha: float
 
 
 def _eq62(i: Instance) -> Pair:
-    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
+    si = _integrate()
     A, t = i.Am, 1.3
     quad = si.quad_vec(lambda tau: sla.expm(A * (t - tau)) @ A, 0, t, epsabs=1e-13)[0]
     return quad, sla.expm(A * t) - np.eye(i.n)
@@ -101,7 +110,7 @@ def _eq62(i: Instance) -> Pair:
 
 def _lemma2_y_minus_z(i: Instance) -> float:
     """Largest element of ``y - z`` over 0..8 s, ``g = c sin`` per channel, ``alpha = 1``."""
-    import scipy.integrate as si  # here, not above: 1 s of every command's start-up
+    si = _integrate()
     A, y0, g0 = _lemma2_setup(i)
     c = np.abs(g0)
     z_dot = _z_dot(i.n, A, c, 1.0)
