@@ -124,8 +124,8 @@ def batch_source(step: ca.Function, width: int) -> str:
             src = (f"s[{i[1]}]", f"splat(R[{i[1]}])", f"D[{i[1]}]")[i[0]]
             lines.append(f"a{o[0]} = {src};")
         elif op == ca.OP_OUTPUT:
-            dest = ("sn", "out", "uk")[o[0]]
-            lines.append(f"{dest}[{o[1]}] = a{i[0]};")
+            dest = (f"sn[{o[1]}]", f"out[{o[1]} * TS]", f"uk[{o[1]}]")[o[0]]
+            lines.append(f"{dest} = a{i[0]};")
         elif op == ca.OP_CONST:
             lines.append(f"a{o[0]} = splat({float(step.instruction_constant(k))!r});")
         elif op in _TEMPLATES:
@@ -141,10 +141,21 @@ def batch_source(step: ca.Function, width: int) -> str:
     nst = nd // nu
     decl = ", ".join(f"a{j}" for j in range(step.sz_w()))
     body = "\n  ".join(lines)
-    tile = max(1, 524288 // (8 * width * no))  # 512 KiB: in L2 (measured best here)
+    # steps per tile: the tile in L1 beside the step's work (16 KiB), but at least a cache
+    # line of each signal per copy; an odd stride, so that the signals' rows do not fall
+    # in the same few cache sets (a power-of-two stride did: 4x the L1 misses, cachegrind)
+    tile = max(8, 16384 // (8 * width * no))
+    stride = tile | 1
     prelude = _PRELUDE_SCALAR.format() if width == 1 else _PRELUDE.format(width=width)
     return (prelude + "".join(_lane_helper(n, a, width) for n, a in helpers.items())
             + f"""
+/* Signals are recorded signal by signal in a tile of TILE steps that stays in L1
+   (signal j of step k at tile[j * TS + k]), then copied out into [run][signal][step]:
+   each run's signals contiguous, as numpy wants them, each copy a run of TILE doubles
+   (a direct store into the record touches a page per signal per step). */
+#define TILE {tile}
+#define TS {stride}
+
 /* {step.name()}: {step.n_instructions()} instructions, {step.sz_w()} work vectors */
 static inline void step(const vu* restrict s, const double* restrict R, const vd* restrict D,
                         vu* restrict sn, vd* restrict out, vd* restrict uk) {{
@@ -152,16 +163,12 @@ static inline void step(const vu* restrict s, const double* restrict R, const vd
   {body}
 }}
 
-/* Signals are recorded step-major in a tile that stays in cache, then transposed into
-   [run][signal][step]: each run's signals contiguous, as numpy wants them (a direct
-   strided store touches a page per signal per step, and costs more than the step).
-   The delay: hist is a ring of the last H delivered inputs ([slot][input], a vector of
+/* The delay: hist is a ring of the last H delivered inputs ([slot][input], a vector of
    runs each), hist[(head + j) % H] = u_(k-1-j); stage i of run b reads taps first[i][b]
    and the next with weights w[i][0][b], w[i][1][b] (each run its own delay). */
-#define TILE {tile}
 void run(double* s_, double* s2_, const double* R, double* out, long n, double* stats,
          double* hist_, long H, const long* first, const double* w, long* head_io) {{
-  static _Thread_local vd tile[TILE * {no}];
+  static _Thread_local vd tile[TS * {no}];
   double* peak = stats;             /* [run][signal]: largest |value| (NaN ignored) */
   double* total = stats + W * {no};  /* [run][signal]: sum (NaN or inf: not finite) */
   vu* s = (vu*)s_;
@@ -187,27 +194,25 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
                                          + w1 * LANE(hist[j1 * {nu} + u], b);
           }}
       }}
-      step(s, R + (k0 + k) * {nr}, D, s2, tile + k * {no}, uk);
-      {{ /* each signal's peak and sum from the step's row while it is in L1, one vector
-            operation over the signals ([signal][run] as the row): the sum's order is the
-            steps', as a pass over each signal's record would add them */
-        const double* x = (const double*)(tile + k * {no});
-        for (j = 0; j < W * {no}; ++j) {{
-          double ax = fabs(x[j]);
-          pk_[j] = ax > pk_[j] ? ax : pk_[j];  /* NaN never wins: it is not > */
-          tot_[j] += x[j];
-        }}
-      }}
+      step(s, R + (k0 + k) * {nr}, D, s2, tile + k, uk);
       if (H > 0) {{
         head = (head + H - 1) % H;
         for (u = 0; u < {nu}; ++u) hist[head * {nu} + u] = uk[u];
       }}
       t = s; s = s2; s2 = t;
     }}
-    for (j = 0; j < {no}; ++j)
+    for (j = 0; j < {no}; ++j)  /* out, with each signal's peak and sum in step order */
       for (b = 0; b < W; ++b) {{
         double* d = out + (b * {no} + j) * n + k0;
-        for (k = 0; k < kn; ++k) d[k] = LANE(tile[k * {no} + j], b);
+        double pk = pk_[j * W + b], tot = tot_[j * W + b];
+        for (k = 0; k < kn; ++k) {{
+          double x = LANE(tile[j * TS + k], b), ax = fabs(x);
+          d[k] = x;
+          pk = ax > pk ? ax : pk;  /* NaN never wins: it is not > */
+          tot += x;
+        }}
+        pk_[j * W + b] = pk;
+        tot_[j * W + b] = tot;
       }}
   }}
   for (j = 0; j < {no}; ++j)
