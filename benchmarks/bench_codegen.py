@@ -47,7 +47,8 @@ def _v(name, v):
     return f"static const double {name}[{len(v)}] = {{{', '.join(f'{x:.17g}' for x in v)}}};\n"
 
 
-def plain_loop(loop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
+def build_plain_loop(loop, dt: float, repeat: int, folder: Path) -> Path:
+    """plain_loop.c with its parameters, compiled into ``folder`` (the executable's path)."""
     # the GTM's Section IV parts, typed again in plain C by plain_loop.c
     rm, t = loop.reference, damaged_gtm()
     d = symmetric_part(t)
@@ -70,12 +71,18 @@ def plain_loop(loop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
            + _v("TB", tb) + _v("VB", vb)
            + f"#define NB {len(tb)}\n#define DT {dt!r}\n#define NSTEPS {round(40.0 / dt)}\n"
            f"#define GAMMA {LAW.gamma!r}\n#define NU {LAW.parameter!r}\n#define REPEAT {repeat}\n")
+    (folder / "plain_params.h").write_text(hdr)
+    exe = folder / "plain_loop"
+    flags = [f for f in DEFAULT_FLAGS if f not in ("-shared", "-fPIC")]
+    subprocess.run([find_compiler(), *flags, "-std=c99", f"-I{folder}",
+                    str(HERE / "plain_loop.c"), "-o", str(exe), "-lm"], check=True)
+    return exe
+
+
+def plain_loop(loop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
+    """plain_loop.c's best time of ``repeat`` runs (s) and its final p, q, r."""
     with tempfile.TemporaryDirectory() as tmp:
-        (Path(tmp) / "plain_params.h").write_text(hdr)
-        exe = Path(tmp) / "plain_loop"
-        flags = [f for f in DEFAULT_FLAGS if f not in ("-shared", "-fPIC")]
-        subprocess.run([find_compiler(), *flags, "-std=c99", f"-I{tmp}", str(HERE / "plain_loop.c"),
-                        "-o", str(exe), "-lm"], check=True)
+        exe = build_plain_loop(loop, dt, repeat, Path(tmp))
         out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), np.array([float(v) for v in out[1:4]])
 

@@ -16,6 +16,7 @@ dt 0.005 against ``plain_loop.c`` (the same arithmetic by hand), both at ``-O3
 run bit for bit, which the tests check).
 
     python benchmarks/bench_step_library.py [--against REV] [--timeout S] [--gtm]
+    python benchmarks/bench_step_library.py --instructions
 
 ``--against REV`` runs the same measurements on ``REV`` (checked out in a temporary git
 worktree), side by side; a measurement that exceeds ``--timeout`` seconds is stopped and
@@ -171,12 +172,107 @@ def gtm_against_plain(weight_step: str = "coupled", rounds: int = 5
     return best, min(plain.values()), Path(cc).name, plain
 
 
+# a driver for the step library alone: the command from a file, one run of n steps
+_DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+void run(double*, double*, const double*, double*, long, double*, double*, long, const long*,
+         const double*, long*);
+int main(int argc, char** argv) {
+  long ns = atol(argv[3]), nr = atol(argv[4]), no = atol(argv[5]), n = atol(argv[6]), head = 0;
+  double *s = malloc(8 * ns), *s2 = malloc(8 * ns), *R = malloc(8 * nr * n);
+  double *out = malloc(8 * no * n), *stats = malloc(16 * no), hist[1] = {0}, w[1] = {0};
+  long first[1] = {0};
+  FILE* f = fopen(argv[1], "rb");
+  if (!f || fread(s, 8, ns, f) != (size_t)ns) return 1;
+  fclose(f);
+  f = fopen(argv[2], "rb");
+  if (!f || fread(R, 8, nr * n, f) != (size_t)(nr * n)) return 1;
+  fclose(f);
+  run(s, s2, R, out, n, stats, hist, 0, first, w, &head);
+  printf("%.17g\n", s[0]);
+  return 0;
+}
+"""
+
+
+def gtm_instructions() -> tuple[int, dict[str, int], str]:
+    """Instructions executed (``valgrind --tool=callgrind``: they do not depend on the
+    machine's speed or load) by the GTM's single run in the step library (its ``run``
+    alone, RK4 on the weights) and by plain_loop.c (its ``main``, one run), each built by
+    the step libraries' compiler at -O3 -march=native -ffp-contract=off; plain_loop.c
+    also by every other compiler present."""
+    import re
+    import shutil
+
+    import numpy as np
+
+    sys.path.insert(0, str(HERE))
+    import bench_codegen
+
+    from oc_mod import OCM, gtm_loop
+    from oc_mod.sim.backends.batch import STEP_COMPILERS
+    from oc_mod.sim.backends.compiled import find_compiler
+    from oc_mod.sim.backends.emit import batch_source
+    from oc_mod.sim.build import build_loop
+    from oc_mod.sim.integrate import carried_state
+    from oc_mod.sim.run import initial_state, stage_command
+
+    if not shutil.which("valgrind"):
+        raise SystemExit("--instructions needs valgrind")
+    flags = ["-O3", "-march=native", "-ffp-contract=off"]
+    bench_codegen.DEFAULT_FLAGS = tuple(flags)
+    loop, law, dt = gtm_loop(), bench_codegen.LAW, 0.005
+    h = build_loop(loop, OCM(), dt, round(40.0 / dt), weight_step="coupled")
+    S = carried_state(h, initial_state(loop, h), law.gain, law.parameter)
+    R = np.ascontiguousarray(stage_command(loop, h, dt).T)
+    cc = Path(find_compiler(STEP_COMPILERS)).name
+
+    def count(cmd: list[str], fn: str) -> int:
+        err = subprocess.run(["valgrind", "--tool=callgrind", f"--toggle-collect={fn}",
+                              "--callgrind-out-file=/dev/null", *cmd], capture_output=True,
+                             text=True, check=True).stderr
+        return int(re.search(r"Collected : (\d+)", err).group(1))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        (d / "step.c").write_text(batch_source(h.step, 1))
+        (d / "driver.c").write_text(_DRIVER)
+        np.asarray(S, dtype=float).tofile(d / "S.bin")
+        R.tofile(d / "R.bin")
+        exe = d / "step_run"
+        subprocess.run([cc, *flags, str(d / "step.c"), str(d / "driver.c"), "-o", str(exe),
+                        "-lm"], check=True)
+        step = count([str(exe), str(d / "S.bin"), str(d / "R.bin"), str(S.size),
+                      str(R.shape[1]), str(h.step.size1_out(1)), str(R.shape[0])], "run")
+        plain = {}
+        for name in dict.fromkeys([cc, "gcc", "clang"]):
+            if shutil.which(name):
+                bench_codegen.find_compiler = lambda name=name: name
+                folder = d / name
+                folder.mkdir()
+                plain[name] = count([str(bench_codegen.build_plain_loop(loop, dt, 1, folder))],
+                                    "main")
+    return step, plain, cc
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--against", help="a git revision to measure beside this tree")
     ap.add_argument("--timeout", type=float, default=900.0)
     ap.add_argument("--gtm", action="store_true", help="also each tree's GTM benchmarks")
+    ap.add_argument("--instructions", action="store_true",
+                    help="only the GTM's instruction counts against plain_loop.c (valgrind)")
     args = ap.parse_args()
+    if args.instructions:
+        step, plain, cc = gtm_instructions()
+        print(f"GTM, 40 s at dt 0.005, one run, -O3 -march=native -ffp-contract=off, "
+              f"instructions (callgrind): compiled step library ({cc}) {step / 1e6:.2f} M "
+              f"with RK4 on the weights; plain_loop.c "
+              + ", ".join(f"{c} {n / 1e6:.2f} M" for c, n in plain.items())
+              + f": ratio {step / plain[cc]:.3f} to the same compiler's, "
+              f"{step / min(plain.values()):.3f} to the fewest")
+        return
     cols = {"this tree": ROOT}
     tmp = None
     if args.against:
