@@ -34,6 +34,8 @@ def checks() -> dict:
 def executors():
     """One process pool and one Dask cluster of two workers each, shared by the tests that
     check every executor gives the same results (starting them costs seconds)."""
+    # the scheduler serves HTTP even with dashboard_address=None, on 8787: a free port
+    # instead, so that a second session's cluster (another xdist worker) does not warn
     from concurrent.futures import ProcessPoolExecutor
 
     distributed = pytest.importorskip("distributed")
@@ -41,7 +43,7 @@ def executors():
 
     with ProcessPoolExecutor(max_workers=2, initializer=worker_init) as pool, \
             distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                     dashboard_address=None) as cluster, \
+                                     dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         yield {"process": pool, "dask": client.get_executor(),
                "dask_address": cluster.scheduler_address}

@@ -205,7 +205,7 @@ def test_the_truth_plant_carries_the_effectiveness_the_law_does_not_know():
     for _ in range(5):
         x, u = rng.normal(size=2), rng.normal(size=2)
         fx = np.array([[0.3, -0.2], [0.1, 0.4]]).T @ np.array([x[0] * x[1], np.tanh(x[1])])
-        np.testing.assert_allclose(np.ravel(f(x, u)), A2 @ x + B2 @ lam @ (u + fx),
+        np.testing.assert_allclose(f(x, u).full().ravel(), A2 @ x + B2 @ lam @ (u + fx),
                                    rtol=1e-12, atol=1e-12)
     # the law's error model keeps the designer's B; the theorem checks say Theta* is not
     # the whole story

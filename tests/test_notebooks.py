@@ -2,6 +2,7 @@
 (``tests/test_docs.py``, an error in a cell fails the build); here, that they exist and
 are committed without outputs of a stale run."""
 
+import json
 from pathlib import Path
 
 import nbformat
@@ -15,7 +16,11 @@ def test_there_are_notebooks():
 
 def test_notebooks_are_valid():
     for path in NOTEBOOKS:
-        _, nb = nbformat.validator.normalize(nbformat.read(path, as_version=4))
+        # every cell has its id in the file (nbformat 4.5 asks it; reading fills a missing
+        # one in with a warning, and a later nbformat refuses the file)
+        raw = json.loads(path.read_text())
+        assert all("id" in c for c in raw["cells"]), path.name
+        nb = nbformat.reads(path.read_text(), as_version=4)
         nbformat.validate(nb)
         stale = [c for c in nb.cells if c.cell_type == "code" and c.get("outputs")]
         assert not stale, path.name  # the site shows fresh outputs, executed when built
