@@ -77,6 +77,11 @@ def test_notebooks_are_executed_into_the_site_with_their_figures(site):
     assert figures["06_your_own_plant"] >= 1
     for img in (site / "_images").glob("*.png"):
         assert img.stat().st_size > 5000, img.name
+    # nothing on stderr shown to the reader (a warning in a cell's output: tqdm's
+    # "IProgress not found" was on three pages)
+    for nb in NOTEBOOKS:
+        html = (site / "notebooks" / f"{nb.stem}.html").read_text()
+        assert 'class="output stderr' not in html, nb.name
 
 
 def test_the_figures_page_shows_figs_5_13_16(site):

@@ -13,7 +13,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "oc_mod"
 ORDER = ["base", "symbolic", "laws", "loops", "models", "sim", "analysis", "verify",
          "codegen", "app", "top"]
 BASE = {"errors", "validation", "numerics", "memo", "limits", "outputs", "jsonout", "_np",
-        "_version"}
+        "_progress", "_version"}
 #: The imports of the package allowed inside a function: (module, imported module).
 LAZY = {("oc_mod.app.cli", "oc_mod.app.commands"), ("oc_mod.app.entry", "oc_mod.app.cli")}
 #: Modules of text templates, exempt from the size limit.

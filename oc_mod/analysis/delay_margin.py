@@ -17,6 +17,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from oc_mod._progress import progress_bar
 from oc_mod.analysis.delay_search import (
     TDMResult,
     delay_search,
@@ -274,9 +275,6 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
 
 def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
                   ) -> list[dict[str, Any]]:
-    from tqdm.auto import tqdm
-
-
     if tasks[0].backend == "vm" or resolve_backend(tasks[0].backend) != "compiled":
         return run_sweep(tdm_task, tasks, executor="serial", progress=progress,
                          desc=f"TDM {tasks[0].law.name}")
@@ -291,8 +289,7 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
         return probes[0].many([probes[i].law for i in ids], taus, threads=threads,
                               width=width)
 
-    with tqdm(total=len(tasks), desc=f"TDM {tasks[0].law.name} (lock-step)",
-              disable=None if progress else True, leave=False) as bar:
+    with progress_bar(len(tasks), f"TDM {tasks[0].law.name} (lock-step)", progress) as bar:
         results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
     return [_wrap(t, r, "batch", p).to_dict()
             for t, r, p in zip(tasks, results, probes, strict=True)]

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any
 
+from oc_mod._progress import progress_bar
 from oc_mod.errors import OcModInputError
 from oc_mod.limits import MAX_RUNS, check_grid_size
 
@@ -77,10 +78,7 @@ def run_sweep(fn: Callable[[Any], Any], tasks: Sequence[Any], *,
     if not tasks:
         raise OcModInputError("grid", "is empty: nothing to sweep")
     check_grid_size(len(tasks), "grid", MAX_RUNS, what="runs")
-    from tqdm.auto import tqdm  # heavy (it probes for notebooks): only for a sweep
-
-    # disable=None: no bar when stderr is not a terminal (it would run into the next line)
-    bar = tqdm(total=len(tasks), desc=desc, disable=None if progress else True, leave=False)
+    bar = progress_bar(len(tasks), desc, progress)
     try:
         if executor in (None, "serial"):
             out = []

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
+from oc_mod._progress import progress_bar
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
@@ -147,9 +148,7 @@ def simulate_batch(
     if threads < 1:
         raise OcModInputError("threads", f"must be at least 1, got {threads}")
     backend = "vm" if resolve_backend(nm.backend_or("auto")) == "vm" else "batch"
-    from tqdm.auto import tqdm
-
-    bar = tqdm(total=n, desc="runs", disable=None if progress else True, leave=False)
+    bar = progress_bar(n, "runs", progress)
     try:
         if backend == "vm":
             out_vm: list[Any] = []
@@ -310,9 +309,6 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     OcModInputError
         A result cannot be continued, or the results are of different loops.
     """
-    from tqdm.auto import tqdm
-
-
     results = list(results)
     if not results:
         raise OcModInputError("results", "give at least one run")
@@ -350,7 +346,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
             or len({r.method for r in results}) > 1:
         raise OcModInputError("results", "must share one step, method and weight step")
     runs = [(r.law, r.delay, float(tf)) for r in results]
-    bar = tqdm(total=len(results), disable=True)
+    bar = progress_bar(len(results), enabled=False)
     try:
         return _run_groups(list(groups.values()), len(results), loop, runs, first.dt,
                            first.method, width, threads, summarize, bar,
