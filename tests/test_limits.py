@@ -182,6 +182,38 @@ def test_derive_refuses_a_users_folder(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
 
 
+# a pool stopped as Ctrl-C stops it, then the interpreter's exit; the window in which
+# CPython 3.11's exit hook writes to the manager thread's pipe while that thread closes it
+# is widened to 0.3 s (stop_pool leaving the thread running: alive 5 times in 5 when it
+# returned, the traceback at exit 2 times in 5)
+_STOPPED_POOL = r"""
+import sys, time, concurrent.futures.process as P
+def wakeup(self):
+    if not self._closed:
+        if P._global_shutdown:  # the exit hook's call
+            time.sleep(0.3)
+        self._writer.send_bytes(b"")
+P._ThreadWakeup.wakeup = wakeup
+from concurrent.futures import ProcessPoolExecutor
+from oc_mod.analysis.sweep import stop_pool, worker_init
+if __name__ == "__main__":
+    ex = ProcessPoolExecutor(max_workers=2, initializer=worker_init)
+    manager = [ex.submit(time.sleep, 30) for _ in range(4)] and ex._executor_manager_thread
+    time.sleep(1.0)
+    stop_pool(ex)
+    print(manager.is_alive())
+"""
+
+
+def test_a_stopped_pool_leaves_no_thread_to_fail_at_exit(tmp_path):
+    script = tmp_path / "stopped_pool.py"
+    script.write_text(_STOPPED_POOL)
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.stdout.strip() == "False"  # the manager thread is gone when stop_pool returns
+    assert proc.stderr == "" and proc.returncode == 0  # and nothing fails at exit
+
+
 def test_sigint_ends_within_two_seconds_with_one_line_and_no_files(tmp_path):
     # the whole theorem grid (about 100 s) on a process pool, interrupted after 6 s
     stem = tmp_path / "rows"

@@ -125,6 +125,7 @@ def stop_pool(ex: ProcessPoolExecutor) -> None:
         A pool this process made.
     """
     procs = list(getattr(ex, "_processes", {}).values())
+    manager = getattr(ex, "_executor_manager_thread", None)  # shutdown forgets it
     for proc in procs:
         proc.terminate()
     ex.shutdown(wait=False, cancel_futures=True)
@@ -132,3 +133,8 @@ def stop_pool(ex: ProcessPoolExecutor) -> None:
     # would leave it behind
     for proc in procs:
         proc.join(timeout=10)
+    # and the pool's manager thread gone too: at exit CPython 3.11 wakes it through a pipe
+    # that thread may be closing at that moment, and the process then ended with a
+    # traceback ("OSError: [Errno 9] Bad file descriptor") after its one line
+    if manager is not None:
+        manager.join(timeout=10)
