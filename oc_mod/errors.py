@@ -7,8 +7,11 @@ status 2); what the environment cannot do is an :class:`OcModEnvironmentError` (
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 __all__ = ["ECHO", "OcModEnvironmentError", "OcModInputError", "Terminated", "echo",
-           "raise_on_sigterm"]
+           "kept_interrupts", "raise_on_sigterm"]
 
 
 class _NamedError(Exception):
@@ -63,6 +66,58 @@ def raise_on_sigterm() -> None:
         raise Terminated()
 
     signal.signal(signal.SIGTERM, handler)
+
+
+@contextlib.contextmanager
+def kept_interrupts() -> Iterator[None]:
+    """Ctrl-C and SIGTERM kept through a CasADi solver call (CVODES).
+
+    CasADi runs a signal's Python handler inside its solver's callbacks and turns what the
+    handler raises into a ``RuntimeError`` of its own (CVODES: ``CV_RHSFUNC_FAIL``), which
+    a caller takes for a failed solve, and the command goes on. In this block each signal
+    whose handler is Python's is recorded as it arrives; if one did, leaving the block
+    (normally or by an exception) raises the interruption itself: ``KeyboardInterrupt``
+    for Ctrl-C, :class:`Terminated` for SIGTERM. Off the main thread (where no handler
+    runs) the block changes nothing.
+
+    Yields
+    ------
+    None
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old = signal.getsignal(sig)
+        if callable(old):  # ignored or default: nothing for CasADi to swallow
+            def handler(signum: int, frame: object, old: object = old) -> None:
+                got.append(signum)
+                old(signum, frame)  # type: ignore[operator]
+
+            saved[sig] = old
+            signal.signal(sig, handler)
+
+    def interruption() -> BaseException:
+        return Terminated() if got[0] == signal.SIGTERM else KeyboardInterrupt()
+
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise  # the handler's own exception reached us: nothing was swallowed
+    except BaseException:
+        if got:
+            raise interruption() from None
+        raise
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+    if got:
+        raise interruption()
 
 
 #: Longest stretch of a bad value echoed back in a message.

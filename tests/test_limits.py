@@ -182,6 +182,39 @@ def test_derive_refuses_a_users_folder(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
 
 
+# SIGTERM 0.3 s into a long CVODES integration, with and without kept_interrupts
+_CVODES_SIGTERM = r"""
+import os, signal, sys, threading
+import casadi as ca
+from oc_mod.errors import kept_interrupts, raise_on_sigterm
+raise_on_sigterm()
+x = ca.SX.sym("x", 2)
+grid = [2000.0 * (k + 1) / 100000 for k in range(100000)]
+F = ca.integrator("I", "cvodes", {"x": x, "ode": ca.vertcat(x[1], -1e3 * x[0])}, 0.0, grid)
+def attempt(kept):
+    threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGTERM)).start()
+    try:
+        if kept:
+            with kept_interrupts():
+                F(x0=[1.0, 0.0])
+        else:
+            F(x0=[1.0, 0.0])
+    except BaseException as exc:
+        return type(exc).__name__
+    return "nothing"
+print(attempt(False), attempt(True))
+"""
+
+
+def test_an_interruption_inside_casadi_s_solver_stays_an_interruption(tmp_path):
+    script = tmp_path / "cvodes_sigterm.py"
+    script.write_text(_CVODES_SIGTERM)
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120)
+    # CasADi's own conversion (what the block is for), then the block's
+    assert proc.stdout.split() == ["RuntimeError", "Terminated"], proc.stdout + proc.stderr
+
+
 # a pool stopped as Ctrl-C stops it, then the interpreter's exit; the window in which
 # CPython 3.11's exit hook writes to the manager thread's pipe while that thread closes it
 # is widened to 0.3 s (stop_pool leaving the thread running: alive 5 times in 5 when it

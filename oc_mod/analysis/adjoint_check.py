@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.analysis.finite_sweep import finite_horizon_sweep
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModInputError, kept_interrupts
 from oc_mod.sim.result import SimulationResult
 from oc_mod.symbolic import derive_ocm
 
@@ -94,7 +94,8 @@ def _backward(t: np.ndarray, source: np.ndarray, end: np.ndarray, Am: np.ndarray
     dae = {"t": sv, "x": x, "ode": ca.DM(Am.T) @ x + src}
     F = ca.integrator("back", "cvodes", dae, 0.0, (tf - t[::-1])[1:],
                       {"abstol": 1e-12, "reltol": 1e-10, "max_step_size": float(t[1] - t[0])})
-    out = np.hstack([np.reshape(end, (n, 1)), np.asarray(F(x0=np.asarray(end, float))["xf"])])
+    with kept_interrupts():  # CasADi would turn a Ctrl-C into a failed solve
+        out = np.hstack([np.reshape(end, (n, 1)), np.asarray(F(x0=np.asarray(end, float))["xf"])])
     return out[:, ::-1].T
 
 
@@ -146,7 +147,8 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
     grid = (tf - t[::-1])[1:]
     F = ca.integrator("adjoint_back", "cvodes", dae, 0.0, grid,
                       {"abstol": 1e-12, "reltol": 1e-10, "max_step_size": float(t[1] - t[0])})
-    back = np.hstack([np.zeros((n, 1)), np.asarray(F(x0=np.zeros(n))["xf"])])
+    with kept_interrupts():  # CasADi would turn a Ctrl-C into a failed solve
+        back = np.hstack([np.zeros((n, 1)), np.asarray(F(x0=np.zeros(n))["xf"])])
     p_true = back[:, ::-1].T
     P_ss = np.asarray(rm.P)
     S_ss = np.asarray(d.steady_S(rm.Am, rm.B, P_ss))

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModInputError, kept_interrupts
 from oc_mod.laws import OCM
 from oc_mod.loops.controller import MatchedController
 from oc_mod.symbolic.optimal_control import derive_ocm
@@ -71,7 +71,8 @@ def _sweep_at(loop: AdaptiveLoop, tau: np.ndarray) -> tuple[np.ndarray, np.ndarr
     x = ca.vertcat(ca.vec(P), ca.vec(S))
     ode = {"x": x, "ode": -ca.vertcat(ca.vec(Pdot), ca.vec(Sdot))}  # d/dtau = -d/dt
     F = ca.integrator("sweep", "cvodes", ode, 0.0, tau[1:], {"abstol": 1e-14, "reltol": 1e-12})
-    X = np.hstack([np.zeros((x.numel(), 1)), np.asarray(F(x0=np.zeros(x.numel()))["xf"])])
+    with kept_interrupts():  # CasADi would turn a Ctrl-C into a failed solve
+        X = np.hstack([np.zeros((x.numel(), 1)), np.asarray(F(x0=np.zeros(x.numel()))["xf"])])
     return X[:n * n], X[n * n:]
 
 

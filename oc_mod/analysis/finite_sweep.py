@@ -22,7 +22,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModInputError, kept_interrupts
 from oc_mod.loops.reference import ReferenceModel
 from oc_mod.symbolic import derive_ocm
 from oc_mod.validation import check_positive
@@ -151,7 +151,8 @@ def finite_horizon_sweep(model: ReferenceModel | object, *, horizon: float | Non
     ode = {"x": x, "ode": -ca.vertcat(ca.vec(Pdot), ca.vec(Sdot))}
     tau = np.linspace(0.0, T, int(samples))
     F = ca.integrator("sweep", "cvodes", ode, 0.0, tau[1:], {"abstol": 1e-14, "reltol": 1e-12})
-    X = np.hstack([np.zeros((x.numel(), 1)), np.asarray(F(x0=np.zeros(x.numel()))["xf"])])
+    with kept_interrupts():  # CasADi would turn a Ctrl-C into a failed solve
+        X = np.hstack([np.zeros((x.numel(), 1)), np.asarray(F(x0=np.zeros(x.numel()))["xf"])])
     Ps = X[:n * n].T.reshape(-1, n, n, order="F")
     Ss = X[n * n:].T.reshape(-1, n, p, order="F")
     P_ss = np.asarray(rm.P)
