@@ -18,9 +18,9 @@ def test_notebooks_are_valid():
     for path in NOTEBOOKS:
         # every cell has its id in the file (nbformat 4.5 asks it; reading fills a missing
         # one in with a warning, and a later nbformat refuses the file)
-        raw = json.loads(path.read_text())
-        assert all("id" in c for c in raw["cells"]), path.name
-        nb = nbformat.reads(path.read_text(), as_version=4)
+        text = path.read_text()
+        assert all("id" in c for c in json.loads(text)["cells"]), path.name
+        nb = nbformat.reads(text, as_version=4)
         nbformat.validate(nb)
         stale = [c for c in nb.cells if c.cell_type == "code" and c.get("outputs")]
         assert not stale, path.name  # the site shows fresh outputs, executed when built

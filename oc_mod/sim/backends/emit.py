@@ -177,9 +177,8 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
   vu* t;
   vd D[{nd}], uk[{nu}];
   long k0, k, kn, j, head = *head_io;  /* a continued run goes on where it stopped */
-  static _Thread_local double pk_[W * {no}], tot_[W * {no}];  /* [signal][run] */
   int b, i, u;
-  for (j = 0; j < W * {no}; ++j) pk_[j] = tot_[j] = 0.0;
+  for (j = 0; j < 2 * W * {no}; ++j) stats[j] = 0.0;
   for (j = 0; j < {nd}; ++j) D[j] = splat(0.0);
   for (k0 = 0; k0 < n; k0 += TILE) {{
     kn = n - k0 < TILE ? n - k0 : TILE;
@@ -203,23 +202,20 @@ void run(double* s_, double* s2_, const double* R, double* out, long n, double* 
     }}
     for (j = 0; j < {no}; ++j)  /* out, with each signal's peak and sum in step order */
       for (b = 0; b < W; ++b) {{
+        /* peak and sum in registers: through the pointers, each step would wait on the
+           last one's store (they may alias out); the sum's order is the steps' */
+        double pk = peak[b * {no} + j], tot = total[b * {no} + j];
         double* d = out + (b * {no} + j) * n + k0;
-        double pk = pk_[j * W + b], tot = tot_[j * W + b];
         for (k = 0; k < kn; ++k) {{
           double x = LANE(tile[j * TS + k], b), ax = fabs(x);
           d[k] = x;
           pk = ax > pk ? ax : pk;  /* NaN never wins: it is not > */
           tot += x;
         }}
-        pk_[j * W + b] = pk;
-        tot_[j * W + b] = tot;
+        peak[b * {no} + j] = pk;
+        total[b * {no} + j] = tot;
       }}
   }}
-  for (j = 0; j < {no}; ++j)
-    for (b = 0; b < W; ++b) {{
-      peak[b * {no} + j] = pk_[j * W + b];
-      total[b * {no} + j] = tot_[j * W + b];
-    }}
   if (n % 2) memcpy(s_, s2_, sizeof(vu) * {ns});  /* the final state lands in s_ */
   *head_io = head;
 }}
