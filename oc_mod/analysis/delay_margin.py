@@ -111,6 +111,9 @@ class Margin:
         Step of the runs, s.
     weight_step, backend : str
         How the weights were stepped and where the runs ran.
+    loop_delay_s : float
+        The loop's own delay, s: every run carried it, and ``tdm_s`` is the delay tolerated
+        beyond it.
     """
 
     loop: str
@@ -120,6 +123,7 @@ class Margin:
     dt: float
     weight_step: str
     backend: str
+    loop_delay_s: float = 0.0
 
     @property
     def tdm_s(self) -> float | None:
@@ -139,7 +143,8 @@ class Margin:
         dict
         """
         r = self.result
-        row: dict[str, Any] = {"loop": self.loop, **self.law.fields()}
+        row: dict[str, Any] = {"loop": self.loop, **self.law.fields(),
+                               "loop_delay_s": self.loop_delay_s}
         lo, hi = r.at_lower, r.at_upper
         row.update(status=r.status, tdm_s=r.tdm_s, lower_s=r.lower_s, upper_s=r.upper_s,
                    resolution_s=r.resolution, evaluations=r.evaluations,
@@ -201,7 +206,7 @@ def _margin(task: TDMTask) -> Margin:
 
 def _wrap(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe) -> Margin:
     return Margin(probe.loop.name, task.law, r, probe.command[1], probe.scenario[0],
-                  probe.numerics.weight_step, backend)
+                  probe.numerics.weight_step, backend, loop_delay_s=probe.loop.delay)
 
 
 def tdm_task(task: TDMTask) -> dict[str, Any]:
@@ -216,9 +221,11 @@ def tdm_task(task: TDMTask) -> dict[str, Any]:
     -------
     dict
         ``loop``, ``law``, ``gamma``, the law's parameter by name (``nu``...),
-        ``status`` (``margin``, ``stable up to the cap`` or ``undecided``), ``tdm_s``
-        (``None`` unless a margin), ``lower_s``, ``upper_s``, ``resolution_s``,
-        ``evaluations``; the evidence ``verdict_at_lower`` / ``_upper``, ``rate_at_...``,
+        ``loop_delay_s`` (the loop's own delay, which every run carries: ``tdm_s`` is
+        the delay tolerated beyond it), ``status`` (``margin``, ``stable up to the cap``
+        or ``undecided``), ``tdm_s`` (``None`` unless a margin), ``lower_s``,
+        ``upper_s``, ``resolution_s``, ``evaluations``; the evidence ``verdict_at_lower``
+        / ``_upper``, ``rate_at_...``,
         ``horizon_at_...``, ``amplitude_at_upper``, ``frequency_at_upper``,
         ``rate_tolerance``; ``limited_by`` (``loop`` or ``integrator``) and
         ``stiffness_ratio`` of the verdict that stands; ``scenario`` (how the command was

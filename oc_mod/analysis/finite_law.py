@@ -107,6 +107,9 @@ def finite_horizon_run(loop: AdaptiveLoop, law: OCM, tf: float, *, dt: float | N
     if not isinstance(loop.controller, MatchedController) or loop.n_actuator_states:
         raise OcModInputError("loop", "must be a Section II loop (AdaptiveLoop.matched) "
                               "without actuator states")
+    if loop.truth_has_states:
+        raise OcModInputError("truth", "has states of its own; the finite-horizon law is "
+                              "written on the design state (use simulate for this loop)")
     if not isinstance(law, OCM):
         raise OcModInputError("law", f"must be OCM(gamma, nu) (law 17 with the sweep "
                               f"of (18)), got {type(law).__name__}")

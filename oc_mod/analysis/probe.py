@@ -37,6 +37,9 @@ __all__ = ["LoopProbe", "QuietAfter", "margin_command", "saturated"]
 class LoopProbe:
     """Run a loop's robustness scenario at a delay and judge its quiet tail (picklable).
 
+    A delay ``tau`` is tried beyond the loop's own ``loop.delay`` (part of its plant): a
+    margin is what the loop tolerates on top of what it already carries.
+
     Parameters
     ----------
     loop : AdaptiveLoop
@@ -88,6 +91,20 @@ class LoopProbe:
             object.__setattr__(self, key, hit)
         return hit
 
+    def total_delay(self, tau: float) -> float:
+        """The delay a run at ``tau`` has: the loop's own (part of its plant) plus ``tau``.
+
+        Parameters
+        ----------
+        tau : float
+            The delay tried beyond the loop's own, s.
+
+        Returns
+        -------
+        float
+        """
+        return self.loop.delay + tau
+
     def __call__(self, tau: float) -> Verdict:
         """Judge the run at delay ``tau``; a failure near the step's stability bound is
         confirmed at smaller steps first (:func:`oc_mod.sim.stiffness.confirm`)."""
@@ -117,7 +134,8 @@ class LoopProbe:
                 continue
             # a longer horizon continues the run where it stopped (the same samples as a
             # run from t = 0, bit for bit), unless there is none to continue
-            res = (simulate(loop, self.law, tf=T, delay=tau, command=self.command[0],
+            res = (simulate(loop, self.law, tf=T, delay=self.total_delay(tau),
+                            command=self.command[0],
                             numerics=self.numerics.with_(dt=dt))
                    if res is None else extend(res, T))
             v = self.judge(res)
@@ -190,7 +208,8 @@ class LoopProbe:
                 if anew:
                     done += zip(anew, simulate_batch(
                         self.loop, [laws[i] for i in anew], tf=T,
-                        delay=[taus[i] for i in anew], threads=threads, width=width,
+                        delay=[self.total_delay(taus[i]) for i in anew], threads=threads,
+                        width=width,
                         numerics=self.numerics.with_(dt=h, backend="compiled"),
                         command=self.command[0]), strict=True)
                 for i, res in done:

@@ -48,7 +48,8 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
         Values of the law's own parameter (``nu``, ``mu`` or ``sigma``; the law's by
         default; refused for a law without one).
     delays : sequence of float, optional
-        Input delays, s.
+        Input delays added to the loop's own ``loop.delay``, s (each row carries both,
+        ``loop_delay_s`` and ``added_delay_s``; its ``delay`` is their sum).
     tf : float, optional
         Horizon, s (the loop's by default).
     numerics, width, threads, progress : optional
@@ -85,7 +86,8 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
     grid = []
     for g, v, d in itertools.product(gs, vs, delays):
         one = law if g is None else law.with_gamma(g)
-        grid.append((one if v is None else one.with_parameter(v), d))
+        # the loop's own delay is part of its plant: a campaign's delays add to it
+        grid.append((one if v is None else one.with_parameter(v), loop.delay + d))
     if not grid:
         raise OcModInputError("grid", "is empty: nothing to simulate")
 
@@ -99,7 +101,9 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
                  for i in range(0, len(grid), width)]
         rows = [r for part in executor.map(_batch_rows, tasks) for r in part]
     wall = time.perf_counter() - t0
-    for r in rows:
+    added = [d for _g, _v, d in itertools.product(gs, vs, delays)]
+    for r, d in zip(rows, added, strict=True):
+        r["loop_delay_s"], r["added_delay_s"] = loop.delay, float(d)
         r["campaign_wall_s"] = wall
     return rows
 

@@ -1,7 +1,8 @@
 """``--loop SPEC``: a loop by name, or from a user's file.
 
 * built-in names: ``gtm`` (default), ``scalar`` (with ``a``, ``b``, ``theta_star``,
-  ``am``), ``two-state``, ``wing-rock``;
+  ``am``), ``two-state``, ``wing-rock``, ``rohrs`` (Rohrs' counterexample, the sinusoidal
+  command; ``rohrs-step``: the constant one);
 * ``FILE.py:NAME``: ``NAME`` in the Python file ``FILE.py``, an :class:`AdaptiveLoop` or a
   function of no arguments returning one.
 """
@@ -21,12 +22,13 @@ from typing import Any
 from oc_mod.errors import ECHO, OcModInputError
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.memo import cached
-from oc_mod.models import gtm_loop, scalar_loop, two_state_loop, wing_rock_loop
+from oc_mod.models import gtm_loop, rohrs_loop, scalar_loop, two_state_loop, wing_rock_loop
 
 __all__ = ["BUILTIN_LOOPS", "LOOP_TIMEOUT", "default_loop", "load_loop", "loop_timeout"]
 
 #: The loops the command line knows by name.
-BUILTIN_LOOPS: tuple[str, ...] = ("gtm", "scalar", "two-state", "wing-rock")
+BUILTIN_LOOPS: tuple[str, ...] = ("gtm", "scalar", "two-state", "wing-rock", "rohrs",
+                                  "rohrs-step")
 #: Seconds a loop file may take to load (``$OC_MOD_LOOP_TIMEOUT`` overrides it): the GTM
 #: builds in about a second, so a file still running after a minute is stuck.
 LOOP_TIMEOUT = 60.0
@@ -131,6 +133,8 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
         return two_state_loop()
     if spec == "wing-rock":
         return wing_rock_loop()
+    if spec in ("rohrs", "rohrs-step"):
+        return rohrs_loop("sine" if spec == "rohrs" else "step")
     if ":" not in spec:
         raise OcModInputError("loop", f"must be one of {', '.join(BUILTIN_LOOPS)} or "
                               f"FILE.py:NAME, got {spec!r}")

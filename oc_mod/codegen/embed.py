@@ -124,13 +124,13 @@ def write_controller(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = O
                     "({k}), int x ({k})"}[type(loop.controller).__name__]
         sensors = ", ".join(f"{s} [{u}]" for s, u in zip(loop.state_names, loop.state_units,
                                                           strict=True))
-        if loop.n_actuator_states:
+        if loop.n_positions:  # only where the basis reads them (basis_inputs="x,u")
             sensors += ", actuator positions " + ", ".join(loop.input_names)
-        xc0 = np.concatenate([loop.xm0, np.zeros(loop.m * loop.p)])
+        xc0 = np.concatenate([loop.xm0, loop.theta0.ravel(order="F")])
         header = HEADER.format(
             loop=loop.name, law=law.name, dt=repr(dt), method=method, weight_step=ws_doc,
             nxc=nc + loop.m * loop.p,
-            ns=loop.n + loop.n_actuator_states, nr=loop.n_command, nu=loop.p, np=len(p),
+            ns=loop.n + loop.n_positions, nr=loop.n_command, nu=loop.p, np=len(p),
             xc_doc=xc_names.format(n=nc, k=loop.controller.n_tracked), m=loop.m, p_in=loop.p,
             sensors=sensors, commands=", ".join(f"{c} [{u}]" for c, u in zip(
                 loop.command_names, loop.command_units, strict=True)),

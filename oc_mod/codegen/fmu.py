@@ -74,12 +74,9 @@ def fmu_variables(loop: AdaptiveLoop, law: Law | None) -> list[dict[str, Any]]:
 
     for s, u in zip(loop.state_names, loop.state_units, strict=True):
         add(f"sensor.{s}", "input", unit(u), f"measured plant state {s}")
-    if loop.n_actuator_states == loop.p:  # one position per actuator
+    if loop.n_positions:  # only where the step reads them: a basis of actuator positions
         for a, u in zip(loop.input_names, loop.input_units, strict=True):
             add(f"sensor.{a}_position", "input", unit(u), f"measured position of actuator {a}")
-    else:
-        for i in range(loop.n_actuator_states):
-            add(f"sensor.actuator_state_{i}", "input", None, f"actuator state {i}")
     for c, u in zip(loop.command_names, loop.command_units, strict=True):
         add(f"command.{c}", "input", unit(u), f"pilot or guidance command {c}")
     for a, u in zip(loop.input_names, loop.input_units, strict=True):

@@ -276,6 +276,35 @@ def check_theta_star(theta_star: Any, m: int, p: int, basis_inputs: str,
     return frozen(ts)
 
 
+def check_theta0(theta0: Any, m: int, p: int) -> np.ndarray:
+    """The initial weights as a finite ``m x p`` matrix (zero when omitted).
+
+    Parameters
+    ----------
+    theta0 : array_like or None
+        ``Theta(0)``; a vector of ``m * p`` entries is one column per input.
+    m, p : int
+        Regressor entries and inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    if theta0 is None:
+        return frozen(np.zeros((m, p)))
+    try:
+        arr = np.asarray(theta0, dtype=float)
+    except (TypeError, ValueError):
+        raise OcModInputError("theta0", f"must be numbers, shape ({m}, {p}), got "
+                              f"{type(theta0).__name__}") from None
+    if arr.size != m * p or (arr.ndim == 2 and arr.shape != (m, p)):
+        raise OcModInputError("theta0", f"must have shape ({m}, {p}) ({m} regressor entries x "
+                              f"{p} inputs), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise OcModInputError("theta0", f"must be finite, got {arr.ravel().tolist()}")
+    return frozen(np.reshape(arr, (m, p), order="F") if arr.ndim < 2 else arr)
+
+
 def ss_labels(plant: Any, reference: Any) -> dict[str, tuple[str, ...]]:
     """The state, input and command names python-control systems carry (those it made up
     itself, ``x[0]``..., are left out), as :class:`~oc_mod.AdaptiveLoop` fields.

@@ -36,11 +36,11 @@ def loop_digest(loop: AdaptiveLoop) -> str:
     str
         20 hexadecimal digits.
     """
-    n, na = loop.n, loop.n_actuator_states
-    xdot, xs, us = loop.truth_expression()
+    n, na = loop.n, loop.n_positions
+    xdot, xs, us, xmeas = loop.plant_expression()
     x, ua = ca.SX.sym("x", n), ca.SX.sym("u_act", na)
     rb = ca.SX.sym("r", loop.n_command)
-    fns = [ca.Function("truth", [xs, us], [xdot]),
+    fns = [ca.Function("truth", [xs, us], [xdot, xmeas]),
            ca.Function("basis", [x, ua, rb], [loop.basis_at(x, ua if na else None, rb)])]
     if loop.truth is None:
         fns.append(ca.Function("f", [x], [loop.uncertainty_at(x)]))
@@ -58,6 +58,10 @@ def loop_digest(loop: AdaptiveLoop) -> str:
                           *loop.bounds, [loop.controller.n_tracked, loop.n_command]]
     if act is not None:
         numbers += [act.bandwidth or [], act.rate_limit or [], [float(act.ideal)]]
+        for d in act.dynamics or ():
+            numbers += [d.A, d.B, d.C]
+    if loop.truth_has_states:
+        numbers.append(loop.plant_initial_state())
     numbers.append([] if loop.theta_star is None else loop.theta_star)
     for v in numbers:
         a = np.asarray(v, dtype=float)

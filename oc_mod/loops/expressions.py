@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -24,7 +24,7 @@ class LoopExpressions:
         B: np.ndarray
         basis: Callable
         basis_inputs: str
-        truth: Callable | None
+        truth: Any
         uncertainty: Callable | None
         theta_star: np.ndarray | None
         Lambda: np.ndarray | None
@@ -122,7 +122,11 @@ class LoopExpressions:
 
     @cached_property
     def _truth(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        from oc_mod.loops.plant import Truth
+
         x, u = self._symbols
+        if isinstance(self.truth, Truth):
+            raise OcModInputError("truth", "has states of its own: use plant_expression()")
         if self.truth is not None:
             xdot = as_sx("truth", call_on_symbols("truth", self.truth, x, u), self.n)
         else:
@@ -132,6 +136,54 @@ class LoopExpressions:
         finite_somewhere("truth" if self.truth is not None else "uncertainty", xdot,
                           ca.vertcat(x, u))
         return xdot, x, u
+
+    @property
+    def n_plant(self) -> int:
+        """States of the truth plant (``n``, or its own :class:`~oc_mod.loops.plant.Truth`'s)."""
+        from oc_mod.loops.plant import Truth
+
+        return self.truth.n_states if isinstance(self.truth, Truth) else self.n
+
+    @property
+    def truth_has_states(self) -> bool:
+        """Whether the truth plant has a state of its own (a :class:`~oc_mod.loops.plant.Truth`)."""
+        from oc_mod.loops.plant import Truth
+
+        return isinstance(self.truth, Truth)
+
+    def plant_expression(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """``(x_t_dot, x_t, u, x)``: the truth plant's state equation and the design state it
+        shows the controller (``x = x_t`` unless the truth has states of its own)."""
+        return self._plant
+
+    @cached_property
+    def _plant(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        from oc_mod.loops.plant import Truth
+
+        if isinstance(self.truth, Truth):
+            xdot, xt, u, x = self.truth.expressions(self.n, self.p)
+            finite_somewhere("truth", xdot, ca.vertcat(xt, u))
+            return xdot, xt, u, x
+        xdot, x, u = self._truth
+        return xdot, x, u, x
+
+    def plant_at(self, xt: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """``(x_t_dot, x)`` at the expressions ``x_t`` (truth state) and ``u`` (plant input).
+
+        Parameters
+        ----------
+        xt : casadi.SX
+            The truth plant's state (``n_plant``).
+        u : casadi.SX
+            What the plant receives (after actuators and delay).
+
+        Returns
+        -------
+        (casadi.SX, casadi.SX)
+        """
+        xdot, xs, us, x = self.plant_expression()
+        both = ca.substitute([xdot, x], [ca.vertcat(xs, us)], [ca.vertcat(xt, u)])
+        return both[0], both[1]
 
     @property
     def known_uncertainty(self) -> bool:

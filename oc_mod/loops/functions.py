@@ -80,7 +80,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
         return memo[("ctrl", key)]
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
     n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
-    na = loop.n_actuator_states
+    na = loop.n_positions
     layout = param_layout(loop)
     xc = ca.SX.sym("xc", nc + m * p)
     sens = ca.SX.sym("sensors", n + na)
@@ -207,27 +207,29 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
     n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
     na, k_tr = loop.n_actuator_states, loop.controller.n_tracked
-    states = _slices({"x": n, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})
+    # the plant block is the truth's own state (n_plant >= n: unmodelled dynamics)
+    states = _slices({"x": loop.n_plant, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})
     ny = states["J"].stop
     y, r, u_p = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("u_p", p)
     gamma, param = ca.SX.sym("gamma"), ca.SX.sym("param")
-    x, ua = y[states["x"]], y[states["u_act"]]
+    xt, ua = y[states["x"]], y[states["u_act"]]
     xcf = y[states["xc"].start:states["Theta"].stop]
     ctrl = controller_function(loop, law)
     pnum = controller_params(loop, 0.0, 0.0)
     # the numeric parameters fold into constants; gamma and the law parameter stay symbols
     pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, param)
-    uc, uc_sat, xc_dot = ctrl(xcf, y[:n + na], r, pp)
-    xdot_s, xs, us = loop.truth_expression()
-    x_dot = ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))  # truth plant
+    act = loop.actuators
+    x_dot, x = loop.plant_at(xt, u_p)  # truth plant; x what the controller measures
+    pos = act.position(ua) if na and act is not None else ca.SX(0, 1)
+    read = pos if loop.n_positions else ca.SX(0, 1)  # positions only where the basis reads them
+    uc, uc_sat, xc_dot = ctrl(xcf, ca.vertcat(x, read), r, pp)
     xm = y[states["xc"].start:states["xc"].start + k_tr]
     parts = [x_dot]
-    act = loop.actuators
     if na and act is not None:  # na > 0 only with actuators
         parts.append(act.state_rate(uc_sat, ua))  # eq. (84), rate-limited
     J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
     parts += [xc_dot, J_dot]
-    u_out = ua if na and act is not None and not act.ideal else uc_sat
+    u_out = pos if na and act is not None and not act.ideal else uc_sat
     y_dot = ca.vertcat(*parts)
     rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, param], [y_dot, uc, u_out],
                       ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
@@ -239,7 +241,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
                              ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
         if law.exact_step and (law.name != "ocm" or weight_spectrum(loop) is not None):
             h = ca.SX.sym("h")
-            xc_next, _ = weight_step_of(loop, law)(xcf, y[:n + na], r, pp, h)
+            xc_next, _ = weight_step_of(loop, law)(xcf, ca.vertcat(x, read), r, pp, h)
             y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
             weights = ca.Function("loop_weights", [y, r, h, gamma, param], [y_next],
                                   ["y", "r", "h", "gamma", "param"], ["y_next"])
@@ -247,9 +249,11 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("param")
     _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
     xco = yo[states["xc"]]
+    xo = loop.plant_at(yo[states["x"]], ca.SX.zeros(p))[1]  # the measured design state
+    pos_o = act.position(yo[states["u_act"]]) if loop.n_positions and act else ca.SX(0, 1)
+    sens_o = ca.vertcat(xo, pos_o)
     # the recorded controller states and the error, from the numeric blocks (u_ad aside)
-    eq = loop.controller.equations(_numeric_blocks(loop), yo[states["x"]], xco, ro,
-                                   ca.SX.zeros(p))
+    eq = loop.controller.equations(_numeric_blocks(loop), xo, xco, ro, ca.SX.zeros(p))
     record = eq.record
     Theta_o = ca.reshape(yo[states["Theta"]], m, p)
     sizes = {"x": n, "x_m": k_tr}
@@ -261,11 +265,10 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     else:  # gamma a and gamma |Phi|^2 along the run: the stiffness estimate's inputs
         xcf_o = yo[states["xc"].start:states["Theta"].stop]
         pp_o = ca.vertcat(ca.DM(pnum[:-2]), g2, k2)
-        rates = weight_step_of_rates(loop, law)(xcf_o, yo[:n + na], ro, pp_o)
-    sig = [yo[states["x"]], record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
+        rates = weight_step_of_rates(loop, law)(xcf_o, sens_o, ro, pp_o)
+    sig = [xo, record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
     if extended:
-        xo = yo[states["x"]]
-        Phi = loop.basis_at(xo, yo[states["u_act"]] if na else None, ro)
+        Phi = loop.basis_at(xo, pos_o if loop.n_positions else None, ro)
         if law.name == "fast_limit":
             w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
         elif law.name == "baseline":
@@ -282,6 +285,9 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
             eps, w_tilde = ca.SX.nan(p), ca.SX.nan(p)
         sizes.update(e=eq.e.numel(), Phi=m, Theta=m * p, f=p, eps=p, w_tilde=p)
         sig += [eq.e, Phi, ca.vec(Theta_o), f_true, eps, w_tilde]
+    if loop.truth_has_states:  # the unmodelled states too
+        sizes["x_truth"] = loop.n_plant
+        sig.append(yo[states["x"]])
     # dense: the zero-copy buffers read every entry (a structural zero, as the OCM's
     # damping rate, would otherwise shift the rows)
     out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.densify(ca.vertcat(*sig))],

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
@@ -26,6 +27,7 @@ from oc_mod.laws import Law
 from oc_mod.loops._inputs import (
     CommandLike,
     as_command,
+    check_theta0,
     check_theta_star,
     column,
     evaluate_command,
@@ -38,6 +40,7 @@ from oc_mod.loops.digest import loop_digest
 from oc_mod.loops.effectiveness import check_effectiveness, regressor_parts
 from oc_mod.loops.expressions import LoopExpressions
 from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
+from oc_mod.loops.plant import Truth, as_truth
 from oc_mod.loops.reference import ReferenceModel
 from oc_mod.loops.signals import RESERVED, complete_signals
 from oc_mod.validation import as_matrix, check_positive, frozen
@@ -63,14 +66,24 @@ class AdaptiveLoop(LoopExpressions):
         returning an ``m x 1`` expression; ``m`` is inferred.
     A, B : numpy.ndarray
         The nominal plant of ``x' = A x + B (u + f(x))`` (n x n, n x p).
-    truth : callable, optional
-        A general truth ``x' = F(x, u)`` (SX in, SX out); ``A, B`` then describe the model
-        the controller is designed on.
+    truth : callable, control.StateSpace or Truth, optional
+        The plant the loop flies when it is not the design model: ``x' = F(x, u)`` (SX in,
+        SX out) on the design state; or a plant with unmodelled states of its own, a
+        ``control.StateSpace`` whose ``C`` (``n x n_t``) gives the design state, or a
+        :class:`~oc_mod.loops.plant.Truth` ``x_t' = f(x_t, u)``, ``x = h(x_t)``
+        (:mod:`oc_mod.loops.plant`). ``A, B`` then describe the model the controller is
+        designed on.
     uncertainty : callable, optional
         ``f(x)``, p x 1; with ``theta_star`` alone ``f = Theta*' Phi(x)``; with neither the
         plant has none.
     theta_star : array_like, shape (m, p), optional
         The ideal weights, where known (the theorem checks need them).
+    theta0 : array_like, shape (m, p), optional
+        The weights at t = 0 (zero by default). The sigma- and eps1-modifications leak
+        towards ``Theta = 0`` whatever ``theta0`` is (Table 1); with
+        ``adaptive_gains=True`` and ``baseline=False`` the first ``n`` rows are ``-K_x'``
+        and the next ``q`` rows ``-K_r'`` (``u = -Theta' [x; r; Phi]``), so initial gains
+        are given here (Rohrs' ``k_x(0) = -0.65``: ``theta0[0] = 0.65``).
     Lambda : float, sequence or array_like (p, p), optional
         The control effectiveness of the plant ``x' = A x + B Lambda (u + f(x))``:
         diagonal and positive, unknown to the law (which uses ``B``); ``I`` by default
@@ -113,9 +126,10 @@ class AdaptiveLoop(LoopExpressions):
     basis: Callable
     A: np.ndarray
     B: np.ndarray
-    truth: Callable | None = None
+    truth: Any = None  # callable, control.StateSpace or Truth (Truth after __post_init__)
     uncertainty: Callable | None = None
     theta_star: np.ndarray | None = None
+    theta0: np.ndarray = None  # type: ignore[assignment]  # zeros (m, p) after __post_init__
     Lambda: np.ndarray | None = None
     basis_inputs: str = "x"
     actuators: Actuators | None = None
@@ -179,13 +193,22 @@ class AdaptiveLoop(LoopExpressions):
             raise OcModInputError("basis", "returned an empty vector")
         set_(self, "theta_star", check_theta_star(self.theta_star, m, p, self.basis_inputs,
                                                   self.uncertainty))
+        set_(self, "truth", as_truth(self.truth, n, p))
+        set_(self, "theta0", check_theta0(self.theta0, m, p))
         set_(self, "Lambda", check_effectiveness(self.Lambda, p, self.truth))
         set_(self, "command", as_command(self.command))  # a (T, U) table: interpolated
-        for name in ("truth", "uncertainty", "command", "metrics"):
+        for name in ("uncertainty", "command", "metrics"):
             v = getattr(self, name)
             if v is not None and not callable(v):
                 raise OcModInputError(name, f"must be callable, got {type(v).__name__}")
-        self.truth_expression()  # validates truth and uncertainty
+        self.plant_expression()  # validates truth and uncertainty
+        if isinstance(self.truth, Truth):  # x0 is what the truth's state measures as
+            given = None if self.x0 is None else column("x0", self.x0, n)
+            xt0 = self.truth.initial_state(given, n, p)
+            set_(self, "_plant_x0", frozen(xt0))
+            _, xt, _, xs = self.plant_expression()
+            seen = np.asarray(ca.Function("h", [xt], [xs])(xt0), dtype=float).ravel()
+            set_(self, "x0", seen if given is None else given)
         set_(self, "x0", column("x0", np.zeros(n) if self.x0 is None else self.x0, n))
         nc = self.controller.n_state
         xm0 = self.controller.initial_state(self.x0) if self.xm0 is None else self.xm0
@@ -219,8 +242,32 @@ class AdaptiveLoop(LoopExpressions):
 
     @property
     def n_actuator_states(self) -> int:
-        """Actuator states (``p`` with rate dynamics, else 0)."""
-        return self.p if self.actuators is not None and self.actuators.dynamic else 0
+        """Actuator states (``p`` first-order ones, the orders of ``dynamics``, else 0)."""
+        return 0 if self.actuators is None else self.actuators.n_states(self.p)
+
+    @property
+    def n_positions(self) -> int:
+        """Actuator positions the controller reads (``p`` when the basis reads them,
+        ``basis_inputs="x,u"``, else 0): its sensors are ``[x; positions]``."""
+        return self.p if self.basis_inputs == "x,u" else 0
+
+    def plant_initial_state(self, x0: Any = None) -> np.ndarray:
+        """The truth plant's state at t = 0 for the design state ``x0`` (the loop's).
+
+        Parameters
+        ----------
+        x0 : array_like, optional
+            The design state; the loop's ``x0`` by default.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_plant,)
+        """
+        if not isinstance(self.truth, Truth):
+            return self.x0 if x0 is None else column("x0", x0, self.n)
+        if x0 is None:
+            return np.asarray(self.__dict__["_plant_x0"], dtype=float)
+        return self.truth.initial_state(column("x0", x0, self.n), self.n, self.p)
 
     @property
     def P(self) -> np.ndarray:
@@ -273,6 +320,8 @@ class AdaptiveLoop(LoopExpressions):
         same_cmd = self.command is other.command or self.command == other.command
         return bool(self._digest == other._digest and same_cmd
                     and np.array_equal(self.x0, other.x0) and np.array_equal(self.xm0, other.xm0)
+                    and np.array_equal(self.theta0, other.theta0)
+                    and np.array_equal(self.plant_initial_state(), other.plant_initial_state())
                     and (self.delay, self.tf, self.dt) == (other.delay, other.tf, other.dt))
 
     def __reduce__(self) -> tuple:
@@ -299,7 +348,7 @@ class AdaptiveLoop(LoopExpressions):
         return dataclasses.replace(self, **changes)
 
     def to_nlsys(self, law: Law | None = None) -> Any:
-        """This loop under ``law`` as a ``control.NonlinearIOSystem`` (no input delay).
+        """This loop under ``law`` as a ``control.NonlinearIOSystem`` (a delayed loop is refused).
 
         Parameters
         ----------
@@ -327,7 +376,7 @@ class AdaptiveLoop(LoopExpressions):
                 Q: Any = None, *, basis: Callable | None = None, plant: Any = None,
                 reference: Any = None, theta_star: Any = None, Lambda: Any = None,
                 baseline: bool = True, adaptive_gains: bool = False,
-                uncertainty: Callable | None = None, truth: Callable | None = None,
+                uncertainty: Callable | None = None, truth: Any = None,
                 actuators: Actuators | None = None, x0: Any = None, xm0: Any = None,
                 command: CommandLike = None, delay: float = 0.0, tf: float = 20.0,
                 dt: float = 1e-3, **kw: Any) -> AdaptiveLoop:

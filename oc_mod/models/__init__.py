@@ -3,6 +3,8 @@
 from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
 from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.models.reference import ReferenceModel, gtm_rate_loop, rate_loop_gains
+from oc_mod.models.rohrs import rohrs_loop
 
-__all__ = ["ReferenceModel", "gtm_loop", "gtm_rate_loop", "rate_loop_gains", "scalar_loop",
+__all__ = ["ReferenceModel", "gtm_loop", "gtm_rate_loop", "rate_loop_gains", "rohrs_loop",
+           "scalar_loop",
            "two_state_loop", "wing_rock_loop"]

@@ -45,16 +45,36 @@ def plant_function(loop: AdaptiveLoop) -> ca.Function:
     casadi.Function
         Named ``plant`` with inputs ``z``, ``uc_sat`` and output ``z_dot``.
     """
-    n, na = loop.n, loop.n_actuator_states
+    n, na = loop.n_plant, loop.n_actuator_states
     z, uc = ca.SX.sym("z", n + na), ca.SX.sym("uc_sat", loop.p)
     x, ua = z[:n], z[n:]
     act = loop.actuators  # na > 0 only with actuators
-    u_p = ua if na and act is not None and not act.ideal else uc  # what the plant receives
-    xdot_s, xs, us = loop.truth_expression()
-    parts = [ca.substitute(xdot_s, ca.vertcat(xs, us), ca.vertcat(x, u_p))]
+    pos = act.position(ua) if na and act is not None else uc
+    u_p = pos if na and act is not None and not act.ideal else uc  # what the plant receives
+    parts = [loop.plant_at(x, u_p)[0]]
     if na and act is not None:
         parts.append(act.state_rate(uc, ua))  # eq. (84), rate-limited
     return ca.Function("plant", [z, uc], [ca.vertcat(*parts)], ["z", "uc_sat"], ["z_dot"])
+
+
+def sensor_function(loop: AdaptiveLoop) -> ca.Function:
+    """What the controller reads from the plant side: ``z -> [x; actuator positions]``.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop (``z = [x_t; actuator states]``, ``x = h(x_t)``).
+
+    Returns
+    -------
+    casadi.Function
+    """
+    n, na = loop.n_plant, loop.n_actuator_states
+    z = ca.SX.sym("z", n + na)
+    x = loop.plant_at(z[:n], ca.SX.zeros(loop.p))[1]
+    act = loop.actuators
+    pos = act.position(z[n:]) if loop.n_positions and act is not None else ca.SX(0, 1)
+    return ca.Function("sensors", [z], [ca.vertcat(x, pos)], ["z"], ["sensors"])
 
 
 def python_controller(loop: AdaptiveLoop, law: Law | None = OCM(), *,
@@ -81,6 +101,7 @@ def python_controller(loop: AdaptiveLoop, law: Law | None = OCM(), *,
     p = controller_params(loop, law.gain, law.parameter)
     xc = np.zeros(f.size1_in(0))
     xc[:loop.xm0.size] = loop.xm0
+    xc[loop.xm0.size:loop.xm0.size + loop.theta0.size] = loop.theta0.ravel(order="F")
 
     def step(sensors: np.ndarray, r: np.ndarray) -> np.ndarray:
         nonlocal xc
@@ -136,8 +157,8 @@ class SampledRun:
     ----------
     t : numpy.ndarray, shape (N + 1,)
         Sample times, s.
-    z : numpy.ndarray, shape (N + 1, n + n_actuator_states)
-        Plant and actuator states at the samples.
+    z : numpy.ndarray, shape (N + 1, n_plant + n_actuator_states)
+        Plant (the truth's own states) and actuator states at the samples.
     u : numpy.ndarray, shape (N, p)
         The command held over each sample.
     """
@@ -202,8 +223,9 @@ def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
     r = np.atleast_2d(loop.command_values(t).T)  # (N + 1, n_command)
     if r.shape[0] != t.size:
         r = r.T
-    z = np.zeros((n_steps + 1, loop.n + loop.n_actuator_states))
-    z[0, :loop.n] = loop.x0
+    z = np.zeros((n_steps + 1, loop.n_plant + loop.n_actuator_states))
+    z[0, :loop.n_plant] = loop.plant_initial_state()
+    sensors = sensor_function(loop)
     u = np.zeros((n_steps, loop.p))
     rest_u = np.zeros(loop.p)
 
@@ -211,7 +233,7 @@ def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
         return u[k] if k >= 0 else rest_u
 
     for i in range(n_steps):
-        u[i] = step(z[i], r[i])
+        u[i] = step(np.asarray(sensors(z[i])).ravel(), r[i])
         if first is not None and rest is not None:  # the held input switches at t_i + f dt
             zh = first(z[i], held(i - d - 1))
             zi = np.asarray(rest(zh, held(i - d))).ravel()
