@@ -69,7 +69,7 @@ class LoopProbe:
         """``(dt, tf)`` of the runs (the first horizon; undecided runs are extended)."""
         loop = self.loop
         rb = loop.robustness
-        dt = self.numerics.dt or rb.dt or loop.dt
+        dt = self.numerics.dt or loop.dt  # one step: the tool's, else the loop's
         tf = self.tf or rb.tf or loop.tf
         return dt, tf
 
@@ -77,9 +77,7 @@ class LoopProbe:
     def criterion(self) -> OscillationCriterion:
         """The instability test of the scenario."""
         rb = self.loop.robustness
-        return OscillationCriterion(tail=rb.tail, floor=rb.floor, detrend=rb.detrend,
-                                    settle_ratio=rb.settle_ratio, change=rb.change,
-                                    cap=rb.cap)
+        return OscillationCriterion.of(rb)
 
     @property
     def command(self) -> tuple[CommandLike, str]:

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from oc_mod.loops.parts import Robustness
 from oc_mod.memo import cached
 from oc_mod.sim.stiffness import NEAR
 from oc_mod.validation import check_positive
@@ -212,13 +213,31 @@ class OscillationCriterion:
         scenario's.
     """
 
-    tail: float = 10.0
-    floor: float = 1e-9
-    detrend: int = 2
-    settle_ratio: float = 0.05
-    change: float = 0.05
-    settle_fraction: float = 0.1
-    cap: float = 3.0
+    # one set of defaults: the robustness scenario's (oc_mod.loops.parts.Robustness)
+    tail: float = Robustness.tail
+    floor: float = Robustness.floor
+    detrend: int = Robustness.detrend
+    settle_ratio: float = Robustness.settle_ratio
+    change: float = Robustness.change
+    settle_fraction: float = Robustness.settle_fraction
+    cap: float = Robustness.cap
+
+    @classmethod
+    def of(cls, scenario: Robustness) -> OscillationCriterion:
+        """The criterion of a loop's robustness scenario (the one place it is built).
+
+        Parameters
+        ----------
+        scenario : Robustness
+            ``loop.robustness``.
+
+        Returns
+        -------
+        OscillationCriterion
+        """
+        return cls(tail=scenario.tail, floor=scenario.floor, detrend=scenario.detrend,
+                   settle_ratio=scenario.settle_ratio, change=scenario.change,
+                   settle_fraction=scenario.settle_fraction, cap=scenario.cap)
 
     def __post_init__(self) -> None:
         check_positive("tail", self.tail)

@@ -11,7 +11,8 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.loops._inputs import as_sx, call_on_symbols, finite_somewhere
+from oc_mod.loops._inputs import as_sx, call_on_symbols, column, finite_somewhere
+from oc_mod.loops.plant import Truth
 
 __all__ = ["LoopExpressions"]
 
@@ -28,7 +29,8 @@ class LoopExpressions:
         uncertainty: Callable | None
         theta_star: np.ndarray | None
         Lambda: np.ndarray | None
-        x0: np.ndarray
+        @property
+        def x0(self) -> np.ndarray: ...
 
         @property
         def n(self) -> int: ...
@@ -122,8 +124,6 @@ class LoopExpressions:
 
     @cached_property
     def _truth(self) -> tuple[ca.SX, ca.SX, ca.SX]:
-        from oc_mod.loops.plant import Truth
-
         x, u = self._symbols
         if isinstance(self.truth, Truth):
             raise OcModInputError("truth", "has states of its own: use plant_expression()")
@@ -140,15 +140,11 @@ class LoopExpressions:
     @property
     def n_plant(self) -> int:
         """States of the truth plant (``n``, or its own :class:`~oc_mod.loops.plant.Truth`'s)."""
-        from oc_mod.loops.plant import Truth
-
         return self.truth.n_states if isinstance(self.truth, Truth) else self.n
 
     @property
     def truth_has_states(self) -> bool:
         """Whether the truth plant has a state of its own (a :class:`~oc_mod.loops.plant.Truth`)."""
-        from oc_mod.loops.plant import Truth
-
         return isinstance(self.truth, Truth)
 
     def plant_expression(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
@@ -158,8 +154,6 @@ class LoopExpressions:
 
     @cached_property
     def _plant(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-        from oc_mod.loops.plant import Truth
-
         if isinstance(self.truth, Truth):
             xdot, xt, u, x = self.truth.expressions(self.n, self.p)
             finite_somewhere("truth", xdot, ca.vertcat(xt, u))
@@ -184,6 +178,24 @@ class LoopExpressions:
         xdot, xs, us, x = self.plant_expression()
         both = ca.substitute([xdot, x], [ca.vertcat(xs, us)], [ca.vertcat(xt, u)])
         return both[0], both[1]
+
+    def plant_initial_state(self, x0: Any = None) -> np.ndarray:
+        """The truth plant's state at t = 0 for the design state ``x0`` (the loop's).
+
+        Parameters
+        ----------
+        x0 : array_like, optional
+            The design state; the loop's ``x0`` by default.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_plant,)
+        """
+        if not isinstance(self.truth, Truth):
+            return self.x0 if x0 is None else column("x0", x0, self.n)
+        if x0 is None:
+            return np.asarray(self.__dict__["_plant_x0"], dtype=float)
+        return self.truth.initial_state(column("x0", x0, self.n), self.n, self.p)
 
     @property
     def known_uncertainty(self) -> bool:

@@ -19,17 +19,11 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
 from oc_mod.loops._inputs import (
     CommandLike,
-    as_command,
-    check_theta0,
-    check_theta_star,
-    column,
     evaluate_command,
     ss_labels,
 )
@@ -37,18 +31,24 @@ from oc_mod.loops.baseline import inversion_baseline, matched_baseline
 from oc_mod.loops.control_io import closed_loop_x0, to_nlsys
 from oc_mod.loops.controller import DynamicInversion, MatchedController
 from oc_mod.loops.digest import loop_digest
-from oc_mod.loops.effectiveness import check_effectiveness, regressor_parts
+from oc_mod.loops.effectiveness import regressor_parts
 from oc_mod.loops.expressions import LoopExpressions
-from oc_mod.loops.parts import Actuators, Channel, Limit, Robustness
-from oc_mod.loops.plant import Truth, as_truth
+from oc_mod.loops.parts import Actuators
 from oc_mod.loops.reference import ReferenceModel
-from oc_mod.loops.signals import RESERVED, complete_signals
-from oc_mod.validation import as_matrix, check_positive, frozen
+from oc_mod.loops.settings import (
+    FlatFields,
+    Presentation,
+    RunDefaults,
+    SignalNames,
+    split_legacy,
+)
+from oc_mod.loops.signals import RESERVED
+from oc_mod.loops.validate import validate_loop
 
 __all__ = ["RESERVED", "AdaptiveLoop"]
 
-@dataclass(frozen=True, eq=False)
-class AdaptiveLoop(LoopExpressions):
+@dataclass(frozen=True, eq=False, init=False)
+class AdaptiveLoop(FlatFields, LoopExpressions):
     """A closed loop of the paper's form, consumed by every tool.
 
     Build one with :meth:`matched` (Section II) or :meth:`dynamic_inversion`
@@ -92,33 +92,23 @@ class AdaptiveLoop(LoopExpressions):
         What the basis reads: the plant state, or also the actuator positions, or also
         the command (adaptive feedforward: ``K_r`` adapted through ``Theta``).
     actuators : Actuators, optional
-        Rate and position limits.
-    command : callable or tuple (T, U), optional
-        ``r(t)`` for an array of times (a scalar-time callable works too, more slowly), or a
-        table ``(T, U)`` interpolated linearly as python-control does
-        (``TableCommand``); zero when omitted.
-    x0, xm0 : array_like, optional
-        Initial plant state (zero) and controller state (``x_m(0) = x_0`` for matched
-        loops, rest for dynamic inversion).
-    delay, tf, dt : float
-        Default input delay, horizon and step of a run, s.
-    state_names, state_units, input_names, input_units, command_names, command_units
+        Actuator dynamics, rate and position limits.
+    delay : float
+        The input delay, s: part of the plant, carried by every tool (a margin is the
+        delay tolerated beyond it).
+    names : SignalNames, optional
         Names and units of the signals (``x1``..., ``u1``..., ``r1``... and ``-``).
-    channels : tuple of Channel, optional
-        Named signals of results (built from the names when omitted).
-    tracking : tuple of (str, str), optional
-        ``(reference channel, tracked channel)`` pairs: the tracking error of the gain
-        limit, the delay margin and the plots.
-    limits : tuple of Limit, optional
-        Where a run counts as diverged (default ``|x| > 1e6``).
-    weight_limit : float
-        Largest ``||Theta||_F`` of a run in range.
-    robustness : Robustness
-        The delay-margin and gain-limit scenario.
-    metrics : callable, optional
-        ``metrics(result) -> dict`` of this loop (generic figures by default).
-    name : str
-        Label.
+    run : RunDefaults, optional
+        The nominal run: command, initial states, horizon, step, robustness scenario.
+    view : Presentation, optional
+        Label, channels, tracking pairs, divergence limits, weight limit, metrics.
+    **flat
+        The parts' fields by name, as before they were grouped (:mod:`oc_mod.loops.settings`):
+        ``command`` (``r(t)`` or a ``(T, U)`` table interpolated as python-control does),
+        ``x0``, ``xm0`` (``x_m(0) = x_0`` for matched loops), ``tf``, ``dt``,
+        ``robustness``, ``state_names``..., ``channels``, ``tracking``, ``limits``,
+        ``weight_limit``, ``metrics``, ``name``; each is read back as an attribute
+        (``loop.tf``).
     """
 
     controller: MatchedController | DynamicInversion
@@ -133,91 +123,40 @@ class AdaptiveLoop(LoopExpressions):
     Lambda: np.ndarray | None = None
     basis_inputs: str = "x"
     actuators: Actuators | None = None
-    command: CommandLike = None  # a (T, U) table becomes a callable (__post_init__)
-    # given or not, these are set by __post_init__: never None on a loop
-    x0: np.ndarray = None  # type: ignore[assignment]
-    xm0: np.ndarray = None  # type: ignore[assignment]
     delay: float = 0.0
-    tf: float = 20.0
-    dt: float = 1e-3
-    state_names: tuple[str, ...] = None  # type: ignore[assignment]
-    state_units: tuple[str, ...] = None  # type: ignore[assignment]
-    input_names: tuple[str, ...] = None  # type: ignore[assignment]
-    input_units: tuple[str, ...] = None  # type: ignore[assignment]
-    command_names: tuple[str, ...] = None  # type: ignore[assignment]
-    command_units: tuple[str, ...] = None  # type: ignore[assignment]
-    channels: tuple[Channel, ...] = None  # type: ignore[assignment]
-    tracking: tuple[tuple[str, str], ...] = None  # type: ignore[assignment]
-    limits: tuple[Limit, ...] = None  # type: ignore[assignment]
-    weight_limit: float = 1e6
-    robustness: Robustness = field(default_factory=Robustness)
-    metrics: Callable | None = None
-    name: str = "custom"
+    names: SignalNames = field(default_factory=SignalNames)
+    run: RunDefaults = field(default_factory=RunDefaults)
+    view: Presentation = field(default_factory=Presentation)
+
+    def __init__(self, controller: MatchedController | DynamicInversion,
+                 reference: ReferenceModel, basis: Callable, A: Any, B: Any, *,
+                 truth: Any = None, uncertainty: Callable | None = None,
+                 theta_star: Any = None, theta0: Any = None, Lambda: Any = None,
+                 basis_inputs: str = "x", actuators: Actuators | None = None,
+                 delay: float = 0.0, names: SignalNames | None = None,
+                 run: RunDefaults | None = None, view: Presentation | None = None,
+                 **flat: Any) -> None:
+        # the flat keywords (x0=, tf=, state_names=, channels=...) go to their parts
+        n_kw, r_kw, v_kw, rest = split_legacy(dict(flat))
+        if rest:
+            raise TypeError(f"AdaptiveLoop() got an unexpected keyword argument "
+                            f"{next(iter(rest))!r}")
+        set_ = object.__setattr__
+        for k, v in (("controller", controller), ("reference", reference), ("basis", basis),
+                     ("A", A), ("B", B), ("truth", truth), ("uncertainty", uncertainty),
+                     ("theta_star", theta_star), ("theta0", theta0), ("Lambda", Lambda),
+                     ("basis_inputs", basis_inputs), ("actuators", actuators),
+                     ("delay", delay)):
+            set_(self, k, v)
+        for k, part, kw in (("names", names or SignalNames(), n_kw),
+                            ("run", run or RunDefaults(), r_kw),
+                            ("view", view or Presentation(), v_kw)):
+            set_(self, k, dataclasses.replace(part, **kw) if kw else part)
+        self.__post_init__()
 
     # ---------------------------------------------------------------- validation
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        A = as_matrix("A", self.A)
-        if A.shape[0] != A.shape[1]:
-            raise OcModInputError("A", f"must be square, got {A.shape[0]}x{A.shape[1]}")
-        n = A.shape[0]
-        B = as_matrix("B", self.B, (n, None))
-        set_(self, "A", frozen(A))
-        set_(self, "B", frozen(B))
-        p = B.shape[1]
-        if not isinstance(self.controller, (MatchedController, DynamicInversion)):
-            raise OcModInputError("controller", "must be a MatchedController or a "
-                                  "DynamicInversion")
-        if not isinstance(self.reference, ReferenceModel):
-            raise OcModInputError("reference", "must be a ReferenceModel (A_m, B, Q)")
-        if self.reference.p != p:
-            raise OcModInputError("reference", f"its B has {self.reference.p} columns, the "
-                                  f"plant has {p} inputs")
-        if self.basis_inputs not in ("x", "x,u", "x,r"):
-            raise OcModInputError("basis_inputs", f"must be 'x', 'x,u' or 'x,r', got "
-                                  f"{self.basis_inputs!r}")
-        if self.actuators is not None:
-            if not isinstance(self.actuators, Actuators):
-                raise OcModInputError("actuators", "must be an oc_mod.Actuators")
-            size = self.actuators.size()
-            if size is not None and size != p:
-                raise OcModInputError("actuators", f"describe {size} inputs, the plant has {p}")
-        if self.basis_inputs == "x,u" and not (self.actuators and self.actuators.dynamic):
-            raise OcModInputError("basis_inputs", "'x,u' reads actuator positions: give "
-                                  "actuators with a rate")
-        if not callable(self.basis):
-            raise OcModInputError("basis", "must be a callable Phi(x) returning a CasADi "
-                                  "expression")
-        m = self.basis_expression()[0].size1()
-        if m == 0:
-            raise OcModInputError("basis", "returned an empty vector")
-        set_(self, "theta_star", check_theta_star(self.theta_star, m, p, self.basis_inputs,
-                                                  self.uncertainty))
-        set_(self, "truth", as_truth(self.truth, n, p))
-        set_(self, "theta0", check_theta0(self.theta0, m, p))
-        set_(self, "Lambda", check_effectiveness(self.Lambda, p, self.truth))
-        set_(self, "command", as_command(self.command))  # a (T, U) table: interpolated
-        for name in ("uncertainty", "command", "metrics"):
-            v = getattr(self, name)
-            if v is not None and not callable(v):
-                raise OcModInputError(name, f"must be callable, got {type(v).__name__}")
-        self.plant_expression()  # validates truth and uncertainty
-        if isinstance(self.truth, Truth):  # x0 is what the truth's state measures as
-            given = None if self.x0 is None else column("x0", self.x0, n)
-            xt0 = self.truth.initial_state(given, n, p)
-            set_(self, "_plant_x0", frozen(xt0))
-            _, xt, _, xs = self.plant_expression()
-            seen = np.asarray(ca.Function("h", [xt], [xs])(xt0), dtype=float).ravel()
-            set_(self, "x0", seen if given is None else given)
-        set_(self, "x0", column("x0", np.zeros(n) if self.x0 is None else self.x0, n))
-        nc = self.controller.n_state
-        xm0 = self.controller.initial_state(self.x0) if self.xm0 is None else self.xm0
-        set_(self, "xm0", column("xm0", xm0, nc))
-        for name in ("delay", "tf", "dt"):
-            check_positive(name, getattr(self, name), allow_zero=name == "delay")
-        complete_signals(self)
-        check_positive("weight_limit", self.weight_limit)
-        self.command_values(np.array([0.0, self.dt]))  # validates the command
+        validate_loop(self)  # checked and completed in place (oc_mod.loops.validate)
 
     # ---------------------------------------------------------------- sizes
     @property
@@ -250,24 +189,6 @@ class AdaptiveLoop(LoopExpressions):
         """Actuator positions the controller reads (``p`` when the basis reads them,
         ``basis_inputs="x,u"``, else 0): its sensors are ``[x; positions]``."""
         return self.p if self.basis_inputs == "x,u" else 0
-
-    def plant_initial_state(self, x0: Any = None) -> np.ndarray:
-        """The truth plant's state at t = 0 for the design state ``x0`` (the loop's).
-
-        Parameters
-        ----------
-        x0 : array_like, optional
-            The design state; the loop's ``x0`` by default.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n_plant,)
-        """
-        if not isinstance(self.truth, Truth):
-            return self.x0 if x0 is None else column("x0", x0, self.n)
-        if x0 is None:
-            return np.asarray(self.__dict__["_plant_x0"], dtype=float)
-        return self.truth.initial_state(column("x0", x0, self.n), self.n, self.p)
 
     @property
     def P(self) -> np.ndarray:
@@ -344,6 +265,8 @@ class AdaptiveLoop(LoopExpressions):
         AdaptiveLoop
         """
         if "channels" not in changes and any(k.endswith(("_names", "_units")) for k in changes):
+            changes["channels"] = None
+        if "names" in changes and "channels" not in changes:
             changes["channels"] = None
         return dataclasses.replace(self, **changes)
 

@@ -374,11 +374,15 @@ class Robustness:
     command : callable or None
         Command of the margin runs; it must be constant from ``tf - tail`` on (``None``:
         the loop's, cut at ``tf - tail`` when it does not end there).
-    tf, dt : float or None
-        Horizon and step of the margin runs (``None``: the loop's).
-    tail, floor, detrend, settle_ratio : float, float, int, float
+    tf : float or None
+        Horizon of the margin runs (``None``: the loop's). Their step is the tool's
+        ``Numerics(dt=...)`` or the loop's ``dt``: the scenario has none of its own (``dt=``
+        is refused).
+    tail, floor, detrend, settle_ratio, settle_fraction : float, float, int, float, float
         The instability criterion (tail length s, round-off floor in the tracking
-        channels' unit, detrending degree, saturated-settling ratio).
+        channels' unit, detrending degree, saturated-settling ratio, the fall before an
+        early decay counts): these are the defaults of
+        :class:`oc_mod.analysis.stability.OscillationCriterion` too, one set for both.
     omega_min : float
         Linear-theory margins count modes at least this fast (rad/s).
     change : float
@@ -394,7 +398,7 @@ class Robustness:
 
     command: Callable | None = None
     tf: float | None = None
-    dt: float | None = None
+    dt: None = None  # refused: one step, Numerics(dt=...), for every run of every tool
     tail: float = 15.0
     floor: float = 1e-9
     detrend: int = -1
@@ -404,16 +408,21 @@ class Robustness:
     cap: float = 3.0
     hf_factor: float = 5.0
     hf_ratio: float = 0.25
+    settle_fraction: float = 0.1
 
     def __post_init__(self) -> None:
+        if self.dt is not None:
+            raise OcModInputError("robustness.dt", "the margin runs' step is the one every "
+                                  "run takes: give Numerics(dt=...) to the tool (or the "
+                                  "loop's dt=)")
+        check_positive("settle_fraction", self.settle_fraction)
         check_positive("tail", self.tail)
         check_positive("floor", self.floor)
         check_positive("change", self.change)
         if not (isinstance(self.cap, (int, float)) and math.isfinite(self.cap)
                 and self.cap >= 1.0):
             raise OcModInputError("cap", f"must be a number >= 1, got {self.cap!r}")
-        for name in ("tf", "dt"):
-            if getattr(self, name) is not None:
-                check_positive(name, getattr(self, name))
+        if self.tf is not None:
+            check_positive("tf", self.tf)
         if not math.isfinite(self.omega_min) or self.omega_min < 0:
             raise OcModInputError("omega_min", f"must be >= 0, got {self.omega_min}")

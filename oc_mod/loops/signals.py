@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from oc_mod.errors import OcModInputError
@@ -16,7 +17,7 @@ __all__ = ["RESERVED", "complete_signals", "default_channels"]
 #: a user's state ``x``): it then hides the generic signal from ``res[name]``, and
 #: ``res.generic(name)`` reads it (:class:`oc_mod.sim.result.Signals`).
 RESERVED = frozenset({"x", "x_m", "x_m_int", "u", "u_c", "command", "theta_norm", "J", "e",
-                      "Phi", "Theta", "f", "eps", "w_tilde", "tracking_error"})
+                      "Phi", "Theta", "f", "eps", "w_tilde", "tracking_error", "x_truth"})
 
 
 def complete_signals(loop: AdaptiveLoop) -> None:
@@ -36,33 +37,39 @@ def complete_signals(loop: AdaptiveLoop) -> None:
     set_ = object.__setattr__
     n, p = loop.n, loop.p
     q = loop.controller.n_command
-    names = {"state": (n, loop.state_names, loop.state_units, "x"),
-             "input": (p, loop.input_names, loop.input_units, "u"),
-             "command": (q, loop.command_names, loop.command_units, "r")}
+    given = loop.names
+    names = {"state": (n, given.state_names, given.state_units, "x"),
+             "input": (p, given.input_names, given.input_units, "u"),
+             "command": (q, given.command_names, given.command_units, "r")}
+    done: dict[str, tuple[str, ...]] = {}
     for kind, (size, nm, un, stem) in names.items():
         nm = tuple(f"{stem}{i + 1}" for i in range(size)) if nm is None else tuple(nm)
         un = ("-",) * size if un is None else tuple(un)
         if len(nm) != size or len(un) != size:
             raise OcModInputError(f"{kind}_names", f"need {size} names and units, got "
                                   f"{len(nm)} and {len(un)}")
-        set_(loop, f"{kind}_names", nm)
-        set_(loop, f"{kind}_units", un)
-    if loop.channels is None:
-        set_(loop, "channels", default_channels(loop))
+        done[f"{kind}_names"], done[f"{kind}_units"] = nm, un
+    set_(loop, "names", replace(given, **done))
+    view = loop.view
+    channels = default_channels(loop) if view.channels is None else tuple(view.channels)
     seen: set[str] = set()
-    for c in loop.channels:
+    for c in channels:
         if c.name in seen:
             raise OcModInputError("channels", f"name {c.name!r} is used twice")
         seen.add(c.name)
-    if loop.tracking is None:
+    tracking = view.tracking
+    if tracking is None:
         k = loop.controller.n_tracked
-        set_(loop, "tracking", tuple((f"{s}_m", s) for s in loop.state_names[:k]))
-    for ref, out in loop.tracking:
+        tracking = tuple((f"{s}_m", s) for s in loop.state_names[:k])
+    for ref, out in tracking:
         for name in (ref, out):
             if name not in seen:
                 raise OcModInputError("tracking", f"{name!r} is not a channel of the loop")
-    if loop.limits is None:
-        set_(loop, "limits", (Limit("|x| beyond 1e+06", "x", tuple(range(n)), 1e6),))
+    limits = view.limits
+    if limits is None:
+        limits = (Limit("|x| beyond 1e+06", "x", tuple(range(n)), 1e6),)
+    set_(loop, "view", replace(view, channels=channels, tracking=tuple(tracking),
+                               limits=tuple(limits)))
 
 
 def default_channels(loop: AdaptiveLoop) -> tuple[Channel, ...]:

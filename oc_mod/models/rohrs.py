@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
@@ -58,8 +59,6 @@ def rohrs_truth() -> Truth:
     -------
     Truth
     """
-    import casadi as ca
-
     def f(z: Any, u: Any) -> Any:
         return ca.vertcat(-z[0] + 2 * z[1], z[2], -229 * z[1] - 30 * z[2] + 229 * u[0])
 
