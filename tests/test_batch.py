@@ -169,8 +169,9 @@ def test_lockstep_searches_equal_one_at_a_time_searches():
     assert together == alone
     assert sum(calls) == sum(r.evaluations for r in alone) and calls[0] == len(thresholds)
     for th, r in zip(thresholds, together, strict=True):
-        if th == 0.0:
-            assert r.tdm_s == 0.0
+        if th == 0.0:  # unstable without delay: no margin, not a margin of 0
+            assert r.tdm_s is None and r.status == "unstable without delay"
+            assert r.lower_s is None and r.upper_s == 0.0
         elif th > 2.0:  # the cap: no margin claimed, the largest stable delay said
             assert r.tdm_s is None and r.status == "stable up to the cap"
             assert r.lower_s == 2.0 and r.upper_s == float("inf")

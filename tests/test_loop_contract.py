@@ -179,7 +179,9 @@ def test_gain_limit_uses_the_loops_tracking_error():
     short = oc_mod.gain_limit(LOOP, MRAC(), tf=4.0, gamma_start=4.0, gamma_cap=1e3,
                               rel_resolution=0.2,
                               criterion=GainCriterion(hf_factor=0.5, hf_ratio=0.01))
-    assert short.gamma_max is not None and "oscillation" in short.reason  # a stricter test
+    # a stricter test fails already at the lowest gain tried: no limit (it was "0.0")
+    assert short.status == "unstable at every gain tried" and short.gamma_max is None
+    assert short.gamma_fail == 4.0 and "oscillation" in short.reason
 
 
 def test_theorem_checks_take_the_loop():

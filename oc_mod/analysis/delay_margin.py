@@ -154,6 +154,7 @@ class Margin:
                    verdict_at_upper=r.verdict_at_upper or None,
                    rate_at_upper=hi.growth_rate if hi else None,
                    horizon_at_upper=hi.horizon if hi else None,
+                   offset_at_lower=lo.offset if lo else None,
                    amplitude_at_upper=hi.amplitude if hi and not hi.stable else None,
                    frequency_at_upper=hi.frequency if hi and not hi.stable else None,
                    rate_tolerance=next((v.tolerance for v in (hi, lo) if v), None),

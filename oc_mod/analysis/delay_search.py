@@ -16,7 +16,7 @@ __all__ = ["STATUSES", "TDMResult", "delay_search", "lockstep_delay_margins", "s
 
 
 #: What a margin search ended in.
-STATUSES = ("margin", "stable up to the cap", "undecided")
+STATUSES = ("margin", "stable up to the cap", "unstable without delay", "undecided")
 
 
 @dataclass(frozen=True)
@@ -27,8 +27,8 @@ class TDMResult:
     ----------
     tdm_s : float or None
         The margin: the largest delay found stable, s (the lower end of the final
-        bracket; 0 when the loop fails without delay). ``None`` unless ``status`` is
-        ``"margin"``: no number is passed off as a margin.
+        bracket). ``None`` unless ``status`` is ``"margin"`` (a loop that fails without
+        any delay is ``"unstable without delay"``): no number is passed off as a margin.
     upper_s : float
         Smallest delay found unstable (``inf`` if none up to ``tau_max``; the undecided
         delay when ``status`` is ``"undecided"``).
@@ -123,7 +123,11 @@ def _verdicts(search: Generator[float, tuple[bool, str], Bracket], resolution: f
             return TDMResult(None, b.hi, resolution, b.evaluations, "", _limited_by(at_lo),
                              at_lo.stiffness if at_lo else 0.0, "stable up to the cap", lo,
                              at_lo, None)
-        return TDMResult(0.0 if lo is None else lo, b.hi, resolution, b.evaluations, b.why,
+        if lo is None:  # it fails without any delay: no margin at all, not a margin of 0
+            return TDMResult(None, b.hi, resolution, b.evaluations, b.why, _limited_by(at_hi),
+                             at_hi.stiffness if at_hi else 0.0, "unstable without delay",
+                             None, None, at_hi)
+        return TDMResult(lo, b.hi, resolution, b.evaluations, b.why,
                          _limited_by(at_hi), at_hi.stiffness if at_hi else 0.0, "margin", lo,
                          at_lo, at_hi)
 

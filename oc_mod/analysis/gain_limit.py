@@ -129,7 +129,7 @@ class GainLimit:
         Integrator.
     gamma_max : float or None
         Largest passing gain, every gain tried below it passing too; ``None`` when no gain
-        up to ``searched_up_to`` failed (no limit found).
+        up to ``searched_up_to`` failed (no limit found) or none passed.
     gamma_fail : float
         Smallest failing gain found (``inf`` if none).
     reason : str
@@ -151,8 +151,10 @@ class GainLimit:
     criterion : str
         ``"stability"`` or ``"oscillation"``.
     status : str
-        ``"limit"``, ``"none up to the cap"`` or ``"undecided"`` (a gain whose run the
-        evidence could not judge: ``gamma_fail`` is that gain, and no limit is claimed).
+        ``"limit"``, ``"none up to the cap"``, ``"unstable at every gain tried"`` (the
+        lowest gain tried failed: ``gamma_max`` is ``None``, not 0) or ``"undecided"`` (a
+        gain whose run the evidence could not judge: ``gamma_fail`` is that gain, and no
+        limit is claimed).
     """
 
     law: Law
@@ -316,10 +318,13 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
                          criterion.kind, "undecided")
     none_found = r.lo is not None and not math.isfinite(r.hi)
     at = run.verdicts.get(r.lo if none_found else r.hi)
-    return GainLimit(law, dt, method, None if none_found else (0.0 if r.lo is None else r.lo),
+    # failing at the lowest gain tried is no limit at all, not a limit of 0
+    status = ("none up to the cap" if none_found else
+              "unstable at every gain tried" if r.lo is None else "limit")
+    return GainLimit(law, dt, method, None if none_found else r.lo,
                      r.hi, r.why, run.runs, b, weight_step, _limited_by(at),
                      at.stiffness if at is not None else 0.0, gamma_cap, criterion.kind,
-                     "none up to the cap" if none_found else "limit")
+                     status)
 
 
 def _limited_by(v: Verdict | None) -> str:

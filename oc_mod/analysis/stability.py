@@ -26,9 +26,14 @@ between windows is that of the RMS, compared with ``rho_tol = ln(1 + change) / s
    windows, each running into the limits twice or still oscillating above ``settle_ratio``
    of the largest error before the tail (a limit cycle held up by saturation, whose
    envelope cannot grow, and whose RMS wanders); or a slope within ``tol`` of 0
-   with the windows' RMS within ``change`` of the fit. Reported with its
-   amplitude and frequency.
-4. **undecided** - before the cap, anything that is not a decay by rule 1 (the run is then
+   with the windows' RMS within ``change`` of the fit and a periodic part about the
+   error's final value (its frequency found from the zero crossings of the deviation).
+   Reported with its amplitude and frequency.
+4. **settles to an offset** - at the cap, where the error holds a constant (the OCM's
+   bias by design, Theorem 3; any steady offset): judged against that equilibrium, not
+   against zero, the deviation from it is below ``floor`` or its RMS falls by more than
+   ``tol`` over the later half of the quiet span. Stable, with the offset in the verdict.
+5. **undecided** - before the cap, anything that is not a decay by rule 1 (the run is then
    continued: :meth:`OscillationCriterion.horizons`, up to ``cap`` times the scenario's
    horizon); at the cap, a slope within ``tol`` and an amplitude that wanders by more than
    ``change`` about the fit (a beat).
@@ -89,6 +94,9 @@ class Verdict:
         The ``rho_tol`` the rate was compared with, 1/s.
     window : tuple of float
         ``(start, end)`` of the span judged, s.
+    offset : float
+        Norm of the constant the tracking error holds in the last window, in its units
+        (``nan`` when not computed): a run that settles to it is stable.
     """
 
     stable: bool | None
@@ -103,6 +111,7 @@ class Verdict:
     frequency: float = float("nan")
     tolerance: float = float("nan")
     window: tuple[float, float] = field(default=(float("nan"), float("nan")))
+    offset: float = float("nan")
 
     @property
     def near_bound(self) -> bool:
@@ -121,6 +130,8 @@ class Verdict:
             parts.append(f"rate {self.growth_rate:+.3g} /s against +-{self.tolerance:.3g}")
         if math.isfinite(self.window[0]):
             parts.append(f"over {self.window[0]:g}-{self.window[1]:g} s")
+        if math.isfinite(self.offset) and self.reason == "settles to an offset":
+            parts.append(f"offset {self.offset:.3g}")
         if math.isfinite(self.amplitude) and not self.stable:
             parts.append(f"amplitude {self.amplitude:.3g}")
             if math.isfinite(self.frequency):
@@ -364,9 +375,41 @@ class OscillationCriterion:
             return Verdict(True, rho, "decays", **ev)
         if rho > tol:
             return Verdict(False, rho, "growing oscillation", **ev)
+        # 4. judged against the equilibrium, not against zero: a run that settles to a
+        #    constant (the OCM's bias by design, Theorem 3) is stable, and a sustained
+        #    oscillation needs a periodic part about that constant
+        offset, dev_rate, dev_amp, dev_freq = self._about_offset(t, E_all, q0 + j0 * half,
+                                                                  n_w - j0, half)
+        ev.update(offset=offset)
+        if dev_amp < self.floor or dev_rate < -tol:
+            return Verdict(True, dev_rate, "settles to an offset", **{
+                **ev, "amplitude": dev_amp, "frequency": float("nan")})
         if scatter <= math.log1p(self.change):  # the amplitude constant within `change`
-            return Verdict(False, rho, "sustained oscillation", **ev)
+            if not math.isfinite(dev_freq):  # no periodic part found: not an oscillation
+                return Verdict(None, rho, "undecided", **ev)
+            return Verdict(False, rho, "sustained oscillation", **{
+                **ev, "frequency": dev_freq})
         return Verdict(None, rho, "undecided", **ev)
+
+    def _about_offset(self, t: np.ndarray, E_all: np.ndarray, start: float, n_w: int,
+                      half: float) -> tuple[float, float, float, float]:
+        """``(|offset|, rate, amplitude, frequency)`` of the error about the constant it
+        holds in the last window: the deviation's RMS trend over the windows from
+        ``start``, its largest value and frequency in the last window."""
+        last = slice(int(np.searchsorted(t, t[-1] - half - 1e-12, "left")), None)
+        offset = np.mean(E_all[:, last], axis=1, keepdims=True)
+        rms, tc = [], []
+        for j in range(n_w):
+            sel = slice(int(np.searchsorted(t, start + j * half - 1e-12, "left")),
+                        int(np.searchsorted(t, start + (j + 1) * half + 1e-12, "right")))
+            d = np.linalg.norm(E_all[:, sel] - offset, axis=0)
+            rms.append(float(np.sqrt(np.mean(d**2))) if d.size else 0.0)
+            tc.append(start + (j + 0.5) * half)
+        dev = E_all[:, last] - offset
+        amp = float(np.max(np.linalg.norm(dev, axis=0)))
+        y = np.log(np.maximum(rms, self.floor))
+        rate = _trend(np.asarray(tc), y)[0] if len(rms) >= 2 else 0.0
+        return (float(np.linalg.norm(offset)), rate, amp, _frequency(t[last], dev))
 
 
 def _trend(t: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:

@@ -322,9 +322,12 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             print(f"note: the margin runs' command was {note}", file=sys.stderr)
     open_rows = [r for r in rows if r.get("status") not in (None, "margin")]
     for r in open_rows:
-        what = "no margin: stable up to the cap tau_max" if r["status"] == \
-            "stable up to the cap" else f"no margin: undecided at {r['upper_s']:g} s " \
-            f"({r['verdict_at_upper']})"
+        if r["status"] == "stable up to the cap":
+            what = "no margin: stable up to the cap tau_max"
+        elif r["status"] == "unstable without delay":
+            what = f"no margin: unstable without delay ({r['verdict_at_upper']})"
+        else:
+            what = f"no margin: undecided at {r['upper_s']:g} s ({r['verdict_at_upper']})"
         print(f"note: {r['law']} at gamma {r['gamma']:g}: {what}", file=sys.stderr)
     return 0
 
@@ -345,6 +348,9 @@ def _cmd_gain_limit(args: argparse.Namespace) -> int:
             f"{r.criterion}:\n ")
     if r.status == "undecided":
         print(f"{head} undecided at {r.gamma_fail:.4g} ({r.reason}); no limit claimed")
+    elif r.status == "unstable at every gain tried":
+        print(f"{head} unstable at every gain tried: the lowest, {r.gamma_fail:.4g}, fails "
+              f"({r.reason}); no limit claimed")
     elif r.gamma_max is None:
         print(f"{head} no limit up to {r.searched_up_to:.4g} (at the largest gain: limited "
               f"by the {r.limited_by}, stiffness ratio {r.stiffness:.3g})")

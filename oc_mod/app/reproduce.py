@@ -160,6 +160,8 @@ def run_robustness(out: Path, *, executor: Executor | str = "process",
             return f"{r['law']} {r['gamma_max']:.4g}"
         if r["status"] == "undecided":
             return f"{r['law']} undecided at {r['gamma_fail']:.4g}"
+        if r["status"] == "unstable at every gain tried":
+            return f"{r['law']} unstable at every gain tried (from {r['gamma_fail']:.4g})"
         return f"{r['law']} none up to {r['searched_up_to']:.3g}"
 
     lines = ["## Robustness (files in robustness/)", "",
@@ -198,6 +200,8 @@ def margin_text(row: dict) -> str:
         return f"{row['tdm_s']:.4f} s"
     if row["status"] == "stable up to the cap":
         return f"stable up to the cap {row['lower_s']:.4g} s"
+    if row["status"] == "unstable without delay":
+        return f"unstable without delay ({row['verdict_at_upper']})"
     lo = row.get("lower_s")
     return f"undecided at {row['upper_s']:.4f} s" + (f" (stable at {lo:.4f} s)" if lo else "")
 

@@ -1,0 +1,66 @@
+"""Verdicts judged against the equilibrium, and no margin or limit of zero (issue 33,
+items 2 and 4): a steady offset is stability, an oscillation needs a periodic part, and
+a loop that fails without any delay (or at every gain) has no margin (no limit) at all."""
+
+import numpy as np
+import pytest
+
+import oc_mod
+from oc_mod import MRAC, OCM, Numerics, SigmaMod
+from oc_mod.analysis.gain_limit import gain_limit
+from oc_mod.analysis.stability import OscillationCriterion
+
+CRIT = OscillationCriterion(tail=10.0, detrend=-1)
+T = np.linspace(0.0, 60.0, 6001)
+
+
+def _judge(e):
+    return CRIT.assess(T, np.atleast_2d(e), 60.0, final=True, quiet_from=30.0)
+
+
+def test_a_constant_offset_settles_and_states_it():
+    v = _judge(0.02 + 0.0 * T)  # was "sustained oscillation" (judged against zero)
+    assert v.stable is True and v.reason == "settles to an offset"
+    assert v.offset == pytest.approx(0.02, rel=1e-12)
+    assert "offset 0.02" in v.evidence()
+
+
+def test_an_offset_with_a_decaying_transient_settles():
+    v = _judge(0.3 + 0.05 * np.exp(-0.2 * T) * np.sin(3.0 * T))
+    assert v.stable is True
+    assert v.offset == pytest.approx(0.3, rel=1e-3)
+
+
+def test_an_oscillation_about_an_offset_is_sustained_with_its_frequency():
+    # no zero crossing of the error itself: the frequency is the deviation's
+    v = _judge(0.5 + 0.1 * np.sin(2.0 * T))
+    assert v.stable is False and v.reason == "sustained oscillation"
+    # zero crossings over the last 5 s window: resolution pi / 5 rad/s
+    assert abs(v.frequency - 2.0) <= np.pi / 5
+
+
+def test_ocm_on_rohrs_loop_has_a_margin_beyond_its_bias():
+    # OCM under r = 2 settles to its bias (Theorem 3): before, the zero-delay run read as a
+    # sustained oscillation and the margin as 0.0
+    m = oc_mod.delay_margin(oc_mod.rohrs_loop("step"), OCM(1.0, 0.1),
+                            numerics=Numerics(dt=1e-3), resolution=4e-3, tau_max=1.0)
+    row = m.to_dict()
+    assert row["status"] == "margin" and row["tdm_s"] > 0.05
+    assert row["verdict_at_lower"] in ("settles to an offset", "decays")
+
+
+def test_a_loop_unstable_without_delay_has_no_margin_not_a_margin_of_zero():
+    m = oc_mod.delay_margin(oc_mod.rohrs_loop("step"), SigmaMod(1.0, 0.1),
+                            numerics=Numerics(dt=1e-3), resolution=4e-3, tau_max=1.0)
+    row = m.to_dict()
+    assert row["status"] == "unstable without delay"
+    assert row["tdm_s"] is None and row["lower_s"] is None
+    assert row["verdict_at_upper"] == "sustained oscillation"
+    assert row["frequency_at_upper"] > 0  # a periodic part, found
+
+
+def test_a_gain_search_failing_at_its_lowest_gain_has_no_limit():
+    g = gain_limit(oc_mod.rohrs_loop("sine"), MRAC(1.0), numerics=Numerics(dt=1e-3),
+                   kind="oscillation", gamma_start=3.0, gamma_cap=100.0)
+    assert g.status == "unstable at every gain tried"
+    assert g.gamma_max is None and g.gamma_fail == 3.0
