@@ -75,6 +75,7 @@ def test_notebooks_are_executed_into_the_site_with_their_figures(site):
         site / "notebooks" / f"{nb.stem}.html").read_text())) for nb in NOTEBOOKS}
     assert figures["02_gtm_damaged_aircraft"] >= 4 and figures["03_time_delay_margin"] >= 1
     assert figures["06_your_own_plant"] >= 1
+    assert figures["09_rohrs"] >= 1  # the gains of Rohrs' burst, drawn inline
     for img in (site / "_images").glob("*.png"):
         assert img.stat().st_size > 5000, img.name
     # nothing on stderr shown to the reader (a warning in a cell's output: tqdm's

@@ -305,3 +305,12 @@ def test_loop_files_written_with_todays_keywords_run_unchanged():
     res = simulate(loop, OCM(50.0, 0.2))
     assert res.stable and res.delay == 0.01 and res.dt == 2e-3 and res.t[-1] == 6.0
     assert res["theta"].shape == res.t.shape
+
+
+def test_theorem_rows_state_the_loops_delay():
+    from oc_mod.analysis.theorems import TheoremTask, theorem_rows
+
+    loop = oc_mod.scalar_loop().replace(delay=0.01)
+    rows = theorem_rows(TheoremTask(loop, 10.0, 0.5, tf=6.0))
+    assert rows and all(r.loop_delay_s == 0.01 for r in rows)
+    assert all(r.to_dict()["loop_delay_s"] == 0.01 for r in rows)

@@ -32,6 +32,9 @@ class TheoremRow:
         The constants the bound is made of.
     backend : str or None
         Where the run ran (None for the rows of loops without a known ``Theta*``).
+    loop_delay_s : float
+        The loop's own input delay, s, which the run carried (the theorems assume none:
+        a row of a delayed loop is a check of the loop as written, not of their premise).
     """
 
     problem: str
@@ -46,6 +49,7 @@ class TheoremRow:
     note: str
     constants: dict = field(default_factory=dict, compare=False)
     backend: str | None = None
+    loop_delay_s: float = 0.0
 
     @classmethod
     def from_dict(cls, row: dict) -> TheoremRow:
@@ -63,7 +67,8 @@ class TheoremRow:
         fields: dict[str, Any] = {k: row.get(k) for k in (
             "problem", "theorem", "gamma", "nu", "dt", "bound", "observed", "margin", "holds",
             "note")}
-        return cls(**fields, constants=row.get("constants") or {}, backend=row.get("backend"))
+        return cls(**fields, constants=row.get("constants") or {}, backend=row.get("backend"),
+                   loop_delay_s=float(row.get("loop_delay_s") or 0.0))
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON row (the keys in the tables' order).
@@ -73,7 +78,7 @@ class TheoremRow:
         dict
         """
         out: dict[str, Any] = {"problem": self.problem, "gamma": self.gamma, "nu": self.nu,
-                                  "dt": self.dt}
+                                  "dt": self.dt, "loop_delay_s": self.loop_delay_s}
         if self.backend is not None:
             out["backend"] = self.backend
         out.update(theorem=self.theorem, bound=self.bound, observed=self.observed,

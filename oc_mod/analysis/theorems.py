@@ -224,7 +224,7 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, Any]]:
     task = dataclasses.replace(task, numerics=nm)
     res = simulate(problem, OCM(task.gamma, task.nu), tf=task.tf, numerics=nm, extended=True)
     base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": dt,
-            "backend": backend}
+            "loop_delay_s": problem.delay, "backend": backend}
     if res.diverged_at is not None:
         return [{**base, "theorem": "all", "bound": None, "observed": None, "margin": None,
                  "holds": False, "note": f"run diverged at {res.diverged_at:g} s (numerical at "
@@ -338,7 +338,8 @@ def structural_rows(task: TheoremTask) -> list[dict[str, Any]]:
     e = res.generic("tracking_error").T  # model units (rad/s for the GTM)
     note = (f"Theta* and eps of {loop.name} are unknown: Delta_1, Delta_2 and every bound "
             "need them; the structural constants are reported")
-    base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": res.dt}
+    base = {"problem": task.name, "gamma": task.gamma, "nu": task.nu, "dt": res.dt,
+            "loop_delay_s": loop.delay}
     rows = [{**base, "theorem": name, "bound": None,
              "observed": float(np.max(np.linalg.norm(e[:, late], axis=0))) if res.stable
              else None, "margin": None, "holds": None, "note": note, "constants": c}

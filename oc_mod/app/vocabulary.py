@@ -60,7 +60,8 @@ class Option:
 
 
 _LOOP = ("the loop: gtm (default), scalar (--a --b --theta-star --am), two-state, "
-         "wing-rock, or FILE.py:NAME (an AdaptiveLoop, or a function returning one)")
+         "wing-rock, rohrs (Rohrs' counterexample, the sinusoid; rohrs-step: r = 2), or "
+         "FILE.py:NAME (an AdaptiveLoop, or a function returning one)")
 
 OPTIONS: dict[str, Option] = {o.flag: o for o in (
     Option("--loop", _LOOP, "loop", {"metavar": "SPEC"}),
