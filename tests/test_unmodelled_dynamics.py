@@ -314,3 +314,21 @@ def test_theorem_rows_state_the_loops_delay():
     rows = theorem_rows(TheoremTask(loop, 10.0, 0.5, tf=6.0))
     assert rows and all(r.loop_delay_s == 0.01 for r in rows)
     assert all(r.to_dict()["loop_delay_s"] == 0.01 for r in rows)
+
+
+def test_analyze_answers_for_the_whole_loop_against_python_control():
+    # OCM at Gamma -> inf on Rohrs' plant, nu = 0.5: u = 1.5 e / nu = 3 (x_m - y) (B' P
+    # A_m^-1 B = -2/3, P B = 1), so the loop the delay breaks is L(s) = 3 * 2/(s + 1) *
+    # 229/(s^2 + 30 s + 229), whose delay margin python-control gives as pm / w_c
+    loop = oc_mod.rohrs_loop("step")
+    a = oc_mod.analyze(loop, nu=0.5)
+    want = np.sort_complex(np.r_[np.roots([1, 31, 259, 1603]), -3.0])
+    np.testing.assert_allclose(np.sort_complex(a.loop_eigenvalues), want, rtol=1e-9)
+    L = ct.tf([3 * 2 * 229], np.polymul([1, 1], [1, 30, 229]))
+    _, pm, _, _, wc, _ = ct.stability_margins(L)
+    assert a.loop_delay_margin_s == pytest.approx(np.radians(pm) / wc, rel=1e-6)
+    # the loop's own delay is counted: the margin beyond it is that much smaller
+    b = oc_mod.analyze(loop.replace(delay=0.05), nu=0.5)
+    assert b.loop_delay_s == 0.05
+    assert b.loop_delay_margin_s == pytest.approx(a.loop_delay_margin_s - 0.05, rel=1e-9)
+    assert oc_mod.analyze(loop.reference, nu=0.5).loop_eigenvalues is None  # a bare model

@@ -64,3 +64,42 @@ def test_a_gain_search_failing_at_its_lowest_gain_has_no_limit():
                    kind="oscillation", gamma_start=3.0, gamma_cap=100.0)
     assert g.status == "unstable at every gain tried"
     assert g.gamma_max is None and g.gamma_fail == 3.0
+
+
+def test_a_divergence_that_does_not_move_with_the_step_is_the_loops():
+    # Rohrs' burst: diverges at 21.289 s, 21.2885 s at half the step; the stiffness ratio
+    # is 21 at the blow-up itself but 0.3 before it (was reported as NUMERICAL)
+    loop = oc_mod.rohrs_loop("sine")
+    res = oc_mod.simulate(loop, MRAC(1.0), tf=30.0)
+    half = oc_mod.simulate(loop, MRAC(1.0), tf=30.0, numerics=Numerics(dt=5e-4))
+    assert abs(half.diverged_at - res.diverged_at) <= 2 * res.dt
+    assert res.stiffness > res.stiffness_bound > res.stiffness_before
+    assert res.numerics()["limited_by"] == "loop"
+    assert res.numerics()["stiffness_ratio_before_blowup"] == res.stiffness_before
+
+
+def test_a_divergence_that_moves_with_the_step_is_the_integrators():
+    # MRAC at Gamma = 1e6 with the weights integrated by RK4: past the step's bound before
+    # the blow-up at dt = 0.01 s; in range at half the step
+    loop = oc_mod.scalar_loop()
+    res = oc_mod.simulate(loop, MRAC(1e6), tf=5.0,
+                          numerics=Numerics(dt=0.01, weight_step="coupled"))
+    half = oc_mod.simulate(loop, MRAC(1e6), tf=5.0,
+                           numerics=Numerics(dt=0.005, weight_step="coupled"))
+    assert not res.stable and half.stable
+    assert res.stiffness_before > res.stiffness_bound
+    assert res.numerics()["limited_by"] == "integrator"
+
+
+def test_the_command_line_says_which_evidence_decided(capsys):
+    from oc_mod.app.cli import main
+
+    assert main(["simulate", "--loop", "rohrs", "--law", "mrac", "--gamma", "1",
+                 "--tf", "30"]) == 0
+    out = capsys.readouterr().out
+    assert "the loop's, not the integrator's: at half the step it diverges at 21.2885 s" in out
+    assert "before the blow-up" in out and "NUMERICAL" not in out
+    assert main(["simulate", "--loop", "scalar", "--law", "mrac", "--gamma", "1e6",
+                 "--dt", "0.01", "--tf", "5", "--weight-step", "coupled"]) == 0
+    out = capsys.readouterr().out
+    assert "NUMERICAL: in range at half the step" in out

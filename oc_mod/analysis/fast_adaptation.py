@@ -61,6 +61,16 @@ class FastAdaptationAnalysis:
         (KYP lemma with ``B = C = I`` forces ``X = I``).
     lyapunov_residual : float
         ``max |P A_m + A_m' P + Q|``.
+    loop_eigenvalues : numpy.ndarray or None
+        Given a loop: the whole loop in the fast-adaptation limit (truth plant with its own
+        states, actuators, controller; no position or rate limits), linearised at its
+        equilibrium, largest real part first; the error model above knows none of the
+        parts the law leaves out. ``None`` for a bare error model.
+    loop_delay_s : float
+        The loop's own input delay, s (0 for a bare error model).
+    loop_delay_margin_s : float or None
+        Given a loop: the linear theory's delay margin of that limit beyond the loop's own
+        delay, s (negative: the loop's delay is already past it; ``inf``: no crossing).
     """
 
     model: ReferenceModel
@@ -79,6 +89,9 @@ class FastAdaptationAnalysis:
     spr: bool
     spr_margin: float
     lyapunov_residual: float
+    loop_eigenvalues: np.ndarray | None = None
+    loop_delay_s: float = 0.0
+    loop_delay_margin_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary; complex eigenvalues as ``[re, im]`` pairs."""
@@ -131,8 +144,9 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     Parameters
     ----------
     model : AdaptiveLoop or ReferenceModel, optional
-        A loop (its error model is analysed) or ``(A_m, B, Q)``; the GTM rate loop
-        (86)-(87) with ``Q = 2 I`` by default.
+        A loop (its error model is analysed, and the whole loop in the same limit:
+        ``loop_eigenvalues``, ``loop_delay_margin_s``) or ``(A_m, B, Q)``; the GTM rate
+        loop (86)-(87) with ``Q = 2 I`` by default.
     nu : float, optional
         Modification weight, > 0.
 
@@ -141,6 +155,7 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
     FastAdaptationAnalysis
     """
 
+    loop = model if hasattr(model, "reference") else None
     model = gtm_rate_loop() if model is None else getattr(model, "reference", model)
     if not isinstance(model, ReferenceModel):
         raise OcModInputError("model", f"must be an AdaptiveLoop or a ReferenceModel, got "
@@ -174,4 +189,17 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
         theorem2_eigenvalues_nu1=eig1, theorem2_holds=holds, theorem2_real_negative=real_neg,
         spr=bool(spr), spr_margin=margin,
         lyapunov_residual=float(np.max(np.abs(P @ Am + Am.T @ P + Q))),
+        **({} if loop is None else _whole_loop(loop, nu)),
     )
+
+
+def _whole_loop(loop: Any, nu: float) -> dict[str, Any]:
+    # what the user's loop does, beside what the law's error model does
+    from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
+    from oc_mod.analysis.lti import fast_limit_margin
+
+    lim = fast_limit_closed_loop(loop, nu)
+    # unstable without delay: no margin (lti_delay_margin's 0 is not one)
+    tau = fast_limit_margin(loop, nu).tau if lim.stable else None
+    return {"loop_eigenvalues": np.asarray(lim.eigenvalues), "loop_delay_s": float(loop.delay),
+            "loop_delay_margin_s": None if tau is None else float(tau - loop.delay)}

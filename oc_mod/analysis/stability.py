@@ -235,17 +235,7 @@ class OscillationCriterion:
 
     @classmethod
     def of(cls, scenario: Robustness) -> OscillationCriterion:
-        """The criterion of a loop's robustness scenario (the one place it is built).
-
-        Parameters
-        ----------
-        scenario : Robustness
-            ``loop.robustness``.
-
-        Returns
-        -------
-        OscillationCriterion
-        """
+        """The criterion of ``scenario`` (``loop.robustness``): the one place it is built."""
         return cls(tail=scenario.tail, floor=scenario.floor, detrend=scenario.detrend,
                    settle_ratio=scenario.settle_ratio, change=scenario.change,
                    settle_fraction=scenario.settle_fraction, cap=scenario.cap)

@@ -34,6 +34,7 @@ from oc_mod.errors import OcModInputError, echo
 from oc_mod.laws import law_from_name
 from oc_mod.models import ReferenceModel
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
+from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import simulate
 from oc_mod.verify.derivations import render_documents
 from oc_mod.verify.doc_check import check_documents
@@ -89,6 +90,12 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
           f"{'yes' if result.theorem2_real_negative else 'no'}")
     print(f"(sI + P^-1 Q)^-1 strictly positive real: {'yes' if result.spr else 'no'} "
           f"(min eig of P^-1 Q + Q P^-1 = {result.spr_margin:.6g})")
+    if result.loop_eigenvalues is not None:  # the loop as written, not only the error model
+        print(f"whole loop at Gamma -> inf, nu = {result.nu:g} (truth, actuators, controller; "
+              f"no limits), rightmost eigenvalues: {_fmt_eig(data['loop_eigenvalues'][:4])}")
+        tau = result.loop_delay_margin_s
+        print(f"its linear-theory delay margin beyond the loop's own {result.loop_delay_s:g} "
+              f"s: " + ("none, unstable without delay" if tau is None else f"{tau:.6g} s"))
     return 0
 
 
@@ -168,13 +175,36 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print_rows([m], [k for k in m if k not in ("build_s", "run_s")])
     status = "stable" if res.stable else \
         f"DIVERGED at {res.diverged_at:g} s ({res.divergence_reason})"
-    if m["limited_by"] == "integrator":
-        status += (f" - NUMERICAL: stiffness ratio {res.stiffness:.3g} against the step's bound "
-                   f"{res.stiffness_bound:.3g}; a smaller --dt or --weight-step exact")
+    if not res.stable:
+        status += " - " + _whose_divergence(res, args)
+    elif m["limited_by"] == "integrator":
+        status += (f" - NUMERICAL: stiffness ratio {res.stiffness:.3g} past the step's bound "
+                   f"{res.stiffness_bound:.3g}; a smaller --dt")
     print(f"\n{status}; build {res.build_s:.3f} s, run {res.run_s:.3f} s"
           + (f"; saved {out_path}" if out_path else "") + (f"; figures in {plot_dir}/"
                                                             if plot_dir else ""))
     return 0
+
+
+def _whose_divergence(res: SimulationResult, args: argparse.Namespace) -> str:
+    """Whether a divergence is the loop's or the integrator's, and the evidence: the run
+    again at half the step (a numerical blow-up moves with it), and the stiffness ratio
+    before the blow-up (the ratio at it is the blow-up's)."""
+    half = simulate(res.loop, res.law, tf=res.tf, delay=res.delay, x0=_x0(args.x0),
+                    numerics=_numerics(args).with_(dt=res.dt / 2))
+    assert res.diverged_at is not None
+    moved = half.diverged_at is None or abs(half.diverged_at - res.diverged_at) > max(
+        2 * res.dt, 0.01 * res.diverged_at)
+    at_half = ("in range at half the step" if half.diverged_at is None else
+               f"at half the step it diverges at {half.diverged_at:g} s")
+    ratio = (f"stiffness ratio {res.stiffness_before:.3g} before the blow-up against the "
+             f"step's bound {res.stiffness_bound:.3g} ({res.stiffness:.3g} at the blow-up "
+             "itself)") if res.stiffness_before is not None else "no weights"
+    if moved or res.numerics()["limited_by"] == "integrator":
+        hint = "; a smaller --dt" + ("" if res.weight_step == "exact" or res.weight_step ==
+                                     "none" else " or --weight-step exact")
+        return f"NUMERICAL: {at_half}; {ratio}{hint}"
+    return f"the loop's, not the integrator's: {at_half}, and {ratio}"
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import io
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -36,7 +36,8 @@ if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
     from oc_mod.sim.run import Resume
 
-__all__ = ["Signals", "SimulationResult", "first_divergence"]
+__all__ = ["BLOWUP_FRACTION", "Signals", "SimulationResult", "blowup_onset",
+           "first_divergence"]
 
 #: What :meth:`SimulationResult.save` writes beside the law and the signals.
 _SAVED = ("delay", "dt", "tf", "method", "stable", "diverged_at", "divergence_reason",
@@ -78,6 +79,11 @@ class SimulationResult:
         step came to its stability bound.
     stiffness_bound : float
         The ratio at which the step stops being stable.
+    stiffness_before : float or None
+        For a run that diverged: the largest stiffness ratio before the blow-up, up to the
+        first sample at which a watched signal reached :data:`BLOWUP_FRACTION` of its
+        limit (the ratio at the blow-up itself is set by the blow-up, whatever its cause).
+        ``None`` for a run in range.
     decay_ratio : float
         ``dt`` times the weight flow's fastest own decay rate along the run (the rate the
         exact weight step absorbs): the split step is second order in ``dt`` below
@@ -105,6 +111,7 @@ class SimulationResult:
     weight_step: str = "exact"
     stiffness: float = 0.0
     stiffness_bound: float = 0.0
+    stiffness_before: float | None = None
     decay_ratio: float = 0.0
     resume: Resume | None = field(default=None, repr=False, compare=False)
 
@@ -174,16 +181,20 @@ class SimulationResult:
         -------
         dict
             ``weight_step``, ``stiffness_ratio`` (largest along the run),
-            ``stiffness_bound``, ``limited_by`` (``"integrator"`` for a run that diverged
-            within a factor two of its step's stability bound or went past it, else
-            ``"loop"``), and ``order``: the step's order of accuracy in ``dt`` in this run's
-            regime (:data:`oc_mod.sim.stiffness.ORDERS`, measured there), with
-            ``decay_ratio``.
+            ``stiffness_bound``, ``stiffness_ratio_before_blowup`` (a diverged run's),
+            ``limited_by`` (``"integrator"`` for a run that diverged within a factor two of
+            its step's stability bound before the blow-up, or whose ratio went past the
+            bound in range, else ``"loop"``), and ``order``: the step's order of accuracy
+            in ``dt`` in this run's regime (:data:`oc_mod.sim.stiffness.ORDERS`, measured
+            there), with ``decay_ratio``.
         """
-        near = self.stiffness_bound > 0 and self.stiffness >= NEAR * self.stiffness_bound
-        past = self.stiffness_bound > 0 and self.stiffness > self.stiffness_bound
+        # a divergence is the integrator's by the ratio before the blow-up, not at it
+        ratio = self.stiffness if self.stiffness_before is None else self.stiffness_before
+        near = self.stiffness_bound > 0 and ratio >= NEAR * self.stiffness_bound
+        past = self.stiffness_bound > 0 and ratio > self.stiffness_bound
         return {"weight_step": self.weight_step, "stiffness_ratio": self.stiffness,
                 "stiffness_bound": self.stiffness_bound,
+                "stiffness_ratio_before_blowup": self.stiffness_before,
                 "limited_by": "integrator" if (near and not self.stable) or past else "loop",
                 "decay_ratio": self.decay_ratio,
                 "order": weight_step_order(self.weight_step, self.method, self.decay_ratio)}
@@ -294,6 +305,32 @@ def generic_metrics(res: SimulationResult, loop: AdaptiveLoop | None = None) -> 
     m["weight_norm_final"] = float(tn[-1]) if tn.size else float("nan")
     m.update(build_s=res.build_s, run_s=res.run_s)
     return m
+
+
+#: Where a blow-up starts: the first sample at which a watched signal (a limit's source,
+#: the weight norm) reaches this fraction of its limit.
+BLOWUP_FRACTION = 1e-3
+
+
+def blowup_onset(out: np.ndarray, layout: dict[str, slice], limits: tuple,
+                 weight_limit: float) -> int:
+    """The first sample of a diverged run's blow-up (see :data:`BLOWUP_FRACTION`).
+
+    Parameters
+    ----------
+    out : numpy.ndarray, shape (n_signals, n_samples)
+        The run's rows, up to its divergence.
+    layout, limits, weight_limit
+        As for :func:`first_divergence`.
+
+    Returns
+    -------
+    int
+        At least 1 (the first sample is never the blow-up's).
+    """
+    scaled = tuple(replace(c, bound=c.bound * BLOWUP_FRACTION) for c in limits)
+    first, _ = first_divergence(out, layout, scaled, weight_limit * BLOWUP_FRACTION)
+    return max(1, out.shape[1] if first is None else first)
 
 
 def first_divergence(out: np.ndarray, layout: dict[str, slice], limits: tuple,

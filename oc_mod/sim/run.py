@@ -24,7 +24,7 @@ from oc_mod.sim.advance import Checkpoint, run_horizon
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.build import build_loop, n_steps_of
-from oc_mod.sim.result import Signals, SimulationResult, first_divergence
+from oc_mod.sim.result import Signals, SimulationResult, blowup_onset, first_divergence
 from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
 from oc_mod.validation import check_positive
 
@@ -224,12 +224,16 @@ def make_result(out: np.ndarray, loop: AdaptiveLoop, h: Horizon, r: np.ndarray, 
         weight_step = "none"
     rates = out[layout["weight_rates"]]
     stiff = stiffness_ratio(loop, law, rates, dt, weight_step)
+    before = None  # a diverged run's ratio before its blow-up (the evidence of whose it is)
+    if first is not None:
+        onset = blowup_onset(out, layout, loop.limits, loop.weight_limit)
+        before = stiffness_ratio(loop, law, rates[:, :onset], dt, weight_step)
     sig = Signals(out, layout, r, loop.channels, loop.controller.n_tracked)
     return SimulationResult(
         t=t, signals=sig, law=law, delay=delay, dt=dt, tf=tf, method=method,
         stable=first is None, diverged_at=None if first is None else float(dt * first),
         divergence_reason=reason, build_s=build_s, run_s=run_s, meta=meta, loop=loop,
-        weight_step=weight_step, stiffness=stiff,
+        weight_step=weight_step, stiffness=stiff, stiffness_before=before,
         decay_ratio=decay_ratio(loop, law, rates, dt),
         stiffness_bound=0.0 if weight_step == "none" else stiffness_bound(weight_step, method))
 
