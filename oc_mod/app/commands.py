@@ -190,9 +190,9 @@ def _whose_divergence(res: SimulationResult, args: argparse.Namespace) -> str:
     """Whether a divergence is the loop's or the integrator's, and the evidence: the run
     again at half the step (a numerical blow-up moves with it), and the stiffness ratio
     before the blow-up (the ratio at it is the blow-up's)."""
+    assert res.diverged_at is not None and res.loop is not None  # simulate's, diverged
     half = simulate(res.loop, res.law, tf=res.tf, delay=res.delay, x0=_x0(args.x0),
                     numerics=_numerics(args).with_(dt=res.dt / 2))
-    assert res.diverged_at is not None
     moved = half.diverged_at is None or abs(half.diverged_at - res.diverged_at) > max(
         2 * res.dt, 0.01 * res.diverged_at)
     at_half = ("in range at half the step" if half.diverged_at is None else
