@@ -172,6 +172,10 @@ def test_a_second_order_rate_limited_actuator_against_the_equations_written_out(
     np.testing.assert_allclose(res.generic("x")[:, 0], sol.y[0], rtol=0, atol=2e-5)
     np.testing.assert_allclose(res.generic("u")[:, 0], sol.y[1], rtol=0, atol=2e-5)
     assert np.max(np.abs(np.diff(res.generic("u")[:, 0]))) <= rate * 1e-3 * (1 + 1e-9)
+    if shutil.which("gcc"):  # the compiled step is the same step
+        cc = simulate(loop, MRAC(5.0), numerics=Numerics(dt=1e-3, weight_step="coupled",
+                                                         backend="compiled"))
+        np.testing.assert_array_equal(cc.generic("u"), res.generic("u"))
 
 
 @pytest.mark.parametrize("dynamics, problem", [
@@ -332,3 +336,50 @@ def test_analyze_answers_for_the_whole_loop_against_python_control():
     assert b.loop_delay_s == 0.05
     assert b.loop_delay_margin_s == pytest.approx(a.loop_delay_margin_s - 0.05, rel=1e-9)
     assert oc_mod.analyze(loop.reference, nu=0.5).loop_eigenvalues is None  # a bare model
+
+
+@needs_cc
+def test_rohrs_through_every_tool(tmp_path, capsys):
+    """Rohrs' loop (a truth with states of its own, initial weights) in each backend, a
+    lock-step batch, a campaign, a gain limit, the theorem rows, the FMU in closed loop and
+    the command line with its figures."""
+    from test_fmu import _fmu_stepper
+
+    from oc_mod.analysis.theorems import TheoremTask, theorem_rows
+    from oc_mod.app.cli import main
+    from oc_mod.codegen.fmu import write_fmu
+    from oc_mod.sim.sampled import simulate_sampled
+
+    loop = oc_mod.rohrs_loop("step")
+    law = MRAC(1.0)
+    vm = simulate(loop, law, tf=10.0)
+    cc = simulate(loop, law, tf=10.0, numerics=Numerics(backend="compiled"))
+    np.testing.assert_array_equal(cc.generic("x_truth"), vm.generic("x_truth"))
+    lanes = oc_mod.simulate_batch(loop, [OCM(1.0, 0.1), law, MRAC(0.5)], tf=10.0,
+                                  numerics=Numerics(backend="compiled"))
+    np.testing.assert_array_equal(lanes[1].generic("x_truth"), cc.generic("x_truth"))
+    rows = campaign(loop, law, gammas=(0.5, 1.0), tf=10.0, numerics=Numerics(dt=1e-3))
+    assert rows[1]["tracking_error_l2"] == pytest.approx(vm.metrics()["tracking_error_l2"],
+                                                         rel=1e-12)
+    g = gain_limit(loop, law, kind="oscillation", gamma_cap=64.0, rel_resolution=0.1)
+    assert g.status == "limit" and 3.0 <= g.gamma_max < 10.0  # 10 diverges at 2.02 s
+    th = theorem_rows(TheoremTask(loop, 1.0, 0.5, tf=10.0))  # Theta* unknown: structural
+    assert th and all(r.bound is None or r.theorem.startswith("2") or "OCM" in r.theorem
+                      or "peak" in r.theorem for r in th)
+    # the FMU flies the third-order plant from Rohrs' gains, as the Python controller does
+    path = write_fmu(tmp_path / "rohrs.fmu", loop=loop, law=law)
+    step, fmu, unzipped = _fmu_stepper(path, loop, law, loop.dt)
+    try:
+        co = simulate_sampled(loop, step, law=law, tf=5.0)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+        shutil.rmtree(unzipped, ignore_errors=True)
+    py = simulate_sampled(loop, python_controller(loop, law), law=law, tf=5.0)
+    assert co.z.shape[1] == 3  # the truth's states
+    np.testing.assert_allclose(co.z, py.z, rtol=0, atol=1e-12)
+    assert py.u[0, 0] == pytest.approx(1.14 * 2.0, rel=1e-12)  # k_r(0) r at y = 0
+    figs = tmp_path / "figs"
+    assert main(["simulate", "--loop", "rohrs-step", "--law", "mrac", "--gamma", "1",
+                 "--tf", "10", "--plot", str(figs)]) == 0
+    assert "stable" in capsys.readouterr().out and any(figs.glob("*.png"))

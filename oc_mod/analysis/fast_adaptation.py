@@ -6,12 +6,15 @@ closed-loop matrix from :func:`oc_mod.symbolic.derive_fast_limit`; nothing is re
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from oc_mod._np import to_np
+from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
+from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.errors import OcModInputError
 from oc_mod.models.reference import ReferenceModel, gtm_rate_loop
 from oc_mod.symbolic import derive_fast_limit, derive_ocm
@@ -157,6 +160,8 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
 
     loop = model if hasattr(model, "reference") else None
     model = gtm_rate_loop() if model is None else getattr(model, "reference", model)
+    if loop is not None and isinstance(model, ReferenceModel):  # named as the loop
+        model = ReferenceModel(model.Am, model.B, model.Q, name=getattr(loop, "name", model.name))
     if not isinstance(model, ReferenceModel):
         raise OcModInputError("model", f"must be an AdaptiveLoop or a ReferenceModel, got "
                               f"{type(model).__name__}")
@@ -195,11 +200,9 @@ def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
 
 def _whole_loop(loop: Any, nu: float) -> dict[str, Any]:
     # what the user's loop does, beside what the law's error model does
-    from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
-    from oc_mod.analysis.lti import fast_limit_margin
-
     lim = fast_limit_closed_loop(loop, nu)
+    m = fast_limit_margin(loop, nu)  # modes slower than robustness.omega_min not counted
     # unstable without delay: no margin (lti_delay_margin's 0 is not one)
-    tau = fast_limit_margin(loop, nu).tau if lim.stable else None
+    tau = None if m.tau == 0.0 and math.isnan(m.omega) else m.tau
     return {"loop_eigenvalues": np.asarray(lim.eigenvalues), "loop_delay_s": float(loop.delay),
             "loop_delay_margin_s": None if tau is None else float(tau - loop.delay)}

@@ -14,6 +14,7 @@ import numpy as np
 import oc_mod.analysis.delay_margin as dm
 from oc_mod import jsonout
 from oc_mod.analysis import analyze
+from oc_mod.analysis.divergence import whose_divergence
 from oc_mod.analysis.gain_limit import gain_limit
 from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.analysis.theorems import theorem_grid
@@ -34,7 +35,6 @@ from oc_mod.errors import OcModInputError, echo
 from oc_mod.laws import law_from_name
 from oc_mod.models import ReferenceModel
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
-from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import simulate
 from oc_mod.verify.derivations import render_documents
 from oc_mod.verify.doc_check import check_documents
@@ -55,9 +55,10 @@ def _load_model(args: argparse.Namespace) -> object:
             raise OcModInputError("system", "give --system or --loop, not both")
         return ReferenceModel.from_json(args.system)
     loop = _loop(args)
+    if args.loop is not None:  # the loop the user named: its error model and the whole loop
+        return loop
     rm = loop.reference
-    return ReferenceModel(rm.Am, rm.B, rm.Q, name="gtm_rate_loop" if loop.name == "gtm"
-                          else loop.name)
+    return ReferenceModel(rm.Am, rm.B, rm.Q, name="gtm_rate_loop")
 
 
 def _fmt_matrix(M: np.ndarray) -> str:
@@ -91,11 +92,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     print(f"(sI + P^-1 Q)^-1 strictly positive real: {'yes' if result.spr else 'no'} "
           f"(min eig of P^-1 Q + Q P^-1 = {result.spr_margin:.6g})")
     if result.loop_eigenvalues is not None:  # the loop as written, not only the error model
-        print(f"whole loop at Gamma -> inf, nu = {result.nu:g} (truth, actuators, controller; "
-              f"no limits), rightmost eigenvalues: {_fmt_eig(data['loop_eigenvalues'][:4])}")
         tau = result.loop_delay_margin_s
-        print(f"its linear-theory delay margin beyond the loop's own {result.loop_delay_s:g} "
-              f"s: " + ("none, unstable without delay" if tau is None else f"{tau:.6g} s"))
+        print(f"whole loop at Gamma -> inf (truth, actuators, controller; no limits): "
+              f"eigenvalues {_fmt_eig(data['loop_eigenvalues'][:4])}; linear-theory margin "
+              f"beyond its own delay {result.loop_delay_s:g} s: "
+              + ("none, unstable without delay" if tau is None else f"{tau:.6g} s"))
     return 0
 
 
@@ -164,7 +165,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         res.save(out_path, overwrite=True)
     plot_dir = None
     if args.plot:
-
         with output_folder(args.plot, force=args.force, parameter="plot") as tmp:
             save_figures([res], tmp)
         plot_dir = Path(args.plot)
@@ -176,7 +176,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     status = "stable" if res.stable else \
         f"DIVERGED at {res.diverged_at:g} s ({res.divergence_reason})"
     if not res.stable:
-        status += " - " + _whose_divergence(res, args)
+        status += " - " + whose_divergence(res, x0=_x0(args.x0)).text
     elif m["limited_by"] == "integrator":
         status += (f" - NUMERICAL: stiffness ratio {res.stiffness:.3g} past the step's bound "
                    f"{res.stiffness_bound:.3g}; a smaller --dt")
@@ -184,27 +184,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
           + (f"; saved {out_path}" if out_path else "") + (f"; figures in {plot_dir}/"
                                                             if plot_dir else ""))
     return 0
-
-
-def _whose_divergence(res: SimulationResult, args: argparse.Namespace) -> str:
-    """Whether a divergence is the loop's or the integrator's, and the evidence: the run
-    again at half the step (a numerical blow-up moves with it), and the stiffness ratio
-    before the blow-up (the ratio at it is the blow-up's)."""
-    assert res.diverged_at is not None and res.loop is not None  # simulate's, diverged
-    half = simulate(res.loop, res.law, tf=res.tf, delay=res.delay, x0=_x0(args.x0),
-                    numerics=_numerics(args).with_(dt=res.dt / 2))
-    moved = half.diverged_at is None or abs(half.diverged_at - res.diverged_at) > max(
-        2 * res.dt, 0.01 * res.diverged_at)
-    at_half = ("in range at half the step" if half.diverged_at is None else
-               f"at half the step it diverges at {half.diverged_at:g} s")
-    ratio = (f"stiffness ratio {res.stiffness_before:.3g} before the blow-up against the "
-             f"step's bound {res.stiffness_bound:.3g} ({res.stiffness:.3g} at the blow-up "
-             "itself)") if res.stiffness_before is not None else "no weights"
-    if moved or res.numerics()["limited_by"] == "integrator":
-        hint = "; a smaller --dt" + ("" if res.weight_step == "exact" or res.weight_step ==
-                                     "none" else " or --weight-step exact")
-        return f"NUMERICAL: {at_half}; {ratio}{hint}"
-    return f"the loop's, not the integrator's: {at_half}, and {ratio}"
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
@@ -352,12 +331,9 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             print(f"note: the margin runs' command was {note}", file=sys.stderr)
     open_rows = [r for r in rows if r.get("status") not in (None, "margin")]
     for r in open_rows:
-        if r["status"] == "stable up to the cap":
-            what = "no margin: stable up to the cap tau_max"
-        elif r["status"] == "unstable without delay":
-            what = f"no margin: unstable without delay ({r['verdict_at_upper']})"
-        else:
-            what = f"no margin: undecided at {r['upper_s']:g} s ({r['verdict_at_upper']})"
+        what = "no margin: " + {"stable up to the cap": "stable up to the cap tau_max",
+                                "unstable without delay": "unstable without delay"}.get(
+            r["status"], f"undecided at {r['upper_s']:g} s") + f" ({r['verdict_at_upper']})"
         print(f"note: {r['law']} at gamma {r['gamma']:g}: {what}", file=sys.stderr)
     return 0
 
