@@ -103,3 +103,44 @@ def test_the_command_line_says_which_evidence_decided(capsys):
                  "--dt", "0.01", "--tf", "5", "--weight-step", "coupled"]) == 0
     out = capsys.readouterr().out
     assert "NUMERICAL: in range at half the step" in out
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="gcc not installed")
+def test_a_transient_that_grows_and_then_decays_is_stable_in_a_gain_limit():
+    # MRAC on the damaged GTM at Gamma = 32 without delay: its 6-7 rad/s mode grows for
+    # about 90 s and then decays. The margin scenario's cap (3 x 30 s) reads the growth as
+    # instability; the gain limit's (10 x) sees the decay, and says when the peak was
+    from oc_mod.analysis.gain_limit import GAIN_LIMIT_CAP
+    from oc_mod.analysis.probe import LoopProbe
+
+    gtm = oc_mod.gtm_loop()
+    short = LoopProbe(gtm, MRAC(32.0)).run_at(0.0, 0.005)
+    long = LoopProbe(gtm, MRAC(32.0), cap=GAIN_LIMIT_CAP).run_at(0.0, 0.005)
+    assert short.stable is False and short.reason == "growing oscillation"
+    assert long.stable is True and long.reason == "decays" and long.horizon > 90.0
+    assert 60.0 < long.peak_at < long.horizon
+    # independently: the tracking error of one run to the decided horizon, in 15 s windows
+    res = oc_mod.simulate(gtm, MRAC(32.0), tf=long.horizon,
+                          command=LoopProbe(gtm, MRAC(32.0)).command[0])
+    e, _ = res.tracking_channels()
+    win = [float(np.sqrt(np.mean(e[:, (res.t >= a) & (res.t < a + 15.0)] ** 2)))
+           for a in np.arange(15.0, long.horizon - 14.9, 15.0)]
+    k = int(np.argmax(win))
+    assert 0 < k < len(win) - 1 and win[-1] < 0.2 * win[k]  # grew, then fell
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="gcc not installed")
+def test_gain_limit_rows_carry_a_margin_rows_evidence_and_say_what_they_mean():
+    g = gain_limit(oc_mod.rohrs_loop("step"), MRAC(1.0), kind="stability", gamma_cap=64.0,
+                   rel_resolution=0.1).to_dict()
+    m = oc_mod.delay_margin(oc_mod.rohrs_loop("step"), MRAC(1.0), resolution=4e-3).to_dict()
+    for row in (g, m):
+        for key in ("verdict_at_lower", "rate_at_lower", "horizon_at_lower",
+                    "verdict_at_upper", "rate_at_upper", "horizon_at_upper",
+                    "amplitude_at_upper", "frequency_at_upper", "peak_time_at_lower",
+                    "meaning"):
+            assert key in row, key
+    assert g["status"] == "limit" and g["verdict_at_lower"] is not None
+    assert f"within {g['horizon_at_lower']:g} s" in g["meaning"]
+    assert m["meaning"].startswith(f"stable with {m['lower_s']:g} s beyond the loop's own 0 s")
+    assert f"by {m['horizon_at_upper']:g} s" in m["meaning"]

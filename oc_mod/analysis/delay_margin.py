@@ -25,7 +25,7 @@ from oc_mod.analysis.delay_search import (
     search_margin,
 )
 from oc_mod.analysis.probe import LoopProbe, QuietAfter, margin_command, saturated
-from oc_mod.analysis.stability import Verdict
+from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
@@ -146,24 +146,32 @@ class Margin:
         row: dict[str, Any] = {"loop": self.loop, **self.law.fields(),
                                "loop_delay_s": self.loop_delay_s}
         lo, hi = r.at_lower, r.at_upper
+        ev = evidence_fields(lo, hi)
+        said_lo, said_hi = ev.pop("said_at_lower"), ev.pop("said_at_upper")
         row.update(status=r.status, tdm_s=r.tdm_s, lower_s=r.lower_s, upper_s=r.upper_s,
-                   resolution_s=r.resolution, evaluations=r.evaluations,
-                   verdict_at_lower=lo.reason if lo else None,
-                   rate_at_lower=lo.growth_rate if lo else None,
-                   horizon_at_lower=lo.horizon if lo else None,
-                   verdict_at_upper=r.verdict_at_upper or None,
-                   rate_at_upper=hi.growth_rate if hi else None,
-                   horizon_at_upper=hi.horizon if hi else None,
-                   offset_at_lower=lo.offset if lo else None,
-                   amplitude_at_upper=hi.amplitude if hi and not hi.stable else None,
-                   frequency_at_upper=hi.frequency if hi and not hi.stable else None,
-                   rate_tolerance=next((v.tolerance for v in (hi, lo) if v), None),
+                   resolution_s=r.resolution, evaluations=r.evaluations, **ev)
+        row["verdict_at_upper"] = r.verdict_at_upper or None
+        row.update(rate_tolerance=next((v.tolerance for v in (hi, lo) if v), None),
                    limited_by=r.limited_by, stiffness_ratio=r.stiffness,
                    scenario=self.scenario, weight_step=self.weight_step, dt=self.dt,
-                   backend=self.backend)
+                   backend=self.backend,
+                   meaning=_meaning(r, self.loop_delay_s, said_lo, said_hi))
         # a number not measured is None (NaN never compares equal, and JSON has none)
         return {k: None if isinstance(v, float) and math.isnan(v) else v
                 for k, v in row.items()}
+
+
+def _meaning(r: TDMResult, own: float, said_lo: str | None, said_hi: str | None) -> str:
+    """What a margin row's verdicts say, with the horizons they were decided on."""
+    lo = f"{r.lower_s:g} s beyond the loop's own {own:g} s" if r.lower_s is not None else ""
+    if r.status == "margin":
+        return f"stable with {lo} ({said_lo}); not with {r.upper_s:g} s ({said_hi})"
+    if r.status == "unstable without delay":
+        return f"unstable without delay ({said_hi})"
+    if r.status == "stable up to the cap":
+        return f"stable with every delay up to {lo} ({said_lo})"
+    return f"undecided at {r.upper_s:g} s ({said_hi})" + (
+        f"; stable with {lo} ({said_lo})" if lo else "")
 
 
 def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | None = None,

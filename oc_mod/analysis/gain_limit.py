@@ -37,7 +37,7 @@ import numpy as np
 
 from oc_mod.analysis.delay_margin import LoopProbe
 from oc_mod.analysis.search import bracket_bisect, drive
-from oc_mod.analysis.stability import Verdict
+from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
@@ -50,11 +50,18 @@ if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
     from oc_mod.sim.result import SimulationResult
 
-__all__ = ["CRITERIA", "GainCriterion", "GainLimit", "gain_limit", "gain_limit_row",
-           "hf_oscillation_ratio"]
+__all__ = ["CRITERIA", "GAIN_LIMIT_CAP", "PER_OCTAVE", "GainCriterion", "GainLimit",
+           "gain_limit", "gain_limit_row", "hf_oscillation_ratio"]
 
 #: The gain limit's criteria (see the module text).
 CRITERIA = ("stability", "oscillation")
+#: How far a gain limit's stability run is extended while its verdict is undecided, as a
+#: multiple of the scenario's horizon (a margin's runs stop at the scenario's ``cap``):
+#: transient growth that turns into decay within it is stability.
+GAIN_LIMIT_CAP = 10.0
+#: The gains below a gain limit that must pass too: this many per doubling, from the first
+#: gain tried up to the answer.
+PER_OCTAVE = 4
 
 
 def hf_oscillation_ratio(res: SimulationResult, cutoff: float) -> float:
@@ -171,6 +178,9 @@ class GainLimit:
     searched_up_to: float = math.inf
     criterion: str = "oscillation"
     status: str = "limit"
+    # evidence, not identity (its rates may be NaN, which never compares equal)
+    at_lower: Verdict | None = field(default=None, compare=False)
+    at_upper: Verdict | None = field(default=None, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """The limit as a JSON row (:func:`gain_limit_row`).
@@ -201,11 +211,13 @@ class _Run:
     def at(self, gamma: float, dt: float) -> Verdict:
         self.runs += 1
         law = self.law.with_gamma(gamma)
-        if self.criterion.kind == "stability":
-            return LoopProbe(self.loop, law, numerics=self.numerics.with_(dt=dt)
-                             ).run_at(0.0, dt)
+        if self.criterion.kind == "stability":  # growth may turn into decay late
+            return LoopProbe(self.loop, law, numerics=self.numerics.with_(dt=dt),
+                             cap=GAIN_LIMIT_CAP).run_at(0.0, dt)
         res = simulate(self.loop, law, tf=self.tf, numerics=self.numerics.with_(dt=dt))
-        facts: dict[str, Any] = {"stiffness": res.stiffness, "bound": res.stiffness_bound, "dt": dt}
+        ratio = res.stiffness if res.stiffness_before is None else res.stiffness_before
+        facts: dict[str, Any] = {"stiffness": ratio, "bound": res.stiffness_bound,
+                                 "dt": dt, "horizon": self.tf}  # before a blow-up, not at it
         if not res.stable:
             return Verdict(False, math.nan, f"diverged at {res.diverged_at:g} s "
                            f"({res.divergence_reason})", **facts)
@@ -233,10 +245,13 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
 
     The limit is bracketed by doubling and bisected in ``log Gamma``; a failure near the
     step's stability bound is confirmed at smaller steps before it counts
-    (:func:`oc_mod.sim.stiffness.confirm`). The answer is then confirmed from below:
+    (:func:`oc_mod.sim.stiffness.confirm`). The answer is then confirmed from below: every
+    gain of a grid of :data:`PER_OCTAVE` per doubling from ``gamma_start`` and
     ``confirm_points`` gains log-spaced over ``[gamma_max / 2, gamma_max)`` must pass too;
-    a failure among them restarts the bisection below it, so an isolated passing point
-    above a failure is never the answer.
+    the lowest failure among them restarts the bisection below it, so the answer is the
+    first loss from below, never a passing point above a failing band. Under
+    ``"stability"`` a run is extended while undecided up to :data:`GAIN_LIMIT_CAP` times
+    the scenario's horizon: transient growth that turns into decay is stability.
 
     Parameters
     ----------
@@ -298,9 +313,15 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
             r = drive(search, run)
             if r.lo is None or not math.isfinite(r.hi):
                 break
-            below = [g for g in r.lo * 2.0 ** (-np.arange(1, confirm_points + 1)
-                                               / confirm_points)
-                     if g >= gamma_start and g not in run.verdicts]
+            # every gain below the answer on a grid of PER_OCTAVE a doubling from
+            # gamma_start, and the confirm_points just below it, from the lowest up: the
+            # limit is the first loss of the criterion from below, not a transition that
+            # doubling happened to bracket above a band that fails (MRAC on the GTM)
+            grid = gamma_start * 2.0 ** (np.arange(1, PER_OCTAVE * math.log2(
+                r.lo / gamma_start) + 1e-9) / PER_OCTAVE)
+            near = r.lo * 2.0 ** (-np.arange(1, confirm_points + 1) / confirm_points)
+            below = sorted(g for g in {*grid.tolist(), *near.tolist()}
+                           if gamma_start <= g < r.lo and g not in run.verdicts)
             failed = next((g for g in below if not run(g)[0]), None)
             if failed is None:
                 break
@@ -313,9 +334,11 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
                 break
     except _UndecidedError as und:
         v = run.verdicts[und.gamma]
+        passed = [g for g, w in run.verdicts.items() if w.stable and g < und.gamma]
         return GainLimit(law, dt, method, None, und.gamma, v.evidence(), run.runs, b,
                          weight_step, _limited_by(v), v.stiffness, gamma_cap,
-                         criterion.kind, "undecided")
+                         criterion.kind, "undecided",
+                         run.verdicts[max(passed)] if passed else None, v)
     none_found = r.lo is not None and not math.isfinite(r.hi)
     at = run.verdicts.get(r.lo if none_found else r.hi)
     # failing at the lowest gain tried is no limit at all, not a limit of 0
@@ -324,7 +347,8 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     return GainLimit(law, dt, method, None if none_found else r.lo,
                      r.hi, r.why, run.runs, b, weight_step, _limited_by(at),
                      at.stiffness if at is not None else 0.0, gamma_cap, criterion.kind,
-                     status)
+                     status, None if r.lo is None else run.verdicts.get(r.lo),
+                     run.verdicts.get(r.hi))
 
 
 def _limited_by(v: Verdict | None) -> str:
@@ -348,10 +372,22 @@ def gain_limit_row(g: GainLimit) -> dict[str, Any]:
     """
     fields = g.law.fields()
     del fields["gamma"]  # searched for, not given: gamma_max
-    return {**fields, "criterion": g.criterion, "status": g.status,
-            "gamma_max": g.gamma_max,
-            "gamma_fail": g.gamma_fail if math.isfinite(g.gamma_fail) else None,
-            "reason": g.reason or None, "limited_by": g.limited_by,
-            "stiffness_ratio": g.stiffness, "searched_up_to": g.searched_up_to,
-            "evaluations": g.evaluations, "dt": g.dt, "method": g.method,
-            "weight_step": g.weight_step, "backend": g.backend}
+    ev = evidence_fields(g.at_lower, g.at_upper)  # the evidence a margin row carries
+    said_lo, said_hi = ev.pop("said_at_lower"), ev.pop("said_at_upper")
+    fail = g.gamma_fail if math.isfinite(g.gamma_fail) else None
+    meaning = {
+        "limit": f"passes at Gamma = {g.gamma_max or 0:.4g} ({said_lo}); fails at "
+                 f"{g.gamma_fail:.4g} ({said_hi})",
+        "none up to the cap": f"passes at every gain tried up to {g.searched_up_to:.4g} "
+                              f"({said_lo})",
+        "unstable at every gain tried": f"fails already at the lowest gain tried, "
+                                        f"{g.gamma_fail:.4g} ({said_hi})",
+    }.get(g.status, f"undecided at Gamma = {g.gamma_fail:.4g} ({said_hi})")
+    row = {**fields, "criterion": g.criterion, "status": g.status,
+           "gamma_max": g.gamma_max, "gamma_fail": fail,
+           "reason": g.reason or None, "limited_by": g.limited_by,
+           "stiffness_ratio": g.stiffness, "searched_up_to": g.searched_up_to,
+           "evaluations": g.evaluations, "dt": g.dt, "method": g.method,
+           "weight_step": g.weight_step, "backend": g.backend, **ev, "meaning": meaning}
+    # a number not measured is None (NaN never compares equal, and JSON has none)
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}

@@ -52,12 +52,16 @@ class LoopProbe:
         delay and step of a search).
     tf : float, optional
         Horizon instead of the scenario's.
+    cap : float, optional
+        The longest horizon an undecided run is extended to, as a multiple of the
+        scenario's, instead of the scenario's ``cap`` (gain limits look further).
     """
 
     loop: AdaptiveLoop
     law: Law | None = None
     numerics: Numerics = field(default_factory=Numerics)
     tf: float | None = None
+    cap: float | None = None
 
     def __post_init__(self) -> None:
         check_loop(self.loop)
@@ -76,8 +80,8 @@ class LoopProbe:
     @property
     def criterion(self) -> OscillationCriterion:
         """The instability test of the scenario."""
-        rb = self.loop.robustness
-        return OscillationCriterion.of(rb)
+        crit = OscillationCriterion.of(self.loop.robustness)
+        return crit if self.cap is None else replace(crit, cap=self.cap)
 
     @property
     def command(self) -> tuple[CommandLike, str]:
@@ -237,7 +241,9 @@ class LoopProbe:
         final = res.tf >= crit.horizons(tf0)[-1] - 1e-9
         v = crit.assess(res.t, err, res.tf, res.diverged_at, saturated(res, loop),
                         final=final, quiet_from=tf0 - crit.tail)
-        return replace(v, stiffness=res.stiffness, bound=res.stiffness_bound, dt=res.dt)
+        # a divergence's evidence is the ratio before its blow-up, not at it (divergence.py)
+        ratio = res.stiffness if res.stiffness_before is None else res.stiffness_before
+        return replace(v, stiffness=ratio, bound=res.stiffness_bound, dt=res.dt)
 
 
 class QuietAfter:

@@ -46,97 +46,18 @@ turn into growth after 50 s). Where the evidence cannot decide, the verdict says
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from oc_mod.analysis.verdict import Verdict, evidence_fields
 from oc_mod.loops.parts import Robustness
 from oc_mod.memo import cached
-from oc_mod.sim.stiffness import NEAR
 from oc_mod.validation import check_positive
 
-__all__ = ["OscillationCriterion", "Verdict", "envelope_growth_rate"]
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """Outcome of :meth:`OscillationCriterion.assess`, with its evidence.
-
-    Attributes
-    ----------
-    stable : bool or None
-        The verdict (``None``: undecided).
-    growth_rate : float
-        The envelope's rate between the windows judged, 1/s (``nan`` when not computed).
-    reason : str
-        ``"settled"``, ``"decays"``, ``"diverged"``, ``"growing oscillation"``,
-        ``"saturated oscillation"``, ``"sustained oscillation"`` or ``"undecided"``, or a
-        gain-limit test's words.
-    stiffness : float
-        The run's largest stiffness ratio (:mod:`oc_mod.sim.stiffness`), 0 when unknown.
-    bound : float
-        The step's stability bound on that ratio (0 when unknown).
-    dt : float
-        The step of the run that gave the verdict, s (``nan`` when unknown).
-    limited_by : str
-        ``"loop"``, or ``"integrator"`` when the verdict's run came within a factor two of
-        its step's stability bound (a failure: down to the smallest step tried) or passed
-        it (see :func:`oc_mod.sim.stiffness.confirm`).
-    horizon : float
-        The horizon of the run that decided, s (``nan`` when unknown).
-    amplitude : float
-        Largest envelope in the last window (``nan`` when not computed).
-    frequency : float
-        Oscillation frequency in the last window, rad/s (from the zero crossings of its
-        largest channel; ``nan`` when not computed).
-    tolerance : float
-        The ``rho_tol`` the rate was compared with, 1/s.
-    window : tuple of float
-        ``(start, end)`` of the span judged, s.
-    offset : float
-        Norm of the constant the tracking error holds in the last window, in its units
-        (``nan`` when not computed): a run that settles to it is stable.
-    """
-
-    stable: bool | None
-    growth_rate: float
-    reason: str
-    stiffness: float = 0.0
-    bound: float = 0.0
-    dt: float = float("nan")
-    limited_by: str = "loop"
-    horizon: float = float("nan")
-    amplitude: float = float("nan")
-    frequency: float = float("nan")
-    tolerance: float = float("nan")
-    window: tuple[float, float] = field(default=(float("nan"), float("nan")))
-    offset: float = float("nan")
-
-    @property
-    def near_bound(self) -> bool:
-        """Whether the run came within a factor two of its step's stability bound."""
-        return self.bound > 0 and self.stiffness >= NEAR * self.bound
-
-    @property
-    def past_bound(self) -> bool:
-        """Whether the run's stiffness ratio exceeded its step's stability bound."""
-        return self.bound > 0 and self.stiffness > self.bound
-
-    def evidence(self) -> str:
-        """One line: what was measured, over which window, against which threshold."""
-        parts = [self.reason]
-        if math.isfinite(self.growth_rate):
-            parts.append(f"rate {self.growth_rate:+.3g} /s against +-{self.tolerance:.3g}")
-        if math.isfinite(self.window[0]):
-            parts.append(f"over {self.window[0]:g}-{self.window[1]:g} s")
-        if math.isfinite(self.offset) and self.reason == "settles to an offset":
-            parts.append(f"offset {self.offset:.3g}")
-        if math.isfinite(self.amplitude) and not self.stable:
-            parts.append(f"amplitude {self.amplitude:.3g}")
-            if math.isfinite(self.frequency):
-                parts.append(f"{self.frequency:.3g} rad/s")
-        return ", ".join(parts)
+__all__ = ["OscillationCriterion", "Verdict", "envelope_growth_rate", "evidence_fields"]
+# Verdict and evidence_fields live in oc_mod.analysis.verdict (re-exported here)
 
 
 def envelope_growth_rate(t: np.ndarray, a: np.ndarray, floor: float) -> float:
@@ -327,7 +248,9 @@ class OscillationCriterion:
             cyc.append(bool(np.any(late)) and (np.count_nonzero(np.diff(late) == 1) >= 2
                                                or float(np.max(amp)) > self.settle_ratio * peak))
         tol = self.tolerance(half)
+        k_peak = int(np.argmax(rms))  # the transient's largest window and when it was
         ev: dict[str, Any] = {"horizon": tf, "amplitude": float(np.max(amp)),
+                              "peak": rms[k_peak], "peak_at": q0 + (k_peak + 0.5) * half,
                               "frequency": _frequency(tt, E), "tolerance": tol,
                               "window": (q0 + max(n_w - 3, 0) * half, tf)}
         if ev["amplitude"] < self.floor:

@@ -329,12 +329,10 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             "built")})
         for note in built:
             print(f"note: the margin runs' command was {note}", file=sys.stderr)
-    open_rows = [r for r in rows if r.get("status") not in (None, "margin")]
-    for r in open_rows:
-        what = "no margin: " + {"stable up to the cap": "stable up to the cap tau_max",
-                                "unstable without delay": "unstable without delay"}.get(
-            r["status"], f"undecided at {r['upper_s']:g} s") + f" ({r['verdict_at_upper']})"
-        print(f"note: {r['law']} at gamma {r['gamma']:g}: {what}", file=sys.stderr)
+    for r in (r for r in rows if r.get("status") not in (None, "margin")):
+        what = {"undecided": f"undecided at {r['upper_s']:g} s"}.get(r["status"], r["status"])
+        print(f"note: {r['law']} at gamma {r['gamma']:g}: no margin: {what} ({r['meaning']})",
+              file=sys.stderr)
     return 0
 
 
@@ -355,8 +353,7 @@ def _cmd_gain_limit(args: argparse.Namespace) -> int:
     if r.status == "undecided":
         print(f"{head} undecided at {r.gamma_fail:.4g} ({r.reason}); no limit claimed")
     elif r.status == "unstable at every gain tried":
-        print(f"{head} unstable at every gain tried: the lowest, {r.gamma_fail:.4g}, fails "
-              f"({r.reason}); no limit claimed")
+        print(f"{head} {r.status}: the lowest, {r.gamma_fail:.4g}, fails ({r.reason})")
     elif r.gamma_max is None:
         print(f"{head} no limit up to {r.searched_up_to:.4g} (at the largest gain: limited "
               f"by the {r.limited_by}, stiffness ratio {r.stiffness:.3g})")
