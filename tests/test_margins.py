@@ -38,7 +38,10 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
         assert r["verdict_at_upper"] in ("growing oscillation", "saturated oscillation",
                                          "sustained oscillation", "diverged")
         assert r["horizon_at_lower"] >= 35.0 and r["limited_by"] == "loop"
-        c = check_margin(TDMTask(GTM, OCM(gamma, r["nu"])).probe(), r, factor=3.0)
+        # judged at the step the answer held at half of (the row's dt)
+        c = check_margin(TDMTask(GTM, OCM(gamma, r["nu"]), numerics=Numerics(dt=r["dt"]))
+                         .probe(), r, factor=3.0)
+        assert r["step_converged"] is True and r["tdm_half_step_s"] is not None
         assert c["agrees"], (r["nu"], c)
     assert rows[-1]["tdm_s"] > rows[0]["tdm_s"]  # Fig. 16: the margin grows with nu
     if gamma >= 1e4:
@@ -53,8 +56,11 @@ def test_fig16_margins_agree_with_runs_three_times_longer(gamma):
 @needs_cc
 def test_gtm_margin_at_a_large_gain_tends_to_the_linear_theory_as_the_step_shrinks():
     lin = fast_limit_margin(GTM, 0.9).tau  # 0.15617 s
+    # the search's answer at each step asked for (the row's first step tried; the row
+    # reports the answer that held at half its step)
     margins = [tdm_task(TDMTask(GTM, OCM(1e5, 0.9), numerics=Numerics(dt=dt),
-                                resolution=5e-4))["tdm_s"] for dt in (0.005, 0.0025, 0.00125)]
+                                resolution=5e-4))["steps_tried"][0][1]
+               for dt in (0.005, 0.0025, 0.00125)]
     # measured 0.15344, 0.15469, 0.15531 s: the gap halves with the step (first order, the
     # delay's sampling), and the extrapolation to dt = 0 lands on the theory
     assert margins[0] < margins[1] < margins[2] <= lin + 5e-4
@@ -123,6 +129,7 @@ def test_gain_limits_state_their_criterion_and_both_hold_from_long_runs():
     # oscillation), a different and lower number than the oscillation threshold's
     assert 20.0 < stab.gamma_max < osc.gamma_max
     assert stab.gamma_fail / stab.gamma_max - 1 <= 0.01
+    assert osc.step_converged is True and stab.step_converged is True  # at 2.5 ms too
     # independently: the run below the limit decays over three horizons, the one at the
     # failing gain does not
     below = long_run(LoopProbe(GTM, MRAC(0.98 * stab.gamma_max)), 0.0)

@@ -144,8 +144,14 @@ def test_gain_limits_are_the_loops_at_either_step():
         assert ocm.gamma_max is None and ocm.searched_up_to == 1e7 and ocm.limited_by == "loop"
         assert ocm.stiffness < 1.0  # half the exact step's bound
     coupled = gain_limit(GTM, OCM(), numerics=Numerics(weight_step="coupled", dt=0.01))
-    assert coupled.limited_by == "integrator" and coupled.gamma_max > 1e4
-    assert coupled.stiffness > 2.785  # RK4's bound, passed at the failing gain
+    # RK4's limit, not the loop's: it moves with the step (20019 at 10 ms, 39821 at 5 ms),
+    # so no limit is claimed; the ratio before the blow-up is within a factor two of RK4's
+    # bound 2.785 at both steps
+    assert coupled.status == "undecided" and coupled.gamma_max is None
+    assert coupled.limited_by == "integrator" and coupled.step_converged is False
+    (h1, g1, _), (h2, g2, _) = coupled.steps
+    assert (h1, h2) == (0.01, 0.005) and g2 / g1 == pytest.approx(2.0, rel=0.02)
+    assert coupled.stiffness > 0.5 * 2.785 and "not converged in the step" in coupled.reason
 
 
 def test_gain_limit_confirms_below_its_answer(monkeypatch):

@@ -141,6 +141,45 @@ def test_gain_limit_rows_carry_a_margin_rows_evidence_and_say_what_they_mean():
                     "meaning"):
             assert key in row, key
     assert g["status"] == "limit" and g["verdict_at_lower"] is not None
+    # the limit holds at half its step: both ends judged again there
+    assert g["step_converged"] is True and g["gamma_max_half_step"] == g["gamma_max"]
+    assert [s[0] for s in g["steps_tried"]] == [g["dt"], g["dt"] / 2]
     assert f"within {g['horizon_at_lower']:g} s" in g["meaning"]
     assert m["meaning"].startswith(f"stable with {m['lower_s']:g} s beyond the loop's own 0 s")
     assert f"by {m['horizon_at_upper']:g} s" in m["meaning"]
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="gcc not installed")
+def test_the_gtm_margin_at_a_large_gain_is_the_one_that_holds_at_half_the_step():
+    # OCM, Gamma = 1e5, nu = 0.1: 0.0181 s at dt = 5 ms, which moves at 2.5 ms; the answer
+    # reported is 2.5 ms's, which holds at 1.25 ms, and a whole search at a quarter of the
+    # step (1.25 ms) finds it too
+    from oc_mod.analysis.delay_margin import TDMTask
+    from oc_mod.analysis.delay_search import search_margin
+
+    row = oc_mod.tdm_curve(oc_mod.gtm_loop(), OCM(1e5), [0.1], executor="lockstep",
+                           progress=False)[0]
+    assert row["steps_tried"][0][:2] == [0.005, pytest.approx(0.0181, abs=6e-4)]
+    assert row["step_converged"] is True and row["dt"] == 0.0025
+    assert abs(row["tdm_half_step_s"] - row["tdm_s"]) <= row["resolution_s"] + 1e-12
+    quarter = search_margin(TDMTask(oc_mod.gtm_loop(), OCM(1e5, 0.1),
+                                    numerics=Numerics(dt=0.00125)).probe(), resolution=1e-3)
+    assert quarter.status == "margin"
+    assert abs(quarter.tdm_s - row["tdm_s"]) <= 1e-3 + 1e-12
+
+
+def test_an_answer_that_moves_at_every_halving_is_undecided():
+    from oc_mod.analysis.delay_search import TDMResult, converge_in_step
+
+    def margin(tau):
+        return TDMResult(tau, tau + 1e-3, 1e-3, 5, "growing oscillation", lower_s=tau)
+
+    # each halving moves the answer by 5 ms: no step is trusted
+    answers = {0.01: 0.10, 0.005: 0.105, 0.0025: 0.11, 0.00125: 0.115}
+    got = converge_in_step([margin(0.10)], 0.01,
+                           lambda ids, prev, h: [margin(answers[h]) for _ in ids])[0]
+    assert got.converged is False and got.result.status == "undecided"
+    assert got.result.tdm_s is None and "not converged in the step" in got.result.verdict_at_upper
+    held = converge_in_step([margin(0.10)], 0.01,
+                            lambda ids, prev, h: [margin(0.1005) for _ in ids])[0]
+    assert held.converged is True and held.result.tdm_s == 0.10 and held.dt == 0.01

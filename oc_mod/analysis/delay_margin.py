@@ -19,12 +19,16 @@ from typing import TYPE_CHECKING, Any
 
 from oc_mod._progress import progress_bar
 from oc_mod.analysis.delay_search import (
+    InStep,
     TDMResult,
+    confirm_search,
+    converge_in_step,
     delay_search,
     lockstep_delay_margins,
     search_margin,
 )
 from oc_mod.analysis.probe import LoopProbe, QuietAfter, margin_command, saturated
+from oc_mod.analysis.search import drive
 from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
@@ -86,10 +90,11 @@ class TDMTask:
         """Where the runs run (``auto`` unless the numerics say)."""
         return self.numerics.backend_or("auto")
 
-    def probe(self, backend: str | None = None) -> LoopProbe:
-        """The probe of this task (``backend`` instead of the task's)."""
+    def probe(self, backend: str | None = None, dt: float | None = None) -> LoopProbe:
+        """The probe of this task (``backend`` and ``dt`` instead of the task's)."""
         nm = self.numerics if backend is None else self.numerics.with_(backend=backend)
-        return LoopProbe(self.loop, self.law, numerics=nm, tf=self.tf)
+        return LoopProbe(self.loop, self.law, numerics=nm if dt is None else nm.with_(dt=dt),
+                         tf=self.tf)
 
 
 @dataclass(frozen=True)
@@ -114,6 +119,9 @@ class Margin:
     loop_delay_s : float
         The loop's own delay, s: every run carried it, and ``tdm_s`` is the delay tolerated
         beyond it.
+    in_step : InStep or None
+        The answer checked at half its step (:func:`~oc_mod.analysis.delay_search.
+        converge_in_step`): ``dt`` is the step of the answer reported.
     """
 
     loop: str
@@ -124,6 +132,7 @@ class Margin:
     weight_step: str
     backend: str
     loop_delay_s: float = 0.0
+    in_step: InStep | None = field(default=None, compare=False)
 
     @property
     def tdm_s(self) -> float | None:
@@ -156,6 +165,10 @@ class Margin:
                    scenario=self.scenario, weight_step=self.weight_step, dt=self.dt,
                    backend=self.backend,
                    meaning=_meaning(r, self.loop_delay_s, said_lo, said_hi))
+        st = self.in_step  # the answer at half its step
+        row.update(tdm_half_step_s=st.half.tdm_s if st and st.half else None,
+                   step_converged=st.converged if st else None,
+                   steps_tried=[[h, a.tdm_s, a.status] for h, a in st.steps] if st else None)
         # a number not measured is None (NaN never compares equal, and JSON has none)
         return {k: None if isinstance(v, float) and math.isnan(v) else v
                 for k, v in row.items()}
@@ -210,12 +223,20 @@ def _margin(task: TDMTask) -> Margin:
     backend = resolve_backend(task.backend)
     probe = task.probe(backend)
     r = search_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
-    return _wrap(task, r, backend, probe)
+
+    def confirm_many(ids: list[int], prev: list[TDMResult], h: float) -> list[TDMResult]:
+        at_h = task.probe(backend, dt=h)
+        return [drive(confirm_search(p, resolution=task.resolution, tau_max=task.tau_max),
+                      at_h) for p in prev]
+
+    step = converge_in_step([r], probe.scenario[0], confirm_many)[0]
+    return _wrap(task, step, backend, probe)
 
 
-def _wrap(task: TDMTask, r: TDMResult, backend: str, probe: LoopProbe) -> Margin:
-    return Margin(probe.loop.name, task.law, r, probe.command[1], probe.scenario[0],
-                  probe.numerics.weight_step, backend, loop_delay_s=probe.loop.delay)
+def _wrap(task: TDMTask, step: InStep, backend: str, probe: LoopProbe) -> Margin:
+    return Margin(probe.loop.name, task.law, step.result, probe.command[1], step.dt,
+                  probe.numerics.weight_step, backend, loop_delay_s=probe.loop.delay,
+                  in_step=step)
 
 
 def tdm_task(task: TDMTask) -> dict[str, Any]:
@@ -307,6 +328,16 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
 
     with progress_bar(len(tasks), f"TDM {tasks[0].law.name} (lock-step)", progress) as bar:
         results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
-    return [_wrap(t, r, "batch", p).to_dict()
-            for t, r, p in zip(tasks, results, probes, strict=True)]
+
+    def confirm_many(ids: list[int], prev: list[TDMResult], h: float) -> list[TDMResult]:
+        # the same searches continued at half the step, lock-step again
+        at_h = [tasks[i].probe("compiled", dt=h) for i in ids]
+        again = [confirm_search(p, resolution=tasks[i].resolution, tau_max=tasks[i].tau_max)
+                 for i, p in zip(ids, prev, strict=True)]
+        return lockstep_delay_margins(again, lambda js, taus: at_h[0].many(
+            [at_h[j].law for j in js], taus, threads=threads, width=width))
+
+    steps = converge_in_step(results, probes[0].scenario[0], confirm_many)
+    return [_wrap(t, st, "batch", p).to_dict()
+            for t, st, p in zip(tasks, steps, probes, strict=True)]
 

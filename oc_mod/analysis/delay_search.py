@@ -12,7 +12,8 @@ from oc_mod.analysis.search import Bracket, bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict
 from oc_mod.validation import check_positive
 
-__all__ = ["STATUSES", "TDMResult", "delay_search", "lockstep_delay_margins", "search_margin"]
+__all__ = ["STATUSES", "InStep", "TDMResult", "confirm_search", "converge_in_step",
+           "delay_search", "lockstep_delay_margins", "search_margin"]
 
 
 #: What a margin search ended in.
@@ -132,6 +133,53 @@ def _verdicts(search: Generator[float, tuple[bool, str], Bracket], resolution: f
                          at_lo, at_hi)
 
 
+def confirm_search(prev: TDMResult, *, resolution: float = 1e-3, tau_max: float = 2.0,
+                   tau_start: float = 0.02) -> Generator[float, Verdict, TDMResult]:
+    """The search at a smaller step, continued from ``prev``'s answer: its bracket's ends
+    judged again; where both verdicts hold, the same bracket (two runs); otherwise the
+    whole search (:func:`delay_search`) at this step.
+
+    Parameters
+    ----------
+    prev : TDMResult
+        The answer at the larger step (an undecided one is searched for again whole).
+    resolution, tau_max, tau_start : float, optional
+        As for :func:`delay_search`.
+
+    Returns
+    -------
+    generator
+    """
+    full = delay_search(resolution=resolution, tau_max=tau_max, tau_start=tau_start)
+    return _confirmed(prev, full, resolution)
+
+
+def _confirmed(prev: TDMResult, full: Generator[float, Verdict, TDMResult],
+               resolution: float) -> Generator[float, Verdict, TDMResult]:
+    ends: list[tuple[float, bool]] = []  # (delay, the verdict it must have)
+    if prev.status == "margin" and prev.lower_s is not None:
+        ends = [(prev.lower_s, True), (prev.upper_s, False)]
+    elif prev.status == "unstable without delay":
+        ends = [(0.0, False)]
+    elif prev.status == "stable up to the cap" and prev.lower_s is not None:
+        ends = [(prev.lower_s, True)]
+    seen: list[Verdict] = []
+    for tau, want in ends:
+        v = yield tau
+        seen.append(v)
+        if v.stable is not want:  # the answer moved with the step: search again
+            return (yield from full)
+    if not ends:
+        return (yield from full)
+    lo = seen[0] if ends[0][1] else None
+    hi = seen[-1] if not ends[-1][1] else None
+    stands = hi if hi is not None else lo  # the verdict whose run limits the answer
+    return TDMResult(prev.tdm_s, prev.upper_s, resolution, len(seen),
+                     hi.reason if hi else "", _limited_by(stands),
+                     stands.stiffness if stands is not None else 0.0, prev.status,
+                     prev.lower_s, lo, hi)
+
+
 def search_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
                  tau_max: float = 2.0, tau_start: float = 0.02) -> TDMResult:
     """Bracket and bisect the largest stable delay that ``probe`` finds (any probe: the
@@ -193,3 +241,93 @@ def lockstep_delay_margins(searches: Sequence[Generator[float, Verdict, TDMResul
                 if on_done is not None:
                     on_done(i)
     return [done[i] for i in range(len(searches))]
+
+
+@dataclass(frozen=True)
+class InStep:
+    """A search's answer checked at half its step (:func:`converge_in_step`).
+
+    Attributes
+    ----------
+    result : TDMResult
+        The answer reported: the coarsest that held at half its step; ``"undecided"``
+        (``tdm_s`` None) when none did down to the finest step tried.
+    dt : float
+        The step ``result`` was found at, s.
+    half : TDMResult or None
+        The answer at half that step (None: not checked, ``result`` being undecided).
+    converged : bool or None
+        Whether the answer held at half its step (None: not checked).
+    steps : tuple of (float, TDMResult)
+        Every step tried and its answer, coarsest first.
+    """
+
+    result: TDMResult
+    dt: float
+    half: TDMResult | None
+    converged: bool | None
+    steps: tuple[tuple[float, TDMResult], ...]
+
+
+def _agree(a: TDMResult, b: TDMResult) -> bool:
+    if a.status != b.status:
+        return False
+    if a.status != "margin" or a.tdm_s is None or b.tdm_s is None:
+        return True
+    return abs(a.tdm_s - b.tdm_s) <= max(a.resolution, b.resolution) * (1 + 1e-9)
+
+
+def converge_in_step(first: Sequence[TDMResult], dt: float,
+                     confirm_many: Callable[[list[int], list[TDMResult], float],
+                                            list[TDMResult]],
+                     *, halvings: int = 3) -> list[InStep]:
+    """Check each answer at half its step, refining where it moved by more than its
+    resolution, down to ``dt / 2**halvings``.
+
+    Parameters
+    ----------
+    first : sequence of TDMResult
+        The answers at ``dt``.
+    dt : float
+        Their step, s.
+    confirm_many : callable
+        ``confirm_many(ids, previous, h)``: the answers of searches ``ids`` at step ``h``
+        continued from ``previous`` (:func:`confirm_search`), in that order.
+    halvings : int, optional
+        The most halvings of the step.
+
+    Returns
+    -------
+    list of InStep
+        In the order of ``first``.
+    """
+    chains: list[list[tuple[float, TDMResult]]] = [[(dt, r)] for r in first]
+    done: dict[int, InStep] = {i: InStep(r, dt, None, None, ((dt, r),))
+                               for i, r in enumerate(first) if r.status == "undecided"}
+    h = dt
+    for _ in range(halvings):
+        open_ = [i for i in range(len(first)) if i not in done]
+        if not open_:
+            break
+        h /= 2
+        for i, r in zip(open_, confirm_many(open_, [chains[i][-1][1] for i in open_], h),
+                        strict=True):
+            (h0, prev) = chains[i][-1]
+            chains[i].append((h, r))
+            if _agree(prev, r):
+                done[i] = InStep(prev, h0, r, True, tuple(chains[i]))
+    for i in range(len(first)):
+        if i not in done:  # moved at every halving: no answer is claimed
+            h_last, last = chains[i][-1]
+            moved = TDMResult(None, last.upper_s, last.resolution,
+                              sum(r.evaluations for _, r in chains[i]),
+                              f"not converged in the step: {_moves(chains[i])}",
+                              last.limited_by, last.stiffness, "undecided", last.lower_s,
+                              last.at_lower, last.at_upper)
+            done[i] = InStep(moved, h_last, last, False, tuple(chains[i]))
+    return [done[i] for i in range(len(first))]
+
+
+def _moves(chain: list[tuple[float, TDMResult]]) -> str:
+    return ", ".join(f"{r.tdm_s:.4g} s at dt {h:g}" if r.tdm_s is not None else
+                     f"{r.status} at dt {h:g}" for h, r in chain)

@@ -29,13 +29,15 @@ the largest passing gain found, confirmed from below (the test need not be monot
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from oc_mod.analysis.delay_margin import LoopProbe
+from oc_mod.analysis.gain_criterion import CRITERIA, GainCriterion, hf_oscillation_ratio
 from oc_mod.analysis.search import bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.errors import OcModInputError
@@ -43,18 +45,15 @@ from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.run import check_loop, simulate
-from oc_mod.sim.stiffness import confirm
+from oc_mod.sim.stiffness import HALVINGS, confirm
 from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
-    from oc_mod.sim.result import SimulationResult
 
 __all__ = ["CRITERIA", "GAIN_LIMIT_CAP", "PER_OCTAVE", "GainCriterion", "GainLimit",
            "gain_limit", "gain_limit_row", "hf_oscillation_ratio"]
 
-#: The gain limit's criteria (see the module text).
-CRITERIA = ("stability", "oscillation")
 #: How far a gain limit's stability run is extended while its verdict is undecided, as a
 #: multiple of the scenario's horizon (a margin's runs stop at the scenario's ``cap``):
 #: transient growth that turns into decay within it is stability.
@@ -62,64 +61,6 @@ GAIN_LIMIT_CAP = 10.0
 #: The gains below a gain limit that must pass too: this many per doubling, from the first
 #: gain tried up to the answer.
 PER_OCTAVE = 4
-
-
-def hf_oscillation_ratio(res: SimulationResult, cutoff: float) -> float:
-    """RMS of the tracking error above ``cutoff`` (rad/s) over the references' RMS.
-
-    Parameters
-    ----------
-    res : SimulationResult
-        A run (its loop's tracking channels are read).
-    cutoff : float
-        High-pass corner, rad/s (below the Nyquist frequency of the step).
-
-    Returns
-    -------
-    float
-    """
-    nyq = math.pi / res.dt
-    from scipy.signal import butter, sosfiltfilt  # 1 s to import: only where a share is judged
-
-    sos = butter(4, min(cutoff / nyq, 0.99), btype="high", output="sos")
-    e, ref = res.tracking_channels()
-    if e.shape[1] < 30:
-        return math.inf
-    return float(np.sqrt(np.mean(sosfiltfilt(sos, e, axis=1) ** 2))
-                 / max(np.sqrt(np.mean(ref**2)), 1e-12))
-
-
-@dataclass(frozen=True)
-class GainCriterion:
-    """Pass/fail test of one run at a gain (see the module text).
-
-    Parameters
-    ----------
-    hf_factor : float
-        High-pass corner as a multiple of the fastest reference-model mode
-        (``"oscillation"``).
-    hf_ratio : float
-        Largest admissible high-frequency RMS ratio (``"oscillation"``).
-    kind : {"oscillation", "stability"}
-        Which test.
-    """
-
-    hf_factor: float = 5.0
-    hf_ratio: float = 0.25
-    kind: str = "oscillation"
-
-    def __post_init__(self) -> None:
-        if self.kind not in CRITERIA:
-            raise OcModInputError("criterion", f"must be one of {', '.join(CRITERIA)}, got "
-                                  f"{self.kind!r}")
-
-    def describe(self) -> str:
-        """What a pass means, in words."""
-        if self.kind == "stability":
-            return ("stable without delay: the margin scenario's quiet tail decays "
-                    "(no divergence, growth or sustained oscillation)")
-        return (f"high-frequency share of the tracking error (above {self.hf_factor:g} x the "
-                f"fastest reference mode) at most {self.hf_ratio:g}, no divergence")
 
 
 @dataclass(frozen=True)
@@ -157,6 +98,14 @@ class GainLimit:
         The cap of the search.
     criterion : str
         ``"stability"`` or ``"oscillation"``.
+    half_step : GainLimit or None
+        The answer at half the step (its two ends judged again there; searched again
+        where one moved).
+    step_converged : bool or None
+        Whether the answer held at half its step (``False``: it moved at every halving
+        tried, and ``status`` is ``"undecided"``; ``None``: not checked).
+    steps : tuple of (float, float or None, str)
+        Each step tried, its ``gamma_max`` and status, coarsest first.
     status : str
         ``"limit"``, ``"none up to the cap"``, ``"unstable at every gain tried"`` (the
         lowest gain tried failed: ``gamma_max`` is ``None``, not 0) or ``"undecided"`` (a
@@ -181,6 +130,9 @@ class GainLimit:
     # evidence, not identity (its rates may be NaN, which never compares equal)
     at_lower: Verdict | None = field(default=None, compare=False)
     at_upper: Verdict | None = field(default=None, compare=False)
+    half_step: GainLimit | None = field(default=None, compare=False)
+    step_converged: bool | None = None
+    steps: tuple = ()
 
     def to_dict(self) -> dict[str, Any]:
         """The limit as a JSON row (:func:`gain_limit_row`).
@@ -243,6 +195,10 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
                confirm_points: int = 6, kind: str | None = None) -> GainLimit:
     """Largest ``Gamma`` for which ``law`` passes :class:`GainCriterion` on ``loop``.
 
+    The answer holds at half its step: its two ends are judged again at half the step, and
+    where one moved the search is run again there, down to ``dt / 2**HALVINGS``; the
+    coarsest answer that held is reported (its ``dt``), or none (``"undecided"``).
+
     The limit is bracketed by doubling and bisected in ``log Gamma``; a failure near the
     step's stability bound is confirmed at smaller steps before it counts
     (:func:`oc_mod.sim.stiffness.confirm`). The answer is then confirmed from below: every
@@ -297,12 +253,67 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     check_positive("gamma_start", gamma_start)
     check_positive("gamma_cap", gamma_cap)
     nm = as_numerics(numerics)
+    tf = loop.tf if tf is None else tf
+    at = functools.partial(_search_at, loop, law, criterion=criterion, gamma_start=gamma_start,
+                           gamma_cap=gamma_cap, rel_resolution=rel_resolution, tf=tf,
+                           confirm_points=confirm_points)
+    dt = nm.step(loop.dt)
+    first = at(nm.with_(dt=dt))
+    steps = [(dt, first)]
+    for _ in range(HALVINGS):  # the answer must hold at half its step
+        if first.status == "undecided":
+            return first
+        h0, prev = steps[-1]
+        h = h0 / 2
+        nxt = prev if _ends_hold(prev, loop, law, nm.with_(dt=h), criterion, tf) else \
+            at(nm.with_(dt=h))
+        steps.append((h, nxt))
+        if _agree(prev, nxt, rel_resolution):
+            return replace(prev, half_step=nxt, step_converged=True, steps=tuple(
+                (a, r.gamma_max, r.status) for a, r in steps))
+        if prev.limited_by == nxt.limited_by == "integrator":
+            break  # the integrator's limit at both steps, and it moved: no finer step helps
+    last = steps[-1][1]
+    tried = tuple((a, r.gamma_max, r.status) for a, r in steps)
+    return replace(last, gamma_max=None, status="undecided", half_step=last,
+                   step_converged=False, steps=tried, reason="not converged in the step: "
+                   + ", ".join(f"{g:.4g} at dt {a:g}" if g is not None else f"{st} at dt {a:g}"
+                               for a, g, st in tried))
+
+
+def _agree(a: GainLimit, b: GainLimit, rel: float) -> bool:
+    if a.status != b.status:
+        return False
+    if a.gamma_max is None or b.gamma_max is None:
+        return True
+    return abs(b.gamma_max / a.gamma_max - 1) <= rel * (1 + 1e-9)
+
+
+def _ends_hold(g: GainLimit, loop: AdaptiveLoop, law: Law, nm: Numerics,
+               criterion: GainCriterion, tf: float) -> bool:
+    """Whether the verdicts at ``g``'s two ends hold at ``nm``'s step (two runs)."""
+    cutoff = criterion.hf_factor * float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
+    run = _Run(law, nm.with_(backend=g.backend if g.backend != "batch" else "compiled"),
+               criterion, loop, tf, cutoff)
+    ends = [(g.gamma_max, True)] if g.gamma_max is not None else []
+    if g.status in ("limit", "unstable at every gain tried"):
+        ends.append((g.gamma_fail, False))
+    try:
+        return all(run(gamma)[0] is want for gamma, want in ends)
+    except _UndecidedError:
+        return False
+
+
+def _search_at(loop: AdaptiveLoop, law: Law, nm: Numerics, *, criterion: GainCriterion,
+               gamma_start: float, gamma_cap: float, rel_resolution: float, tf: float,
+               confirm_points: int) -> GainLimit:
+    """The search at ``nm``'s step (see :func:`gain_limit`)."""
     dt = nm.step(loop.dt)
     b = resolve_backend(nm.backend_or("auto"))
     method, weight_step = nm.method, nm.weight_step
     cutoff = criterion.hf_factor * float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
     run = _Run(law, nm.with_(dt=dt, backend=b), criterion, loop,
-               loop.tf if tf is None else tf, cutoff)
+               tf, cutoff)
     lo, hi = gamma_start, 2 * gamma_start
     cap = gamma_cap
     try:
@@ -388,6 +399,9 @@ def gain_limit_row(g: GainLimit) -> dict[str, Any]:
            "reason": g.reason or None, "limited_by": g.limited_by,
            "stiffness_ratio": g.stiffness, "searched_up_to": g.searched_up_to,
            "evaluations": g.evaluations, "dt": g.dt, "method": g.method,
-           "weight_step": g.weight_step, "backend": g.backend, **ev, "meaning": meaning}
+           "weight_step": g.weight_step, "backend": g.backend, **ev, "meaning": meaning,
+           "gamma_max_half_step": g.half_step.gamma_max if g.half_step else None,
+           "step_converged": g.step_converged,
+           "steps_tried": [list(t) for t in g.steps] or None}
     # a number not measured is None (NaN never compares equal, and JSON has none)
     return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
