@@ -136,8 +136,9 @@ def _verdicts(search: Generator[float, tuple[bool, str], Bracket], resolution: f
 def confirm_search(prev: TDMResult, *, resolution: float = 1e-3, tau_max: float = 2.0,
                    tau_start: float = 0.02) -> Generator[float, Verdict, TDMResult]:
     """The search at a smaller step, continued from ``prev``'s answer: its bracket's ends
-    judged again; where both verdicts hold, the same bracket (two runs); otherwise the
-    whole search (:func:`delay_search`) at this step.
+    judged again (the upper first); where both verdicts hold, the same bracket (two runs);
+    where one changed, a walk away from it by doubling strides and a bisection of the new
+    bracket; where the evidence cannot decide, the whole search (:func:`delay_search`).
 
     Parameters
     ----------
@@ -151,33 +152,94 @@ def confirm_search(prev: TDMResult, *, resolution: float = 1e-3, tau_max: float 
     generator
     """
     full = delay_search(resolution=resolution, tau_max=tau_max, tau_start=tau_start)
-    return _confirmed(prev, full, resolution)
+    return _confirmed(prev, full, resolution, tau_max)
 
 
 def _confirmed(prev: TDMResult, full: Generator[float, Verdict, TDMResult],
-               resolution: float) -> Generator[float, Verdict, TDMResult]:
-    ends: list[tuple[float, bool]] = []  # (delay, the verdict it must have)
+               resolution: float, tau_max: float = 2.0
+               ) -> Generator[float, Verdict, TDMResult]:
     if prev.status == "margin" and prev.lower_s is not None:
-        ends = [(prev.lower_s, True), (prev.upper_s, False)]
-    elif prev.status == "unstable without delay":
-        ends = [(0.0, False)]
-    elif prev.status == "stable up to the cap" and prev.lower_s is not None:
-        ends = [(prev.lower_s, True)]
-    seen: list[Verdict] = []
-    for tau, want in ends:
-        v = yield tau
-        seen.append(v)
-        if v.stable is not want:  # the answer moved with the step: search again
+        v_hi = yield prev.upper_s  # first: it usually fails early, and a pass ends the check
+        if v_hi.stable is None:
             return (yield from full)
-    if not ends:
-        return (yield from full)
-    lo = seen[0] if ends[0][1] else None
-    hi = seen[-1] if not ends[-1][1] else None
-    stands = hi if hi is not None else lo  # the verdict whose run limits the answer
-    return TDMResult(prev.tdm_s, prev.upper_s, resolution, len(seen),
-                     hi.reason if hi else "", _limited_by(stands),
-                     stands.stiffness if stands is not None else 0.0, prev.status,
-                     prev.lower_s, lo, hi)
+        if v_hi.stable:  # the margin moved up with the step: search up from there
+            return (yield from _walk(prev.upper_s, v_hi, +1, resolution, tau_max))
+        v_lo = yield prev.lower_s
+        if v_lo.stable is None:
+            return (yield from full)
+        if not v_lo.stable:  # moved down
+            return (yield from _walk(prev.lower_s, v_lo, -1, resolution, tau_max))
+        return TDMResult(prev.lower_s, prev.upper_s, resolution, 2, v_hi.reason,
+                         _limited_by(v_hi), v_hi.stiffness, "margin", prev.lower_s, v_lo, v_hi)
+    if prev.status == "unstable without delay":
+        v = yield 0.0
+        if v.stable is False:
+            return TDMResult(None, 0.0, resolution, 1, v.reason, _limited_by(v), v.stiffness,
+                             "unstable without delay", None, None, v)
+    elif prev.status == "stable up to the cap" and prev.lower_s is not None:
+        v = yield prev.lower_s
+        if v.stable:
+            return TDMResult(None, float("inf"), resolution, 1, "", _limited_by(v),
+                             v.stiffness, "stable up to the cap", prev.lower_s, v, None)
+    return (yield from full)
+
+
+def _walk(start: float, v_start: Verdict, direction: int, resolution: float, tau_max: float
+          ) -> Generator[float, Verdict, TDMResult]:
+    """From a delay whose verdict changed with the step, step away from it (doubling the
+    stride) until the verdict flips, then bisect: the new bracket near the old one."""
+    n, stride = 0, 2 * resolution
+    if direction > 0:
+        a, va, b, vb = start, v_start, start, None
+        while True:
+            if a >= tau_max:  # stable up to the cap
+                return TDMResult(None, float("inf"), resolution, n, "", _limited_by(va),
+                                 va.stiffness, "stable up to the cap", a, va, None)
+            b = min(a + stride, tau_max)
+            v = yield b
+            n += 1
+            if v.stable is None:
+                return _undecided(b, v, a, va, resolution, n)
+            if not v.stable:
+                vb = v
+                break
+            a, va, stride = b, v, 2 * stride
+    else:
+        a, va, b, vb = start, None, start, v_start
+        while True:
+            a = max(b - stride, 0.0)
+            v = yield a
+            n += 1
+            if v.stable is None:
+                return _undecided(a, v, None, None, resolution, n)
+            if v.stable:
+                va = v
+                break
+            if a == 0.0:
+                return TDMResult(None, 0.0, resolution, n, v.reason, _limited_by(v),
+                                 v.stiffness, "unstable without delay", None, None, v)
+            b, vb, stride = a, v, 2 * stride
+    while b - a > resolution:
+        m = 0.5 * (a + b)
+        if not a < m < b:
+            break
+        v = yield m
+        n += 1
+        if v.stable is None:
+            return _undecided(m, v, a, va, resolution, n)
+        if v.stable:
+            a, va = m, v
+        else:
+            b, vb = m, v
+    assert va is not None and vb is not None
+    return TDMResult(a, b, resolution, n, vb.reason, _limited_by(vb), vb.stiffness, "margin",
+                     a, va, vb)
+
+
+def _undecided(tau: float, v: Verdict, lo: float | None, v_lo: Verdict | None,
+               resolution: float, n: int) -> TDMResult:
+    return TDMResult(None, tau, resolution, n, v.reason, _limited_by(v), v.stiffness,
+                     "undecided", lo, v_lo, v)
 
 
 def search_margin(probe: Callable[[float], Verdict], *, resolution: float = 1e-3,
