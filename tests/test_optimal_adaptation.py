@@ -167,3 +167,52 @@ def test_the_adjoint_recovered_from_the_multipliers_is_15_integrated_backward():
     # measured 1.4 % and 0.7 %: the multipliers converge to (15) at first order in the grid
     assert errors[0] < 0.03
     assert errors[1] < 0.6 * errors[0]
+
+
+@pytest.fixture(scope="module")
+def wide():
+    """The fronts over the default rho (1e-6 ... 1): every effort the optimum takes."""
+    return {name: optimal_adaptation(loop, tf=10.0)
+            for name, loop in (("scalar", scalar_loop()), ("wing-rock", wing_rock_loop()))}
+
+
+def test_each_law_is_compared_at_its_own_effort_beside_mrac(wide):
+    import numpy as np
+    from scipy.interpolate import interp1d
+
+    from oc_mod import MRAC
+
+    for name, r in wide.items():
+        front = sorted((p for p in r.front if p.success), key=lambda p: p.effort)
+        lo, hi = front[0].effort, front[-1].effort
+        opt = interp1d(np.log([p.effort for p in front]), np.log([p.J_e for p in front]))
+        mrac = sorted((p for p in r.laws if isinstance(p.law, MRAC)), key=lambda p: p.effort)
+        base = interp1d(np.log([p.effort for p in mrac]), np.log([p.J_e for p in mrac]))
+        rows = r.comparison()
+        assert len(rows) == len(r.laws)
+        for row in rows:
+            e = row["effort"]
+            if not lo <= e <= hi:  # never set against the front's end
+                assert row["ratio_to_optimum"] is None and row["optimum_J_e"] is None
+                continue
+            want = row["J_e"] / float(np.exp(opt(np.log(e))))
+            assert row["ratio_to_optimum"] == pytest.approx(want, rel=1e-9)
+            if mrac[0].effort <= e <= mrac[-1].effort:
+                b = float(np.exp(base(np.log(e)))) / float(np.exp(opt(np.log(e))))
+                assert row["mrac_ratio_to_optimum"] == pytest.approx(b, rel=1e-9)
+            if row["law"] == "mrac":  # MRAC's own points: its ratio is its baseline
+                assert row["mrac_ratio_to_optimum"] == pytest.approx(row["ratio_to_optimum"])
+        # the evidence that (11) does not minimise ||e||_L2: J_e grows with nu at every gain
+        for gamma in {row["gamma"] for row in rows if row["law"] == "ocm"}:
+            je = [row["J_e"] for row in sorted((x for x in rows if x["law"] == "ocm"
+                                                and x["gamma"] == gamma),
+                                               key=lambda x: x["nu"])]
+            assert je == sorted(je), (name, gamma)
+    # the optimum's effort is bounded as rho -> 0 on the scalar loop (it tracks to J_e ~ 1e-7
+    # with less than the Gamma = 100 laws' effort): those points have no optimum beside them
+    sc = wide["scalar"]
+    assert max(p.effort for p in sc.front) < 1.0 and min(p.J_e for p in sc.front) < 1e-6
+    assert all(row["ratio_to_optimum"] is None for row in sc.comparison()
+               if row["gamma"] == 100.0)
+    # on wing rock the front covers every law's effort
+    assert all(row["ratio_to_optimum"] is not None for row in wide["wing-rock"].comparison())

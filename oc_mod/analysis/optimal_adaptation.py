@@ -136,6 +136,35 @@ class OptimalAdaptation:
                           for p in self.front],
                 "laws": [p.to_dict() for p in self.laws]}
 
+    def comparison(self) -> list[dict[str, Any]]:
+        """Each law's ``J_e`` against the optimum's at the same effort, beside MRAC's.
+
+        The front and MRAC's points are interpolated linearly in ``log effort`` ->
+        ``log J_e``; a point outside the front's efforts (or MRAC's) is not compared
+        (``None``), never set against the front's end. The ratio measures what the
+        optimum gains by knowing the command and the truth in advance as much as the law's
+        shortfall: MRAC's ratio at the same effort is the causal baseline beside it.
+
+        Returns
+        -------
+        list of dict
+            Per law point: its fields, ``J_e``, ``effort``, ``optimum_J_e``,
+            ``ratio_to_optimum``, ``mrac_J_e`` (MRAC at the same effort) and
+            ``mrac_ratio_to_optimum``.
+        """
+        ok = sorted((p for p in self.front if p.success), key=lambda p: p.effort)
+        mrac = sorted((p for p in self.laws if isinstance(p.law, MRAC)), key=lambda p: p.effort)
+        rows = []
+        for p in self.laws:
+            opt = _log_interp(p.effort, [(q.effort, q.J_e) for q in ok])
+            base = _log_interp(p.effort, [(q.effort, q.J_e) for q in mrac])
+            rows.append({**p.to_dict(), "optimum_J_e": opt,
+                         "ratio_to_optimum": None if opt is None else p.J_e / opt,
+                         "mrac_J_e": base,
+                         "mrac_ratio_to_optimum": None if opt is None or base is None
+                         else base / opt})
+        return rows
+
     def law_front(self, law: type[Law] = OCM) -> list[LawPoint]:
         """The laws' own front: the points of ``law`` no other point of it beats in both
         ``J_e`` and effort.
@@ -157,6 +186,15 @@ class OptimalAdaptation:
                 out.append(p)
                 best = p.J_e
         return out
+
+
+def _log_interp(x: float, pts: list[tuple[float, float]]) -> float | None:
+    """``y(x)`` from ``(x, y)`` points, linear in ``log x`` -> ``log y``; ``None`` outside."""
+    pts = [(a, b) for a, b in pts if a > 0 and b > 0]
+    if len(pts) < 2 or not pts[0][0] <= x <= pts[-1][0]:
+        return None
+    xs, ys = np.log([a for a, _ in pts]), np.log([b for _, b in pts])
+    return float(np.exp(np.interp(np.log(x), xs, ys)))
 
 
 def _minimum_principle(costate: ca.Function, Y: np.ndarray, V: np.ndarray, lam: np.ndarray,
@@ -196,7 +234,9 @@ def _integrals(res: SimulationResult, Q: np.ndarray) -> tuple[float, float]:
     return je, float(np.trapezoid(np.sum(rate ** 2, axis=1), t))
 
 
-def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1e-1, 1.0), *,
+def optimal_adaptation(loop: AdaptiveLoop,
+                       rho: Sequence[float] = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0),
+                       *,
                        tf: float | None = None, intervals: int = 400,
                        mrac_gammas: Sequence[float] = (1.0, 10.0, 100.0),
                        ocm_gammas: Sequence[float] = (10.0, 100.0),
@@ -210,7 +250,8 @@ def optimal_adaptation(loop: AdaptiveLoop, rho: Sequence[float] = (1e-3, 1e-2, 1
     loop : AdaptiveLoop
         The loop (its truth, command, initial state and reference model).
     rho : sequence of float, optional
-        Effort weights, each > 0.
+        Effort weights, each > 0 (the default spans the efforts MRAC and the OCM take on
+        the built-in loops; on the scalar loop the optimum's effort stays below 0.9 as rho -> 0).
     tf : float, optional
         Horizon, s (the loop's, at most 10 s, by default).
     intervals : int, optional

@@ -219,7 +219,8 @@ def _parser() -> argparse.ArgumentParser:
     o = sub.add_parser("optimal", help="Proposition 1 as an optimal control problem: the "
                        "penalised L2 optimum of the weights beside MRAC and the OCM")
     _loop_args(o)
-    add_option(o, "--rho", f"{GRID_NOTE}; default 1e-3,1e-2,1e-1,1", default="1e-3,1e-2,1e-1,1")
+    add_option(o, "--rho", f"{GRID_NOTE}; default 1e-6,1e-5,...,1,10",
+               default="1e-6,1e-5,1e-4,1e-3,1e-2,1e-1,1,10")
     add_option(o, "--tf", "default: the loop's, at most 10 s", type=_number, default=None)
     add_option(o, "--plot", "the front as FILE.png", metavar="FILE.png")
     add_option(o, "--force", "overwrite --plot", action="store_true")

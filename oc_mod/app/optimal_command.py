@@ -42,7 +42,7 @@ def run_optimal(args: argparse.Namespace) -> int:
     front = [{"rho": p.rho, "J_e": p.J_e, "effort": p.effort, "status": p.status,
               "iterations": p.iterations, "stationarity": p.stationarity,
               "multipliers": p.multipliers} for p in r.front]
-    laws = [{**p.to_dict(), "tf": r.tf} for p in r.laws]
+    laws = [{**row, "tf": r.tf} for row in r.comparison()]  # beside the optimum and MRAC
     if args.plot:
         plot_optimal_front([(loop.name, r)], args.plot)
     if args.json:
@@ -51,6 +51,8 @@ def run_optimal(args: argparse.Namespace) -> int:
     else:
         print(f"penalised L2 optimum on {loop.name} over {r.tf:g} s ({r.note}):")
         print_rows(front, ["rho", "J_e", "effort", "status", "iterations"])
-        print("\nthe laws over the same horizon:")
-        print_rows(laws, ["law", "gamma", "nu", "J_e", "effort"])
+        print("\nthe laws over the same horizon, against the optimum and MRAC at the same "
+              "effort (none beyond the front's efforts):")
+        print_rows(laws, ["law", "gamma", "nu", "J_e", "effort", "ratio_to_optimum",
+                          "mrac_ratio_to_optimum"])
     return 0 if all(p.success for p in r.front) else 1

@@ -361,7 +361,7 @@ def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: st
         ax.set_ylabel("J_e = int e' Q e dt")
         ax.set_title(f"{title}, {r.tf:g} s")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, loc="lower left")  # the front falls to the right: empty there
     fig.tight_layout()
     out = Path(out)
     fig.savefig(out, dpi=110)
