@@ -56,7 +56,9 @@ def proposition1_numerically() -> list[_Step]:
                "loop's and the split into the terms of (21) are in `docs/theorems.md`). The "
                "sweep is not the adjoint along a run.\n\n"
                "| loop | law | sweep (18) | (25) |\n|---|---|---:|---:|\n" + "\n".join(adj))
-    r = optimal_adaptation(scalar_loop(), tf=10.0)
+    # this document's own rho grid (the front beyond it, to rho = 1e-6, is docs/theorems.md's:
+    # its smallest J_e, 1e-7, would print the round-off's digits)
+    r = optimal_adaptation(scalar_loop(), rho=(1e-3, 1e-2, 1e-1, 1.0), tf=10.0)
     front = [f"| {_g(p.rho)} | {_g(p.J_e)} | {_g(p.effort)} | {p.status} |" for p in r.front]
     laws = [f"| {p.law.name.upper()} | {_g(p.law.gain)} | "
             f"{_g(p.law.parameter) if p.law.name == 'ocm' else '-'} | "
