@@ -17,10 +17,10 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
-from oc_mod.errors import OcModEnvironmentError
+from oc_mod.errors import OcModEnvironmentError, OcModInputError
 
 __all__ = ["Staged", "atomic_folder", "atomic_write_bytes", "atomic_write_text",
            "check_writable", "staged_outputs"]
@@ -117,7 +117,8 @@ def atomic_write_text(path: str | Path, text: str) -> None:
 
 @contextlib.contextmanager
 def atomic_folder(out: str | Path, *, owned: bool = True,
-                  stale: Iterable[str] = ()) -> Iterator[Path]:
+                  stale: Mapping[str, list[str] | None] | Iterable[str] = (),
+                  parameter: str = "out") -> Iterator[Path]:
     """Build a folder under a temporary sibling name; swap it in for ``out`` when complete.
 
     Any exception (``KeyboardInterrupt`` included) removes the temporary folder and leaves
@@ -129,10 +130,16 @@ def atomic_folder(out: str | Path, *, owned: bool = True,
         The final folder.
     owned : bool, optional
         ``out``, if it exists, holds only what oc-mod wrote there (it is replaced whole).
-        ``False``: only the entries built replace theirs, the entries named in ``stale``
-        are removed, and every other file in ``out`` stays.
-    stale : iterable of str, optional
-        With ``owned=False``, entries oc-mod wrote there before and writes no more.
+        ``False``: entry by entry: a file built replaces a file (never a folder: that is
+        refused, nothing replaced); a folder built is merged into the folder there, one
+        level down by the same rule; the entries named in ``stale`` and not built again
+        are removed only where they are what oc-mod wrote (a regular file; a folder holding
+        only the names recorded for it); every other entry in ``out`` stays.
+    stale : mapping or iterable of str, optional
+        With ``owned=False``, the entries oc-mod wrote there before (plain names), each
+        with the names it wrote inside (``None``: a file, or not recorded).
+    parameter : str, optional
+        The option ``out`` came from, for the message of a refusal.
 
     Yields
     ------
@@ -147,23 +154,14 @@ def atomic_folder(out: str | Path, *, owned: bool = True,
     os.chmod(tmp, 0o777 & ~_umask())  # a folder as the user's others, not mkdtemp's 0700
     try:
         yield tmp
+        if out.exists() and not owned:
+            _refuse_clashes(tmp, out, parameter)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     if out.exists() and not owned:
-        built = {entry.name for entry in tmp.iterdir()}
-        for entry in tmp.iterdir():
-            dest = out / entry.name
-            if dest.is_dir() and not dest.is_symlink():
-                shutil.rmtree(dest)
-            os.replace(entry, dest)
-        for name in set(stale) - built:
-            dest = out / name
-            if dest.is_dir() and not dest.is_symlink():
-                shutil.rmtree(dest, ignore_errors=True)
-            elif dest.exists() or dest.is_symlink():
-                with contextlib.suppress(OSError):
-                    dest.unlink()
+        recorded = dict(stale) if isinstance(stale, Mapping) else dict.fromkeys(stale)
+        _merge(tmp, out, recorded)
         shutil.rmtree(tmp, ignore_errors=True)
         return
     old = None
@@ -174,6 +172,46 @@ def atomic_folder(out: str | Path, *, owned: bool = True,
     os.replace(tmp, out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _refuse_clashes(built: Path, dest: Path, parameter: str, depth: int = 0) -> None:
+    """A file built where the folder holds a folder (the user's) is refused before anything
+    is replaced."""
+    for entry in built.iterdir():
+        there = dest / entry.name
+        if there.is_dir() and not there.is_symlink():
+            if not entry.is_dir():
+                raise OcModInputError(parameter, f"{there} is a folder where oc-mod writes a "
+                                      "file: move it away or choose another output folder")
+            if depth == 0:
+                _refuse_clashes(entry, there, parameter, 1)
+
+
+def _merge(built: Path, dest: Path, recorded: dict[str, list[str] | None],
+           depth: int = 0) -> None:
+    """Move ``built``'s entries into ``dest`` (see :func:`atomic_folder`, ``owned=False``)."""
+    names = set()
+    for entry in list(built.iterdir()):
+        names.add(entry.name)
+        there = dest / entry.name
+        if entry.is_dir() and there.is_dir() and not there.is_symlink() and depth == 0:
+            inside = recorded.get(entry.name)
+            _merge(entry, there, dict.fromkeys(inside or ()), 1)  # one level down: same rule
+            continue
+        if there.is_dir() and not there.is_symlink():  # a deeper folder of oc-mod's own
+            shutil.rmtree(there)
+        os.replace(entry, there)
+    for name in set(recorded) - names:
+        there = dest / name
+        if there.is_symlink() or not there.exists():
+            continue  # oc-mod writes no links: a link there is not its
+        if there.is_file():
+            with contextlib.suppress(OSError):
+                there.unlink()
+        elif there.is_dir():
+            inside = recorded[name]
+            if inside is not None and {c.name for c in there.iterdir()} <= set(inside):
+                shutil.rmtree(there, ignore_errors=True)
 
 
 def _umask() -> int:

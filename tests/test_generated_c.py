@@ -62,6 +62,17 @@ def test_strict_warnings_with_gcc_and_clang(generated, cc, tmp_path):
     _build(src, cc, STRICT)
 
 
+@pytest.mark.parametrize("flag", ["-Ofast", "-ffast-math", "-ffinite-math-only"])
+def test_fast_math_is_refused_at_compile_time(generated, flag, tmp_path):
+    # under fast-math every NaN or infinite input returned status 0 and the state was lost
+    src = tmp_path / "fast"
+    shutil.copytree(generated, src)
+    proc = subprocess.run(["gcc", flag, "-c", "oc_mod_controller.c"], cwd=src,
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "compiled with fast-math" in proc.stderr
+    assert "IEEE 754 semantics are required" in (src / "oc_mod_controller.h").read_text()
+
+
 def test_the_header_links_from_cpp(generated, tmp_path):
     src = tmp_path / "cpp"
     shutil.copytree(generated, src)

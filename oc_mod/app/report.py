@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 from collections.abc import Iterator
 from pathlib import Path
 
 from oc_mod.errors import OcModInputError
 from oc_mod.outputs import atomic_folder, check_writable
 
-__all__ = ["MARKER", "check_output_dir", "output_folder", "prepare_output_dir", "write_marker"]
+__all__ = ["MARKER", "check_output_dir", "output_folder", "plain_name", "prepare_output_dir",
+           "write_marker"]
 
 MARKER = ".oc-mod-output"
 
@@ -57,20 +59,59 @@ def check_output_dir(path: str | Path, *, force: bool = False,
     return path
 
 
-def _manifest(path: Path) -> list[str] | None:
-    """The entries the marker says oc-mod wrote (``None``: a marker that does not say)."""
+def plain_name(name: object) -> bool:
+    """Whether ``name`` names a child of a folder: no separator, not ``.``/``..``, not
+    absolute, not empty (a marker's entry must be one, or the marker is refused).
+
+    Parameters
+    ----------
+    name : object
+        An entry of a marker.
+
+    Returns
+    -------
+    bool
+    """
+    if not isinstance(name, str) or name in ("", ".", "..") or "\0" in name:
+        return False
+    seps = {"/", "\\", os.sep, *([os.altsep] if os.altsep else [])}
+    return not any(c in name for c in seps) and not Path(name).is_absolute()
+
+
+def _manifest(path: Path, parameter: str) -> dict[str, list[str] | None] | None:
+    """What the marker says oc-mod wrote: each entry and, for a folder, the names it wrote
+    inside (``None``: not recorded); ``None`` for a marker that does not say.
+
+    Raises
+    ------
+    OcModInputError
+        An entry that is not a plain name of a child of the folder (``..``, ``.``, an
+        absolute path, a path with a separator): nothing is deleted on its word.
+    """
+    marker = path / MARKER
     try:
-        data = json.loads((path / MARKER).read_text(encoding="utf-8"))
-        entries = data.get("entries") if isinstance(data, dict) else None
+        if marker.is_symlink() or not marker.is_file() or marker.stat().st_size > 1 << 20:
+            return None
+        data = json.loads(marker.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if isinstance(entries, list) and all(isinstance(e, str) for e in entries):
-        return entries
-    return None
+    entries = data.get("entries") if isinstance(data, dict) else None
+    if not isinstance(entries, list):
+        return None
+    contents = data.get("contents") if isinstance(data.get("contents"), dict) else {}
+    names = [*entries, *contents, *(n for v in contents.values() if isinstance(v, list)
+                                     for n in v)]
+    bad = next((n for n in names if not plain_name(n)), None)
+    if bad is not None or not all(isinstance(v, list) for v in contents.values()):
+        raise OcModInputError(parameter, f"{marker} lists {bad!r}, which is not a plain name "
+                              "of an entry of this folder: nothing was deleted; remove the "
+                              "marker (or the folder) by hand")
+    return {e: (list(contents[e]) if e in contents else None) for e in entries}
 
 
 def write_marker(folder: Path, entries: list[str] | None) -> None:
-    """Mark ``folder`` as oc-mod's, listing the entries it wrote (``None``: not known yet).
+    """Mark ``folder`` as oc-mod's, listing the entries it wrote (``None``: not known yet)
+    and, for each folder among them, the names it wrote inside.
 
     Parameters
     ----------
@@ -79,10 +120,26 @@ def write_marker(folder: Path, entries: list[str] | None) -> None:
     entries : list of str or None
         Its entries written by oc-mod.
     """
+    contents = {e: sorted(c.name for c in (folder / e).iterdir())
+                for e in entries or () if (folder / e).is_dir() and not (folder / e).is_symlink()}
     (folder / MARKER).write_text(json.dumps(
         {"written_by": "oc-mod", "note": "oc-mod may rewrite the entries listed here; other "
-         "files in this folder are left alone", "entries": entries}, indent=1) + "\n",
-        encoding="utf-8")
+         "files in this folder are left alone", "entries": entries, "contents": contents},
+        indent=1) + "\n", encoding="utf-8")
+
+
+def _only_ours(path: Path, ours: dict[str, list[str] | None]) -> bool:
+    """Whether ``path`` holds only what its marker says oc-mod wrote, one level down too."""
+    for e in path.iterdir():
+        if e.name == MARKER:
+            continue
+        if e.name not in ours or e.is_symlink():
+            return False
+        if e.is_dir():
+            inside = ours[e.name]
+            if inside is None or not {c.name for c in e.iterdir()} <= set(inside):
+                return False
+    return True
 
 
 @contextlib.contextmanager
@@ -111,10 +168,11 @@ def output_folder(path: str | Path, *, force: bool = False,
     path = check_output_dir(path, force=force, parameter=parameter)
     present = {e.name for e in path.iterdir()} - {MARKER} if path.is_dir() else set()
     marked = (path / MARKER).exists()
-    ours = _manifest(path) if marked else None
+    ours = _manifest(path, parameter) if marked else None
     mark = not present or marked  # a folder oc-mod made, or found empty
-    whole = not present or (ours is not None and present <= set(ours))
-    with atomic_folder(path, owned=whole, stale=ours or ()) as tmp:
+    # replaced whole only while it holds only what oc-mod wrote, one level down included
+    whole = not present or (ours is not None and _only_ours(path, ours))
+    with atomic_folder(path, owned=whole, stale=ours or {}, parameter=parameter) as tmp:
         yield tmp
         if mark:
             write_marker(tmp, sorted(e.name for e in tmp.iterdir() if e.name != MARKER))

@@ -34,9 +34,18 @@ HEADER = """\
  *
  * Stack: {stack}
  * Temporaries: {temporaries}
+ *
+ * Floating point: IEEE 754 semantics are required. The status codes rest on isfinite():
+ * under -ffast-math / -Ofast / -ffinite-math-only the compiler may assume no NaN or
+ * infinity exists, every check passes, a NaN input is taken and the weights are lost.
+ * Compiling so is refused below.
  */
 #ifndef OC_MOD_CONTROLLER_H
 #define OC_MOD_CONTROLLER_H
+
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "oc_mod controller: compiled with fast-math (-Ofast, -ffast-math or -ffinite-math-only): its NaN and infinity checks would be compiled away; compile without it"
+#endif
 
 #include "oc_mod_ctrl.h"
 

@@ -1,0 +1,84 @@
+"""Output folders: oc-mod deletes only what its marker proves it wrote, inside the folder,
+one level down by the same rule; a marker that says otherwise is refused, nothing deleted."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from oc_mod import OcModInputError
+from oc_mod.app.cli import main
+from oc_mod.app.report import MARKER, output_folder
+
+
+def _write(folder: Path, files: dict[str, str]) -> None:
+    for name, text in files.items():
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_text(text)
+
+
+def _run(out: Path, files: dict[str, str], **kw) -> None:
+    with output_folder(out, **kw) as tmp:
+        _write(tmp, files)
+
+
+@pytest.mark.parametrize("entry", ["..", ".", "/tmp", "../victim", "sub/../..", ""])
+def test_a_marker_naming_anything_but_its_own_children_is_refused(tmp_path, entry):
+    victim = tmp_path / "victim"
+    _write(victim, {"precious.txt": "mine"})
+    out = tmp_path / "cmp"
+    _run(out, {"a.png": "1"})
+    _write(out, {"mine.md": "user"})
+    marker = json.loads((out / MARKER).read_text())
+    marker["entries"].append(entry)
+    (out / MARKER).write_text(json.dumps(marker))
+    with pytest.raises(OcModInputError, match=r"^out: .* lists .* not a plain name") as err:
+        _run(out, {"b.png": "2"})
+    assert "\n" not in str(err.value)
+    # nothing deleted: the victim, the user's file, oc-mod's old file; no partial folder
+    assert (victim / "precious.txt").read_text() == "mine"
+    assert (out / "mine.md").exists() and (out / "a.png").exists()
+    assert not (out / "b.png").exists()
+    assert not list(tmp_path.glob(".cmp.partial-*"))
+
+
+def test_a_symlinked_entry_is_never_followed_nor_deleted(tmp_path):
+    user = tmp_path / "user_data"
+    _write(user, {"keep.txt": "mine"})
+    out = tmp_path / "rep"
+    _run(out, {"a.png": "1", "old": "x"})
+    (out / "old").unlink()
+    os.symlink(user, out / "old")  # where oc-mod once wrote "old", a link to a user folder
+    _run(out, {"a.png": "2"})  # "old" is stale: oc-mod does not write it any more
+    assert (user / "keep.txt").read_text() == "mine"
+    assert (out / "old").is_symlink()
+    assert (out / "a.png").read_text() == "2"
+
+
+def test_user_files_one_level_down_stay(tmp_path):
+    out = tmp_path / "rep"
+    _run(out, {"compare/fig.png": "1", "compare/old.csv": "x", "README.md": "r1"})
+    _write(out, {"compare/my_notes.md": "mine"})
+    _run(out, {"compare/fig.png": "2", "README.md": "r2"})
+    assert (out / "compare" / "my_notes.md").read_text() == "mine"  # was deleted
+    assert (out / "compare" / "fig.png").read_text() == "2"
+    assert not (out / "compare" / "old.csv").exists()  # oc-mod's own, no longer written
+    assert (out / "README.md").read_text() == "r2"
+    # without a user's file the folder is oc-mod's alone again and is replaced whole
+    (out / "compare" / "my_notes.md").unlink()
+    _run(out, {"compare/fig.png": "3"})
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "compare"]
+
+
+def test_a_user_folder_named_like_an_output_is_refused_not_deleted(tmp_path, capsys):
+    plots = tmp_path / "p"
+    (plots / "input_u1.png").mkdir(parents=True)
+    (plots / "input_u1.png" / "keep").write_text("mine")
+    (plots / "other.txt").write_text("mine too")
+    code = main(["simulate", "--loop", "scalar", "--tf", "1", "--plot", str(plots), "--force"])
+    err = capsys.readouterr().err
+    assert code == 2 and "is a folder where oc-mod writes a file" in err
+    assert len(err.strip().splitlines()) == 1
+    assert (plots / "input_u1.png" / "keep").read_text() == "mine"
+    assert not list(tmp_path.glob(".p.partial-*"))
