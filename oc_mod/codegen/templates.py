@@ -44,7 +44,7 @@ HEADER = """\
 #define OC_MOD_CONTROLLER_H
 
 #if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
-#error "oc_mod controller: compiled with fast-math (-Ofast, -ffast-math or -ffinite-math-only): its NaN and infinity checks would be compiled away; compile without it"
+#error "oc_mod controller compiled with fast-math: its NaN and infinity checks are removed"
 #endif
 
 #include "oc_mod_ctrl.h"
