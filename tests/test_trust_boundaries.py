@@ -82,3 +82,50 @@ def test_a_user_folder_named_like_an_output_is_refused_not_deleted(tmp_path, cap
     assert len(err.strip().splitlines()) == 1
     assert (plots / "input_u1.png" / "keep").read_text() == "mine"
     assert not list(tmp_path.glob(".p.partial-*"))
+
+
+# ------------------------------------------------------------------ the compile cache
+def test_a_cache_others_can_write_is_not_used(tmp_path, monkeypatch):
+    from oc_mod.sim.backends import compiled as cc
+
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    os.chmod(shared, 0o777)  # anyone could plant a library here, and it would be loaded
+    monkeypatch.setenv("OC_MOD_CACHE", str(shared))
+    monkeypatch.setattr(cc, "_FALLBACK", None)
+    with pytest.warns(RuntimeWarning, match="can be written by others") as rec:
+        first, second = cc.cache_dir(), cc.cache_dir()
+    assert first == second != shared and len(rec) == 1
+    st = first.stat()
+    assert st.st_uid == os.getuid() and not st.st_mode & 0o022
+    # a folder of the user's, mode 700, is used as given
+    own = tmp_path / "own"
+    own.mkdir(mode=0o700)
+    monkeypatch.setenv("OC_MOD_CACHE", str(own))
+    assert cc.cache_dir() == own
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="gcc not installed")
+@pytest.mark.parametrize("damage", ["link_to_dev_zero", "record_is_a_folder"])
+def test_a_library_or_record_that_is_not_a_regular_file_is_replaced(damage, tmp_path):
+    # a link to /dev/zero was read whole (a MemoryError after 23 s); a record path that is a
+    # folder made every compiled run fail naming a deleted build-*/... file
+    from test_codegen import _probe
+
+    env = {**os.environ, "OC_MOD_CACHE": str(tmp_path)}
+    clean, first, lib = _probe(env)
+    lib = Path(lib)
+    record = lib.with_name(lib.name + ".sha256")
+    if damage == "link_to_dev_zero":
+        lib.unlink()
+        os.symlink("/dev/zero", lib)
+    else:
+        record.unlink()
+        record.mkdir()
+        (record / "x").write_text("y")
+    values, status, _ = _probe(env)
+    built, warned, message = status.split("|", 2)
+    assert (built, warned) == ("1", "1") and "rebuilding it" in message
+    assert values == clean
+    assert lib.is_file() and not lib.is_symlink() and record.is_file()
+    assert _probe(env)[1] == "0|0|"  # served again, verified

@@ -33,6 +33,12 @@ import casadi as ca
 
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
 from oc_mod.sim.backends._process import build_guard, run_compiler
+from oc_mod.sim.backends.cache_files import (
+    clear_non_regular,
+    folder_problem,
+    is_users_file,
+    read_users_file,
+)
 
 __all__ = ["DEFAULT_FLAGS", "KEY_SYMBOL", "CompilerNotFoundError", "cache_dir", "cached_library",
            "clean_generated_c", "compile_function", "find_compiler",
@@ -118,16 +124,19 @@ def cache_dir() -> Path:
         xdg = os.environ.get("XDG_CACHE_HOME")
         path = (Path(xdg) if xdg else Path.home() / ".cache") / "oc_mod"
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        if os.access(path, os.W_OK | os.X_OK):
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        # a library here is loaded and runs as the user: nobody else may write the folder
+        problem = folder_problem(path)
+        if problem is None and os.access(path, os.W_OK | os.X_OK):
             return path
-        problem = "is not writable"
+        problem = problem or "is not writable"
     except OSError as exc:
         problem = f"cannot be created ({exc.strerror})"
     if _FALLBACK is None or not _FALLBACK.is_dir():
         _FALLBACK = _fallback_dir()
-        warnings.warn(f"cache folder {path} {problem}: compiled libraries go to {_FALLBACK} "
-                      "(set OC_MOD_CACHE to a writable folder)", RuntimeWarning, stacklevel=2)
+        warnings.warn(f"cache folder {path} {problem}: compiled libraries go to {_FALLBACK}, "
+                      "a private folder (set OC_MOD_CACHE to a folder of yours that others "
+                      "cannot write)", RuntimeWarning, stacklevel=2)
     return _FALLBACK
 
 
@@ -213,23 +222,25 @@ def _built_for(lib: Path, want: str) -> bool:
     """Whether ``lib`` holds the key of ``want`` (read from its bytes, not by loading it:
     a process that loaded the wrong library could not load the right one by that path)."""
     try:
-        return want.encode("ascii") in lib.read_bytes()
+        return want.encode("ascii") in read_users_file(lib)
     except OSError:
         return False
 
 
 def _digest_file(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return hashlib.sha256(read_users_file(path)).hexdigest()
 
 
 def _check_file(lib: Path) -> str | None:
     """Why the cached ``lib`` may not be loaded, or None when its bytes are as built."""
     stamp = lib.with_name(lib.name + ".sha256")
+    if not is_users_file(lib):
+        return "is not a regular file of yours (a link, a folder, another's, or too large)"
     try:
-        want = stamp.read_text(encoding="ascii").strip()
+        want = read_users_file(stamp).decode("ascii").strip()
+        return None if _digest_file(lib) == want else "does not match its SHA-256 record"
     except (OSError, UnicodeDecodeError):
         return "has no readable SHA-256 record"
-    return None if _digest_file(lib) == want else "does not match its SHA-256 record"
 
 
 def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path], Path],
@@ -267,7 +278,7 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
     key = tuple(key)
     lib = library_path(stem, key, compiler, flags)
     want = _request(key, compiler, flags)
-    if lib.exists():
+    if os.path.lexists(lib):
         problem = _check_file(lib)
         if problem is None and not _built_for(lib, want):
             problem = "does not carry this request's key (another model's, or an older oc_mod's)"
@@ -295,7 +306,10 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
                                         f"{last[-300:]}")
         stamp = Path(tmp) / (lib.name + ".sha256")
         stamp.write_text(_digest_file(out) + "\n", encoding="ascii")
-        # atomic: a concurrent process sees the whole library or none, its record first
+        # atomic: a concurrent process sees the whole library or none, its record first; a
+        # folder or link in the way (a broken cache) is cleared, never fatal
+        for path in (lib.with_name(stamp.name), lib):
+            clear_non_regular(path)
         os.replace(stamp, lib.with_name(stamp.name))
         os.replace(out, lib)
     return load(lib), lib, True
