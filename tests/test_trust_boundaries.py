@@ -113,7 +113,7 @@ def test_a_library_or_record_that_is_not_a_regular_file_is_replaced(damage, tmp_
     from test_codegen import _probe
 
     env = {**os.environ, "OC_MOD_CACHE": str(tmp_path)}
-    clean, first, lib = _probe(env)
+    clean, _first, lib = _probe(env)
     lib = Path(lib)
     record = lib.with_name(lib.name + ".sha256")
     if damage == "link_to_dev_zero":
