@@ -245,3 +245,41 @@ def test_ctrl_c_while_the_command_line_loads_is_one_line(capsys, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", interrupted)
     assert entry.main() == 130
     assert capsys.readouterr().err.strip().splitlines() == ["oc-mod: interrupted"]
+
+
+# ------------------------------------------------ values mean what they say (issue 34, item 7)
+@pytest.mark.parametrize("args, says", [
+    (["campaign", "--gamma", ""], "argument --gamma: is empty"),
+    (["campaign", "--nu", ""], "argument --nu: is empty"),
+    (["campaign", "--out", ""], "argument --out: is empty"),
+    (["campaign", "--gamma", "1,,2"], "has an empty item in '1,,2'"),
+    (["tdm", "--loop", "scalar", "--resolution", "1e-300"], "resolution: 1e-300 s is below"),
+])
+def test_an_empty_or_meaningless_value_is_refused(capsys, args, says):
+    status, _, err = _run(capsys, *args)
+    assert says in _one_line(err, status)
+
+
+@pytest.mark.parametrize("command", ["campaign", "tdm", "theorems"])
+def test_a_folder_given_as_a_table_stem_is_refused(capsys, tmp_path, command):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    for out in (str(folder) + "/", str(folder)):
+        status, _, err = _run(capsys, command, "--loop", "scalar", "--out", out)
+        assert "is a folder; --out takes a file stem" in _one_line(err, status)
+    assert not list(tmp_path.rglob("*.csv")) and not list(folder.iterdir())
+
+
+def test_a_duplicate_key_in_a_system_file_is_refused(capsys, tmp_path):
+    path = tmp_path / "dup.json"
+    path.write_text('{"Am": [[-1]], "B": [[1]], "Q": [[1]], "Am": [[-2]]}')
+    status, _, err = _run(capsys, "analyze", "--system", str(path))
+    assert "gives 'Am' twice" in _one_line(err, status)
+
+
+@pytest.mark.parametrize("redirect", [">&-", "> /dev/full"])
+def test_a_result_that_cannot_be_written_is_exit_3(redirect):
+    proc = subprocess.run(f"{sys.executable} -m oc_mod simulate --loop scalar --tf 0.5 --json "
+                          f"{redirect}", shell=True, capture_output=True, text=True)
+    assert proc.returncode == 3, proc.stderr
+    assert "standard output" in proc.stderr and "Traceback" not in proc.stderr

@@ -84,6 +84,10 @@ class TDMTask:
         object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
         check_positive("resolution", self.resolution)
         check_positive("tau_max", self.tau_max)
+        if self.resolution < 1e-12 * max(1.0, self.tau_max):  # double precision's spacing
+            raise OcModInputError("resolution", f"{self.resolution:g} s is below what a delay "
+                                  f"up to tau_max = {self.tau_max:g} s resolves in double "
+                                  "precision (1e-12 of it)")
 
     @property
     def backend(self) -> str:

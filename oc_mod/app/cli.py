@@ -251,13 +251,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = _parser().parse_args(argv)
     name = f"oc-mod {args.command}"
+    if sys.stdout is None:  # closed (>&-): the result could not be written anywhere
+        print(f"{name}: error: standard output is closed: the result cannot be written",
+              file=sys.stderr)
+        return 3
     if threading.current_thread() is threading.main_thread():
         raise_on_sigterm()  # SIGTERM cleans up as Ctrl-C does, and says so
     try:
         # the commands are imported once one is chosen: --help and --version stay fast
         from oc_mod.app import commands
 
-        return int(getattr(commands, args.func)(args))
+        status = int(getattr(commands, args.func)(args))
+        try:
+            sys.stdout.flush()  # a result that cannot be written is a failure, not exit 0
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            print(f"{name}: error: standard output: {exc.strerror or exc}", file=sys.stderr)
+            return 3
+        return status
     except Terminated:
         print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
         return 143
@@ -276,9 +288,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:  # an output that failed while written (disk full, permissions)
-        where = exc.filename or "output"
+        where = exc.filename or ("standard output" if _stdout_broken() else "output")
         print(f"{name}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 3
+
+
+def _stdout_broken() -> bool:
+    """Whether standard output is what failed (a byte written to it fails too)."""
+    try:
+        os.write(sys.stdout.fileno(), b"\n")
+    except (OSError, ValueError, AttributeError):
+        return True
+    return False
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -25,6 +25,7 @@ from oc_mod.app.law_options import law_parameter as _law_parameter
 from oc_mod.app.law_options import numerics_of as _numerics
 from oc_mod.app.loopspec import load_loop
 from oc_mod.app.optimal_command import run_optimal as _cmd_optimal  # noqa: F401 (dispatched by name)
+from oc_mod.app.out_args import check_plot_format, refuse_overwrite, table_stems
 from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.report import check_output_dir, output_folder
 from oc_mod.app.reproduce import reproduce, run_comparison
@@ -156,7 +157,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise OcModInputError("out", f"{args.out} is not a regular file (a device or a "
                                   "pipe): name a file to write, e.g. run.npz")
         out_path = Path(args.out if args.out.endswith(".npz") else args.out + ".npz")
-        _refuse_overwrite(args, out_path)
+        refuse_overwrite(args, out_path)
     if args.plot:
         check_output_dir(args.plot, force=args.force, parameter="plot")
     res = simulate(_loop(args), law, tf=args.tf, delay=args.delay, numerics=_numerics(args),
@@ -188,9 +189,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
 
-    stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
-    _refuse_overwrite(args, *stems)
-
+    stems = table_stems(args)
     pname, grid = _law_parameter(args)
     law = law_from_name(args.law)
     gammas = parse_grid(args.gamma, "gamma") if args.gamma else None
@@ -232,24 +231,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _refuse_overwrite(args: argparse.Namespace, *paths: Path, parameter: str = "out") -> None:
-    """Before any computation: no output overwritten unasked, every output writable."""
-    for path in paths:
-        if path.exists() and not args.force:
-            raise OcModInputError(parameter, f"{path} exists; pass --force to overwrite it")
-        check_writable(path, parameter)
-
-
-def _check_plot_format(path: str) -> None:
-    from matplotlib.backend_bases import FigureCanvasBase
-
-    fmt = Path(path).suffix.lstrip(".").lower()
-    supported = FigureCanvasBase.get_supported_filetypes()
-    if fmt not in supported:
-        raise OcModInputError("plot", f"{path}: the extension must be one of "
-                              f"{', '.join(sorted(supported))}")
-
-
 def _check_workers(args: argparse.Namespace) -> None:
     if args.workers is not None and args.workers < 1:
         raise OcModInputError("workers", f"must be at least 1, got {args.workers}")
@@ -261,11 +242,10 @@ def _executor(args: argparse.Namespace) -> str:
 
 
 def _cmd_tdm(args: argparse.Namespace) -> int:
-    stems = [Path(args.out + x) for x in (".csv", ".json")] if args.out else []
-    _refuse_overwrite(args, *stems)
+    table_stems(args)
     if args.plot:
-        _refuse_overwrite(args, Path(args.plot), parameter="plot")
-        _check_plot_format(args.plot)
+        refuse_overwrite(args, Path(args.plot), parameter="plot")
+        check_plot_format(args.plot)
     loop = _loop(args)
     if args.lockstep and args.linear:
         raise OcModInputError("lockstep", "batches simulations; it does not apply to --linear")
@@ -364,9 +344,7 @@ def _cmd_gain_limit(args: argparse.Namespace) -> int:
 
 
 def _cmd_theorems(args: argparse.Namespace) -> int:
-
-    if args.out:
-        _refuse_overwrite(args, *(Path(args.out + x) for x in (".csv", ".json")))
+    table_stems(args)
     problems = args.problem or None
     if args.loop is not None:
         if problems:

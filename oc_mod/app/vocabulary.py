@@ -9,6 +9,7 @@ an input by the option's own name (``--nu`` is ``"nu"``, ``--delay`` is ``"delay
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from oc_mod.laws import ALIASES, LAWS, PARAMETER_MEANING, law_parameter_of, row_law_parameter
@@ -131,4 +132,19 @@ def add_option(sp: argparse.ArgumentParser, flag: str, detail: str = "", **kwarg
     """
     opt = OPTIONS[flag]
     help_text = opt.meaning + (f"; {detail}" if detail else "")
-    sp.add_argument(flag, help=help_text, **{**opt.kwargs, **kwargs})
+    kw = {**opt.kwargs, **kwargs}
+    if kw.get("action") is None:  # a value: an empty one means nothing, and is refused
+        kw["type"] = _non_empty(kw.get("type") or str)
+    sp.add_argument(flag, help=help_text, **kw)
+
+
+def _non_empty(convert: Callable[[str], object]) -> Callable[[str], object]:
+    def parse(text: str) -> object:
+        if not text.strip():
+            raise argparse.ArgumentTypeError("is empty: give a value, or leave the option out "
+                                             "for its default")
+        if "," in text and any(not p.strip() for p in text.split(",")):
+            raise argparse.ArgumentTypeError(f"has an empty item in {text[:80]!r}")
+        return convert(text)
+    parse.__name__ = getattr(convert, "__name__", "value")  # argparse names it in messages
+    return parse

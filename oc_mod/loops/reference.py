@@ -154,7 +154,10 @@ class ReferenceModel:
         except UnicodeDecodeError:
             raise OcModInputError("system", f"{path} is not a text (JSON) file") from None
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_unique_keys)
+        except _DuplicateKeyError as exc:
+            raise OcModInputError("system", f"{path} gives {exc.args[0]!r} twice: which one "
+                                  "is meant? (JSON keeps the last silently)") from None
         except RecursionError:
             raise OcModInputError("system", f"{path} nests deeper than a system description "
                                   "does (Am, B and Q are matrices: two levels)") from None
@@ -224,3 +227,16 @@ def gtm_rate_loop(
     B = np.vstack([np.zeros((k, k)), np.eye(k)])  # eq. (87)
     q = check_positive("q", q)
     return ReferenceModel(Am=Am, B=B, Q=q * np.eye(2 * k), name="gtm_rate_loop")
+
+
+class _DuplicateKeyError(ValueError):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKeyError(k)
+        out[k] = v
+    return out
