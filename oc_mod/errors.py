@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
+from typing import Any
 
 __all__ = ["ECHO", "OcModEnvironmentError", "OcModInputError", "Terminated", "echo",
            "kept_interrupts", "raise_on_sigterm"]
@@ -59,13 +60,38 @@ class Terminated(KeyboardInterrupt):
 
 
 def raise_on_sigterm() -> None:
-    """Turn SIGTERM into :class:`Terminated` in this process (the main thread's)."""
+    """Turn SIGTERM into :class:`Terminated` in this process (the main thread's).
+
+    A handler's exception that lands inside a finalizer (a ``__del__`` or a weakref
+    callback run by the garbage collector) is printed as "Exception ignored" and lost: the
+    command went on as if nothing had been sent. Such an interruption (Ctrl-C too) is
+    caught by ``sys.unraisablehook`` and raised again a moment later, outside the
+    finalizer, by a one-shot timer signal.
+    """
     import signal
+    import sys
+
+    lost: list[type[BaseException]] = []
 
     def handler(signum: int, frame: object) -> None:
         raise Terminated()
 
+    def again(signum: int, frame: object) -> None:
+        if lost:
+            raise lost.pop()()
+
+    previous = sys.unraisablehook
+
+    def unraisable(u: Any) -> None:
+        if u.exc_type is not None and issubclass(u.exc_type, KeyboardInterrupt):
+            lost.append(u.exc_type)
+            signal.setitimer(signal.ITIMER_REAL, 0.01)  # raised again, outside the finalizer
+            return
+        previous(u)
+
     signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGALRM, again)
+    sys.unraisablehook = unraisable
 
 
 @contextlib.contextmanager

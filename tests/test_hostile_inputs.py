@@ -171,7 +171,15 @@ def test_a_basis_too_large_to_build_is_refused_first(tmp_path):
     ("while True:\n    pass\n", {"OC_MOD_LOOP_TIMEOUT": "1.5"},
      "did not finish loading within 1.5 s"),
     ("import sys\nsys.exit(0)\n", {}, "called sys.exit(0) while loading"),
-    ("loop = None\n", {"OC_MOD_LOOP_TIMEOUT": "inf"}, "OC_MOD_LOOP_TIMEOUT: must be a finite"),
+    ("loop = None\n", {"OC_MOD_LOOP_TIMEOUT": "inf"},
+     "OC_MOD_LOOP_TIMEOUT: must be a number of seconds in (0, 86400]"),
+    ("loop = None\n", {"OC_MOD_LOOP_TIMEOUT": "1e300"}, "must be a number of seconds"),
+    ("import os\nos._exit(0)\n", {}, "ended the process while loading (exit status 0"),
+    ("class Boom(BaseException):\n    pass\nraise Boom('no')\n", {}, "failed to run (Boom: no)"),
+    ("raise KeyboardInterrupt\n", {}, "failed to run (KeyboardInterrupt"),
+    # a file that ignores SIGALRM escaped the old in-process limit (killed by hand at 25 s)
+    ("import signal, time\nsignal.signal(signal.SIGALRM, signal.SIG_IGN)\ntime.sleep(60)\n",
+     {"OC_MOD_LOOP_TIMEOUT": "2"}, "did not finish loading within 2 s"),
 ])
 def test_a_loop_file_that_hangs_or_exits_gives_one_line(tmp_path, body, env, says):
     f = tmp_path / "mine.py"
@@ -283,3 +291,18 @@ def test_a_result_that_cannot_be_written_is_exit_3(redirect):
                           f"{redirect}", shell=True, capture_output=True, text=True)
     assert proc.returncode == 3, proc.stderr
     assert "standard output" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_loop_file_cannot_move_the_output_nor_spoil_the_json(tmp_path):
+    # a file that changes directory and prints, as loop files often do
+    f = tmp_path / "lf" / "mine.py"
+    f.parent.mkdir()
+    f.write_text("import os\nimport oc_mod\nprint('loading my loop')\nos.chdir('/')\n"
+                 "loop = oc_mod.scalar_loop().replace(tf=0.5)\n")
+    proc = subprocess.run([sys.executable, "-m", "oc_mod", "simulate", "--loop", f"{f}:loop",
+                           "--json", "--out", "r.npz"], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)[0]["tf"] == 0.5  # stdout is the JSON alone
+    assert "loading my loop" in proc.stderr
+    assert (tmp_path / "r.npz").is_file()  # where the user asked, not in /

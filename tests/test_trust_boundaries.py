@@ -129,3 +129,38 @@ def test_a_library_or_record_that_is_not_a_regular_file_is_replaced(damage, tmp_
     assert values == clean
     assert lib.is_file() and not lib.is_symlink() and record.is_file()
     assert _probe(env)[1] == "0|0|"  # served again, verified
+
+
+# ------------------------------------------------------------------ signals
+_FINALIZER_PROBE = r"""
+import os, signal, time, weakref
+from oc_mod.errors import Terminated, raise_on_sigterm
+raise_on_sigterm()
+class Obj:
+    pass
+def callback(ref):  # the signal lands while the garbage collector's callback runs
+    os.kill(os.getpid(), signal.SIGTERM)
+    for _ in range(200000):
+        pass
+try:
+    o = Obj()
+    r = weakref.ref(o, callback)
+    del o
+    t0 = time.time()
+    while time.time() - t0 < 5:
+        pass
+    print("went on")
+except Terminated:
+    print("terminated")
+"""
+
+
+def test_a_sigterm_that_lands_in_a_finalizer_is_not_lost():
+    # its exception was 'ignored' there and the command went on (a reproduce that never
+    # ended after SIGTERM, seen in CI)
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _FINALIZER_PROBE], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.stdout.strip() == "terminated", proc.stdout + proc.stderr

@@ -47,11 +47,16 @@ def scheduler_executor(address: str | None, timeout: float = 20.0) -> Iterator[E
     except ImportError:
         raise OcModEnvironmentError("scheduler", "needs dask.distributed: pip install "
                                     "'oc-mod[dask]'") from None
+    shown = address if len(address) <= 80 else address[:77] + "..."
     try:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError) as exc:
-        raise OcModInputError("scheduler", f"no scheduler answered at {address!r} within "
+        raise OcModInputError("scheduler", f"no scheduler answered at {shown!r} within "
                               f"{timeout:g} s ({type(exc).__name__})") from None
+    except (ValueError, TypeError) as exc:  # not an address at all ('tcp://', '::::')
+        where = "$" + ENV if address == os.environ.get(ENV) else "scheduler"
+        raise OcModInputError(where, f"{shown!r} is not a scheduler address "
+                              f"(tcp://host:port): {exc}") from None
     try:
         yield client.get_executor()
     finally:

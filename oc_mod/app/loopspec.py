@@ -12,12 +12,15 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import runpy
+import pickle
 import signal
-import threading
-from collections.abc import Iterator
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 from typing import Any
+
+import cloudpickle
 
 from oc_mod.errors import ECHO, OcModInputError
 from oc_mod.loops.loop import AdaptiveLoop
@@ -67,34 +70,101 @@ def loop_timeout() -> float:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise OcModInputError("OC_MOD_LOOP_TIMEOUT", f"must be a finite positive number of "
-                              f"seconds, got {text[:ECHO]!r}")
+    if not (math.isfinite(value) and 0 < value <= 86400):  # a day at most: a limit
+        raise OcModInputError("OC_MOD_LOOP_TIMEOUT", f"must be a number of seconds in "
+                              f"(0, 86400], got {text[:ECHO]!r}")
     return value
 
 
-class _TooLongError(Exception):
-    pass
+#: Run in a child process: the file, then NAME (called if it is a function), and the loop
+#: pickled by value to the file argv[3]; the file's prints go to stderr, and whatever it
+#: raises or however it exits is reported, never the parent's own outcome.
+_CHILD = r"""
+import os, sys, runpy, pickle
+path, name, out = sys.argv[1:4]
+os.dup2(2, 1)
+sys.stdout = sys.stderr
+def done(kind, value):
+    with open(out, "wb") as fh:
+        pickle.dump((kind, value), fh)
+try:
+    import cloudpickle
+    from oc_mod.loops.loop import AdaptiveLoop
+    ns = runpy.run_path(path, run_name="oc_mod_user_" + os.path.basename(path)[:-3])
+    if name not in ns:
+        done("error", f"defines no {name!r}")
+    else:
+        obj = ns[name]
+        called = not isinstance(obj, AdaptiveLoop) and callable(obj)
+        try:
+            obj = obj() if called else obj
+        except BaseException as exc:
+            done("error", f"{name}() failed ({type(exc).__name__}: {exc})"[:400])
+            raise SystemExit(0)
+        if isinstance(obj, AdaptiveLoop):
+            done("loop", cloudpickle.dumps(obj))
+        else:
+            done("error", f"{name} is a {type(obj).__name__}, not an AdaptiveLoop (or a "
+                 "function returning one)")
+except SystemExit as exc:
+    if not os.path.exists(out):
+        done("error", f"called sys.exit({exc.code!r}) while loading")
+except BaseException as exc:
+    if not os.path.exists(out):
+        done("error", f"failed to run ({type(exc).__name__}: {exc})"[:400])
+"""
 
 
-@contextlib.contextmanager
-def _time_limit(seconds: float) -> Iterator[None]:
-    """Raise :class:`_TooLongError` in the code run inside after ``seconds`` (main thread only:
-    elsewhere there is no timer signal to raise it, and no limit)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
+def _load_in_child(path: Path, name: str, limit: float, *, shown: Path) -> object:
+    """The loop of ``path:name``, built in a child process within ``limit`` seconds.
 
-    def expire(signum: int, frame: object) -> None:
-        raise _TooLongError()
-
-    old = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    The file cannot change this process: its working directory, its signals, its
+    ``sys.exit``, ``os._exit`` or what it prints (to stderr, never into a ``--json``
+    result); the limit holds whatever the file does, the child killed with its group.
+    """
+    with tempfile.TemporaryDirectory(prefix="oc_mod_loop_") as tmp:
+        out = Path(tmp) / "loop.pickle"
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), name, str(out)],
+                                stdin=subprocess.DEVNULL, stdout=sys.stderr.fileno()
+                                if _has_fileno(sys.stderr) else None,
+                                start_new_session=True)
+        try:
+            code = proc.wait(timeout=limit)
+        except subprocess.TimeoutExpired:
+            code = None
+        except BaseException:  # Ctrl-C, SIGTERM: the file's process goes with this one
+            _kill_group(proc)
+            raise
+        if code is None:
+            _kill_group(proc)
+            raise OcModInputError("loop", f"{shown} did not finish loading within {limit:g} s "
+                                  "(OC_MOD_LOOP_TIMEOUT sets the limit)")
+        if not out.exists():
+            raise OcModInputError("loop", f"{shown} ended the process while loading (exit "
+                                  f"status {code}: os._exit or a signal), before any loop")
+        kind, value = pickle.loads(out.read_bytes())
+    if kind == "error":
+        raise OcModInputError("loop", f"{shown}: {value}" if not str(value).startswith(
+            ("failed", "called")) else f"{shown} {value}")
     try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, old)
+        return cloudpickle.loads(value)
+    except Exception as exc:
+        raise OcModInputError("loop", f"{shown}:{name} could not be brought back from the "
+                              f"process that built it ({_short(exc)})") from None
+
+
+def _has_fileno(stream: object) -> bool:
+    try:
+        return isinstance(stream.fileno(), int)  # type: ignore[attr-defined]
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    with contextlib.suppress(OSError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    with contextlib.suppress(Exception):
+        proc.wait(timeout=5)
 
 
 def _short(exc: BaseException) -> str:
@@ -142,31 +212,7 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
     path = Path(path_text)
     if not path.is_file():
         raise OcModInputError("loop", f"{path} is not a file")
-    limit = loop_timeout()
-    try:
-        with _time_limit(limit):
-            namespace = runpy.run_path(str(path), run_name=f"oc_mod_user_{path.stem}")
-            if name not in namespace:
-                raise OcModInputError("loop", f"{path} defines no {name!r}")
-            obj = namespace[name]
-            if not isinstance(obj, AdaptiveLoop) and callable(obj):
-                try:
-                    obj = obj()
-                except (OcModInputError, _TooLongError, SystemExit):
-                    raise
-                except Exception as exc:
-                    raise OcModInputError("loop", f"{path}:{name}() failed ({_short(exc)})"
-                                          ) from None
-    except OcModInputError:
-        raise
-    except _TooLongError:
-        raise OcModInputError("loop", f"{path} did not finish loading within {limit:g} s "
-                              "(OC_MOD_LOOP_TIMEOUT sets the limit)") from None
-    except SystemExit as exc:  # a file that exits must not end the command with status 0
-        raise OcModInputError("loop", f"{path} called sys.exit({exc.code!r}) while loading"
-                              ) from None
-    except Exception as exc:
-        raise OcModInputError("loop", f"{path} failed to run ({_short(exc)})") from None
+    obj = _load_in_child(path.resolve(), name, loop_timeout(), shown=path)
     if not isinstance(obj, AdaptiveLoop):
         raise OcModInputError("loop", f"{path}:{name} is a {type(obj).__name__}, not an "
                               "AdaptiveLoop (or a function returning one)")

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 
+from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
 from oc_mod.loops.functions import _cache, weight_spectrum
 from oc_mod.sim.integrate import STABILITY_LIMIT
@@ -105,6 +106,10 @@ def _constants(loop: AdaptiveLoop, law: Law) -> tuple[float, float, float]:
                 rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
 
             A_f = np.asarray(derive_fast_limit(rm.n, rm.p).A_f(rm.P, rm.B, rm.Am, k), float)
+            if not np.all(np.isfinite(A_f)):
+                raise OcModInputError("B", "the fast-adaptation limit A_f is not finite in "
+                                      "double precision: entries of B, A_m or Q too large or "
+                                      "too small")
             rho_f = float(np.max(np.abs(np.linalg.eigvals(A_f))))
         memo[key] = (rho_l, bpb, rho_f)
     return memo[key]
