@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from typing import Any
 
 __all__ = ["ECHO", "OcModEnvironmentError", "OcModInputError", "Terminated", "echo",
-           "kept_interrupts", "raise_on_sigterm"]
+           "exit_with_parent", "kept_interrupts", "raise_on_sigterm"]
 
 
 class _NamedError(Exception):
@@ -92,6 +92,35 @@ def raise_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, handler)
     signal.signal(signal.SIGALRM, again)
     sys.unraisablehook = unraisable
+
+
+def exit_with_parent(poll: float = 0.25) -> None:
+    """End this helper process when the process that started it dies (SIGKILL included).
+
+    A daemon thread watches the parent's pid; once the process is re-parented it sends
+    itself SIGTERM (its handlers clean up: a compile's keeper ends the compiler) and exits
+    2 s later at the latest.
+
+    Parameters
+    ----------
+    poll : float, optional
+        Seconds between looks.
+    """
+    import os
+    import signal
+    import threading
+    import time
+
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(2.0)
+        os._exit(143)
+
+    threading.Thread(target=watch, name="oc-mod-parent-watch", daemon=True).start()
 
 
 @contextlib.contextmanager

@@ -164,3 +164,101 @@ def test_a_sigterm_that_lands_in_a_finalizer_is_not_lost():
     proc = subprocess.run([sys.executable, "-c", _FINALIZER_PROBE], capture_output=True,
                           text=True, timeout=60)
     assert proc.stdout.strip() == "terminated", proc.stdout + proc.stderr
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every process whose chain of parents leads to ``pid`` (from /proc)."""
+    parent = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = Path(f"/proc/{d}/stat").read_text()
+                parent[int(d)] = int(stat.rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                pass
+    out, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier} - out
+        out |= frontier
+    return out
+
+
+def _alive(pids: set[int]) -> set[int]:
+    alive = set()
+    for p in pids:
+        try:
+            state = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.add(p)
+    return alive
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="gcc not installed")
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_no_compiler_outlives_the_command_nor_leaves_its_objects(tmp_path, sig):
+    # a cold compile of the GTM step library (seconds of cc1), then the signal
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    env = {**os.environ, "OC_MOD_CACHE": str(tmp_path / "cache"), "TMPDIR": str(tmpdir)}
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod", "simulate", "--backend",
+                             "compiled", "--tf", "1"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    seen: set[int] = set()
+    t0 = time.time()
+    while time.time() - t0 < 60:  # wait until the compiler's own children run
+        seen |= _descendants(proc.pid)
+        names = {Path(f"/proc/{p}/comm").read_text().strip() for p in _alive(seen)
+                 if Path(f"/proc/{p}/comm").exists()}
+        if names & {"cc1", "cc1plus", "as", "clang"}:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail("no compiler was seen running")
+    time.sleep(0.3)
+    seen |= _descendants(proc.pid)
+    proc.send_signal(getattr(signal, sig))
+    proc.wait(timeout=30)
+    time.sleep(2.5)  # a keeper notices its parent's death within 0.2 s
+    assert not _alive(seen), {p: Path(f"/proc/{p}/cmdline").read_bytes()[:80]
+                              for p in _alive(seen)}
+    assert not list(tmpdir.iterdir())  # the compiler's temporaries went with its folder
+    assert not list((tmp_path / "cache").glob("build-*"))
+
+
+_POOL_PROBE = r"""
+import sys, time
+from concurrent.futures import ProcessPoolExecutor
+from oc_mod.analysis.sweep import worker_init
+ex = ProcessPoolExecutor(max_workers=1, initializer=worker_init)
+fut = ex.submit(time.sleep, 60)
+time.sleep(1.0)
+print("ready", flush=True)
+time.sleep(60)
+"""
+
+
+def test_a_helper_ends_itself_when_its_command_is_killed():
+    # SIGKILL of reproduce left its derivation worker and prewarm process running
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", _POOL_PROBE], stdout=subprocess.PIPE,
+                            text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    helpers = _alive(_descendants(proc.pid))
+    assert helpers
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    t0 = time.time()
+    while _alive(helpers) and time.time() - t0 < 5:
+        time.sleep(0.1)
+    assert not _alive(helpers) and time.time() - t0 < 3

@@ -15,7 +15,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any
 
 from oc_mod._progress import progress_bar
-from oc_mod.errors import OcModInputError
+from oc_mod.errors import OcModInputError, exit_with_parent
 from oc_mod.limits import MAX_RUNS, check_grid_size
 
 __all__ = ["run_sweep", "stop_pool", "worker_init"]
@@ -36,6 +36,7 @@ def worker_init() -> None:
     from threadpoolctl import threadpool_limits
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    exit_with_parent()  # a worker of a command that was SIGKILLed does not live on
     # SIGTERM instant (save in a compile): a forked worker would inherit the command line's
     # handler, raise in its task, and live on waiting for the next one
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

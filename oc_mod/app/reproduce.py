@@ -328,8 +328,9 @@ def _prewarmed() -> Iterator[subprocess.Popen]:
     """
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}  # one core
     # SIGTERM (from the finally below) stops its compile and removes the compile's files
-    proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.errors import raise_on_sigterm; "
-                             "raise_on_sigterm(); from oc_mod.app.reproduce import prewarm; "
+    proc = subprocess.Popen([sys.executable, "-c", "from oc_mod.errors import "
+                             "raise_on_sigterm, exit_with_parent; raise_on_sigterm(); "
+                             "exit_with_parent(); from oc_mod.app.reproduce import prewarm; "
                              "prewarm()"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env=env)
     try:

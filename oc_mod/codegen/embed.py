@@ -32,7 +32,12 @@ from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import controller_params, param_layout
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_folder, check_writable
-from oc_mod.sim.backends.compiled import CompilerNotFoundError, clean_generated_c, find_compiler
+from oc_mod.sim.backends.compiled import (
+    CompilerNotFoundError,
+    clean_generated_c,
+    find_compiler,
+    run_compiler,
+)
 from oc_mod.sim.run import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -195,7 +200,6 @@ def _stack_use(src: Path, header: str, wrapper: str, ctrl_header: Path) -> str:
 
 def _measure_stack(cc: str, source: str, header: str, wrapper: str, ctrl_header: str) -> str:
     """Compile the step's sources with ``-fstack-usage`` and sum its call chain."""
-    import subprocess
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -206,9 +210,8 @@ def _measure_stack(cc: str, source: str, header: str, wrapper: str, ctrl_header:
         (t / "oc_mod_controller.c").write_text(wrapper)
         total, parts = 0, []
         for name in ("oc_mod_controller.c", "oc_mod_ctrl.c"):
-            proc = subprocess.run([cc, "-std=c99", "-O2", "-fstack-usage", "-c", name, "-o",
-                                   name[:-2] + ".o"], cwd=t, capture_output=True, text=True,
-                                  check=False)
+            proc = run_compiler([cc, "-std=c99", "-O2", "-fstack-usage", "-c", name, "-o",
+                                 name[:-2] + ".o"], Path(t).resolve())
             su = t / (name[:-2] + ".su")
             if proc.returncode != 0 or not su.exists():
                 return f"not measured ({Path(cc).name} -fstack-usage failed)"

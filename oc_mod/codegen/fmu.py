@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import platform
-import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
@@ -30,7 +29,7 @@ from oc_mod.laws import OCM, PARAMETER_MEANING, PARAMETER_RANGE, Law, as_law
 from oc_mod.loops.discrete import controller_settings
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_write_bytes, check_writable
-from oc_mod.sim.backends.compiled import find_compiler
+from oc_mod.sim.backends.compiled import find_compiler, run_compiler
 from oc_mod.sim.run import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -217,8 +216,10 @@ def write_fmu(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
             gain_offsets=", ".join([*offsets, "0"])))
         binary = Path(tmp) / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
         binary.parent.mkdir(parents=True)
-        proc = subprocess.run([cc, *_FLAGS, "-o", str(binary), *(str(src / s) for s in _SOURCES),
-                               "-lm"], capture_output=True, text=True, check=False)
+        # under the compiler's keeper: stopped whole (its cc1 too) if this process stops
+        proc = run_compiler([cc, *_FLAGS, "-o", str(binary.resolve()),
+                             *(str((src / s).resolve()) for s in _SOURCES), "-lm"],
+                            Path(tmp).resolve())
         if proc.returncode != 0:
             raise OcModEnvironmentError("CC", f"{cc} could not build the FMU's binary: "
                                         + (proc.stderr.strip().splitlines() or ["?"])[0])

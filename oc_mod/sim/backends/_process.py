@@ -50,27 +50,68 @@ def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctr
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
+#: The compiler's keeper, a small Python process of its own session: it runs the compiler
+#: in a process group of its own, ends that group whole (the driver's cc1, as, ld with it)
+#: on SIGTERM or Ctrl-C, and on its parent's death (SIGKILL included: it watches its
+#: parent) also removes the build folder it runs in. Status and output are the compiler's.
+_KEEPER = r"""
+import os, shutil, signal, subprocess, sys, time
+parent, folder = os.getppid(), os.getcwd()
+child = subprocess.Popen(sys.argv[1:], start_new_session=True)
+def end(clean):
+    try:
+        os.killpg(child.pid, signal.SIGKILL)
+    except OSError:
+        pass
+    child.wait()
+    if clean:
+        shutil.rmtree(folder, ignore_errors=True)
+    os._exit(143)
+signal.signal(signal.SIGTERM, lambda *a: end(False))
+signal.signal(signal.SIGINT, lambda *a: end(False))
+while True:
+    try:
+        sys.exit(child.wait(timeout=0.2))
+    except subprocess.TimeoutExpired:
+        if os.getppid() != parent:
+            end(True)
+"""
+
+
 def run_compiler(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
-    """Run the compiler; on any interruption (Ctrl-C, SIGTERM) stop it before going on.
+    """Run the compiler in ``folder``; on any interruption (Ctrl-C, SIGTERM) stop it, its
+    own children included, before going on.
 
     Both signals are held while the compiler starts: one that arrived inside ``Popen``
-    would leave a compiler nobody knows of running. (A pool worker's SIGTERM is turned
-    into :class:`~oc_mod.errors.Terminated` for the whole build by :func:`build_guard`.)"""
+    would leave a compiler nobody knows of running. The compiler runs under a keeper
+    (:data:`_KEEPER`) that ends its whole process group, and ends it too if this process
+    dies (SIGKILL included); its temporary files go to ``folder`` (``TMPDIR``), which the
+    caller removes. (A pool worker's SIGTERM is turned into
+    :class:`~oc_mod.errors.Terminated` for the whole build by :func:`build_guard`.)"""
     import signal
+    import sys
 
     held = {signal.SIGINT, signal.SIGTERM}
+    env = {**os.environ, "TMPDIR": str(folder)}  # cc's temporaries with the build's files
     proc = None
     try:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
         try:
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True, preexec_fn=_default_signals)
+            proc = subprocess.Popen([sys.executable, "-S", "-c", _KEEPER, *cmd], cwd=folder,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    env=env, start_new_session=True,
+                                    preexec_fn=_default_signals)
         finally:  # a signal held meanwhile is raised now, with the compiler known
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
         out, err = proc.communicate()
     except BaseException:
         if proc is not None:
-            proc.kill()
-            proc.wait()
+            with contextlib.suppress(OSError):
+                proc.terminate()  # the keeper ends the compiler's group
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
         raise
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)

@@ -42,7 +42,7 @@ from oc_mod.sim.backends.cache_files import (
 
 __all__ = ["DEFAULT_FLAGS", "KEY_SYMBOL", "CompilerNotFoundError", "cache_dir", "cached_library",
            "clean_generated_c", "compile_function", "find_compiler",
-           "library_path", "resolve_backend"]
+           "library_path", "resolve_backend", "run_compiler"]
 
 T = TypeVar("T")
 #: Each compile is logged as it starts and ends (``logging`` at INFO, name "oc_mod.compile").
@@ -298,7 +298,8 @@ def cached_library(stem: str, key: Iterable[str], write_source: Callable[[Path],
         # these records under the stage that waits for them)
         _LOG.info("compiling %s (%d kB of C)", stem, src.stat().st_size // 1024)
         t0 = time.perf_counter()
-        proc = run_compiler([compiler, *flags, str(src), "-o", str(out), "-lm"], Path(tmp))
+        proc = run_compiler([compiler, *flags, str(src.resolve()), "-o", str(out.resolve()),
+                             "-lm"], Path(tmp).resolve())
         _LOG.info("compiled %s in %.1f s", stem, time.perf_counter() - t0)
         if proc.returncode != 0 or not out.exists():
             last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
