@@ -20,8 +20,8 @@ import os
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["BYTES_PER_STEP", "MAX_GRID", "MAX_RUNS", "check_grid_size", "check_run_memory",
-           "memory_budget", "run_memory"]
+__all__ = ["BYTES_PER_STEP", "MAX_GRID", "MAX_RUNS", "SYMBOLIC_SECONDS_PER_N6",
+           "check_grid_size", "check_run_memory", "memory_budget", "run_memory", "time_budget"]
 
 #: CasADi's work per step beyond the recording (a margin; the graph itself is O(sqrt(n))).
 BYTES_PER_STEP = 256
@@ -102,7 +102,8 @@ def check_run_memory(n_steps: int, n_y: int, n_record: int, *, tf: float, dt: fl
         if 2 * run_memory(0, n_y, 0, delay_steps) > need:
             name = "delay"
         # the remedy names only what is to blame (a margin's tf is its scenario's, no option)
-        remedy = {"dt": "lengthen dt", "tf": "shorten tf or lengthen dt",
+        remedy = {"dt": "lengthen dt", "tf": "shorten the horizon (tf, or a margin "
+                  "scenario's, Robustness(tf=...)) or lengthen dt",
                   "delay": "shorten the delay or lengthen dt"}[name]
         raise OcModInputError(name, f"tf = {tf:g} s at dt = {dt:g} s is {n_steps:.3g} steps, "
                               f"about {need / 2**30:.3g} GiB against a budget of "
@@ -138,6 +139,32 @@ def check_grid_size(n: int, name: str, limit: int = MAX_GRID, *, what: str = "va
 SYMBOLIC_BYTES_PER_N6 = 200
 
 
+#: Seconds the symbolic steady state of eq. (23) takes, per n^6: it grows as its
+#: expressions do; measured 1.5, 5.0 and 7.9 s at n = 10, 12, 13 (2-core EPYC), doubled for
+#: a slower or busier machine.
+SYMBOLIC_SECONDS_PER_N6 = 3.3e-6
+
+
+def time_budget() -> float:
+    """The seconds a derivation may take, ``$OC_MOD_TIME_BUDGET`` or 120.
+
+    Returns
+    -------
+    float
+    """
+    text = os.environ.get("OC_MOD_TIME_BUDGET", "").strip()
+    if not text:
+        return 120.0
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (value > 0 and math.isfinite(value)):
+        raise OcModInputError("OC_MOD_TIME_BUDGET", f"must be a finite positive number of "
+                              f"seconds, got {text[:40]!r}")
+    return value
+
+
 def check_symbolic_size(n: int, parameter: str = "Am") -> None:
     """Refuse a reference model whose symbolic ``P`` (eq. 23) would exceed the budget.
 
@@ -151,7 +178,8 @@ def check_symbolic_size(n: int, parameter: str = "Am") -> None:
     Raises
     ------
     OcModInputError
-        When ``200 n^6`` bytes exceed :func:`memory_budget`.
+        When ``200 n^6`` bytes exceed :func:`memory_budget`, or the estimated seconds
+        (:data:`SYMBOLIC_SECONDS_PER_N6`) :func:`time_budget`.
     """
     need, have = SYMBOLIC_BYTES_PER_N6 * float(n) ** 6, memory_budget()
     if need > have:
@@ -160,6 +188,12 @@ def check_symbolic_size(n: int, parameter: str = "Am") -> None:
                               f"(23) would take about {need / 2**30:.3g} GiB against a budget "
                               f"of {have / 2**30:.3g} GiB (OC_MOD_MEMORY_BUDGET); at most "
                               f"{largest} states fit")
+    secs, limit = SYMBOLIC_SECONDS_PER_N6 * float(n) ** 6, time_budget()
+    if secs > limit:  # a size that fits in memory can still take hours
+        largest = int((limit / SYMBOLIC_SECONDS_PER_N6) ** (1 / 6))
+        raise OcModInputError(parameter, f"has {n} states: the symbolic steady state P of eq. "
+                              f"(23) would take about {secs:.3g} s against a budget of "
+                              f"{limit:g} s (OC_MOD_TIME_BUDGET); at most {largest} states fit")
 
 
 #: Bytes of building a loop's Functions, per ``m^2 p`` (``m`` basis functions, ``p``

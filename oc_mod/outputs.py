@@ -65,8 +65,8 @@ def check_writable(path: str | Path, parameter: str, *, folder: bool = False) ->
     try:
         fd, probe = tempfile.mkstemp(prefix=".oc-mod-probe-", dir=base)
     except OSError as exc:
-        raise OcModEnvironmentError(parameter, f"cannot write {path}: {base}: "
-                                    f"{exc.strerror or exc}") from None
+        raise OcModEnvironmentError(parameter, f"cannot write {path}: {base} does not take "
+                                    f"a new file ({exc.strerror or exc})") from None
     os.close(fd)
     os.unlink(probe)
 
@@ -179,6 +179,10 @@ def _refuse_clashes(built: Path, dest: Path, parameter: str, depth: int = 0) -> 
     is replaced."""
     for entry in built.iterdir():
         there = dest / entry.name
+        if there.is_symlink():  # never written through, nor half-replaced around it
+            kind = "folder" if entry.is_dir() else "file"
+            raise OcModInputError(parameter, f"{there} is a link where oc-mod writes a {kind}: "
+                                  "remove it or choose another output folder")
         if there.is_dir() and not there.is_symlink():
             if not entry.is_dir():
                 raise OcModInputError(parameter, f"{there} is a folder where oc-mod writes a "

@@ -229,6 +229,7 @@ def test_fmu_refuses_calls_out_of_order_and_says_why(tmp_path):
         fmu.doStep(2 * dt, dt)  # the right point still works after the refusals
         fmu.terminate()
         refused(lambda: fmu.doStep(3 * dt, dt), "after fmi2Terminate")
+        refused(lambda: fmu.setReal([0], [0.0]), "fmi2SetReal: after fmi2Terminate")
         refused(lambda: fmu.terminate(), "not initialised, or terminated")
     finally:
         fmu.freeInstance()

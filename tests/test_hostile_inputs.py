@@ -306,3 +306,36 @@ def test_a_loop_file_cannot_move_the_output_nor_spoil_the_json(tmp_path):
     assert json.loads(proc.stdout)[0]["tf"] == 0.5  # stdout is the JSON alone
     assert "loading my loop" in proc.stderr
     assert (tmp_path / "r.npz").is_file()  # where the user asked, not in /
+
+
+def test_a_system_that_fits_in_memory_but_not_in_time_is_refused_first(capsys, tmp_path):
+    # 19 states passed the memory budget (8.8 GiB estimated) and ran past 120 s
+    n = 19
+    am = (-np.eye(n)).tolist()
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"Am": am, "B": np.eye(n)[:, :1].tolist(),
+                                "Q": np.eye(n).tolist()}))
+    t0 = time.time()
+    status, _, err = _run(capsys, "analyze", "--system", str(path))
+    line = _one_line(err, status)
+    assert "OC_MOD_TIME_BUDGET" in line and "at most 18 states fit" in line, line
+    assert time.time() - t0 < 10  # refused before the derivation
+
+
+def test_messages_of_the_hostile_run(capsys, tmp_path):
+    lp = tmp_path / "lp"
+    os.symlink(lp, lp)  # a link to itself
+    status, _, err = _run(capsys, "simulate", "--loop", "scalar", "--tf", "0.5", "--plot",
+                          str(lp))
+    assert "is a link that leads nowhere" in _one_line(err, status)
+    status, _, err = _run(capsys, "simulate", "--loop", "x" * 100000)
+    assert len(_one_line(err, status)) < 400  # not echoed whole
+    status, _, err = _run(capsys, "tdm", "--loop", "scalar", "--plot", "/dev/full")
+    line = _one_line(err, status)
+    assert "not a regular file" in line and "--force" not in line
+    fmu = tmp_path / "g.fmu"
+    fmu.mkdir()
+    status, _, err = _run(capsys, "fmu", "--loop", "scalar", "--out", str(fmu), "--force")
+    assert "is a folder" in _one_line(err, status)
+    status, _, err = _run(capsys, "simulate", "--loop", "scalar", "--out", "/proc/r.npz")
+    assert "/proc does not take a new file" in _one_line(err, status, 3)

@@ -22,7 +22,7 @@ from typing import Any
 
 import cloudpickle
 
-from oc_mod.errors import ECHO, OcModInputError
+from oc_mod.errors import ECHO, OcModInputError, echo
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.memo import cached
 from oc_mod.models import gtm_loop, rohrs_loop, scalar_loop, two_state_loop, wing_rock_loop
@@ -207,11 +207,11 @@ def load_loop(spec: str | None, *, a: float | None = None, b: float | None = Non
         return rohrs_loop("sine" if spec == "rohrs" else "step")
     if ":" not in spec:
         raise OcModInputError("loop", f"must be one of {', '.join(BUILTIN_LOOPS)} or "
-                              f"FILE.py:NAME, got {spec!r}")
+                              f"FILE.py:NAME, got {echo(spec)}")
     path_text, name = spec.rsplit(":", 1)
     path = Path(path_text)
     if not path.is_file():
-        raise OcModInputError("loop", f"{path} is not a file")
+        raise OcModInputError("loop", f"{echo(str(path))} is not a file")
     obj = _load_in_child(path.resolve(), name, loop_timeout(), shown=path)
     if not isinstance(obj, AdaptiveLoop):
         raise OcModInputError("loop", f"{path}:{name} is a {type(obj).__name__}, not an "

@@ -50,6 +50,9 @@ def refuse_overwrite(args: argparse.Namespace, *paths: Path, parameter: str = "o
         The option they come from.
     """
     for path in paths:
+        if path.exists() and not path.is_file():  # a device, a pipe or a folder: not --force
+            raise OcModInputError(parameter, f"{path} is not a regular file (a device, a pipe "
+                                  "or a folder): name a file to write")
         if path.exists() and not args.force:
             raise OcModInputError(parameter, f"{path} exists; pass --force to overwrite it")
         check_writable(path, parameter)

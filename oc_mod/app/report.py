@@ -50,6 +50,12 @@ def check_output_dir(path: str | Path, *, force: bool = False,
         A folder that cannot be written.
     """
     path = Path(path)
+    if path.is_symlink():
+        try:
+            path.resolve(strict=True)
+        except (OSError, RuntimeError):  # a loop, or a link to nothing
+            raise OcModInputError(parameter, f"{path} is a link that leads nowhere (to itself "
+                                  "or a missing target)") from None
     if path.exists() and not path.is_dir():
         raise OcModInputError(parameter, f"{path} exists and is not a folder")
     if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists() and not force:

@@ -185,6 +185,9 @@ def write_fmu(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
     out = Path(out)
     if out.suffix != ".fmu":
         raise OcModInputError("out", f"{out}: an FMU's name ends in .fmu")
+    if out.exists() and not out.is_file():  # --force would fail only after the build
+        raise OcModInputError("out", f"{out} is a folder (or not a regular file); an FMU is a "
+                              "file: name another")
     if out.exists() and not force:
         raise OcModInputError("out", f"{out} exists; pass --force to replace it")
     check_writable(out, "out")

@@ -438,6 +438,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
   Instance* s = (Instance*)c;
   size_t i;
   if (s == NULL || (nvr > 0 && (vr == NULL || value == NULL))) return fmi2Error;
+  if (s->phase == 3) return out_of_order(s, "fmi2SetReal: after fmi2Terminate");
   for (i = 0; i < nvr; ++i) {{
     fmi2ValueReference v = vr[i];
     if (v < OC_MOD_NIN) s->in[v] = value[i];
