@@ -159,19 +159,39 @@ def atomic_folder(out: str | Path, *, owned: bool = True,
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    if out.exists() and not owned:
-        recorded = dict(stale) if isinstance(stale, Mapping) else dict.fromkeys(stale)
-        _merge(tmp, out, recorded)
-        shutil.rmtree(tmp, ignore_errors=True)
-        return
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(out, old)
-    os.replace(tmp, out)
+    with _folder_lock(out.parent):  # two commands writing one folder swap in turn
+        if out.exists() and not owned:
+            recorded = dict(stale) if isinstance(stale, Mapping) else dict.fromkeys(stale)
+            _merge(tmp, out, recorded)
+            shutil.rmtree(tmp, ignore_errors=True)
+            return
+        old = None
+        if out.exists():
+            old = out.with_name(f".{out.name}.old-{os.getpid()}")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(out, old)
+        os.replace(tmp, out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: Path) -> Iterator[None]:
+    """An exclusive lock on ``folder`` itself (flock on its descriptor: no lock file left
+    in the user's folder); where it cannot be had, no lock."""
+    import fcntl
+
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        yield
+        return
+    try:
+        with contextlib.suppress(OSError):
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def _refuse_clashes(built: Path, dest: Path, parameter: str, depth: int = 0) -> None:

@@ -603,7 +603,8 @@ def test_a_grid_product_beyond_the_cap_is_refused_before_it_is_built():
 
 @pytest.mark.parametrize(("argv", "env", "line"), [
     (["simulate", "--loop", "scalar", "--tf", "1", "--out", ""], {},
-     "oc-mod simulate: error: out: '' is not a file name: give one, e.g. run.npz"),
+     "oc-mod simulate: error: argument --out: is empty: give a value, or leave the option "
+     "out for its default (see --help)"),
     (["simulate", "--loop", "scalar", "--tf", "1", "--out", "{tmp}/dd/"], {},
      "oc-mod simulate: error: out: '{tmp}/dd/' is not a file name: give one, e.g. run.npz"),
     (["tdm", "--linear", "--loop", "scalar", "--nu", "0.5", "--gamma", "5"], {},

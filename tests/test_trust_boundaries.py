@@ -262,3 +262,21 @@ def test_a_helper_ends_itself_when_its_command_is_killed():
     while _alive(helpers) and time.time() - t0 < 5:
         time.sleep(0.1)
     assert not _alive(helpers) and time.time() - t0 < 3
+
+
+def test_two_commands_writing_one_folder_swap_in_turn(tmp_path):
+    # two concurrent 'codegen --out cg' both said 'wrote' while one of the folders survived
+    import subprocess
+    import sys
+
+    for _ in range(2):
+        procs = [subprocess.Popen([sys.executable, "-m", "oc_mod", "codegen", "--loop",
+                                   "scalar", "--out", "cg"], cwd=tmp_path,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for _ in range(2)]
+        outs = [p.communicate(timeout=120) for p in procs]
+        assert all(p.returncode == 0 for p in procs), outs
+        assert all(o.startswith("wrote 7 files") for o, _ in outs), outs
+        names = sorted(p.name for p in (tmp_path / "cg").iterdir())
+        assert len(names) == 7  # the 7 files, whole
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".cg.")]
