@@ -269,9 +269,9 @@ def test_two_commands_writing_one_folder_swap_in_turn(tmp_path):
     import subprocess
     import sys
 
-    for _ in range(2):
+    for force in ([], ["--force"]):  # into a new folder, then over it
         procs = [subprocess.Popen([sys.executable, "-m", "oc_mod", "codegen", "--loop",
-                                   "scalar", "--out", "cg"], cwd=tmp_path,
+                                   "scalar", "--out", "cg", *force], cwd=tmp_path,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                  for _ in range(2)]
         outs = [p.communicate(timeout=120) for p in procs]
