@@ -150,12 +150,20 @@ def atomic_folder(out: str | Path, *, owned: bool = True,
     if out.is_symlink() and out.resolve().is_dir():
         out = out.resolve()  # the link stays as it is; the folder it names is the output
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    _sweep_partials(out)
+    # the pid in the name: a folder left by a killed command is removed by the next one
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-{os.getpid()}-", dir=out.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # a folder as the user's others, not mkdtemp's 0700
     try:
         yield tmp
         if out.exists() and not owned:
             _refuse_clashes(tmp, out, parameter)
+    except OSError as exc:  # disk full inside: named by the file asked for, not the temporary
+        shutil.rmtree(tmp, ignore_errors=True)
+        name = str(exc.filename or "")
+        if name.startswith(str(tmp) + os.sep):
+            raise OSError(exc.errno, exc.strerror, str(out / name[len(str(tmp)) + 1:])) from None
+        raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -192,6 +200,29 @@ def _folder_lock(folder: Path) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # releases the lock
+
+
+def _sweep_partials(out: Path) -> None:
+    """Remove the temporary siblings of ``out`` that a killed command left (SIGKILL runs no
+    cleanup): those whose process no longer runs."""
+    prefix = f".{out.name}.partial-"
+    with contextlib.suppress(OSError):
+        for entry in out.parent.iterdir():
+            pid_text = entry.name[len(prefix):].split("-", 1)[0]
+            if not entry.name.startswith(prefix) or not pid_text.isdigit():
+                continue
+            if entry.is_dir() and not entry.is_symlink() and not _running(int(pid_text)):
+                shutil.rmtree(entry, ignore_errors=True)
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's: running
+        return True
+    return True
 
 
 def _refuse_clashes(built: Path, dest: Path, parameter: str, depth: int = 0) -> None:
@@ -281,7 +312,10 @@ class Staged:
         text : str
             Content.
         """
-        self.path(final).write_text(text, encoding="utf-8")
+        try:
+            self.path(final).write_text(text, encoding="utf-8")
+        except OSError as exc:  # disk full: named by the file asked for
+            raise OSError(exc.errno, exc.strerror, str(final)) from None
 
     def commit(self) -> None:
         """Rename every staged file into place, with Ctrl-C and SIGTERM held off."""
@@ -316,6 +350,13 @@ def staged_outputs() -> Iterator[Staged]:
     stage = Staged()
     try:
         yield stage
+    except OSError as exc:  # a write into a staged file: named by its final name
+        finals = {str(tmp): str(final) for tmp, final in stage._items}
+        stage.discard()
+        if exc.filename in finals or (exc.filename is None and len(finals) == 1):
+            name = finals.get(exc.filename) or next(iter(finals.values()))
+            raise OSError(exc.errno, exc.strerror, name) from None
+        raise
     except BaseException:
         stage.discard()
         raise

@@ -280,3 +280,37 @@ def test_two_commands_writing_one_folder_swap_in_turn(tmp_path):
         names = sorted(p.name for p in (tmp_path / "cg").iterdir())
         assert len(names) == 7  # the 7 files, whole
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".cg.")]
+
+
+def test_a_folder_left_by_a_killed_command_is_removed_by_the_next(tmp_path):
+    out = tmp_path / "rep"
+    dead = tmp_path / ".rep.partial-999999999-abc"  # no such process
+    dead.mkdir()
+    (dead / "half.md").write_text("x")
+    live = tmp_path / f".rep.partial-{os.getpid()}-xyz"  # a command still running
+    live.mkdir()
+    _run(out, {"a.png": "1"})
+    assert not dead.exists() and live.exists()
+
+
+def test_a_full_disk_names_the_file_asked_for(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from oc_mod.outputs import staged_outputs
+
+    def full(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", full)
+    with pytest.raises(OSError) as err, staged_outputs() as stage:
+        stage.write_text(tmp_path / "rows.csv", "a,b\n")
+    assert err.value.filename == str(tmp_path / "rows.csv")
+    assert not list(tmp_path.iterdir())  # nothing half-written left
+    monkeypatch.undo()
+
+    def full_inside(folder):
+        raise OSError(errno.ENOSPC, "No space left on device", str(folder / "README.md"))
+
+    with pytest.raises(OSError) as err, output_folder(tmp_path / "rep") as tmp:
+        full_inside(tmp)
+    assert err.value.filename == str(tmp_path / "rep" / "README.md")
