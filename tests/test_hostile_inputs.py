@@ -339,3 +339,33 @@ def test_messages_of_the_hostile_run(capsys, tmp_path):
     assert "is a folder" in _one_line(err, status)
     status, _, err = _run(capsys, "simulate", "--loop", "scalar", "--out", "/proc/r.npz")
     assert "/proc does not take a new file" in _one_line(err, status, 3)
+
+
+@pytest.mark.parametrize("args, env, says", [
+    (["--scheduler", "not a url"], {}, "scheduler: 'not a url' is not a scheduler address"),
+    (["--scheduler", "tcp://"], {}, "scheduler: 'tcp://' is not a scheduler address"),
+    ([], {"DASK_SCHEDULER_ADDRESS": "::::"}, "$DASK_SCHEDULER_ADDRESS: '::::' is not a"),
+])
+def test_a_scheduler_that_is_no_address_is_one_line(capsys, monkeypatch, args, env, says):
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    status, _, err = _run(capsys, "campaign", "--loop", "scalar", "--tf", "0.5", *args)
+    assert says in _one_line(err, status)
+
+
+def test_a_plant_too_small_for_double_precision_is_named(capsys):
+    status, _, err = _run(capsys, "simulate", "--loop", "scalar", "--b=1e-300")
+    assert _one_line(err, status).startswith("oc-mod simulate: error: B: the fast-adaptation")
+
+
+def test_sigterm_while_the_imports_run_says_so():
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-m", "oc_mod", "simulate", "--loop", "gtm"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.4)  # inside the imports (casadi, numpy: about a second here)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert err.strip().splitlines()[-1] in ("oc-mod: terminated (SIGTERM)",
+                                            "oc-mod simulate: terminated (SIGTERM)"), err

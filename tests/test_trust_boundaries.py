@@ -314,3 +314,19 @@ def test_a_full_disk_names_the_file_asked_for(tmp_path, monkeypatch, capsys):
     with pytest.raises(OSError) as err, output_folder(tmp_path / "rep") as tmp:
         full_inside(tmp)
     assert err.value.filename == str(tmp_path / "rep" / "README.md")
+
+
+def test_a_report_with_a_linked_entry_is_refused_whole(tmp_path):
+    # rep/derivations replaced by a link to a user folder: the report was half replaced
+    user = tmp_path / "mine"
+    _write(user, {"keep.md": "mine"})
+    out = tmp_path / "rep"
+    _run(out, {"derivations/01.md": "old", "analysis.json": "old"})
+    import shutil
+    shutil.rmtree(out / "derivations")
+    os.symlink(user, out / "derivations")
+    with pytest.raises(OcModInputError, match="is a link where oc-mod writes a folder"):
+        _run(out, {"derivations/01.md": "new", "analysis.json": "new"})
+    assert (out / "analysis.json").read_text() == "old"  # nothing replaced
+    assert sorted(p.name for p in user.iterdir()) == ["keep.md"]
+    assert not list(tmp_path.glob(".rep.partial-*"))
