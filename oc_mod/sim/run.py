@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.build import build_loop, n_steps_of
 from oc_mod.sim.result import Signals, SimulationResult, blowup_onset, first_divergence
+from oc_mod.sim.start import initial_state
 from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
 from oc_mod.validation import check_positive
 
@@ -97,65 +98,6 @@ def check_loop(loop: AdaptiveLoop) -> AdaptiveLoop:
         raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}"
                               + hint)
     return loop
-
-
-def initial_state(loop: AdaptiveLoop, h: Horizon, x0: Any = None, xm0: Any = None,
-                  index: int | None = None) -> np.ndarray:
-    """The closed loop's state at t = 0: ``[x_t0; actuators at rest; xm0; vec(theta0); J = 0]``.
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop
-        The loop (its ``x0``, ``xm0`` where these are omitted).
-    h : Horizon
-        The built horizon (its state layout).
-    x0, xm0 : array_like, optional
-        Initial plant and controller states.
-    index : int, optional
-        Run index, for error messages of a batch.
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    st = h.fns.states
-    y0 = np.zeros(h.n_state)
-    th = st["Theta"]
-    y0[th] = loop.theta0.ravel(order="F")  # vec(Theta(0)), column-major as ca.vec
-    for name, v, sl, default in (("x0", x0, slice(0, loop.n), loop.x0),
-                                 ("xm0", xm0, slice(st["xc"].start, st["xc"].stop),
-                                  loop.xm0)):
-        if name == "x0":  # the truth's own state measures as x0 (oc_mod.loops.plant)
-            where = "x0" if index is None else f"x0[{index}]"
-            if v is not None:
-                _check_initial(where, v, loop.n)
-            try:
-                y0[st["x"]] = loop.plant_initial_state(v)
-            except OcModInputError as exc:
-                raise OcModInputError(where, exc.problem) from None
-            continue
-        if v is None:
-            y0[sl] = default
-            continue
-        arr = np.asarray(v, dtype=float)
-        size = sl.stop - sl.start
-        where = name if index is None else f"{name}[{index}]"
-        if np.shape(arr) not in ((size,), (size, 1)):
-            raise OcModInputError(where, f"must be {size} number{'s' * (size != 1)} (one per "
-                                  f"state), got shape {np.shape(v)}")
-        if not np.all(np.isfinite(arr)):
-            raise OcModInputError(where, f"must be finite, got {arr.ravel().tolist()}")
-        y0[sl] = arr.ravel()
-    return y0
-
-
-def _check_initial(where: str, v: Any, size: int) -> None:
-    arr = np.asarray(v, dtype=float)
-    if np.shape(arr) not in ((size,), (size, 1)):
-        raise OcModInputError(where, f"must be {size} number{'s' * (size != 1)} (one per "
-                              f"state), got shape {np.shape(v)}")
-    if not np.all(np.isfinite(arr)):
-        raise OcModInputError(where, f"must be finite, got {arr.ravel().tolist()}")
 
 
 def stage_command(loop: AdaptiveLoop, h: Horizon, dt: float,
