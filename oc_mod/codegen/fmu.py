@@ -88,7 +88,7 @@ def fmu_variables(loop: AdaptiveLoop, law: Law | None) -> list[dict[str, Any]]:
     if law.adapts:
         pname = law.parameter_name
         for gain in ("gamma", *([pname] if pname else [])):  # named as on the command line
-            add(gain, "parameter", None, PARAMETER_MEANING[gain])
+            add(gain, "parameter", None, PARAMETER_MEANING.get(gain, f"{gain} of {law.title}"))
     add("status", "output", None, "0 a sample taken; 1 a non-finite input, 2 a non-finite "
         "result, 3 an error of the generated code (the sample not taken)", kind="Integer")
     return out

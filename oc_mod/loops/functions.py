@@ -33,6 +33,7 @@ from oc_mod.loops.params import controller_params, param_layout, weight_spectrum
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
 from oc_mod.symbolic import derive_fast_limit
+from oc_mod.symbolic.laws import LAW_NAMES
 from oc_mod.symbolic.weight_step import derive_weight_flow, weight_step_function
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -115,13 +116,16 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
-    memo[("ctrl", key)] = f
     if law.adapts:
         # the weight-flow rates of the stiffness estimate (see weight_rates)
-        a_term = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
-            eq.e, q["P"], eq.B, eq.Am, q["param"])[0]
+        if law.base_name in LAW_NAMES:
+            a_term = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
+                eq.e, q["P"], eq.B, eq.Am, q["param"])[0]
+            own = q["gamma"] * a_term
+        else:  # a law of the user's: its own decay bounded by the Jacobian's norm
+            own = ca.norm_fro(ca.jacobian(ca.vec(Theta_dot), ca.vec(Theta)))
         # the weight flow's rates; G's largest eigenvalue is 1, so gamma a bounds the decay
-        rates = ca.vertcat(q["gamma"] * a_term, q["gamma"] * (Phi.T @ Gm @ Phi))
+        rates = ca.vertcat(own, q["gamma"] * (Phi.T @ Gm @ Phi))
         if law.exact_step:
             h = ca.SX.sym("h")
             shape = None if G is None else tuple(map(tuple, G.tolist()))
@@ -134,6 +138,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
                 ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
         else:  # no weight step to read them from
             memo[("rates", key)] = ca.Function("weight_rates", [xc, sens, r, pv], [rates])
+    memo[("ctrl", key)] = f  # last: a failure above leaves no half-built entry behind
     return f
 
 

@@ -1,0 +1,81 @@
+"""A user's own law, defined in a file outside the package, through the tools (issue 35,
+item 1 in part): kappa -> 0 is MRAC to round-off."""
+
+import importlib.util
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import oc_mod
+from oc_mod import MRAC, Numerics
+from oc_mod.analysis.gain_limit import gain_limit
+from oc_mod.app.campaign import campaign
+from oc_mod.sim.sampled import python_controller
+
+_spec = importlib.util.spec_from_file_location(
+    "user_nmrac", Path(__file__).with_name("data") / "nmrac.py")
+_mod = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_mod)
+NormalizedMRAC = _mod.NormalizedMRAC
+LOOP = oc_mod.scalar_loop()
+COUPLED = Numerics(weight_step="coupled")
+
+
+@pytest.mark.parametrize("backend", ["vm", "compiled"])
+def test_kappa_to_zero_is_mrac_to_round_off(backend):
+    if backend == "compiled" and shutil.which("gcc") is None:
+        pytest.skip("gcc not installed")
+    nm = COUPLED.with_(backend=backend)
+    user = oc_mod.simulate(LOOP, NormalizedMRAC(10.0, 1e-12), numerics=nm, extended=True)
+    ref = oc_mod.simulate(LOOP, MRAC(10.0), numerics=nm, extended=True)
+    for sig in ("x", "Theta", "u"):
+        scale = max(1.0, float(np.max(np.abs(ref.generic(sig)))))
+        assert np.max(np.abs(user.generic(sig) - ref.generic(sig))) <= 1e-11 * scale
+    # and at kappa = 1 the normalisation acts
+    other = oc_mod.simulate(LOOP, NormalizedMRAC(10.0, 1.0), numerics=nm, extended=True)
+    assert np.max(np.abs(other.generic("Theta") - ref.generic("Theta"))) > 1e-3
+
+
+def test_a_user_law_through_batches_campaigns_margins_and_gain_limits():
+    law = NormalizedMRAC(10.0, 0.5)
+    lanes = oc_mod.simulate_batch(LOOP, [law, law.with_gamma(20.0)], numerics=COUPLED)
+    backend = "compiled" if shutil.which("gcc") else "vm"  # the lanes' own, single
+    one = oc_mod.simulate(LOOP, law, numerics=COUPLED.with_(backend=backend))
+    np.testing.assert_array_equal(lanes[0].generic("x"), one.generic("x"))
+    rows = campaign(LOOP, law, gammas=(10.0,), numerics=COUPLED)
+    assert rows[0]["tracking_error_l2"] == pytest.approx(one.metrics()["tracking_error_l2"],
+                                                         rel=1e-12)
+    m = oc_mod.delay_margin(LOOP, law, numerics=COUPLED, resolution=4e-3).to_dict()
+    assert m["status"] == "margin" and m["tdm_s"] > 0 and m["kappa"] == 0.5
+    g = gain_limit(LOOP, law, numerics=COUPLED, kind="oscillation", gamma_cap=1e3)
+    assert g.status in ("limit", "none up to the cap")
+
+
+def test_a_user_law_refuses_the_exact_step_by_name():
+    with pytest.raises(oc_mod.OcModInputError, match="weight_step"):
+        oc_mod.simulate(LOOP, NormalizedMRAC(10.0, 0.5))
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_a_user_law_in_the_generated_c_matches_the_python_controller(tmp_path):
+    law = NormalizedMRAC(10.0, 0.5)
+    out = tmp_path / "c"
+    oc_mod.write_controller(out, loop=LOOP, law=law, numerics=COUPLED)
+    subprocess.run(["make", "-C", str(out), "CC=gcc"], capture_output=True, check=True)
+    n = 40
+    rows = np.column_stack([0.2 * np.sin(0.3 * np.arange(n)), np.ones(n)])
+    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rows)
+    run = subprocess.run([str(out / "controller_demo"), str(n)], input=text,
+                         capture_output=True, text=True, check=True)
+    got = np.array([[float(v) for v in ln.split()] for ln in run.stdout.split("\n")[:n]])
+    step = python_controller(LOOP, law, numerics=COUPLED)
+    want = np.array([step(r[:1], r[1:]) for r in rows])
+    np.testing.assert_allclose(got[:, 1], want[:, 0], rtol=1e-12, atol=1e-15)
+    from oc_mod.codegen.fmu import fmu_variables, write_fmu
+
+    fmu = write_fmu(tmp_path / "n.fmu", loop=LOOP, law=law, numerics=COUPLED)
+    names = [v["name"] for v in fmu_variables(LOOP, law)]
+    assert fmu.is_file() and "kappa" in names
