@@ -87,7 +87,20 @@ def run_compiler(cmd: list[str], folder: Path) -> subprocess.CompletedProcess:
     (:data:`_KEEPER`) that ends its whole process group, and ends it too if this process
     dies (SIGKILL included); its temporary files go to ``folder`` (``TMPDIR``), which the
     caller removes. (A pool worker's SIGTERM is turned into
-    :class:`~oc_mod.errors.Terminated` for the whole build by :func:`build_guard`.)"""
+    :class:`~oc_mod.errors.Terminated` for the whole build by :func:`build_guard`.)
+
+    Parameters
+    ----------
+    cmd : list of str
+        The compiler and its arguments (absolute paths: it runs in ``folder``).
+    folder : pathlib.Path
+        The build folder: the compiler's working directory and ``TMPDIR``.
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        The compiler's status and output.
+    """
     import signal
     import sys
 
