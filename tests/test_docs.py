@@ -76,6 +76,8 @@ def test_notebooks_are_executed_into_the_site_with_their_figures(site):
     assert figures["02_gtm_damaged_aircraft"] >= 4 and figures["03_time_delay_margin"] >= 1
     assert figures["06_your_own_plant"] >= 1
     assert figures["09_rohrs"] >= 1  # the gains of Rohrs' burst, drawn inline
+    # 07 and 08 draw figures too (they showed none: MPLBACKEND=Agg and no inline backend)
+    assert figures["07_python_control_mrac"] >= 1 and figures["08_optimal_adaptation"] >= 1
     for img in (site / "_images").glob("*.png"):
         assert img.stat().st_size > 5000, img.name
     # nothing on stderr shown to the reader (a warning in a cell's output: tqdm's

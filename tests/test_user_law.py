@@ -79,3 +79,47 @@ def test_a_user_law_in_the_generated_c_matches_the_python_controller(tmp_path):
     fmu = write_fmu(tmp_path / "n.fmu", loop=LOOP, law=law, numerics=COUPLED)
     names = [v["name"] for v in fmu_variables(LOOP, law)]
     assert fmu.is_file() and "kappa" in names
+
+
+LAW_FILE = f"{Path(__file__).with_name('data') / 'nmrac.py'}:NormalizedMRAC"
+
+
+def _cli(capsys, *args):
+    from oc_mod.app.cli import main
+
+    try:
+        status = main(list(args))
+    except SystemExit as exc:  # argparse's own errors
+        status = exc.code
+    out, err = capsys.readouterr()
+    return status, out, err.strip().splitlines()
+
+
+def test_the_command_line_takes_a_law_from_a_file(capsys):
+    import json
+
+    base = ["--loop", "scalar", "--law", LAW_FILE, "--gamma", "10", "--weight-step", "coupled"]
+    status, out, err = _cli(capsys, "simulate", *base, "--param", "0.5", "--tf", "5", "--json")
+    assert status == 0, err
+    row = json.loads(out)[0]
+    assert row["law"] == "nmrac" and row["kappa"] == 0.5
+    want = oc_mod.simulate(LOOP, NormalizedMRAC(10.0, 0.5), tf=5.0, numerics=COUPLED).metrics()
+    assert row["tracking_error_l2"] == pytest.approx(want["tracking_error_l2"], rel=1e-12)
+    # a margin curve over the law's own parameter, on a process pool (the class by value)
+    status, out, err = _cli(capsys, "tdm", *base, "--param", "0.5,1", "--resolution", "4e-3",
+                            "--workers", "2", "--json")
+    assert status == 0, err
+    rows = json.loads(out)
+    assert [r["kappa"] for r in rows] == [0.5, 1.0] and all(r["status"] == "margin"
+                                                           for r in rows)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--law", LAW_FILE, "--nu", "1"], "give its parameter as --param"),
+    (["--law", "ocm", "--param", "1"], "param: is for a law from a file"),
+    (["--law", "nope"], "must be one of"),
+    (["--law", "missing.py:X"], "is not a file"),
+])
+def test_a_law_option_that_does_not_fit_is_one_line(capsys, args, says):
+    status, _, err = _cli(capsys, "simulate", "--loop", "scalar", "--tf", "1", *args)
+    assert status == 2 and len(err) == 1 and says in err[0], err

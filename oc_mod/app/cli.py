@@ -62,12 +62,15 @@ def _law_args(sp: argparse.ArgumentParser, *, grid: bool,
               gamma: str = "Section IV's: 60 MRAC and sigma, 800 eps1, 2580 OCM",
               parameter_default: str = "0.1") -> None:
     """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma)."""
-    add_option(sp, "--law", choices=list(LAW_CHOICES), default="ocm")
+    add_option(sp, "--law", f"{', '.join(LAW_CHOICES)}, or FILE.py:NAME (a subclass of "
+               "oc_mod.Law in that file); default ocm", default="ocm")
     kind = {} if grid else {"type": _number}
     note = f"; {GRID_NOTE}" if grid else ""
     add_option(sp, "--gamma", f"default {gamma}{note}", default=None, **kind)
     for flag in ("--nu", "--mu", "--sigma"):
         add_option(sp, flag, f"default {parameter_default}{note}", default=None, **kind)
+    add_option(sp, "--param", f"the parameter of a law from a file (--law FILE.py:NAME){note}",
+               default=None, **kind)
 
 
 def _workers(sp: argparse.ArgumentParser, detail: str) -> None:

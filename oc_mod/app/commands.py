@@ -21,6 +21,7 @@ from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.campaign import campaign
 from oc_mod.app.cluster import scheduler_executor
 from oc_mod.app.law_options import law_from_args as _law_from_args
+from oc_mod.app.law_options import law_named
 from oc_mod.app.law_options import law_parameter as _law_parameter
 from oc_mod.app.law_options import numerics_of as _numerics
 from oc_mod.app.loopspec import load_loop
@@ -33,7 +34,6 @@ from oc_mod.app.tables import parse_grid, print_rows, write_table
 from oc_mod.codegen import write_controller
 from oc_mod.codegen.fmu import fmu_variables, write_fmu
 from oc_mod.errors import OcModInputError, echo
-from oc_mod.laws import law_from_name
 from oc_mod.models import ReferenceModel
 from oc_mod.outputs import atomic_write_text, check_writable, staged_outputs
 from oc_mod.sim.run import simulate
@@ -191,7 +191,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
     stems = table_stems(args)
     pname, grid = _law_parameter(args)
-    law = law_from_name(args.law)
+    law = law_named(args)
     gammas = parse_grid(args.gamma, "gamma") if args.gamma else None
     values = parse_grid(grid, pname) if pname and grid else None
     delays = parse_grid(args.delay, "delay", positive=False)
@@ -279,7 +279,7 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
                 raise OcModInputError("lockstep", "advances the searches in this process; with "
                                       "a scheduler each margin is one task")
             for gamma in gammas:
-                rows += dm.tdm_curve(loop, law_from_name(law, gamma), values,
+                rows += dm.tdm_curve(loop, law_named(args, gamma), values,
                                      executor=cluster or executor, workers=args.workers,
                                      progress=not args.json, numerics=_numerics(args),
                                      resolution=1e-3 if args.resolution is None

@@ -27,7 +27,8 @@ from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.memo import cached
 from oc_mod.models import gtm_loop, rohrs_loop, scalar_loop, two_state_loop, wing_rock_loop
 
-__all__ = ["BUILTIN_LOOPS", "LOOP_TIMEOUT", "default_loop", "load_loop", "loop_timeout"]
+__all__ = ["BUILTIN_LOOPS", "LOOP_TIMEOUT", "default_loop", "load_law_class", "load_loop",
+           "loop_timeout"]
 
 #: The loops the command line knows by name.
 BUILTIN_LOOPS: tuple[str, ...] = ("gtm", "scalar", "two-state", "wing-rock", "rohrs",
@@ -81,7 +82,7 @@ def loop_timeout() -> float:
 #: raises or however it exits is reported, never the parent's own outcome.
 _CHILD = r"""
 import os, sys, runpy, pickle
-path, name, out = sys.argv[1:4]
+path, name, out, want = sys.argv[1:5]
 os.dup2(2, 1)
 sys.stdout = sys.stderr
 def done(kind, value):
@@ -93,6 +94,13 @@ try:
     ns = runpy.run_path(path, run_name="oc_mod_user_" + os.path.basename(path)[:-3])
     if name not in ns:
         done("error", f"defines no {name!r}")
+    elif want == "law":
+        from oc_mod.laws import Law
+        obj = ns[name]
+        if isinstance(obj, type) and issubclass(obj, Law):
+            done("law", cloudpickle.dumps(obj))
+        else:
+            done("error", f"{name} is not a subclass of oc_mod.Law")
     else:
         obj = ns[name]
         called = not isinstance(obj, AdaptiveLoop) and callable(obj)
@@ -115,7 +123,30 @@ except BaseException as exc:
 """
 
 
-def _load_in_child(path: Path, name: str, limit: float, *, shown: Path) -> object:
+def load_law_class(spec: str) -> type:
+    """The law class ``NAME`` of the file ``FILE.py`` (``--law FILE.py:NAME``), loaded as a
+    loop file is (a child process, the same time limit).
+
+    Parameters
+    ----------
+    spec : str
+        ``FILE.py:NAME``.
+
+    Returns
+    -------
+    type
+        A subclass of :class:`oc_mod.Law`.
+    """
+    path_text, name = spec.rsplit(":", 1)
+    path = Path(path_text)
+    if not path.is_file():
+        raise OcModInputError("law", f"{echo(str(path))} is not a file")
+    return _load_in_child(path.resolve(), name, loop_timeout(), shown=path,  # type: ignore[return-value]
+                          want="law")
+
+
+def _load_in_child(path: Path, name: str, limit: float, *, shown: Path,
+                   want: str = "loop") -> object:
     """The loop of ``path:name``, built in a child process within ``limit`` seconds.
 
     The file cannot change this process: its working directory, its signals, its
@@ -124,7 +155,8 @@ def _load_in_child(path: Path, name: str, limit: float, *, shown: Path) -> objec
     """
     with tempfile.TemporaryDirectory(prefix="oc_mod_loop_") as tmp:
         out = Path(tmp) / "loop.pickle"
-        proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), name, str(out)],
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), name, str(out),
+                                 want],
                                 stdin=subprocess.DEVNULL, stdout=sys.stderr.fileno()
                                 if _has_fileno(sys.stderr) else None,
                                 start_new_session=True)

@@ -33,7 +33,14 @@ def law_name(text: str) -> str:
     -------
     str
     """
-    return ALIASES.get(text, text)
+    if ":" in text and text.rsplit(":", 1)[0].endswith(".py"):
+        return text  # a user's law in a file (oc_mod.app.law_options)
+    name = ALIASES.get(text, text)
+    if name not in LAW_CHOICES:
+        raise argparse.ArgumentTypeError(f"must be one of {', '.join(LAW_CHOICES)} or "
+                                         f"FILE.py:NAME, "
+                                         f"got {text[:80]!r}")
+    return name
 
 GRID_NOTE = "a grid: 0.1,0.5 or 0.1,0.2,...,1"
 
@@ -77,6 +84,7 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
     *(Option(f"--{name}", meaning, name) for name, meaning in PARAMETER_MEANING.items()),
     Option("--delay", "input delay, s", "delay"),
     Option("--rho", "weight of the adaptation effort in the penalised L2 problem", "rho"),
+    Option("--param", "the own parameter of a law from a file", "param"),
     Option("--tf", "horizon, s", "tf"),
     Option("--dt", "step, s", "dt"),
     Option("--method", "integrator over a step", "method",

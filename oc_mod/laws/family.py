@@ -136,6 +136,20 @@ class Law:
             return float(np.max(np.linalg.eigvalsh(np.asarray(g, dtype=float))))
         return float(g)
 
+    def __reduce_ex__(self, protocol: Any) -> str | tuple[Any, ...]:
+        # a law whose class cannot be imported by name (a user's, loaded from a file by
+        # the command line) reaches process-pool and Dask workers by value
+        import sys
+
+        cls = type(self)
+        mod = sys.modules.get(cls.__module__)
+        if mod is not None and getattr(mod, cls.__qualname__, None) is cls:
+            return object.__reduce_ex__(self, protocol)
+        import cloudpickle
+
+        state = {f: getattr(self, f) for f in self.__dataclass_fields__}  # type: ignore[attr-defined]
+        return (_law_by_value, (cloudpickle.dumps((cls, state)),))
+
     def fields(self) -> dict[str, Any]:
         """The law's part of an output row: ``law``, ``gamma`` and its parameter by name.
 
@@ -390,3 +404,10 @@ class FastLimit(Law):
     parameter_name: ClassVar[str | None] = "nu"
     adapts: ClassVar[bool] = False
     title: ClassVar[str] = "fast-adaptation limit of the OCM"
+
+
+def _law_by_value(blob: bytes) -> Law:
+    import cloudpickle
+
+    cls, state = cloudpickle.loads(blob)
+    return cls(**state)
