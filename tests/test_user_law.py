@@ -123,3 +123,41 @@ def test_the_command_line_takes_a_law_from_a_file(capsys):
 def test_a_law_option_that_does_not_fit_is_one_line(capsys, args, says):
     status, _, err = _cli(capsys, "simulate", "--loop", "scalar", "--tf", "1", *args)
     assert status == 2 and len(err) == 1 and says in err[0], err
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location(
+        "alr_example", Path(__file__).resolve().parents[1] / "examples" /
+        "adaptive_loop_recovery.py")
+    mod = importlib.util.module_from_spec(spec)
+    import sys
+
+    sys.modules[spec.name] = mod  # dataclasses read the module's names
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_adaptive_loop_recovery_asks_for_the_basis_jacobian_and_runs_through_the_tools():
+    from oc_mod.analysis.delay_margin import TDMTask
+    from oc_mod.analysis.margin_check import check_margin
+
+    ex = _example()
+    loop = oc_mod.wing_rock_loop()
+    # eta -> 0 is MRAC; the VM and the compiled step (d|x|/dx is CasADi's sign) are one
+    alr = oc_mod.simulate(loop, ex.AdaptiveLoopRecovery(100.0, 1e-12), numerics=ex.COUPLED)
+    mrac = oc_mod.simulate(loop, MRAC(100.0), numerics=ex.COUPLED)
+    assert np.max(np.abs(alr.generic("x") - mrac.generic("x"))) <= 1e-9
+    if shutil.which("gcc"):
+        law = ex.AdaptiveLoopRecovery(100.0, 0.5)
+        vm = oc_mod.simulate(loop, law, numerics=ex.COUPLED)
+        cc = oc_mod.simulate(loop, law, numerics=ex.COUPLED.with_(backend="compiled"))
+        np.testing.assert_array_equal(vm.generic("x"), cc.generic("x"))
+    rows = ex.compare()
+    assert [r["law"] for r in rows] == ["mrac", "ocm", "alr", "alr"]
+    for r in rows:
+        assert r["status"] == "margin", r
+    # the page's margins, each end checked against runs three times longer
+    for law in (ex.AdaptiveLoopRecovery(100.0, 0.1), MRAC(100.0)):
+        task = TDMTask(loop, law, numerics=ex.COUPLED, resolution=2e-3)
+        row = oc_mod.analysis.delay_margin.tdm_task(task)
+        assert check_margin(task.probe(), row)["agrees"], row

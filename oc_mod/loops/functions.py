@@ -19,6 +19,7 @@ The simulation's step is built from these in :mod:`oc_mod.sim.build`.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -112,7 +113,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
         Theta_dot = ca.SX.zeros(m, p)
     else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma G; a modifier's on top
         Theta_dot = law.update(eq.e, Phi, Theta, q["gamma"] * Gm, q["P"], eq.B,
-                               eq.Am, q["param"])
+                               eq.Am, q["param"], **_extra_inputs(law, x, Phi))
     f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
@@ -140,6 +141,23 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
             memo[("rates", key)] = ca.Function("weight_rates", [xc, sens, r, pv], [rates])
     memo[("ctrl", key)] = f  # last: a failure above leaves no half-built entry behind
     return f
+
+
+def _extra_inputs(law: Law, x: ca.SX, Phi: ca.SX) -> dict[str, ca.SX]:
+    """What a law's ``update`` asks for beyond the eight inputs of Table 1, by keyword:
+    ``x`` (the design state) and ``Phi_x`` (``d Phi / d x``, by CasADi)."""
+    params = inspect.signature(law.update).parameters
+    wants = {k for k, v in params.items() if k in ("x", "Phi_x")
+             or v.kind is inspect.Parameter.VAR_KEYWORD}
+    if not wants:
+        return {}
+    every = "**" in str(inspect.signature(law.update))
+    out: dict[str, ca.SX] = {}
+    if every or "x" in wants:
+        out["x"] = x
+    if every or "Phi_x" in wants:
+        out["Phi_x"] = ca.jacobian(Phi, x)
+    return out
 
 
 def _cname(loop: AdaptiveLoop) -> str:

@@ -31,6 +31,9 @@ _TEMPLATES = {
     ca.OP_AND: f"truth(({{0}} {_NZ}) & ({{1}} {_NZ}))",
     ca.OP_OR: f"truth(({{0}} {_NZ}) | ({{1}} {_NZ}))",
     ca.OP_IF_ELSE_ZERO: f"sel({{0}} {_NZ}, {{1}}, splat(0.0))",
+    # CasADi's sign: -1, 1, and the argument itself at 0 and NaN (from d|x|/dx in a basis's
+    # Jacobian, which a law may ask for)
+    ca.OP_SIGN: "sel({0} < splat(0.0), splat(-1.0), sel({0} > splat(0.0), splat(1.0), {0}))",
     **{op: f"v_{fn}({{0}})" for op, fn in _LANE1.items()},
     **{op: f"v_{fn}({{0}}, {{1}})" for op, fn in _LANE2.items()},
 }
