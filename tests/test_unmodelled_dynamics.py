@@ -7,6 +7,7 @@ SciPy's ``solve_ivp`` at tight tolerances.
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import casadi as ca
 import control as ct
@@ -383,3 +384,27 @@ def test_rohrs_through_every_tool(tmp_path, capsys):
     assert main(["simulate", "--loop", "rohrs-step", "--law", "mrac", "--gamma", "1",
                  "--tf", "10", "--plot", str(figs)]) == 0
     assert "stable" in capsys.readouterr().out and any(figs.glob("*.png"))
+
+
+def test_the_linear_theory_and_the_long_run_check_count_the_loops_own_delay(capsys):
+    import json
+
+    from oc_mod.analysis.delay_margin import TDMTask
+    from oc_mod.analysis.margin_check import check_margin
+    from oc_mod.app.cli import main
+
+    loop = oc_mod.rohrs_loop("step")
+    bare = oc_mod.fast_limit_margin(loop, 0.5)
+    own = oc_mod.fast_limit_margin(loop.replace(delay=0.05), 0.5)
+    assert own.tau == bare.tau and own.loop_delay_s == 0.05
+    assert own.beyond_loop_delay == pytest.approx(bare.tau - 0.05, rel=1e-12)
+    # a delayed loop's margin, each end run again three times longer with the loop's delay
+    # (the check ran the ends without it)
+    task = TDMTask(_delayed(0.1), MRAC(10.0), numerics=Numerics(dt=2e-3), resolution=2e-3)
+    row = oc_mod.analysis.delay_margin.tdm_task(task)
+    assert row["status"] == "margin" and check_margin(task.probe(), row)["agrees"], row
+    file = Path(__file__).with_name("data") / "rohrs_delayed.py"
+    assert main(["tdm", "--linear", "--loop", f"{file}:loop", "--nu", "0.5", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)[0]
+    assert r["loop_delay_s"] == 0.05
+    assert r["tdm_s"] == pytest.approx(bare.tau - 0.05, rel=1e-9)

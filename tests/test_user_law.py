@@ -85,14 +85,9 @@ LAW_FILE = f"{Path(__file__).with_name('data') / 'nmrac.py'}:NormalizedMRAC"
 
 
 def _cli(capsys, *args):
-    from oc_mod.app.cli import main
+    from test_hostile_inputs import _run  # the command line run in this process
 
-    try:
-        status = main(list(args))
-    except SystemExit as exc:  # argparse's own errors
-        status = exc.code
-    out, err = capsys.readouterr()
-    return status, out, err.strip().splitlines()
+    return _run(capsys, *args)
 
 
 def test_the_command_line_takes_a_law_from_a_file(capsys):

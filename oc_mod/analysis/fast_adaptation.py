@@ -6,7 +6,6 @@ closed-loop matrix from :func:`oc_mod.symbolic.derive_fast_limit`; nothing is re
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -202,7 +201,5 @@ def _whole_loop(loop: Any, nu: float) -> dict[str, Any]:
     # what the user's loop does, beside what the law's error model does
     lim = fast_limit_closed_loop(loop, nu)
     m = fast_limit_margin(loop, nu)  # modes slower than robustness.omega_min not counted
-    # unstable without delay: no margin (lti_delay_margin's 0 is not one)
-    tau = None if m.tau == 0.0 and math.isnan(m.omega) else m.tau
-    return {"loop_eigenvalues": np.asarray(lim.eigenvalues), "loop_delay_s": float(loop.delay),
-            "loop_delay_margin_s": None if tau is None else float(tau - loop.delay)}
+    return {"loop_eigenvalues": np.asarray(lim.eigenvalues), "loop_delay_s": m.loop_delay_s,
+            "loop_delay_margin_s": m.beyond_loop_delay}

@@ -21,7 +21,7 @@ linearisation is exact.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -52,11 +52,24 @@ class LTIDelayMargin:
         Crossing frequency, rad/s (``nan`` when there is none).
     slow_unstable : tuple of complex
         Unstable eigenvalues at ``tau = 0`` slower than ``omega_min`` (not counted).
+    loop_delay_s : float
+        The loop's own delay, s (:func:`fast_limit_margin`; 0 for a bare system): ``tau``
+        counts the whole delay, :attr:`beyond_loop_delay` what is tolerated beyond it.
     """
 
     tau: float
     omega: float
     slow_unstable: tuple[complex, ...] = ()
+    loop_delay_s: float = 0.0
+
+    @property
+    def beyond_loop_delay(self) -> float | None:
+        """The margin beyond the loop's own delay, s, as a simulated margin counts it
+        (``None``: unstable without any delay, no margin; negative: its own delay is past
+        it)."""
+        if self.tau == 0.0 and math.isnan(self.omega):
+            return None
+        return self.tau - self.loop_delay_s
 
 
 def lti_delay_margin(A0: np.ndarray, A1: np.ndarray, *, omega_min: float = 0.0,
@@ -251,7 +264,9 @@ def fast_limit_margin(loop: AdaptiveLoop, nu: float, omega_min: float | None = N
     Returns
     -------
     LTIDelayMargin
+        ``tau`` the whole delay the limit loop tolerates, ``beyond_loop_delay`` the part
+        beyond the loop's own ``delay``.
     """
     A0, A1 = linear_delay_system(loop, nu)
     w = loop.robustness.omega_min if omega_min is None else omega_min
-    return lti_delay_margin(A0, A1, omega_min=w)
+    return replace(lti_delay_margin(A0, A1, omega_min=w), loop_delay_s=float(loop.delay))

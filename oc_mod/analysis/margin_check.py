@@ -78,7 +78,8 @@ def long_run(probe: LoopProbe, tau: float, *, factor: float = 3.0) -> LongRun:
     dt, tf = probe.scenario
     rb = loop.robustness
     T = factor * tf
-    res = simulate(loop, probe.law, tf=T, delay=tau, command=probe.command[0],
+    # tau is beyond the loop's own delay, as the margin counts it
+    res = simulate(loop, probe.law, tf=T, delay=probe.total_delay(tau), command=probe.command[0],
                    numerics=probe.numerics.with_(dt=dt))
     if res.diverged_at is not None:
         return LongRun(tau, T, math.inf, False, res.diverged_at)

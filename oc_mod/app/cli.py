@@ -260,18 +260,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 3
     if threading.current_thread() is threading.main_thread():
         raise_on_sigterm()  # SIGTERM cleans up as Ctrl-C does, and says so
+    plain = sys.stdout
+    sys.stdout = _NamedStdout(plain)  # a failed write to it says "standard output"
     try:
         # the commands are imported once one is chosen: --help and --version stay fast
         from oc_mod.app import commands
 
         status = int(getattr(commands, args.func)(args))
-        try:
-            sys.stdout.flush()  # a result that cannot be written is a failure, not exit 0
-        except BrokenPipeError:
-            raise
-        except OSError as exc:
-            print(f"{name}: error: standard output: {exc.strerror or exc}", file=sys.stderr)
-            return 3
+        sys.stdout.flush()  # a result that cannot be written is a failure, not exit 0
         return status
     except Terminated:
         print(f"{name}: terminated (SIGTERM)", file=sys.stderr)
@@ -291,18 +287,38 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:  # an output that failed while written (disk full, permissions)
-        where = exc.filename or ("standard output" if _stdout_broken() else "output")
-        print(f"{name}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        print(f"{name}: error: {exc.filename or 'output'}: {exc.strerror or exc}",
+              file=sys.stderr)
         return 3
+    finally:
+        sys.stdout = plain
 
 
-def _stdout_broken() -> bool:
-    """Whether standard output is what failed (a byte written to it fails too)."""
-    try:
-        os.write(sys.stdout.fileno(), b"\n")
-    except (OSError, ValueError, AttributeError):
-        return True
-    return False
+class _NamedStdout:
+    """Standard output whose failed writes name it (an OSError without a file name said
+    only "output"); a closed pipe stays a BrokenPipeError."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self._stream.write(text))
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, "standard output") from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, "standard output") from None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
 
 
 if __name__ == "__main__":  # pragma: no cover

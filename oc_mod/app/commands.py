@@ -261,9 +261,10 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
                                       "limit, exact)")
         rows: list[dict[str, Any]] = []
         for nu in parse_grid("0.1,0.2,...,1" if args.nu is None else args.nu, "nu"):
-            lin = fast_limit_margin(loop, nu)
+            lin = fast_limit_margin(loop, nu)  # beyond the loop's own delay, as simulated
             rows.append({"loop": loop.name, "law": "ocm", "gamma": None, "nu": nu,
-                         "tdm_s": lin.tau, "omega_rad_s": lin.omega,
+                         "loop_delay_s": lin.loop_delay_s, "tdm_s": lin.beyond_loop_delay,
+                         "omega_rad_s": lin.omega,
                          "method": "linear theory, Gamma -> inf",
                          "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
     else:
@@ -294,8 +295,10 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         if args.plot:
             theory = rows if args.linear else None
             if not args.linear and law == "ocm":  # the Gamma -> inf limit beside the runs
-                theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).tau}
+                theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).beyond_loop_delay}
                           for nu in sorted({r["nu"] for r in rows})]
+            if theory is not None:  # a loop unstable without delay has no point to draw
+                theory = [t for t in theory if t["tdm_s"] is not None]
             fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
             fig.savefig(stage.path(args.plot), dpi=110)
     if args.json:

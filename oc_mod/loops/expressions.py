@@ -194,8 +194,13 @@ class LoopExpressions:
         if not isinstance(self.truth, Truth):
             return self.x0 if x0 is None else column("x0", x0, self.n)
         if x0 is None:
-            return np.asarray(self.__dict__["_plant_x0"], dtype=float)
+            return self._plant_x0
         return self.truth.initial_state(column("x0", x0, self.n), self.n, self.p)
+
+    @cached_property
+    def _plant_x0(self) -> np.ndarray:
+        assert isinstance(self.truth, Truth)
+        return self.truth.initial_state(self.x0, self.n, self.p)
 
     @property
     def known_uncertainty(self) -> bool:

@@ -147,15 +147,11 @@ def _extra_inputs(law: Law, x: ca.SX, Phi: ca.SX) -> dict[str, ca.SX]:
     """What a law's ``update`` asks for beyond the eight inputs of Table 1, by keyword:
     ``x`` (the design state) and ``Phi_x`` (``d Phi / d x``, by CasADi)."""
     params = inspect.signature(law.update).parameters
-    wants = {k for k, v in params.items() if k in ("x", "Phi_x")
-             or v.kind is inspect.Parameter.VAR_KEYWORD}
-    if not wants:
-        return {}
-    every = "**" in str(inspect.signature(law.update))
+    every = any(v.kind is inspect.Parameter.VAR_KEYWORD for v in params.values())
     out: dict[str, ca.SX] = {}
-    if every or "x" in wants:
+    if every or "x" in params:
         out["x"] = x
-    if every or "Phi_x" in wants:
+    if every or "Phi_x" in params:
         out["Phi_x"] = ca.jacobian(Phi, x)
     return out
 

@@ -127,6 +127,25 @@ class Truth:
                                   "feed the input through (an algebraic loop)")
         return xdot, xt, u, x
 
+    def measure(self, xt: np.ndarray, n: int, p: int) -> np.ndarray:
+        """``h(x_t)``: the design state the controller sees at the truth state ``x_t``.
+
+        Parameters
+        ----------
+        xt : numpy.ndarray
+            A truth state.
+        n, p : int
+            The design model's sizes.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        if self.linear_output is not None:
+            return self.linear_output @ np.asarray(xt, dtype=float)
+        _, xs, _, x = self.expressions(n, p)
+        return np.asarray(ca.Function("h", [xs], [x])(xt), dtype=float).ravel()
+
     def initial_state(self, x0: np.ndarray | None, n: int, p: int) -> np.ndarray:
         """``x_t(0)``: this truth's own, checked against the design state ``x0``.
 
@@ -149,8 +168,7 @@ class Truth:
         if x0 is not None and C is not None and not np.any(xt0):
             xt0 = np.linalg.lstsq(C, x0, rcond=None)[0]
         if x0 is not None:
-            _, xt, _, xs = self.expressions(n, p)
-            seen = np.asarray(ca.Function("h", [xt], [xs])(xt0), dtype=float).ravel()
+            seen = self.measure(xt0, n, p)
             if not np.allclose(seen, x0, rtol=1e-12, atol=1e-12):
                 raise OcModInputError("x0", f"is {x0.tolist()}, but the truth's initial state "
                                       f"shows the controller {seen.tolist()}: give the "

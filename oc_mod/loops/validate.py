@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
@@ -91,14 +90,11 @@ def validate_loop(loop: AdaptiveLoop) -> None:
         if v is not None and not callable(v):
             raise OcModInputError(name, f"must be callable, got {type(v).__name__}")
     loop.plant_expression()  # validates truth and uncertainty
-    if isinstance(loop.truth, Truth):  # x0 is what the truth's state measures as
-        given = None if loop.x0 is None else column("x0", loop.x0, n)
-        xt0 = loop.truth.initial_state(given, n, p)
-        set_(loop, "_plant_x0", frozen(xt0))
-        _, xt, _, xs = loop.plant_expression()
-        seen = np.asarray(ca.Function("h", [xt], [xs])(xt0), dtype=float).ravel()
-        set_(loop, "run", dataclasses.replace(loop.run,
-                                              x0=seen if given is None else given))
+    if isinstance(loop.truth, Truth) and loop.x0 is None:  # what the truth's x0 measures as
+        set_(loop, "run", dataclasses.replace(loop.run, x0=loop.truth.measure(
+            loop.truth.x0, n, p)))
+    elif isinstance(loop.truth, Truth):  # a given x0 must be one the truth can start from
+        loop.truth.initial_state(column("x0", loop.x0, n), n, p)
     x0 = column("x0", np.zeros(n) if loop.x0 is None else loop.x0, n)
     nc = loop.controller.n_state
     xm0 = loop.controller.initial_state(x0) if loop.xm0 is None else loop.xm0
