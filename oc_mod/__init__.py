@@ -29,7 +29,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
     from oc_mod.analysis.delay_margin import delay_margin
     from oc_mod.app.campaign import campaign
     from oc_mod.codegen import write_controller
-    from oc_mod.errors import OcModInputError
+    from oc_mod.errors import OcModEnvironmentError, OcModInputError
     from oc_mod.laws import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, Projected, SigmaMod
     from oc_mod.loops import Actuators, AdaptiveLoop, Channel, Limit, Robustness
     from oc_mod.models import (
@@ -67,6 +67,7 @@ __all__ = [
     "Limit",
     "LoopProbe",
     "Numerics",
+    "OcModEnvironmentError",
     "OcModInputError",
     "Projected",
     "ReferenceModel",
@@ -120,6 +121,7 @@ _WHERE = {
     "theorem_rows": "oc_mod.analysis",
     "delay_margin": "oc_mod.analysis.delay_margin",
     "write_controller": "oc_mod.codegen",
+    "OcModEnvironmentError": "oc_mod.errors",
     "OcModInputError": "oc_mod.errors",
     "Numerics": "oc_mod.numerics",
     "Baseline": "oc_mod.laws",

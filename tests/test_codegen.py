@@ -70,8 +70,7 @@ def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law
     got = np.array([[float(v) for v in line.split()] for line in lines[:-1]])
     xc_c = np.array([float(v) for v in lines[-1].split()])
     loop = gtm_loop()
-    p = controller_params(loop, 0.0 if law is None else law.gain,
-                          0.0 if law is None else law.parameter)
+    p = controller_params(loop, law)
     want, xc_py = _python_controller(loop, law, 0.005, sensors, p, ws)
     assert got.shape == want.shape == (n, 6)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)

@@ -215,7 +215,7 @@ def test_generated_c_has_the_loops_sizes_and_matches_python(tmp_path):
                            capture_output=True, text=True).stdout.strip().splitlines()
     got = np.array([[float(v) for v in ln.split()] for ln in lines[:-1]])
     f = controller_step(LOOP, OCM(), LOOP.dt)
-    p = controller_params(LOOP, 50.0, 0.3)
+    p = controller_params(LOOP, OCM(), 50.0, 0.3)
     xc = np.concatenate([X0, np.zeros(10)])
     want = []
     for s in samples:

@@ -119,8 +119,8 @@ def test_gain_limits_state_their_criterion_and_both_hold_from_long_runs():
     from oc_mod.analysis.delay_margin import LoopProbe
     from oc_mod.analysis.margin_check import long_run
 
-    osc = gain_limit(GTM, MRAC(), kind="oscillation")
-    stab = gain_limit(GTM, MRAC(), kind="stability")
+    osc = gain_limit(GTM, MRAC(), criterion="oscillation")
+    stab = gain_limit(GTM, MRAC(), criterion="stability")
     assert osc.criterion == "oscillation" and stab.criterion == "stability"
     assert osc.status == stab.status == "limit"
     assert osc.gamma_max == pytest.approx(54.4, abs=0.05)  # the high-frequency share's 0.25
@@ -141,7 +141,7 @@ def test_limited_by_is_the_integrator_past_the_bound():
     # eps1 on the scalar loop at dt = 0.01: its runs pass the split step's bound (2) at the
     # largest gains; oc_mod 0.3 reported limited_by "loop" with a ratio of 19.6 here
     for kind in ("oscillation", "stability"):
-        g = gain_limit(scalar_loop(), EpsMod(), numerics=Numerics(dt=0.01), kind=kind)
+        g = gain_limit(scalar_loop(), EpsMod(), numerics=Numerics(dt=0.01), criterion=kind)
         assert g.stiffness > 2.0
         assert g.limited_by == "integrator", (kind, g)
 

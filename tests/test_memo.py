@@ -14,8 +14,8 @@ def test_the_digest_builds_no_law_and_a_run_builds_only_its_own():
     assert memo.stats()["loops"] == 0  # hashing the loop built and kept nothing
     simulate(loop, MRAC(10.0), tf=1.0)
     laws = {k[1] for k in memo.loop_memo(loop) if isinstance(k, tuple) and len(k) > 1
-            and isinstance(k[1], str)}
-    assert laws == {"mrac"}, laws
+            and isinstance(k[1], tuple)}
+    assert laws == {MRAC(10.0).key}, laws
 
 
 def test_equal_loops_share_one_memo_and_different_ones_do_not():

@@ -9,8 +9,9 @@ from hypothesis import strategies as st
 
 from oc_mod import simulate
 from oc_mod.analysis.theorem_constants import loop_constants, measured_constants, moving_average
-from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_grid, theorem_rows
+from oc_mod.analysis.theorems import TheoremTask, theorem_grid, theorem_rows
 from oc_mod.laws import OCM
+from oc_mod.models.theorem_loops import theorem_loops
 from oc_mod.numerics import Numerics
 
 # one worker for the module: its fixtures (the theorem rows) are computed once, not on each
@@ -73,7 +74,7 @@ def test_fast_limit_reached_at_large_gain(grid):
 
 def test_scalar_constants_against_closed_forms():
     # scalar: Q = 1, P = -1/(2 am) = 0.5; c2 = b^2 q / am^2; B'PA^-1B = b^2 p / am
-    prob = BENCHMARKS["scalar_linear"]
+    prob = theorem_loops()["scalar_linear"]
     c = loop_constants(prob, 0.5)
     am, b = prob.reference.Am.item(), prob.B.item()
     p = -1 / (2 * am)
@@ -85,7 +86,7 @@ def test_scalar_constants_against_closed_forms():
 
 
 def test_measured_constants_against_the_run():
-    prob = BENCHMARKS["scalar_linear"]
+    prob = theorem_loops()["scalar_linear"]
     gamma, nu, T0 = 10.0, 0.5, 2 * math.pi
     res = simulate(prob, OCM(gamma, nu), tf=20.0, numerics=Numerics(dt=0.001), extended=True)
     c = measured_constants(prob, res, gamma, nu, T0)
@@ -126,7 +127,7 @@ def test_the_ocm_bias_on_a_state_basis_is_not_nu_over_one_plus_nu(nu):
     # Theta' Phi = Theta*' Phi / (1 + nu) with Theta*' Phi = 2 x taken at the equilibrium
     # state, so e = x_m - x = -2 nu x / (1 + nu) and x = r (1 + nu) / (1 - nu):
     # |e| = 2 nu r / (1 - nu), a closed form written here
-    loop, r = BENCHMARKS["scalar_linear"], 1.5
+    loop, r = theorem_loops()["scalar_linear"], 1.5
     res = simulate(loop, OCM(100.0, nu), tf=40.0, numerics=Numerics(dt=1e-3),
                    command=lambda t: np.full((1, np.size(t)), r))
     e_late = float(np.max(np.abs(res.generic("tracking_error")[res.t >= 20.0])))

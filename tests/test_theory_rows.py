@@ -14,8 +14,9 @@ import pytest
 import oc_mod
 from oc_mod import simulate
 from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop, limit_filters, settles
-from oc_mod.analysis.theorems import BENCHMARKS, TheoremTask, theorem_rows
+from oc_mod.analysis.theorems import TheoremTask, theorem_rows
 from oc_mod.laws import OCM, FastLimit
+from oc_mod.models.theorem_loops import theorem_loops
 from oc_mod.numerics import Numerics
 from oc_mod.symbolic.bounds import CONSTANT_NAMES, derive_bounds
 from oc_mod.symbolic.theorem3 import derive_theorem3
@@ -77,7 +78,7 @@ def test_bias_within_two_percent_at_large_gains(cli_rows):
 def test_bias_is_theta_star_phi_over_one_plus_nu_exactly_on_scalar_linear():
     # independent closed form: e = x_m - x = -nu / (1 + nu) theta* x (a_m = -1, b = 1,
     # theta* = 2), so x = x_m / (1 - 2 nu / (1 + nu)) and Theta' Phi = theta* x / (1 + nu)
-    loop = BENCHMARKS["scalar_linear"]
+    loop = theorem_loops()["scalar_linear"]
     nu = 0.5
     res = simulate(loop, OCM(100.0, nu), tf=40.0, numerics=Numerics(dt=1e-3), extended=True,
                    command=lambda t: np.ones((1, np.size(t))))
@@ -108,7 +109,7 @@ def test_70_note_shows_the_spectrum_against_the_filter():
 
 def test_filters_against_the_scalar_closed_form():
     # w~ = -(s - a_m) / (s - A_f) (Theta*' Phi) in the limit, A_f = a_m (1 + 1/nu)
-    loop = BENCHMARKS["scalar_linear"]
+    loop = theorem_loops()["scalar_linear"]
     am, nu = -1.0, 0.1
     Af = am * (1 + 1 / nu)
     f = limit_filters(loop, nu)
@@ -126,7 +127,7 @@ def test_linearisation_against_python_control(name):
 
     # python-control's finite-difference linearisation of the same loop (nu = 0.1: simple
     # eigenvalues, so a perturbation of the Jacobian moves them by as much)
-    loop = BENCHMARKS[name]
+    loop = theorem_loops()[name]
     nu = 0.1
     lim = fast_limit_closed_loop(loop, nu)
     sys_ = loop.to_nlsys(FastLimit(nu))
@@ -149,7 +150,7 @@ def test_gtm_fast_limit_mode_of_the_issue():
 
 def test_sine_command_drift_of_the_issue():
     # the fast-limit loop of scalar_linear under its sine command: x drifts at nu = 1
-    loop = BENCHMARKS["scalar_linear"]
+    loop = theorem_loops()["scalar_linear"]
     means = {}
     for nu in (0.1, 1.0):
         res = simulate(loop, FastLimit(nu), tf=40.0, numerics=Numerics(dt=1e-3))
@@ -232,7 +233,7 @@ def test_cli_problem_choices_are_the_benchmarks():
     sub = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
     parser = sub.choices["theorems"]
     problem = next(a for a in parser._actions if a.dest == "problem")
-    assert set(problem.choices) == {*BENCHMARKS, "gtm"}
+    assert set(problem.choices) == set(theorem_loops())
 
 
 def test_a_theorem_row_is_the_grid_row_it_came_from():

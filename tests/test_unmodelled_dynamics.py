@@ -362,7 +362,7 @@ def test_rohrs_through_every_tool(tmp_path, capsys):
     rows = campaign(loop, law, gammas=(0.5, 1.0), tf=10.0, numerics=Numerics(dt=1e-3))
     assert rows[1]["tracking_error_l2"] == pytest.approx(vm.metrics()["tracking_error_l2"],
                                                          rel=1e-12)
-    g = gain_limit(loop, law, kind="oscillation", gamma_cap=64.0, rel_resolution=0.1)
+    g = gain_limit(loop, law, criterion="oscillation", gamma_cap=64.0, rel_resolution=0.1)
     assert g.status == "limit" and 3.0 <= g.gamma_max < 10.0  # 10 diverges at 2.02 s
     th = theorem_rows(TheoremTask(loop, 1.0, 0.5, tf=10.0))  # Theta* unknown: structural
     assert th and all(r.bound is None or r.theorem.startswith("2") or "OCM" in r.theorem

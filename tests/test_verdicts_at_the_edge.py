@@ -61,7 +61,7 @@ def test_a_loop_unstable_without_delay_has_no_margin_not_a_margin_of_zero():
 
 def test_a_gain_search_failing_at_its_lowest_gain_has_no_limit():
     g = gain_limit(oc_mod.rohrs_loop("sine"), MRAC(1.0), numerics=Numerics(dt=1e-3),
-                   kind="oscillation", gamma_start=3.0, gamma_cap=100.0)
+                   criterion="oscillation", gamma_start=3.0, gamma_cap=100.0)
     assert g.status == "unstable at every gain tried"
     assert g.gamma_max is None and g.gamma_fail == 3.0
 
@@ -131,7 +131,7 @@ def test_a_transient_that_grows_and_then_decays_is_stable_in_a_gain_limit():
 
 @pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="gcc not installed")
 def test_gain_limit_rows_carry_a_margin_rows_evidence_and_say_what_they_mean():
-    g = gain_limit(oc_mod.rohrs_loop("step"), MRAC(1.0), kind="stability", gamma_cap=64.0,
+    g = gain_limit(oc_mod.rohrs_loop("step"), MRAC(1.0), criterion="stability", gamma_cap=64.0,
                    rel_resolution=0.1).to_dict()
     m = oc_mod.delay_margin(oc_mod.rohrs_loop("step"), MRAC(1.0), resolution=4e-3).to_dict()
     for row in (g, m):

@@ -17,6 +17,11 @@ from oc_mod.symbolic.weight_step import (
     weight_step_function,
 )
 
+
+def _law(name):
+    return oc_mod.laws.LAWS[name]()
+
+
 SIZES = [(1, 1, 1), (2, 3, 1), (3, 4, 2), (4, 6, 3), (5, 3, 2)]
 
 
@@ -34,7 +39,7 @@ def _expm_step(law, e, Phi, Th, h, gamma, P, B, Am, k):
     whole (mp + 1) augmented generator, its entries from the Table 1 Function."""
     m, p = Th.shape
     th = ca.SX.sym("th", m * p)
-    rhs = ca.vec(law_function(law, e.size, m, p)(e, Phi, ca.reshape(th, m, p),
+    rhs = ca.vec(law_function(_law(law), e.size, m, p)(e, Phi, ca.reshape(th, m, p),
                                                  gamma * np.eye(m), P, B, Am, k))
     J = np.array(ca.Function("J", [th], [ca.jacobian(rhs, th)])(np.zeros(m * p)))
     c = np.array(ca.Function("c", [th], [rhs])(np.zeros(m * p))).ravel()
@@ -48,12 +53,12 @@ def _expm_step(law, e, Phi, Th, h, gamma, P, B, Am, k):
 @pytest.mark.parametrize(("n", "m", "p"), SIZES)
 def test_exact_step_equals_expm_of_the_frozen_weight_ode(law, n, m, p):
     rng = np.random.default_rng(100 * n + 10 * m + p)
-    f = weight_step_function(law, n, m, p)
+    f = weight_step_function(_law(law), n, m, p)
     for trial in range(4):
         Am, P, B = _instance(rng, n, p)
         e, Phi, Th = rng.normal(size=n), rng.normal(size=m), rng.normal(size=(m, p))
         gamma, k, h = 10.0 ** rng.uniform(0, 3), rng.uniform(0.05, 2.0), 10.0 ** rng.uniform(-4, -1)
-        lam, R = spectral_data(np.asarray(derive_weight_flow(law, n, p).terms(
+        lam, R = spectral_data(np.asarray(derive_weight_flow(_law(law), n, p).terms(
             e, P, B, Am, 1.0)[2], float)) if law == "ocm" else (np.zeros((p, 2)),
                                                                 np.zeros((p, 2 * p * p)))
         got = np.asarray(f(e, Phi, Th, h, gamma, P, B, Am, k, lam, R))
@@ -71,9 +76,9 @@ def test_infinite_gain_step_reaches_the_fast_adaptation_limit(n, p):
     Am, P, B = _instance(rng, n, p)
     e, Phi, Th = rng.normal(size=n), rng.normal(size=m), rng.normal(size=(m, p))
     nu = 0.3
-    lam, R = spectral_data(np.asarray(derive_weight_flow("ocm", n, p).terms(
+    lam, R = spectral_data(np.asarray(derive_weight_flow(OCM(), n, p).terms(
         e, P, B, Am, 1.0)[2], float))
-    f = weight_step_function("ocm", n, m, p)
+    f = weight_step_function(OCM(), n, m, p)
     w = np.asarray(derive_fast_limit(n, p).w_limit(e, P, B, Am, nu)).ravel()
     for gamma in (1e8, 1e12):
         nxt = np.asarray(f(e, Phi, Th, 0.01, gamma, P, B, Am, nu, lam, R))
@@ -92,7 +97,7 @@ def test_affine_form_of_table_1():
     K = B.T @ P @ np.linalg.inv(Am) @ B
     want_a = {"mrac": 0.0, "sigma": k, "eps1": k * np.linalg.norm(g), "ocm": 0.0}
     for law in ("mrac", "sigma", "eps1", "ocm"):
-        flow = derive_weight_flow(law, n, p)
+        flow = derive_weight_flow(_law(law), n, p)
         a, c0, L = (np.asarray(v, float) for v in flow.terms(e, P, B, Am, k))
         np.testing.assert_allclose(a.ravel()[0], want_a[law], atol=1e-14)
         np.testing.assert_allclose(c0.ravel(), g, atol=1e-14)

@@ -19,6 +19,7 @@ import numpy as np
 
 from oc_mod.analysis.finite_sweep import finite_horizon_sweep
 from oc_mod.errors import OcModInputError, kept_interrupts
+from oc_mod.laws import OCM
 from oc_mod.sim.result import SimulationResult
 from oc_mod.symbolic import derive_ocm
 
@@ -152,7 +153,7 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
     p_true = back[:, ::-1].T
     P_ss = np.asarray(rm.P)
     S_ss = np.asarray(d.steady_S(rm.Am, rm.B, P_ss))
-    nu = res.law.parameter if res.law.name == "ocm" else 0.0
+    nu = res.law.parameter if isinstance(res.law, OCM) else 0.0  # (25): nu = 0 is MRAC
     p_sweep = e @ P_ss.T + w @ S_ss.T
     p_25 = e @ P_ss.T + nu * (w @ S_ss.T)
     # where the sweep's error comes from: the terms of (21), each filtered backward

@@ -41,8 +41,15 @@ from oc_mod.validation import check_positive
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
 
-__all__ = ["LoopProbe", "Margin", "QuietAfter", "TDMTask", "delay_margin", "margin_command",
-           "saturated", "tdm_curve", "tdm_task"]
+__all__ = ["FIG16_GAMMA", "RESOLUTION", "TAU_MAX", "LoopProbe", "Margin", "QuietAfter",
+           "TDMTask", "delay_margin", "margin_command", "saturated", "tdm_curve", "tdm_task"]
+
+#: The bisection's resolution, s, where none is given.
+RESOLUTION = 1e-3
+#: The largest delay tried, s, where none is given.
+TAU_MAX = 2.0
+#: Fig. 16's adaptive gain: a margin curve's where none is given (the command line's).
+FIG16_GAMMA = 60.0
 
 
 @dataclass(frozen=True)
@@ -58,10 +65,10 @@ class TDMTask:
     numerics : Numerics, optional
         Step (the loop's robustness scenario's by default), method, weight step and
         backend (see :class:`LoopProbe`).
-    resolution : float
-        Bisection resolution, s.
-    tau_max : float
-        Largest delay tried, s.
+    resolution : float, optional
+        Bisection resolution, s (:data:`RESOLUTION`).
+    tau_max : float, optional
+        Largest delay tried, s (:data:`TAU_MAX`).
     tf : float or None
         Horizon (the scenario's by default).
     """
@@ -69,16 +76,16 @@ class TDMTask:
     loop: AdaptiveLoop
     law: Law
     numerics: Numerics = field(default_factory=Numerics)
-    resolution: float = 1e-3
-    tau_max: float = 2.0
+    resolution: float = RESOLUTION
+    tau_max: float = TAU_MAX
     tf: float | None = None
 
     def __post_init__(self) -> None:
         check_loop(self.loop)
         law = as_law(self.law)
-        if law.name == "fast_limit":
-            raise OcModInputError("law", "the fast-adaptation limit's margin is the linear "
-                                  "theory's (fast_limit_margin), not a search by simulation")
+        if law.is_limit:
+            raise OcModInputError("law", f"the {law.title}'s margin is the linear theory's "
+                                  "(fast_limit_margin), not a search by simulation")
         object.__setattr__(self, "law", law)
         nm = as_numerics(self.numerics)
         object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
@@ -192,8 +199,8 @@ def _meaning(r: TDMResult, own: float, said_lo: str | None, said_hi: str | None)
 
 
 def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | None = None,
-                 resolution: float = 1e-3, tau_max: float = 2.0, tf: float | None = None
-                 ) -> Margin:
+                 resolution: float | None = RESOLUTION, tau_max: float | None = TAU_MAX,
+                 tf: float | None = None) -> Margin:
     """The delay margin of ``loop`` under ``law`` by simulation, with its evidence.
 
     :func:`tdm_curve` takes the same arguments (and the law parameter's values).
@@ -208,10 +215,10 @@ def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | No
         Step (the loop's robustness scenario's by default), method, weight step, and where
         the runs run (compiled C when a compiler is present, by default).
     resolution : float, optional
-        Bisection resolution, s.
+        Bisection resolution, s (None: :data:`RESOLUTION`).
     tau_max : float, optional
         Largest delay tried, s: a loop stable up to it gets no margin
-        (``"stable up to the cap"``).
+        (``"stable up to the cap"``; None: :data:`TAU_MAX`).
     tf : float, optional
         Horizon of each run (the scenario's by default).
 
@@ -220,7 +227,8 @@ def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | No
     Margin
     """
     return _margin(TDMTask(loop, as_law(law), numerics=as_numerics(numerics),
-                           resolution=resolution, tau_max=tau_max, tf=tf))
+                           resolution=RESOLUTION if resolution is None else resolution,
+                           tau_max=TAU_MAX if tau_max is None else tau_max, tf=tf))
 
 
 def _margin(task: TDMTask) -> Margin:
@@ -270,8 +278,8 @@ def tdm_task(task: TDMTask) -> dict[str, Any]:
 
 
 def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = None, *,
-              numerics: Numerics | None = None, resolution: float = 1e-3,
-              tau_max: float = 2.0, tf: float | None = None,
+              numerics: Numerics | None = None, resolution: float | None = RESOLUTION,
+              tau_max: float | None = TAU_MAX, tf: float | None = None,
               executor: Executor | str = "process", workers: int | None = None,
               progress: bool = True) -> list[dict[str, Any]]:
     """Delay margin against the law's parameter (Fig. 16 for OCM), in parallel.
@@ -306,6 +314,8 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
     laws = [law] if values is None or law.parameter_name is None else \
         [law.with_parameter(float(v)) for v in values]
     nm = as_numerics(numerics)
+    resolution = RESOLUTION if resolution is None else resolution  # None: the defaults
+    tau_max = TAU_MAX if tau_max is None else tau_max
     tasks = [TDMTask(loop, one, numerics=nm, resolution=resolution, tau_max=tau_max, tf=tf)
              for one in laws]
     if executor == "lockstep":

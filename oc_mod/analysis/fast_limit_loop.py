@@ -4,7 +4,7 @@ Theorem 2 treats ``Theta*' Phi(x) + eps(x)`` as an input of the error dynamics (
 not: it depends on ``x = x_m - e``. The fast-adaptation limit of the *whole* loop (plant
 with its true ``f``, actuators, controller with ``u_ad = w_limit(e)``, reference model) is
 built from :func:`oc_mod.loops.functions.loop_functions` (law ``"fast_limit"``, whose adaptive
-signal is the derived :attr:`oc_mod.symbolic.FastLimit.w_limit`), its equilibrium under a
+signal is the derived :attr:`oc_mod.symbolic.FastLimitDerivation.w_limit`), its equilibrium under a
 zero command found by Newton's method, and its Jacobian there taken by CasADi.
 
 :func:`settles` is the independent check: the same loop simulated from a perturbed
@@ -27,7 +27,7 @@ import numpy as np
 
 from oc_mod._np import to_np
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import LAWS, FastLimit
+from oc_mod.laws import Baseline, FastLimit
 from oc_mod.loops.functions import loop_functions
 from oc_mod.memo import cached
 from oc_mod.numerics import Numerics, as_numerics
@@ -107,9 +107,10 @@ class FastLimitLoop:
 
 
 @cached
-def _reduced(loop: AdaptiveLoop, kind: str) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
+def _reduced(loop: AdaptiveLoop, adapted: bool
+             ) -> tuple[ca.Function, list[int], tuple[str, ...], int]:
     """``(y, r, nu) -> (y_dot, d y_dot / dy)`` on the kept states, built once per loop."""
-    fns = loop_functions(loop, LAWS[kind]())
+    fns = loop_functions(loop, FastLimit() if adapted else Baseline())
     st = fns.states
     ny = st["J"].stop
     y, r, nu = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("nu")
@@ -125,11 +126,11 @@ def _reduced(loop: AdaptiveLoop, kind: str) -> tuple[ca.Function, list[int], tup
 
 
 @cached
-def fast_limit_closed_loop(loop: AdaptiveLoop, nu: float, kind: str = "fast_limit"
+def fast_limit_closed_loop(loop: AdaptiveLoop, nu: float, adapted: bool = True
                            ) -> FastLimitLoop:
     """The whole loop in the fast-adaptation limit, linearised at its equilibrium.
 
-    Memoised per ``(loop, nu, kind)``: the rows, :func:`settles` and the derivation
+    Memoised per ``(loop, nu, adapted)``: the rows, :func:`settles` and the derivation
     documents share one linearisation (its arrays are read-only).
 
     Parameters
@@ -138,8 +139,8 @@ def fast_limit_closed_loop(loop: AdaptiveLoop, nu: float, kind: str = "fast_limi
         The loop (its true ``f`` is in the plant).
     nu : float
         Modification weight.
-    kind : {"fast_limit", "baseline"}, optional
-        ``"baseline"``: the loop without adaptation, for comparison (``nu`` unused).
+    adapted : bool, optional
+        False: the loop without adaptation, for comparison (``nu`` unused).
 
     Returns
     -------
@@ -150,9 +151,7 @@ def fast_limit_closed_loop(loop: AdaptiveLoop, nu: float, kind: str = "fast_limi
     OcModInputError
         If Newton's method finds no equilibrium.
     """
-    if kind not in ("fast_limit", "baseline"):
-        raise OcModInputError("kind", f"must be 'fast_limit' or 'baseline', got {kind!r}")
-    F, keep, names, ny = _reduced(loop, kind)
+    F, keep, names, ny = _reduced(loop, bool(adapted))
     y = np.zeros(ny)
     r0 = np.zeros(loop.n_command)
     for _ in range(60):

@@ -190,9 +190,9 @@ class _Run:
 
 
 def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None,
-               criterion: GainCriterion | None = None, gamma_start: float = 1.0,
+               criterion: GainCriterion | str | None = None, gamma_start: float = 1.0,
                gamma_cap: float = 1e7, rel_resolution: float = 0.01, tf: float | None = None,
-               confirm_points: int = 6, kind: str | None = None) -> GainLimit:
+               confirm_points: int = 6) -> GainLimit:
     """Largest ``Gamma`` for which ``law`` passes :class:`GainCriterion` on ``loop``.
 
     The answer holds at half its step: its two ends are judged again at half the step, and
@@ -219,9 +219,9 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     numerics : Numerics, optional
         Step (the loop's by default), method, weight step, and where the runs run
         (compiled C, one library for every gain, when a compiler is present, by default).
-    criterion : GainCriterion, optional
-        The pass/fail test (``"oscillation"`` with the loop's ``robustness.hf_factor`` and
-        ``hf_ratio`` by default).
+    criterion : GainCriterion or {"oscillation", "stability"}, optional
+        The pass/fail test, or its kind with the loop's ``robustness.hf_factor`` and
+        ``hf_ratio`` (``"oscillation"`` by default).
     gamma_start : float, optional
         First gain tried (must pass).
     gamma_cap : float, optional
@@ -232,8 +232,6 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
         Horizon of each run (the loop's by default).
     confirm_points : int, optional
         Gains below the answer that must pass too.
-    kind : {"oscillation", "stability"}, optional
-        The criterion's kind, instead of ``criterion.kind``.
 
     Returns
     -------
@@ -246,9 +244,9 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
         raise OcModInputError("law", f"must adapt a gain (MRAC, SigmaMod, EpsMod, OCM), got "
                               f"{law!r}")
     rb = loop.robustness
-    criterion = GainCriterion(rb.hf_factor, rb.hf_ratio) if criterion is None else criterion
-    if kind is not None:
-        criterion = GainCriterion(criterion.hf_factor, criterion.hf_ratio, kind)
+    if criterion is None or isinstance(criterion, str):  # a kind, at the loop's thresholds
+        criterion = GainCriterion(rb.hf_factor, rb.hf_ratio,
+                                  *(() if criterion is None else (criterion,)))
     check_positive("rel_resolution", rel_resolution)
     check_positive("gamma_start", gamma_start)
     check_positive("gamma_cap", gamma_cap)

@@ -129,7 +129,7 @@ def _fast_limit_evidence(loop: AdaptiveLoop, nu: float, tf: float, backend: Back
 
     lim = fast_limit_closed_loop(loop, nu)
     try:
-        ref = fast_limit_closed_loop(loop, nu, "baseline").describe(2)
+        ref = fast_limit_closed_loop(loop, nu, adapted=False).describe(2)
     except OcModInputError:
         ref = "no equilibrium found"
     return lim, ref, settles(loop, nu, tf=tf, numerics=Numerics(backend=backend))

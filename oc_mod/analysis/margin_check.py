@@ -8,9 +8,8 @@ energy trend; no window pairs, envelope slopes or saturation rules). The row agr
 the lower end's error does not grow by more than ``change`` and the upper end's does not
 fall by more than ``change`` (or it diverged, or a surface still saturates at the end).
 
-    python -m oc_mod.analysis.margin_check [--gamma 60] [--factor 3]
-
-prints the check of the GTM's Fig. 16 curve at that gain.
+``python examples/check_fig16_margins.py [--gamma 60] [--factor 3]`` prints the check of
+the GTM's Fig. 16 curve at that gain.
 """
 
 from __future__ import annotations
@@ -21,10 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from oc_mod.analysis.delay_margin import LoopProbe, TDMTask, saturated, tdm_curve
+from oc_mod.analysis.delay_margin import LoopProbe, saturated
 from oc_mod.analysis.stability import _detrended
-from oc_mod.laws import OCM
-from oc_mod.models.gtm_loop import gtm_loop
 from oc_mod.sim.run import simulate
 from oc_mod.validation import check_positive
 
@@ -133,33 +130,3 @@ def check_margin(probe: LoopProbe, row: dict, *, factor: float = 3.0) -> dict[st
         out["upper_ratio"] = out["upper_agrees"] = None
     out["agrees"] = all(v is not False for v in (out["lower_agrees"], out["upper_agrees"]))
     return out
-
-
-def _main() -> None:  # pragma: no cover - a command for the docs' figures
-    import argparse
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--gamma", type=float, default=60.0)
-    ap.add_argument("--factor", type=float, default=3.0)
-    args = ap.parse_args()
-    nus = [round(0.1 * i, 10) for i in range(1, 11)]
-    gtm = gtm_loop()  # the figures of docs/robustness.md are the GTM's
-    rows = tdm_curve(gtm, OCM(args.gamma), nus, executor="lockstep", progress=False)
-    print(f"| nu | status | tdm_s | upper_s | verdict at upper | lower x{args.factor:g} | "
-          f"upper x{args.factor:g} | agrees |\n|---|---|---|---|---|---|---|---|")
-    for r in rows:
-        nu = r["nu"]
-        assert isinstance(nu, float)  # the curve's rows carry the law's parameter
-        c = check_margin(TDMTask(gtm, OCM(args.gamma, nu)).probe(), r,
-                         factor=args.factor)
-
-        def f(x: object) -> str:
-            return "-" if x is None else f"{x:.3g}"
-
-        print(f"| {r['nu']:g} | {r['status']} | {f(r['tdm_s'])} | {f(r['upper_s'])} | "
-              f"{r['verdict_at_upper']} | {f(c['lower_ratio'])} | {f(c['upper_ratio'])} | "
-              f"{c['agrees']} |")
-
-
-if __name__ == "__main__":  # pragma: no cover
-    _main()

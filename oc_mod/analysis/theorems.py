@@ -77,8 +77,7 @@ from oc_mod.analysis.theorem_row import TheoremRow
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.loop import AdaptiveLoop
-from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
-from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.models.theorem_loops import theorem_loops
 from oc_mod.numerics import Backend, Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.run import simulate
@@ -89,19 +88,9 @@ from oc_mod.symbolic.theorem3 import derive_theorem3
 if TYPE_CHECKING:  # types for signatures only
     from oc_mod.sim.result import SimulationResult
 
-__all__ = ["BENCHMARKS", "TheoremRow", "TheoremTask", "structural_rows", "theorem_grid",
+__all__ = ["TheoremRow", "TheoremTask", "structural_rows", "theorem_grid",
            "theorem_rows"]
 
-#: The benchmark loops: a linear basis (grows with the state) and a bounded one, and the
-#: wing-rock benchmark (nonlinear basis, n = 2 > p = 1).
-BENCHMARKS: dict[str, AdaptiveLoop] = {
-    "scalar_linear": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0),
-    "scalar_tanh": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0, basis="tanh_bias",
-                               eps_amplitude=0.1),
-    "two_state_linear": two_state_loop(),
-    "two_state_tanh": two_state_loop(basis="tanh_bias", eps_amplitude=0.1),
-    "wing_rock": wing_rock_loop(),
-}
 
 
 def _vdot_at(problem: AdaptiveLoop, res: SimulationResult, gamma: float, nu: float,
@@ -130,7 +119,7 @@ class TheoremTask:
     Parameters
     ----------
     problem : str or AdaptiveLoop
-        Key of :data:`BENCHMARKS` (or ``"gtm"``), or a loop.
+        A name of :func:`oc_mod.models.theorem_loops.theorem_loops`, or a loop.
     gamma : float
         Adaptive gain.
     nu : float
@@ -176,12 +165,11 @@ class TheoremTask:
         """The loop of the task."""
         if isinstance(self.problem, AdaptiveLoop):
             return self.problem
-        if self.problem == "gtm":
-            return gtm_loop()
-        if self.problem not in BENCHMARKS:
+        named = theorem_loops()
+        if self.problem not in named:
             raise OcModInputError("problem", f"must be a loop or one of "
-                                  f"{', '.join([*BENCHMARKS, 'gtm'])}, got {self.problem!r}")
-        return BENCHMARKS[self.problem]
+                                  f"{', '.join(named)}, got {self.problem!r}")
+        return named[self.problem]
 
     @property
     def name(self) -> str:
@@ -359,7 +347,7 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     Parameters
     ----------
     problems : list of str or AdaptiveLoop, optional
-        Keys of :data:`BENCHMARKS`, ``"gtm"``, or loops (all benchmarks and the GTM by
+        Names of :func:`oc_mod.models.theorem_loops.theorem_loops`, or loops (all of them by
         default).
     gammas, nus : tuple of float, optional
         The grid.
@@ -377,7 +365,7 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     -------
     list of dict
     """
-    names = problems or [*BENCHMARKS, "gtm"]
+    names = problems or list(theorem_loops())
     # One sweep task per loop and step: its runs share compiled libraries (one per step,
     # law and horizon) and, within the loop, the Gamma-free fast-limit rows, which a task per
     # grid point would build again in every worker (the pool was twice as slow as one

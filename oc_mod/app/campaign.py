@@ -69,8 +69,9 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
 
     loop = check_loop(loop)
     law = as_law(law)
-    if law.name == "fast_limit":
-        raise OcModInputError("law", "the fast-adaptation limit has no gain to sweep; use OCM")
+    if law.is_limit:
+        raise OcModInputError("law", f"the {law.title} has no gain to sweep; use the law it is "
+                              "the limit of")
     gs: list[float | None] = [None]  # None: the law as given
     vs: list[float | None] = [None]
     if law.adapts:

@@ -12,7 +12,15 @@ from collections.abc import Sequence
 from typing import Any
 
 from oc_mod._version import __version__
-from oc_mod.app.vocabulary import GRID_NOTE, LAW_CHOICES, add_option
+from oc_mod.app.vocabulary import (
+    ADAPTING,
+    DEFAULT_LAW,
+    GAIN_DEFAULTS,
+    GRID_NOTE,
+    LAW_CHOICES,
+    PARAMETER_FLAGS,
+    add_option,
+)
 from oc_mod.errors import (
     ECHO,
     OcModEnvironmentError,
@@ -59,15 +67,15 @@ def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:
 
 
 def _law_args(sp: argparse.ArgumentParser, *, grid: bool,
-              gamma: str = "Section IV's: 60 MRAC and sigma, 800 eps1, 2580 OCM",
+              gamma: str = GAIN_DEFAULTS,
               parameter_default: str = "0.1") -> None:
     """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma)."""
     add_option(sp, "--law", f"{', '.join(LAW_CHOICES)}, or FILE.py:NAME (a subclass of "
-               "oc_mod.Law in that file); default ocm", default="ocm")
+               f"oc_mod.Law in that file); default {DEFAULT_LAW}", default=DEFAULT_LAW)
     kind = {} if grid else {"type": _number}
     note = f"; {GRID_NOTE}" if grid else ""
     add_option(sp, "--gamma", f"default {gamma}{note}", default=None, **kind)
-    for flag in ("--nu", "--mu", "--sigma"):
+    for flag in PARAMETER_FLAGS:
         add_option(sp, flag, f"default {parameter_default}{note}", default=None, **kind)
     add_option(sp, "--param", f"the parameter of a law from a file (--law FILE.py:NAME){note}",
                default=None, **kind)
@@ -167,8 +175,8 @@ def _parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("gain-limit", help="largest adaptive gain a law takes on a loop")
     _loop_args(g)
-    add_option(g, "--law", choices=["mrac", "sigma", "eps1", "ocm"], required=True)
-    for flag in ("--nu", "--mu", "--sigma"):
+    add_option(g, "--law", choices=list(ADAPTING), required=True)
+    for flag in PARAMETER_FLAGS:
         add_option(g, flag, "default 0.1", type=_number, default=None)
     add_option(g, "--dt", "the loop's (GTM 0.005)", type=_number, default=None)
     add_option(g, "--method")

@@ -20,9 +20,6 @@ __all__ = ["SECTION_IV", "compare", "summary_markdown"]
 #: Section IV: baseline; MRAC Gamma 60; eps1-mod. mu 0.1 Gamma 800; OCM nu 0.1 Gamma 2580.
 SECTION_IV: tuple[Law, ...] = (Baseline(), MRAC(60.0), EpsMod(800.0, 0.1), OCM(2580.0, 0.1))
 
-LABELS = {"baseline": "baseline (no adaptation)", "mrac": "MRAC", "sigma": "sigma-mod.",
-          "eps1": "eps1-mod.", "ocm": "optimal control mod."}
-
 
 def compare(
     laws: Sequence[Law | None] = SECTION_IV,

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from oc_mod.analysis.optimal_adaptation import OptimalAdaptation
-from oc_mod.app.compare import LABELS
 from oc_mod.errors import OcModInputError
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.sim.result import SimulationResult
@@ -56,7 +55,7 @@ FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
 
 def _label(r: SimulationResult) -> str:
     law = r.law
-    name = LABELS.get(law.name, law.name)
+    name = law.label
     if not law.adapts and law.parameter_name is None:
         return name
     extra = law.parameter_name
@@ -352,11 +351,13 @@ def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: st
         ok = [p for p in r.front if p.success]  # a failed solve is never plotted
         ax.loglog([p.effort for p in ok], [p.J_e for p in ok], "k-o",
                   label="optimum (knows the command and the truth)")
-        for law, marker in (("mrac", "s"), ("ocm", "^")):
-            pts = [p for p in r.laws if p.law.name == law]
-            grid = " (Gamma, nu grid)" if law == "ocm" else " (Gamma grid)"
+        kinds = {type(p.law): None for p in r.laws}  # each law of the grid, in its order
+        for kind, marker in zip(kinds, ("s", "^", "D", "v", "o"), strict=False):
+            pts = [p for p in r.laws if type(p.law) is kind]
+            grid = f" (Gamma, {kind.parameter_name} grid)" if kind.parameter_name \
+                else " (Gamma grid)"
             ax.loglog([p.effort for p in pts], [p.J_e for p in pts], marker, ls="none",
-                      label=law.upper() + grid)
+                      label=kind.name.upper() + grid)
         ax.set_xlabel("adaptation effort  int Theta_dot' Theta_dot dt")
         ax.set_ylabel("J_e = int e' Q e dt")
         ax.set_title(f"{title}, {r.tf:g} s")

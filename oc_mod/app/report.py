@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from oc_mod.errors import OcModInputError
@@ -26,8 +26,10 @@ MARKER = ".oc-mod-output"
 
 
 def check_output_dir(path: str | Path, *, force: bool = False,
-                     parameter: str = "out") -> Path:
-    """The checks of :func:`prepare_output_dir`, writing nothing.
+                     parameter: str = "out", owns: Callable[[Path], bool] | None = None
+                     ) -> Path:
+    """The checks of :func:`prepare_output_dir`, writing nothing: the one rule of every
+    output folder (one oc-mod made, or empty, unless ``force``).
 
     Parameters
     ----------
@@ -37,6 +39,9 @@ def check_output_dir(path: str | Path, *, force: bool = False,
         Accept a non-empty folder without the marker.
     parameter : str, optional
         Name used in the error message.
+    owns : callable, optional
+        Whether an entry is one the command wrote (a folder of only such entries is the
+        command's without the marker: the committed derivation documents).
 
     Returns
     -------
@@ -59,8 +64,11 @@ def check_output_dir(path: str | Path, *, force: bool = False,
     if path.exists() and not path.is_dir():
         raise OcModInputError(parameter, f"{path} exists and is not a folder")
     if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists() and not force:
-        raise OcModInputError(parameter, f"{path} is a non-empty folder not written by oc-mod; "
-                              "choose another folder or pass --force to write into it")
+        other = next((f for f in path.iterdir() if owns is None or not owns(f)), None)
+        if other is not None:
+            raise OcModInputError(parameter, f"{path} is a non-empty folder not written by "
+                                  f"oc-mod (it holds {other.name}); choose another folder or "
+                                  "pass --force to write into it")
     check_writable(path, parameter, folder=True)
     return path
 

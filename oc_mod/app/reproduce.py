@@ -138,7 +138,7 @@ def run_robustness(out: Path, *, executor: Executor | str = "process",
         fig16 = tdm_curve(gtm, OCM(60.0), nus, executor="lockstep" if executor == "process"
                           else executor, progress=bars)
         mrac = tdm_curve(gtm, MRAC(60.0), executor="serial", progress=False)
-        linear = [{"law": "ocm", "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau}
+        linear = [{"law": OCM.name, "nu": nu, "tdm_s": fast_limit_margin(gtm, nu).tau}
                   for nu in nus]
         write_table(fig16 + mrac, out / "fig16_tdm")
         write_table(linear, out / "fig16_linear_theory")
@@ -148,7 +148,7 @@ def run_robustness(out: Path, *, executor: Executor | str = "process",
     with timer.stage("gain limits of the four laws"):
         for kind in ("stability", "oscillation"):
             for law in (MRAC(), SigmaMod(), EpsMod(), OCM()):  # Section IV's parameters
-                limits.append(gain_limit(gtm, law, kind=kind).to_dict())
+                limits.append(gain_limit(gtm, law, criterion=kind).to_dict())
         write_table(limits, out / "gain_limits")
     with timer.stage("Theorems 1-3 against simulation"):
         thm = theorem_grid(executor=executor, progress=bars)

@@ -12,13 +12,40 @@ import argparse
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from oc_mod.laws import ALIASES, LAWS, PARAMETER_MEANING, law_parameter_of, row_law_parameter
+from oc_mod.laws import (
+    ALIASES,
+    CONTROLLERS,
+    DEFAULT_LAW,
+    LAWS,
+    PARAMETER_MEANING,
+    law_parameter_of,
+    row_law_parameter,
+)
 
-__all__ = ["LAW_CHOICES", "OPTIONS", "Option", "add_option", "law_name", "law_parameter_of",
-           "row_law_parameter"]
+__all__ = [
+    "ADAPTING",
+    "DEFAULT_LAW",
+    "GAIN_DEFAULTS",
+    "LAW_CHOICES",
+    "OPTIONS",
+    "PARAMETER_FLAGS",
+    "Option",
+    "add_option",
+    "law_name",
+    "law_parameter_of",
+    "row_law_parameter",
+]
 
 #: The laws ``--law`` takes (the registry's, the analysis-only fast limit aside).
-LAW_CHOICES = tuple(n for n in LAWS if n != "fast_limit")
+LAW_CHOICES = CONTROLLERS
+#: The laws with weights (``gain-limit``'s choices).
+ADAPTING = tuple(n for n in CONTROLLERS if LAWS[n].adapts)
+#: The built-in laws' parameter options, each law's own name for its parameter (the
+#: paper's own law's first).
+PARAMETER_FLAGS = tuple(dict.fromkeys(f"--{c.parameter_name}" for c in reversed(LAWS.values())
+                                      if c.parameter_name and not c.is_limit))
+#: Each law's default gain, as the help says it.
+GAIN_DEFAULTS = "Section IV's: " + ", ".join(f"{LAWS[n]().gain:g} {n}" for n in ADAPTING)
 
 
 def law_name(text: str) -> str:

@@ -123,7 +123,7 @@ def write_controller(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = O
         cg.generate(str(out) + "/")
         src = out / "oc_mod_ctrl.c"
         src.write_text(_own_header(clean_generated_c(src.read_text())))
-        p = controller_params(loop, law.gain, law.parameter).tolist()
+        p = controller_params(loop, law).tolist()
         nc = loop.controller.n_state
         xc_names = {"MatchedController": "x_m ({n})", "DynamicInversion": "x_m ({k}), int x_m "
                     "({k}), int x ({k})"}[type(loop.controller).__name__]

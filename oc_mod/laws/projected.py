@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
@@ -9,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws.family import Law
+from oc_mod.laws.base import Law
 from oc_mod.symbolic.projection import projection_function
 from oc_mod.validation import check_positive
 
@@ -56,6 +57,11 @@ class Projected(Law):
         return f"{self.law.name}_proj"
 
     @property
+    def label(self) -> str:  # type: ignore[override]
+        """The projected law's legend, projected."""
+        return f"{self.law.label}, projected"
+
+    @property
     def parameter_name(self) -> str | None:  # type: ignore[override]
         """The projected law's parameter name."""
         return self.law.parameter_name
@@ -74,11 +80,6 @@ class Projected(Law):
     def key(self) -> tuple:
         """The projected law's key with the bound and band (they are in the Functions)."""
         return ("proj", *self.law.key, float(self.bound), float(self.band))
-
-    @property
-    def base_name(self) -> str:
-        """The projected law's Table 1 row."""
-        return self.law.base_name
 
     def fields(self) -> dict[str, Any]:
         """The projected law's row with ``projection_bound`` and ``projection_band``.
@@ -118,19 +119,38 @@ class Projected(Law):
         """
         return replace(self, law=self.law.with_parameter(value))
 
-    def function(self, n: int, m: int, p: int) -> ca.Function:
-        """``Proj(Theta, law(...))`` as a Function of the Table 1 shape.
+    def update(self, e: ca.SX, Phi: ca.SX, Theta: ca.SX, Gamma: ca.SX, P: Any, B: Any,
+               Am: Any, param: ca.SX, **extra: ca.SX) -> ca.SX:
+        """``Proj(Theta, Y)`` of the projected law's update ``Y``.
 
         Parameters
         ----------
-        n, m, p : int
-            States, basis functions, inputs.
+        e, Phi, Theta, Gamma, P, B, Am, param : casadi.SX
+            The loop's symbols.
+        **extra : casadi.SX
+            What the projected law's update asks for beyond them (``x``, ``Phi_x``).
 
         Returns
         -------
-        casadi.Function
+        casadi.SX
         """
-        inner = self.law.function(n, m, p)
-        args = inner.sx_in()
-        out = projection_function(m, p)(args[2], inner(*args), self.bound, self.band)
-        return ca.Function(f"law_{self.name}", args, [out], inner.name_in(), ["Theta_dot"])
+        params = inspect.signature(self.law.update).parameters
+        every = any(v.kind is inspect.Parameter.VAR_KEYWORD for v in params.values())
+        kw = {k: v for k, v in extra.items() if every or k in params}
+        inner = self.law.update(e, Phi, Theta, Gamma, P, B, Am, param, **kw)
+        m, p = Theta.shape
+        return projection_function(m, p)(Theta, inner, self.bound, self.band)
+
+    def fast_limit(self) -> Law | None:
+        """The projected law's fast-adaptation limit (what bounds its stiffness).
+
+        Returns
+        -------
+        Law or None
+        """
+        return self.law.fast_limit()
+
+    @property
+    def weight_flow_law(self) -> Law | None:
+        """The projected law's (its affine flow bounds the projected rates)."""
+        return self.law.weight_flow_law

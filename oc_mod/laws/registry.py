@@ -1,6 +1,7 @@
 """The registry of law names: the command line's and the saved files' only way to a law.
 
-:data:`LAWS` maps each name to its class (:mod:`oc_mod.laws.family`); :data:`ALIASES`
+:data:`LAWS` maps each name to its class (one module of :mod:`oc_mod.laws` each);
+:data:`DEFAULT_LAW` is the command line's; :data:`ALIASES`
 keeps older names readable (``emod`` is ``eps1``); :func:`law_from_name` and
 :func:`law_from_fields` build a law from a name or an output row; :func:`as_law` checks
 that a tool was given a law object.
@@ -13,20 +14,36 @@ from typing import Any
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws.family import MRAC, OCM, Baseline, EpsMod, FastLimit, Law, SigmaMod
+from oc_mod.laws.base import Law
+from oc_mod.laws.baseline import Baseline
+from oc_mod.laws.eps_mod import EpsMod
+from oc_mod.laws.fast_limit import FastLimit
+from oc_mod.laws.mrac import MRAC
+from oc_mod.laws.ocm import OCM
 from oc_mod.laws.projected import Projected
+from oc_mod.laws.sigma_mod import SigmaMod
 
-__all__ = ["ALIASES", "KINDS", "LAWS", "as_law", "law_from_fields", "law_from_name",
-           "law_parameter_of", "row_law_parameter"]
+__all__ = ["ALIASES", "CONTROLLERS", "DEFAULT_LAW", "KINDS", "LAWS", "PARAMETER_MEANING",
+           "as_law", "law_from_fields", "law_from_name", "law_parameter_of",
+           "row_law_parameter"]
 
 
 #: The registry: every law by its name (the command line's and the saved files').
 LAWS: dict[str, type[Law]] = {c.name: c for c in (Baseline, MRAC, SigmaMod, EpsMod, OCM,
                                                     FastLimit)}
+#: The laws a run, a margin or the generated C can be asked for (not analysis limits).
+CONTROLLERS: tuple[str, ...] = tuple(n for n, c in LAWS.items() if not c.is_limit)
+#: The command line's law where none is named: the paper's.
+DEFAULT_LAW: str = OCM.name
 #: Older names still read: ``emod`` is the eps1-modification.
-ALIASES: dict[str, str] = {"emod": "eps1"}
+ALIASES: dict[str, str] = {"emod": EpsMod.name}
 #: Every law's name and the name of its parameter (None: it has none).
 KINDS: dict[str, str | None] = {n: c.parameter_name for n, c in LAWS.items()}
+#: What each gain and law parameter is, as the command line's help and the FMU's
+#: variables describe it.
+PARAMETER_MEANING: dict[str, str] = {"gamma": "adaptive gain Gamma", **{
+    c.parameter_name: c.parameter_meaning for c in reversed(LAWS.values())
+    if c.parameter_name is not None and not c.is_limit}}
 
 
 def _law_class(name: str) -> type[Law]:

@@ -118,7 +118,7 @@ def controller_settings(loop: AdaptiveLoop, law: Law | None, dt: float | None, m
                               "controller runs at")
     _check_sample_period(loop, dt, method)
     law = as_law(law)
-    if law.name == "fast_limit":
-        raise OcModInputError("law", "the fast-adaptation limit is an analysis, not a controller "
-                              "to embed: use OCM(gamma, nu)")
+    if law.is_limit:
+        raise OcModInputError("law", f"the {law.title} is an analysis, not a controller to "
+                              "embed: use the law it is the limit of")
     return loop, law, dt

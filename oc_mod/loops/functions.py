@@ -33,8 +33,6 @@ from oc_mod.limits import check_build_size
 from oc_mod.loops.params import controller_params, param_layout, weight_spectrum
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
-from oc_mod.symbolic import derive_fast_limit
-from oc_mod.symbolic.laws import LAW_NAMES
 from oc_mod.symbolic.weight_step import derive_weight_flow, weight_step_function
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -95,14 +93,8 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     x, ua = sens[:n], sens[n:]
     Theta = ca.reshape(xc[nc:], m, p)
     Phi = loop.basis_at(x, ua if na else None, r)
-    if law.name == "baseline":
-        u_ad = ca.SX.zeros(p)
-    elif law.name == "fast_limit":  # e and the error model do not depend on u_ad
-        pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))
-        u_ad = derive_fast_limit(loop.reference.n, p).w_limit(pre.e, q["P"], pre.B, pre.Am,
-                                                              q["param"])
-    else:
-        u_ad = Theta.T @ Phi  # eq. (9)
+    pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))  # e does not read u_ad
+    u_ad = law.command(Theta, Phi, pre.e, q["P"], pre.B, pre.Am, q["param"])  # eq. (9)
     eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
     uc_sat = ca.fmin(ca.fmax(eq.uc, q["lo"]), q["hi"])
     G = law.gamma_shape  # Gamma = gamma G: G fixed in the Functions, gamma a run-time input
@@ -119,18 +111,19 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
     if law.adapts:
         # the weight-flow rates of the stiffness estimate (see weight_rates)
-        if law.base_name in LAW_NAMES:
-            a_term = derive_weight_flow(law.base_name, loop.reference.n, p).terms(
+        flow_law = law.weight_flow_law
+        if flow_law is not None:
+            a_term = derive_weight_flow(flow_law, loop.reference.n, p).terms(
                 eq.e, q["P"], eq.B, eq.Am, q["param"])[0]
             own = q["gamma"] * a_term
-        else:  # a law of the user's: its own decay bounded by the Jacobian's norm
+        else:  # no affine flow to read it from: its own decay bounded by the Jacobian's norm
             own = ca.norm_fro(ca.jacobian(ca.vec(Theta_dot), ca.vec(Theta)))
         # the weight flow's rates; G's largest eigenvalue is 1, so gamma a bounds the decay
         rates = ca.vertcat(own, q["gamma"] * (Phi.T @ Gm @ Phi))
         if law.exact_step:
             h = ca.SX.sym("h")
             shape = None if G is None else tuple(map(tuple, G.tolist()))
-            nxt = weight_step_function(law.name, loop.reference.n, m, p, shape)(
+            nxt = weight_step_function(law, loop.reference.n, m, p, shape)(
                 eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["param"], q["lam"],
                 q["R"])
             memo[("wstep", key)] = ca.Function(
@@ -154,6 +147,13 @@ def _extra_inputs(law: Law, x: ca.SX, Phi: ca.SX) -> dict[str, ca.SX]:
     if every or "Phi_x" in params:
         out["Phi_x"] = ca.jacobian(Phi, x)
     return out
+
+
+def _spectrum_ready(loop: AdaptiveLoop, law: Law) -> bool:
+    """Whether the law's exact step has what it reads: the spectral data of its coupling
+    (the OCM's ``B' P A_m^-1 B``) where it has one, diagonalisable."""
+    flow = derive_weight_flow(law, loop.reference.n, loop.p)
+    return not flow.has_coupling or weight_spectrum(loop, law) is not None
 
 
 def _cname(loop: AdaptiveLoop) -> str:
@@ -234,7 +234,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     xt, ua = y[states["x"]], y[states["u_act"]]
     xcf = y[states["xc"].start:states["Theta"].stop]
     ctrl = controller_function(loop, law)
-    pnum = controller_params(loop, 0.0, 0.0)
+    pnum = controller_params(loop, law, 0.0, 0.0)
     # the numeric parameters fold into constants; gamma and the law parameter stay symbols
     pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, param)
     act = loop.actuators
@@ -258,7 +258,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
         held = ca.vertcat(y_dot[:th.start], ca.SX.zeros(m * p), y_dot[th.stop:])
         frozen = ca.Function("loop_rhs_held", [y, r, u_p, gamma, param], [held, uc, u_out],
                              ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
-        if law.exact_step and (law.name != "ocm" or weight_spectrum(loop) is not None):
+        if law.exact_step and _spectrum_ready(loop, law):
             h = ca.SX.sym("h")
             xc_next, _ = weight_step_of(loop, law)(xcf, ca.vertcat(x, read), r, pp, h)
             y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
@@ -288,12 +288,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     sig = [xo, record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
     if extended:
         Phi = loop.basis_at(xo, pos_o if loop.n_positions else None, ro)
-        if law.name == "fast_limit":
-            w = derive_fast_limit(loop.reference.n, p).w_limit(eq.e, loop.P, eq.B, eq.Am, k2)
-        elif law.name == "baseline":
-            w = ca.SX.zeros(p)
-        else:
-            w = Theta_o.T @ Phi
+        w = law.command(Theta_o, Phi, eq.e, loop.P, eq.B, eq.Am, k2)
         f_true = loop.uncertainty_at(xo) if loop.truth is None else ca.SX.nan(p)
         if loop.theta_star is not None:
             W = ca.DM(loop.theta_star)
@@ -378,7 +373,7 @@ def weight_step_of(loop: AdaptiveLoop, law: Law) -> ca.Function:
     if not law.exact_step:
         raise OcModInputError("weight_step", f"{law.name} has no closed-form weight step: "
                               "use Numerics(weight_step='coupled')")
-    if law.name == "ocm" and weight_spectrum(loop) is None:
+    if not _spectrum_ready(loop, law):
         raise OcModInputError("weight_step", "exact needs B' P A_m^-1 B diagonalisable; it is "
                               "not on this loop: use weight_step='coupled'")
     controller_function(loop, law)

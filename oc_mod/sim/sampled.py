@@ -98,7 +98,7 @@ def python_controller(loop: AdaptiveLoop, law: Law | None = OCM(), *,
     nm = as_numerics(numerics)
     loop, law, dt = controller_settings(check_loop(loop), law, nm.dt, nm.method)
     f = controller_step(loop, law, dt, nm.method, nm.weight_step)
-    p = controller_params(loop, law.gain, law.parameter)
+    p = controller_params(loop, law)
     xc = np.zeros(f.size1_in(0))
     xc[:loop.xm0.size] = loop.xm0
     xc[loop.xm0.size:loop.xm0.size + loop.theta0.size] = loop.theta0.ravel(order="F")

@@ -95,16 +95,16 @@ def _constants(loop: AdaptiveLoop, law: Law) -> tuple[float, float, float]:
 
     memo = _cache(loop)
     k = law.parameter
-    key = ("stiff", law.base_name, k)
+    flow_law = law.weight_flow_law
+    key = ("stiff", law.key if flow_law is None else flow_law.key, k)
     if key not in memo:
         rm = loop.reference
         bpb = float(np.linalg.norm(rm.B.T @ rm.P @ rm.B, 2))
         rho_l = rho_f = 0.0
-        if law.base_name == "ocm":
-            spec = weight_spectrum(loop)
-            if spec is not None:
-                rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
-
+        spec = None if flow_law is None else weight_spectrum(loop, flow_law)
+        if spec is not None:  # the coupling's rate (the OCM's nu B' P A_m^-1 B)
+            rho_l = k * float(np.max(np.hypot(spec[0][:, 0], spec[0][:, 1])))
+        if law.fast_limit() is not None:  # the fast-adaptation limit's own rate
             A_f = np.asarray(derive_fast_limit(rm.n, rm.p).A_f(rm.P, rm.B, rm.Am, k), float)
             if not np.all(np.isfinite(A_f)):
                 raise OcModInputError("B", "the fast-adaptation limit A_f is not finite in "

@@ -3,20 +3,22 @@
 Nothing in this package depends on the rest of ``oc_mod``.
 """
 
-from oc_mod.symbolic.fast_adaptation import FastLimit, derive_fast_limit
-from oc_mod.symbolic.laws import LAW_NAMES, LAW_PARAMETER, law_function
+from oc_mod.symbolic.fast_adaptation import FastLimitDerivation, derive_fast_limit
+from oc_mod.symbolic.laws import eps1_rate, law_function, mrac_rate, ocm_rate, sigma_rate
 from oc_mod.symbolic.lyapunov import Theorem1, derive_theorem1
 from oc_mod.symbolic.optimal_control import Dims, OCMDerivation, derive_ocm
 
 __all__ = [
-    "LAW_NAMES",
-    "LAW_PARAMETER",
     "Dims",
-    "FastLimit",
+    "FastLimitDerivation",
     "OCMDerivation",
     "Theorem1",
     "derive_fast_limit",
     "derive_ocm",
     "derive_theorem1",
+    "eps1_rate",
     "law_function",
+    "mrac_rate",
+    "ocm_rate",
+    "sigma_rate",
 ]

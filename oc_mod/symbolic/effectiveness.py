@@ -26,7 +26,7 @@ import casadi as ca
 
 from oc_mod.memo import cached
 from oc_mod.symbolic._util import quad, sym
-from oc_mod.symbolic.laws import law_function
+from oc_mod.symbolic.laws import eps1_rate, sigma_rate
 from oc_mod.symbolic.optimal_control import derive_ocm
 
 __all__ = ["Effectiveness", "derive_effectiveness"]
@@ -37,6 +37,8 @@ INPUTS = ["e", "Theta_tilde", "Theta_star", "Phi", "eps", "Am", "B", "P", "nu", 
 #: Input names of the damped laws' ``Vdot`` Functions (``param``: ``sigma`` or ``mu``).
 DAMPED_INPUTS = ["e", "Theta_tilde", "Theta_star", "Phi", "eps", "Am", "B", "P", "param",
                  "Gamma", "lam"]
+#: Output names of the damped ``Vdot`` Functions: Table 1's rows with a damping term.
+DAMPED_ROWS = ("sigma_rate", "eps1_rate")
 
 
 @dataclass(frozen=True)
@@ -111,10 +113,9 @@ def derive_effectiveness(n: int, m: int, p: int) -> Effectiveness:
     # negative in Theta~ for any positive diagonal Lambda (trace(Theta~' Theta~ Lambda) > 0)
     k = sym("param")
     damped, reduced_d = [], []
-    for name in ("sigma", "eps1"):
-        f = law_function(name, n, m, p)(e, Phi, Theta, Gamma, P, B, Am, k)
+    for rate, c in ((sigma_rate, k), (eps1_rate, k * ca.norm_2(B.T @ P.T @ e))):
+        f = rate(e, Phi, Theta, Gamma, P, B, Am, k)
         damped.append(ca.jtimes(V, z, ca.vertcat(e_dot, ca.vec(f))))
-        c = k if name == "sigma" else k * ca.norm_2(B.T @ P.T @ e)
         reduced_d.append(-quad(e, Q) - 2 * e.T @ P @ B @ L @ eps
                          - 2 * c * ca.trace(Theta_t.T @ Theta @ L))
     dargs = [e, Theta_t, Theta_star, Phi, eps, Am, B, P, k, Gamma, lam]
@@ -126,7 +127,7 @@ def derive_effectiveness(n: int, m: int, p: int) -> Effectiveness:
         sym_K_Lambda=ca.Function("sym_K_Lambda", [P, Am, B, lam], [0.5 * (KL + KL.T)],
                                  ["P", "Am", "B", "lam"], ["S"]),
         Vdot_damped=ca.Function("Vdot_lambda_damped", dargs, damped, DAMPED_INPUTS,
-                                ["sigma", "eps1"]),
+                                list(DAMPED_ROWS)),
         Vdot_damped_reduced=ca.Function("Vdot_lambda_damped_reduced", dargs, reduced_d,
-                                        DAMPED_INPUTS, ["sigma", "eps1"]),
+                                        DAMPED_INPUTS, list(DAMPED_ROWS)),
     )

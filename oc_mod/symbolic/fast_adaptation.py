@@ -22,11 +22,11 @@ from oc_mod.memo import cached
 from oc_mod.symbolic._util import solve_linear, sym
 from oc_mod.symbolic.optimal_control import derive_ocm
 
-__all__ = ["FastLimit", "derive_fast_limit"]
+__all__ = ["FastLimitDerivation", "derive_fast_limit"]
 
 
 @dataclass(frozen=True)
-class FastLimit:
+class FastLimitDerivation:
     """Functions of the fast-adaptation limit.
 
     Attributes
@@ -59,7 +59,7 @@ class FastLimit:
 
 
 @cached
-def derive_fast_limit(n: int, p: int) -> FastLimit:
+def derive_fast_limit(n: int, p: int) -> FastLimitDerivation:
     """Derive the fast-adaptation limit of law (11) for ``n`` states and ``p`` inputs.
 
     Parameters
@@ -69,7 +69,7 @@ def derive_fast_limit(n: int, p: int) -> FastLimit:
 
     Returns
     -------
-    FastLimit
+    FastLimitDerivation
         The bracket of (40), the limiting ``Theta' Phi`` and the closed-loop matrix.
     """
     d = derive_ocm(n, 1, p)
@@ -86,7 +86,7 @@ def derive_fast_limit(n: int, p: int) -> FastLimit:
     # Theta*' Phi(x) + eps(x) ~ F x with x = x_m - e: the uncertainty feeds back through x.
     F, xm = sym("F", p, n), sym("xm", n)
     e_dot_f = Am @ e + B @ (w_lim - F @ (xm - e))
-    return FastLimit(
+    return FastLimitDerivation(
         bracket_40=ca.Function("bracket_40", [e, w, P, B, Am, nu], [bracket],
                                ["e", "w", "P", "B", "Am", "nu"], ["bracket"]),
         w_limit=ca.Function("w_limit_41", [e, P, B, Am, nu], [w_lim],

@@ -34,7 +34,7 @@ import numpy as np
 
 from oc_mod.memo import cached
 from oc_mod.symbolic._util import sym
-from oc_mod.symbolic.laws import LAW_NAMES, law_function
+from oc_mod.symbolic.laws import HasUpdate, LawKey, law_function
 
 __all__ = ["WeightFlow", "derive_weight_flow", "phi1", "spectral_data", "weight_step_function"]
 
@@ -60,17 +60,16 @@ class WeightFlow:
     has_coupling: bool
 
 
-@cached
-def derive_weight_flow(law: str, n: int, p: int) -> WeightFlow:
-    """Read the affine form of ``law`` off its Table 1 Function (by differentiation).
+def derive_weight_flow(law: HasUpdate, n: int, p: int) -> WeightFlow:
+    """Read the affine form of ``law`` off its Function (by differentiation).
 
     With two basis functions, ``Phi = [1; 0]``, ``Gamma = I`` and ``Theta = [w'; v']``, the
     second row of ``Theta_dot`` is ``-a v'`` and the first ``-(a w + c0 + L w)'``.
 
     Parameters
     ----------
-    law : {"mrac", "sigma", "eps1", "ocm"}
-        Row of Table 1.
+    law : Law
+        The law (its ``update``: :func:`oc_mod.symbolic.law_function`).
     n, p : int
         States and inputs.
 
@@ -84,30 +83,36 @@ def derive_weight_flow(law: str, n: int, p: int) -> WeightFlow:
         The law is not affine in ``Theta`` with one of the two dampings (a derivation
         check, not an input error).
     """
-    if law not in LAW_NAMES:
-        raise ValueError(f"law: must be one of {', '.join(LAW_NAMES)}, got {law!r}")
+    return _flow(LawKey(law), n, p)
+
+
+@cached
+def _flow(keyed: LawKey, n: int, p: int) -> WeightFlow:
+    law = keyed.law
+    fn = law_function(law, n, 2, p)
     e, P, B, Am, k = sym("e", n), sym("P", n, n), sym("B", n, p), sym("Am", n, n), sym("param")
     w, v = sym("w", p), sym("v", p)
     Theta = ca.horzcat(w, v).T
-    out = law_function(law, n, 2, p)(e, ca.vertcat(1, 0), Theta, ca.SX.eye(2), P, B, Am, k)
+    out = fn(e, ca.vertcat(1, 0), Theta, ca.SX.eye(2), P, B, Am, k)
     row1, row2 = out[0, :].T, out[1, :].T
     wv = ca.vertcat(w, v)
     if ca.depends_on(ca.jacobian(ca.vec(out), wv), wv):
-        raise AssertionError(f"law {law}: Theta_dot is not affine in Theta")
+        raise AssertionError(f"law {fn.name()}: Theta_dot is not affine in Theta")
     Jv = ca.jacobian(row2, v)
     a = -Jv[0, 0]
     if ca.depends_on(ca.jacobian(row2, w), wv) or not ca.is_equal(
             ca.simplify(Jv + a * ca.SX.eye(p)), ca.SX.zeros(p, p), 3):
-        raise AssertionError(f"law {law}: the damping is not a scalar times Theta")
+        raise AssertionError(f"law {fn.name()}: the damping is not a scalar times Theta")
     c0 = -ca.substitute(row1, wv, ca.DM.zeros(2 * p))
     L = -ca.jacobian(row1, w) - a * ca.SX.eye(p)
     damping = not ca.simplify(a).is_zero()
     coupling = not ca.simplify(L).is_zero()
     if damping and coupling:
-        raise AssertionError(f"law {law}: both a damping and a coupling; no closed form here")
+        raise AssertionError(f"law {fn.name()}: both a damping and a coupling; no closed "
+                             "form here")
     if ca.depends_on(L, e):
-        raise AssertionError(f"law {law}: L depends on e")
-    terms = ca.Function(f"weight_flow_{law}", [e, P, B, Am, k], [a, c0, L],
+        raise AssertionError(f"law {fn.name()}: L depends on e")
+    terms = ca.Function(f"weight_flow_{fn.name()[4:]}", [e, P, B, Am, k], [a, c0, L],
                         ["e", "P", "B", "Am", "param"], ["a", "c0", "L"])
     return WeightFlow(terms, damping, coupling)
 
@@ -187,8 +192,7 @@ def _phi1_matrix(s: ca.SX, lam: ca.SX | np.ndarray, R: ca.SX | np.ndarray, p: in
     return out
 
 
-@cached
-def weight_step_function(law: str, n: int, m: int, p: int,
+def weight_step_function(law: HasUpdate, n: int, m: int, p: int,
                          shape: tuple[tuple[float, ...], ...] | None = None) -> ca.Function:
     """The exact weight step of ``law``: ``Theta`` after ``h`` with ``e`` and ``Phi`` held.
 
@@ -198,8 +202,8 @@ def weight_step_function(law: str, n: int, m: int, p: int,
 
     Parameters
     ----------
-    law : {"mrac", "sigma", "eps1", "ocm"}
-        Row of Table 1.
+    law : Law
+        A law whose flow is affine in ``Theta`` (:func:`derive_weight_flow`).
     n, m, p : int
         States, basis functions, inputs.
     shape : tuple of tuple of float, optional
@@ -212,7 +216,13 @@ def weight_step_function(law: str, n: int, m: int, p: int,
         (``lam``, ``R``: :func:`spectral_data` of ``L / param``; read by the OCM only) and
         output ``Theta_next``.
     """
-    flow = derive_weight_flow(law, n, p)
+    return _step(LawKey(law), n, m, p, shape)
+
+
+@cached
+def _step(keyed: LawKey, n: int, m: int, p: int,
+          shape: tuple[tuple[float, ...], ...] | None) -> ca.Function:
+    flow = derive_weight_flow(keyed.law, n, p)
     e, Phi, Theta = sym("e", n), sym("Phi", m), sym("Theta", m, p)
     h, gamma, P, B, Am, k = sym("h"), sym("gamma"), sym("P", n, n), sym("B", n, p), \
         sym("Am", n, n), sym("param")
@@ -237,6 +247,7 @@ def weight_step_function(law: str, n: int, m: int, p: int,
         s = gamma * h * (Phi.T @ GPhi)
         F = _phi1_matrix(s * k, lam, R, p) if flow.has_coupling else ca.SX.eye(p)
         nxt = Theta - gamma * h * GPhi @ (F @ y0).T
-    return ca.Function(f"weight_step_{law}", [e, Phi, Theta, h, gamma, P, B, Am, k, lam, R],
+    name = flow.terms.name()[len("weight_flow_"):]
+    return ca.Function(f"weight_step_{name}", [e, Phi, Theta, h, gamma, P, B, Am, k, lam, R],
                        [nxt], ["e", "Phi", "Theta", "h", "gamma", "P", "B", "Am", "param", "lam",
                                "R"], ["Theta_next"])

@@ -24,18 +24,19 @@ import casadi as ca
 import numpy as np
 
 from oc_mod._np import to_np
+from oc_mod.laws import LAWS, Law
 from oc_mod.memo import cached
 from oc_mod.models.reference import ReferenceModel, gtm_rate_loop
 from oc_mod.symbolic import paper
 from oc_mod.symbolic.fast_adaptation import derive_fast_limit
 from oc_mod.symbolic.instances import Instance, nudged, random_instance
-from oc_mod.symbolic.laws import LAW_NAMES, law_function
+from oc_mod.symbolic.laws import law_function
 from oc_mod.symbolic.lyapunov import derive_theorem1
 from oc_mod.symbolic.optimal_control import OCMDerivation, derive_ocm
 from oc_mod.verify._checktypes import CheckResult, Numeric, Pair, dm, rel
 from oc_mod.verify.checks_theory import THEORY_CHECKS, theory_structural
 
-__all__ = ["DEFAULT_DIMS", "CheckResult", "run_checks"]
+__all__ = ["DEFAULT_DIMS", "TABLE1", "CheckResult", "run_checks"]
 
 #: Dimensions (n, m, p) every numeric identity is checked on; square-B ones among them.
 DEFAULT_DIMS: tuple[tuple[int, int, int], ...] = (
@@ -129,21 +130,14 @@ def _law11(i: Instance) -> Pair:
     return _d(i).law_11(*_law_args(i)), paper.law_11(*map(dm, _law_args(i)))
 
 
-def _table1_typed(law: str, i: Instance) -> ca.DM:
-    e, Phi, Theta, Gamma, P, B, Am, k = map(dm, _law_args(i))
-    mrac = -Gamma @ Phi @ e.T @ P @ B
-    if law == "mrac":
-        return mrac
-    if law == "sigma":
-        return mrac - k * Gamma @ Theta
-    if law == "eps1":
-        return mrac - k * ca.norm_2(e.T @ P @ B) * Gamma @ Theta
-    return paper.law_table1_ocm(e, Phi, Theta, Gamma, P, B, Am, k)
+#: The laws the paper prints a row of Table 1 for, each checked against its printed form.
+TABLE1 = tuple(c() for c in LAWS.values() if c.adapts and c.as_printed is not Law.as_printed)
 
 
-def _table1(law: str) -> Callable[[Instance], Pair]:
+def _table1(law: Law) -> Callable[[Instance], Pair]:
     def ev(i: Instance) -> Pair:
-        return law_function(law, i.n, i.m, i.p)(*_law_args(i)), _table1_typed(law, i)
+        return law_function(law, i.n, i.m, i.p)(*_law_args(i)), \
+            law.as_printed(*map(dm, _law_args(i)))
     return ev
 
 
@@ -290,8 +284,8 @@ NUMERIC: tuple[Numeric, ...] = (
              _adjoint25),
     Numeric("eq11", _P1, "(11)", "(17) with (25) substituted equals law (11) as printed",
              _law11),
-    *(Numeric(f"table1_{law}", "table1", "Table 1", f"{law} Function equals its Table 1 row",
-               _table1(law)) for law in LAW_NAMES),
+    *(Numeric(f"table1_{law.name}", "table1", "Table 1",
+              f"{law.name} Function equals its Table 1 row", _table1(law)) for law in TABLE1),
     Numeric("vdot31_as_printed", _T1, "(31)", "derived Vdot equals (31) as printed, "
              "e'(A_m P + P A_m)e", _vdot(paper.vdot_31_as_printed), expect=False,
              when=lambda n, m, p: n > 1),

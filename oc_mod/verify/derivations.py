@@ -20,8 +20,7 @@ import numpy as np
 
 from oc_mod.analysis.fast_adaptation import analyze
 from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
-from oc_mod.analysis.theorems import BENCHMARKS
-from oc_mod.models.gtm_loop import gtm_loop
+from oc_mod.models.theorem_loops import theorem_loops
 from oc_mod.symbolic import derive_fast_limit, derive_ocm, derive_theorem1, law_function
 from oc_mod.symbolic.bounds import derive_bounds
 from oc_mod.symbolic.effectiveness import derive_effectiveness
@@ -33,7 +32,7 @@ from oc_mod.verify._markdown import (
     _Step,
     _step_md,
 )
-from oc_mod.verify.checks import CheckResult, run_checks
+from oc_mod.verify.checks import TABLE1, CheckResult, run_checks
 from oc_mod.verify.numeric_pages import proposition1_numerically
 
 __all__ = ["render_documents", "write_documents"]
@@ -98,17 +97,10 @@ def _proposition1() -> list[_Step]:
 
 def _table1() -> list[_Step]:
     steps = []
-    text = {
-        "mrac": "`Θ_dot = -Γ Φ e' P B`: the gradient law (17) with `p = P e` ((11) at `ν = 0`).",
-        "sigma": "`Θ_dot = -Γ (Φ e' P B + σ Θ)`, `σ = param > 0`.",
-        "eps1": "`Θ_dot = -Γ (Φ e' P B + μ ||e' P B|| Θ)`, `μ = param > 0` (the ε1-modification; "
-                "the norm is as PAPER_NOTES reads Table 1).",
-        "ocm": "`Θ_dot = -Γ (Φ e' P B - ν Φ Φ' Θ B' P A_m^-1 B)`, `ν = param > 0`: law (11).",
-    }
-    for law in ("mrac", "sigma", "eps1", "ocm"):
+    for law in TABLE1:  # each law's row as its own module states it
         f = law_function(law, 1, 1, 1)
-        steps.append(_Step(f"Table 1: `{law}`", text[law], (("n=m=p=1", f, 0),),
-                           (f"table1_{law}",)))
+        steps.append(_Step(f"Table 1: `{law.name}`", law.equation, (("n=m=p=1", f, 0),),
+                           (f"table1_{law.name}",)))
     return steps
 
 
@@ -239,7 +231,7 @@ def _loops_text() -> str:
 
     lines = ["| loop | ν | rightmost eigenvalues of the whole loop as Γ -> ∞ | stable |",
              "|---|---|---|---|"]
-    for name, loop in [*BENCHMARKS.items(), ("gtm", gtm_loop())]:
+    for name, loop in theorem_loops().items():
         for nu in (0.1, 1.0):
             lim = fast_limit_closed_loop(loop, nu)
             lines.append(f"| {name} | {nu:g} | {lim.describe(3)} | "

@@ -47,7 +47,7 @@ def proposition1_numerically() -> list[_Step]:
             # the VM: the derivation's process compiles nothing (a signal finds no compiler)
             c = adjoint_along_run(simulate(loop, law, extended=True, tf=40.0,
                                            numerics=Numerics(dt=0.002)))
-            label = "OCM, ν = 0.5" if law.name == "ocm" else "MRAC"
+            label = f"OCM, ν = {law.nu:g}"
             adj.append(f"| {name} | {label} | {_g(c.error_sweep)} | {_g(c.error_25)} |")
     adjoint = ("(15) integrated backward from `p(t_f) = 0`, `Δ = e(t_f)`, along 40 s runs at "
                "2 ms (the same figures to three digits as at 1 ms; `Γ = 100`), against the "
@@ -61,7 +61,7 @@ def proposition1_numerically() -> list[_Step]:
     r = optimal_adaptation(scalar_loop(), rho=(1e-3, 1e-2, 1e-1, 1.0), tf=10.0)
     front = [f"| {_g(p.rho)} | {_g(p.J_e)} | {_g(p.effort)} | {p.status} |" for p in r.front]
     laws = [f"| {p.law.name.upper()} | {_g(p.law.gain)} | "
-            f"{_g(p.law.parameter) if p.law.name == 'ocm' else '-'} | "
+            f"{_g(p.law.parameter) if p.law.parameter_name else '-'} | "
             f"{_g(p.J_e)} | {_g(p.effort)} |" for p in r.laws]
     optimum = ("`1/2 ∫ e'Qe dt + ρ/2 ∫ Θ_dot'Θ_dot dt` minimised over the weight trajectory "
                "subject to the scalar benchmark's dynamics, command and initial state over 10 s "

@@ -1,17 +1,20 @@
-"""The adaptive laws as one family of frozen objects.
+"""What every adaptive law is: :class:`Law`.
 
-Each law is a frozen object that names its own parameter and holds Section IV's defaults:
-:class:`MRAC` ``(gamma)``, :class:`SigmaMod` ``(gamma, sigma)``, :class:`EpsMod`
-``(gamma, mu)`` (the eps1-modification), :class:`OCM` ``(gamma, nu)`` (eq. 11),
-:class:`FastLimit` ``(nu)`` (the OCM as ``Gamma -> inf``, eq. 41) and :class:`Baseline`
-``()`` (no adaptation). A law evaluates its Table 1 Function and its exact weight step from
-:mod:`oc_mod.symbolic`; the update is never re-typed here. Every tool takes a law object;
-names are for the command line and saved files only (:mod:`oc_mod.laws.registry`).
+A law is a frozen dataclass whose fields are its gains. It names its parameter, gives its
+``Theta_dot`` as :meth:`Law.update` (an expression of the loop's symbols) and says what it
+can do by class attributes: whether it adapts, whether its weights have a closed-form step,
+whether it is an analysis limit rather than a controller, what its adaptive signal is
+(:meth:`Law.command`) and which law is its fast-adaptation limit (:meth:`Law.fast_limit`).
+Every tool reads those; none tells laws apart by name. The Functions, the exact weight step
+and the generated C are built from :meth:`Law.update` (:func:`oc_mod.symbolic.law_function`).
+Each built-in law is one module of this package; names are for the command line and saved
+files only (:mod:`oc_mod.laws.registry`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import inspect
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import casadi as ca
@@ -24,23 +27,7 @@ from oc_mod.symbolic.types import Expr
 from oc_mod.symbolic.weight_step import weight_step_function
 from oc_mod.validation import as_matrix, check_positive, check_spd
 
-__all__ = [
-    "MRAC",
-    "OCM",
-    "PARAMETER_MEANING",
-    "PARAMETER_RANGE",
-    "Baseline",
-    "EpsMod",
-    "FastLimit",
-    "Law",
-    "SigmaMod",
-]
-
-#: What each gain and law parameter is, as the command line's help and the FMU's
-#: variables describe it.
-PARAMETER_MEANING: dict[str, str] = {"gamma": "adaptive gain Gamma", "nu": "OCM weight nu (eq. 11)",
-                                     "mu": "eps1-modification mu",
-                                     "sigma": "sigma-modification sigma"}
+__all__ = ["PARAMETER_RANGE", "Law"]
 
 #: Gains and law parameters are refused outside [1e-12, 1e15]: beyond, products such as
 #: ``Gamma dt |Phi|^2`` or ``nu B' P A_m^-1 B`` leave the range where double precision
@@ -72,21 +59,105 @@ class Law:
         Whether it updates weights (False for :class:`Baseline` and :class:`FastLimit`).
     title : str
         What it is, in words.
+    label : str
+        Its name in figure legends (the title by default).
+    exact_step : bool
+        Whether its weights have a closed-form step with ``e`` and ``Phi`` held (its
+        ``update`` is then affine in ``Theta``, :func:`oc_mod.symbolic.weight_step
+        .derive_weight_flow`); False: runs take ``Numerics(weight_step="coupled")``.
+    is_limit : bool
+        Whether it is a limit the analysis reads (the OCM at ``Gamma -> inf``) rather than a
+        controller: it is simulated, but not embedded, swept or searched by simulation.
+    parameter_meaning : str
+        What its parameter is, for the command line's help and the FMU's variables.
+    parameter_grid : str
+        The command line's default grid of its parameter (``tdm``).
+    equation : str
+        Its row as the derivation documents print it (Markdown; empty: not printed).
     """
 
     name: ClassVar[str]
     parameter_name: ClassVar[str | None] = None
     adapts: ClassVar[bool] = True
     title: ClassVar[str]
-    #: Whether the weights have a closed-form step with ``e`` and ``Phi`` held.
     exact_step: ClassVar[bool] = True
+    is_limit: ClassVar[bool] = False
+    parameter_meaning: ClassVar[str] = ""
+    parameter_grid: ClassVar[str] = "0.1"
+    equation: ClassVar[str] = ""
+
+    label: ClassVar[str]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "label" not in cls.__dict__ and "title" in cls.__dict__:
+            cls.label = cls.title  # legends say what the law is unless it says otherwise
 
     @property
     def key(self) -> tuple:
-        """What the law's Functions depend on (not its gains): the memo's key (a matrix
-        ``Gamma``'s shape is in them)."""
+        """What the law's Functions depend on (not its gains): its class, a matrix
+        ``Gamma``'s shape, and any field that is neither the gain nor the parameter."""
         G = self.gamma_shape
-        return (self.name,) if G is None else (self.name, "Gamma", G.tobytes())
+        own = tuple((f, _hashable(getattr(self, f)))
+                    for f in self.__dataclass_fields__  # type: ignore[attr-defined]
+                    if f not in ("gamma", self.parameter_name))
+        shape = () if G is None else ("Gamma", G.tobytes())
+        return (type(self).__module__, type(self).__qualname__, self.name, *shape, *own)
+
+    def command(self, Theta: ca.SX, Phi: ca.SX, e: ca.SX, P: Expr, B: Expr, Am: Expr,
+                param: ca.SX) -> ca.SX:
+        """The adaptive signal ``u_ad`` the law adds to the baseline command.
+
+        ``e`` is the tracking error with ``u_ad = 0`` (it does not depend on ``u_ad``).
+
+        Parameters
+        ----------
+        Theta, Phi, e : casadi.SX
+            Weights, basis, tracking error.
+        P, B, Am : casadi.SX
+            The error model's matrices.
+        param : casadi.SX
+            The law's own scalar.
+
+        Returns
+        -------
+        casadi.SX, shape (p, 1)
+            ``Theta' Phi`` (eq. 9) unless the law says otherwise.
+        """
+        return Theta.T @ Phi
+
+    def fast_limit(self) -> Law | None:
+        """The law this one tends to as ``Gamma -> inf`` where the analysis knows it (the
+        OCM's, eq. 41); None otherwise.
+
+        Returns
+        -------
+        Law or None
+        """
+        return None
+
+    @property
+    def weight_flow_law(self) -> Law | None:
+        """The law whose affine weight flow bounds this one's rates (itself where its
+        weights have a closed-form step; the wrapped law for a modifier; None otherwise)."""
+        return self if self.adapts and self.exact_step else None
+
+    @staticmethod
+    def as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
+                   param: Any) -> Any:
+        """The law's row as the paper prints it, typed independently of :meth:`update`
+        (the derivation checks compare the two); None where the paper has none.
+
+        Parameters
+        ----------
+        e, Phi, Theta, Gamma, P, B, Am, param : casadi.DM
+            The loop's values.
+
+        Returns
+        -------
+        casadi.DM or None
+        """
+        return None
 
     @property
     def gamma_shape(self) -> np.ndarray | None:
@@ -97,11 +168,6 @@ class Law:
             return None
         G = np.asarray(g, dtype=float)
         return G / float(np.max(np.linalg.eigvalsh(G)))
-
-    @property
-    def base_name(self) -> str:
-        """The Table 1 row the law's weight flow follows (its own name here)."""
-        return self.name
 
     def _check(self) -> None:
         if "gamma" in self.__dataclass_fields__:  # type: ignore[attr-defined]
@@ -235,11 +301,19 @@ class Law:
         """
         if not self.adapts:
             raise OcModInputError("law", f"{self.name} has no weight update")
-        return law_function(self.name, n, m, p)
+        extra = [k for k, v in inspect.signature(self.update).parameters.items()
+                 if v.kind is inspect.Parameter.KEYWORD_ONLY and v.default is v.empty]
+        if extra:
+            raise OcModInputError("law", f"{self.name}'s update needs {', '.join(extra)} from a "
+                                  "loop: it has no Function of Table 1's eight inputs alone")
+        return law_function(self, n, m, p)
 
     def update(self, e: ca.SX, Phi: ca.SX, Theta: ca.SX, Gamma: ca.SX, P: Expr, B: Expr,
                Am: Expr, param: ca.SX) -> ca.SX:
-        """``Theta_dot`` as an expression of the loop's symbols (:meth:`function`'s inputs).
+        """``Theta_dot`` as an expression of the loop's symbols: the law's one source.
+
+        A law of the user's may also take, by keyword, ``x`` (the design state) and
+        ``Phi_x`` (``d Phi / d x``, by CasADi).
 
         Parameters
         ----------
@@ -248,10 +322,10 @@ class Law:
 
         Returns
         -------
-        casadi.SX
+        casadi.SX, shape (m, p)
         """
-        n, m, p = e.numel(), Phi.numel(), Theta.size2()
-        return self.function(n, m, p)(e, Phi, Theta, Gamma, P, B, Am, param)
+        raise OcModInputError("law", f"{type(self).__name__} gives no update: a law with "
+                              "weights defines update(e, Phi, Theta, Gamma, P, B, Am, param)")
 
     def weight_step(self, n: int, m: int, p: int) -> ca.Function:
         """The law's exact weight step with ``e`` and ``Phi`` held
@@ -272,7 +346,7 @@ class Law:
             raise OcModInputError("weight_step", f"{self.name} has no closed-form weight step: "
                                   "use Numerics(weight_step='coupled')")
         G = self.gamma_shape
-        return weight_step_function(self.name, n, m, p,
+        return weight_step_function(self, n, m, p,
                                     None if G is None else tuple(map(tuple, G.tolist())))
 
     def theta_dot(self, e: object, Phi: object, Theta: object, P: object, B: object,
@@ -307,103 +381,8 @@ class Law:
         return to_np(f(e_, Phi_, Theta_, self.gamma_matrix(m), P_, B_, Am_, self.parameter))
 
 
-@dataclass(frozen=True)
-class Baseline(Law):
-    """No adaptation: the baseline controller alone."""
-
-    name: ClassVar[str] = "baseline"
-    adapts: ClassVar[bool] = False
-    title: ClassVar[str] = "baseline (no adaptation)"
-
-
-@dataclass(frozen=True)
-class MRAC(Law):
-    """Model-reference adaptive control, the gradient law (17) with ``p = P e``.
-
-    Parameters
-    ----------
-    gamma : float or array_like, optional
-        Adaptive gain: a positive scalar (``Gamma = gamma I``) or an m x m symmetric
-        positive-definite matrix (Section IV: 60).
-    """
-
-    gamma: float | np.ndarray = 60.0
-    name: ClassVar[str] = "mrac"
-    title: ClassVar[str] = "MRAC"
-
-
-@dataclass(frozen=True)
-class SigmaMod(Law):
-    """The sigma-modification (Table 1): ``-Gamma (Phi e'PB + sigma Theta)``.
-
-    Parameters
-    ----------
-    gamma : float or array_like, optional
-        Adaptive gain (60, as MRAC).
-    sigma : float, optional
-        Damping, > 0 (0.1).
-    """
-
-    gamma: float | np.ndarray = 60.0
-    sigma: float = 0.1
-    name: ClassVar[str] = "sigma"
-    parameter_name: ClassVar[str | None] = "sigma"
-    title: ClassVar[str] = "sigma-modification"
-
-
-@dataclass(frozen=True)
-class EpsMod(Law):
-    """The eps1-modification (Table 1): ``-Gamma (Phi e'PB + mu ||e'PB|| Theta)``.
-
-    Parameters
-    ----------
-    gamma : float or array_like, optional
-        Adaptive gain (Section IV: 800).
-    mu : float, optional
-        Damping, > 0 (0.1).
-    """
-
-    gamma: float | np.ndarray = 800.0
-    mu: float = 0.1
-    name: ClassVar[str] = "eps1"
-    parameter_name: ClassVar[str | None] = "mu"
-    title: ClassVar[str] = "eps1-modification"
-
-
-@dataclass(frozen=True)
-class OCM(Law):
-    """The optimal control modification, eq. (11).
-
-    Parameters
-    ----------
-    gamma : float or array_like, optional
-        Adaptive gain (Section IV: 2580).
-    nu : float, optional
-        Modification weight, > 0 (0.1).
-    """
-
-    gamma: float | np.ndarray = 2580.0
-    nu: float = 0.1
-    name: ClassVar[str] = "ocm"
-    parameter_name: ClassVar[str | None] = "nu"
-    title: ClassVar[str] = "optimal control modification"
-
-
-@dataclass(frozen=True)
-class FastLimit(Law):
-    """The optimal control modification as ``Gamma -> inf``: ``Theta' Phi`` at its limit (41).
-
-    Parameters
-    ----------
-    nu : float, optional
-        Modification weight, > 0 (0.1).
-    """
-
-    nu: float = 0.1
-    name: ClassVar[str] = "fast_limit"
-    parameter_name: ClassVar[str | None] = "nu"
-    adapts: ClassVar[bool] = False
-    title: ClassVar[str] = "fast-adaptation limit of the OCM"
+def _hashable(v: Any) -> Any:
+    return (np.asarray(v).tobytes(), np.shape(v)) if isinstance(v, np.ndarray) else v
 
 
 def _law_by_value(blob: bytes) -> Law:

@@ -1,0 +1,40 @@
+"""The loops the theorem grid is run on, by name: :func:`theorem_loops`.
+
+A linear basis (it grows with the state) and a bounded one on the scalar and two-state
+benchmarks, the wing-rock benchmark (nonlinear basis, ``n = 2 > p = 1``) and the damaged
+GTM of Section IV. They are built when first asked for, not at import.
+"""
+
+from __future__ import annotations
+
+from oc_mod.loops.loop import AdaptiveLoop
+from oc_mod.memo import cached
+from oc_mod.models.benchmarks import scalar_loop, two_state_loop, wing_rock_loop
+from oc_mod.models.gtm_loop import gtm_loop
+
+__all__ = ["theorem_loops"]
+
+
+@cached
+def theorem_loops() -> dict[str, AdaptiveLoop]:
+    """The theorem grid's loops by name, in the grid's order.
+
+    Returns
+    -------
+    dict of str to AdaptiveLoop
+
+    Examples
+    --------
+    >>> from oc_mod.models.theorem_loops import theorem_loops
+    >>> list(theorem_loops())
+    ['scalar_linear', 'scalar_tanh', 'two_state_linear', 'two_state_tanh', 'wing_rock', 'gtm']
+    """
+    return {
+        "scalar_linear": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0),
+        "scalar_tanh": scalar_loop(a=1.0, b=1.0, theta_star=2.0, am=-1.0, basis="tanh_bias",
+                                   eps_amplitude=0.1),
+        "two_state_linear": two_state_loop(),
+        "two_state_tanh": two_state_loop(basis="tanh_bias", eps_amplitude=0.1),
+        "wing_rock": wing_rock_loop(),
+        "gtm": gtm_loop(),
+    }
