@@ -35,7 +35,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
-from oc_mod.sim.run import check_loop
+from oc_mod.sim.plan import check_loop, default_backend
 from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -88,7 +88,8 @@ class TDMTask:
                                   "(fast_limit_margin), not a search by simulation")
         object.__setattr__(self, "law", law)
         nm = as_numerics(self.numerics)
-        object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
+        backend = nm.backend_or(default_backend(batch=True))  # many runs: sim.plan's rule
+        object.__setattr__(self, "numerics", nm.with_(backend=backend))
         check_positive("resolution", self.resolution)
         check_positive("tau_max", self.tau_max)
         if self.resolution < 1e-12 * max(1.0, self.tau_max):  # double precision's spacing
@@ -99,7 +100,7 @@ class TDMTask:
     @property
     def backend(self) -> str:
         """Where the runs run (``auto`` unless the numerics say)."""
-        return self.numerics.backend_or("auto")
+        return self.numerics.backend_or(default_backend(batch=True))
 
     def probe(self, backend: str | None = None, dt: float | None = None) -> LoopProbe:
         """The probe of this task (``backend`` and ``dt`` instead of the task's)."""

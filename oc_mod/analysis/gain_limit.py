@@ -44,6 +44,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.plan import default_backend
 from oc_mod.sim.run import check_loop, simulate
 from oc_mod.sim.stiffness import HALVINGS, confirm
 from oc_mod.validation import check_positive
@@ -307,7 +308,7 @@ def _search_at(loop: AdaptiveLoop, law: Law, nm: Numerics, *, criterion: GainCri
                confirm_points: int) -> GainLimit:
     """The search at ``nm``'s step (see :func:`gain_limit`)."""
     dt = nm.step(loop.dt)
-    b = resolve_backend(nm.backend_or("auto"))
+    b = resolve_backend(nm.backend_or(default_backend(batch=True)))
     method, weight_step = nm.method, nm.weight_step
     cutoff = criterion.hf_factor * float(np.max(np.abs(np.linalg.eigvals(loop.reference.Am))))
     run = _Run(law, nm.with_(dt=dt, backend=b), criterion, loop,

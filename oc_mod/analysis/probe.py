@@ -23,6 +23,7 @@ from oc_mod.laws import Law
 from oc_mod.loops._inputs import CommandLike, as_command, evaluate_command
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
+from oc_mod.sim.plan import default_backend
 from oc_mod.sim.run import check_loop, extend, simulate
 from oc_mod.sim.stiffness import HALVINGS, confirm
 
@@ -66,7 +67,8 @@ class LoopProbe:
     def __post_init__(self) -> None:
         check_loop(self.loop)
         nm = as_numerics(self.numerics)
-        object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
+        backend = nm.backend_or(default_backend(batch=True))  # many runs: sim.plan's rule
+        object.__setattr__(self, "numerics", nm.with_(backend=backend))
 
     @property
     def scenario(self) -> tuple[float, float]:

@@ -80,6 +80,7 @@ from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.models.theorem_loops import theorem_loops
 from oc_mod.numerics import Backend, Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
+from oc_mod.sim.plan import default_backend
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_theorem1
 from oc_mod.symbolic.bounds import Bounds, derive_bounds
@@ -149,12 +150,13 @@ class TheoremTask:
 
     def __post_init__(self) -> None:
         nm = as_numerics(self.numerics)
-        object.__setattr__(self, "numerics", nm.with_(backend=nm.backend_or("auto")))
+        backend = nm.backend_or(default_backend(batch=True))  # many runs: sim.plan's rule
+        object.__setattr__(self, "numerics", nm.with_(backend=backend))
 
     @property
     def backend(self) -> Backend:
         """Where the runs go."""
-        return self.numerics.backend_or("auto")  # set in __post_init__
+        return self.numerics.backend_or(default_backend(batch=True))  # set in __post_init__
 
     def run_numerics(self) -> Numerics:
         """The numerics of the task's runs: its step (:attr:`step`) and resolved backend."""

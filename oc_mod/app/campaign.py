@@ -19,7 +19,7 @@ from oc_mod.laws import Law, as_law
 from oc_mod.limits import MAX_RUNS, check_grid_size
 from oc_mod.numerics import Numerics
 from oc_mod.sim.batch import simulate_batch
-from oc_mod.sim.run import check_loop
+from oc_mod.sim.plan import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop

@@ -38,7 +38,7 @@ from oc_mod.sim.backends.compiled import (
     find_compiler,
     run_compiler,
 )
-from oc_mod.sim.run import check_loop
+from oc_mod.sim.plan import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop

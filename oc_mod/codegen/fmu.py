@@ -30,7 +30,7 @@ from oc_mod.loops.discrete import controller_settings
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_write_bytes, check_writable
 from oc_mod.sim.backends.compiled import find_compiler, run_compiler
-from oc_mod.sim.run import check_loop
+from oc_mod.sim.plan import check_loop
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop

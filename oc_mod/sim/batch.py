@@ -21,20 +21,20 @@ import numpy as np
 
 from oc_mod._progress import progress_bar
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import Law, as_law
+from oc_mod.laws import Law
 from oc_mod.limits import check_run_memory
 from oc_mod.loops._inputs import CommandLike
 from oc_mod.loops.functions import loop_functions
-from oc_mod.numerics import Numerics, as_numerics
+from oc_mod.numerics import Numerics
 from oc_mod.sim.advance import Checkpoint
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.build import build_loop, n_steps_of
 from oc_mod.sim.integrate import carried_state
+from oc_mod.sim.plan import per_run, plan_runs
 from oc_mod.sim.result import SimulationResult
 from oc_mod.sim.run import (
     Resume,
-    check_loop,
     extension,
     initial_state,
     make_result,
@@ -43,7 +43,6 @@ from oc_mod.sim.run import (
     stage_command,
     with_resume,
 )
-from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -53,20 +52,6 @@ if TYPE_CHECKING:  # the loop type, for signatures only
 __all__ = ["extend_batch", "simulate_batch"]
 
 T = TypeVar("T")
-
-
-def _per_run(name: str, value: object, n_runs: int, size: int | None) -> list[object]:
-    """``value`` shared by every run, or one per run (a sequence of ``n_runs``)."""
-    if value is None:
-        return [None] * n_runs
-    arr = np.asarray(value, dtype=float)
-    shared_ndim = 0 if size is None else 1
-    if arr.ndim == shared_ndim:
-        return [value] * n_runs
-    if arr.shape[0] != n_runs:
-        raise OcModInputError(name, f"give one value for every run or one per run ({n_runs}), "
-                              f"got {arr.shape[0]}")
-    return list(arr)
 
 
 def simulate_batch(
@@ -122,23 +107,11 @@ def simulate_batch(
         In the order of ``laws``; ``meta["backend"]`` is ``"batch"``, ``run_s`` the
         group's wall time shared out over its runs.
     """
-    loop = check_loop(loop)
-    runs = [as_law(law) for law in laws]
-    n = len(runs)
-    if n == 0:
-        raise OcModInputError("laws", "give at least one run")
-    nm = as_numerics(numerics)
-    method, weight_step = nm.method, nm.weight_step
-    tf = check_positive("tf", loop.tf if tf is None else tf)
-    dt = nm.step(loop.dt)
-    delays = [check_positive(f"delay[{i}]", d, allow_zero=True)
-              for i, d in enumerate(_per_run("delay", loop.delay if delay is None else delay,
-                                             n, None))]
-    x0s, xm0s = _per_run("x0", x0, n, loop.n), _per_run("xm0", xm0, n, loop.controller.n_state)
-    if max(delays) >= tf:
-        raise OcModInputError("delay", f"{max(delays):g} s is not shorter than the horizon tf = "
-                              f"{tf:g} s: no control would reach the plant")
-    n_steps = n_steps_of(tf, dt)  # a horizon dt does not divide is refused before any build
+    plan = plan_runs(loop, list(laws), tf=tf, delay=delay, numerics=numerics, batch=True)
+    loop, runs, delays = plan.loop, list(plan.laws), list(plan.delays)
+    n, nm, tf, dt, n_steps = len(runs), plan.numerics, plan.tf, plan.dt, plan.n_steps
+    method, weight_step = plan.method, plan.weight_step
+    x0s, xm0s = per_run("x0", x0, n, loop.n), per_run("xm0", xm0, n, loop.controller.n_state)
 
     for law in {r.key: r for r in runs}.values():  # the memory budget, before allocating
         fns = loop_functions(loop, law)
@@ -147,7 +120,7 @@ def simulate_batch(
     threads = (os.cpu_count() or 1) if threads is None else int(threads)
     if threads < 1:
         raise OcModInputError("threads", f"must be at least 1, got {threads}")
-    backend = "vm" if resolve_backend(nm.backend_or("auto")) == "vm" else "batch"
+    backend = "vm" if resolve_backend(plan.backend) == "vm" else "batch"
     bar = progress_bar(n, "runs", progress)
     try:
         if backend == "vm":

@@ -16,14 +16,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import Law, as_law
+from oc_mod.laws import Law
 from oc_mod.loops._inputs import CommandLike, evaluate_command
 from oc_mod.loops.loop import AdaptiveLoop
-from oc_mod.numerics import Numerics, as_numerics
+from oc_mod.numerics import Numerics
 from oc_mod.sim.advance import Checkpoint, run_horizon
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.build import build_loop, n_steps_of
+from oc_mod.sim.plan import check_loop, plan_runs
 from oc_mod.sim.result import Signals, SimulationResult, blowup_onset, first_divergence
 from oc_mod.sim.start import initial_state
 from oc_mod.sim.stiffness import decay_ratio, stiffness_bound, stiffness_ratio
@@ -70,34 +71,6 @@ class Resume:
     extended: bool
     weight_step: str
     backend: str
-
-
-def check_loop(loop: AdaptiveLoop) -> AdaptiveLoop:
-    """``loop``, or a clear error when it is not a loop.
-
-    Parameters
-    ----------
-    loop : AdaptiveLoop
-        The loop.
-
-    Returns
-    -------
-    AdaptiveLoop
-
-    Raises
-    ------
-    OcModInputError
-        ``loop`` is missing or not an :class:`~oc_mod.loops.loop.AdaptiveLoop`.
-    """
-    if loop is None:
-        raise OcModInputError("loop", "is missing: give an AdaptiveLoop (oc_mod.gtm_loop() is "
-                              "the paper's damaged GTM)")
-    if not isinstance(loop, AdaptiveLoop):
-        hint = " (the law comes second: simulate(loop, law))" if isinstance(
-            loop, Law) else ""
-        raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}"
-                              + hint)
-    return loop
 
 
 def stage_command(loop: AdaptiveLoop, h: Horizon, dt: float,
@@ -215,20 +188,13 @@ def simulate(loop: AdaptiveLoop, law: Law | None = None, *,
     -------
     SimulationResult
     """
-    loop = check_loop(loop)
-    law = as_law(law)
+    plan = plan_runs(loop, [law], tf=tf, delay=delay, numerics=numerics)
+    loop, (law,), (delay,) = plan.loop, plan.laws, plan.delays
+    tf, dt, n_steps, method, weight_step = plan.tf, plan.dt, plan.n_steps, plan.method, \
+        plan.weight_step
     gamma = law.gain
-    nm = as_numerics(numerics)
-    method, weight_step = nm.method, nm.weight_step
-    tf = check_positive("tf", loop.tf if tf is None else tf)
-    dt = nm.step(loop.dt)
-    delay = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
-    if delay >= tf:
-        raise OcModInputError("delay", f"{delay:g} s is not shorter than the horizon tf = "
-                              f"{tf:g} s: no control would reach the plant")
-    n_steps = n_steps_of(tf, dt)
     t0 = time.perf_counter()
-    backend = resolve_backend(nm.backend_or("vm"))
+    backend = resolve_backend(plan.backend)
     h = build_loop(loop, law, dt, n_steps, delay=delay, method=method, extended=extended,
                    weight_step=weight_step)
     if backend == "compiled":  # compiling or loading the library counts as building

@@ -22,7 +22,7 @@ from oc_mod.loops.functions import _cache, controller_params
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
-from oc_mod.sim.run import check_loop
+from oc_mod.sim.plan import check_loop
 from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:  # the loop type, for signatures only
