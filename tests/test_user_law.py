@@ -50,7 +50,7 @@ def test_a_user_law_through_batches_campaigns_margins_and_gain_limits():
                                                          rel=1e-12)
     m = oc_mod.delay_margin(LOOP, law, numerics=COUPLED, resolution=4e-3).to_dict()
     assert m["status"] == "margin" and m["tdm_s"] > 0 and m["kappa"] == 0.5
-    g = gain_limit(LOOP, law, numerics=COUPLED, kind="oscillation", gamma_cap=1e3)
+    g = gain_limit(LOOP, law, numerics=COUPLED, criterion="oscillation", gamma_cap=1e3)
     assert g.status in ("limit", "none up to the cap")
 
 
