@@ -12,10 +12,10 @@ margins: :mod:`oc_mod.analysis.lti`; a check against longer runs:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from oc_mod._progress import progress_bar
 from oc_mod.analysis.delay_search import (
@@ -25,10 +25,8 @@ from oc_mod.analysis.delay_search import (
     converge_in_step,
     delay_search,
     lockstep_delay_margins,
-    search_margin,
 )
 from oc_mod.analysis.probe import LoopProbe, QuietAfter, margin_command, saturated
-from oc_mod.analysis.search import drive
 from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
@@ -234,16 +232,39 @@ def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | No
 
 def _margin(task: TDMTask) -> Margin:
     backend = resolve_backend(task.backend)
-    probe = task.probe(backend)
-    r = search_margin(probe, resolution=task.resolution, tau_max=task.tau_max)
-
-    def confirm_many(ids: list[int], prev: list[TDMResult], h: float) -> list[TDMResult]:
-        at_h = task.probe(backend, dt=h)
-        return [drive(confirm_search(p, resolution=task.resolution, tau_max=task.tau_max),
-                      at_h) for p in prev]
-
-    step = converge_in_step([r], probe.scenario[0], confirm_many)[0]
+    (step,), (probe,) = _searched([task], backend, lockstep=False)
     return _wrap(task, step, backend, probe)
+
+
+#: Judges search ``ids[i]`` at delay ``taus[i]``: ``(ids, taus) -> verdicts``.
+Evaluator: TypeAlias = Callable[[list[int], list[float]], list[Verdict]]
+
+
+def _searched(tasks: list[TDMTask], backend: str, *, lockstep: bool, threads: int | None = None,
+              width: int = 8, on_done: Callable[[int], None] | None = None
+              ) -> tuple[list[InStep], list[LoopProbe]]:
+    """The margin search of every task, and its answer checked at half the step: the one
+    search, whatever judges its delays (one run after another, or lock-step batches of
+    every search's next delay)."""
+
+    def evaluator(probes: list[LoopProbe]) -> Evaluator:
+        if lockstep:  # one batch of every search's next delay
+            return lambda ids, taus: probes[0].many([probes[i].law for i in ids], taus,
+                                                    threads=threads, width=width)
+        return lambda ids, taus: [probes[i](t) for i, t in zip(ids, taus, strict=True)]
+
+    probes = [t.probe(backend) for t in tasks]
+    searches = [delay_search(resolution=t.resolution, tau_max=t.tau_max) for t in tasks]
+    first = lockstep_delay_margins(searches, evaluator(probes), on_done=on_done)
+
+    def again(ids: list[int], prev: list[TDMResult], h: float) -> list[TDMResult]:
+        # the same searches continued at half the step
+        at_h = [tasks[i].probe(backend, dt=h) for i in ids]
+        return lockstep_delay_margins(
+            [confirm_search(p, resolution=tasks[i].resolution, tau_max=tasks[i].tau_max)
+             for i, p in zip(ids, prev, strict=True)], evaluator(at_h))
+
+    return converge_in_step(first, probes[0].scenario[0], again), probes
 
 
 def _wrap(task: TDMTask, step: InStep, backend: str, probe: LoopProbe) -> Margin:
@@ -330,29 +351,12 @@ def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool
     if tasks[0].backend == "vm" or resolve_backend(tasks[0].backend) != "compiled":
         return run_sweep(tdm_task, tasks, executor="serial", progress=progress,
                          desc=f"TDM {tasks[0].law.name}")
-    probes = [t.probe("compiled") for t in tasks]
-    searches = [delay_search(resolution=t.resolution, tau_max=t.tau_max) for t in tasks]
-
     # one width for every round: as few lanes as the searches fill (a narrower library
     # compiles sooner), and one library for the curve
     width = min(8, 1 << (len(tasks) - 1).bit_length())
-
-    def probe_many(ids: list[int], taus: list[float]) -> list[Verdict]:
-        return probes[0].many([probes[i].law for i in ids], taus, threads=threads,
-                              width=width)
-
     with progress_bar(len(tasks), f"TDM {tasks[0].law.name} (lock-step)", progress) as bar:
-        results = lockstep_delay_margins(searches, probe_many, on_done=lambda _: bar.update())
-
-    def confirm_many(ids: list[int], prev: list[TDMResult], h: float) -> list[TDMResult]:
-        # the same searches continued at half the step, lock-step again
-        at_h = [tasks[i].probe("compiled", dt=h) for i in ids]
-        again = [confirm_search(p, resolution=tasks[i].resolution, tau_max=tasks[i].tau_max)
-                 for i, p in zip(ids, prev, strict=True)]
-        return lockstep_delay_margins(again, lambda js, taus: at_h[0].many(
-            [at_h[j].law for j in js], taus, threads=threads, width=width))
-
-    steps = converge_in_step(results, probes[0].scenario[0], confirm_many)
+        steps, probes = _searched(tasks, "compiled", lockstep=True, threads=threads,
+                                  width=width, on_done=lambda _: bar.update())
     return [_wrap(t, st, "batch", p).to_dict()
             for t, st, p in zip(tasks, steps, probes, strict=True)]
 

@@ -25,7 +25,7 @@ from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.batch import extend_batch, simulate_batch
 from oc_mod.sim.plan import default_backend
 from oc_mod.sim.run import check_loop, extend, simulate
-from oc_mod.sim.stiffness import HALVINGS, confirm
+from oc_mod.sim.stiffness import confirm_many
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -111,10 +111,10 @@ class LoopProbe:
 
     def __call__(self, tau: float) -> Verdict:
         """Judge the run at delay ``tau``; a failure near the step's stability bound is
-        confirmed at smaller steps first (:func:`oc_mod.sim.stiffness.confirm`)."""
-        return confirm(lambda h: self.run_at(tau, h), self.scenario[0])
+        confirmed at smaller steps first (:func:`oc_mod.sim.stiffness.confirm_many`)."""
+        return self.verdicts([self.law], [tau])[0]
 
-    def run_at(self, tau: float, dt: float, first: Verdict | None = None) -> Verdict:
+    def run_at(self, tau: float, dt: float) -> Verdict:
         """Judge the run at delay ``tau`` and step ``dt`` (no confirmation), its horizon
         extended while the verdict is undecided (:meth:`OscillationCriterion.horizons`).
 
@@ -122,40 +122,50 @@ class LoopProbe:
         ----------
         tau, dt : float
             Delay and step, s.
-        first : Verdict, optional
-            The verdict at the first horizon, already computed (a lock-step batch).
 
         Returns
         -------
         Verdict
         """
-        loop = self.loop
-        crit = self.criterion
-        horizons = crit.horizons(self.scenario[1])
-        v, res = first, None
-        for i, T in enumerate(horizons):
-            if i == 0 and first is not None:
-                continue
-            # a longer horizon continues the run where it stopped (the same samples as a
-            # run from t = 0, bit for bit), unless there is none to continue
-            res = (simulate(loop, self.law, tf=T, delay=self.total_delay(tau),
-                            command=self.command[0],
-                            numerics=self.numerics.with_(dt=dt))
-                   if res is None else extend(res, T))
-            v = self.judge(res)
-            if v.stable is not None:
-                return v
-        assert v is not None  # horizons is never empty
-        return v
+        return self._judged([self.law], [tau], [dt], _Single(self))[0]
+
+    def verdicts(self, laws: Sequence[Law | None], taus: Sequence[float], *,
+                 batched: bool = False, threads: int | None = None, width: int = 8
+                 ) -> list[Verdict]:
+        """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``: every run's horizon
+        extended while undecided and its doubtful failures confirmed at smaller steps, by
+        one policy whoever runs them.
+
+        Parameters
+        ----------
+        laws : sequence of Law or None
+            One law per run.
+        taus : sequence of float
+            One delay per run, s.
+        batched : bool, optional
+            Run them lock-step through :func:`oc_mod.simulate_batch` (one library, lanes
+            equal to the single compiled runs) instead of one by one.
+        threads : int, optional
+            Groups run at once (all CPUs by default; batched only).
+        width : int, optional
+            Runs per lock-step group (a power of two; batched only).
+
+        Returns
+        -------
+        list of Verdict
+        """
+        laws, taus = list(laws), list(taus)
+        runner: _Single | _Batched = _Batched(self, threads, width) if batched \
+            else _Single(self)
+        return confirm_many(lambda ids, steps: self._judged(
+            [laws[i] for i in ids], [taus[i] for i in ids], steps, runner), len(taus),
+            self.scenario[0])
 
     def many(self, laws: Sequence[Law | None], taus: Sequence[float], *,
              threads: int | None = None, width: int = 8) -> list[Verdict]:
-        """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``, lock-step batched.
-
-        Every run goes through :func:`oc_mod.simulate_batch` (one library, lanes equal to
-        the single compiled runs): the first horizon's runs together, then the undecided
-        ones at each longer horizon, then the confirmations at smaller steps, so each
-        verdict is the one :meth:`__call__` gives, and no other library is built.
+        """:meth:`verdicts`, lock-step batched: the first horizon's runs together, then the
+        undecided ones at each longer horizon, then the confirmations at smaller steps, so
+        each verdict is the one :meth:`__call__` gives, and no other library is built.
 
         Parameters
         ----------
@@ -172,50 +182,28 @@ class LoopProbe:
         -------
         list of Verdict
         """
-        dt = self.scenario[0]
-        laws, taus = list(laws), list(taus)
-        verdicts = self._batched(laws, taus, [dt] * len(taus), threads, width)
-        # as confirm() does: a failure near the bound, or any verdict past it, again at
-        # half the step, up to HALVINGS times
-        steps = [dt] * len(taus)
-        for _ in range(HALVINGS):
-            redo = [i for i, v in enumerate(verdicts)
-                    if (not v.stable and v.near_bound) or v.past_bound]
-            if not redo:
-                break
-            for i in redo:
-                steps[i] /= 2
-            again = self._batched([laws[i] for i in redo], [taus[i] for i in redo],
-                                  [steps[i] for i in redo], threads, width)
-            for i, v in zip(redo, again, strict=True):
-                verdicts[i] = v
-        return [replace(v, limited_by="integrator")
-                if (not v.stable and v.near_bound) or v.past_bound else v for v in verdicts]
+        return self.verdicts(laws, taus, batched=True, threads=threads, width=width)
 
-    def _batched(self, laws: list, taus: list[float], steps: list[float],
-                 threads: int | None, width: int) -> list[Verdict]:
-        """:meth:`run_at` for many runs, lock-step: each horizon's undecided runs at once
-        (runs at one step share a batch)."""
-        horizons = self.criterion.horizons(self.scenario[1])
+    def _judged(self, laws: list, taus: list[float], steps: list[float],
+                runner: _Single | _Batched) -> list[Verdict]:
+        """Each run judged at its step, undecided runs continued at each longer horizon
+        (the same samples as a run from t = 0, bit for bit) unless there is none to
+        continue: the horizon policy, once."""
         verdicts: list[Verdict | None] = [None] * len(taus)
-        kept: dict[int, SimulationResult] = {}  # the undecided runs, continued at the next horizon
-        for T in horizons:
+        kept: dict[int, SimulationResult] = {}
+        for T in self.criterion.horizons(self.scenario[1]):
             open_ = [i for i, v in enumerate(verdicts) if v is None or v.stable is None]
-            for h in sorted({steps[i] for i in open_}):
+            for h in sorted({steps[i] for i in open_}):  # runs at one step share a batch
                 at_h = [i for i in open_ if steps[i] == h]
                 go_on = [i for i in at_h if i in kept]
                 anew = [i for i in at_h if i not in kept]
                 done: list[tuple[int, SimulationResult]] = []
                 if go_on:
-                    done += zip(go_on, extend_batch([kept.pop(i) for i in go_on], T,
-                                                    threads=threads, width=width), strict=True)
+                    done += zip(go_on, runner.extend([kept.pop(i) for i in go_on], T),
+                                strict=True)
                 if anew:
-                    done += zip(anew, simulate_batch(
-                        self.loop, [laws[i] for i in anew], tf=T,
-                        delay=[self.total_delay(taus[i]) for i in anew], threads=threads,
-                        width=width,
-                        numerics=self.numerics.with_(dt=h, backend="compiled"),
-                        command=self.command[0]), strict=True)
+                    done += zip(anew, runner.start([laws[i] for i in anew],
+                                                   [taus[i] for i in anew], T, h), strict=True)
                 for i, res in done:
                     verdicts[i] = v = self.judge(res)
                     if v.stable is None and res.resume is not None:
@@ -246,6 +234,43 @@ class LoopProbe:
         # a divergence's evidence is the ratio before its blow-up, not at it (divergence.py)
         ratio = res.stiffness if res.stiffness_before is None else res.stiffness_before
         return replace(v, stiffness=ratio, bound=res.stiffness_bound, dt=res.dt)
+
+
+class _Single:
+    """A probe's runs one by one: :func:`oc_mod.simulate` and :func:`oc_mod.sim.run.extend`
+    on the probe's backend."""
+
+    def __init__(self, probe: LoopProbe) -> None:
+        self.probe = probe
+
+    def start(self, laws: list, taus: list[float], T: float, h: float
+              ) -> list[SimulationResult]:
+        p = self.probe
+        return [simulate(p.loop, law, tf=T, delay=p.total_delay(tau), command=p.command[0],
+                         numerics=p.numerics.with_(dt=h)) for law, tau in zip(laws, taus,
+                                                                              strict=True)]
+
+    def extend(self, results: list[SimulationResult], T: float) -> list[SimulationResult]:
+        return [extend(r, T) for r in results]
+
+
+class _Batched:
+    """A probe's runs lock-step: :func:`oc_mod.simulate_batch` and
+    :func:`oc_mod.sim.batch.extend_batch` on the compiled step."""
+
+    def __init__(self, probe: LoopProbe, threads: int | None, width: int) -> None:
+        self.probe, self.threads, self.width = probe, threads, width
+
+    def start(self, laws: list, taus: list[float], T: float, h: float
+              ) -> list[SimulationResult]:
+        p = self.probe
+        return simulate_batch(p.loop, laws, tf=T, delay=[p.total_delay(t) for t in taus],
+                              threads=self.threads, width=self.width,
+                              numerics=p.numerics.with_(dt=h, backend="compiled"),
+                              command=p.command[0])
+
+    def extend(self, results: list[SimulationResult], T: float) -> list[SimulationResult]:
+        return extend_batch(results, T, threads=self.threads, width=self.width)
 
 
 class QuietAfter:

@@ -52,8 +52,8 @@ class Judged(Protocol):
 
 V = TypeVar("V", bound=Judged)
 
-__all__ = ["HALVINGS", "NEAR", "ORDERS", "STIFF_DECAY", "confirm", "decay_ratio", "stiffness_bound",
-           "stiffness_ratio", "weight_step_order"]
+__all__ = ["HALVINGS", "NEAR", "ORDERS", "STIFF_DECAY", "confirm", "confirm_many", "decay_ratio",
+           "stiffness_bound", "stiffness_ratio", "weight_step_order"]
 
 #: The order in ``dt`` of each integration: RK4 (coupled weights) 4; the exact weight step
 #: split with RK4 (Strang) 2, and 1 in the stiff limit, where ``dt`` times the weight
@@ -225,11 +225,47 @@ def confirm(run: Callable[[float], V], dt: float, *, halvings: int = HALVINGS) -
     -------
     Verdict
     """
-    v = run(dt)
-    h, n = dt, 0
-    while ((not v.stable and v.near_bound) or v.past_bound) and n < halvings:
-        h, n = h / 2, n + 1
-        v = run(h)
-    if (not v.stable and v.near_bound) or v.past_bound:
-        return replace(v, limited_by="integrator")
-    return v
+    return confirm_many(lambda _, steps: [run(steps[0])], 1, dt, halvings=halvings)[0]
+
+
+def _doubtful(v: Any) -> bool:
+    # a failure near the step's bound, or any verdict past it: the step may have decided
+    return bool((not v.stable and v.near_bound) or v.past_bound)
+
+
+def confirm_many(run: Callable[[list[int], list[float]], list[V]], n: int, dt: float, *,
+                 halvings: int = HALVINGS) -> list[V]:
+    """:func:`confirm` for ``n`` runs judged together: the one place of the policy.
+
+    ``run(indices, steps)`` judges the runs ``indices`` at their ``steps`` (all at once,
+    a lock-step batch, or one by one) and returns their verdicts in that order. Each round
+    re-runs, at half its step, every run whose verdict is in doubt, up to ``halvings``
+    times; each run's verdict is the one :func:`confirm` gives it alone.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(indices, steps) -> verdicts``.
+    n : int
+        Runs.
+    dt : float
+        The nominal step, s.
+    halvings : int, optional
+        Most re-runs of a run.
+
+    Returns
+    -------
+    list of Verdict
+    """
+    steps = [dt] * n
+    verdicts = run(list(range(n)), steps)
+    for _ in range(halvings):
+        redo = [i for i, v in enumerate(verdicts) if _doubtful(v)]
+        if not redo:
+            break
+        for i in redo:
+            steps[i] /= 2
+        for i, v in zip(redo, run(redo, [steps[i] for i in redo]), strict=True):
+            verdicts[i] = v
+    return [replace(v, limited_by="integrator") if _doubtful(v) else v
+            for v in verdicts]
