@@ -91,7 +91,7 @@ def main() -> None:
     for threads in (1, 2):
         for summ, what in ((None, "full results"), (lambda r: r.stable, "summarize")):
             t, _ = best_of(lambda threads=threads, summ=summ: simulate_batch(
-                loop, laws, numerics=Numerics(dt=dt), width=W, threads=threads,
+                loop, laws, numerics=Numerics(dt=dt), width=W, workers=threads,
                 summarize=summ), args.repeat)
             rows.append((f"simulate_batch, {threads} thread(s), {what}", t / n))
 

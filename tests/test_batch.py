@@ -75,8 +75,8 @@ def test_summaries_reuse_buffers_without_mixing_runs():
     def summary(res):
         return float(np.max(np.abs(res["p"]))), float(res["tracking_error_l2"][-1])
 
-    full = simulate_batch(GTM, laws, tf=5.0, width=4, threads=2)
-    short = simulate_batch(GTM, laws, tf=5.0, width=4, threads=2, summarize=summary)
+    full = simulate_batch(GTM, laws, tf=5.0, width=4, workers=2)
+    short = simulate_batch(GTM, laws, tf=5.0, width=4, workers=2, summarize=summary)
     assert short == [summary(r) for r in full]
     assert len(set(short)) == len(laws)
 
@@ -89,8 +89,8 @@ def test_bad_batch_inputs_are_named():
         simulate_batch(GTM, [law] * 2, x0=[[0.0] * 9, [0.0, np.nan] + [0.0] * 7])
     with pytest.raises(OcModInputError, match="laws"):
         simulate_batch(GTM, [])
-    with pytest.raises(OcModInputError, match="threads"):
-        simulate_batch(GTM, [law], threads=0)
+    with pytest.raises(OcModInputError, match="workers"):
+        simulate_batch(GTM, [law], workers=0)
     with pytest.raises(OcModInputError, match="backend"):
         simulate_batch(GTM, [law], numerics=Numerics(backend="gpu"))
     f = build_loop(gtm_loop(), OCM(), 0.005, 2).step

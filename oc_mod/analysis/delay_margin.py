@@ -27,6 +27,7 @@ from oc_mod.analysis.delay_search import (
     lockstep_delay_margins,
 )
 from oc_mod.analysis.probe import LoopProbe, QuietAfter, margin_command, saturated
+from oc_mod.analysis.rows import OneRow, Rows
 from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.errors import OcModInputError
@@ -108,7 +109,7 @@ class TDMTask:
 
 
 @dataclass(frozen=True)
-class Margin:
+class Margin(OneRow):
     """A delay margin of a loop under a law, with its evidence (:func:`delay_margin`).
 
     Attributes
@@ -250,7 +251,7 @@ def _searched(tasks: list[TDMTask], backend: str, *, lockstep: bool, threads: in
     def evaluator(probes: list[LoopProbe]) -> Evaluator:
         if lockstep:  # one batch of every search's next delay
             return lambda ids, taus: probes[0].many([probes[i].law for i in ids], taus,
-                                                    threads=threads, width=width)
+                                                    workers=threads, width=width)
         return lambda ids, taus: [probes[i](t) for i, t in zip(ids, taus, strict=True)]
 
     probes = [t.probe(backend) for t in tasks]
@@ -303,7 +304,7 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
               numerics: Numerics | None = None, resolution: float | None = RESOLUTION,
               tau_max: float | None = TAU_MAX, tf: float | None = None,
               executor: Executor | str = "process", workers: int | None = None,
-              progress: bool = True) -> list[dict[str, Any]]:
+              progress: bool = True) -> Rows:
     """Delay margin against the law's parameter (Fig. 16 for OCM), in parallel.
 
     Parameters
@@ -329,8 +330,8 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
 
     Returns
     -------
-    list of dict
-        One :meth:`Margin.to_dict` row per value.
+    Rows
+        One :meth:`Margin.to_dict` row per value (a list of dicts).
     """
     law = as_law(law)
     laws = [law] if values is None or law.parameter_name is None else \
@@ -341,9 +342,9 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
     tasks = [TDMTask(loop, one, numerics=nm, resolution=resolution, tau_max=tau_max, tf=tf)
              for one in laws]
     if executor == "lockstep":
-        return _tdm_lockstep(tasks, workers, progress)
-    return run_sweep(tdm_task, tasks, executor=executor, workers=workers, progress=progress,
-                     desc=f"TDM {law.name}")
+        return Rows(_tdm_lockstep(tasks, workers, progress))
+    return Rows(run_sweep(tdm_task, tasks, executor=executor, workers=workers, progress=progress,
+                     desc=f"TDM {law.name}"))
 
 
 def _tdm_lockstep(tasks: list[TDMTask], threads: int | None, progress: bool

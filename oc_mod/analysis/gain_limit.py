@@ -38,6 +38,7 @@ import numpy as np
 
 from oc_mod.analysis.delay_margin import LoopProbe
 from oc_mod.analysis.gain_criterion import CRITERIA, GainCriterion, hf_oscillation_ratio
+from oc_mod.analysis.rows import OneRow
 from oc_mod.analysis.search import bracket_bisect, drive
 from oc_mod.analysis.stability import Verdict, evidence_fields
 from oc_mod.errors import OcModInputError
@@ -65,7 +66,7 @@ PER_OCTAVE = 4
 
 
 @dataclass(frozen=True)
-class GainLimit:
+class GainLimit(OneRow):
     """Result of :func:`gain_limit`.
 
     Attributes

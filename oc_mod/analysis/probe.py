@@ -130,7 +130,7 @@ class LoopProbe:
         return self._judged([self.law], [tau], [dt], _Single(self))[0]
 
     def verdicts(self, laws: Sequence[Law | None], taus: Sequence[float], *,
-                 batched: bool = False, threads: int | None = None, width: int = 8
+                 batched: bool = False, workers: int | None = None, width: int = 8
                  ) -> list[Verdict]:
         """Judge run ``i`` under ``laws[i]`` at delay ``taus[i]``: every run's horizon
         extended while undecided and its doubtful failures confirmed at smaller steps, by
@@ -145,7 +145,7 @@ class LoopProbe:
         batched : bool, optional
             Run them lock-step through :func:`oc_mod.simulate_batch` (one library, lanes
             equal to the single compiled runs) instead of one by one.
-        threads : int, optional
+        workers : int, optional
             Groups run at once (all CPUs by default; batched only).
         width : int, optional
             Runs per lock-step group (a power of two; batched only).
@@ -155,14 +155,14 @@ class LoopProbe:
         list of Verdict
         """
         laws, taus = list(laws), list(taus)
-        runner: _Single | _Batched = _Batched(self, threads, width) if batched \
+        runner: _Single | _Batched = _Batched(self, workers, width) if batched \
             else _Single(self)
         return confirm_many(lambda ids, steps: self._judged(
             [laws[i] for i in ids], [taus[i] for i in ids], steps, runner), len(taus),
             self.scenario[0])
 
     def many(self, laws: Sequence[Law | None], taus: Sequence[float], *,
-             threads: int | None = None, width: int = 8) -> list[Verdict]:
+             workers: int | None = None, width: int = 8) -> list[Verdict]:
         """:meth:`verdicts`, lock-step batched: the first horizon's runs together, then the
         undecided ones at each longer horizon, then the confirmations at smaller steps, so
         each verdict is the one :meth:`__call__` gives, and no other library is built.
@@ -173,7 +173,7 @@ class LoopProbe:
             One law per run.
         taus : sequence of float
             One delay per run, s.
-        threads : int, optional
+        workers : int, optional
             Groups run at once (all CPUs by default).
         width : int, optional
             Runs per lock-step group (a power of two).
@@ -182,7 +182,7 @@ class LoopProbe:
         -------
         list of Verdict
         """
-        return self.verdicts(laws, taus, batched=True, threads=threads, width=width)
+        return self.verdicts(laws, taus, batched=True, workers=workers, width=width)
 
     def _judged(self, laws: list, taus: list[float], steps: list[float],
                 runner: _Single | _Batched) -> list[Verdict]:
@@ -265,12 +265,12 @@ class _Batched:
               ) -> list[SimulationResult]:
         p = self.probe
         return simulate_batch(p.loop, laws, tf=T, delay=[p.total_delay(t) for t in taus],
-                              threads=self.threads, width=self.width,
+                              workers=self.threads, width=self.width,
                               numerics=p.numerics.with_(dt=h, backend="compiled"),
                               command=p.command[0])
 
     def extend(self, results: list[SimulationResult], T: float) -> list[SimulationResult]:
-        return extend_batch(results, T, threads=self.threads, width=self.width)
+        return extend_batch(results, T, workers=self.threads, width=self.width)
 
 
 class QuietAfter:

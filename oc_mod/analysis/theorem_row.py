@@ -5,11 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from oc_mod.analysis.rows import OneRow
+
 __all__ = ["TheoremRow"]
 
 
 @dataclass(frozen=True)
-class TheoremRow:
+class TheoremRow(OneRow):
     """A theorem's bound against the run's observation, with the evidence.
 
     Attributes

@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -66,6 +67,7 @@ import numpy as np
 
 from oc_mod.analysis.fast_limit_loop import limit_filters
 from oc_mod.analysis.loop_rows import equilibrium_rows, fast_limit_rows
+from oc_mod.analysis.rows import Rows
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.analysis.theorem_constants import (
     known_theta_star,
@@ -340,10 +342,11 @@ def structural_rows(task: TheoremTask) -> list[dict[str, Any]]:
     return rows + [{**r, "constants": c} for r in fl_rows]
 
 
-def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = (10.0, 100.0,
-                 1000.0), nus: tuple[float, ...] = (0.1, 0.5, 1.0), *,
+def theorem_grid(problems: Sequence[str | AdaptiveLoop] | None = None,
+                 gammas: tuple[float, ...] = (10.0, 100.0, 1000.0),
+                 nus: tuple[float, ...] = (0.1, 0.5, 1.0), *,
                  executor: Executor | str = "process", progress: bool = True,
-                 workers: int | None = None, **kw: Any) -> list[dict[str, Any]]:
+                 workers: int | None = None, **kw: Any) -> Rows:
     """Every bound on every benchmark over a grid of ``Gamma`` and ``nu``.
 
     Parameters
@@ -365,9 +368,10 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
 
     Returns
     -------
-    list of dict
+    Rows
+        One row per theorem, loop and grid point (a list of dicts).
     """
-    names = problems or list(theorem_loops())
+    names = list(problems or theorem_loops())
     # One sweep task per loop and step: its runs share compiled libraries (one per step,
     # law and horizon) and, within the loop, the Gamma-free fast-limit rows, which a task per
     # grid point would build again in every worker (the pool was twice as slow as one
@@ -385,7 +389,7 @@ def theorem_grid(problems: list[str] | None = None, gammas: tuple[float, ...] = 
     for g, rows in zip(order, out, strict=True):
         for i, r in zip(list(keyed.values())[g], rows, strict=True):
             per_task[i] = r
-    return [r for rows in per_task for r in rows]
+    return Rows(r for rows in per_task for r in rows)
 
 
 def _group_rows(tasks: tuple[TheoremTask, ...]) -> list[list[dict[str, Any]]]:

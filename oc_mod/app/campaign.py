@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
+from oc_mod.analysis.rows import Rows
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import MAX_RUNS, check_grid_size
@@ -31,8 +32,8 @@ __all__ = ["campaign"]
 def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | None = None,
              parameters: Sequence[float] | None = None, delays: Sequence[float] = (0.0,),
              tf: float | None = None, numerics: Numerics | None = None, width: int = 8,
-             threads: int | None = None, progress: bool = False,
-             executor: Executor | None = None) -> list[dict[str, Any]]:
+             workers: int | None = None, progress: bool = False,
+             executor: Executor | None = None) -> Rows:
     """Simulate every ``(gamma, parameter, delay)`` of a grid under one law; a row each.
 
     Parameters
@@ -52,7 +53,7 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
         ``loop_delay_s`` and ``added_delay_s``; its ``delay`` is their sum).
     tf : float, optional
         Horizon, s (the loop's by default).
-    numerics, width, threads, progress : optional
+    numerics, width, workers, progress : optional
         As for :func:`oc_mod.simulate_batch`.
     executor : concurrent.futures.Executor, optional
         Where the batches run, one lock-step batch of ``width`` runs a task (a
@@ -61,8 +62,8 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
 
     Returns
     -------
-    list of dict
-        :meth:`~oc_mod.SimulationResult.metrics` of each run, grid order (gain
+    Rows
+        :meth:`~oc_mod.SimulationResult.metrics` of each run (a list of dicts), grid order (gain
         slowest, delay fastest), with ``backend`` and ``run_ms`` (the run's share of its
         group's wall time).
     """
@@ -95,7 +96,7 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
     t0 = time.perf_counter()
     if executor is None:
         rows = simulate_batch(loop, [g[0] for g in grid], tf=tf, delay=[g[1] for g in grid],
-                              numerics=numerics, width=width, threads=threads,
+                              numerics=numerics, width=width, workers=workers,
                               summarize=_summary, progress=progress)
     else:  # one lock-step batch a task; the lanes give what single runs give
         tasks = [(loop, grid[i:i + width], tf, numerics, width)
@@ -106,7 +107,7 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
     for r, d in zip(rows, added, strict=True):
         r["loop_delay_s"], r["added_delay_s"] = loop.delay, float(d)
         r["campaign_wall_s"] = wall
-    return rows
+    return Rows(rows)
 
 
 def _summary(res: SimulationResult) -> dict[str, Any]:
@@ -120,4 +121,4 @@ def _batch_rows(task: tuple) -> list[dict[str, Any]]:
     """One lock-step batch of a campaign, run where the executor puts it."""
     loop, part, tf, numerics, width = task
     return simulate_batch(loop, [g[0] for g in part], tf=tf, delay=[g[1] for g in part],
-                          numerics=numerics, width=width, threads=1, summarize=_summary)
+                          numerics=numerics, width=width, workers=1, summarize=_summary)

@@ -193,7 +193,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     _check_workers(args)
     with scheduler_executor(args.scheduler) as cluster:
         rows = campaign(_loop(args), law, gammas=gammas, parameters=values, delays=delays,
-                        tf=args.tf, numerics=_numerics(args), threads=args.workers,
+                        tf=args.tf, numerics=_numerics(args), workers=args.workers,
                         progress=not args.json, executor=cluster)
     if args.out:
         write_table(rows, Path(args.out))

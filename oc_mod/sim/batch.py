@@ -2,7 +2,7 @@
 
 Runs of one law kind share one step Function; :mod:`oc_mod.sim.backends.batch` compiles it once
 per hash into a library advancing ``width`` runs per vector operation, each with its own
-delay, gains and initial state, and ``threads`` groups run at once (the library releases
+delay, gains and initial state, and ``workers`` groups run at once (the library releases
 the GIL). Each run's result is what :func:`oc_mod.simulate` with ``backend="compiled"``
 returns.
 """
@@ -64,7 +64,7 @@ def simulate_batch(
     x0: object = None,
     xm0: object = None,
     width: int = 8,
-    threads: int | None = None,
+    workers: int | None = None,
     summarize: Callable[[SimulationResult], T] | None = None,
     progress: bool = False,
     command: CommandLike = None,
@@ -90,8 +90,9 @@ def simulate_batch(
         Initial plant and controller states, shared, or one row per run.
     width : int, optional
         Runs per lock-step group (a power of two; 8 fills an AVX-512 register).
-    threads : int, optional
-        Groups run concurrently; the number of CPUs by default.
+    workers : int, optional
+        Groups run concurrently (threads: the library releases the GIL); the number of
+        CPUs by default.
     summarize : callable, optional
         ``summarize(result)`` is returned instead of each result, computed in the worker
         thread as soon as its group is done; the signal buffers are then reused from group
@@ -117,9 +118,7 @@ def simulate_batch(
         fns = loop_functions(loop, law)
         check_run_memory(n_steps, fns.states["J"].stop, fns.out.size1_out(0), tf=tf, dt=dt,
                          delay_steps=math.ceil(max(delays) / dt))
-    threads = (os.cpu_count() or 1) if threads is None else int(threads)
-    if threads < 1:
-        raise OcModInputError("threads", f"must be at least 1, got {threads}")
+    threads = _workers(workers)
     backend = "vm" if resolve_backend(plan.backend) == "vm" else "batch"
     bar = progress_bar(n, "runs", progress)
     try:
@@ -252,8 +251,15 @@ def _run_groups(groups: list[_Group], n: int, loop: AdaptiveLoop, runs: list[tup
     return results
 
 
+def _workers(workers: int | None) -> int:
+    n = (os.cpu_count() or 1) if workers is None else int(workers)
+    if n < 1:
+        raise OcModInputError("workers", f"must be at least 1, got {workers}")
+    return n
+
+
 def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int = 8,
-                 threads: int | None = None, summarize: Callable[[SimulationResult], T] | None
+                 workers: int | None = None, summarize: Callable[[SimulationResult], T] | None
                  = None) -> list[Any]:
     """Continue many runs to a longer horizon in lock-step groups of compiled C: what
     :func:`oc_mod.sim.run.extend` gives each, without simulating their past again.
@@ -267,7 +273,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
         The new horizon, s.
     width : int, optional
         Runs per lock-step group (a power of two).
-    threads : int, optional
+    workers : int, optional
         Groups run concurrently; the number of CPUs by default.
     summarize : callable, optional
         As for :func:`simulate_batch` (the continued results then keep no checkpoint).
@@ -289,9 +295,7 @@ def extend_batch(results: Sequence[SimulationResult], tf: float, *, width: int =
     loop = recs[0][1]
     if any(r.loop is not loop for r in results):
         raise OcModInputError("results", "must all be runs of one loop")
-    threads = (os.cpu_count() or 1) if threads is None else int(threads)
-    if threads < 1:
-        raise OcModInputError("threads", f"must be at least 1, got {threads}")
+    threads = _workers(workers)
     shared: dict = {}
     plans = [extension(r, tf, shared) for r in results]
     groups: dict[tuple, _Group] = {}
