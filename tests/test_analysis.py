@@ -10,7 +10,7 @@ from oc_mod.symbolic.instances import random_instance
 
 @pytest.fixture(scope="module")
 def gtm():
-    return analyze(nu=1.0)
+    return analyze(gtm_rate_loop(), nu=1.0)
 
 
 def test_gtm_closed_forms_88_89_90(gtm):
@@ -33,7 +33,7 @@ def test_gtm_P_against_python_control(gtm):
 @pytest.mark.parametrize("nu", [0.1, 0.5, 1.0, 3.0])
 def test_gtm_fast_limit_per_axis_characteristic_polynomial(nu):
     # Each axis of the limit is s^2 + (kp + (ki^2 + ki)/(nu kp)) s + (1 + 1/nu) ki
-    r = analyze(nu=nu)
+    r = analyze(gtm_rate_loop(), nu=nu)
     Kp, Ki = rate_loop_gains()
     roots = []
     for kp, ki in zip(np.diag(Kp), np.diag(Ki), strict=True):

@@ -51,7 +51,7 @@ def _python_controller(loop, law, dt, sensors, p, weight_step="exact"):
 def test_generated_controller_compiles_strictly_and_matches_python(tmp_path, law):
     out = tmp_path / "ctrl"
     ws = "coupled" if isinstance(law, Projected) else "exact"  # no closed form under Proj
-    write_controller(out, loop=GTM, law=law, numerics=Numerics(dt=0.005, weight_step=ws))
+    write_controller(GTM, law, out, numerics=Numerics(dt=0.005, weight_step=ws))
     r = subprocess.run(["make", "-C", str(out), "CC=gcc", f"CFLAGS={STRICT}"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -91,7 +91,7 @@ def test_codegen_refuses_a_user_folder(tmp_path, capsys):
     assert (tmp_path / "notes.txt").read_text() == "mine"
     assert (tmp_path / "oc_mod_controller.h").exists()
     with pytest.raises(OcModInputError, match="law"):
-        write_controller(tmp_path / "x", loop=GTM, law="lms")
+        write_controller(GTM, "lms", tmp_path / "x")
 
 
 @needs_cc

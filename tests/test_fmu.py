@@ -48,7 +48,7 @@ def test_fmu_validates_and_matches_the_python_controller(tmp_path, name, law, k)
         law = OCM(np.array([[50.0, 12.0], [12.0, 20.0]]), k)
     else:
         law = law_from_name(law, None, k)
-    path = write_fmu(tmp_path / "c.fmu", loop=loop, law=law)
+    path = write_fmu(loop, law, tmp_path / "c.fmu")
     assert validate_fmu(str(path)) == []
     with zipfile.ZipFile(path) as zf:
         names = set(zf.namelist())
@@ -116,7 +116,7 @@ def _fmu_stepper(path, loop, law, dt):
 def test_fmu_in_closed_loop_with_the_gtm_equals_the_python_sampled_loop(tmp_path):
     loop = gtm_loop()
     dt, tf = loop.dt, 10.0
-    path = write_fmu(tmp_path / "gtm.fmu", loop=loop, law=OCM())
+    path = write_fmu(loop, OCM(), tmp_path / "gtm.fmu")
     step, fmu, unzipped = _fmu_stepper(path, loop, OCM(), dt)
     try:
         co = simulate_sampled(loop, step, tf=tf)
@@ -145,7 +145,7 @@ def test_fmu_in_closed_loop_with_the_gtm_equals_the_python_sampled_loop(tmp_path
 @needs_cc
 def test_fmu_refuses_a_wrong_step_and_a_bad_gain(tmp_path):
     loop = load_loop("scalar")
-    path = write_fmu(tmp_path / "s.fmu", loop=loop, law=OCM())
+    path = write_fmu(loop, OCM(), tmp_path / "s.fmu")
     step, fmu, unzipped = _fmu_stepper(path, loop, OCM(), loop.dt)
     try:
         md = fmpy.read_model_description(str(path))
@@ -187,7 +187,7 @@ def test_fmu_refuses_calls_out_of_order_and_says_why(tmp_path):
     from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
     loop = load_loop("scalar")
-    path = write_fmu(tmp_path / "s.fmu", loop=loop, law=OCM())
+    path = write_fmu(loop, OCM(), tmp_path / "s.fmu")
     md = fmpy.read_model_description(str(path))
     unzipped = fmpy.extract(str(path))
     said = []

@@ -25,7 +25,7 @@ SOURCES = ["main.c", "oc_mod_controller.c", "oc_mod_ctrl.c"]
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp("ctrl") / "c"
-    oc_mod.write_controller(out, loop=GTM, law=OCM())
+    oc_mod.write_controller(GTM, OCM(), out)
     return out
 
 
@@ -135,8 +135,8 @@ def test_sanitizers_and_valgrind_find_nothing(generated, tmp_path):
 
 def test_the_stack_use_is_measured_and_the_workspace_option_moves_temporaries(tmp_path):
     a, b = tmp_path / "stack", tmp_path / "ws"
-    oc_mod.write_controller(a, loop=GTM, law=OCM())
-    oc_mod.write_controller(b, loop=GTM, law=OCM(), temporaries="workspace")
+    oc_mod.write_controller(GTM, OCM(), a)
+    oc_mod.write_controller(GTM, OCM(), b, temporaries="workspace")
     ha, hb = (p / "oc_mod_controller.h" for p in (a, b))
     assert "Stack: at most" in ha.read_text() and "bytes per call" in ha.read_text()
     assert "caller's workspace" in hb.read_text()

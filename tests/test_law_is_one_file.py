@@ -98,7 +98,7 @@ def test_a_capability_is_an_attribute_of_the_law():
     assert OCM(10.0, 0.3).fast_limit() == oc_mod.FastLimit(0.3)
     assert MRAC().fast_limit() is None
     with pytest.raises(oc_mod.OcModInputError, match="analysis, not a controller"):
-        oc_mod.write_controller("unused", loop=loop, law=oc_mod.FastLimit(0.3))
+        oc_mod.write_controller(loop, oc_mod.FastLimit(0.3), "unused")
 
 
 def test_the_command_line_takes_its_laws_from_the_registry():

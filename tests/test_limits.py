@@ -405,7 +405,7 @@ def test_an_interrupted_codegen_leaves_no_folder(tmp_path, monkeypatch):
 
     monkeypatch.setattr(embed, "_stack_use", interrupted)  # after the source is written
     with pytest.raises(KeyboardInterrupt):
-        embed.write_controller(tmp_path / "c", loop=GTM, law=OCM())
+        embed.write_controller(GTM, OCM(), tmp_path / "c")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -202,7 +202,7 @@ def test_theorem_checks_take_the_loop():
 @needs_cc
 def test_generated_c_has_the_loops_sizes_and_matches_python(tmp_path):
     out = tmp_path / "c"
-    oc_mod.write_controller(out, loop=LOOP, law=OCM(50.0, 0.3))
+    oc_mod.write_controller(LOOP, OCM(50.0, 0.3), out)
     head = (out / "oc_mod_controller.h").read_text()
     assert "#define OC_MOD_NSENSOR 3" in head and "#define OC_MOD_NU 2" in head
     assert "#define OC_MOD_NXC 13" in head  # x_m (3) + Theta (5 x 2)

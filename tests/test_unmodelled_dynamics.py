@@ -211,7 +211,7 @@ def test_the_generated_c_starts_from_the_initial_weights(tmp_path):
     loop = oc_mod.rohrs_loop("step")
     law = MRAC(1.0)
     out = tmp_path / "ctrl"
-    write_controller(out, loop=loop, law=law, numerics=Numerics(dt=1e-3, weight_step="coupled"))
+    write_controller(loop, law, out, numerics=Numerics(dt=1e-3, weight_step="coupled"))
     subprocess.run(["make", "-C", str(out), "CC=gcc"], capture_output=True, check=True)
     n = 50
     rows = np.column_stack([0.1 * np.sin(np.arange(n) * 0.1), np.full(n, 2.0)])
@@ -368,7 +368,7 @@ def test_rohrs_through_every_tool(tmp_path, capsys):
     assert th and all(r.bound is None or r.theorem.startswith("2") or "OCM" in r.theorem
                       or "peak" in r.theorem for r in th)
     # the FMU flies the third-order plant from Rohrs' gains, as the Python controller does
-    path = write_fmu(tmp_path / "rohrs.fmu", loop=loop, law=law)
+    path = write_fmu(loop, law, tmp_path / "rohrs.fmu")
     step, fmu, unzipped = _fmu_stepper(path, loop, law, loop.dt)
     try:
         co = simulate_sampled(loop, step, law=law, tf=5.0)

@@ -63,7 +63,7 @@ def test_a_user_law_refuses_the_exact_step_by_name():
 def test_a_user_law_in_the_generated_c_matches_the_python_controller(tmp_path):
     law = NormalizedMRAC(10.0, 0.5)
     out = tmp_path / "c"
-    oc_mod.write_controller(out, loop=LOOP, law=law, numerics=COUPLED)
+    oc_mod.write_controller(LOOP, law, out, numerics=COUPLED)
     subprocess.run(["make", "-C", str(out), "CC=gcc"], capture_output=True, check=True)
     n = 40
     rows = np.column_stack([0.2 * np.sin(0.3 * np.arange(n)), np.ones(n)])
@@ -76,7 +76,7 @@ def test_a_user_law_in_the_generated_c_matches_the_python_controller(tmp_path):
     np.testing.assert_allclose(got[:, 1], want[:, 0], rtol=1e-12, atol=1e-15)
     from oc_mod.codegen.fmu import fmu_variables, write_fmu
 
-    fmu = write_fmu(tmp_path / "n.fmu", loop=LOOP, law=law, numerics=COUPLED)
+    fmu = write_fmu(LOOP, law, tmp_path / "n.fmu", numerics=COUPLED)
     names = [v["name"] for v in fmu_variables(LOOP, law)]
     assert fmu.is_file() and "kappa" in names
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from oc_mod import OcModInputError, ReferenceModel, analyze
+from oc_mod import OcModInputError, ReferenceModel, analyze, gtm_rate_loop
 from oc_mod.app.cli import main
 from oc_mod.laws import (
     MRAC,
@@ -49,7 +49,7 @@ def test_reference_model_errors(kwargs, param, words):
 @pytest.mark.parametrize("nu", [0.0, -1.0, float("nan"), float("inf")])
 def test_nu_must_be_positive(nu):
     with pytest.raises(OcModInputError, match=r"^nu: "):
-        analyze(nu=nu)
+        analyze(gtm_rate_loop(), nu=nu)
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,7 @@ from oc_mod._np import to_np
 from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
 from oc_mod.analysis.lti import fast_limit_margin
 from oc_mod.errors import OcModInputError
-from oc_mod.models.reference import ReferenceModel, gtm_rate_loop
+from oc_mod.models.reference import ReferenceModel
 from oc_mod.symbolic import derive_fast_limit, derive_ocm
 from oc_mod.validation import check_positive
 
@@ -140,25 +140,34 @@ def is_spr(P: np.ndarray, Q: np.ndarray) -> tuple[bool, float]:
     return margin > 0, margin
 
 
-def analyze(model: object = None, nu: float = 1.0) -> FastAdaptationAnalysis:
+def analyze(model: object, nu: float = 1.0) -> FastAdaptationAnalysis:
     """Analyse the optimal control modification on ``model`` in the fast-adaptation limit.
 
     Parameters
     ----------
-    model : AdaptiveLoop or ReferenceModel, optional
+    model : AdaptiveLoop or ReferenceModel
         A loop (its error model is analysed, and the whole loop in the same limit:
-        ``loop_eigenvalues``, ``loop_delay_margin_s``) or ``(A_m, B, Q)``; the GTM rate
-        loop (86)-(87) with ``Q = 2 I`` by default.
+        ``loop_eigenvalues``, ``loop_delay_margin_s``) or ``(A_m, B, Q)``, such as
+        :func:`oc_mod.gtm_rate_loop`, the GTM rate loop (86)-(87) with ``Q = 2 I``.
     nu : float, optional
         Modification weight, > 0.
 
     Returns
     -------
     FastAdaptationAnalysis
-    """
 
+    Examples
+    --------
+    >>> import oc_mod
+    >>> a = oc_mod.analyze(oc_mod.gtm_rate_loop(), nu=0.1)
+    >>> bool((a.fast_limit_eigenvalues.real < 0).all())
+    True
+    """
+    if model is None:
+        raise OcModInputError("model", "is missing: give a loop or a ReferenceModel (the "
+                              "paper's is oc_mod.gtm_rate_loop())")
     loop = model if hasattr(model, "reference") else None
-    model = gtm_rate_loop() if model is None else getattr(model, "reference", model)
+    model = getattr(model, "reference", model)
     if loop is not None and isinstance(model, ReferenceModel):  # named as the loop
         model = ReferenceModel(model.Am, model.B, model.Q, name=getattr(loop, "name", model.name))
     if not isinstance(model, ReferenceModel):

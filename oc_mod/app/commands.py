@@ -366,7 +366,7 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
-    files = write_controller(args.out, loop=_loop(args), law=_law_from_args(args),
+    files = write_controller(_loop(args), _law_from_args(args), args.out,
                              numerics=_numerics(args), force=args.force,
                              temporaries=args.temporaries)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
@@ -377,7 +377,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 def _cmd_fmu(args: argparse.Namespace) -> int:
     loop = _loop(args)
     law = _law_from_args(args)
-    path = write_fmu(args.out, loop=loop, law=law, numerics=_numerics(args), force=args.force)
+    path = write_fmu(loop, law, args.out, numerics=_numerics(args), force=args.force)
     variables = fmu_variables(loop, law)
     count = {c: sum(v["causality"] == c for v in variables)
              for c in ("input", "output", "parameter")}

@@ -28,6 +28,7 @@ from oc_mod.app.provenance import StageTimer, provenance
 from oc_mod.app.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.app.tables import write_table
 from oc_mod.laws import MRAC, OCM, EpsMod, SigmaMod
+from oc_mod.models import gtm_rate_loop
 from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.batch import batch_stepper
 from oc_mod.sim.build import loop_stepper
@@ -234,7 +235,7 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
             _in_background(derivation_stage, str(out)) as derivation:
         timer.background(_DERIVATION)
         with timer.stage("fast-adaptation analysis of the GTM rate loop"):
-            analyses = [analyze(nu=nu).to_dict() for nu in ANALYSIS_NUS]
+            analyses = [analyze(gtm_rate_loop(), nu=nu).to_dict() for nu in ANALYSIS_NUS]
             (out / "analysis.json").write_text(jsonout.dumps(analyses, indent=2))
         lines = []
         for a in analyses:

@@ -27,7 +27,7 @@ import numpy as np
 
 from oc_mod.codegen.templates import HEADER, MAIN, MAKEFILE, WRAPPER
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import OCM, Law
+from oc_mod.laws import Law
 from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import controller_params, param_layout
 from oc_mod.numerics import Numerics, as_numerics
@@ -67,20 +67,22 @@ def _params_header(loop: AdaptiveLoop, p: list[float], law: Law) -> str:
     return "\n".join(lines)
 
 
-def write_controller(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
+def write_controller(loop: AdaptiveLoop, law: Law | None, out: str | Path, *,
                      numerics: Numerics | None = None, force: bool = False,
                      temporaries: str = "stack") -> list[Path]:
-    """Write the embeddable controller of ``loop`` into ``out``.
+    """Write the embeddable controller of ``loop`` under ``law`` into ``out``.
+
+    The arguments come as :func:`oc_mod.simulate` takes them: the loop, the law, then
+    where to write.
 
     Parameters
     ----------
-    out : str or pathlib.Path
-        Folder; must not exist or be empty unless ``force``.
     loop : AdaptiveLoop
         The loop (sizes, names and parameters).
-    law : Law or None, optional
-        The law and the gains written in the parameter header (Section IV's OCM by
-        default; None: the baseline).
+    law : Law or None
+        The law and the gains written in the parameter header (None: the baseline).
+    out : str or pathlib.Path
+        Folder; must not exist or be empty unless ``force``.
     numerics : Numerics, optional
         ``dt``: the sample time, s (the loop's step by default); ``method``: the integrator
         of the controller state over a sample; ``weight_step``: ``exact``, the weights

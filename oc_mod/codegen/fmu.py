@@ -25,7 +25,7 @@ from oc_mod._version import __version__
 from oc_mod.codegen.embed import write_controller
 from oc_mod.codegen.templates import FMU_C
 from oc_mod.errors import OcModEnvironmentError, OcModInputError
-from oc_mod.laws import OCM, PARAMETER_MEANING, PARAMETER_RANGE, Law, as_law
+from oc_mod.laws import PARAMETER_MEANING, PARAMETER_RANGE, Law, as_law
 from oc_mod.loops.discrete import controller_settings
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_write_bytes, check_writable
@@ -151,19 +151,19 @@ def _model_description(loop: AdaptiveLoop, law: Law, guid: str, dt: float,
     return "\n".join(lines)
 
 
-def write_fmu(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
+def write_fmu(loop: AdaptiveLoop, law: Law | None, out: str | Path, *,
               numerics: Numerics | None = None, force: bool = False) -> Path:
-    """Write the controller of ``loop`` as an FMI 2.0 co-simulation FMU.
+    """Write the controller of ``loop`` under ``law`` as an FMI 2.0 co-simulation FMU (the
+    arguments in :func:`oc_mod.simulate`'s order, then the file).
 
     Parameters
     ----------
-    out : str or pathlib.Path
-        The ``.fmu`` file; an existing one is replaced only with ``force``.
     loop : AdaptiveLoop
         The loop.
-    law : Law or None, optional
-        The law, its gains the parameters' start values (Section IV's OCM by default;
-        None: the baseline).
+    law : Law or None
+        The law, its gains the parameters' start values (None: the baseline).
+    out : str or pathlib.Path
+        The ``.fmu`` file; an existing one is replaced only with ``force``.
     numerics : Numerics, optional
         ``dt``: the sample time and communication step, s (the loop's step by default);
         the method and weight step of a sample (see :func:`write_controller`).
@@ -200,7 +200,7 @@ def write_fmu(out: str | Path, *, loop: AdaptiveLoop, law: Law | None = OCM(),
     variables = fmu_variables(loop, law)
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "sources"
-        write_controller(src, loop=loop, law=law, numerics=nm.with_(dt=dt))
+        write_controller(loop, law, src, numerics=nm.with_(dt=dt))
         for extra in ("main.c", "Makefile"):
             (src / extra).unlink()
         digest = hashlib.sha256()

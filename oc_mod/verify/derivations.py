@@ -20,6 +20,7 @@ import numpy as np
 
 from oc_mod.analysis.fast_adaptation import analyze
 from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
+from oc_mod.models.reference import gtm_rate_loop
 from oc_mod.models.theorem_loops import theorem_loops
 from oc_mod.symbolic import derive_fast_limit, derive_ocm, derive_theorem1, law_function
 from oc_mod.symbolic.bounds import derive_bounds
@@ -176,7 +177,7 @@ def _fmt_eigs(z: np.ndarray) -> str:
 
 def _theorem2() -> list[_Step]:
     f1, f2 = derive_fast_limit(1, 1), derive_fast_limit(2, 1)
-    gtm1, gtm01 = analyze(nu=1.0), analyze(nu=0.1)
+    gtm1, gtm01 = analyze(gtm_rate_loop(), nu=1.0), analyze(gtm_rate_loop(), nu=0.1)
     gtm_text = (
         "For the GTM rate loop (86)-(87) (Section IV frequencies and damping, `Q = 2 I`, "
         "n = 6, p = 3), measured by `oc-mod analyze`:\n\n"
