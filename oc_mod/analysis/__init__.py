@@ -7,12 +7,17 @@ from oc_mod.analysis.delay_search import TDMResult
 from oc_mod.analysis.fast_adaptation import FastAdaptationAnalysis, analyze, is_spr
 from oc_mod.analysis.finite_sweep import FiniteSweep, finite_horizon_sweep
 from oc_mod.analysis.gain_limit import GainLimit, gain_limit
-from oc_mod.analysis.lti import fast_limit_margin, lti_delay_margin, scalar_delay_margin
+from oc_mod.analysis.lti import (
+    fast_limit_curve,
+    fast_limit_margin,
+    lti_delay_margin,
+    scalar_delay_margin,
+)
 from oc_mod.analysis.optimal_adaptation import OptimalAdaptation, optimal_adaptation
 from oc_mod.analysis.theorems import theorem_grid, theorem_rows
 
 __all__ = ["AdjointCheck", "FastAdaptationAnalysis", "FiniteSweep", "GainLimit", "LoopProbe",
            "OptimalAdaptation", "TDMResult", "adjoint_along_run", "analyze",
-           "fast_limit_margin", "finite_horizon_sweep", "gain_limit", "is_spr",
+           "fast_limit_curve", "fast_limit_margin", "finite_horizon_sweep", "gain_limit", "is_spr",
            "lti_delay_margin", "optimal_adaptation", "scalar_delay_margin", "tdm_curve",
            "theorem_grid", "theorem_rows"]

@@ -21,14 +21,16 @@ linearisation is exact.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
+from oc_mod.analysis.rows import Rows
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import FastLimit
+from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.functions import loop_functions
 from oc_mod.loops.parts import Actuators
 from oc_mod.validation import check_positive
@@ -36,8 +38,9 @@ from oc_mod.validation import check_positive
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
 
-__all__ = ["LTIDelayMargin", "equilibrium", "fast_limit_margin", "linear_delay_system",
-           "loop_delay_matrices", "lti_delay_margin", "scalar_delay_margin"]
+__all__ = ["LTIDelayMargin", "equilibrium", "fast_limit_curve", "fast_limit_margin",
+           "linear_delay_system", "loop_delay_matrices", "lti_delay_margin",
+           "scalar_delay_margin"]
 
 
 @dataclass(frozen=True)
@@ -270,3 +273,39 @@ def fast_limit_margin(loop: AdaptiveLoop, nu: float, omega_min: float | None = N
     A0, A1 = linear_delay_system(loop, nu)
     w = loop.robustness.omega_min if omega_min is None else omega_min
     return replace(lti_delay_margin(A0, A1, omega_min=w), loop_delay_s=float(loop.delay))
+
+
+def fast_limit_curve(loop: AdaptiveLoop, nus: Sequence[float]) -> Rows:
+    """The linear theory's delay margin against ``nu``: the ``Gamma -> inf`` curve a margin
+    curve by simulation is drawn beside (:func:`fast_limit_margin` at each ``nu``).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    nus : sequence of float
+        Modification weights, > 0.
+
+    Returns
+    -------
+    Rows
+        One row per ``nu``: ``tdm_s`` the margin beyond the loop's own delay (None: unstable
+        without delay), ``loop_delay_s``, ``omega_rad_s`` and the slow unstable modes left
+        out.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> from oc_mod.analysis.lti import fast_limit_curve
+    >>> rows = fast_limit_curve(oc_mod.scalar_loop(), [0.5, 1.0])
+    >>> [r["nu"] for r in rows], rows.columns()[:4]
+    ([0.5, 1.0], ['loop', 'law', 'gamma', 'nu'])
+    """
+    rows = Rows()
+    for nu in nus:
+        lin = fast_limit_margin(loop, float(nu))  # beyond the loop's own delay, as simulated
+        rows.append({"loop": loop.name, "law": OCM.name, "gamma": None, "nu": float(nu),
+                     "loop_delay_s": lin.loop_delay_s, "tdm_s": lin.beyond_loop_delay,
+                     "omega_rad_s": lin.omega, "method": "linear theory, Gamma -> inf",
+                     "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
+    return rows

@@ -16,7 +16,7 @@ from oc_mod import jsonout
 from oc_mod.analysis import analyze
 from oc_mod.analysis.divergence import whose_divergence
 from oc_mod.analysis.gain_limit import gain_limit
-from oc_mod.analysis.lti import fast_limit_margin
+from oc_mod.analysis.lti import fast_limit_curve
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.campaign import campaign
 from oc_mod.app.cluster import scheduler_executor
@@ -255,14 +255,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             if getattr(args, name, None) is not None:
                 raise OcModInputError(name, "does not apply to --linear (the Gamma -> inf "
                                       "limit, exact)")
-        rows: list[dict[str, Any]] = []
-        for nu in parse_grid(grid_default if grid_arg is None else grid_arg, str(pname)):
-            lin = fast_limit_margin(loop, nu)  # beyond the loop's own delay, as simulated
-            rows.append({"loop": loop.name, "law": base.name, "gamma": None, str(pname): nu,
-                         "loop_delay_s": lin.loop_delay_s, "tdm_s": lin.beyond_loop_delay,
-                         "omega_rad_s": lin.omega,
-                         "method": "linear theory, Gamma -> inf",
-                         "slow_unstable_modes": [[z.real, z.imag] for z in lin.slow_unstable]})
+        rows: list[dict[str, Any]] = fast_limit_curve(
+            loop, parse_grid(grid_default if grid_arg is None else grid_arg, str(pname)))
     else:
         gammas = [None] if not base.adapts else parse_grid(
             f"{dm.FIG16_GAMMA:g}" if args.gamma is None else args.gamma, "gamma")
@@ -288,8 +282,7 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
         if args.plot:
             theory = rows if args.linear else None
             if not args.linear and base.fast_limit() is not None:  # the limit beside the runs
-                theory = [{"nu": nu, "tdm_s": fast_limit_margin(loop, nu).beyond_loop_delay}
-                          for nu in sorted({r[str(pname)] for r in rows})]
+                theory = fast_limit_curve(loop, sorted({r[str(pname)] for r in rows}))
             if theory is not None:  # a loop unstable without delay has no point to draw
                 theory = [t for t in theory if t["tdm_s"] is not None]
             fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
