@@ -8,11 +8,15 @@ Two kinds of entry share it:
   digest build the same Functions, so they share them. At most :data:`MAX_LOOPS` loops are kept
   (least recently used first out).
 * **per call** of a :func:`cached` function (the symbolic derivations, keyed by their
-  sizes; analyses keyed by their loop, as equal loops compare, and arguments). At most
-  :data:`MAX_ENTRIES` are kept.
+  sizes or their law's key; analyses keyed by their loop, as equal loops compare, and
+  arguments; a law class loaded from a file; a generated controller's measured stack). At most :data:`MAX_ENTRIES` are kept.
 
 On disk there is one more cache, of compiled libraries, verified before every load
-(:func:`oc_mod.sim.backends.compiled.cached_library`). Nothing else is memoised.
+(:func:`oc_mod.sim.backends.compiled.cached_library`). Beside them, a loop and its parts
+compute a few of their own expressions once, and a margin's probe its command, as
+attributes (``functools.cached_property``) that live and die with the object: what the
+loop's digest does not cover (its scenario) is never looked up by it. Nothing else is
+memoised.
 """
 
 from __future__ import annotations

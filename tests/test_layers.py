@@ -122,3 +122,22 @@ def test_no_module_is_over_about_400_lines():
     long = {m: n for m, p in MODULES.items()
             if m not in TEMPLATES and (n := len(p.read_text().splitlines())) > MAX_LINES}
     assert not long, long
+
+
+def _private_imports(source: str, module: str) -> list[str]:
+    tree = ast.parse(source)
+    return [f"{module}:{n.lineno} imports {a.name} from {n.module}"
+            for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+            and (n.module or "").startswith("oc_mod")
+            for a in n.names if a.name.startswith("_") and not a.name.startswith("__")]
+
+
+def test_no_private_name_crosses_modules():
+    found = [hit for m, p in MODULES.items() for hit in _private_imports(p.read_text(), m)]
+    assert not found, "\n".join(found)
+
+
+def test_the_private_name_scan_sees_one():
+    # the scan itself can fail: a private name imported from another module is found
+    src = "from oc_mod.loops.functions import _cache, loop_functions\n"
+    assert _private_imports(src, "m") == ["m:1 imports _cache from oc_mod.loops.functions"]

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from oc_mod.analysis.delay_margin import LoopProbe, saturated
-from oc_mod.analysis.stability import _detrended
+from oc_mod.analysis.stability import detrended
 from oc_mod.sim.run import simulate
 from oc_mod.validation import check_positive
 
@@ -84,7 +84,7 @@ def long_run(probe: LoopProbe, tau: float, *, factor: float = 3.0) -> LongRun:
 
     def rms(a: float, b: float) -> float:
         sel = (res.t >= a - 1e-9) & (res.t <= b + 1e-9)
-        E = _detrended(res.t[sel], e[:, sel], rb.detrend)
+        E = detrended(res.t[sel], e[:, sel], rb.detrend)
         return float(np.sqrt(np.mean(np.sum(E**2, axis=0))))
 
     last, previous = rms(T - rb.tail, T), rms(T - 2 * rb.tail, T - rb.tail)

@@ -87,7 +87,9 @@ class LoopProbe:
 
     @property
     def command(self) -> tuple[CommandLike, str]:
-        """The margin runs' command and how it was chosen (:func:`margin_command`)."""
+        """The margin runs' command and how it was chosen (:func:`margin_command`), built
+        once per probe (an attribute of the probe, as ``cached_property`` keeps one: the
+        one memo keys a loop by what it builds, which its scenario is not)."""
         key = "_command"
         hit = self.__dict__.get(key)
         if hit is None:

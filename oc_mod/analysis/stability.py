@@ -102,7 +102,7 @@ def _projector(n: int, degree: int) -> np.ndarray:
     return Q
 
 
-def _detrended(tt: np.ndarray, E: np.ndarray, degree: int) -> np.ndarray:
+def detrended(tt: np.ndarray, E: np.ndarray, degree: int) -> np.ndarray:
     """``E`` less its least-squares polynomial trend of ``degree`` over ``tt`` (evenly
     spaced, as a fixed-step run's samples are)."""
     if degree < 0 or tt.size <= degree + 1:
@@ -240,7 +240,7 @@ class OscillationCriterion:
             sel = slice(int(np.searchsorted(t, q0 + j * half - 1e-12, "left")),
                         int(np.searchsorted(t, q0 + (j + 1) * half + 1e-12, "right")))
             tt = t[sel]
-            E = _detrended(tt, E_all[:, sel], self.detrend)
+            E = detrended(tt, E_all[:, sel], self.detrend)
             amp = np.linalg.norm(E, axis=0)
             rms.append(float(np.sqrt(np.mean(amp**2))))
             slope.append(envelope_growth_rate(tt, amp, self.floor))

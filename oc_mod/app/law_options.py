@@ -4,12 +4,12 @@ parameter by its own name, ``--dt``, ``--method``, ``--weight-step``, ``--backen
 from __future__ import annotations
 
 import argparse
-import functools
 from typing import Any
 
 from oc_mod.app.loopspec import load_law_class
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import KINDS, LAWS, Law, law_from_name, law_parameter_of
+from oc_mod.memo import cached
 from oc_mod.numerics import Numerics
 
 __all__ = ["is_law_file", "law_from_args", "law_named", "law_parameter", "numerics_of"]
@@ -23,9 +23,9 @@ def is_law_file(name: str) -> bool:
     return ":" in name and name.rsplit(":", 1)[0].endswith(".py")
 
 
-@functools.lru_cache(maxsize=8)
+@cached
 def _file_law(spec: str) -> type[Law]:
-    return load_law_class(spec)
+    return load_law_class(spec)  # once a process: the file runs in a child process
 
 
 def law_named(args: argparse.Namespace, gamma: float | None = None,

@@ -30,6 +30,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
 from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import controller_params, param_layout
+from oc_mod.memo import cached
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.outputs import atomic_folder, check_writable
 from oc_mod.sim.backends.compiled import (
@@ -180,10 +181,6 @@ def _own_header(text: str) -> str:
 _CHAIN = ("oc_mod_controller_step", "oc_mod_hold", "oc_mod_all_finite", "oc_mod_ctrl_step")
 
 
-#: Stack measurements already made in this process, by the sources' SHA-256 and compiler.
-_STACK: dict[str, str] = {}
-
-
 def _stack_use(src: Path, header: str, wrapper: str, ctrl_header: Path) -> str:
     """The step's stack use, measured: ``-fstack-usage`` of the call chain at -O2 (once per
     set of sources and compiler)."""
@@ -194,10 +191,13 @@ def _stack_use(src: Path, header: str, wrapper: str, ctrl_header: Path) -> str:
     except CompilerNotFoundError:
         return "not measured (no C compiler when this was generated)"
     texts = (src.read_text(), header, wrapper, ctrl_header.read_text(), cc)
-    key = hashlib.sha256("\0".join(texts).encode()).hexdigest()
-    if key not in _STACK:
-        _STACK[key] = _measure_stack(cc, *texts[:4])
-    return _STACK[key]
+    return _stack_of(hashlib.sha256("\0".join(texts).encode()).hexdigest(), cc, *texts[:4])
+
+
+@cached
+def _stack_of(key: str, cc: str, *texts: str) -> str:
+    # once per set of sources and compiler, in the one memo (the key is their SHA-256)
+    return _measure_stack(cc, *texts)
 
 
 def _measure_stack(cc: str, source: str, header: str, wrapper: str, ctrl_header: str) -> str:

@@ -38,7 +38,8 @@ from oc_mod.symbolic.weight_step import derive_weight_flow, weight_step_function
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
 
-__all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "controller_function", "controller_params",
+__all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "c_name", "controller_function",
+           "controller_params",
            "loop_functions", "param_layout", "weight_spectrum", "weight_step_of",
            "weight_step_of_rates"]
 
@@ -50,11 +51,6 @@ LAWS = tuple(_REGISTRY)
 #: by the Runge-Kutta method (stable only while the weight dynamics times dt stay inside
 #: the method's region).
 WEIGHT_STEPS = _WEIGHT_STEPS
-
-
-def _cache(loop: AdaptiveLoop) -> dict:
-    # the loop's part of the one memo, keyed by its digest (oc_mod.memo)
-    return loop_memo(loop)
 
 
 def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
@@ -75,7 +71,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     """
     law = as_law(law)
     key = law.key
-    memo = _cache(loop)
+    memo = loop_memo(loop)
     if ("ctrl", key) in memo:
         return memo[("ctrl", key)]
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
@@ -106,7 +102,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma G; a modifier's on top
         Theta_dot = law.update(eq.e, Phi, Theta, q["gamma"] * Gm, q["P"], eq.B,
                                eq.Am, q["param"], **_extra_inputs(law, x, Phi))
-    f = ca.Function(f"{_cname(loop)}_controller", [xc, sens, r, pv],
+    f = ca.Function(f"{c_name(loop)}_controller", [xc, sens, r, pv],
                     [eq.uc, uc_sat, ca.vertcat(eq.xc_dot, ca.vec(Theta_dot))],
                     ["xc", "sensors", "r", "p"], ["uc", "uc_sat", "xc_dot"])
     if law.adapts:
@@ -127,7 +123,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
                 eq.e, Phi, Theta, h, q["gamma"], q["P"], eq.B, eq.Am, q["param"], q["lam"],
                 q["R"])
             memo[("wstep", key)] = ca.Function(
-                f"{_cname(loop)}_weight_step", [xc, sens, r, pv, h],
+                f"{c_name(loop)}_weight_step", [xc, sens, r, pv, h],
                 [ca.vertcat(xc[:nc], ca.vec(nxt)), rates],
                 ["xc", "sensors", "r", "p", "h"], ["xc_next", "rates"])
         else:  # no weight step to read them from
@@ -156,7 +152,18 @@ def _spectrum_ready(loop: AdaptiveLoop, law: Law) -> bool:
     return not flow.has_coupling or weight_spectrum(loop, law) is not None
 
 
-def _cname(loop: AdaptiveLoop) -> str:
+def c_name(loop: AdaptiveLoop) -> str:
+    """The loop's name as a C identifier (the prefix of its generated Functions).
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+
+    Returns
+    -------
+    str
+    """
     name = "".join(c if c.isalnum() else "_" for c in loop.name).strip("_") or "loop"
     return name if name[0].isalpha() else f"loop_{name}"
 
@@ -220,7 +227,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     """
     law = as_law(law)
     key = law.key
-    memo = _cache(loop)
+    memo = loop_memo(loop)
     if ("loop", key, extended) in memo:
         return memo[("loop", key, extended)]
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
@@ -333,7 +340,7 @@ def weight_step_of_rates(loop: AdaptiveLoop, law: Law) -> ca.Function:
     """
     law = as_law(law)
     key = law.key
-    memo = _cache(loop)
+    memo = loop_memo(loop)
     if ("rates", key) not in memo:
         controller_function(loop, law)
     if ("rates", key) not in memo:  # an exact law's: its weight step's second output
@@ -377,4 +384,4 @@ def weight_step_of(loop: AdaptiveLoop, law: Law) -> ca.Function:
         raise OcModInputError("weight_step", "exact needs B' P A_m^-1 B diagonalisable; it is "
                               "not on this loop: use weight_step='coupled'")
     controller_function(loop, law)
-    return _cache(loop)[("wstep", law.key)]
+    return loop_memo(loop)[("wstep", law.key)]

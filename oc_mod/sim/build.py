@@ -17,11 +17,11 @@ from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
 from oc_mod.loops.functions import (
     WEIGHT_STEPS,
-    _cache,
-    _cname,
+    c_name,
     loop_functions,
     weight_step_of,
 )
+from oc_mod.memo import loop_memo
 from oc_mod.sim.integrate import (
     METHODS,
     STABILITY_LIMIT,
@@ -120,7 +120,7 @@ def loop_stepper(loop: AdaptiveLoop, law: Law | None, *, method: str = "rk4",
     if exact and not law.exact_step:
         raise OcModInputError("weight_step", f"{law.name} has no closed-form weight step: use "
                               "Numerics(weight_step='coupled')")
-    memo = _cache(loop)
+    memo = loop_memo(loop)
     key = ("stepper", law.key, method, extended, exact)
     if key in memo:
         return memo[key]
@@ -131,7 +131,7 @@ def loop_stepper(loop: AdaptiveLoop, law: Law | None, *, method: str = "rk4",
     if exact:  # a law with an exact step has both (loop_functions)
         assert fns.frozen is not None and fns.weights is not None
         split = (fns.frozen, fns.weights)
-    st = build_stepper(fns.rhs, fns.out, method=method, name=f"{_cname(loop)}_{law.name}", fns=fns,
+    st = build_stepper(fns.rhs, fns.out, method=method, name=f"{c_name(loop)}_{law.name}", fns=fns,
                        split=split)
     memo[key] = st
     return st

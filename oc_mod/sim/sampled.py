@@ -18,7 +18,8 @@ import numpy as np
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, Law
 from oc_mod.loops.discrete import controller_settings, controller_step
-from oc_mod.loops.functions import _cache, controller_params
+from oc_mod.loops.functions import controller_params
+from oc_mod.memo import loop_memo
 from oc_mod.numerics import Numerics, as_numerics
 from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
@@ -131,7 +132,7 @@ def plant_sample(loop: AdaptiveLoop, dt: float, substeps: int = 1) -> ca.Functio
     casadi.Function
     """
 
-    memo = _cache(loop)
+    memo = loop_memo(loop)
     key = ("plant_sample", float(dt), int(substeps))
     if key not in memo:
         f = plant_function(loop)

@@ -26,7 +26,8 @@ import numpy as np
 
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law
-from oc_mod.loops.functions import _cache, weight_spectrum
+from oc_mod.loops.functions import weight_spectrum
+from oc_mod.memo import loop_memo
 from oc_mod.sim.integrate import STABILITY_LIMIT
 from oc_mod.symbolic import derive_fast_limit
 
@@ -93,7 +94,7 @@ def stiffness_bound(weight_step: str, method: str) -> float:
 def _constants(loop: AdaptiveLoop, law: Law) -> tuple[float, float, float]:
     """``(nu rho(L1), ||B' P B||, rho(A_f))`` of the loop's error model."""
 
-    memo = _cache(loop)
+    memo = loop_memo(loop)
     k = law.parameter
     flow_law = law.weight_flow_law
     key = ("stiff", law.key if flow_law is None else flow_law.key, k)

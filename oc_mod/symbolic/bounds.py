@@ -100,7 +100,7 @@ def scalar_function(name: str, expr: ca.SX, inputs: dict[str, ca.SX], out: str) 
     return ca.Function(name, list(inputs.values()), [expr], list(inputs), [out])
 
 
-def _scalars(*names: str) -> dict[str, ca.SX]:
+def named_scalars(*names: str) -> dict[str, ca.SX]:
     return {k: ca.SX.sym(k) for k in names}
 
 
@@ -148,7 +148,7 @@ class Bounds:
 
 
 def _scalar_bounds() -> dict[str, ca.Function]:
-    c = _scalars("lambda_max_P", "norm_B", "lambda_min_Q", "varphi", "delta_eps", "sigma_t",
+    c = named_scalars("lambda_max_P", "norm_B", "lambda_min_Q", "varphi", "delta_eps", "sigma_t",
                  "sigma_min_Am")
     # eq. (26): ||Delta|| <= ||Q^-1|| (||A_m^-T P B|| sigma_t + ||P B|| (varphi + delta_eps)),
     # with ||A_m^-T|| = 1 / sigma_min(A_m), ||P B|| <= lambda_max(P) ||B||.
@@ -156,14 +156,14 @@ def _scalar_bounds() -> dict[str, ca.Function]:
            * (c["varphi"] + c["delta_eps"] + c["sigma_t"] / c["sigma_min_Am"]))
     out = {"bound_26": scalar_function("bound_26", b26, c, "bound")}
 
-    c1 = _scalars("lambda_max_P", "norm_B", "delta_eps", "lambda_min_Q")
+    c1 = named_scalars("lambda_max_P", "norm_B", "delta_eps", "lambda_min_Q")
     d1 = c1["lambda_max_P"] * c1["norm_B"] * c1["delta_eps"] / c1["lambda_min_Q"]  # (28)
     out["Delta_1_28"] = scalar_function("Delta_1_28", d1, c1, "Delta_1")
-    c2 = _scalars("sigma_BPAinvB", "varphi", "c2")
+    c2 = named_scalars("sigma_BPAinvB", "varphi", "c2")
     d2 = c2["sigma_BPAinvB"] * c2["varphi"] / c2["c2"]  # (29)
     out["Delta_2_29"] = scalar_function("Delta_2_29", d2, c2, "Delta_2")
 
-    w = _scalars("norm_e", "norm_w", "lambda_min_Q", "c2", "nu", "Delta_1", "Delta_2")
+    w = named_scalars("norm_e", "norm_w", "lambda_min_Q", "c2", "nu", "Delta_1", "Delta_2")
     ne, nw, lq, k2, nu, D1, D2 = w.values()
     W = lq * ((ne - D1) ** 2 - D1**2) + nu * k2 * ((nw - D2) ** 2 - D2**2)  # (27)
     out["W_27"] = scalar_function("W_27", W, w, "W")
@@ -179,7 +179,7 @@ def _scalar_bounds() -> dict[str, ca.Function]:
     out["radii_W"] = ca.Function("radii_W_27", list(rin.values()), [e_W, w_W], list(rin),
                                  ["e_W", "w_W"])
 
-    v = _scalars("norm_e", "norm_w", "delta_eps", "varphi", "lambda_min_Q", "lambda_max_P",
+    v = named_scalars("norm_e", "norm_w", "delta_eps", "varphi", "lambda_min_Q", "lambda_max_P",
                  "norm_B", "c2", "sigma_BPAinvB", "nu")
     # eq. (38): (37) bounded term by term; the paper's ||Theta* Phi|| is ||Theta*' Phi||.
     b38 = (-v["lambda_min_Q"] * v["norm_e"] ** 2

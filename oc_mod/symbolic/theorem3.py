@@ -32,7 +32,7 @@ import casadi as ca
 
 from oc_mod.memo import cached
 from oc_mod.symbolic._util import solve_linear, sym
-from oc_mod.symbolic.bounds import _scalars, scalar_function
+from oc_mod.symbolic.bounds import named_scalars, scalar_function
 from oc_mod.symbolic.optimal_control import derive_ocm
 
 __all__ = ["Theorem3", "derive_theorem3"]
@@ -72,7 +72,7 @@ _CMP_NAMES = ["e", "w_tilde", "d", "varphi", "beta", "gamma", "P", "B", "Am", "n
 
 
 def _scalar_bounds() -> dict[str, ca.Function]:
-    c = _scalars("lambda_max_P", "norm_B", "norm_Am", "sigma_min_AtP_nuPA", "nu", "varphi",
+    c = named_scalars("lambda_max_P", "norm_B", "norm_Am", "sigma_min_AtP_nuPA", "nu", "varphi",
                  "norm_Am_inv", "delta_eps", "norm_inv_K", "beta", "gamma")
     kappa = c["norm_Am"] * c["norm_Am_inv"]  # condition number of A_m
     tail = c["norm_inv_K"] * c["beta"] / c["gamma"]

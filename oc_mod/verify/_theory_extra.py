@@ -37,28 +37,28 @@ def _extra_of(key: int, n: int, m: int, p: int) -> _Extra:
                   delta_eps=rng.uniform(0.0, 1.0, size=(p, 1)), F=rng.normal(size=(p, n)))
 
 
-def _x(i: Instance) -> _Extra:
+def state_of(i: Instance) -> _Extra:
     return _extra_of(i.key, i.n, i.m, i.p)
 
 
-def _num(v: Any) -> np.ndarray:
+def num(v: Any) -> np.ndarray:
     return np.atleast_1d(to_np(v)).astype(float).ravel()
 
 
-def _norm(v: object) -> float:
-    return float(np.linalg.norm(_num(v)))
+def norm(v: object) -> float:
+    return float(np.linalg.norm(num(v)))
 
 
-def _excess(value: float, bound: float) -> Pair:
+def excess(value: float, bound: float) -> Pair:
     """An inequality ``value <= bound`` as a residual: the relative excess, 0 when it holds."""
     return max(value - bound, 0.0) / max(1.0, abs(bound)), 0.0
 
 
-def _c(i: Instance, nu: float | None = None) -> dict[str, float]:
+def constant(i: Instance, nu: float | None = None) -> dict[str, float]:
     return structural_constants(i.Am, i.B, i.P, i.Q, i.nu if nu is None else nu)
 
 
 # --- Proposition 1: (21)-(22), (26) ---------------------------------------------------------
 
-def _w_star(i: Instance) -> np.ndarray:
+def w_star(i: Instance) -> np.ndarray:
     return i.Theta_star.T @ i.Phi

@@ -19,16 +19,16 @@ from oc_mod.symbolic.lemmas import derive_lemmas
 from oc_mod.symbolic.optimal_control import derive_ocm
 from oc_mod.symbolic.theorem3 import derive_theorem3
 from oc_mod.verify._checktypes import Pair, dm
-from oc_mod.verify._theory_extra import _c, _excess, _norm, _num, _w_star, _x
+from oc_mod.verify._theory_extra import constant, excess, norm, num, state_of, w_star
 
 
-def _eq47(i: Instance) -> Pair:
+def eq47(i: Instance) -> Pair:
     lm = derive_lemmas(1)
     y, s = float(i.e[0, 0]), float((i.Phi.T @ i.Gamma @ i.Phi).item())
     return lm.Vdot_47(y, s), -2 * s * float(lm.V_46(y))
 
 
-def _eq56(i: Instance) -> Pair:
+def eq56(i: Instance) -> Pair:
     y = float(i.e[0, 0])
     return float(derive_lemmas(1).dlogV_56(y)) * y / 2, 1.0
 
@@ -46,7 +46,7 @@ def _integrate() -> Any:
     return scipy.integrate
 
 
-def _eq48(i: Instance) -> Pair:
+def eq48(i: Instance) -> Pair:
     si = _integrate()
     s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
     sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], method="DOP853",
@@ -56,14 +56,14 @@ def _eq48(i: Instance) -> Pair:
     return float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * integral)
 
 
-def _eq48_bound(i: Instance) -> Pair:
+def eq48_bound(i: Instance) -> Pair:
     si = _integrate()
     s, T0, y0 = _s_of_t(i), 2.0, float(i.e[0, 0])
     gamma = si.quad(s, 0, T0, epsabs=1e-13)[0] / T0  # the window mean (44), attained
     sol = si.solve_ivp(lambda t, y: -s(t) * y, (0, T0), [y0], method="DOP853",
                        rtol=1e-12, atol=1e-14)
     V = derive_lemmas(1).V_46
-    return _excess(float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * gamma * T0) * (1 + 1e-9))
+    return excess(float(V(sol.y[0, -1])), float(V(y0)) * np.exp(-2 * gamma * T0) * (1 + 1e-9))
 
 
 def _lemma2_setup(i: Instance) -> tuple:
@@ -72,7 +72,7 @@ def _lemma2_setup(i: Instance) -> tuple:
     return A, y0, g0
 
 
-def _eq60(i: Instance) -> Pair:
+def eq60(i: Instance) -> Pair:
     si = _integrate()
     A, y0, g = _lemma2_setup(i)
     t = 1.3
@@ -82,7 +82,7 @@ def _eq60(i: Instance) -> Pair:
     return sol.y[:, -1], E @ y0 + np.linalg.solve(A, (E - np.eye(i.n)) @ g)
 
 
-def _eq61(i: Instance) -> Pair:
+def eq61(i: Instance) -> Pair:
     si = _integrate()
     A, y0, g = _lemma2_setup(i)
     c, alpha, t = np.abs(g), 1.5, 1.3
@@ -97,11 +97,11 @@ def _z_dot(n: int, A: np.ndarray, c: np.ndarray, alpha: float
            ) -> Callable[[np.ndarray], np.ndarray]:
     """(59) as a numpy callable: its Function is affine in ``z`` with Jacobian ``A``."""
     f = derive_lemmas(n).z_dot_59
-    k = _num(f(np.zeros(n), A, c, alpha))
+    k = num(f(np.zeros(n), A, c, alpha))
     return lambda z: A @ z + k
 
 
-def _eq62(i: Instance) -> Pair:
+def eq62(i: Instance) -> Pair:
     si = _integrate()
     A, t = i.Am, 1.3
     quad = si.quad_vec(lambda tau: sla.expm(A * (t - tau)) @ A, 0, t, epsabs=1e-13)[0]
@@ -127,19 +127,19 @@ def _lemma2_y_minus_z(i: Instance) -> float:
     return float(np.max(sol.y[: i.n] - sol.y[i.n:]))
 
 
-def _eq63(i: Instance) -> Pair:
-    return _excess(_lemma2_y_minus_z(i), 0.0)
+def eq63(i: Instance) -> Pair:
+    return excess(_lemma2_y_minus_z(i), 0.0)
 
 
 # --- Theorem 3: (66)-(70), (65) --------------------------------------------------------------
 
 def _cmp_args(i: Instance) -> tuple:
-    x = _x(i)
+    x = state_of(i)
     d = np.abs(np.linalg.solve(i.Am, i.B @ x.delta_eps))
     return (i.e, i.Theta_tilde.T @ i.Phi, d, x.varphi, x.beta, x.gamma, i.P, i.B, i.Am, i.nu)
 
 
-def _eq66(i: Instance) -> Pair:
+def eq66(i: Instance) -> Pair:
     a = _cmp_args(i)
     t3 = derive_theorem3(i.n, i.m, i.p)
     ours = t3.comparison(*a)[1]
@@ -152,32 +152,32 @@ def _gamma_of(i: Instance) -> float:
     return float((i.Phi.T @ i.Gamma @ i.Phi).item())
 
 
-def _eq66_printed(i: Instance) -> Pair:
+def eq66_printed(i: Instance) -> Pair:
     """(66) as printed, at an instant with Theta*' Phi = 0 and Theta~' Phi_dot = |Theta~|^2."""
     t3 = derive_theorem3(i.n, i.m, i.p)
     zero = np.zeros_like(i.Theta_star)
     Phi_dot = i.Theta_tilde  # p = 1: Theta~' Phi_dot = |Theta~|^2 > 0
-    exact = _num(t3.w_tilde_rate(i.e, i.Theta_tilde, zero, i.Phi, Phi_dot, i.Gamma, i.P, i.B,
+    exact = num(t3.w_tilde_rate(i.e, i.Theta_tilde, zero, i.Phi, Phi_dot, i.Gamma, i.P, i.B,
                                  i.Am, i.nu))
     beta = np.abs(i.Theta_tilde.T @ Phi_dot)
-    rhs = _num(t3.comparison(i.e, i.Theta_tilde.T @ i.Phi, np.zeros((i.n, 1)), np.zeros((1, 1)),
+    rhs = num(t3.comparison(i.e, i.Theta_tilde.T @ i.Phi, np.zeros((i.n, 1)), np.zeros((1, 1)),
                              beta, _gamma_of(i), i.P, i.B, i.Am, i.nu)[1])
-    return _excess(float(np.max(exact - rhs)), 0.0)
+    return excess(float(np.max(exact - rhs)), 0.0)
 
 
-def _eq66_corrected(i: Instance) -> Pair:
+def eq66_corrected(i: Instance) -> Pair:
     """p = 1: the law's rate <= (66) with +beta, varphi = |Theta*' Phi|, gamma = Phi' Gamma Phi."""
     t3 = derive_theorem3(i.n, i.m, i.p)
-    x = _x(i)
-    exact = _num(t3.w_tilde_rate(i.e, i.Theta_tilde, i.Theta_star, i.Phi, x.Phi_dot, i.Gamma,
+    x = state_of(i)
+    exact = num(t3.w_tilde_rate(i.e, i.Theta_tilde, i.Theta_star, i.Phi, x.Phi_dot, i.Gamma,
                                  i.P, i.B, i.Am, i.nu))
     beta = np.abs(i.Theta_tilde.T @ x.Phi_dot)
-    rhs = _num(t3.comparison(i.e, i.Theta_tilde.T @ i.Phi, np.zeros((i.n, 1)),
-                             np.abs(_w_star(i)), -beta, _gamma_of(i), i.P, i.B, i.Am, i.nu)[1])
-    return _excess(float(np.max(exact - rhs)), 0.0)
+    rhs = num(t3.comparison(i.e, i.Theta_tilde.T @ i.Phi, np.zeros((i.n, 1)),
+                             np.abs(w_star(i)), -beta, _gamma_of(i), i.P, i.B, i.Am, i.nu)[1])
+    return excess(float(np.max(exact - rhs)), 0.0)
 
 
-def _eq67(i: Instance) -> Pair:
+def eq67(i: Instance) -> Pair:
     t3 = derive_theorem3(i.n, i.m, i.p)
     d_signed = np.linalg.solve(i.Am, i.B @ i.eps)  # -B eps = -A_m (A_m^-1 B eps)
     a = list(_cmp_args(i))
@@ -185,7 +185,7 @@ def _eq67(i: Instance) -> Pair:
     return t3.comparison(*a)[0], i.Am @ i.e + i.B @ (i.Theta_tilde.T @ i.Phi - i.eps)
 
 
-def _eq68(i: Instance) -> Pair:
+def eq68(i: Instance) -> Pair:
     t3 = derive_theorem3(i.n, i.m, i.p)
     a = _cmp_args(i)
     e_dot = t3.comparison(*a)[0]
@@ -198,10 +198,10 @@ def _eq68(i: Instance) -> Pair:
 def _steady(i: Instance) -> tuple:
     a = _cmp_args(i)
     e_ss, w_ss = derive_theorem3(i.n, i.m, i.p).comparison_steady(*a[2:])
-    return a, _num(e_ss)[:, None], _num(w_ss)[:, None]
+    return a, num(e_ss)[:, None], num(w_ss)[:, None]
 
 
-def _eq68_steady(i: Instance) -> Pair:
+def eq68_steady(i: Instance) -> Pair:
     a, e_ss, _ = _steady(i)
     _, _, d, varphi, beta, gamma, P, B, Am, nu = a
     z = dm(np.zeros((i.n, 1)))
@@ -209,7 +209,7 @@ def _eq68_steady(i: Instance) -> Pair:
                       nu)
 
 
-def _eq69(i: Instance) -> Pair:
+def eq69(i: Instance) -> Pair:
     a, e_ss, _ = _steady(i)
     _, _, d, varphi, beta, gamma, P, B, Am, nu = a
     return paper.eq69(dm(e_ss), dm(d), dm(varphi), dm(beta), gamma, dm(P), dm(B), dm(Am), nu)
@@ -218,18 +218,18 @@ def _eq69(i: Instance) -> Pair:
 def _step_68_69(i: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(68)'s steady left side ``M68 = gamma B B' (P + nu A_m^-T P A_m)``, (69)'s
     ``M69 = A_m' P + nu P A_m``, and the factor ``X = A_m' (gamma B B')^-1`` (square ``B``)."""
-    gamma = _x(i).gamma
+    gamma = state_of(i).gamma
     Am, B, P, nu = i.Am, i.B, i.P, i.nu
     M = P + nu * np.linalg.solve(Am.T, P @ Am)
     return gamma * B @ B.T @ M, Am.T @ P + nu * P @ Am, Am.T @ np.linalg.inv(gamma * B @ B.T)
 
 
-def _eq69_step(i: Instance) -> Pair:
+def eq69_step(i: Instance) -> Pair:
     M68, M69, X = _step_68_69(i)
     return M69, X @ M68
 
 
-def _eq69_direction(i: Instance) -> Pair:
+def eq69_direction(i: Instance) -> Pair:
     # the inequality carries over only if X has no negative entry: the residual is the most
     # negative one (0 when none)
     _, _, X = _step_68_69(i)
@@ -237,23 +237,23 @@ def _eq69_direction(i: Instance) -> Pair:
 
 
 def _b65_args(i: Instance) -> tuple:
-    x, c = _x(i), _c(i)
+    x, c = state_of(i), constant(i)
     return (c["lambda_max_P"], c["norm_B"], c["norm_Am"], c["sigma_min_AtP_nuPA"], i.nu,
-            _norm(x.varphi), c["norm_Am_inv"], _norm(x.delta_eps), c["norm_inv_K"],
-            _norm(x.beta), x.gamma)
+            norm(x.varphi), c["norm_Am_inv"], norm(x.delta_eps), c["norm_inv_K"],
+            norm(x.beta), x.gamma)
 
 
-def _eq65(i: Instance) -> Pair:
+def eq65(i: Instance) -> Pair:
     _, e_ss, _ = _steady(i)
-    return _excess(_norm(e_ss), float(derive_theorem3(i.n, i.m, i.p).bound_65(*_b65_args(i))))
+    return excess(norm(e_ss), float(derive_theorem3(i.n, i.m, i.p).bound_65(*_b65_args(i))))
 
 
-def _eq70(i: Instance) -> Pair:
+def eq70(i: Instance) -> Pair:
     _, _, w_ss = _steady(i)
-    return _excess(_norm(w_ss), float(derive_theorem3(i.n, i.m, i.p).bound_70(*_b65_args(i))))
+    return excess(norm(w_ss), float(derive_theorem3(i.n, i.m, i.p).bound_70(*_b65_args(i))))
 
 
-def _eq65_limit(i: Instance) -> Pair:
+def eq65_limit(i: Instance) -> Pair:
     t3 = derive_theorem3(i.n, i.m, i.p)
     a = _b65_args(i)
     return t3.bound_65_limit(*a[:9]), t3.bound_65(*a[:10], 1e12 * a[10])
@@ -261,33 +261,33 @@ def _eq65_limit(i: Instance) -> Pair:
 
 # --- the OCM equilibrium ---------------------------------------------------------------------
 
-def _equilibrium(i: Instance) -> tuple:
-    w, e = derive_bounds(i.n, i.m, i.p).ocm_equilibrium(_w_star(i), i.eps, i.P, i.B, i.Am, i.nu)
-    return _num(w)[:, None], _num(e)[:, None]
+def equilibrium(i: Instance) -> tuple:
+    w, e = derive_bounds(i.n, i.m, i.p).ocm_equilibrium(w_star(i), i.eps, i.P, i.B, i.Am, i.nu)
+    return num(w)[:, None], num(e)[:, None]
 
 
-def _eq_zeroes(i: Instance) -> Pair:
-    w, e = _equilibrium(i)
+def eq_zeroes(i: Instance) -> Pair:
+    w, e = equilibrium(i)
     # a Theta with Theta' Phi = w: Theta* shifted along Phi
-    Theta = i.Theta_star + i.Phi @ (w - _w_star(i)).T / float((i.Phi.T @ i.Phi).item())
+    Theta = i.Theta_star + i.Phi @ (w - w_star(i)).T / float((i.Phi.T @ i.Phi).item())
 
     Theta_dot = derive_ocm(i.n, i.m, i.p).law_11(e, i.Phi, Theta, i.Gamma, i.P, i.B, i.Am, i.nu)
-    e_dot = i.Am @ e + i.B @ (Theta.T @ i.Phi - _w_star(i) - i.eps)
-    return np.concatenate([_num(Theta_dot), e_dot.ravel()]), np.zeros(i.m * i.p + i.n)
+    e_dot = i.Am @ e + i.B @ (Theta.T @ i.Phi - w_star(i) - i.eps)
+    return np.concatenate([num(Theta_dot), e_dot.ravel()]), np.zeros(i.m * i.p + i.n)
 
 
-def _eq_closed(i: Instance) -> Pair:
-    w, e = _equilibrium(i)
-    u = _w_star(i) + i.eps
+def eq_closed(i: Instance) -> Pair:
+    w, e = equilibrium(i)
+    u = w_star(i) + i.eps
     return np.concatenate([w.ravel(), e.ravel()]), np.concatenate(
         [(u / (1 + i.nu)).ravel(), (i.nu / (1 + i.nu) * np.linalg.solve(i.Am, i.B @ u)).ravel()])
 
 
-def _eq_fast_limit(i: Instance) -> Pair:
+def eq_fast_limit(i: Instance) -> Pair:
     # The bracket's residual (a backward error), not w_limit(e) - w: solving for w_limit goes
     # through B' A_m^-T P B, whose condition number put that residual at 2e-10 on one BLAS
     # kernel and 6e-11 on another, against a tolerance of 1e-9.
-    w, e = _equilibrium(i)
+    w, e = equilibrium(i)
     return derive_fast_limit(i.n, i.p).bracket_40(e, w, i.P, i.B, i.Am, i.nu), np.zeros((i.p, 1))
 
 

@@ -23,32 +23,32 @@ from oc_mod.symbolic.fast_adaptation import derive_fast_limit
 from oc_mod.symbolic.instances import Instance
 from oc_mod.symbolic.theorem3 import derive_theorem3
 from oc_mod.verify._checktypes import Numeric, Pair, dm
-from oc_mod.verify._theory_extra import _c, _excess, _norm, _w_star, _x
+from oc_mod.verify._theory_extra import constant, excess, norm, state_of, w_star
 from oc_mod.verify.checks_effectiveness import EFFECTIVENESS_CHECKS
 from oc_mod.verify.checks_lemmas import (
-    _eq47,
-    _eq48,
-    _eq48_bound,
-    _eq56,
-    _eq60,
-    _eq61,
-    _eq62,
-    _eq63,
-    _eq65,
-    _eq65_limit,
-    _eq66,
-    _eq66_corrected,
-    _eq66_printed,
-    _eq67,
-    _eq68,
-    _eq68_steady,
-    _eq69,
-    _eq69_direction,
-    _eq69_step,
-    _eq70,
-    _eq_closed,
-    _eq_fast_limit,
-    _eq_zeroes,
+    eq47,
+    eq48,
+    eq48_bound,
+    eq56,
+    eq60,
+    eq61,
+    eq62,
+    eq63,
+    eq65,
+    eq65_limit,
+    eq66,
+    eq66_corrected,
+    eq66_printed,
+    eq67,
+    eq68,
+    eq68_steady,
+    eq69,
+    eq69_direction,
+    eq69_step,
+    eq70,
+    eq_closed,
+    eq_fast_limit,
+    eq_zeroes,
     lemma2_counterexamples,
 )
 
@@ -58,23 +58,23 @@ _P1, _T1, _T2, _L, _T3 = "proposition1", "theorem1", "theorem2", "lemmas", "theo
 
 
 def _eq21_delta(i: Instance) -> Pair:
-    args = (_w_star(i), i.eps, i.w_dot, i.P, i.B, i.Am, i.Q)
+    args = (w_star(i), i.eps, i.w_dot, i.P, i.B, i.Am, i.Q)
     return derive_bounds(i.n, i.m, i.p).terminal_error_21(*args), \
         paper.terminal_error_21(*map(dm, args))
 
 
 def _eq26(i: Instance) -> Pair:
     b = derive_bounds(i.n, i.m, i.p)
-    Delta = b.terminal_error_21(_w_star(i), i.eps, i.w_dot, i.P, i.B, i.Am, i.Q)
-    c = _c(i, 1.0)
+    Delta = b.terminal_error_21(w_star(i), i.eps, i.w_dot, i.P, i.B, i.Am, i.Q)
+    c = constant(i, 1.0)
     bound = float(b.bound_26(c["lambda_max_P"], c["norm_B"], c["lambda_min_Q"],
-                             _norm(_w_star(i)), _norm(i.eps), _norm(i.w_dot),
+                             norm(w_star(i)), norm(i.eps), norm(i.w_dot),
                              c["sigma_min_Am"]))
-    return _excess(_norm(Delta), bound)
+    return excess(norm(Delta), bound)
 
 
 def _rate_args(i: Instance) -> tuple:
-    x = _x(i)
+    x = state_of(i)
     return (i.e, i.Theta, i.Theta_star, i.Phi, x.J, x.xm_dot, i.eps, i.Gamma, i.P, i.B, i.Am,
             i.nu)
 
@@ -89,8 +89,8 @@ def _eq22(form: Callable[..., Any]) -> Callable[[Instance], Pair]:
 # --- Theorem 1: (27)-(29), (38)-(39) ---------------------------------------------------------
 
 def _v_args(i: Instance) -> tuple:
-    c = _c(i)
-    return (_norm(i.e), _norm(i.Theta_tilde.T @ i.Phi), _norm(i.eps), _norm(_w_star(i)),
+    c = constant(i)
+    return (norm(i.e), norm(i.Theta_tilde.T @ i.Phi), norm(i.eps), norm(w_star(i)),
             c["lambda_min_Q"], c["lambda_max_P"], c["norm_B"], c["c2"], c["sigma_BPAinvB"], i.nu)
 
 
@@ -106,9 +106,9 @@ def _eq39_fn(i: Instance) -> Pair:
 
 def _W_parts(i: Instance) -> tuple:
     b = derive_bounds(i.n, i.m, i.p)
-    c = _c(i)
-    d1 = float(b.Delta_1_28(c["lambda_max_P"], c["norm_B"], _norm(i.eps), c["lambda_min_Q"]))
-    d2 = float(b.Delta_2_29(c["sigma_BPAinvB"], _norm(_w_star(i)), c["c2"]))
+    c = constant(i)
+    d1 = float(b.Delta_1_28(c["lambda_max_P"], c["norm_B"], norm(i.eps), c["lambda_min_Q"]))
+    d2 = float(b.Delta_2_29(c["sigma_BPAinvB"], norm(w_star(i)), c["c2"]))
     e_W, w_W = (float(v) for v in b.radii_W(c["lambda_min_Q"], c["c2"], i.nu, d1, d2))
     return b, c, d1, d2, e_W, w_W
 
@@ -127,26 +127,26 @@ def _outside_eW(i: Instance) -> Pair:
     rng = np.random.default_rng((i.key, 1))
     ne = e_W * (1.0 + 1e-9 + rng.uniform(0, 2, 32))
     nw = rng.uniform(0, 4, 32) * (d2 + 1.0)
-    v = [float(b.vdot_bound_39(a, w, _norm(i.eps), _norm(_w_star(i)), c["lambda_min_Q"],
+    v = [float(b.vdot_bound_39(a, w, norm(i.eps), norm(w_star(i)), c["lambda_min_Q"],
                                c["lambda_max_P"], c["norm_B"], c["c2"], c["sigma_BPAinvB"], i.nu))
          for a, w in zip(ne, nw, strict=True)]
-    return _excess(max(v), 0.0)
+    return excess(max(v), 0.0)
 
 
 def _eq38_transpose(i: Instance) -> Pair:
-    return _norm(paper.theta_star_phi_38_as_printed(i.Theta_star, i.Phi)), _norm(_w_star(i))
+    return norm(paper.theta_star_phi_38_as_printed(i.Theta_star, i.Phi)), norm(w_star(i))
 
 
 # --- Theorem 2 with the uncertainty in the loop --------------------------------------------
 
 def _A_f_with_f(i: Instance) -> Pair:
     fl = derive_fast_limit(i.n, i.p)
-    F = _x(i).F
+    F = state_of(i).F
     return fl.A_f_with_f(i.P, i.B, i.Am, i.nu, F), to_np(fl.A_f(i.P, i.B, i.Am, i.nu)) + i.B @ F
 
 
 def _A_f_scalar(i: Instance) -> Pair:
-    F = _x(i).F
+    F = state_of(i).F
     got = derive_fast_limit(1, 1).A_f_with_f(i.P, i.B, i.Am, i.nu, F)
     return got, i.Am * (1 + 1 / i.nu) + i.B * F
 
@@ -188,63 +188,63 @@ THEORY_CHECKS: tuple[Numeric, ...] = (
     Numeric("A_f_with_f_scalar", _T2, "(42)", "n = p = 1: it equals a_m (1 + 1/nu) + b F",
             _A_f_scalar, when=lambda n, m, p: n == 1),
     Numeric("W_L", _T2, "(41)", "the limiting Theta' Phi is W_L e", _W_L),
-    Numeric("eq47", _L, "(47)", "V_dot along (43) equals -2 Phi' Gamma Phi V", _eq47),
-    Numeric("eq56", _L, "(56)", "(dV/dy) / V equals 2 / y", _eq56),
+    Numeric("eq47", _L, "(47)", "V_dot along (43) equals -2 Phi' Gamma Phi V", eq47),
+    Numeric("eq56", _L, "(56)", "(dV/dy) / V equals 2 / y", eq56),
     Numeric("eq48", _L, "(48)", "V(T0) of (43), integrated (SciPy), equals V(0) exp(-2 int "
-            "Phi' Gamma Phi)", _eq48, tol=1e-8),
+            "Phi' Gamma Phi)", eq48, tol=1e-8),
     Numeric("eq48_bound", _L, "(48)-(50)", "V(T0) <= V(0) e^{-2 gamma T0}, gamma the window "
-            "mean (44)", _eq48_bound, tol=1e-12),
-    Numeric("eq60", _L, "(60)", "y of (58), integrated, equals (60) (constant g)", _eq60,
+            "mean (44)", eq48_bound, tol=1e-12),
+    Numeric("eq60", _L, "(60)", "y of (58), integrated, equals (60) (constant g)", eq60,
             tol=1e-8),
     Numeric("eq61", _L, "(61)", "z of (59), integrated, equals e^{At} y0 - alpha (e^{At} - I) "
-            "|A^-1 c| (61)", _eq61, tol=1e-8),
-    Numeric("eq62", _L, "(62)", "int_0^t e^{A (t - tau)} A d tau = e^{A t} - I", _eq62,
+            "|A^-1 c| (61)", eq61, tol=1e-8),
+    Numeric("eq62", _L, "(62)", "int_0^t e^{A (t - tau)} A d tau = e^{A t} - I", eq62,
             tol=1e-8),
-    Numeric("eq63_scalar", _L, "(63)", "n = 1: y <= z (alpha = 1, g = c sin t)", _eq63, tol=1e-8,
+    Numeric("eq63_scalar", _L, "(63)", "n = 1: y <= z (alpha = 1, g = c sin t)", eq63, tol=1e-8,
             when=lambda n, m, p: n == 1),
     Numeric("eq63_matrix", _L, "(63)", "n > 1: y <= z element-wise (refuted by a "
-            "counterexample)", _eq63, tol=1e-8, expect=False, any_fails=True,
+            "counterexample)", eq63, tol=1e-8, expect=False, any_fails=True,
             when=lambda n, m, p: n > 1),
     Numeric("eq66", _T3, "(66)", "the law's rate with Phi' Gamma Phi = gamma, Theta*' Phi = "
-            "-varphi, Theta~' Phi_dot = -beta equals (66)", _eq66),
+            "-varphi, Theta~' Phi_dot = -beta equals (66)", eq66),
     Numeric("eq66_printed", _T3, "(66)", "p = 1: the law's rate <= (66) as printed (-beta) at "
-            "Theta*' Phi = 0 (does not)", _eq66_printed, tol=0.0, expect=False, when=_p1),
+            "Theta*' Phi = 0 (does not)", eq66_printed, tol=0.0, expect=False, when=_p1),
     Numeric("eq66_corrected", _T3, "(66)", "p = 1: the law's rate <= (66) with +beta, "
             "varphi = |Theta*' Phi|, beta = |Theta~' Phi_dot|, gamma = Phi' Gamma Phi",
-            _eq66_corrected, tol=1e-12, when=_p1, shown_bound=5e-13),
-    Numeric("eq67", _T3, "(67)", "(10) equals A_m (e - A_m^-1 B eps) + B Theta~' Phi", _eq67),
+            eq66_corrected, tol=1e-12, when=_p1, shown_bound=5e-13),
+    Numeric("eq67", _T3, "(67)", "(10) equals A_m (e - A_m^-1 B eps) + B Theta~' Phi", eq67),
     Numeric("eq68", _T3, "(68)", "e_ddot of the comparison system (CasADi) satisfies (68)",
-            _eq68),
+            eq68),
     Numeric("eq68_steady", _T3, "(68)", "the comparison system's steady state zeroes (68)'s "
-            "steady form (every B)", _eq68_steady, tol=1e-7,  # K' + nu K can be ill-conditioned
+            "steady form (every B)", eq68_steady, tol=1e-7,  # K' + nu K can be ill-conditioned
             shown_bound=3e-8),
     Numeric("eq69_square", _T3, "(69)", "n = p: the comparison's steady state satisfies (69)",
-            _eq69, tol=1e-7, when=lambda n, m, p: n == p, shown_bound=3e-8),
+            eq69, tol=1e-7, when=lambda n, m, p: n == p, shown_bound=3e-8),
     Numeric("eq69_step", _T3, "(68)-(69)", "n = p: (69)'s left side is (68)'s steady one "
-            "times X = A_m' (gamma B B')^-1 (a_m / (gamma b^2) at n = 1)", _eq69_step,
+            "times X = A_m' (gamma B B')^-1 (a_m / (gamma b^2) at n = 1)", eq69_step,
             when=lambda n, m, p: n == p),
     Numeric("eq69_direction", _T3, "(68)-(69)", "n = p: X has no negative entry, so (68)'s "
             "<= carries over to (69) (it does not: a_m / (gamma b^2) < 0 reverses it; (69) "
-            "holds read as an equality)", _eq69_direction, expect=False,
+            "holds read as an equality)", eq69_direction, expect=False,
             when=lambda n, m, p: n == p),
     Numeric("eq69_general", _T3, "(69)", "n > p: the comparison's steady state satisfies (69) "
-            "(does not: cancelling B B')", _eq69, expect=False, when=lambda n, m, p: n > p),
-    Numeric("eq65", _T3, "(65)", "n = p: ||e|| of (69) <= (65)", _eq65, tol=1e-12,
+            "(does not: cancelling B B')", eq69, expect=False, when=lambda n, m, p: n > p),
+    Numeric("eq65", _T3, "(65)", "n = p: ||e|| of (69) <= (65)", eq65, tol=1e-12,
             when=lambda n, m, p: n == p),
     Numeric("eq65_limit", _T3, "(65)", "the Gamma -> inf form equals (65) at gamma = 1e12 x",
-            _eq65_limit, tol=1e-9, shown_bound=3e-10),  # truncation at 1e12, not round-off
+            eq65_limit, tol=1e-9, shown_bound=3e-10),  # truncation at 1e12, not round-off
     Numeric("eq70", _T3, "(70)", "n = p: ||Theta~' Phi|| of the comparison's steady state <= "
-            "(70)", _eq70, tol=1e-12, when=lambda n, m, p: n == p),
+            "(70)", eq70, tol=1e-12, when=lambda n, m, p: n == p),
     Numeric("ocm_equilibrium", _T3, "(10), (11)", "the OCM equilibrium zeroes law (11) and (10)",
-            _eq_zeroes, shown_bound=1e-10),
+            eq_zeroes, shown_bound=1e-10),
     Numeric("ocm_equilibrium_p1", _T3, "(10), (11)", "p = 1: Theta' Phi = (Theta*' Phi + eps) / "
-            "(1 + nu), e = nu / (1 + nu) A_m^-1 B (Theta*' Phi + eps)", _eq_closed, when=_p1),
+            "(1 + nu), e = nu / (1 + nu) A_m^-1 B (Theta*' Phi + eps)", eq_closed, when=_p1),
     Numeric("ocm_equilibrium_general", _T3, "(10), (11)", "p > 1: the same closed form (does "
-            "not carry over: K = B' A_m^-T P B is not symmetric)", _eq_closed, expect=False,
+            "not carry over: K = B' A_m^-T P B is not symmetric)", eq_closed, expect=False,
             when=lambda n, m, p: p > 1),
     Numeric("ocm_equilibrium_fast", _T3, "(41)", "the OCM equilibrium is the fast limit's: "
             "(e, Theta' Phi) zeroes the bracket of (40), whose root is w_limit(e)",
-            _eq_fast_limit),
+            eq_fast_limit),
     *EFFECTIVENESS_CHECKS,
 )
 

@@ -28,55 +28,55 @@ from oc_mod.symbolic.effectiveness import derive_effectiveness
 from oc_mod.symbolic.lemmas import derive_lemmas
 from oc_mod.symbolic.theorem3 import derive_theorem3
 from oc_mod.verify._markdown import (
-    _HEADER,
-    _NOTE,
-    _Step,
-    _step_md,
+    HEADER,
+    NOTE,
+    Step,
+    step_md,
 )
 from oc_mod.verify.checks import TABLE1, CheckResult, run_checks
 from oc_mod.verify.numeric_pages import proposition1_numerically
 
 __all__ = ["render_documents", "write_documents"]
 
-def _proposition1() -> list[_Step]:
+def _proposition1() -> list[Step]:
     d2, d1 = derive_ocm(2, 1, 1), derive_ocm(1, 1, 1)
     b1 = derive_bounds(1, 1, 1)
     return [
-        _Step("Eq. (13): cost", "`J = 1/2 ∫ (e - Δ)' Q (e - Δ) dt`, subject to the error dynamics "
+        Step("Eq. (13): cost", "`J = 1/2 ∫ (e - Δ)' Q (e - Δ) dt`, subject to the error dynamics "
               "(10) `e_dot = A_m e + B (Θ~' Φ - ε)`. Typed: this is the problem statement.",
               (("n=2", d2.cost, 0),), ()),
-        _Step("Eq. (14): Hamiltonian", "`H = 1/2 (e - Δ)' Q (e - Δ) + p' (A_m e + B Θ~' Φ - B ε)`, "
+        Step("Eq. (14): Hamiltonian", "`H = 1/2 (e - Δ)' Q (e - Δ) + p' (A_m e + B Θ~' Φ - B ε)`, "
               "built from (13) and (10).", (("n=2, m=p=1", d2.hamiltonian, 0),), ()),
-        _Step("Eq. (15): adjoint equation", "`p_dot = -∇_e H' = -Q (e - Δ) - A_m' p`, obtained by "
+        Step("Eq. (15): adjoint equation", "`p_dot = -∇_e H' = -Q (e - Δ) - A_m' p`, obtained by "
               "`casadi.gradient(H, e)`.", (("n=2, m=p=1", d2.adjoint, 0),),
               ("s_adjoint_indep", "eq15")),
-        _Step("Eq. (16): optimality condition", "`∇_Θ~' H = Φ ∇_{Θ~'Φ} H = Φ p' B`, by "
+        Step("Eq. (16): optimality condition", "`∇_Θ~' H = Φ ∇_{Θ~'Φ} H = Φ p' B`, by "
               "`casadi.gradient` with respect to `Θ~` and to the adaptive signal.",
               (("n=2, m=p=1", d2.optimality, "dH_dTheta"),), ("eq16_theta", "eq16_w")),
-        _Step("Eq. (17): gradient law", "`Θ_dot = -Γ ∇_Θ' H = -Γ Φ p' B` (`Θ*` constant).",
+        Step("Eq. (17): gradient law", "`Θ_dot = -Γ ∇_Θ' H = -Γ Φ p' B` (`Θ*` constant).",
               (("n=2, m=p=1", d2.gradient_law, 0),), ("eq17",)),
-        _Step("Eq. (18): sweep", "The ansatz `p = P e + S Θ' Φ` substituted into (15), with "
+        Step("Eq. (18): sweep", "The ansatz `p = P e + S Θ' Φ` substituted into (15), with "
               "`e_dot` from (10), written as `R = lhs - rhs` in `e`, `w = Θ' Φ`, `w_star = Θ*' Φ`, "
               "`w_dot = d(Θ' Φ)/dt`.", (("n=2, m=p=1", d2.sweep_residual, 0),),
               ("s_sweep_affine", "eq18_split")),
-        _Step("Eqs. (19)-(21): split of the sweep", "CasADi splits `R = E19 e + E20 w + E21`: "
+        Step("Eqs. (19)-(21): split of the sweep", "CasADi splits `R = E19 e + E20 w + E21`: "
               "`E19 = ∂R/∂e` gives (19) `P_dot + P A_m + A_m' P + Q = 0`, `E20 = ∂R/∂w` gives (20) "
               "`S_dot + P B + A_m' S = 0`, the remainder gives (21) "
               "`Q Δ - S d(Θ'Φ)/dt + P B (Θ*' Φ + ε) = 0` (the derived remainder is its negative).",
               (("n=2, m=p=1", d2.eq19, 0), ("n=2, m=p=1", d2.eq20, 0),
                ("n=2, m=p=1", d2.eq21, 0)), ("eq19", "eq20", "eq21")),
-        _Step("Eqs. (23)-(24): steady states", "With `P_dot = 0` and `S_dot = 0`, (19) and (20) "
+        Step("Eqs. (23)-(24): steady states", "With `P_dot = 0` and `S_dot = 0`, (19) and (20) "
               "are linear in `P` and `S`; CasADi solves them from their own Jacobians (a Kronecker "
               "system). (23): `P A_m + A_m' P = -Q`; (24): `S = -A_m^-T P B`.",
               (("n=1", d1.steady_P, 0), ("n=1", d1.steady_S, 0)),
               ("eq23_residual", "eq23_scipy", "eq24")),
-        _Step("Eq. (25): steady adjoint", "`p = P e - ν A_m^-T P B Θ' Φ`: (24) in the sweep, with "
+        Step("Eq. (25): steady adjoint", "`p = P e - ν A_m^-T P B Θ' Φ`: (24) in the sweep, with "
               "the weight `ν` on its second term.", (("n=1", d1.adjoint_25, 0),), ("eq25",)),
-        _Step("Eq. (11): the optimal control modification", "(17) evaluated at (25) "
+        Step("Eq. (11): the optimal control modification", "(17) evaluated at (25) "
               "(`casadi.substitute`): `Θ_dot = -Γ Φ (e' P - ν Φ' Θ B' P A_m^-1) B`. The paper "
               "says it follows 'from Eqs. (75) and (25)'; it is (17) and (25).",
               (("n=1", d1.law_11, 0),), ("s_law_linear_gamma", "eq11")),
-        _Step("Eqs. (21)-(22): the terminal error and the rate of Θ'Φ", "With the steady `S` of "
+        Step("Eqs. (21)-(22): the terminal error and the rate of Θ'Φ", "With the steady `S` of "
               "(24) (and `ν = 1`), the derived remainder (21) is solved for the terminal error: "
               "`Δ = Q^-1 (S d(Θ'Φ)/dt - P B (Θ*' Φ + ε))` (`terminal_error_21`).\n\n"
               "`d(Θ'Φ)/dt = Θ_dot' Φ + Θ' (∂Φ/∂x) x_dot` along (10) and (11) (`w_rate_22`). "
@@ -87,7 +87,7 @@ def _proposition1() -> list[_Step]:
               "are estimates, not algebra; the toolkit measures `σ_t = sup |d(Θ'Φ)/dt|` along "
               "the run.", (("n=1", b1.terminal_error_21, 0),),
               ("eq21_delta", "eq22_as_printed", "eq22")),
-        _Step("Eq. (26): the bound on Δ", "`||Δ|| <= λ_max(P) ||B|| / λ_min(Q) [φ + δ_ε + σ_t / "
+        Step("Eq. (26): the bound on Δ", "`||Δ|| <= λ_max(P) ||B|| / λ_min(Q) [φ + δ_ε + σ_t / "
               "σ_min(A_m)]` follows from the solved (21) by `||Q^-1|| = 1/λ_min(Q)`, `||P B|| <= "
               "λ_max(P) ||B||` and `||A_m^-T|| = 1/σ_min(A_m)`: checked as an inequality on "
               "random instances with the instantaneous `φ = ||Θ*' Φ||`, `δ_ε = ||ε||`, `σ_t = "
@@ -96,24 +96,24 @@ def _proposition1() -> list[_Step]:
     ]
 
 
-def _table1() -> list[_Step]:
+def _table1() -> list[Step]:
     steps = []
     for law in TABLE1:  # each law's row as its own module states it
         f = law_function(law, 1, 1, 1)
-        steps.append(_Step(f"Table 1: `{law.name}`", law.equation, (("n=m=p=1", f, 0),),
+        steps.append(Step(f"Table 1: `{law.name}`", law.equation, (("n=m=p=1", f, 0),),
                            (f"table1_{law.name}",)))
     return steps
 
 
-def _theorem1() -> list[_Step]:
+def _theorem1() -> list[Step]:
     b1 = derive_bounds(1, 1, 1)
     t1 = derive_theorem1(1, 1, 1)
     t2 = derive_theorem1(2, 1, 1)
     eff = derive_effectiveness(1, 1, 1)
     return [
-        _Step("Eq. (30): Lyapunov function", "`V = e' P e + trace(Θ~' Γ^-1 Θ~)`.",
+        Step("Eq. (30): Lyapunov function", "`V = e' P e + trace(Θ~' Γ^-1 Θ~)`.",
               (("n=2, m=p=1", t2.V, 0),), ()),
-        _Step("Eq. (31)-(37): its derivative", "`V_dot` is CasADi's directional derivative "
+        Step("Eq. (31)-(37): its derivative", "`V_dot` is CasADi's directional derivative "
               "(`casadi.jtimes`) of `V` along (10) and law (11), with `Θ = Θ~ + Θ*`. It is "
               "compared with each hand-reduced form of the paper, in `P`, `A_m`, `B` and "
               "`Q = -(P A_m + A_m' P)`.\n\n**Slip found.** Eq. (31) prints its first term as "
@@ -122,11 +122,11 @@ def _theorem1() -> list[_Step]:
               "(row 'as printed' below); with the transpose restored it agrees, and (32)-(37) "
               "are correct.", (("n=m=p=1", t1.Vdot, 0),),
               ("vdot31_as_printed", "vdot31", "vdot32", "vdot36", "vdot37")),
-        _Step("Eqs. (33)-(35): decomposition of P A_m^-1", "`M = 1/2 (A_m^-T P + P A_m^-1) = "
+        Step("Eqs. (33)-(35): decomposition of P A_m^-1", "`M = 1/2 (A_m^-T P + P A_m^-1) = "
               "-1/2 A_m^-T Q A_m^-1 < 0` and `N = 1/2 (P A_m^-1 - A_m^-T P)`; `y' N y = 0`.",
               (("n=2", t2.MN, "M"), ("n=2", t2.MN, "N")),
               ("s_M_symmetric", "s_N_skew", "eq33", "eq34", "M_negative", "yNy")),
-        _Step("Eqs. (38)-(39): the bound", "(38) bounds (37) term by term with "
+        Step("Eqs. (38)-(39): the bound", "(38) bounds (37) term by term with "
               "`δ_ε = ||ε||`, `φ = ||Θ*' Φ||` taken at the instant; (39) completes the squares "
               "with `Δ_1` (28) and `Δ_2` (29). Both are Functions of the norms and the structural "
               "constants (`vdot_bound_38`, `vdot_bound_39`; the constants, eigenvalues and "
@@ -136,7 +136,7 @@ def _theorem1() -> list[_Step]:
               "and then it is another number (row 'does not').",
               (("constants", b1.vdot_bound_39, 0),),
               ("eq38", "eq39", "eq38_fn", "eq39_fn", "eq38_transpose")),
-        _Step("Eqs. (27)-(29): the set W", "`W = {λ_min(Q) [(|e| - Δ_1)^2 - Δ_1^2] + ν c_2 "
+        Step("Eqs. (27)-(29): the set W", "`W = {λ_min(Q) [(|e| - Δ_1)^2 - Δ_1^2] + ν c_2 "
               "[(|Θ~'Φ| - Δ_2)^2 - Δ_2^2] <= 0}`, `c_2 = λ_min(B' A_m^-T Q A_m^-1 B)`, so that "
               "(39) reads `V_dot <= -W`. CasADi finds the extreme points: the bracket in `|Θ~'Φ|` "
               "is smallest at `Δ_2` (the root of its derivative), so the largest `|e|` in `W` is "
@@ -146,7 +146,7 @@ def _theorem1() -> list[_Step]:
               "weight error orthogonal to `Φ` is free, so `W` is not compact in `(e, Θ~)` as the "
               "theorem says, and 'trajectories approach W' is not implied.",
               (("constants", b1.radii_W, "e_W"),), ("W_radii", "W_outside")),
-        _Step("Unknown control effectiveness (toolkit extension, not in the paper)",
+        Step("Unknown control effectiveness (toolkit extension, not in the paper)",
               "The plant `x' = A x + B Λ (u + f(x))`, `Λ` diagonal, positive and unknown: the "
               "law keeps the designer's `B`, (10) becomes `e_dot = A_m e + B Λ (Θ~' Φ - ε)` and "
               "(30) `V = e' P e + trace(Θ~' Γ^-1 Θ~ Λ)`. CasADi's `V_dot` along them and (11) "
@@ -175,7 +175,7 @@ def _fmt_eigs(z: np.ndarray) -> str:
     return ", ".join(one(complex(v)) for v in z)
 
 
-def _theorem2() -> list[_Step]:
+def _theorem2() -> list[Step]:
     f1, f2 = derive_fast_limit(1, 1), derive_fast_limit(2, 1)
     gtm1, gtm01 = analyze(gtm_rate_loop(), nu=1.0), analyze(gtm_rate_loop(), nu=0.1)
     gtm_text = (
@@ -195,25 +195,25 @@ def _theorem2() -> list[_Step]:
     )
     loops = _loops_text()
     return [
-        _Step("Eq. (40): law (11) divided by Φ'ΓΦ", "`Φ' Θ_dot / (Φ' Γ Φ) = -(e' P - ν Φ' Θ B' P "
+        Step("Eq. (40): law (11) divided by Φ'ΓΦ", "`Φ' Θ_dot / (Φ' Γ Φ) = -(e' P - ν Φ' Θ B' P "
               "A_m^-1) B`, a p-vector in `e` and `w = Θ' Φ`, taken from law (11).",
               (("n=2, p=1", f2.bracket_40, 0),), ("eq40",)),
-        _Step("Eq. (41) for a general B", "As `Φ' Γ Φ -> ∞` the bracket of (40) tends to zero: "
+        Step("Eq. (41) for a general B", "As `Φ' Γ Φ -> ∞` the bracket of (40) tends to zero: "
               "`B' P e = ν B' A_m^-T P B w`. The paper divides by `B` (square only). For a "
               "full-column-rank `B` the p x p matrix `B' A_m^-T P B` has the negative-definite "
               "symmetric part `B' M B` (34), so `w = (1/ν) (B' A_m^-T P B)^-1 B' P e`; CasADi "
               "solves the derived bracket for `w`. For square `B` this is (41).",
               (("n=1, p=1", f1.w_limit, 0),), ("w_limit", "eq41")),
-        _Step("Eq. (42): the limiting closed loop", "`A_f = ∂ e_dot / ∂e` of (10) with the "
+        Step("Eq. (42): the limiting closed loop", "`A_f = ∂ e_dot / ∂e` of (10) with the "
               "limiting `w`: `A_f = A_m + (1/ν) B (B' A_m^-T P B)^-1 B' P`. For square `B` it "
               "equals (42), `-P^-1 [((1+ν)/(2ν)) Q - ((1-ν)/(2ν)) S]`, `S = A_m' P - P A_m`.",
               (("n=2, p=1", f2.A_f, 0),), ("eq42",)),
-        _Step("Theorem 2: the poles at ν = 1", "For square `B`, `A_f(1) = -P^-1 Q`, whose "
+        Step("Theorem 2: the poles at ν = 1", "For square `B`, `A_f(1) = -P^-1 Q`, whose "
               "eigenvalues are real and negative. For `n > p` (the GTM loop has n = 6, p = 3) the "
               "identity does not carry over: on every random instance the eigenvalues of "
               "`A_f(1)` differ from `-λ(P^-1 Q)` (row 'does not carry over').\n\n" + gtm_text,
               (), ("thm2_square_B", "thm2_general_B")),
-        _Step("Theorem 2 with the uncertainty in the loop", "Everything above is the error "
+        Step("Theorem 2 with the uncertainty in the loop", "Everything above is the error "
               "dynamics with `Θ*' Φ + ε` as an input: the poles are those of the *error model* "
               "(42), which is what Theorem 2 states. `Θ*' Φ(x) + ε(x)` depends on `x = x_m - e`, "
               "so it feeds back. Linearised as `F x` (`F` its Jacobian), the limit's error matrix "
@@ -246,17 +246,17 @@ def _loops_text() -> str:
         "speaks of.")
 
 
-def _lemmas() -> list[_Step]:
+def _lemmas() -> list[Step]:
     lm1, lm2 = derive_lemmas(1), derive_lemmas(2)
     return [
-        _Step("Lemma 1, eqs. (43)-(57)", "`y_dot = -Φ' Γ Φ y` (43), `V = y^2 / 2` (46): CasADi's "
+        Step("Lemma 1, eqs. (43)-(57)", "`y_dot = -Φ' Γ Φ y` (43), `V = y^2 / 2` (46): CasADi's "
               "`V_dot` along (43) is `-2 Φ' Γ Φ V` (47). Its solution over a window is (48) "
               "`V(t + T0) = V(t) exp(-2 ∫ Φ' Γ Φ)`, checked against SciPy's integration of (43) "
               "with a time-varying `Φ' Γ Φ`, and `<= V(t) e^{-2 γ T0}` (49)-(50) when `γ` is the "
               "window mean (44). (55)-(56): `(dV/dy) / V = 2 / y`. (51)-(53) and the remark that "
               "`Φ = Φ(y)` still satisfies (53) are arguments about signals, not algebra.",
               (("", lm1.Vdot_47, 0),), ("eq47", "eq48", "eq48_bound", "eq56")),
-        _Step("Lemma 2, eqs. (58)-(64)", "`y_dot = A y + g` (58) against `z_dot = A (z - α "
+        Step("Lemma 2, eqs. (58)-(64)", "`y_dot = A y + g` (58) against `z_dot = A (z - α "
               "|A^-1 c|)` (59), `c = sup |g|`. (60) and (61) are the variation-of-constants "
               "solutions (checked against SciPy), and (62) rests on `∫_0^t e^{A (t-τ)} A dτ = "
               "e^{A t} - I`.\n\n**The lemma does not hold for n > 1.** Step (63) needs `e^{A t} "
@@ -273,11 +273,11 @@ def _lemmas() -> list[_Step]:
     ]
 
 
-def _theorem3() -> list[_Step]:
+def _theorem3() -> list[Step]:
     t1 = derive_theorem3(1, 1, 1)
     b1 = derive_bounds(1, 1, 1)
     return [
-        _Step("Eq. (66): the comparison for Θ~'Φ", "CasADi's rate `d(Θ~'Φ)/dt = Θ_dot' Φ + Θ~' "
+        Step("Eq. (66): the comparison for Θ~'Φ", "CasADi's rate `d(Θ~'Φ)/dt = Θ_dot' Φ + Θ~' "
               "Φ_dot` along (11) is `-s B' P e + s ν K (Θ~'Φ + Θ*'Φ) + Θ~' Φ_dot`, `s = Φ' Γ Φ`, "
               "`K = B' A_m^-T P B` (`w_tilde_rate_66`). (66) is that rate with `s -> γ` (Lemma 1), "
               "`Θ*'Φ -> -φ` and `Θ~'Φ_dot -> -β`. **As an upper bound the sign of β is wrong**: "
@@ -287,12 +287,12 @@ def _theorem3() -> list[_Step]:
               "equation is not an inequality either; the toolkit measures `γ`.",
               (("n=m=p=1", t1.comparison, "w_tilde_dot"),),
               ("s_comparison_affine", "eq66", "eq66_printed", "eq66_corrected")),
-        _Step("Eqs. (67)-(68): the second-order comparison", "(67) is (10) with `-B ε = -A_m "
+        Step("Eqs. (67)-(68): the second-order comparison", "(67) is (10) with `-B ε = -A_m "
               "(A_m^-1 B ε)` bounded by `-A_m |A_m^-1 B δ_ε|` (Lemma 2, see its limits). CasADi "
               "differentiates the comparison system (66)-(67) taken as equalities and the "
               "result satisfies (68) for every `B` (`e_ddot_68`).",
               (("n=m=p=1", t1.e_ddot_68, 0),), ("eq67", "eq68")),
-        _Step("Eq. (69): the steady state, and where B must be square", "The steady state of "
+        Step("Eq. (69): the steady state, and where B must be square", "The steady state of "
               "(68) is `γ B B' [(P + ν A_m^-T P A_m) e - r] = 0`. The paper cancels `γ B B'`, "
               "invertible only when `B` is square: that is the one step that needs `n = p`. The "
               "comparison system's own steady state (`comparison_steady_69`, solved by CasADi "
@@ -305,7 +305,7 @@ def _theorem3() -> list[_Step]:
               "does not carry over element-wise). Read as an equality, (69) holds.",
               (("n=m=p=1", t1.comparison_steady, "e"),),
               ("eq68_steady", "eq69_square", "eq69_general", "eq69_step", "eq69_direction")),
-        _Step("Eqs. (65) and (70): the bounds", "(65) bounds `||e||` of (69) by "
+        Step("Eqs. (65) and (70): the bounds", "(65) bounds `||e||` of (69) by "
               "sub-multiplicativity; it holds on every square-`B` instance, and so does (70) "
               "for the comparison's `Θ~'Φ`. The `Γ -> ∞` form drops the `β/γ` term "
               "(`bound_65_limit`). Both are statements about the comparison system's *steady "
@@ -318,7 +318,7 @@ def _theorem3() -> list[_Step]:
               "`limsup |Θ~'Φ|` is known to the toolkit.",
               (("constants", t1.bound_65, 0), ("constants", t1.bound_70, 0)),
               ("eq65", "eq65_limit", "eq70")),
-        _Step("The OCM equilibrium: Θ does not converge to Θ*", "Under a constant `Φ != 0` "
+        Step("The OCM equilibrium: Θ does not converge to Θ*", "Under a constant `Φ != 0` "
               "(a step command), `Θ_dot = 0` exactly when the bracket of (40) vanishes, "
               "whatever `Γ`; with `e_dot = 0` in (10), CasADi solves for the equilibrium "
               "(`ocm_equilibrium`): `Θ'Φ = (K' + ν K)^-1 K' (Θ*'Φ + ε)`, `e = -A_m^-1 B (Θ'Φ - "
@@ -330,8 +330,8 @@ def _theorem3() -> list[_Step]:
     ]
 
 
-def _rate_loop() -> list[_Step]:
-    return [_Step("Eqs. (88)-(90): closed forms", "For `A_m = [[0, I], [-K_i, -K_p]]`, "
+def _rate_loop() -> list[Step]:
+    return [Step("Eqs. (88)-(90): closed forms", "For `A_m = [[0, I], [-K_i, -K_p]]`, "
                   "`B = [0; I]`, `Q = 2 I` and diagonal gains, the paper gives `P` (88), "
                   "`A_m^-1` (89) and `B' P A_m^-1 B = -K_i^-2` (90). Checked on random "
                   "rate loops (ω in [0.3, 4], ζ in [0.2, 1.5], p axes); the last row is the "
@@ -339,7 +339,7 @@ def _rate_loop() -> list[_Step]:
                   ("eq88", "eq89", "eq90", "rate_loop_A_f"))]
 
 
-_DOCS: tuple[tuple[str, str, Callable[[], list[_Step]]], ...] = (
+_DOCS: tuple[tuple[str, str, Callable[[], list[Step]]], ...] = (
     ("01_proposition1.md", "Proposition 1: the optimal control modification, eqs. (13)-(26), (11)",
      _proposition1),
     ("02_table1_laws.md", "Table 1: the adaptive laws", _table1),
@@ -370,13 +370,13 @@ def render_documents(checks: Sequence[CheckResult] | None = None) -> dict[str, s
     checks = list(run_checks() if checks is None else checks)
     by_key = {c.key: c for c in checks}
     docs: dict[str, str] = {}
-    index = [_HEADER, "# Derivations", "", "Generated from the `casadi.Function`s of "
+    index = [HEADER, "# Derivations", "", "Generated from the `casadi.Function`s of "
              "`oc_mod.symbolic` by `oc-mod derive`; `oc-mod derive --check` regenerates them "
-             "and fails if a committed file differs or an identity fails.", "", _NOTE, "",
+             "and fails if a committed file differs or an identity fails.", "", NOTE, "",
              "| document | checks | passed |", "|---|---|---|"]
     for fname, title, build in _DOCS:
         steps = build()
-        body = [_HEADER, f"# {title}", "", _NOTE, ""] + [_step_md(s, by_key) for s in steps]
+        body = [HEADER, f"# {title}", "", NOTE, ""] + [step_md(s, by_key) for s in steps]
         docs[fname] = "\n".join(body).rstrip() + "\n"
         keys = [k for s in steps for k in s.checks if k in by_key]
         passed = sum(by_key[k].passed for k in keys)

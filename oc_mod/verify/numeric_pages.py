@@ -13,7 +13,7 @@ from oc_mod.models import gtm_loop, scalar_loop, wing_rock_loop
 from oc_mod.numerics import Numerics
 from oc_mod.sim.run import simulate
 from oc_mod.symbolic import derive_ocm
-from oc_mod.verify._markdown import _Step
+from oc_mod.verify._markdown import Step
 
 __all__ = ["proposition1_numerically"]
 
@@ -22,12 +22,12 @@ def _g(x: float | None) -> str:
     return "-" if x is None else f"{x:.3g}"
 
 
-def proposition1_numerically() -> list[_Step]:
+def proposition1_numerically() -> list[Step]:
     """The steps of the document (text with the measured figures, and the Function shown).
 
     Returns
     -------
-    list of _Step
+    list of Step
     """
     rows = []
     for name, loop in (("scalar", scalar_loop()), ("wing rock", wing_rock_loop()),
@@ -74,7 +74,7 @@ def proposition1_numerically() -> list[_Step]:
                "`J_e` grows with ν: (11) does not minimise `||e||_L2`, and ν = 1 tracks worst.")
     d = derive_ocm(1, 1, 1)
     return [
-        _Step("The finite-horizon sweep, (19)-(20)", sweep, (("n=p=1", d.sweep_rates, 0),), ()),
-        _Step("The true adjoint along a run, (15) against (18) and (25)", adjoint, (), ()),
-        _Step("The L2 optimum with a penalty on the adaptation rate", optimum, (), ()),
+        Step("The finite-horizon sweep, (19)-(20)", sweep, (("n=p=1", d.sweep_rates, 0),), ()),
+        Step("The true adjoint along a run, (15) against (18) and (25)", adjoint, (), ()),
+        Step("The L2 optimum with a penalty on the adaptation rate", optimum, (), ()),
     ]
