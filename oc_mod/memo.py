@@ -9,7 +9,8 @@ Two kinds of entry share it:
   (least recently used first out).
 * **per call** of a :func:`cached` function (the symbolic derivations, keyed by their
   sizes or their law's key; analyses keyed by their loop, as equal loops compare, and
-  arguments; a law class loaded from a file; a generated controller's measured stack). At most :data:`MAX_ENTRIES` are kept.
+  arguments; a law class loaded from a file; a generated controller's measured stack).
+  At most :data:`MAX_ENTRIES` are kept.
 
 On disk there is one more cache, of compiled libraries, verified before every load
 (:func:`oc_mod.sim.backends.compiled.cached_library`). Beside them, a loop and its parts
