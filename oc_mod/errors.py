@@ -37,6 +37,15 @@ class OcModInputError(_NamedError, ValueError):
         Name of the offending parameter, as the user spells it (``"Am"``, ``"nu"``...).
     problem : str
         What is wrong, in a short sentence fragment.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> try:
+    ...     oc_mod.simulate(oc_mod.scalar_loop(), oc_mod.MRAC(10.0), tf=-1.0)
+    ... except oc_mod.OcModInputError as err:
+    ...     print(err.parameter)
+    tf
     """
 
 
@@ -50,6 +59,13 @@ class OcModEnvironmentError(_NamedError, RuntimeError):
         What it concerns, as the user spells it (``"out"``, ``"C compiler"``...).
     problem : str
         What is wrong.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> err = oc_mod.OcModEnvironmentError("out", "no C compiler")
+    >>> err.parameter, isinstance(err, RuntimeError)
+    ('out', True)
     """
 
 

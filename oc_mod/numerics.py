@@ -47,6 +47,13 @@ class Numerics:
         Where the runs run; None: the tool's own default (:func:`oc_mod.simulate` runs on
         the virtual machine, the margin and gain searches and the batches on compiled C when
         a compiler is present).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> nm = oc_mod.Numerics(dt=0.01, weight_step="coupled")
+    >>> nm.with_(method="heun").method
+    'heun'
     """
 
     dt: float | None = None

@@ -28,3 +28,12 @@ def test_the_examples_of_a_module_run(name):
         runner.run(t)
     res = runner.summarize(verbose=False)
     assert res.failed == 0, f"{name}: {res.failed} of {res.attempted} examples failed"
+
+
+def test_every_public_function_and_class_of_the_api_has_examples():
+    import inspect
+
+    api = [n for n in oc_mod.__all__ if inspect.isfunction(getattr(oc_mod, n))
+           or inspect.isclass(getattr(oc_mod, n))]
+    bare = [n for n in api if "Examples\n" not in (inspect.getdoc(getattr(oc_mod, n)) or "")]
+    assert len(api) > 40 and not bare, bare

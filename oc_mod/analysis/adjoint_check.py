@@ -117,6 +117,15 @@ def adjoint_along_run(res: SimulationResult) -> AdjointCheck:
     ------
     OcModInputError
         The run has no extended recording, diverged, or has no weights.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> res = oc_mod.simulate(oc_mod.scalar_loop(), oc_mod.OCM(100.0, 0.5), tf=10.0,
+    ...                       extended=True, numerics=oc_mod.Numerics(dt=0.002))
+    >>> c = oc_mod.adjoint_along_run(res)
+    >>> c.error_25 > 0
+    True
     """
     if res.loop is None or "e" not in res.signals or "Theta" not in res.signals:
         raise OcModInputError("res", "needs the extended recording: simulate(..., "

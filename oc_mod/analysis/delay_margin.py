@@ -225,6 +225,13 @@ def delay_margin(loop: AdaptiveLoop, law: Law | None, *, numerics: Numerics | No
     Returns
     -------
     Margin
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> m = oc_mod.delay_margin(oc_mod.scalar_loop(), oc_mod.OCM(100.0, 0.5), resolution=0.01)
+    >>> m.status, round(m.tdm_s, 2)
+    ('margin', 0.31)
     """
     return _margin(TDMTask(loop, as_law(law), numerics=as_numerics(numerics),
                            resolution=RESOLUTION if resolution is None else resolution,
@@ -332,6 +339,14 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
     -------
     Rows
         One :meth:`Margin.to_dict` row per value (a list of dicts).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> rows = oc_mod.tdm_curve(oc_mod.scalar_loop(), oc_mod.OCM(100.0), [0.5, 1.0],
+    ...                         resolution=0.01, executor="serial", progress=False)
+    >>> [r["status"] for r in rows]
+    ['margin', 'margin']
     """
     law = as_law(law)
     laws = [law] if values is None or law.parameter_name is None else \

@@ -73,6 +73,13 @@ class FastAdaptationAnalysis:
     loop_delay_margin_s : float or None
         Given a loop: the linear theory's delay margin of that limit beyond the loop's own
         delay, s (negative: the loop's delay is already past it; ``inf``: no crossing).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> a = oc_mod.analyze(oc_mod.gtm_rate_loop(), nu=0.1)
+    >>> a.fast_limit_stable, a.fast_limit_eigenvalues.shape
+    (True, (6,))
     """
 
     model: ReferenceModel
@@ -134,6 +141,13 @@ def is_spr(P: np.ndarray, Q: np.ndarray) -> tuple[bool, float]:
     -------
     (spr, margin) : tuple of (bool, float)
         The verdict and the smallest eigenvalue of ``P^-1 Q + Q P^-1``.
+
+    Examples
+    --------
+    >>> import numpy as np, oc_mod
+    >>> rm = oc_mod.gtm_rate_loop()
+    >>> oc_mod.is_spr(rm.P, rm.Q)[0]
+    True
     """
     PiQ = np.linalg.solve(P, Q)
     margin = float(np.linalg.eigvalsh(PiQ + PiQ.T)[0])

@@ -130,6 +130,13 @@ def finite_horizon_sweep(model: ReferenceModel | object, *, horizon: float | Non
     OcModInputError
         ``tol`` outside (0, 1), a non-positive horizon, too few samples, or a model that is
         neither a reference model nor a loop.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> s = oc_mod.finite_horizon_sweep(oc_mod.gtm_rate_loop(), horizon=10.0)
+    >>> type(s).__name__
+    'FiniteSweep'
     """
     rm = getattr(model, "reference", model)
     if not isinstance(rm, ReferenceModel):

@@ -238,6 +238,14 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     Returns
     -------
     GainLimit
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> g = oc_mod.gain_limit(oc_mod.scalar_loop(), oc_mod.MRAC(), criterion="stability",
+    ...                       gamma_cap=100.0)
+    >>> g.status
+    'none up to the cap'
     """
 
     loop = check_loop(loop)

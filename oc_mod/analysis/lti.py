@@ -269,6 +269,12 @@ def fast_limit_margin(loop: AdaptiveLoop, nu: float, omega_min: float | None = N
     LTIDelayMargin
         ``tau`` the whole delay the limit loop tolerates, ``beyond_loop_delay`` the part
         beyond the loop's own ``delay``.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> round(oc_mod.fast_limit_margin(oc_mod.scalar_loop(), 0.5).tau, 4)
+    0.3199
     """
     A0, A1 = linear_delay_system(loop, nu)
     w = loop.robustness.omega_min if omega_min is None else omega_min

@@ -272,6 +272,15 @@ def optimal_adaptation(loop: AdaptiveLoop,
     ------
     OcModInputError
         A non-positive ``rho``, horizon or interval count, or a loop that is not one.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> r = oc_mod.optimal_adaptation(oc_mod.scalar_loop(), rho=(0.1, 1.0), tf=5.0,
+    ...                               intervals=100, mrac_gammas=(10.0,), ocm_gammas=(10.0,),
+    ...                               nus=(0.5,))
+    >>> [p.success for p in r.front], len(r.laws)
+    ([True, True], 2)
     """
     if not isinstance(loop, AdaptiveLoop):
         raise OcModInputError("loop", f"must be an AdaptiveLoop, got {type(loop).__name__}")

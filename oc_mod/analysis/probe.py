@@ -56,6 +56,13 @@ class LoopProbe:
     cap : float, optional
         The longest horizon an undecided run is extended to, as a multiple of the
         scenario's, instead of the scenario's ``cap`` (gain limits look further).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> probe = oc_mod.LoopProbe(oc_mod.scalar_loop(), oc_mod.OCM(100.0, 0.5))
+    >>> probe(0.05).stable, probe(0.6).stable
+    (True, False)
     """
 
     loop: AdaptiveLoop

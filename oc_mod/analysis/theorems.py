@@ -201,6 +201,14 @@ def theorem_rows(task: TheoremTask) -> list[TheoremRow]:
     -------
     list of TheoremRow
         One per statement (``holds`` None where no bound is derived or its premise fails).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> from oc_mod.analysis.theorems import TheoremTask
+    >>> rows = oc_mod.theorem_rows(TheoremTask("scalar_linear", 10.0, 0.5, tf=5.0))
+    >>> rows[0].rows()[0]["theorem"] == rows[0].theorem
+    True
     """
     return [TheoremRow.from_dict(r) for r in _theorem_dicts(task)]
 
@@ -370,6 +378,14 @@ def theorem_grid(problems: Sequence[str | AdaptiveLoop] | None = None,
     -------
     Rows
         One row per theorem, loop and grid point (a list of dicts).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> rows = oc_mod.theorem_grid(["scalar_linear"], gammas=(10.0,), nus=(0.5,), tf=5.0,
+    ...                            executor="serial", progress=False)
+    >>> len(rows) > 0, "holds" in rows.columns()
+    (True, True)
     """
     names = list(problems or theorem_loops())
     # One sweep task per loop and step: its runs share compiled libraries (one per step,

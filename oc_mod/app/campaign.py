@@ -66,6 +66,14 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
         :meth:`~oc_mod.SimulationResult.metrics` of each run (a list of dicts), grid order (gain
         slowest, delay fastest), with ``backend`` and ``run_ms`` (the run's share of its
         group's wall time).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> rows = oc_mod.campaign(oc_mod.scalar_loop(), oc_mod.MRAC(), gammas=(5.0, 10.0),
+    ...                        delays=(0.0, 0.05), tf=2.0)
+    >>> [(r["gamma"], r["added_delay_s"]) for r in rows.rows()]
+    [(5.0, 0.0), (5.0, 0.05), (10.0, 0.0), (10.0, 0.05)]
     """
 
     loop = check_loop(loop)

@@ -99,6 +99,14 @@ def write_controller(loop: AdaptiveLoop, law: Law | None, out: str | Path, *,
     -------
     list of pathlib.Path
         The files written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, oc_mod
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "ctrl"
+    >>> files = oc_mod.write_controller(oc_mod.scalar_loop(), oc_mod.OCM(100.0, 0.5), out)
+    >>> sorted(f.name for f in files)[:3]
+    ['Makefile', 'main.c', 'oc_mod_controller.c']
     """
     out = Path(out)
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not force)):

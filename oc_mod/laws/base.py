@@ -74,6 +74,21 @@ class Law:
         The command line's default grid of its parameter (``tdm``).
     equation : str
         Its row as the derivation documents print it (Markdown; empty: not printed).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> import casadi as ca, oc_mod
+    >>> @dataclass(frozen=True)
+    ... class Leaky(oc_mod.Law):
+    ...     gamma: float = 10.0
+    ...     k: float = 0.1
+    ...     name = "leaky"; parameter_name = "k"; title = "leaky MRAC"
+    ...     def update(self, e, Phi, Theta, Gamma, P, B, Am, param):
+    ...         return -ca.mtimes(Gamma, ca.mtimes(Phi, ca.mtimes(ca.mtimes(e.T, P), B))
+    ...                           + param * Theta)
+    >>> oc_mod.simulate(oc_mod.scalar_loop(), Leaky(10.0, 0.1), tf=2.0).stable
+    True
     """
 
     name: ClassVar[str]

@@ -35,6 +35,15 @@ class Projected(Law):
         Largest norm of a column of ``Theta``, > 0.
     band : float, optional
         Width of the transition band, > 0 (0.1: projection starts at ``bound / sqrt(1.1)``).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> law = oc_mod.Projected(oc_mod.MRAC(100.0), bound=0.6)
+    >>> res = oc_mod.simulate(oc_mod.scalar_loop(), law, tf=5.0,
+    ...                       numerics=oc_mod.Numerics(weight_step="coupled"))
+    >>> bool(res.generic("theta_norm").max() <= 0.6)
+    True
     """
 
     law: Law

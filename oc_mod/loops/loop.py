@@ -109,6 +109,16 @@ class AdaptiveLoop(FlatFields, LoopExpressions):
         ``robustness``, ``state_names``..., ``channels``, ``tracking``, ``limits``,
         ``weight_limit``, ``metrics``, ``name``; each is read back as an attribute
         (``loop.tf``).
+
+    Examples
+    --------
+    >>> import numpy as np, oc_mod
+    >>> loop = oc_mod.AdaptiveLoop.matched([[1.0]], [[1.0]], [[-1.0]], [[1.0]],
+    ...                                    basis=lambda x: x, theta_star=np.array([[0.5]]))
+    >>> loop.n, loop.m, loop.p
+    (1, 1, 1)
+    >>> oc_mod.simulate(loop, oc_mod.MRAC(10.0), tf=2.0).stable
+    True
     """
 
     controller: MatchedController | DynamicInversion

@@ -35,6 +35,13 @@ class Channel:
         The conversion.
     label : str
         Axis label (the name by default).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> c = oc_mod.Channel("q", "deg/s", "x", index=1, scale=57.29577951308232)
+    >>> c.name, c.unit
+    ('q', 'deg/s')
     """
 
     name: str
@@ -78,6 +85,12 @@ class Limit:
         The bound, after ``scale``.
     scale : float
         Conversion before the comparison.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> oc_mod.Limit("elevator travel", "u", (1,), 0.5).bound
+    0.5
     """
 
     reason: str
@@ -120,6 +133,14 @@ class Robustness:
     hf_factor, hf_ratio : float
         The gain limit's high-frequency test: corner as a multiple of the reference
         model's fastest mode, and the largest admitted RMS ratio.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> rb = oc_mod.Robustness(tf=30.0, tail=10.0)
+    >>> loop = oc_mod.scalar_loop().replace(robustness=rb)
+    >>> loop.robustness.tail
+    10.0
     """
 
     command: Callable | None = None

@@ -60,6 +60,13 @@ class ReferenceModel:
     OcModInputError
         Naming ``Am``, ``B`` or ``Q`` when one is malformed (shape, not Hurwitz, rank, not
         symmetric positive definite).
+
+    Examples
+    --------
+    >>> import numpy as np, oc_mod
+    >>> rm = oc_mod.ReferenceModel(np.array([[-2.0]]), np.array([[1.0]]))
+    >>> float(rm.P[0, 0])  # A_m' P + P A_m = -Q, Q = 2 I by default
+    0.5
     """
 
     Am: np.ndarray
@@ -192,6 +199,13 @@ def rate_loop_gains(
     -------
     (Kp, Ki) : tuple of numpy.ndarray
         Diagonal gain matrices.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> Kp, Ki = oc_mod.rate_loop_gains()
+    >>> Kp.shape, Ki.shape
+    ((3, 3), (3, 3))
     """
     if len(omega) != len(zeta) or len(omega) == 0:
         raise OcModInputError("zeta", f"needs one entry per axis: got {len(zeta)} damping "
@@ -220,6 +234,13 @@ def gtm_rate_loop(
     -------
     ReferenceModel
         ``A_m = [[0, I], [-K_i, -K_p]]``, ``B = [0; I]``.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> rm = oc_mod.gtm_rate_loop()
+    >>> rm.n, rm.p
+    (6, 3)
     """
     Kp, Ki = rate_loop_gains(omega, zeta)
     k = Kp.shape[0]

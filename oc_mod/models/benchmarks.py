@@ -191,6 +191,13 @@ def scalar_loop(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: flo
     Returns
     -------
     AdaptiveLoop
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> loop = oc_mod.scalar_loop(theta_star=0.5)
+    >>> loop.n, loop.m, loop.p
+    (1, 1, 1)
     """
     for name, v in (("a", a), ("b", b), ("theta_star", theta_star), ("am", am)):
         if np.ndim(v) != 0 or not np.isfinite(v):
@@ -227,6 +234,13 @@ def two_state_loop(*, basis: Basis = "linear", eps_amplitude: float = 0.0,
     Returns
     -------
     AdaptiveLoop
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> loop = oc_mod.two_state_loop(basis="tanh_bias")
+    >>> loop.n, loop.p
+    (2, 1)
     """
     ts = [[2.0], [-1.0]] if basis == "linear" else [[2.0], [-1.0], [0.5]]
     return _benchmark([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[0.0, 1.0], [-4.0, -2.8]],
@@ -260,6 +274,13 @@ def wing_rock_loop(*, omega: float = 2.0, zeta: float = 0.7, x0: Any = (1.2, 1.0
     Returns
     -------
     AdaptiveLoop
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> loop = oc_mod.wing_rock_loop()
+    >>> loop.n, loop.p
+    (2, 1)
     """
     Am = [[0.0, 1.0], [-omega**2, -2 * zeta * omega]]
     kw.setdefault("robustness", Robustness(command=SmoothSquare(t_off=15.0), tf=40.0,

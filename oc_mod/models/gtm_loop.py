@@ -143,6 +143,13 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
     Returns
     -------
     AdaptiveLoop
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> gtm = oc_mod.gtm_loop()
+    >>> gtm.n, gtm.m, gtm.p
+    (9, 35, 3)
     """
     truth = damaged_gtm() if truth is None else truth
     design = symmetric_part(truth) if design is None else design

@@ -107,6 +107,14 @@ def simulate_batch(
     list of SimulationResult, or of what ``summarize`` returns
         In the order of ``laws``; ``meta["backend"]`` is ``"batch"``, ``run_s`` the
         group's wall time shared out over its runs.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> runs = oc_mod.simulate_batch(oc_mod.scalar_loop(), [oc_mod.MRAC(g) for g in (5.0, 10.0)],
+    ...                              tf=2.0, numerics=oc_mod.Numerics(backend="vm"))
+    >>> [r.stable for r in runs]
+    [True, True]
     """
     plan = plan_runs(loop, list(laws), tf=tf, delay=delay, numerics=numerics, batch=True)
     loop, runs, delays = plan.loop, list(plan.laws), list(plan.delays)

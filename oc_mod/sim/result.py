@@ -92,6 +92,13 @@ class SimulationResult:
     resume : object or None
         Where the run stopped, for :func:`oc_mod.sim.run.extend` (None for a loaded, a cut
         or a buffer-sharing batch result; not saved).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> res = oc_mod.simulate(oc_mod.scalar_loop(), oc_mod.MRAC(10.0), tf=2.0)
+    >>> res.tf, res["x"].shape, "tracking_error_l2" in res.metrics()
+    (2.0, (2001, 1), True)
     """
 
     t: np.ndarray

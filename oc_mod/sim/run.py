@@ -187,6 +187,13 @@ def simulate(loop: AdaptiveLoop, law: Law | None = None, *,
     Returns
     -------
     SimulationResult
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> res = oc_mod.simulate(oc_mod.scalar_loop(), oc_mod.OCM(100.0, 0.5), tf=5.0)
+    >>> res.stable, res.meta["backend"]
+    (True, 'vm')
     """
     plan = plan_runs(loop, [law], tf=tf, delay=delay, numerics=numerics)
     loop, (law,), (delay,) = plan.loop, plan.laws, plan.delays

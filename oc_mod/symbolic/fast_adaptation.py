@@ -71,6 +71,13 @@ def derive_fast_limit(n: int, p: int) -> FastLimitDerivation:
     -------
     FastLimitDerivation
         The bracket of (40), the limiting ``Theta' Phi`` and the closed-loop matrix.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> d = oc_mod.derive_fast_limit(2, 1)
+    >>> d.w_limit.name_in()
+    ['e', 'P', 'B', 'Am', 'nu']
     """
     d = derive_ocm(n, 1, p)
     e, w, P, B, Am, nu = sym("e", n), sym("w", p), sym("P", n, n), sym("B", n, p), \

@@ -57,6 +57,13 @@ def derive_theorem1(n: int, m: int, p: int) -> Theorem1:
     -------
     Theorem1
         ``V``, ``Vdot`` and the ``M``/``N`` decomposition.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> t = oc_mod.derive_theorem1(2, 1, 1)
+    >>> t.V.name_out()
+    ['V']
     """
     d = derive_ocm(n, m, p)
     e, Theta_t, Theta_star, Phi = sym("e", n), sym("Theta_tilde", m, p), \

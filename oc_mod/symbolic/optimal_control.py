@@ -113,6 +113,13 @@ def derive_ocm(n: int, m: int, p: int) -> OCMDerivation:
     -------
     OCMDerivation
         Named Functions of every step; cached per dimensions.
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> d = oc_mod.derive_ocm(1, 1, 1)
+    >>> d.law_11.name_out()
+    ['Theta_dot']
     """
     dims = Dims(n, m, p)
     e, Delta, eps, pv = sym("e", n), sym("Delta", n), sym("eps", p), sym("p", n)

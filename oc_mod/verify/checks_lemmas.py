@@ -21,6 +21,10 @@ from oc_mod.symbolic.theorem3 import derive_theorem3
 from oc_mod.verify._checktypes import Pair, dm
 from oc_mod.verify._theory_extra import constant, excess, norm, num, state_of, w_star
 
+#: None of these is API: the checks below are read by :mod:`oc_mod.verify.checks_theory`,
+#: which lists them.
+__all__: list[str] = []
+
 
 def eq47(i: Instance) -> Pair:
     lm = derive_lemmas(1)
