@@ -21,10 +21,8 @@ from oc_mod.loops.discrete import controller_settings, controller_step
 from oc_mod.loops.functions import controller_params
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import Numerics, as_numerics
-from oc_mod.sim.build import n_steps_of
 from oc_mod.sim.integrate import METHODS
-from oc_mod.sim.plan import check_loop
-from oc_mod.validation import check_positive
+from oc_mod.sim.plan import check_loop, plan_runs
 
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
@@ -206,15 +204,13 @@ def simulate_sampled(loop: AdaptiveLoop, step: Callable | None = None, *,
     SampledRun
     """
 
-    loop = check_loop(loop)
-    nm = as_numerics(numerics)
-    dt = nm.step(loop.dt)
-    tf = loop.tf if tf is None else float(tf)
-    n_steps = n_steps_of(tf, dt)
+    plan = plan_runs(loop, [law], tf=tf, delay=delay, numerics=numerics)  # sim.plan's checks
+    loop, nm, dt, tf, n_steps, (tau,) = plan.loop, plan.numerics, plan.dt, plan.tf, \
+        plan.n_steps, plan.delays
     if int(substeps) != substeps or substeps < 1:
         raise OcModInputError("substeps", f"must be a positive integer, got {substeps!r}")
-    tau = check_positive("delay", loop.delay if delay is None else delay, allow_zero=True)
-    step = python_controller(loop, law, numerics=nm.with_(dt=dt)) if step is None else step
+    step = python_controller(loop, law, numerics=nm.with_(backend=None)) if step is None \
+        else step
     d = int(np.floor(tau / dt + 1e-9))  # whole samples of delay (round-off tolerated)
     f = tau / dt - d if tau / dt - d > 1e-9 else 0.0  # the rest, as a fraction of dt
     advance = plant_sample(loop, dt, int(substeps))
