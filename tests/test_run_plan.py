@@ -6,6 +6,7 @@ import pytest
 import oc_mod
 from oc_mod import MRAC, Numerics, scalar_loop
 from oc_mod.sim.plan import default_backend, plan_runs
+from oc_mod.sim.sampled import simulate_sampled
 
 LOOP = scalar_loop()
 
@@ -21,8 +22,10 @@ def test_single_runs_and_batches_refuse_alike(kw, parameter):
         oc_mod.simulate(LOOP, MRAC(10.0), **kw)
     with pytest.raises(oc_mod.OcModInputError) as many:
         oc_mod.simulate_batch(LOOP, [MRAC(10.0), MRAC(20.0)], **kw)
-    assert one.value.parameter == many.value.parameter == parameter
-    assert str(one.value) == str(many.value)
+    with pytest.raises(oc_mod.OcModInputError) as sampled:
+        simulate_sampled(LOOP, law=MRAC(10.0), **kw)
+    assert one.value.parameter == many.value.parameter == sampled.value.parameter == parameter
+    assert str(one.value) == str(many.value) == str(sampled.value)
 
 
 def test_the_plan_resolves_what_a_run_reads():
