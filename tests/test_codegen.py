@@ -155,7 +155,7 @@ def test_missing_compiler_error_and_fallback(monkeypatch):
     assert len(msgs) == 1 and "virtual machine" in msgs[0]
     from oc_mod.analysis.gain_limit import gain_limit
 
-    assert gain_limit(GTM, OCM(), gamma_cap=4.0).backend == "vm"
+    assert gain_limit(GTM, OCM(), gamma_cap=4.0, criterion="oscillation").backend == "vm"
     # the lock-step batches: the same error, and the same single warning on fallback
     law = OCM(60.0, 0.1)
     with pytest.raises(cc.CompilerNotFoundError, match="C compiler: none found"):

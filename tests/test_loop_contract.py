@@ -171,14 +171,16 @@ def test_linear_theory_margin_and_the_fast_limit_analysis():
 
 
 def test_gain_limit_uses_the_loops_tracking_error():
-    g = oc_mod.gain_limit(LOOP, MRAC(), tf=4.0, gamma_start=4.0, rel_resolution=0.2)
+    g = oc_mod.gain_limit(LOOP, MRAC(), tf=4.0, gamma_start=4.0, rel_resolution=0.2,
+                          criterion="oscillation")
     # over 4 s MRAC passes at every gain up to the cap: the run at 1e7 diverges at 2 ms
     # (stiffness ratio 4.0, measured) and passes once confirmed at smaller steps
     assert g.gamma_max is None and g.searched_up_to == 1e7 and g.evaluations > 24
     assert g.limited_by == "loop" and 1.0 < g.stiffness < 2.0
     short = oc_mod.gain_limit(LOOP, MRAC(), tf=4.0, gamma_start=4.0, gamma_cap=1e3,
                               rel_resolution=0.2,
-                              criterion=GainCriterion(hf_factor=0.5, hf_ratio=0.01))
+                              criterion=GainCriterion(hf_factor=0.5, hf_ratio=0.01,
+                                                      kind="oscillation"))
     # a stricter test fails already at the lowest gain tried: no limit (it was "0.0")
     assert short.status == "unstable at every gain tried" and short.gamma_max is None
     assert short.gamma_fail == 4.0 and "oscillation" in short.reason

@@ -137,13 +137,14 @@ def test_gain_limits_are_the_loops_at_either_step():
     weights its 'limit' is RK4's, found only after confirming at smaller steps, and flagged
     as the integrator's (measured 39821 at 5 ms, 20019 at 10 ms: Gamma dt about 200)."""
     for dt in (0.005, 0.01):
-        mrac = gain_limit(GTM, MRAC(), numerics=Numerics(dt=dt))
+        mrac = gain_limit(GTM, MRAC(), numerics=Numerics(dt=dt), criterion="oscillation")
         assert mrac.gamma_max == pytest.approx(54.4, rel=0.01) and mrac.limited_by == "loop"
         assert "oscillation" in mrac.reason
-        ocm = gain_limit(GTM, OCM(), numerics=Numerics(dt=dt))
+        ocm = gain_limit(GTM, OCM(), numerics=Numerics(dt=dt), criterion="oscillation")
         assert ocm.gamma_max is None and ocm.searched_up_to == 1e7 and ocm.limited_by == "loop"
         assert ocm.stiffness < 1.0  # half the exact step's bound
-    coupled = gain_limit(GTM, OCM(), numerics=Numerics(weight_step="coupled", dt=0.01))
+    coupled = gain_limit(GTM, OCM(), numerics=Numerics(weight_step="coupled", dt=0.01),
+                         criterion="oscillation")
     # RK4's limit, not the loop's: it moves with the step (20019 at 10 ms, 39821 at 5 ms),
     # so no limit is claimed; the ratio before the blow-up is within a factor two of RK4's
     # bound 2.785 at both steps
@@ -170,7 +171,7 @@ def test_gain_limit_confirms_below_its_answer(monkeypatch):
         return Verdict(ok, float("nan"), "fake", 0.01, 2.0, dt)
 
     monkeypatch.setattr(gl._Run, "at", fake)
-    r = gl.gain_limit(SCALAR, MRAC(), numerics=Numerics(dt=0.01))
+    r = gl.gain_limit(SCALAR, MRAC(), numerics=Numerics(dt=0.01), criterion="oscillation")
     # doubling 1, 2, ..., 512 passes and 1024 fails: bisection alone would answer ~1000
     assert r.gamma_max < 600 <= r.gamma_fail < 700 and r.gamma_fail / r.gamma_max < 1.02
 

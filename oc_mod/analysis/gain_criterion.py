@@ -55,13 +55,13 @@ class GainCriterion:
         (``"oscillation"``).
     hf_ratio : float
         Largest admissible high-frequency RMS ratio (``"oscillation"``).
-    kind : {"oscillation", "stability"}
-        Which test.
+    kind : {"stability", "oscillation"}, optional
+        Which test (``"stability"`` by default).
     """
 
     hf_factor: float = 5.0
     hf_ratio: float = 0.25
-    kind: str = "oscillation"
+    kind: str = "stability"
 
     def __post_init__(self) -> None:
         if self.kind not in CRITERIA:

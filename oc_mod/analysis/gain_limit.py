@@ -221,9 +221,9 @@ def gain_limit(loop: AdaptiveLoop, law: Law, *, numerics: Numerics | None = None
     numerics : Numerics, optional
         Step (the loop's by default), method, weight step, and where the runs run
         (compiled C, one library for every gain, when a compiler is present, by default).
-    criterion : GainCriterion or {"oscillation", "stability"}, optional
+    criterion : GainCriterion or {"stability", "oscillation"}, optional
         The pass/fail test, or its kind with the loop's ``robustness.hf_factor`` and
-        ``hf_ratio`` (``"oscillation"`` by default).
+        ``hf_ratio`` (``"stability"`` by default, as on the command line).
     gamma_start : float, optional
         First gain tried (must pass).
     gamma_cap : float, optional

@@ -105,7 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     a = sub.add_parser("analyze", help="fast-adaptation analysis of a reference model")
-    add_option(a, "--nu", "default 1", type=_number, default=1.0)
+    add_option(a, "--nu", "default 1", type=_number, default=None)
     add_option(a, "--system", "default: the loop's (GTM rate loop)")
     add_option(a, "--json", "one object", action="store_true")
     _loop_args(a)
@@ -126,7 +126,7 @@ def _parser() -> argparse.ArgumentParser:
     add_option(s, "--dt", "the loop's (GTM 0.005)", type=_number, default=None)
     add_option(s, "--method")
     add_option(s, "--backend", "CasADi's virtual machine (default), compiled C, or compiled "
-               "when a C compiler is present", choices=["auto", "vm", "compiled"], default="vm")
+               "when a C compiler is present", choices=["auto", "vm", "compiled"], default=None)
     add_option(s, "--x0", "the loop's")
     add_option(s, "--out", "the result as FILE.npz", metavar="FILE.npz")
     add_option(s, "--plot", "the Figs. 5-15 analogues as PNG in DIR", metavar="DIR")
@@ -139,7 +139,7 @@ def _parser() -> argparse.ArgumentParser:
                        "one row of metrics per run")
     _loop_args(g)
     _law_args(g, grid=True)
-    add_option(g, "--delay", f"default 0; {GRID_NOTE}", default="0")
+    add_option(g, "--delay", f"default 0; {GRID_NOTE}", default=None)
     add_option(g, "--tf", "the loop's", type=_number, default=None)
     add_option(g, "--dt", "the loop's", type=_number, default=None)
     _workers(g, "here threads (every run is in a lock-step batch)")
@@ -192,8 +192,8 @@ def _parser() -> argparse.ArgumentParser:
     add_option(h, "--problem", "all by default", action="append",
                choices=["scalar_linear", "scalar_tanh", "two_state_linear", "two_state_tanh",
                         "wing_rock", "gtm"])
-    add_option(h, "--gamma", f"default 10,100,1000; {GRID_NOTE}", default="10,100,1000")
-    add_option(h, "--nu", f"default 0.1,0.5,1; {GRID_NOTE}", default="0.1,0.5,1")
+    add_option(h, "--gamma", f"default 10,100,1000; {GRID_NOTE}", default=None)
+    add_option(h, "--nu", f"default 0.1,0.5,1; {GRID_NOTE}", default=None)
     add_option(h, "--step-command", "default each channel's peak over the loop's own command",
                default=None)
     _workers(h, "here processes")
@@ -207,8 +207,8 @@ def _parser() -> argparse.ArgumentParser:
     _law_args(cg, grid=False)
     add_option(cg, "--dt", "the sample time (the loop's; GTM 0.005)", type=_number, default=None)
     add_option(cg, "--method", "of the controller state over a sample")
-    add_option(cg, "--temporaries", "local variables (stack) or the caller's workspace",
-               choices=["stack", "workspace"], default="stack")
+    add_option(cg, "--temporaries", "local variables (stack, the default) or the caller's "
+               "workspace", choices=["stack", "workspace"], default=None)
     add_option(cg, "--out", "folder (must not exist or be empty)", required=True)
     add_option(cg, "--force", "a non-empty folder", action="store_true")
     _weight_step_arg(cg)
@@ -230,8 +230,7 @@ def _parser() -> argparse.ArgumentParser:
     o = sub.add_parser("optimal", help="Proposition 1 as an optimal control problem: the "
                        "penalised L2 optimum of the weights beside MRAC and the OCM")
     _loop_args(o)
-    add_option(o, "--rho", f"{GRID_NOTE}; default 1e-6,1e-5,...,1,10",
-               default="1e-6,1e-5,1e-4,1e-3,1e-2,1e-1,1,10")
+    add_option(o, "--rho", f"{GRID_NOTE}; default 1e-6,1e-5,...,1,10", default=None)
     add_option(o, "--tf", "default: the loop's, at most 10 s", type=_number, default=None)
     add_option(o, "--plot", "the front as FILE.png", metavar="FILE.png")
     add_option(o, "--force", "overwrite --plot", action="store_true")

@@ -48,6 +48,11 @@ if TYPE_CHECKING:  # types for signatures only
 #: The built-in laws' parameters, the columns a table shows after the gain.
 PARAMETER_NAMES = tuple(f[2:] for f in PARAMETER_FLAGS)
 
+
+def _given(**options: Any) -> dict[str, Any]:
+    """The options the user gave: the library's defaults stand for the others."""
+    return {k: v for k, v in options.items() if v is not None}
+
 def _loop(args: argparse.Namespace) -> AdaptiveLoop:
     return load_loop(getattr(args, "loop", None), a=getattr(args, "a", None),
                      b=getattr(args, "b", None), theta_star=getattr(args, "theta_star", None),
@@ -75,7 +80,7 @@ def _fmt_eig(pairs: list[list[float]]) -> str:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    result = analyze(_load_model(args), nu=args.nu)
+    result = analyze(_load_model(args), **_given(nu=args.nu))
     data = result.to_dict()
     if args.json:
         print(jsonout.dumps(data, indent=2))
@@ -189,12 +194,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     law = law_named(args)
     gammas = parse_grid(args.gamma, "gamma") if args.gamma else None
     values = parse_grid(grid, pname) if pname and grid else None
-    delays = parse_grid(args.delay, "delay", positive=False)
+    delays = None if args.delay is None else parse_grid(args.delay, "delay", positive=False)
     _check_workers(args)
     with scheduler_executor(args.scheduler) as cluster:
-        rows = campaign(_loop(args), law, gammas=gammas, parameters=values, delays=delays,
+        rows = campaign(_loop(args), law, gammas=gammas, parameters=values,
                         tf=args.tf, numerics=_numerics(args), workers=args.workers,
-                        progress=not args.json, executor=cluster)
+                        progress=not args.json, executor=cluster, **_given(delays=delays))
     if args.out:
         write_table(rows, Path(args.out))
     if args.json:
@@ -343,8 +348,10 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
     with scheduler_executor(args.scheduler) as cluster:
         step = None if args.step_command is None else tuple(
             parse_grid(args.step_command, "step-command"))
-        rows = theorem_grid(problems, tuple(parse_grid(args.gamma, "gamma")),
-                            tuple(parse_grid(args.nu, "nu")),
+        grid = _given(gammas=None if args.gamma is None else tuple(parse_grid(args.gamma,
+                                                                              "gamma")),
+                      nus=None if args.nu is None else tuple(parse_grid(args.nu, "nu")))
+        rows = theorem_grid(problems, **grid,
                             executor=cluster or _executor(args), workers=args.workers,
                             progress=not args.json, numerics=_numerics(args),
                             step_command=step)
@@ -361,7 +368,7 @@ def _cmd_theorems(args: argparse.Namespace) -> int:
 def _cmd_codegen(args: argparse.Namespace) -> int:
     files = write_controller(_loop(args), _law_from_args(args), args.out,
                              numerics=_numerics(args), force=args.force,
-                             temporaries=args.temporaries)
+                             **_given(temporaries=args.temporaries))
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(f.name for f in files))
     print(f"build the example: make -C {args.out} && {args.out}/controller_demo --ramp")
     return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from oc_mod import jsonout
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
@@ -38,7 +39,9 @@ def run_optimal(args: argparse.Namespace) -> int:
             raise OcModInputError("plot", f"{plot} exists; pass --force to overwrite it")
         check_writable(plot, "plot")
     loop = load_loop(args.loop, a=args.a, b=args.b, theta_star=args.theta_star, am=args.am)
-    r = optimal_adaptation(loop, rho=tuple(parse_grid(args.rho, "rho")), tf=args.tf)
+    rho: dict[str, Any] = {} if args.rho is None else {"rho": tuple(parse_grid(args.rho,
+                                                                               "rho"))}
+    r = optimal_adaptation(loop, tf=args.tf, **rho)  # the library's grid unless given
     front = [{"rho": p.rho, "J_e": p.J_e, "effort": p.effort, "status": p.status,
               "iterations": p.iterations, "stationarity": p.stationarity,
               "multipliers": p.multipliers} for p in r.front]

@@ -114,18 +114,18 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
     Option("--param", "the own parameter of a law from a file", "param"),
     Option("--tf", "horizon, s", "tf"),
     Option("--dt", "step, s", "dt"),
-    Option("--method", "integrator over a step", "method",
-           {"choices": ["rk4", "heun", "euler"], "default": "rk4"}),
-    Option("--weight-step", "how the weights advance over a step", "weight_step",
-           {"choices": ["exact", "coupled"], "default": "exact"}),
+    Option("--method", "integrator over a step (Numerics' default: rk4)", "method",
+           {"choices": ["rk4", "heun", "euler"]}),
+    Option("--weight-step", "how the weights advance over a step (Numerics' default: exact)",
+           "weight_step", {"choices": ["exact", "coupled"]}),
     Option("--backend", "how the step runs", "backend"),
     Option("--x0", "initial plant state", None, {"metavar": "V1,V2,..."}),
     Option("--linear", "the Gamma -> inf linear-theory margin instead of simulation"),
     Option("--resolution", "bisection resolution, s"),
-    Option("--criterion", "what a gain must pass: stability (stable without delay: the margin "
-           "scenario decays) or oscillation (high-frequency share of the tracking error at "
-           "most the loop's hf_ratio, 0.25)", "criterion",
-           {"choices": ["stability", "oscillation"], "default": "stability"}),
+    Option("--criterion", "what a gain must pass: stability (the default; stable without "
+           "delay: the margin scenario decays) or oscillation (high-frequency share of the "
+           "tracking error at most the loop's hf_ratio, 0.25)", "criterion",
+           {"choices": ["stability", "oscillation"]}),  # the library's default: stability
     Option("--tau-max", "largest delay searched, s"),
     Option("--step-command", "the step of the OCM equilibrium rows, in the loop's command "
            "units (one value, or one per command channel)", None, {"metavar": "V1,V2,..."}),
