@@ -14,6 +14,7 @@ files only (:mod:`oc_mod.laws.registry`).
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -100,6 +101,12 @@ class Law:
     parameter_meaning: ClassVar[str] = ""
     parameter_grid: ClassVar[str] = "0.1"
     equation: ClassVar[str] = ""
+    #: The law's row, an expression of the eight symbols of :meth:`update` (which returns
+    #: it); None: the law defines :meth:`update` itself.
+    row: ClassVar[Callable[..., Any] | None] = None
+    #: Its row as the paper prints it, typed independently of :attr:`row` (the derivation
+    #: checks compare the two); None where the paper has none.
+    printed: ClassVar[Callable[..., Any] | None] = None
 
     label: ClassVar[str]
 
@@ -156,23 +163,6 @@ class Law:
         """The law whose affine weight flow bounds this one's rates (itself where its
         weights have a closed-form step; the wrapped law for a modifier; None otherwise)."""
         return self if self.adapts and self.exact_step else None
-
-    @staticmethod
-    def as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-                   param: Any) -> Any:
-        """The law's row as the paper prints it, typed independently of :meth:`update`
-        (the derivation checks compare the two); None where the paper has none.
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.DM
-            The loop's values.
-
-        Returns
-        -------
-        casadi.DM or None
-        """
-        return None
 
     @property
     def gamma_shape(self) -> np.ndarray | None:
@@ -339,6 +329,8 @@ class Law:
         -------
         casadi.SX, shape (m, p)
         """
+        if self.row is not None:
+            return self.row(e, Phi, Theta, Gamma, P, B, Am, param)
         raise OcModInputError("law", f"{type(self).__name__} gives no update: a law with "
                               "weights defines update(e, Phi, Theta, Gamma, P, B, Am, param)")
 

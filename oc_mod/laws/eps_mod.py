@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -12,6 +13,12 @@ from oc_mod.laws.base import Law
 from oc_mod.symbolic import eps1_rate
 
 __all__ = ["EpsMod"]
+
+
+def _as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
+                param: Any) -> Any:
+    # Table 1's row as printed, typed apart from the derivation (the checks compare them)
+    return -Gamma @ Phi @ e.T @ P @ B - param * ca.norm_2(e.T @ P @ B) * Gamma @ Theta
 
 
 @dataclass(frozen=True)
@@ -41,34 +48,5 @@ class EpsMod(Law):
     parameter_meaning: ClassVar[str] = "eps1-modification mu"
     equation: ClassVar[str] = ("`Θ_dot = -Γ (Φ e' P B + μ ||e' P B|| Θ)`, `μ = param > 0` (the "
                                "ε1-modification; the norm is as PAPER_NOTES reads Table 1).")
-
-    def update(self, e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-               param: Any) -> Any:
-        """``-Gamma (Phi e'PB + mu ||e'PB|| Theta)`` (:func:`oc_mod.symbolic.eps1_rate`).
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.SX
-            The loop's symbols (``param = mu``).
-
-        Returns
-        -------
-        casadi.SX
-        """
-        return eps1_rate(e, Phi, Theta, Gamma, P, B, Am, param)
-
-    @staticmethod
-    def as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-                   param: Any) -> Any:
-        """Table 1's eps1 row as PAPER_NOTES reads it.
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.DM
-            The loop's values.
-
-        Returns
-        -------
-        casadi.DM
-        """
-        return -Gamma @ Phi @ e.T @ P @ B - param * ca.norm_2(e.T @ P @ B) * Gamma @ Theta
+    row: ClassVar[Callable[..., Any] | None] = staticmethod(eps1_rate)
+    printed: ClassVar[Callable[..., Any] | None] = staticmethod(_as_printed)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -11,6 +12,12 @@ from oc_mod.laws.base import Law
 from oc_mod.symbolic import mrac_rate
 
 __all__ = ["MRAC"]
+
+
+def _as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
+                param: Any) -> Any:
+    # Table 1's row as printed, typed apart from the derivation (the checks compare them)
+    return -Gamma @ Phi @ e.T @ P @ B
 
 
 @dataclass(frozen=True)
@@ -35,34 +42,5 @@ class MRAC(Law):
     title: ClassVar[str] = "MRAC"
     equation: ClassVar[str] = ("`Θ_dot = -Γ Φ e' P B`: the gradient law (17) with `p = P e` "
                                "((11) at `ν = 0`).")
-
-    def update(self, e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-               param: Any) -> Any:
-        """``-Gamma Phi e' P B`` (:func:`oc_mod.symbolic.mrac_rate`).
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.SX
-            The loop's symbols.
-
-        Returns
-        -------
-        casadi.SX
-        """
-        return mrac_rate(e, Phi, Theta, Gamma, P, B, Am, param)
-
-    @staticmethod
-    def as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-                   param: Any) -> Any:
-        """Table 1's MRAC row as printed: ``-Gamma Phi e' P B``.
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.DM
-            The loop's values.
-
-        Returns
-        -------
-        casadi.DM
-        """
-        return -Gamma @ Phi @ e.T @ P @ B
+    row: ClassVar[Callable[..., Any] | None] = staticmethod(mrac_rate)
+    printed: ClassVar[Callable[..., Any] | None] = staticmethod(_as_printed)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -45,21 +46,8 @@ class OCM(Law):
     parameter_grid: ClassVar[str] = "0.1,0.2,...,1"
     equation: ClassVar[str] = ("`Θ_dot = -Γ (Φ e' P B - ν Φ Φ' Θ B' P A_m^-1 B)`, `ν = param > "
                                "0`: law (11).")
-
-    def update(self, e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-               param: Any) -> Any:
-        """Law (11) as derived (:func:`oc_mod.symbolic.ocm_rate`).
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.SX
-            The loop's symbols (``param = nu``).
-
-        Returns
-        -------
-        casadi.SX
-        """
-        return ocm_rate(e, Phi, Theta, Gamma, P, B, Am, param)
+    row: ClassVar[Callable[..., Any] | None] = staticmethod(ocm_rate)
+    printed: ClassVar[Callable[..., Any] | None] = staticmethod(paper.law_table1_ocm)
 
     def fast_limit(self) -> Law:
         """The OCM as ``Gamma -> inf`` at the same ``nu`` (eq. 41).
@@ -69,19 +57,3 @@ class OCM(Law):
         FastLimit
         """
         return FastLimit(self.nu)
-
-    @staticmethod
-    def as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-                   param: Any) -> Any:
-        """Table 1's optimal row as printed (:func:`oc_mod.symbolic.paper.law_table1_ocm`).
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.DM
-            The loop's values.
-
-        Returns
-        -------
-        casadi.DM
-        """
-        return paper.law_table1_ocm(e, Phi, Theta, Gamma, P, B, Am, param)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -11,6 +12,12 @@ from oc_mod.laws.base import Law
 from oc_mod.symbolic import sigma_rate
 
 __all__ = ["SigmaMod"]
+
+
+def _as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
+                param: Any) -> Any:
+    # Table 1's row as printed, typed apart from the derivation (the checks compare them)
+    return -Gamma @ Phi @ e.T @ P @ B - param * Gamma @ Theta
 
 
 @dataclass(frozen=True)
@@ -39,34 +46,5 @@ class SigmaMod(Law):
     label: ClassVar[str] = "sigma-mod."
     parameter_meaning: ClassVar[str] = "sigma-modification sigma"
     equation: ClassVar[str] = "`Θ_dot = -Γ (Φ e' P B + σ Θ)`, `σ = param > 0`."
-
-    def update(self, e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-               param: Any) -> Any:
-        """``-Gamma (Phi e'PB + sigma Theta)`` (:func:`oc_mod.symbolic.sigma_rate`).
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.SX
-            The loop's symbols (``param = sigma``).
-
-        Returns
-        -------
-        casadi.SX
-        """
-        return sigma_rate(e, Phi, Theta, Gamma, P, B, Am, param)
-
-    @staticmethod
-    def as_printed(e: Any, Phi: Any, Theta: Any, Gamma: Any, P: Any, B: Any, Am: Any,
-                   param: Any) -> Any:
-        """Table 1's sigma row as printed.
-
-        Parameters
-        ----------
-        e, Phi, Theta, Gamma, P, B, Am, param : casadi.DM
-            The loop's values.
-
-        Returns
-        -------
-        casadi.DM
-        """
-        return -Gamma @ Phi @ e.T @ P @ B - param * Gamma @ Theta
+    row: ClassVar[Callable[..., Any] | None] = staticmethod(sigma_rate)
+    printed: ClassVar[Callable[..., Any] | None] = staticmethod(_as_printed)

@@ -131,13 +131,13 @@ def _law11(i: Instance) -> Pair:
 
 
 #: The laws the paper prints a row of Table 1 for, each checked against its printed form.
-TABLE1 = tuple(c() for c in LAWS.values() if c.adapts and c.as_printed is not Law.as_printed)
+TABLE1 = tuple(c() for c in LAWS.values() if c.adapts and c.printed is not None)
 
 
 def _table1(law: Law) -> Callable[[Instance], Pair]:
     def ev(i: Instance) -> Pair:
         return law_function(law, i.n, i.m, i.p)(*_law_args(i)), \
-            law.as_printed(*map(dm, _law_args(i)))
+            law.printed(*map(dm, _law_args(i)))  # type: ignore[misc]
     return ev
 
 
