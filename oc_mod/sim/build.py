@@ -16,14 +16,13 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_run_memory
 from oc_mod.loops.functions import (
-    WEIGHT_STEPS,
     c_name,
     loop_functions,
     weight_step_of,
 )
 from oc_mod.memo import loop_memo
+from oc_mod.numerics import Numerics
 from oc_mod.sim.integrate import (
-    METHODS,
     STABILITY_LIMIT,
     Horizon,
     Stepper,
@@ -69,9 +68,8 @@ def build_loop(loop: AdaptiveLoop, law: Law | None, dt: float, n_steps: int, *, 
         With the stepper's ``fns`` (:class:`LoopFunctions`).
     """
     law = as_law(law)
-    if method not in METHODS:
-        raise OcModInputError("method", f"must be one of {', '.join(METHODS)}, got {method!r}")
-    dt = check_positive("dt", dt)
+    # one set of checks: Numerics' for the step, the method and the weight step
+    dt = Numerics(dt=dt, method=method, weight_step=weight_step).step(dt)  # type: ignore[arg-type]
     if loop.actuators is not None and loop.actuators.dynamic:
         lam = max(loop.actuators.bandwidth or (0.0,))  # dynamic: it has one
         if lam * dt > STABILITY_LIMIT[method]:
@@ -81,9 +79,6 @@ def build_loop(loop: AdaptiveLoop, law: Law | None, dt: float, n_steps: int, *, 
     if n_steps < 1:
         raise OcModInputError("tf", "must cover at least one step")
     delay = check_positive("delay", delay, allow_zero=True)
-    if weight_step not in WEIGHT_STEPS:
-        raise OcModInputError("weight_step", f"must be one of {', '.join(WEIGHT_STEPS)}, got "
-                              f"{weight_step!r}")
     stepper = loop_stepper(loop, law, method=method, extended=extended,
                            weight_step=weight_step)
     n_buffer = buffer_size(delay, dt)
