@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import oc_mod
 from oc_mod import OcModInputError
 from oc_mod.app.cli import main
 from oc_mod.app.report import MARKER, output_folder
@@ -330,3 +331,17 @@ def test_a_report_with_a_linked_entry_is_refused_whole(tmp_path):
     assert (out / "analysis.json").read_text() == "old"  # nothing replaced
     assert sorted(p.name for p in user.iterdir()) == ["keep.md"]
     assert not list(tmp_path.glob(".rep.partial-*"))
+
+
+def test_a_generated_controller_is_replaced_and_a_users_file_is_not(tmp_path):
+    from oc_mod.codegen.embed import CONTROLLER_FILES
+
+    out = tmp_path / "cg"
+    files = oc_mod.write_controller(oc_mod.scalar_loop(), oc_mod.OCM(), out)
+    assert sorted(f.name for f in files) == sorted(CONTROLLER_FILES)
+    again = oc_mod.write_controller(oc_mod.scalar_loop(), oc_mod.MRAC(), out)  # no force
+    assert "law mrac" in (out / "oc_mod_params.h").read_text() and len(again) == 7
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(oc_mod.OcModInputError, match="not an empty folder"):
+        oc_mod.write_controller(oc_mod.scalar_loop(), oc_mod.OCM(), out)
+    assert (out / "notes.txt").read_text() == "mine"
