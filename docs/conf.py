@@ -64,6 +64,26 @@ html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2,
                       "secondary_sidebar_items": ["page-toc"],
                       # the page titles are long: three in the header, the rest under "More"
                       "header_links_before_dropdown": 3}
-# the pages are one level deep: a left sidebar would only say "Section Navigation"
-html_sidebars = {"**": []}
+# the left sidebar: the section's pages (getting started, user guide, results, examples)
+html_sidebars = {"**": ["sidebar-nav-bs"]}
 html_static_path: list[str] = []
+
+
+def _root_index(app: object, exception: Exception | None) -> None:
+    """An ``index.html`` at the build's root that opens the front page (the source folder
+    is the repository, so Sphinx writes the front page to ``docs/index.html``)."""
+    import pathlib
+
+    if exception is None and getattr(app, "builder", None) is not None \
+            and app.builder.format == "html":  # type: ignore[attr-defined]
+        out = pathlib.Path(app.outdir)  # type: ignore[attr-defined]
+        (out / "index.html").write_text(
+            '<!DOCTYPE html><html><head><meta charset="utf-8">'
+            '<meta http-equiv="refresh" content="0; url=docs/index.html">'
+            '<title>oc_mod</title></head><body><a href="docs/index.html">oc_mod</a>'
+            "</body></html>\n", encoding="utf-8")
+
+
+def setup(app: object) -> None:
+    """Connect the root index to the end of the build."""
+    app.connect("build-finished", _root_index)  # type: ignore[attr-defined]
