@@ -114,3 +114,18 @@ def test_notebook_tables_and_figures_render_as_a_reader_sees_them(site):
 
 def test_the_site_uses_the_scientific_python_theme(site):
     assert "pydata-sphinx-theme" in (site / "docs" / "index.html").read_text()
+
+
+def test_the_site_has_a_path_in(site):
+    # an index.html at the build's root opens the front page
+    root = (site / "index.html").read_text()
+    assert 'url=docs/index.html' in root and (site / "docs" / "index.html").exists()
+    index = (site / "docs" / "index.html").read_text()
+    for section in ("Getting started", "User guide", "The paper", "Examples", "Derivations",
+                    "Reference"):
+        assert section in index, section
+    start = (site / "docs" / "getting_started.html").read_text()
+    assert "A first loop in ten lines" in start and "reproduce" in start
+    # a left sidebar lists the section's pages
+    page = (site / "docs" / "robustness.html").read_text()
+    assert "bd-sidebar-primary" in page and "your_own_law.html" in page
