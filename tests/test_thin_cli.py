@@ -64,3 +64,22 @@ def test_the_defaults_the_help_states_are_the_librarys():
     assert oc_mod.Numerics().weight_step == "exact"
     assert _default(oc_mod.gain_limit, "criterion") is None  # None: "stability"
     assert oc_mod.analysis.gain_criterion.GainCriterion().kind == "stability"
+
+
+def test_a_margin_curve_prints_one_line_per_value(capsys):
+    from oc_mod.app.cli import main
+
+    assert main(["tdm", "--loop", "scalar", "--gamma", "100", "--nu", "0.3,0.6,1",
+                 "--resolution", "0.01"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 4 and lines[0].split()[:4] == ["loop", "law", "gamma", "nu"]
+    assert all(len(line) <= 100 for line in lines)
+
+
+def test_the_help_says_each_option_as_it_is():
+    tdm = _subparsers()["tdm"]
+    helps = {a.option_strings[0]: a.help for a in tdm._actions if a.option_strings}
+    assert "(OCM:" not in helps["--mu"] and "default 0.1" in helps["--mu"]
+    assert "default 0.1,0.2,...,1" in helps["--nu"]  # the OCM's grid, Fig. 16's
+    assert "--method" not in helps["--weight-step"]  # tdm has no --method
+    assert "one file" in helps["--plot"] and "a folder" in _help("simulate", "--plot")

@@ -18,6 +18,7 @@ from oc_mod.app.vocabulary import (
     GAIN_DEFAULTS,
     GRID_NOTE,
     LAW_CHOICES,
+    PARAMETER_DEFAULTS,
     PARAMETER_FLAGS,
     add_option,
 )
@@ -67,18 +68,18 @@ def _loop_args(sp: argparse.ArgumentParser, scalar: bool = True) -> None:
 
 
 def _law_args(sp: argparse.ArgumentParser, *, grid: bool,
-              gamma: str = GAIN_DEFAULTS,
-              parameter_default: str = "0.1") -> None:
-    """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma)."""
+              gamma: str = GAIN_DEFAULTS) -> None:
+    """--law, --gamma and the law's parameter by its own name (--nu, --mu, --sigma), each
+    default the registry's law's."""
     add_option(sp, "--law", f"{', '.join(LAW_CHOICES)}, or FILE.py:NAME (a subclass of "
                f"oc_mod.Law in that file); default {DEFAULT_LAW}", default=DEFAULT_LAW)
     kind = {} if grid else {"type": _number}
     note = f"; {GRID_NOTE}" if grid else ""
     add_option(sp, "--gamma", f"default {gamma}{note}", default=None, **kind)
     for flag in PARAMETER_FLAGS:
-        add_option(sp, flag, f"default {parameter_default}{note}", default=None, **kind)
-    add_option(sp, "--param", f"the parameter of a law from a file (--law FILE.py:NAME){note}",
-               default=None, **kind)
+        one, many = PARAMETER_DEFAULTS[flag]
+        add_option(sp, flag, f"default {many if grid else one}{note}", default=None, **kind)
+    add_option(sp, "--param", f"with --law FILE.py:NAME{note}", default=None, **kind)
 
 
 def _workers(sp: argparse.ArgumentParser, detail: str) -> None:
@@ -94,8 +95,9 @@ def _outputs(sp: argparse.ArgumentParser, out: str, force: str, json: str, **out
 
 
 def _weight_step_arg(sp: argparse.ArgumentParser) -> None:
+    by = "--method" if any("--method" in a.option_strings for a in sp._actions) else "RK4"
     add_option(sp, "--weight-step", "exact: in closed form (stable at any gain; default); "
-               "coupled: integrated with the plant by --method")
+               f"coupled: integrated with the plant by {by}")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -129,7 +131,8 @@ def _parser() -> argparse.ArgumentParser:
                "when a C compiler is present", choices=["auto", "vm", "compiled"], default=None)
     add_option(s, "--x0", "the loop's")
     add_option(s, "--out", "the result as FILE.npz", metavar="FILE.npz")
-    add_option(s, "--plot", "the Figs. 5-15 analogues as PNG in DIR", metavar="DIR")
+    add_option(s, "--plot", "a folder: the Figs. 5-15 analogues, one PNG each, in DIR",
+               metavar="DIR")
     add_option(s, "--force", "--out / write into --plot", action="store_true")
     add_option(s, "--json", "a list of one object", action="store_true")
     _weight_step_arg(s)
@@ -159,7 +162,7 @@ def _parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tdm", help="time-delay margins by simulation (Fig. 16) or linear "
                        "theory, of any loop")
     _loop_args(t)
-    _law_args(t, grid=True, gamma="60", parameter_default="0.1 (OCM: 0.1,0.2,...,1)")
+    _law_args(t, grid=True, gamma="60")
     add_option(t, "--linear", "OCM only", action="store_true")
     add_option(t, "--dt", "the loop's margin scenario: GTM 0.005, benchmarks 0.001",
                type=_number, default=None)
@@ -168,7 +171,7 @@ def _parser() -> argparse.ArgumentParser:
     _workers(t, "here processes, threads under --lockstep")
     add_option(t, "--scheduler", "one margin a task")
     add_option(t, "--lockstep", "same margins, several times faster", action="store_true")
-    add_option(t, "--plot", "the curve as FILE.png", metavar="FILE.png")
+    add_option(t, "--plot", "one file: the curve as FILE.png", metavar="FILE.png")
     _outputs(t, "STEM.csv and STEM.json", "the --out and --plot files", "one object per value")
     _weight_step_arg(t)
     t.set_defaults(func="_cmd_tdm")
@@ -232,7 +235,7 @@ def _parser() -> argparse.ArgumentParser:
     _loop_args(o)
     add_option(o, "--rho", f"{GRID_NOTE}; default 1e-6,1e-5,...,1,10", default=None)
     add_option(o, "--tf", "default: the loop's, at most 10 s", type=_number, default=None)
-    add_option(o, "--plot", "the front as FILE.png", metavar="FILE.png")
+    add_option(o, "--plot", "one file: the front as FILE.png", metavar="FILE.png")
     add_option(o, "--force", "overwrite --plot", action="store_true")
     add_option(o, "--json", "one object: front, laws", action="store_true")
     o.set_defaults(func="_cmd_optimal")

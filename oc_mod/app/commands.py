@@ -295,9 +295,10 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:
+        # the long text last, where the table wraps it (one line per value, not a block)
         print_rows(rows, [k for k in ("loop", "law", "gamma", *PARAMETER_NAMES, "status",
-                                       "tdm_s", "upper_s", "verdict_at_upper", "limited_by",
-                                       "method")
+                                       "tdm_s", "upper_s", "limited_by", "method",
+                                       "verdict_at_upper")
                            if any(k in r for r in rows)])
         built = sorted({r["scenario"] for r in rows if str(r.get("scenario", "")).startswith(
             "built")})

@@ -28,6 +28,7 @@ __all__ = [
     "GAIN_DEFAULTS",
     "LAW_CHOICES",
     "OPTIONS",
+    "PARAMETER_DEFAULTS",
     "PARAMETER_FLAGS",
     "Option",
     "add_option",
@@ -44,6 +45,10 @@ ADAPTING = tuple(n for n in CONTROLLERS if LAWS[n].adapts)
 #: paper's own law's first).
 PARAMETER_FLAGS = tuple(dict.fromkeys(f"--{c.parameter_name}" for c in reversed(LAWS.values())
                                       if c.parameter_name and not c.is_limit))
+#: Each parameter option's default, one value and a grid, from the law that names it.
+PARAMETER_DEFAULTS = {f"--{c.parameter_name}": (f"{getattr(c(), str(c.parameter_name)):g}",
+                                                c.parameter_grid)
+                      for c in LAWS.values() if c.parameter_name and not c.is_limit}
 #: Each law's default gain, as the help says it.
 GAIN_DEFAULTS = "Section IV's: " + ", ".join(f"{LAWS[n]().gain:g} {n}" for n in ADAPTING)
 
@@ -69,7 +74,7 @@ def law_name(text: str) -> str:
                                          f"got {text[:80]!r}")
     return name
 
-GRID_NOTE = "a grid: 0.1,0.5 or 0.1,0.2,...,1"
+GRID_NOTE = "one value, or a grid: v1,v2,... or first,second,...,last (evenly spaced)"
 
 
 @dataclass(frozen=True)
@@ -138,7 +143,7 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
            "ADDRESS by default): the work goes to its workers, the results equal a local run",
            None, {"metavar": "ADDRESS"}),
     Option("--out", "where to write"),
-    Option("--plot", "write figures"),
+    Option("--plot", "draw figures"),
     Option("--check", "regenerate into a temporary folder and compare"),
     Option("--force", "overwrite or write into outputs oc-mod did not make"),
     Option("--json", "print JSON for machines (tables are for people)"),
