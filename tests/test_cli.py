@@ -138,6 +138,7 @@ def test_simulate_json_save_and_plot(tmp_path, capsys):
     assert rows[0]["law"] == "ocm" and rows[0]["gamma"] == 2580.0 and rows[0]["nu"] == 0.1
     assert "k" not in rows[0]
     assert out.exists() and len(list((tmp_path / "figs").glob("fig*.png"))) == 11
+    assert (tmp_path / "figs" / "weights.png").is_file()  # the weights' norm (105 of them)
     assert main(["simulate", "--tf", "1", "--out", str(out)]) == 2  # exists: not overwritten
     assert "--force" in capsys.readouterr().err
 

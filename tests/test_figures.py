@@ -46,7 +46,7 @@ def test_every_gtm_figure_renders_labelled(gtm_runs, tmp_path):
         _check_labelled(fig, tmp_path / f"{stem}.png")
         stems.append(stem)
         plt.close(fig)
-    assert stems == [f[0] for f in FIGURES]
+    assert stems == [f[0] for f in FIGURES] + ["weights"]  # the paper's, then the weights
 
 
 def test_fig13_marks_the_aileron_stops(gtm_runs):
@@ -115,3 +115,17 @@ def test_fig16_shows_mrac_and_linear_theory(tmp_path):
     assert mrac[0]["status"] == "margin"
     assert list(marker.get_xdata()) == [0.0] and marker.get_ydata()[0] == mrac[0]["tdm_s"]
     plt.close(fig)
+
+
+def test_the_weights_are_drawn_one_by_one_where_few_and_typeset():
+    import oc_mod
+    from oc_mod.app.plotting import plot_weights
+
+    res = oc_mod.simulate(oc_mod.rohrs_loop(), oc_mod.MRAC(1.0), tf=5.0, extended=True,
+                          numerics=oc_mod.Numerics(weight_step="coupled"))
+    ax = plot_weights([res]).axes[0]
+    assert len(ax.lines) == 2  # k_y and k_r: Rohrs' two gains
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), res.generic("Theta")[:, 0])
+    assert "$\\Gamma$ = 1" in ax.lines[0].get_label() and "$\\Theta_{1}$" in ax.lines[0].get_label()
+    norm = plot_weights([oc_mod.simulate(oc_mod.rohrs_loop(), oc_mod.MRAC(1.0), tf=1.0)])
+    assert len(norm.axes[0].lines) == 1 and "$\\|\\Theta\\|_F$" in norm.axes[0].get_ylabel()

@@ -160,8 +160,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         refuse_overwrite(args, out_path)
     if args.plot:
         check_output_dir(args.plot, force=args.force, parameter="plot")
+    # --plot draws the weights one by one: the run records them (extended)
     res = simulate(_loop(args), law, tf=args.tf, delay=args.delay, numerics=_numerics(args),
-                   x0=_x0(args.x0))
+                   x0=_x0(args.x0), extended=bool(args.plot))
     if out_path is not None:
         res.save(out_path, overwrite=True)
     plot_dir = None

@@ -53,14 +53,23 @@ FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
 )
 
 
+#: Parameter names typeset as Greek letters (matplotlib's mathtext).
+_GREEK = {"alpha", "beta", "gamma", "delta", "epsilon", "eta", "theta", "kappa", "lambda", "mu",
+          "nu", "xi", "rho", "sigma", "tau", "phi", "chi", "psi", "omega"}
+
+
+def _symbol(name: str) -> str:
+    return f"$\\{name}$" if name in _GREEK else name
+
+
 def _label(r: SimulationResult) -> str:
     law = r.law
     name = law.label
     if not law.adapts and law.parameter_name is None:
         return name
     extra = law.parameter_name
-    gain = f", Gamma = {law.gain:g}" if law.adapts else ""
-    return f"{name}{gain}" + (f", {extra} = {law.parameter:g}" if extra else "")
+    gain = f", $\\Gamma$ = {law.gain:g}" if law.adapts else ""
+    return f"{name}{gain}" + (f", {_symbol(extra)} = {law.parameter:g}" if extra else "")
 
 
 def unit_of(res: SimulationResult, signal: str) -> str:
@@ -231,6 +240,8 @@ def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, F
     for stem, fig_no, title, sig, ref in figures:
         full = f"{title} ({fig_no} analogue)" if fig_no else title
         yield stem, plot_figure(results, sig, full, ref, quantity=title)
+    if any(r.law.adapts for r in results):  # the weights: what an adaptive loop does
+        yield "weights", plot_weights(results)
     loop = results[0].loop
     act = loop.actuators if loop is not None else None
     # a loop's actuator rates beside its inputs (the GTM's report keeps the paper's figures)
@@ -238,6 +249,45 @@ def render_figures(results: Sequence[SimulationResult]) -> Iterator[tuple[str, F
             and not act.ideal:
         for j, name in enumerate(loop.input_names):
             yield f"rate_{name}", plot_rate(results, j)
+
+
+#: Most weights drawn one by one; beyond, their norm alone.
+MAX_WEIGHT_LINES = 12
+
+
+def plot_weights(results: Sequence[SimulationResult]) -> Figure:
+    """The adapted weights over time: each entry of ``Theta`` where the run recorded them
+    (``extended``) and there are at most :data:`MAX_WEIGHT_LINES`, else their Frobenius
+    norm (Rohrs' bursting is seen here first).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs of one loop.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = _pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
+    each = all("Theta" in r.signals and r.generic("Theta").shape[1] <= MAX_WEIGHT_LINES
+               for r in results if r.law.adapts)
+    for r in (r for r in results if r.law.adapts):
+        tag = _label(r) + ("" if r.stable else " (diverged)")
+        if each:
+            th = r.generic("Theta")
+            for k in range(th.shape[1]):
+                ax.plot(r.t, th[:, k], lw=1.1, label=f"{tag}: $\\Theta_{{{k + 1}}}$"
+                        if th.shape[1] > 1 else tag)
+        else:
+            ax.plot(r.t, r.generic("theta_norm"), lw=1.1, label=tag)
+    ax.set_xlabel("time (s)")
+    unit = " (u per unit of $\\Phi$)"  # Theta' Phi is the adaptive command (9)
+    ax.set_ylabel(("weights $\\Theta$" if each else "$\\|\\Theta\\|_F$") + unit)
+    ax.set_title("Adapted weights" if each else "Norm of the adapted weights")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
 
 
 def plot_rate(results: Sequence[SimulationResult], j: int) -> Figure:
