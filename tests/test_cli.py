@@ -1,6 +1,7 @@
 """The command line: analyze --json, derive --check, reproduce."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -109,6 +110,12 @@ def test_reproduce_writes_report_and_respects_user_folders(tmp_path, capsys):
     stages = prov["stages_s"].values()
     assert max(stages) <= prov["total_s"] <= sum(stages) + 1.0
     assert "## Provenance" in text and f"CasADi {casadi.__version__}" in text
+    # the report shows itself: every figure embedded by a relative link that exists, and
+    # it says why its stage times add up to more than the total
+    links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", text)
+    pngs = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.png"))
+    assert sorted(links) == pngs and len(pngs) >= 12
+    assert "docs/" not in text and "stage times add up to more than the total" in text
     # its own folder may be rewritten; a user's is not
     from oc_mod.app.report import prepare_output_dir
 

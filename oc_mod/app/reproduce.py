@@ -181,7 +181,7 @@ def run_robustness(out: Path, *, executor: Executor | str = "process",
              f"Theorem checks: {len(thm)} rows, {sum(bool(r['holds']) for r in judged)} hold, "
              f"{sum(r['holds'] is False for r in judged)} violated, "
              f"{len(thm) - len(judged)} without a verdict (no bound derived, or its premise "
-             "fails; docs/theorems.md).", ""]
+             "fails: the rows of robustness/theorems.json say which and why).", ""]
     return lines
 
 
@@ -264,7 +264,7 @@ def reproduce(out: str | Path = "oc_mod_report", *, force: bool = False,
         # time, not their sum
         record = {**started, "stages_s": timer.times, "total_s": time.perf_counter() - t_start}
         (out / "provenance.json").write_text(jsonout.dumps(record, indent=2))
-        lines += _provenance_lines(record)
+        lines += _figure_lines(out) + _provenance_lines(record)
         text = "\n".join(lines)
         (out / "README.md").write_text(text + "\n")
     return ReproduceSummary(ok=not n_failed, out=final,
@@ -346,6 +346,15 @@ def _prewarmed() -> Iterator[subprocess.Popen]:
 STAGES = 6
 
 
+def _figure_lines(out: Path) -> list[str]:
+    """The report's figures, embedded by relative links (the folder shows itself)."""
+    lines = ["## Figures", ""]
+    for png in sorted(out.rglob("*.png")):
+        rel = png.relative_to(out).as_posix()
+        lines += [f"![{png.stem.replace('_', ' ')}]({rel})", ""]
+    return lines if len(lines) > 2 else []
+
+
 def _provenance_lines(record: dict) -> list[str]:
     commit = record["git_commit"] or "none (not a checkout)"
     lines = ["## Provenance (provenance.json)", "",
@@ -355,4 +364,6 @@ def _provenance_lines(record: dict) -> list[str]:
              f"compiler {record['compiler'] or 'none (CasADi virtual machine)'}; "
              f"{record['platform']}.", "", "| stage | wall time (s) |", "|---|---|"]
     lines += [f"| {name} | {t:.1f} |" for name, t in record["stages_s"].items()]
-    return [*lines, f"| total | {record['total_s']:.1f} |", ""]
+    return [*lines, f"| total (wall time) | {record['total_s']:.1f} |", "",
+            "The stages overlap: the derivation runs in a process of its own beside the others, "
+            "so the stage times add up to more than the total, which is the wall time.", ""]
