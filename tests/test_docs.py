@@ -129,3 +129,17 @@ def test_the_site_has_a_path_in(site):
     # a left sidebar lists the section's pages
     page = (site / "docs" / "robustness.html").read_text()
     assert "bd-sidebar-primary" in page and "your_own_law.html" in page
+
+
+def test_no_table_cell_shows_a_code_mark(site):
+    # a `|` inside inline code split the theorems table's cells and left stray backticks:
+    # every cell of every table on the site renders its code
+    bad = []
+    for page in sorted(site.rglob("*.html")):
+        if "_modules" in page.parts or page.name in ("genindex.html", "search.html"):
+            continue
+        for cell in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", page.read_text(), re.S):
+            text = re.sub(r"<[^>]+>", "", cell)
+            if "`" in text:
+                bad.append(f"{page.relative_to(site)}: {text.strip()[:80]}")
+    assert not bad, "\n".join(bad[:20])
