@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # what the names below are, for type checkers and readers
     from oc_mod.analysis import (
         FastAdaptationAnalysis,
         LoopProbe,
+        TheoremTask,
         adjoint_along_run,
         analyze,
         fast_limit_curve,
@@ -75,6 +76,7 @@ __all__ = [
     "Robustness",
     "SigmaMod",
     "SimulationResult",
+    "TheoremTask",
     "Truth",
     "__version__",
     "adjoint_along_run",
@@ -120,6 +122,7 @@ _WHERE = {
     "is_spr": "oc_mod.analysis",
     "optimal_adaptation": "oc_mod.analysis",
     "tdm_curve": "oc_mod.analysis",
+    "TheoremTask": "oc_mod.analysis",
     "theorem_grid": "oc_mod.analysis",
     "theorem_rows": "oc_mod.analysis",
     "delay_margin": "oc_mod.analysis.delay_margin",

@@ -14,10 +14,10 @@ from oc_mod.analysis.lti import (
     scalar_delay_margin,
 )
 from oc_mod.analysis.optimal_adaptation import OptimalAdaptation, optimal_adaptation
-from oc_mod.analysis.theorems import theorem_grid, theorem_rows
+from oc_mod.analysis.theorems import TheoremTask, theorem_grid, theorem_rows
 
 __all__ = ["AdjointCheck", "FastAdaptationAnalysis", "FiniteSweep", "GainLimit", "LoopProbe",
-           "OptimalAdaptation", "TDMResult", "adjoint_along_run", "analyze",
+           "OptimalAdaptation", "TDMResult", "TheoremTask", "adjoint_along_run", "analyze",
            "fast_limit_curve", "fast_limit_margin", "finite_horizon_sweep", "gain_limit", "is_spr",
            "lti_delay_margin", "optimal_adaptation", "scalar_delay_margin", "tdm_curve",
            "theorem_grid", "theorem_rows"]

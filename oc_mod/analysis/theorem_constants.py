@@ -14,9 +14,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.symbolic import derive_theorem1
 from oc_mod.symbolic.bounds import derive_bounds, structural_constants
 
 if TYPE_CHECKING:  # the loop type, for signatures only
@@ -24,8 +26,14 @@ if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
     from oc_mod.sim.result import SimulationResult
 
-__all__ = ["known_theta_star", "loop_constants", "measured_constants", "moving_average",
-           "spectrum_note"]
+__all__ = [
+    "known_theta_star",
+    "loop_constants",
+    "measured_constants",
+    "moving_average",
+    "spectrum_note",
+    "vdot_at",
+]
 
 
 def known_theta_star(loop: AdaptiveLoop) -> np.ndarray:
@@ -177,3 +185,38 @@ def spectrum_note(res: SimulationResult, loop: AdaptiveLoop, filters: LimitFilte
             f"treats Theta~' Phi as low-pass filtered, and it is not; {100 * new:.0f} % of its "
             "power lies at frequencies Theta*' Phi + eps does not carry (below 1e-4 of its peak "
             "power)")
+
+
+def vdot_at(problem: AdaptiveLoop, res: SimulationResult, gamma: float, nu: float,
+             idx: np.ndarray) -> np.ndarray:
+    """CasADi's ``V_dot`` (Theorem 1) at the samples ``idx`` of the run.
+
+    Parameters
+    ----------
+    problem : AdaptiveLoop
+        A loop with a known ``Theta*``.
+    res : SimulationResult
+        Its run, extended (``e``, ``Theta``, ``Phi``, ``eps`` recorded).
+    gamma, nu : float
+        The OCM's gain and weight.
+    idx : numpy.ndarray
+        Sample indices.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    rm = problem.reference
+    n, m, p = rm.n, problem.m, problem.p
+    N = int(idx.size)
+    if N == 0:
+        return np.zeros(0)
+    f = derive_theorem1(n, m, p).Vdot
+    Theta = res.generic("Theta").T[:, idx].reshape(m, p, N, order="F")
+    theta_star = known_theta_star(problem)
+    Theta_t = Theta - theta_star[:, :, None]
+    out = f.map(N)(res.generic("e").T[:, idx],
+                   np.concatenate([Theta_t[:, :, k] for k in range(N)], axis=1),
+                   np.tile(theta_star, (1, N)), res.generic("Phi").T[:, idx],
+                   res.generic("eps").T[:, idx], rm.Am, rm.B, rm.P, nu, gamma * np.eye(m))
+    return np.asarray(ca.DM(out)).ravel()

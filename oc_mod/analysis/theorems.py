@@ -62,7 +62,6 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 
 from oc_mod.analysis.fast_limit_loop import limit_filters
@@ -74,6 +73,7 @@ from oc_mod.analysis.theorem_constants import (
     loop_constants,
     measured_constants,
     spectrum_note,
+    vdot_at,
 )
 from oc_mod.analysis.theorem_row import TheoremRow
 from oc_mod.errors import OcModInputError
@@ -84,35 +84,14 @@ from oc_mod.numerics import Backend, Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.plan import default_backend
 from oc_mod.sim.run import simulate
-from oc_mod.symbolic import derive_theorem1
 from oc_mod.symbolic.bounds import Bounds, derive_bounds
 from oc_mod.symbolic.theorem3 import derive_theorem3
 
 if TYPE_CHECKING:  # types for signatures only
-    from oc_mod.sim.result import SimulationResult
+    pass
 
 __all__ = ["TheoremRow", "TheoremTask", "structural_rows", "theorem_grid",
            "theorem_rows"]
-
-
-
-def _vdot_at(problem: AdaptiveLoop, res: SimulationResult, gamma: float, nu: float,
-             idx: np.ndarray) -> np.ndarray:
-    """CasADi's ``V_dot`` (Theorem 1) at the samples ``idx`` of the run."""
-    rm = problem.reference
-    n, m, p = rm.n, problem.m, problem.p
-    N = int(idx.size)
-    if N == 0:
-        return np.zeros(0)
-    f = derive_theorem1(n, m, p).Vdot
-    Theta = res.generic("Theta").T[:, idx].reshape(m, p, N, order="F")
-    theta_star = known_theta_star(problem)
-    Theta_t = Theta - theta_star[:, :, None]
-    out = f.map(N)(res.generic("e").T[:, idx],
-                   np.concatenate([Theta_t[:, :, k] for k in range(N)], axis=1),
-                   np.tile(theta_star, (1, N)), res.generic("Phi").T[:, idx],
-                   res.generic("eps").T[:, idx], rm.Am, rm.B, rm.P, nu, gamma * np.eye(m))
-    return np.asarray(ca.DM(out)).ravel()
 
 
 @dataclass(frozen=True)
@@ -140,6 +119,15 @@ class TheoremTask:
         The step of the OCM equilibrium rows, in the loop's command units (one value, or
         one per command channel); by default each channel's peak over the loop's own
         command (:func:`oc_mod.analysis.loop_rows.command_scale`).
+
+    Examples
+    --------
+    >>> import oc_mod
+    >>> task = oc_mod.TheoremTask("scalar_linear", gamma=10.0, nu=0.5, tf=5.0)
+    >>> task.name, task.loop.name
+    ('scalar_linear', 'scalar')
+    >>> oc_mod.theorem_rows(task)[0].rows()[0]["problem"]
+    'scalar_linear'
     """
 
     problem: str | AdaptiveLoop
@@ -237,7 +225,7 @@ def _theorem_dicts(task: TheoremTask) -> list[dict[str, Any]]:
     w_norm = np.linalg.norm(res.generic("w_tilde"), axis=1)
     e_late, w_late = float(np.max(e_norm[late])), float(np.max(w_norm[late]))
     outside = np.flatnonzero(e_norm > c["e_W"])
-    vdot = _vdot_at(problem, res, task.gamma, task.nu, outside)
+    vdot = vdot_at(problem, res, task.gamma, task.nu, outside)
     fl_rows, lim = fast_limit_rows(task, problem, base)
     premise = "" if lim.stable else (
         f"premise fails: the fast-limit closed loop with Theta*' Phi(x) is not asymptotically "
