@@ -323,8 +323,14 @@ def tdm_curve(loop: AdaptiveLoop, law: Law, values: Sequence[float] | None = Non
     values : sequence of float, optional
         Values of the law's own parameter (``nu`` for OCM), one margin each; omitted (or
         a law without a parameter): the one margin of ``law`` as given.
-    numerics, resolution, tau_max, tf : optional
-        As for :func:`delay_margin`.
+    numerics : Numerics, optional
+        Step, method, weight step and backend, as for :func:`delay_margin`.
+    resolution : float, optional
+        Bisection resolution, s (None: :data:`RESOLUTION`).
+    tau_max : float, optional
+        Largest delay tried, s (None: :data:`TAU_MAX`).
+    tf : float, optional
+        Horizon of each run (the scenario's by default).
     executor : Executor, "process", "serial" or "lockstep", optional
         See :func:`oc_mod.analysis.sweep.run_sweep`. ``"lockstep"``: every value's search
         advanced together in this process, each round's runs one

@@ -134,8 +134,10 @@ def is_spr(P: np.ndarray, Q: np.ndarray) -> tuple[bool, float]:
 
     Parameters
     ----------
-    P, Q : numpy.ndarray
-        Symmetric positive-definite matrices of equal size.
+    P : numpy.ndarray
+        Symmetric positive definite, n x n (eq. 23's).
+    Q : numpy.ndarray
+        Symmetric positive definite, of ``P``'s size.
 
     Returns
     -------

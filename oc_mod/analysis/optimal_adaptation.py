@@ -256,8 +256,12 @@ def optimal_adaptation(loop: AdaptiveLoop,
         Horizon, s (the loop's, at most 10 s, by default).
     intervals : int, optional
         Shooting intervals (one RK4 step each).
-    mrac_gammas, ocm_gammas, nus : sequence of float, optional
-        The laws' grids.
+    mrac_gammas : sequence of float, optional
+        MRAC's gains, each simulated beside the optimum.
+    ocm_gammas : sequence of float, optional
+        The OCM's gains, each with every ``nus``.
+    nus : sequence of float, optional
+        The OCM's weights.
     max_iter : int, optional
         IPOPT's iteration limit.
     numerics : Numerics, optional

@@ -350,8 +350,10 @@ def theorem_grid(problems: Sequence[str | AdaptiveLoop] | None = None,
     problems : list of str or AdaptiveLoop, optional
         Names of :func:`oc_mod.models.theorem_loops.theorem_loops`, or loops (all of them by
         default).
-    gammas, nus : tuple of float, optional
-        The grid.
+    gammas : tuple of float, optional
+        The adaptive gains of the grid.
+    nus : tuple of float, optional
+        The OCM weights of the grid.
     executor : Executor, "process" or "serial", optional
         See :func:`oc_mod.analysis.sweep.run_sweep`.
     progress : bool, optional

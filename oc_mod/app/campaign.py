@@ -53,8 +53,14 @@ def campaign(loop: AdaptiveLoop, law: Law | None, *, gammas: Sequence[float] | N
         ``loop_delay_s`` and ``added_delay_s``; its ``delay`` is their sum).
     tf : float, optional
         Horizon, s (the loop's by default).
-    numerics, width, workers, progress : optional
-        As for :func:`oc_mod.simulate_batch`.
+    numerics : Numerics, optional
+        Step, method and weight step, as for :func:`oc_mod.simulate_batch`.
+    width : int, optional
+        Runs per lock-step group (a power of two).
+    workers : int, optional
+        Groups run at once (threads; all CPUs by default).
+    progress : bool, optional
+        A progress bar over the runs.
     executor : concurrent.futures.Executor, optional
         Where the batches run, one lock-step batch of ``width`` runs a task (a
         ``dask.distributed`` client's executor, a process pool); this process by default.

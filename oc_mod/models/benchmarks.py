@@ -173,8 +173,10 @@ def scalar_loop(a: float = 1.0, b: float = 1.0, theta_star: float = 0.5, am: flo
 
     Parameters
     ----------
-    a, b : float
-        Plant (``b != 0``).
+    a : float
+        The plant's own coefficient in ``x' = a x + b (u + theta* x)``.
+    b : float
+        Control effectiveness (``b != 0``).
     theta_star : float
         Ideal weight.
     am : float
@@ -262,8 +264,10 @@ def wing_rock_loop(*, omega: float = 2.0, zeta: float = 0.7, x0: Any = (1.2, 1.0
 
     Parameters
     ----------
-    omega, zeta : float
-        Reference natural frequency (rad/s) and damping.
+    omega : float
+        Reference natural frequency, rad/s.
+    zeta : float
+        Reference damping ratio.
     x0 : array_like, optional
         Initial ``[phi, p]`` (rad, rad/s).
     command : callable, optional

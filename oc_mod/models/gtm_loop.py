@@ -125,8 +125,10 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
         Trim condition.
     actuators : SurfaceActuators, optional
         Rates and absolute position limits.
-    omega, zeta : tuple of float
-        Reference-model natural frequencies (rad/s) and damping, roll/pitch/yaw.
+    omega : tuple of float
+        Reference-model natural frequencies, rad/s, roll/pitch/yaw.
+    zeta : tuple of float
+        Reference-model damping ratios, roll/pitch/yaw.
     q : float
         ``Q = q I`` in eq. (12).
     qbar_scaling : {"normalized", "raw", "none"}
@@ -137,8 +139,10 @@ def gtm_loop(*, truth: AircraftModel | None = None, design: AircraftModel | None
         Apply the actuator position limits.
     x0 : array_like, shape (9,), optional
         Initial ``[p q r dphi dalpha dbeta dV/V dh/h dtheta]``; trim by default.
-    tf, dt : float
-        Default horizon and step, s.
+    tf : float
+        Default horizon, s.
+    dt : float
+        Default step, s.
 
     Returns
     -------

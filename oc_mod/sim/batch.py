@@ -86,8 +86,10 @@ def simulate_batch(
         ``compiled``, lock-step compiled C (a compiler is required); ``vm``, one
         :func:`oc_mod.simulate` per run on CasADi's virtual machine; ``auto`` (the
         default), compiled when a C compiler is present, else ``vm`` with one warning.
-    x0, xm0 : array_like, optional
-        Initial plant and controller states, shared, or one row per run.
+    x0 : array_like, optional
+        Initial plant state, shared, or one row per run (the loop's by default).
+    xm0 : array_like, optional
+        Initial controller state, shared, or one row per run (the loop's by default).
     width : int, optional
         Runs per lock-step group (a power of two; 8 fills an AVX-512 register).
     workers : int, optional

@@ -166,8 +166,10 @@ def simulate(loop: AdaptiveLoop, law: Law | None = None, *,
     law : Law, optional
         The law and its gains (scalar ``Gamma``), e.g. ``OCM(gamma=2580, nu=0.1)``;
         ``None`` (or ``Baseline()``) for no adaptation.
-    tf, delay : float, optional
-        Horizon and input delay, s (the loop's by default).
+    tf : float, optional
+        Horizon, s (the loop's ``tf`` by default).
+    delay : float, optional
+        Input delay, s, the whole of it (the loop's own ``delay`` by default).
     numerics : Numerics, optional
         Step (the loop's by default), method (RK4), weight step (``exact``: the weights
         stepped in closed form with ``e`` and ``Phi`` held, split with the plant's step,
@@ -177,8 +179,10 @@ def simulate(loop: AdaptiveLoop, law: Law | None = None, *,
         per loop, law and method whatever the step, delay, gains and horizon,
         :mod:`oc_mod.sim.backends.batch`). The result's ``stiffness`` says how close the run
         came to the step's stability bound.
-    x0, xm0 : array_like, optional
-        Initial plant and controller states (the loop's by default).
+    x0 : array_like, optional
+        Initial plant state (the loop's by default).
+    xm0 : array_like, optional
+        Initial controller state: the reference model's (the loop's by default).
     extended : bool, optional
         Record ``e``, ``Phi``, ``Theta``, ``f``, ``eps`` and ``Theta~' Phi`` too.
     command : callable or tuple (T, U), optional
