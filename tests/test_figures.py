@@ -110,8 +110,9 @@ def test_fig16_shows_mrac_and_linear_theory(tmp_path):
     _check_labelled(fig, tmp_path / "fig16.png")
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any(t.startswith("linear theory") for t in labels)
-    assert any(t.startswith("mrac") for t in labels)
-    marker = next(ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("mrac"))
+    # the law named as every legend names it (its label), the gain typeset
+    assert any(t.startswith("MRAC, $\\Gamma$ = 10") for t in labels)
+    marker = next(ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("MRAC"))
     assert mrac[0]["status"] == "margin"
     assert list(marker.get_xdata()) == [0.0] and marker.get_ydata()[0] == mrac[0]["tdm_s"]
     plt.close(fig)

@@ -14,6 +14,7 @@ import numpy as np
 
 from oc_mod.analysis.optimal_adaptation import OptimalAdaptation
 from oc_mod.errors import OcModInputError
+from oc_mod.laws import LAWS
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.sim.result import SimulationResult
 
@@ -359,20 +360,21 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     for gamma, rs in gains.items():
         rs = sorted(rs, key=lambda r: r["nu"])
         line, = ax.plot([r["nu"] for r in rs], [margin(r) for r in rs], "o-",
-                        label=f"simulation, Gamma = {gamma:g}")
+                        label=f"simulation, $\\Gamma$ = {gamma:g}")
         # no margin claimed: the largest delay found stable, marked as a lower bound
         for status, mark in (("stable up to the cap", "^"), ("undecided", "x")):
             open_ = [r for r in rs if r.get("status") == status and r.get("lower_s")]
             if open_:
                 ax.plot([r["nu"] for r in open_], [r["lower_s"] for r in open_], mark,
-                        color=line.get_color(), label=f"Gamma = {gamma:g}: {status} "
+                        color=line.get_color(), label=f"$\\Gamma$ = {gamma:g}: {status} "
                         "(largest stable delay found)")
     if linear:
         ax.plot([r["nu"] for r in linear], [r["tdm_s"] for r in linear], "k--",
-                label="linear theory, Gamma -> inf")
+                label="linear theory, $\\Gamma \\to \\infty$")
     for r in points or ():
-        ax.plot([0.0], [margin(r)], "D", label=f"{r['law']}, Gamma = {r['gamma']:g}")
-    ax.set_xlabel("nu (-)")
+        label = LAWS[r["law"]].label if r["law"] in LAWS else r["law"]  # as the legends say
+        ax.plot([0.0], [margin(r)], "D", label=f"{label}, $\\Gamma$ = {r['gamma']:g}")
+    ax.set_xlabel("$\\nu$ (-)")
     ax.set_ylabel("time-delay margin (s)")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
@@ -404,12 +406,12 @@ def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: st
         kinds = {type(p.law): None for p in r.laws}  # each law of the grid, in its order
         for kind, marker in zip(kinds, ("s", "^", "D", "v", "o"), strict=False):
             pts = [p for p in r.laws if type(p.law) is kind]
-            grid = f" (Gamma, {kind.parameter_name} grid)" if kind.parameter_name \
-                else " (Gamma grid)"
+            grid = f" ($\\Gamma$, {_symbol(kind.parameter_name)} grid)" \
+                if kind.parameter_name else " ($\\Gamma$ grid)"
             ax.loglog([p.effort for p in pts], [p.J_e for p in pts], marker, ls="none",
-                      label=kind.name.upper() + grid)
-        ax.set_xlabel("adaptation effort  int Theta_dot' Theta_dot dt")
-        ax.set_ylabel("J_e = int e' Q e dt")
+                      label=kind.label + grid)
+        ax.set_xlabel("adaptation effort $\\int \\dot\\Theta^\\top \\dot\\Theta\\,dt$")
+        ax.set_ylabel("$J_e = \\int e^\\top Q\\, e\\,dt$")
         ax.set_title(f"{title}, {r.tf:g} s")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8, loc="lower left")  # the front falls to the right: empty there
