@@ -55,8 +55,8 @@ FIGURES: tuple[tuple[str, str, str, str, str | None], ...] = (
 
 
 #: Parameter names typeset as Greek letters (matplotlib's mathtext).
-_GREEK = {"alpha", "beta", "gamma", "delta", "epsilon", "eta", "theta", "kappa", "lambda", "mu",
-          "nu", "xi", "rho", "sigma", "tau", "phi", "chi", "psi", "omega"}
+_GREEK = set("alpha beta gamma delta epsilon eta theta kappa lambda mu nu xi rho sigma tau phi "
+             "chi psi omega".split())
 
 
 def _symbol(name: str) -> str:
@@ -275,16 +275,13 @@ def plot_weights(results: Sequence[SimulationResult]) -> Figure:
                for r in results if r.law.adapts)
     for r in (r for r in results if r.law.adapts):
         tag = _label(r) + ("" if r.stable else " (diverged)")
-        if each:
-            th = r.generic("Theta")
-            for k in range(th.shape[1]):
-                ax.plot(r.t, th[:, k], lw=1.1, label=f"{tag}: $\\Theta_{{{k + 1}}}$"
-                        if th.shape[1] > 1 else tag)
-        else:
-            ax.plot(r.t, r.generic("theta_norm"), lw=1.1, label=tag)
+        th = r.generic("Theta") if each else np.reshape(r.generic("theta_norm"), (-1, 1))
+        for k in range(th.shape[1]):
+            ax.plot(r.t, th[:, k], lw=1.1,
+                    label=f"{tag}: $\\Theta_{{{k + 1}}}$" if th.shape[1] > 1 else tag)
     ax.set_xlabel("time (s)")
-    unit = " (u per unit of $\\Phi$)"  # Theta' Phi is the adaptive command (9)
-    ax.set_ylabel(("weights $\\Theta$" if each else "$\\|\\Theta\\|_F$") + unit)
+    ax.set_ylabel(("weights $\\Theta$" if each else "$\\|\\Theta\\|_F$")  # Theta'Phi: u (9)
+                  + " (u per unit of $\\Phi$)")
     ax.set_title("Adapted weights" if each else "Norm of the adapted weights")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
