@@ -76,10 +76,9 @@ from oc_mod.analysis.theorem_constants import (
     vdot_at,
 )
 from oc_mod.analysis.theorem_row import TheoremRow
-from oc_mod.errors import OcModInputError
 from oc_mod.laws import OCM, FastLimit
 from oc_mod.loops.loop import AdaptiveLoop
-from oc_mod.models.theorem_loops import theorem_loops
+from oc_mod.models.theorem_loops import THEOREM_LOOP_NAMES, theorem_loop
 from oc_mod.numerics import Backend, Numerics, as_numerics
 from oc_mod.sim.backends.compiled import resolve_backend
 from oc_mod.sim.plan import default_backend
@@ -101,7 +100,7 @@ class TheoremTask:
     Parameters
     ----------
     problem : str or AdaptiveLoop
-        A name of :func:`oc_mod.models.theorem_loops.theorem_loops`, or a loop.
+        A name of :data:`oc_mod.models.theorem_loops.THEOREM_LOOP_NAMES`, or a loop.
     gamma : float
         Adaptive gain.
     nu : float
@@ -157,11 +156,7 @@ class TheoremTask:
         """The loop of the task."""
         if isinstance(self.problem, AdaptiveLoop):
             return self.problem
-        named = theorem_loops()
-        if self.problem not in named:
-            raise OcModInputError("problem", f"must be a loop or one of "
-                                  f"{', '.join(named)}, got {self.problem!r}")
-        return named[self.problem]
+        return theorem_loop(self.problem)
 
     @property
     def name(self) -> str:
@@ -348,7 +343,7 @@ def theorem_grid(problems: Sequence[str | AdaptiveLoop] | None = None,
     Parameters
     ----------
     problems : list of str or AdaptiveLoop, optional
-        Names of :func:`oc_mod.models.theorem_loops.theorem_loops`, or loops (all of them by
+        Names of :data:`oc_mod.models.theorem_loops.THEOREM_LOOP_NAMES`, or loops (all of them by
         default).
     gammas : tuple of float, optional
         The adaptive gains of the grid.
@@ -377,7 +372,7 @@ def theorem_grid(problems: Sequence[str | AdaptiveLoop] | None = None,
     >>> len(rows) > 0, "holds" in rows.columns()
     (True, True)
     """
-    names = list(problems or theorem_loops())
+    names = list(problems or THEOREM_LOOP_NAMES)
     # One sweep task per loop and step: its runs share compiled libraries (one per step,
     # law and horizon) and, within the loop, the Gamma-free fast-limit rows, which a task per
     # grid point would build again in every worker (the pool was twice as slow as one

@@ -31,7 +31,7 @@ from oc_mod.app.plotting import plot_tdm_curve, save_figures
 from oc_mod.app.report import check_output_dir, output_folder
 from oc_mod.app.reproduce import reproduce, run_comparison
 from oc_mod.app.tables import parse_grid, print_rows, write_table
-from oc_mod.app.vocabulary import PARAMETER_FLAGS
+from oc_mod.app.vocabulary import PARAMETER_NAMES
 from oc_mod.codegen import write_controller
 from oc_mod.codegen.fmu import fmu_variables, write_fmu
 from oc_mod.errors import OcModInputError, echo
@@ -44,9 +44,6 @@ from oc_mod.verify.doc_check import check_documents, is_derivation_document
 if TYPE_CHECKING:  # types for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
 
-
-#: The built-in laws' parameters, the columns a table shows after the gain.
-PARAMETER_NAMES = tuple(f[2:] for f in PARAMETER_FLAGS)
 
 
 def _given(**options: Any) -> dict[str, Any]:

@@ -7,16 +7,14 @@ import argparse
 from typing import Any
 
 from oc_mod.app.loopspec import load_law_class
+from oc_mod.app.vocabulary import PARAMETER_NAMES
 from oc_mod.errors import OcModInputError
-from oc_mod.laws import KINDS, LAWS, Law, law_from_name, law_parameter_of
+from oc_mod.laws import LAWS, Law, law_from_name, law_parameter_of
 from oc_mod.memo import cached
 from oc_mod.numerics import Numerics
 
 __all__ = ["is_law_file", "law_from_args", "law_named", "law_parameter", "numerics_of"]
 
-
-#: The built-in laws' parameter options (--nu, --mu, --sigma), from the registry.
-_PARAMETERS = tuple(dict.fromkeys(v for v in KINDS.values() if v))
 
 def is_law_file(name: str) -> bool:
     """Whether ``--law`` names a law in a file (``FILE.py:NAME``)."""
@@ -75,7 +73,7 @@ def law_parameter(args: argparse.Namespace) -> tuple[str | None, Any]:
         subcommand sweeps it (None: not given).
     """
     if is_law_file(args.law):  # a user's law: its parameter is --param
-        for other in _PARAMETERS:
+        for other in PARAMETER_NAMES:
             if getattr(args, other, None) is not None:
                 raise OcModInputError(other, f"does not apply to --law {args.law}: give its "
                                       "parameter as --param")
@@ -84,7 +82,7 @@ def law_parameter(args: argparse.Namespace) -> tuple[str | None, Any]:
         raise OcModInputError("param", f"is for a law from a file; --law {args.law} takes "
                               f"--{law_parameter_of(args.law) or 'gamma'}")
     pname = law_parameter_of(args.law)
-    for other in _PARAMETERS:
+    for other in PARAMETER_NAMES:
         if other != pname and getattr(args, other, None) is not None:
             raise OcModInputError(other, f"does not apply to --law {args.law}")
     if not LAWS[args.law].adapts and getattr(args, "gamma", None) is not None:

@@ -30,6 +30,7 @@ __all__ = [
     "OPTIONS",
     "PARAMETER_DEFAULTS",
     "PARAMETER_FLAGS",
+    "PARAMETER_NAMES",
     "Option",
     "add_option",
     "law_name",
@@ -41,10 +42,10 @@ __all__ = [
 LAW_CHOICES = CONTROLLERS
 #: The laws with weights (``gain-limit``'s choices).
 ADAPTING = tuple(n for n in CONTROLLERS if LAWS[n].adapts)
-#: The built-in laws' parameter options, each law's own name for its parameter (the
-#: paper's own law's first).
-PARAMETER_FLAGS = tuple(dict.fromkeys(f"--{c.parameter_name}" for c in reversed(LAWS.values())
-                                      if c.parameter_name and not c.is_limit))
+#: The built-in laws' parameters, each law's own name for its own (the paper's law's first,
+#: as the registry's meanings list them), and their options.
+PARAMETER_NAMES = tuple(k for k in PARAMETER_MEANING if k != "gamma")
+PARAMETER_FLAGS = tuple(f"--{k}" for k in PARAMETER_NAMES)
 #: Each parameter option's default, one value and a grid, from the law that names it.
 PARAMETER_DEFAULTS = {f"--{c.parameter_name}": (f"{getattr(c(), str(c.parameter_name)):g}",
                                                 c.parameter_grid)

@@ -219,12 +219,31 @@ def _stack_use(src: Path, header: str, wrapper: str, ctrl_header: Path) -> str:
     except CompilerNotFoundError:
         return "not measured (no C compiler when this was generated)"
     texts = (src.read_text(), header, wrapper, ctrl_header.read_text(), cc)
-    return _stack_of(hashlib.sha256("\0".join(texts).encode()).hexdigest(), cc, *texts[:4])
+    return _stack_of(_Sources(hashlib.sha256("\0".join(texts).encode()).hexdigest(), texts))
+
+
+class _Sources:
+    """The sources and compiler of a stack measurement, as a memo key: their SHA-256 (the
+    memo keeps the hash, not megabytes of generated C)."""
+
+    __slots__ = ("digest", "texts")
+
+    def __init__(self, digest: str, texts: tuple[str, ...]) -> None:
+        self.digest, self.texts = digest, texts
+
+    def __hash__(self) -> int:
+        return hash(self.digest)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Sources) and other.digest == self.digest
 
 
 @cached
-def _stack_of(key: str, cc: str, *texts: str) -> str:
-    # once per set of sources and compiler, in the one memo (the key is their SHA-256)
+def _stack_of(sources: _Sources) -> str:
+    # once per set of sources and compiler, in the one memo; the key it keeps is then the
+    # hash alone
+    *texts, cc = sources.texts
+    sources.texts = ()
     return _measure_stack(cc, *texts)
 
 

@@ -313,6 +313,23 @@ class Law:
                                   "loop: it has no Function of Table 1's eight inputs alone")
         return law_function(self, n, m, p)
 
+    def takes(self, name: str) -> bool:
+        """Whether :meth:`update` takes the keyword ``name`` beyond Table 1's eight inputs
+        (``x``, ``Phi_x``), by name or through ``**kwargs``.
+
+        Parameters
+        ----------
+        name : str
+            The keyword.
+
+        Returns
+        -------
+        bool
+        """
+        params = inspect.signature(self.update).parameters
+        return name in params or any(v.kind is inspect.Parameter.VAR_KEYWORD
+                                     for v in params.values())
+
     def update(self, e: ca.SX, Phi: ca.SX, Theta: ca.SX, Gamma: ca.SX, P: Expr, B: Expr,
                Am: Expr, param: ca.SX) -> ca.SX:
         """``Theta_dot`` as an expression of the loop's symbols: the law's one source.

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
@@ -143,12 +142,24 @@ class Projected(Law):
         -------
         casadi.SX
         """
-        params = inspect.signature(self.law.update).parameters
-        every = any(v.kind is inspect.Parameter.VAR_KEYWORD for v in params.values())
-        kw = {k: v for k, v in extra.items() if every or k in params}
+        kw = {k: v for k, v in extra.items() if self.law.takes(k)}
         inner = self.law.update(e, Phi, Theta, Gamma, P, B, Am, param, **kw)
         m, p = Theta.shape
         return projection_function(m, p)(Theta, inner, self.bound, self.band)
+
+    def takes(self, name: str) -> bool:
+        """Whether the projected law's update takes the keyword ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The keyword.
+
+        Returns
+        -------
+        bool
+        """
+        return self.law.takes(name)
 
     def fast_limit(self) -> Law | None:
         """The projected law's fast-adaptation limit (what bounds its stiffness).

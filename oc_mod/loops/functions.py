@@ -19,7 +19,6 @@ The simulation's step is built from these in :mod:`oc_mod.sim.build`.
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -135,12 +134,10 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
 def _extra_inputs(law: Law, x: ca.SX, Phi: ca.SX) -> dict[str, ca.SX]:
     """What a law's ``update`` asks for beyond the eight inputs of Table 1, by keyword:
     ``x`` (the design state) and ``Phi_x`` (``d Phi / d x``, by CasADi)."""
-    params = inspect.signature(law.update).parameters
-    every = any(v.kind is inspect.Parameter.VAR_KEYWORD for v in params.values())
     out: dict[str, ca.SX] = {}
-    if every or "x" in params:
+    if law.takes("x"):
         out["x"] = x
-    if every or "Phi_x" in params:
+    if law.takes("Phi_x"):
         out["Phi_x"] = ca.jacobian(Phi, x)
     return out
 

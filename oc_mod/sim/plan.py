@@ -143,8 +143,9 @@ class RunPlan:
 
     @property
     def backend(self) -> Backend:
-        """Where the runs go (``vm``, ``compiled`` or ``auto``)."""
-        return self.numerics.backend_or("vm")  # resolved by plan_runs
+        """Where the runs go (``vm``, ``compiled`` or ``auto``), as :func:`plan_runs` set it."""
+        assert self.numerics.backend is not None  # plan_runs always sets it
+        return self.numerics.backend
 
 
 def plan_runs(loop: AdaptiveLoop, laws: Sequence[Law | None], *, tf: float | None = None,
