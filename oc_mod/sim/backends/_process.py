@@ -54,6 +54,9 @@ def _default_signals() -> None:  # in the child: not a pool worker's ignored Ctr
 #: in a process group of its own, ends that group whole (the driver's cc1, as, ld with it)
 #: on SIGTERM or Ctrl-C, and on its parent's death (SIGKILL included: it watches its
 #: parent) also removes the build folder it runs in. Status and output are the compiler's.
+#: After the compile a watcher of its own stays until the parent has taken the library out
+#: and removed the folder, and removes it if the parent dies first: a compile faster than
+#: the parent's last steps leaves no folder behind either.
 _KEEPER = r"""
 import os, shutil, signal, subprocess, sys, time
 parent, folder = os.getppid(), os.getcwd()
@@ -67,14 +70,31 @@ def end(clean):
     if clean:
         shutil.rmtree(folder, ignore_errors=True)
     os._exit(143)
+def watch():  # after the compile: until the parent has emptied the folder, or dies
+    if os.fork():
+        return
+    null = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):  # the parent reads the compiler's output to its end: let it
+        os.dup2(null, fd)
+    while os.path.isdir(folder):
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+            break
+        time.sleep(0.2)
+    os._exit(0)
 signal.signal(signal.SIGTERM, lambda *a: end(False))
 signal.signal(signal.SIGINT, lambda *a: end(False))
 while True:
     try:
-        sys.exit(child.wait(timeout=0.2))
+        status = child.wait(timeout=0.2)
     except subprocess.TimeoutExpired:
         if os.getppid() != parent:
             end(True)
+        continue
+    watch()
+    sys.exit(status)
 """
 
 
