@@ -29,6 +29,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS as _REGISTRY
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_build_size
+from oc_mod.loops.assembly import closed_loop_rhs, controller_expressions
 from oc_mod.loops.params import controller_params, param_layout, weight_spectrum
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
@@ -39,7 +40,7 @@ if TYPE_CHECKING:  # the loop type, for signatures only
 
 __all__ = ["LAWS", "WEIGHT_STEPS", "LoopFunctions", "c_name", "controller_function",
            "controller_params",
-           "loop_functions", "param_layout", "weight_spectrum", "weight_step_of",
+           "loop_functions", "loop_signals", "param_layout", "weight_spectrum", "weight_step_of",
            "weight_step_of_rates"]
 
 #: Laws a loop is built for: no adaptation, the four of Table 1, and the optimal control
@@ -73,29 +74,9 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
     memo = loop_memo(loop)
     if ("ctrl", key) in memo:
         return memo[("ctrl", key)]
-    check_build_size(loop.m, loop.p)  # before the expressions take the memory
-    n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
-    na = loop.n_positions
-    layout = param_layout(loop)
-    xc = ca.SX.sym("xc", nc + m * p)
-    sens = ca.SX.sym("sensors", n + na)
-    r = ca.SX.sym("r", loop.n_command)
-    pv = ca.SX.sym("p", sum(a * b for a, b in layout.values()))
-    q, i = {}, 0
-    for name, (a, b) in layout.items():
-        q[name] = ca.reshape(pv[i:i + a * b], a, b)
-        i += a * b
-    x, ua = sens[:n], sens[n:]
-    Theta = ca.reshape(xc[nc:], m, p)
-    Phi = loop.basis_at(x, ua if na else None, r)
-    pre = loop.controller.equations(q, x, xc[:nc], r, ca.SX.zeros(p))  # e does not read u_ad
-    u_ad = law.command(Theta, Phi, pre.e, q["P"], pre.B, pre.Am, q["param"])  # eq. (9)
-    eq = loop.controller.equations(q, x, xc[:nc], r, u_ad)
-    uc_sat = ca.fmin(ca.fmax(eq.uc, q["lo"]), q["hi"])
-    G = law.gamma_shape  # Gamma = gamma G: G fixed in the Functions, gamma a run-time input
-    if G is not None:
-        law.gamma_matrix(m)  # its size checked against the basis
-    Gm = ca.SX.eye(m) if G is None else ca.DM(G)
+    ce = controller_expressions(loop, law)
+    xc, sens, r, pv, q, x, Theta, Phi, eq, uc_sat, Gm = ce
+    m, p, nc, G = loop.m, loop.p, loop.controller.n_state, law.gamma_shape
     if not law.adapts:
         Theta_dot = ca.SX.zeros(m, p)
     else:  # Table 1 (eq. 91 for the GTM's OCM), Gamma = gamma G; a modifier's on top
@@ -228,32 +209,19 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     if ("loop", key, extended) in memo:
         return memo[("loop", key, extended)]
     check_build_size(loop.m, loop.p)  # before the expressions take the memory
-    n, p, m, nc = loop.n, loop.p, loop.m, loop.controller.n_state
-    na, k_tr = loop.n_actuator_states, loop.controller.n_tracked
+    p, m, nc = loop.p, loop.m, loop.controller.n_state
+    na = loop.n_actuator_states
     # the plant block is the truth's own state (n_plant >= n: unmodelled dynamics)
     states = _slices({"x": loop.n_plant, "u_act": na, "xc": nc, "Theta": m * p, "J": 1})
     ny = states["J"].stop
     y, r, u_p = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command), ca.SX.sym("u_p", p)
     gamma, param = ca.SX.sym("gamma"), ca.SX.sym("param")
-    xt, ua = y[states["x"]], y[states["u_act"]]
-    xcf = y[states["xc"].start:states["Theta"].stop]
     ctrl = controller_function(loop, law)
     pnum = controller_params(loop, law, 0.0, 0.0)
     # the numeric parameters fold into constants; gamma and the law parameter stay symbols
     pp = ca.vertcat(ca.DM(pnum[:-2]), gamma, param)
-    act = loop.actuators
-    x_dot, x = loop.plant_at(xt, u_p)  # truth plant; x what the controller measures
-    pos = act.position(ua) if na and act is not None else ca.SX(0, 1)
-    read = pos if loop.n_positions else ca.SX(0, 1)  # positions only where the basis reads them
-    uc, uc_sat, xc_dot = ctrl(xcf, ca.vertcat(x, read), r, pp)
-    xm = y[states["xc"].start:states["xc"].start + k_tr]
-    parts = [x_dot]
-    if na and act is not None:  # na > 0 only with actuators
-        parts.append(act.state_rate(uc_sat, ua))  # eq. (84), rate-limited
-    J_dot = ca.sumsqr(xm - x[:k_tr])  # tracking-error L2 norm (Fig. 8)
-    parts += [xc_dot, J_dot]
-    u_out = pos if na and act is not None and not act.ideal else uc_sat
-    y_dot = ca.vertcat(*parts)
+    y_dot, uc, u_out, sensors = closed_loop_rhs(loop, states, y, r, u_p, pp, ctrl)
+    xcf = y[states["xc"].start:states["Theta"].stop]
     rhs = ca.Function("loop_rhs", [y, r, u_p, gamma, param], [y_dot, uc, u_out],
                       ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
     frozen = weights = None
@@ -264,13 +232,59 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
                              ["y", "r", "u_p", "gamma", "param"], ["y_dot", "uc", "u_out"])
         if law.exact_step and _spectrum_ready(loop, law):
             h = ca.SX.sym("h")
-            xc_next, _ = weight_step_of(loop, law)(xcf, ca.vertcat(x, read), r, pp, h)
+            xc_next, _ = weight_step_of(loop, law)(xcf, sensors, r, pp, h)
             y_next = ca.vertcat(y[:th.start], xc_next[nc:], y[th.stop:])
             weights = ca.Function("loop_weights", [y, r, h, gamma, param], [y_next],
                                   ["y", "r", "h", "gamma", "param"], ["y_next"])
     yo, ro = ca.SX.sym("y", ny), ca.SX.sym("r", loop.n_command)
     g2, k2 = ca.SX.sym("gamma"), ca.SX.sym("param")
     _, uc_o, u_o = rhs(yo, ro, ca.SX.zeros(p), g2, k2)
+    theta_norm = ca.norm_fro(ca.reshape(yo[states["Theta"]], m, p))
+    sig, sizes = loop_signals(loop, law, states, yo, ro, g2, k2, (uc_o, u_o), theta_norm,
+                              extended=extended)
+    # dense: the zero-copy buffers read every entry (a structural zero, as the OCM's
+    # damping rate, would otherwise shift the rows)
+    out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.densify(sig)],
+                      ["y", "r", "gamma", "param"], ["out"])
+    fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states, frozen=frozen,
+                        weights=weights)
+    memo[("loop", key, extended)] = fns
+    return fns
+
+
+def loop_signals(loop: AdaptiveLoop, law: Law, states: dict[str, slice], yo: ca.SX,
+                 ro: ca.SX, gamma: ca.SX, param: ca.SX, commands: tuple[ca.SX, ca.SX],
+                 theta_norm: ca.SX, *, extended: bool = False, rates: ca.SX | None = None
+                 ) -> tuple[ca.SX, dict[str, int]]:
+    """The signals recorded at ``yo`` (:attr:`LoopFunctions.out`) and their sizes.
+
+    Parameters
+    ----------
+    loop : AdaptiveLoop
+        The loop.
+    law : Law
+        The law.
+    states : dict of str to slice
+        The parts of ``yo``.
+    yo, ro, gamma, param : casadi.SX
+        State, command, gain and the law's parameter.
+    commands : (casadi.SX, casadi.SX)
+        ``uc`` and the delivered input at ``yo``.
+    theta_norm : casadi.SX
+        ``|Theta|_F``.
+    extended : bool, optional
+        The theorem checks' signals too.
+    rates : casadi.SX, optional
+        ``[gamma a, gamma Phi' G Phi]`` at ``yo``; by default the law's weight-rates
+        Function's.
+
+    Returns
+    -------
+    (casadi.SX, dict of str to int)
+    """
+    n, p, m, k_tr = loop.n, loop.p, loop.m, loop.controller.n_tracked
+    uc_o, u_o = commands
+    act = loop.actuators
     xco = yo[states["xc"]]
     xo = loop.plant_at(yo[states["x"]], ca.SX.zeros(p))[1]  # the measured design state
     pos_o = act.position(yo[states["u_act"]]) if loop.n_positions and act else ca.SX(0, 1)
@@ -285,14 +299,15 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     sizes.update(u=p, u_c=p, theta_norm=1, J=1, weight_rates=2)
     if not law.adapts:
         rates = ca.SX.zeros(2)
-    else:  # gamma a and gamma |Phi|^2 along the run: the stiffness estimate's inputs
+    elif rates is None:  # gamma a and gamma |Phi|^2: the stiffness estimate's inputs
         xcf_o = yo[states["xc"].start:states["Theta"].stop]
-        pp_o = ca.vertcat(ca.DM(pnum[:-2]), g2, k2)
+        pnum = controller_params(loop, law, 0.0, 0.0)
+        pp_o = ca.vertcat(ca.DM(pnum[:-2]), gamma, param)
         rates = weight_step_of_rates(loop, law)(xcf_o, sens_o, ro, pp_o)
-    sig = [xo, record, u_o, uc_o, ca.norm_fro(Theta_o), yo[states["J"]], rates]
+    sig = [xo, record, u_o, uc_o, theta_norm, yo[states["J"]], rates]
     if extended:
         Phi = loop.basis_at(xo, pos_o if loop.n_positions else None, ro)
-        w = law.command(Theta_o, Phi, eq.e, loop.P, eq.B, eq.Am, k2)
+        w = law.command(Theta_o, Phi, eq.e, loop.P, eq.B, eq.Am, param)
         f_true = loop.uncertainty_at(xo) if loop.truth is None else ca.SX.nan(p)
         if loop.theta_star is not None:
             W = ca.DM(loop.theta_star)
@@ -306,14 +321,7 @@ def loop_functions(loop: AdaptiveLoop, law: Law | None, *, extended: bool = Fals
     if loop.truth_has_states:  # the unmodelled states too
         sizes["x_truth"] = loop.n_plant
         sig.append(yo[states["x"]])
-    # dense: the zero-copy buffers read every entry (a structural zero, as the OCM's
-    # damping rate, would otherwise shift the rows)
-    out = ca.Function("loop_out", [yo, ro, g2, k2], [ca.densify(ca.vertcat(*sig))],
-                      ["y", "r", "gamma", "param"], ["out"])
-    fns = LoopFunctions(rhs=rhs, out=out, layout=_slices(sizes), states=states, frozen=frozen,
-                        weights=weights)
-    memo[("loop", key, extended)] = fns
-    return fns
+    return ca.vertcat(*sig), sizes
 
 
 def _numeric_blocks(loop: AdaptiveLoop) -> dict[str, ca.DM]:

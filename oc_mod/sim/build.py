@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import TYPE_CHECKING
 
 from oc_mod.errors import OcModInputError
@@ -20,6 +21,7 @@ from oc_mod.loops.functions import (
     loop_functions,
     weight_step_of,
 )
+from oc_mod.loops.weight_form import weight_form
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import Numerics
 from oc_mod.sim.integrate import (
@@ -126,8 +128,10 @@ def loop_stepper(loop: AdaptiveLoop, law: Law | None, *, method: str = "rk4",
     if exact:  # a law with an exact step has both (loop_functions)
         assert fns.frozen is not None and fns.weights is not None
         split = (fns.frozen, fns.weights)
+    # the compiled step's weights' structure, built when a library is first emitted
+    form = None if extended else partial(weight_form, loop, law)
     st = build_stepper(fns.rhs, fns.out, method=method, name=f"{c_name(loop)}_{law.name}", fns=fns,
-                       split=split)
+                       split=split, form=form)
     memo[key] = st
     return st
 

@@ -12,6 +12,7 @@ rebuilt or recompiled for a new step, delay, gain or horizon.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -20,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.sim.step_parts import StepParts, step_parts, weighted_parts
 from oc_mod.symbolic.runge_kutta import METHODS, STABILITY_LIMIT
 
 __all__ = ["METHODS", "STABILITY_LIMIT", "Horizon", "Stepper", "buffer_size", "build_stepper",
@@ -105,6 +107,23 @@ class Stepper:
     #: Its compiled batch libraries, loaded, by (width, flags, compiler)
     #: (:func:`oc_mod.sim.backends.batch.batch_stepper`).
     libraries: dict = field(default_factory=dict, compare=False, repr=False)
+    #: What the step was composed of, ``(rhs, out, method, split, form)``: its parts are
+    #: built from them when a compiled library is first emitted (:attr:`parts`).
+    pieces: tuple | None = field(default=None, compare=False, repr=False)
+
+    @cached_property
+    def parts(self) -> StepParts | None:
+        """The step in its parts, which the compiled library is emitted from: with the
+        weights' structure where the loop has it (:func:`oc_mod.sim.step_parts
+        .weighted_parts`), else :func:`oc_mod.sim.step_parts.step_parts`; None for a step
+        given whole."""
+        if self.pieces is None:
+            return None
+        rhs, out, method, split, form = self.pieces
+        shaped = form() if form is not None else None
+        if shaped is not None and (split is None or shaped.step is not None):
+            return weighted_parts(shaped, method, self.stages, split is not None)
+        return step_parts(rhs, out, method, split, self.stages)
 
     @property
     def n_out(self) -> int:
@@ -184,7 +203,8 @@ class Horizon:
 
 def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
                   name: str = "loop", fns: Any = None,
-                  split: tuple[ca.Function, ca.Function] | None = None) -> Stepper:
+                  split: tuple[ca.Function, ca.Function] | None = None,
+                  form: Callable[[], Any] | None = None) -> Stepper:
     """One step of ``rhs`` by ``method``, every run setting a run-time input.
 
     Parameters
@@ -203,6 +223,9 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
         ``(rhs_held, weights)``: step the weights exactly (``weights(y, r, h, gamma, param) ->
         y_next``) in a Strang splitting around ``method`` on ``rhs_held``, the dynamics
         with the weights held. ``rhs`` still gives the delivered input at ``t_k``.
+    form : callable, optional
+        Gives the loop's :class:`oc_mod.loops.weight_form.WeightForm` (or None) when the
+        compiled step is first emitted: the weights' structure it is emitted with.
 
     Returns
     -------
@@ -225,6 +248,7 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
     a_w, b_w = params[3:3 + ns], params[3 + ns:3 + 2 * ns]
     zero_u = ca.SX.zeros(n_u)
     u_k = rhs(y, R[:, 0], zero_u, gamma, param)[2]  # delivered input at t_k
+    rhs0 = rhs
     y0 = y
     if split:  # Strang: half a weight step, the plant with the weights held, half again
         rhs, weights = split
@@ -253,7 +277,8 @@ def build_stepper(rhs: ca.Function, out: ca.Function, *, method: str = "rk4",
     f = ca.Function(f"{name}_step", [s, ca.vec(R), ca.vec(D)],
                     [both[:n1], both[n1:n2], both[n2:]], ["s", "R", "D"],
                     ["s_next", "out", "u"])
-    return Stepper(step=f, stages=stages, n_state=n_y, n_input=n_u, n_command=n_r, fns=fns)
+    return Stepper(step=f, stages=stages, n_state=n_y, n_input=n_u, n_command=n_r, fns=fns,
+                   pieces=(rhs0, out, method, split, form))
 
 
 def delay_taps(delay: float, dt: float, stages: tuple[float, ...]

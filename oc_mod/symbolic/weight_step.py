@@ -36,7 +36,8 @@ from oc_mod.memo import cached
 from oc_mod.symbolic._util import sym
 from oc_mod.symbolic.laws import HasUpdate, LawKey, law_function
 
-__all__ = ["WeightFlow", "derive_weight_flow", "phi1", "spectral_data", "weight_step_function"]
+__all__ = ["WeightFlow", "derive_weight_flow", "phi1", "spectral_data", "weight_step_function",
+           "weight_step_terms"]
 
 #: Below this ``|z|`` the series of ``phi1`` replaces the quotient (error < 1e-18).
 _SERIES = 1e-6
@@ -251,3 +252,58 @@ def _step(keyed: LawKey, n: int, m: int, p: int,
     return ca.Function(f"weight_step_{name}", [e, Phi, Theta, h, gamma, P, B, Am, k, lam, R],
                        [nxt], ["e", "Phi", "Theta", "h", "gamma", "P", "B", "Am", "param", "lam",
                                "R"], ["Theta_next"])
+
+
+def weight_step_terms(law: HasUpdate, n: int, m: int, p: int,
+                      shape: tuple[tuple[float, ...], ...] | None = None) -> ca.Function | None:
+    """:func:`weight_step_function` as ``Theta_next = alpha Theta - g w'``: what a driver
+    needs to step the weights as an outer product over arrays.
+
+    The terms are those of :func:`weight_step_function`, with the step's scalar factors
+    folded into ``g``. ``Theta`` enters ``w`` only through ``v = Theta' Phi``.
+
+    Parameters
+    ----------
+    law : Law
+        A law whose flow is affine in ``Theta`` (:func:`derive_weight_flow`).
+    n, m, p : int
+        States, basis functions, inputs.
+    shape : tuple of tuple of float, optional
+        ``G``; ``I`` by default.
+
+    Returns
+    -------
+    casadi.Function or None
+        ``weight_step_terms_<law>`` with inputs ``e, Phi, v, h, gamma, P, B, Am, param,
+        lam, R`` and outputs ``alpha`` (1 x 1), ``g`` (m x 1), ``w`` (p x 1); None where
+        ``Theta``'s decay is a matrix (a damped law with a matrix gain).
+    """
+    return _terms(LawKey(law), n, m, p, shape)
+
+
+@cached
+def _terms(keyed: LawKey, n: int, m: int, p: int,
+           shape: tuple[tuple[float, ...], ...] | None) -> ca.Function | None:
+    flow = derive_weight_flow(keyed.law, n, p)
+    G = None if shape is None else np.asarray(shape, dtype=float)
+    if flow.has_damping and G is not None:
+        return None
+    e, Phi, v = sym("e", n), sym("Phi", m), sym("v", p)
+    h, gamma, P, B, Am, k = sym("h"), sym("gamma"), sym("P", n, n), sym("B", n, p), \
+        sym("Am", n, n), sym("param")
+    lam, R = sym("lam", p, 2), sym("R", p, 2 * p * p)
+    a, c0, L = flow.terms(e, P, B, Am, k)
+    GPhi = Phi if G is None else ca.DM(G) @ Phi
+    if flow.has_damping:  # as weight_step_function: exp(x) Theta - gamma h phi1(x) Phi c0'
+        x = -gamma * a * h
+        decay, _ = phi1(x)
+        alpha, g, w = ca.exp(x), (gamma * h * decay) * Phi, c0
+    else:  # Theta - gamma h G Phi (F y0)'
+        s = gamma * h * (Phi.T @ GPhi)
+        F = _phi1_matrix(s * k, lam, R, p) if flow.has_coupling else ca.SX.eye(p)
+        alpha, g, w = ca.SX(1.0), (gamma * h) * GPhi, F @ (c0 + L @ v)
+    name = flow.terms.name()[len("weight_flow_"):]
+    return ca.Function(f"weight_step_terms_{name}",
+                       [e, Phi, v, h, gamma, P, B, Am, k, lam, R], [alpha, g, w],
+                       ["e", "Phi", "v", "h", "gamma", "P", "B", "Am", "param", "lam", "R"],
+                       ["alpha", "g", "w"])

@@ -259,15 +259,16 @@ def batch_stepper(step: Stepper | ca.Function, width: int = 8, *,
     """
     cc = compiler or find_compiler(STEP_COMPILERS)  # a clear error first, even when cached
     flags = step_flags(cc, flags)
-    kept, key = None, (width, flags, cc)
+    kept, key, parts = None, (width, flags, cc), None
     if not isinstance(step, ca.Function):  # a Stepper: its loaded libraries are kept with it
         kept = step.libraries
         hit = kept.get(key)
         if hit is not None:
             return hit
+        parts = step.parts
         step = step.step
     fn: ca.Function = step
-    src = batch_source(fn, width)
+    src = batch_source(fn, width, parts)
 
     def write(folder: Path) -> Path:
         (folder / "batch.c").write_text(src)

@@ -8,35 +8,11 @@ from __future__ import annotations
 import casadi as ca
 
 from oc_mod.errors import OcModInputError
+from oc_mod.sim.backends.c_ops import c_statements
+from oc_mod.sim.backends.emit_parts import parts_step
+from oc_mod.sim.step_parts import StepParts
 
 __all__ = ["batch_source"]
-
-# element-wise through libm (few in a step: the vector ops dominate)
-_LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
-          ca.OP_TAN: "tan", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs",
-          ca.OP_ATAN: "atan", ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_SINH: "sinh",
-          ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf",
-          ca.OP_EXPM1: "expm1", ca.OP_LOG1P: "log1p"}
-_LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
-_NZ = "!= splat(0.0)"
-#: Vector C of each operation on its arguments {0}, {1} (CasADi's meaning of each).
-_TEMPLATES = {
-    ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
-    ca.OP_DIV: "{0} / {1}", ca.OP_SQ: "{0} * {0}", ca.OP_NEG: "-{0}", ca.OP_ASSIGN: "{0}",
-    ca.OP_INV: "splat(1.0) / {0}", ca.OP_TWICE: "{0} + {0}",
-    ca.OP_FMIN: "vmin({0}, {1})", ca.OP_FMAX: "vmax({0}, {1})",
-    ca.OP_LT: "truth({0} < {1})", ca.OP_LE: "truth({0} <= {1})",
-    ca.OP_EQ: "truth({0} == {1})", ca.OP_NE: "truth({0} != {1})",
-    ca.OP_NOT: "truth({0} == splat(0.0))",
-    ca.OP_AND: f"truth(({{0}} {_NZ}) & ({{1}} {_NZ}))",
-    ca.OP_OR: f"truth(({{0}} {_NZ}) | ({{1}} {_NZ}))",
-    ca.OP_IF_ELSE_ZERO: f"sel({{0}} {_NZ}, {{1}}, splat(0.0))",
-    # CasADi's sign: -1, 1, and the argument itself at 0 and NaN (from d|x|/dx in a basis's
-    # Jacobian, which a law may ask for)
-    ca.OP_SIGN: "sel({0} < splat(0.0), splat(-1.0), sel({0} > splat(0.0), splat(1.0), {0}))",
-    **{op: f"v_{fn}({{0}})" for op, fn in _LANE1.items()},
-    **{op: f"v_{fn}({{0}}, {{1}})" for op, fn in _LANE2.items()},
-}
 
 _PRELUDE = """\
 #include <math.h>
@@ -83,7 +59,7 @@ def _lane_helper(name: str, nargs: int, width: int) -> str:
             f"for (b = 0; b < W; ++b) r[b] = {name}(x[b], y[b]); return r; }}\n")
 
 
-def batch_source(step: ca.Function, width: int) -> str:
+def batch_source(step: ca.Function, width: int, parts: StepParts | None = None) -> str:
     """C source advancing ``width`` runs of ``step`` in lock-step.
 
     Parameters
@@ -93,6 +69,10 @@ def batch_source(step: ca.Function, width: int) -> str:
         :attr:`oc_mod.sim.integrate.Horizon.step`.
     width : int
         Runs per vector operation (a power of two).
+    parts : StepParts, optional
+        ``step`` in its parts (:func:`oc_mod.sim.step_parts.step_parts`): emit the
+        right-hand side once per stage and the stage sums as loops over the state, the
+        same arithmetic in the same order. By default the step's own straight-line code.
 
     Returns
     -------
@@ -120,30 +100,25 @@ def batch_source(step: ca.Function, width: int) -> str:
         raise OcModInputError("step", "must be an SX Function (s, R, D) -> (s_next, out, u) "
                               "of column vectors, D a whole number of inputs u")
     helpers: dict[str, int] = {}
-    lines = []
-    for k in range(step.n_instructions()):
-        op, i, o = step.instruction_id(k), step.instruction_input(k), step.instruction_output(k)
-        if op == ca.OP_INPUT:
-            src = (f"s[{i[1]}]", f"splat(R[{i[1]}])", f"D[{i[1]}]")[i[0]]
-            lines.append(f"a{o[0]} = {src};")
-        elif op == ca.OP_OUTPUT:
-            dest = (f"sn[{o[1]}]", f"out[{o[1]} * TS]", f"uk[{o[1]}]")[o[0]]
-            lines.append(f"{dest} = a{i[0]};")
-        elif op == ca.OP_CONST:
-            lines.append(f"a{o[0]} = splat({float(step.instruction_constant(k))!r});")
-        elif op in _TEMPLATES:
-            if op in _LANE1 or op in _LANE2:
-                helpers[(_LANE1 | _LANE2)[op]] = 1 if op in _LANE1 else 2
-            args = [f"a{j}" for j in i]
-            lines.append(f"a{o[0]} = {_TEMPLATES[op].format(*args)};")
-        else:
-            name = next((n for n, v in vars(ca).items() if n.startswith("OP_") and v == op), op)
-            raise OcModInputError("step", f"operation {name} has no batch translation")
+    if parts is None:
+        reads = ("s[{j}]", "splat(R[{j}])", "D[{j}]")
+        writes = ("sn[{j}]", "out[{j} * TS]", "uk[{j}]")
+        lines, n_w = c_statements(step, reads, writes, helpers)
     ns, nr, no = step.size1_in(0), step.size1_in(1), step.size1_out(1)
     nu, nd = step.size1_out(2), step.size1_in(2)
     nst = nd // nu
-    decl = ", ".join(f"a{j}" for j in range(step.sz_w()))
-    body = "\n  ".join(lines)
+    if parts is None:
+        decl = ", ".join(f"a{j}" for j in range(n_w))
+        body = "\n  ".join(lines)
+        step_c = f"""/* {step.name()}: {step.n_instructions()} instructions, {n_w} work vectors */
+static inline void step(const vu* restrict s, const double* restrict R, const vd* restrict D,
+                        vu* restrict sn, vd* restrict out, vd* restrict uk) {{
+  vd {decl};
+  {body}
+}}
+"""
+    else:
+        step_c = parts_step(parts, ns - 3 - 2 * nst, nr // nst, nu, helpers)
     # steps per tile: the tile in L1 beside the step's work (16 KiB), but at least a cache
     # line of each signal per copy; an odd stride, so that the signals' rows do not fall
     # in the same few cache sets (a power-of-two stride did: 4x the L1 misses, cachegrind)
@@ -159,13 +134,7 @@ def batch_source(step: ca.Function, width: int) -> str:
 #define TILE {tile}
 #define TS {stride}
 
-/* {step.name()}: {step.n_instructions()} instructions, {step.sz_w()} work vectors */
-static inline void step(const vu* restrict s, const double* restrict R, const vd* restrict D,
-                        vu* restrict sn, vd* restrict out, vd* restrict uk) {{
-  vd {decl};
-  {body}
-}}
-
+{step_c}
 /* The delay: hist is a ring of the last H delivered inputs ([slot][input], a vector of
    runs each), hist[(head + j) % H] = u_(k-1-j); stage i of run b reads taps first[i][b]
    and the next with weights w[i][0][b], w[i][1][b] (each run its own delay). */

@@ -1,0 +1,242 @@
+"""The C of a step emitted from its parts (:mod:`oc_mod.sim.step_parts`): the right-hand
+side as one function called per Runge-Kutta stage, and the stage sums, ``Theta' Phi``, the
+weights' norm and their outer products as loops over arrays, which gcc and clang vectorise
+(the straight-line code of the whole step they do not). :func:`oc_mod.sim.backends.emit
+.batch_source` wraps it in the driver; ``vd`` is a plain double for one run or a GCC vector
+of runs in lock-step, the same code either way, so each lane computes what the single run
+computes."""
+
+from __future__ import annotations
+
+from oc_mod.sim.backends.c_ops import c_function
+from oc_mod.sim.step_parts import StepParts
+
+__all__ = ["parts_step"]
+
+_STEP = ("static inline void step(const vu* restrict s, const double* restrict R, "
+         "const vd* restrict D,\n                        vu* restrict sn, vd* restrict out, "
+         "vd* restrict uk) {\n")
+
+# Theta is vec(Theta) ([column j][row i]). Phi' Theta and the sum of squares in four
+# partial sums (a chain of m dependent additions would set the step's time; the partial
+# sums are contiguous, so the compilers pack them in one vector); the outer products
+# column by column, the inner loop over the rows contiguous.
+_WEIGHT_LOOPS = """\
+static inline vd uad(const vu* restrict T, const vd* restrict Phi, vd* restrict v, int sq) {{
+  vd q0 = splat(0.0), q1 = q0, q2 = q0, q3 = q0;
+  int i, j;
+  for (j = 0; j < {p}; ++j) {{
+    const vu* t = T + {m} * j;
+    vd a0 = splat(0.0), a1 = a0, a2 = a0, a3 = a0;
+    for (i = 0; i + 4 <= {m}; i += 4) {{
+      a0 = a0 + t[i] * Phi[i];
+      a1 = a1 + t[i + 1] * Phi[i + 1];
+      a2 = a2 + t[i + 2] * Phi[i + 2];
+      a3 = a3 + t[i + 3] * Phi[i + 3];
+    }}
+    for (; i < {m}; ++i) a0 = a0 + t[i] * Phi[i];
+    v[j] = (a0 + a1) + (a2 + a3);
+    if (sq) {{
+      for (i = 0; i + 4 <= {m}; i += 4) {{
+        q0 = q0 + t[i] * t[i];
+        q1 = q1 + t[i + 1] * t[i + 1];
+        q2 = q2 + t[i + 2] * t[i + 2];
+        q3 = q3 + t[i + 3] * t[i + 3];
+      }}
+      for (; i < {m}; ++i) q0 = q0 + t[i] * t[i];
+    }}
+  }}
+  return (q0 + q1) + (q2 + q3);
+}}
+/* the flow: kT = d T + g c' (d = 0 without damping) */
+static inline void flow(vd* restrict kT, const vd* restrict g, const vd* restrict c, vd d,
+                        const vu* restrict T) {{
+  int i, j;
+  for (j = 0; j < {p}; ++j)
+    for (i = 0; i < {m}; ++i) kT[i + {m} * j] = {flow_expr};
+}}
+/* the exact step: Tn = alpha T - g w' */
+static inline void wstep(vu* restrict Tn, const vu* restrict T, vd alpha, const vd* restrict g,
+                         const vd* restrict w) {{
+  int i, j;
+  for (j = 0; j < {p}; ++j)
+    for (i = 0; i < {m}; ++i) Tn[i + {m} * j] = {step_expr};
+}}
+
+"""
+
+
+def _combine(dest: str, parts: StepParts, weights: list[tuple[int, str]]) -> str:
+    """``dest[e] = y0[e] + (w_0 k_0[e] + w_1 k_1[e] + ...)`` over the moving rows, summed
+    in the composed Function's order (``sum`` from zero)."""
+    if not weights:
+        return ""
+    out = []
+    for a, b in parts.moving:
+        terms = f"{weights[0][1]} * k[{weights[0][0]}][e]"
+        for j, w in weights[1:]:
+            terms = f"({terms}) + {w} * k[{j}][e]"
+        out.append(f"  for (e = {a}; e < {b}; ++e) {dest}[e] = y0[e] + ({terms});\n")
+    return "".join(out)
+
+
+def _stage_sums(parts: StepParts, ny: int, nr: int, nu: int, call: str) -> list[str]:
+    """Stages 2.. (their sums and ``call`` formatted with the stage, its column and its
+    delay weights' places) and the final sum into ``yi``."""
+    ns = len(set(parts.columns))
+    body = []
+    for i in range(1, len(parts.columns)):
+        ws = [(j, f"(splat({a!r}) * dt)") for j, a in enumerate(parts.A[i]) if a != 0.0]
+        col = parts.columns[i]
+        body.append(_combine("yi", parts, ws))
+        body.append(call.format(i=i, r=f"R + {col * nr}", d=f"D + {col * nu}",
+                                a=f"s[{ny + 3 + col}]", b=f"s[{ny + 3 + ns + col}]"))
+    ws = [(j, f"(splat({bj!r}) * dt)") for j, bj in enumerate(parts.b) if bj != 0.0]
+    body.append(_combine("yi", parts, ws))
+    return body
+
+
+def parts_step(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, int]) -> str:
+    """The C of ``step(s, R, D, sn, out, uk)`` from ``parts``, with the functions it calls.
+
+    Parameters
+    ----------
+    parts : StepParts
+        The step's parts.
+    ny, nr, nu : int
+        Sizes of the loop's state, of one stage's command and of the plant input.
+    helpers : dict of str to int
+        The libm helpers used are added here.
+
+    Returns
+    -------
+    str
+    """
+    if parts.basis is not None:
+        return _weighted(parts, ny, nr, nu, helpers)
+    nk = len(parts.columns)
+    split = parts.tail is not None
+    rows = parts.rows
+    src = c_function(parts.first, "first", [
+        "const vu* restrict s", "const double* restrict R", "const vd* restrict D",
+        "vd* restrict y0", "vd* restrict k", "vd* restrict out", "vd* restrict uk"],
+        ("s[{j}]", "splat(R[{j}])", "D[{j}]"),
+        ("y0[{j}]", lambda j: f"k[{rows[j]}]", "out[{j} * TS]", "uk[{j}]"), helpers)
+    src += c_function(parts.stage, "stage", [
+        "const vd* restrict y", "const double* restrict R", "const vd* restrict D",
+        "const vd* restrict u", "vd gamma", "vd param", "vd a", "vd b", "vd* restrict k"],
+        ("y[{j}]", "splat(R[{j}])", "D[{j}]", "u[{j}]", "gamma", "param", "a", "b"),
+        (lambda j: f"k[{rows[j]}]",), helpers)
+    if parts.tail is not None:
+        src += c_function(parts.tail, "tail", [
+            "const vd* restrict y", "const double* restrict R", "vd gamma", "vd param",
+            "vd dt", "vu* restrict sn"], ("y[{j}]", "splat(R[{j}])", "gamma", "param", "dt"),
+            ("sn[{j}]",), helpers)
+    ns = len(set(parts.columns))
+    body = [f"  vd k[{nk}][{ny}], yi[{ny}], y0b[{ny if split else 1}];\n",
+            f"  const vd dt = s[{ny + 2}];\n", "  long e;\n",
+            "  const vu* y0 = %s;\n" % ("(const vu*)y0b" if split else "s"),
+            "  first(s, R, D, y0b, k[0], out, uk);\n"]
+    if parts.n_moving < ny:
+        body.append(f"  for (e = 0; e < {ny}; ++e) yi[e] = y0[e];  /* rows no slope moves */\n")
+    body += _stage_sums(parts, ny, nr, nu, f"  stage(yi, {{r}}, {{d}}, uk, s[{ny}], "
+                        f"s[{ny + 1}], {{a}}, {{b}}, k[{{i}}]);\n")
+    if parts.tail is not None:
+        body.append(f"  tail(yi, R + {parts.tail_column * nr}, s[{ny}], s[{ny + 1}], dt, sn);\n")
+    else:
+        body.append(f"  for (e = 0; e < {ny}; ++e) sn[e] = yi[e];\n")
+    body.append(f"  for (e = {ny}; e < {ny + 3 + 2 * ns}; ++e) sn[e] = s[e];\n")
+    return src + _STEP + "".join(body) + "}\n"
+
+
+def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, int]) -> str:
+    assert parts.basis is not None and parts.weights is not None
+    t0, m, p = parts.weights
+    split = parts.tail is not None
+    rows, nk, ns = parts.rows, len(parts.columns), len(set(parts.columns))
+    src = _WEIGHT_LOOPS.format(
+        m=m, p=p, mp=m * p,
+        flow_expr=f"d * T[i + {m} * j] + g[i] * c[j]" if parts.damped else "g[i] * c[j]",
+        step_expr=f"alpha * T[i + {m} * j] - g[i] * w[j]" if parts.damped
+        else f"T[i + {m} * j] - g[i] * w[j]")
+    src += c_function(parts.basis, "basis", [
+        "const vu* restrict y", "const double* restrict R", "vd* restrict Phi"],
+        ("y[{j}]", "splat(R[{j}])"), ("Phi[{j}]",), helpers)
+
+    def k_at(j: int) -> str:
+        return f"k[{rows[j]}]"
+
+    if split:
+        src += c_function(parts.first, "first", [
+            "const vu* restrict s", "const double* restrict R", "const vd* restrict Phi",
+            "const vd* restrict v", "vd tsq", "vd* restrict out", "vd* restrict uk",
+            "vd* restrict alpha", "vd* restrict g", "vd* restrict w"],
+            ("s[{j}]", "splat(R[{j}])", "Phi[{j}]", "v[{j}]", "tsq"),
+            ("out[{j} * TS]", "uk[{j}]", "alpha[0]", "g[{j}]", "w[{j}]"), helpers)
+        src += c_function(parts.stage, "stage", [
+            "const vu* restrict y", "const double* restrict R", "const vd* restrict D",
+            "const vd* restrict u", "vd gamma", "vd param", "vd a", "vd b",
+            "const vd* restrict Phi", "const vd* restrict v", "vd* restrict k"],
+            ("y[{j}]", "splat(R[{j}])", "D[{j}]", "u[{j}]", "gamma", "param", "a", "b",
+             "Phi[{j}]", "v[{j}]"), (k_at,), helpers)
+        assert parts.tail is not None
+        src += c_function(parts.tail, "tail", [
+            "const vu* restrict y", "const double* restrict R", "vd gamma", "vd param",
+            "vd dt", "const vd* restrict Phi", "const vd* restrict v", "vd* restrict alpha",
+            "vd* restrict g", "vd* restrict w"],
+            ("y[{j}]", "splat(R[{j}])", "gamma", "param", "dt", "Phi[{j}]", "v[{j}]"),
+            ("alpha[0]", "g[{j}]", "w[{j}]"), helpers)
+        body = [f"  vd k[{nk}][{ny}], y0b[{ny}], yi[{ny}], Phi[{m}], v[{p}], g[{m}], w[{p}], "
+                "alpha = splat(1.0), tsq;\n",
+                f"  const vd dt = s[{ny + 2}];\n", "  long e;\n",
+                "  const vu* y0 = (const vu*)y0b;\n",
+                f"  basis(s, R, Phi);\n  tsq = uad(s + {t0}, Phi, v, 1);\n",
+                "  first(s, R, Phi, v, tsq, out, uk, &alpha, g, w);\n",
+                f"  for (e = 0; e < {ny}; ++e) y0b[e] = s[e];\n",
+                f"  wstep((vu*)y0b + {t0}, s + {t0}, alpha, g, w);\n",
+                f"  uad(y0 + {t0}, Phi, v, 0);\n",
+                f"  stage(y0, R, D, uk, s[{ny}], s[{ny + 1}], s[{ny + 3 + parts.columns[0]}], "
+                f"s[{ny + 3 + ns + parts.columns[0]}], Phi, v, k[0]);\n",
+                f"  for (e = 0; e < {ny}; ++e) yi[e] = y0b[e];\n"]
+        body += _stage_sums(parts, ny, nr, nu, (
+            f"  basis((const vu*)yi, {{r}}, Phi);\n  uad((const vu*)yi + {t0}, Phi, v, 0);\n"
+            f"  stage((const vu*)yi, {{r}}, {{d}}, uk, s[{ny}], s[{ny + 1}], {{a}}, {{b}}, "
+            "Phi, v, k[{i}]);\n"))
+        tail_r = f"R + {parts.tail_column * nr}"
+        body += [f"  basis((const vu*)yi, {tail_r}, Phi);\n",
+                 f"  uad((const vu*)yi + {t0}, Phi, v, 0);\n",
+                 f"  tail((const vu*)yi, {tail_r}, s[{ny}], s[{ny + 1}], dt, Phi, v, &alpha, g, "
+                 "w);\n",
+                 f"  for (e = 0; e < {ny}; ++e) sn[e] = yi[e];\n",
+                 f"  wstep(sn + {t0}, (const vu*)yi + {t0}, alpha, g, w);\n"]
+    else:
+        src += c_function(parts.first, "first", [
+            "const vu* restrict s", "const double* restrict R", "const vd* restrict D",
+            "const vd* restrict Phi", "const vd* restrict v", "vd tsq", "vd* restrict k",
+            "vd* restrict g", "vd* restrict c", "vd* restrict d", "vd* restrict out",
+            "vd* restrict uk"],
+            ("s[{j}]", "splat(R[{j}])", "D[{j}]", "Phi[{j}]", "v[{j}]", "tsq"),
+            (k_at, "g[{j}]", "c[{j}]", "d[0]", "out[{j} * TS]", "uk[{j}]"), helpers)
+        src += c_function(parts.stage, "stage", [
+            "const vu* restrict y", "const double* restrict R", "const vd* restrict D",
+            "const vd* restrict u", "vd gamma", "vd param", "vd a", "vd b",
+            "const vd* restrict Phi", "const vd* restrict v", "vd* restrict k",
+            "vd* restrict g", "vd* restrict c", "vd* restrict d"],
+            ("y[{j}]", "splat(R[{j}])", "D[{j}]", "u[{j}]", "gamma", "param", "a", "b",
+             "Phi[{j}]", "v[{j}]"), (k_at, "g[{j}]", "c[{j}]", "d[0]"), helpers)
+        body = [f"  vd k[{nk}][{ny}], yi[{ny}], Phi[{m}], v[{p}], g[{m}], c[{p}], "
+                "d = splat(0.0), tsq;\n",
+                f"  const vd dt = s[{ny + 2}];\n", "  long e;\n", "  const vu* y0 = s;\n",
+                f"  basis(s, R, Phi);\n  tsq = uad(s + {t0}, Phi, v, 1);\n",
+                "  first(s, R, D, Phi, v, tsq, k[0], g, c, &d, out, uk);\n",
+                f"  flow(k[0] + {t0}, g, c, d, s + {t0});\n"]
+        if parts.n_moving < ny:
+            body.append(f"  for (e = 0; e < {ny}; ++e) yi[e] = y0[e];\n")
+        body += _stage_sums(parts, ny, nr, nu, (
+            f"  basis((const vu*)yi, {{r}}, Phi);\n  uad((const vu*)yi + {t0}, Phi, v, 0);\n"
+            f"  stage((const vu*)yi, {{r}}, {{d}}, uk, s[{ny}], s[{ny + 1}], {{a}}, {{b}}, "
+            "Phi, v, k[{i}], g, c, &d);\n"
+            f"  flow(k[{{i}}] + {t0}, g, c, d, (const vu*)yi + {t0});\n"))
+        body.append(f"  for (e = 0; e < {ny}; ++e) sn[e] = yi[e];\n")
+    body.append(f"  for (e = {ny}; e < {ny + 3 + 2 * ns}; ++e) sn[e] = s[e];\n")
+    return src + _STEP + "".join(body) + "}\n"
