@@ -26,6 +26,7 @@ from oc_mod import OCM, gtm_loop, simulate
 from oc_mod.analysis.delay_margin import TDMTask, tdm_task
 from oc_mod.analysis.sweep import run_sweep
 from oc_mod.laws import MRAC
+from oc_mod.loops.params import weight_spectrum
 from oc_mod.models.command import PitchDoublets
 from oc_mod.models.gtm import SurfaceActuators, Trim, damaged_gtm, symmetric_part
 from oc_mod.numerics import Numerics
@@ -47,8 +48,9 @@ def _v(name, v):
     return f"static const double {name}[{len(v)}] = {{{', '.join(f'{x:.17g}' for x in v)}}};\n"
 
 
-def build_plain_loop(loop, dt: float, repeat: int, folder: Path) -> Path:
-    """plain_loop.c with its parameters, compiled into ``folder`` (the executable's path)."""
+def build_plain_loop(loop, dt: float, repeat: int, folder: Path, exact: bool = False) -> Path:
+    """plain_loop.c with its parameters, compiled into ``folder`` (the executable's path);
+    ``exact``: with the closed-form weight step (-DEXACT)."""
     # the GTM's Section IV parts, typed again in plain C by plain_loop.c
     rm, t = loop.reference, damaged_gtm()
     d = symmetric_part(t)
@@ -71,18 +73,25 @@ def build_plain_loop(loop, dt: float, repeat: int, folder: Path) -> Path:
            + _v("TB", tb) + _v("VB", vb)
            + f"#define NB {len(tb)}\n#define DT {dt!r}\n#define NSTEPS {round(40.0 / dt)}\n"
            f"#define GAMMA {LAW.gamma!r}\n#define NU {LAW.parameter!r}\n#define REPEAT {repeat}\n")
+    lam, R = weight_spectrum(loop, LAW)  # the coupling's eigenvalues and projectors
+    if np.any(lam[:, 1]) or np.any(R[:, 9:]):
+        raise SystemExit("plain_loop.c's exact step takes real eigenvalues only")
+    hdr += _v("LAM", lam[:, 0]) + "static const double RS[3][3][3] = {" + ", ".join(
+        "{" + ", ".join("{" + ", ".join(f"{R[i, a + 3 * b]:.17g}" for b in range(3)) + "}"
+                        for a in range(3)) + "}" for i in range(3)) + "};\n"
     (folder / "plain_params.h").write_text(hdr)
     exe = folder / "plain_loop"
     flags = [f for f in DEFAULT_FLAGS if f not in ("-shared", "-fPIC")]
     subprocess.run([find_compiler(), *flags, "-std=c99", f"-I{folder}",
+                    *(["-DEXACT"] if exact else []),
                     str(HERE / "plain_loop.c"), "-o", str(exe), "-lm"], check=True)
     return exe
 
 
-def plain_loop(loop, dt: float, repeat: int) -> tuple[float, np.ndarray]:
+def plain_loop(loop, dt: float, repeat: int, exact: bool = False) -> tuple[float, np.ndarray]:
     """plain_loop.c's best time of ``repeat`` runs (s) and its final p, q, r."""
     with tempfile.TemporaryDirectory() as tmp:
-        exe = build_plain_loop(loop, dt, repeat, Path(tmp))
+        exe = build_plain_loop(loop, dt, repeat, Path(tmp), exact)
         out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), np.array([float(v) for v in out[1:4]])
 

@@ -11,11 +11,16 @@ unless it says warm:
 * lock-step and serial: three OCM delay margins (nu 0.2, 0.5, 0.8), cold and warm.
 
 and on the damaged GTM (40 s, OCM Gamma 2580, nu 0.1), the single compiled run at
-dt 0.005 against ``plain_loop.c`` (the same arithmetic by hand), both at ``-O3
+dt 0.005 of each tree against ``plain_loop.c`` (the same arithmetic by hand), all at ``-O3
 -march=native -ffp-contract=off`` (contraction off: the lock-step lanes equal the single
-run bit for bit, which the tests check).
+run bit for bit, which the tests check): with RK4 on the weights (the coupled weight step)
+and with the closed-form weight step (the default; ``plain_loop.c -DEXACT``), and both with
+a matrix gain. The library is loaded from four fresh copies of its file and each kept at its
+best, as plain_loop.c is built and run afresh each round, so that neither side is timed at
+one lucky or unlucky placement in memory; the spread over the copies is printed.
 
-    python benchmarks/bench_step_library.py [--against REV] [--timeout S] [--gtm]
+    python benchmarks/bench_step_library.py [--against REV] [--timeout S] [--gtm] [--rounds N]
+    python benchmarks/bench_step_library.py --only-gtm [--against REV] [--rounds N]
     python benchmarks/bench_step_library.py --instructions
 
 ``--against REV`` runs the same measurements on ``REV`` (checked out in a temporary git
@@ -127,49 +132,135 @@ def gtm_scripts(src: Path) -> str:
     return "\n\n".join(out)
 
 
-def gtm_against_plain(weight_step: str = "coupled", rounds: int = 5
-                      ) -> tuple[float, float, str, dict]:
-    """The GTM's single compiled run and plain_loop.c, both -O3 -march=native, no FMA
-    (``coupled``: RK4 on the weights too, plain_loop.c's arithmetic). The library is built
-    by the compiler oc_mod picks for step libraries; plain_loop.c by every compiler present,
-    its best kept (the fastest the host allows)."""
+# The GTM's single compiled run in one tree, as `python -c GTM_PROBE ws gain copies rounds`
+# with the tree's oc_mod on sys.path: the library built once, then loaded from `copies`
+# fresh copies of its file (a copy is a new placement in memory), each run `rounds` times.
+GTM_PROBE = r"""
+import dataclasses, json, shutil, sys, tempfile, time
+from pathlib import Path
+import numpy as np
+from oc_mod import OCM, gtm_loop
+from oc_mod.sim.backends.batch import STEP_COMPILERS, batch_stepper, step_flags
+from oc_mod.sim.backends.compiled import find_compiler
+from oc_mod.sim.build import build_loop
+from oc_mod.sim.integrate import carried_state, delay_taps
+from oc_mod.sim.run import initial_state, stage_command
+ws, gain, copies, rounds = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+loop, dt = gtm_loop(), 0.005
+if gain == "matrix":  # Gamma = 2580 G, G SPD with eigenvalues 0.1 to 1 (a fixed seed)
+    rng = np.random.default_rng(7)
+    Q = np.linalg.qr(rng.standard_normal((loop.m, loop.m)))[0]
+    law = OCM(2580.0 * Q @ np.diag(np.linspace(0.1, 1.0, loop.m)) @ Q.T, 0.1)
+else:
+    law = OCM(2580.0, 0.1)
+h = build_loop(loop, law, dt, round(40.0 / dt), weight_step=ws)
+cc = find_compiler(STEP_COMPILERS)
+flags = ("-O3", "-march=native", "-ffp-contract=off", "-fPIC", "-shared", "-Wno-psabi")
+st = batch_stepper(h.stepper, 1, compiler=cc, flags=step_flags(cc, flags))
+S = carried_state(h, initial_state(loop, h), law.gain, law.parameter)[:, None]
+R = np.ascontiguousarray(stage_command(loop, h, dt).T)
+taps = [delay_taps(0.0, dt, h.stages)[1:]]
+best = []
+with tempfile.TemporaryDirectory() as tmp:
+    for i in range(copies):
+        lib = Path(tmp) / f"copy{i}.so"
+        shutil.copy(st.library, lib)
+        one = dataclasses.replace(st, library=lib)
+        b = float("inf")
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            one.run(S, R, taps=taps)
+            b = min(b, time.perf_counter() - t0)
+        best.append(b)
+res = one.run(S, R, taps=taps)
+print("RESULT " + json.dumps({"best": best, "compiler": Path(cc).name,
+                              "pqr": [float(v) for v in res.state[:3, 0]]}))
+"""
+
+
+def gtm_library(src: Path, weight_step: str, gain: str = "scalar", copies: int = 4,
+                rounds: int = 9) -> dict:
+    """One tree's GTM single compiled run (40 s at 5 ms, OCM at Gamma 2580, nu 0.1), in a
+    fresh process: the best of ``rounds`` runs from each of ``copies`` fresh copies of the
+    library; ``gain="matrix"``: ``Gamma = 2580 G`` with a fixed SPD ``G``."""
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    proc = subprocess.run([sys.executable, "-c", GTM_PROBE, weight_step, gain, str(copies),
+                           str(rounds)], env=env, capture_output=True, text=True, cwd=HERE)
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return {"error": (proc.stderr.strip().splitlines() or ["no output"])[-1]}
+
+
+def gtm_against_plain(trees: dict[str, Path], rounds: int = 3) -> str:
+    """The GTM's single compiled run of each tree against plain_loop.c's best of gcc's and
+    clang's builds, the coupled and the exact weight step (plain_loop.c with -DEXACT), and
+    the matrix gain; interleaved rounds, each a fresh process and fresh library copies,
+    the best kept and the spread over the copies reported. A table."""
     import shutil
-    import time
 
-    import numpy as np
-
-    sys.path.insert(0, str(HERE))
     import bench_codegen
 
-    from oc_mod import OCM, gtm_loop
-    from oc_mod.sim.backends.batch import STEP_COMPILERS, batch_stepper, step_flags
-    from oc_mod.sim.backends.compiled import find_compiler
-    from oc_mod.sim.build import build_loop
-    from oc_mod.sim.integrate import carried_state, delay_taps
-    from oc_mod.sim.run import initial_state, stage_command
+    from oc_mod import gtm_loop
 
-    flags = ("-O3", "-march=native", "-ffp-contract=off")
-    bench_codegen.DEFAULT_FLAGS = flags
-    loop, law, dt = gtm_loop(), bench_codegen.LAW, 0.005
-    h = build_loop(loop, OCM(), dt, round(40.0 / dt), weight_step=weight_step)
-    cc = find_compiler(STEP_COMPILERS)
-    st = batch_stepper(h.step, 1, compiler=cc,
-                       flags=step_flags(cc, (*flags, "-fPIC", "-shared", "-Wno-psabi")))
-    S = carried_state(h, initial_state(loop, h), law.gain, law.parameter)[:, None]
-    R = np.ascontiguousarray(stage_command(loop, h, dt).T)
-    taps = [delay_taps(0.0, dt, h.stages)[1:]]
+    bench_codegen.DEFAULT_FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
+    loop = gtm_loop()
     compilers = [c for c in ("gcc", "clang") if shutil.which(c)]
-    plain = {c: float("inf") for c in compilers}
-    best = float("inf")
-    for _ in range(rounds):  # interleaved: a neighbour's load hits both alike
-        for name in compilers:
-            bench_codegen.find_compiler = lambda name=name: name
-            plain[name] = min(plain[name], bench_codegen.plain_loop(loop, dt, 9)[0])
-        for _ in range(9):
-            t0 = time.perf_counter()
-            st.run(S, R, taps=taps)
-            best = min(best, time.perf_counter() - t0)
-    return best, min(plain.values()), Path(cc).name, plain
+    cases = [("coupled", "scalar"), ("exact", "scalar"), ("coupled", "matrix"),
+             ("exact", "matrix")]
+    lib: dict = {}
+    plain: dict = {}
+    for _ in range(rounds):  # interleaved: a neighbour's load hits every column alike
+        for ws, gain in cases:
+            for name, src in trees.items():
+                r = gtm_library(src, ws, gain)
+                got = lib.setdefault((name, ws, gain), {"best": [], "copies": []})
+                if "error" in r:
+                    got["error"] = r["error"]
+                    continue
+                got["best"].append(min(r["best"]))
+                got["copies"] += r["best"]
+                got["compiler"], got["pqr"] = r["compiler"], r["pqr"]
+        for ws in ("coupled", "exact"):
+            for c in compilers:
+                bench_codegen.find_compiler = lambda c=c: c
+                t, pqr = bench_codegen.plain_loop(loop, 0.005, 9, exact=ws == "exact")
+                old = plain.get((ws, c), (float("inf"), None))
+                plain[(ws, c)] = (min(old[0], t), pqr)
+    out = ["GTM, one run of 40 s at dt 0.005, OCM Gamma 2580, nu 0.1, -O3 -march=native "
+           f"-ffp-contract=off; best of {rounds} interleaved rounds, each 9 runs from each of "
+           "4 fresh copies of the library (spread: slowest copy's best over the fastest's); "
+           "plain_loop.c built afresh by each compiler each round\n",
+           "| weight step | gain | " + " | ".join(f"{n}, ms (spread)" for n in trees)
+           + " | plain_loop.c, ms | " + " | ".join(f"{n} / plain" for n in trees) + " |",
+           "|---|---|" + "---:|" * (2 * len(trees) + 1)]
+    for ws, gain in cases:
+        ref = min(plain[(ws, c)][0] for c in compilers)
+        ref_txt = ", ".join(f"{c} {plain[(ws, c)][0] * 1e3:.2f}" for c in compilers)
+        cells, ratios = [], []
+        for name in trees:
+            got = lib[(name, ws, gain)]
+            if "error" in got or not got["best"]:
+                cells.append("error: " + got.get("error", "")[:50])
+                ratios.append("-")
+                continue
+            t = min(got["best"])
+            spread = max(got["copies"]) / min(got["copies"])
+            cells.append(f"{t * 1e3:.2f} ({got['compiler']}, {spread:.2f})")
+            ratios.append(f"{t / ref:.2f}" if gain == "scalar" else "-")
+        out.append(f"| {ws} | {gain} | " + " | ".join(cells) + f" | {ref_txt} | "
+                   + " | ".join(ratios) + " |")
+    diffs = []
+    for ws in ("coupled", "exact"):
+        for name in trees:
+            got = lib[(name, ws, "scalar")]
+            if "pqr" in got:
+                d = np.max(np.abs(np.asarray(got["pqr"])
+                                  - plain[(ws, compilers[0])][1]))
+                diffs.append(f"{ws} {name}: {d:.1e}")
+    out.append("\nthe matrix gain has no hand-written loop (its ratio: '-'); final p, q, r "
+               "(rad/s) against plain_loop.c's, largest difference: " + "; ".join(diffs))
+    return "\n".join(out)
 
 
 # a driver for the step library alone: the command from a file, one run of n steps
@@ -263,6 +354,10 @@ def main() -> None:
     ap.add_argument("--gtm", action="store_true", help="also each tree's GTM benchmarks")
     ap.add_argument("--instructions", action="store_true",
                     help="only the GTM's instruction counts against plain_loop.c (valgrind)")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="interleaved rounds of the GTM's single run against plain_loop.c")
+    ap.add_argument("--only-gtm", action="store_true",
+                    help="only the GTM's single run against plain_loop.c")
     args = ap.parse_args()
     if args.instructions:
         step, plain, cc = gtm_instructions()
@@ -281,9 +376,11 @@ def main() -> None:
                         args.against], check=True, capture_output=True)
         cols = {args.against: Path(tmp), **cols}
     try:
-        res = {name: {k: measure(src, k, args.timeout) for k in KINDS}
+        kinds = () if args.only_gtm else KINDS
+        res = {name: {k: measure(src, k, args.timeout) for k in kinds}
                for name, src in cols.items()}
         gtm = {name: gtm_scripts(src) for name, src in cols.items()} if args.gtm else {}
+        against = gtm_against_plain(cols, rounds=args.rounds)
     finally:
         if tmp:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp],
@@ -296,6 +393,9 @@ def main() -> None:
             return "error: " + d["error"][:60]
         return fmt.format(d[key])
 
+    if args.only_gtm:
+        print(against)
+        return
     print("Four states, two inputs, eight basis functions, 1 ms, 35 s; each figure from an "
           "empty compile cache in a fresh process\n")
     print("| measurement | " + " | ".join(cols) + " |")
@@ -318,15 +418,8 @@ def main() -> None:
           + ", ".join(f"{c}: {v}" for c, v in same.items()))
     for name, text in gtm.items():
         print(f"\n### {name}: bench_simulation.py, bench_batch.py\n\n{text}")
-    run, plain, cc, each = gtm_against_plain()
-    exact = gtm_against_plain("exact")[0]
-    print(f"\nGTM, 40 s at dt 0.005, -O3 -march=native -ffp-contract=off, best of 9: compiled "
-          f"step library ({cc}) {run * 1e3:.1f} ms with RK4 on the weights (plain_loop.c's "
-          f"arithmetic; the library also records every signal at every step), "
-          f"plain_loop.c {plain * 1e3:.1f} ms (best of "
-          + ", ".join(f"{c} {t * 1e3:.1f}" for c, t in each.items())
-          + f"): ratio {run / plain:.2f}; with the exact weight step (the default) "
-          f"{exact * 1e3:.1f} ms")
+    print()
+    print(against)
 
 if __name__ == "__main__":
     main()
