@@ -200,6 +200,7 @@ def gtm_against_plain(trees: dict[str, Path], rounds: int = 3) -> str:
     import shutil
 
     import bench_codegen
+    import numpy as np
 
     from oc_mod import gtm_loop
 
@@ -347,6 +348,40 @@ def gtm_instructions() -> tuple[int, dict[str, int], str]:
     return step, plain, cc
 
 
+def print_tables(res: dict, cols: dict, gtm: dict) -> None:
+    """The four-state loop's table (and each tree's GTM scripts' output)."""
+
+    def cell(d: dict, key: str, fmt: str = "{:.1f}") -> str:
+        if "timeout" in d:
+            return f"> {d['timeout']:.0f} s (stopped)"
+        if "error" in d:
+            return "error: " + d["error"][:60]
+        return fmt.format(d[key])
+
+    print("Four states, two inputs, eight basis functions, 1 ms, 35 s; each figure from an "
+          "empty compile cache in a fresh process\n")
+    print("| measurement | " + " | ".join(cols) + " |")
+    print("|---|" + "---:|" * len(cols))
+    lines = [("first compiled MRAC run, s", "compile", "wall_s", "{:.1f}"),
+             ("  C given to the compiler, kB", "compile", "c_kb", "{:.0f}"),
+             ("  compiler's peak memory, MB", "compile", "cc_peak_mb", "{:.0f}"),
+             ("one compiled MRAC run, warm, s", "run", "run_s", "{:.3f}"),
+             ("one MRAC delay margin, s", "margin", "wall_s", "{:.1f}"),
+             ("  its margin, s", "margin", "tdm_s", "{:.4f}"),
+             ("  libraries compiled", "margin", "compiles", "{:d}"),
+             ("three OCM margins, lock-step, cold, s", "lockstep", "cold_s", "{:.1f}"),
+             ("three OCM margins, lock-step, warm, s", "lockstep", "warm_s", "{:.2f}"),
+             ("three OCM margins, serial, cold, s", "serial", "cold_s", "{:.1f}"),
+             ("three OCM margins, serial, warm, s", "serial", "warm_s", "{:.2f}")]
+    for label, kind, key, fmt in lines:
+        print(f"| {label} | " + " | ".join(cell(res[c][kind], key, fmt) for c in cols) + " |")
+    same = {c: res[c]["lockstep"].get("tdm_s") == res[c]["serial"].get("tdm_s") for c in cols}
+    print("\nlock-step margins equal serial ones: "
+          + ", ".join(f"{c}: {v}" for c, v in same.items()))
+    for name, text in gtm.items():
+        print(f"\n### {name}: bench_simulation.py, bench_batch.py\n\n{text}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--against", help="a git revision to measure beside this tree")
@@ -380,46 +415,14 @@ def main() -> None:
         res = {name: {k: measure(src, k, args.timeout) for k in kinds}
                for name, src in cols.items()}
         gtm = {name: gtm_scripts(src) for name, src in cols.items()} if args.gtm else {}
-        against = gtm_against_plain(cols, rounds=args.rounds)
+        if not args.only_gtm:  # printed now: the GTM's rounds take minutes more
+            print_tables(res, cols, gtm)
+        print()
+        print(gtm_against_plain(cols, rounds=args.rounds), flush=True)
     finally:
         if tmp:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp],
                            check=False, capture_output=True)
-
-    def cell(d: dict, key: str, fmt: str = "{:.1f}") -> str:
-        if "timeout" in d:
-            return f"> {d['timeout']:.0f} s (stopped)"
-        if "error" in d:
-            return "error: " + d["error"][:60]
-        return fmt.format(d[key])
-
-    if args.only_gtm:
-        print(against)
-        return
-    print("Four states, two inputs, eight basis functions, 1 ms, 35 s; each figure from an "
-          "empty compile cache in a fresh process\n")
-    print("| measurement | " + " | ".join(cols) + " |")
-    print("|---|" + "---:|" * len(cols))
-    lines = [("first compiled MRAC run, s", "compile", "wall_s", "{:.1f}"),
-             ("  C given to the compiler, kB", "compile", "c_kb", "{:.0f}"),
-             ("  compiler's peak memory, MB", "compile", "cc_peak_mb", "{:.0f}"),
-             ("one compiled MRAC run, warm, s", "run", "run_s", "{:.3f}"),
-             ("one MRAC delay margin, s", "margin", "wall_s", "{:.1f}"),
-             ("  its margin, s", "margin", "tdm_s", "{:.4f}"),
-             ("  libraries compiled", "margin", "compiles", "{:d}"),
-             ("three OCM margins, lock-step, cold, s", "lockstep", "cold_s", "{:.1f}"),
-             ("three OCM margins, lock-step, warm, s", "lockstep", "warm_s", "{:.2f}"),
-             ("three OCM margins, serial, cold, s", "serial", "cold_s", "{:.1f}"),
-             ("three OCM margins, serial, warm, s", "serial", "warm_s", "{:.2f}")]
-    for label, kind, key, fmt in lines:
-        print(f"| {label} | " + " | ".join(cell(res[c][kind], key, fmt) for c in cols) + " |")
-    same = {c: res[c]["lockstep"].get("tdm_s") == res[c]["serial"].get("tdm_s") for c in cols}
-    print("\nlock-step margins equal serial ones: "
-          + ", ".join(f"{c}: {v}" for c, v in same.items()))
-    for name, text in gtm.items():
-        print(f"\n### {name}: bench_simulation.py, bench_batch.py\n\n{text}")
-    print()
-    print(against)
 
 if __name__ == "__main__":
     main()
