@@ -172,7 +172,7 @@ with tempfile.TemporaryDirectory() as tmp:
             one.run(S, R, taps=taps)
             b = min(b, time.perf_counter() - t0)
         best.append(b)
-res = one.run(S, R, taps=taps)
+res = one.run(S, R[:-1], taps=taps)  # plain_loop.c's 8000 steps (R has the t_N sample too)
 print("RESULT " + json.dumps({"best": best, "compiler": Path(cc).name,
                               "pqr": [float(v) for v in res.state[:3, 0]]}))
 """

@@ -130,3 +130,33 @@ def test_the_weights_are_drawn_one_by_one_where_few_and_typeset():
     assert "$\\Gamma$ = 1" in ax.lines[0].get_label() and "$\\Theta_{1}$" in ax.lines[0].get_label()
     norm = plot_weights([oc_mod.simulate(oc_mod.rohrs_loop(), oc_mod.MRAC(1.0), tf=1.0)])
     assert len(norm.axes[0].lines) == 1 and "$\\|\\Theta\\|_F$" in norm.axes[0].get_ylabel()
+
+
+def test_figures_in_svg_or_pdf_and_at_a_print_resolution(tmp_path, capsys):
+    from oc_mod.app.cli import main
+
+    svg = tmp_path / "svg"
+    assert main(["simulate", "--loop", "scalar", "--tf", "2", "--plot", str(svg),
+                 "--format", "svg"]) == 0
+    files = sorted(f for f in svg.iterdir() if not f.name.startswith("."))  # the folder's mark
+    assert files and all(f.suffix == ".svg" for f in files)
+    assert files[0].read_text()[:200].lstrip().startswith("<?xml")
+    low, high = tmp_path / "low", tmp_path / "high"
+    for out, dpi in ((low, "50"), (high, "200")):
+        assert main(["simulate", "--loop", "scalar", "--tf", "2", "--plot", str(out),
+                     "--dpi", dpi]) == 0
+    a = mpimg.imread(sorted(low.glob("*.png"))[0])
+    b = mpimg.imread(sorted(high.glob("*.png"))[0])
+    assert b.shape[0] == pytest.approx(4 * a.shape[0], rel=0.02)  # pixels scale with dpi
+    pdf = tmp_path / "curve.pdf"
+    assert main(["tdm", "--linear", "--nu", "0.5", "--plot", str(pdf)]) == 0
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    capsys.readouterr()
+    assert main(["simulate", "--loop", "scalar", "--tf", "2", "--plot",
+                 str(tmp_path / "bad"), "--dpi", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "dpi" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "bad").exists() or not any((tmp_path / "bad").iterdir())
+    with pytest.raises(SystemExit) as exc:  # argparse's own refusal of a choice
+        main(["simulate", "--loop", "scalar", "--plot", str(tmp_path / "x"), "--format", "gif"])
+    assert exc.value.code == 2 and "--format" in capsys.readouterr().err

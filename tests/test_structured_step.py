@@ -62,9 +62,9 @@ def test_the_gtm_step_is_emitted_with_its_weights_structure(ws):
 @pytest.mark.parametrize("law", LAWS, ids=lambda x: x.name)
 @pytest.mark.parametrize("ws", ["coupled", "exact"])
 def test_the_structured_gtm_run_is_the_composed_steps_run(law, ws):
-    # the VM folds the composed step Function; the library runs the parts. Measured: the
-    # exact OCM bit for bit, the rest to 1e-13 of each signal's scale (the flow as g c' and
-    # the partial sums of Theta' Phi add in another order)
+    # the VM folds the composed step Function; the library runs the parts. Measured: within
+    # 1e-13 of each signal's scale over these 4 s, 1e-11 over 40 s (the flow as g c' and
+    # the four partial sums of Theta' Phi and |Theta|^2 add in another order)
     num = {"dt": 0.005, "weight_step": ws}
     vm = simulate(GTM, law, tf=4.0, delay=0.02, numerics=Numerics(**num))
     cc = simulate(GTM, law, tf=4.0, delay=0.02, numerics=Numerics(backend="compiled", **num))

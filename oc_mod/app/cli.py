@@ -131,8 +131,10 @@ def _parser() -> argparse.ArgumentParser:
                "when a C compiler is present", choices=["auto", "vm", "compiled"], default=None)
     add_option(s, "--x0", "the loop's")
     add_option(s, "--out", "the result as FILE.npz", metavar="FILE.npz")
-    add_option(s, "--plot", "a folder: the Figs. 5-15 analogues, one PNG each, in DIR",
-               metavar="DIR")
+    add_option(s, "--plot", "a folder: the Figs. 5-15 analogues and the weights, one file "
+               "each, in DIR", metavar="DIR")
+    add_option(s, "--format", "default png")
+    add_option(s, "--dpi", "default 110", type=_number, default=None)
     add_option(s, "--force", "--out / write into --plot", action="store_true")
     add_option(s, "--json", "a list of one object", action="store_true")
     _weight_step_arg(s)
@@ -171,7 +173,9 @@ def _parser() -> argparse.ArgumentParser:
     _workers(t, "here processes, threads under --lockstep")
     add_option(t, "--scheduler", "one margin a task")
     add_option(t, "--lockstep", "same margins, several times faster", action="store_true")
-    add_option(t, "--plot", "one file: the curve as FILE.png", metavar="FILE.png")
+    add_option(t, "--plot", "one file: the curve, its suffix the format (.png, .svg, .pdf)",
+               metavar="FILE.png")
+    add_option(t, "--dpi", "default 110", type=_number, default=None)
     _outputs(t, "STEM.csv and STEM.json", "the --out and --plot files", "one object per value")
     _weight_step_arg(t)
     t.set_defaults(func="_cmd_tdm")
@@ -235,7 +239,9 @@ def _parser() -> argparse.ArgumentParser:
     _loop_args(o)
     add_option(o, "--rho", f"{GRID_NOTE}; default 1e-6,1e-5,...,1,10", default=None)
     add_option(o, "--tf", "default: the loop's, at most 10 s", type=_number, default=None)
-    add_option(o, "--plot", "one file: the front as FILE.png", metavar="FILE.png")
+    add_option(o, "--plot", "one file: the front, its suffix the format (.png, .svg, .pdf)",
+               metavar="FILE.png")
+    add_option(o, "--dpi", "default 110", type=_number, default=None)
     add_option(o, "--force", "overwrite --plot", action="store_true")
     add_option(o, "--json", "one object: front, laws", action="store_true")
     o.set_defaults(func="_cmd_optimal")

@@ -27,7 +27,7 @@ from oc_mod.app.law_options import numerics_of as _numerics
 from oc_mod.app.loopspec import load_loop
 from oc_mod.app.optimal_command import run_optimal as _cmd_optimal  # noqa: F401 (dispatched by name)
 from oc_mod.app.out_args import check_plot_format, refuse_overwrite, table_stems
-from oc_mod.app.plotting import plot_tdm_curve, save_figures
+from oc_mod.app.plotting import DPI, plot_tdm_curve, save_figures
 from oc_mod.app.report import check_output_dir, output_folder
 from oc_mod.app.reproduce import reproduce, run_comparison
 from oc_mod.app.tables import parse_grid, print_rows, write_table
@@ -38,6 +38,7 @@ from oc_mod.errors import OcModInputError, echo
 from oc_mod.models import ReferenceModel
 from oc_mod.outputs import atomic_write_text, staged_outputs
 from oc_mod.sim.run import simulate
+from oc_mod.validation import check_positive
 from oc_mod.verify.derivations import render_documents
 from oc_mod.verify.doc_check import check_documents, is_derivation_document
 
@@ -157,6 +158,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         refuse_overwrite(args, out_path)
     if args.plot:
         check_output_dir(args.plot, force=args.force, parameter="plot")
+    if args.dpi is not None:  # before the run, not after it
+        check_positive("dpi", args.dpi)
     # --plot draws the weights one by one: the run records them (extended)
     res = simulate(_loop(args), law, tf=args.tf, delay=args.delay, numerics=_numerics(args),
                    x0=_x0(args.x0), extended=bool(args.plot))
@@ -165,7 +168,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     plot_dir = None
     if args.plot:
         with output_folder(args.plot, force=args.force, parameter="plot") as tmp:
-            save_figures([res], tmp)
+            save_figures([res], tmp, **_given(fmt=args.format, dpi=args.dpi))
         plot_dir = Path(args.plot)
     m = res.metrics()
     if args.json:
@@ -244,6 +247,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
     if args.plot:
         refuse_overwrite(args, Path(args.plot), parameter="plot")
         check_plot_format(args.plot)
+    if args.dpi is not None:
+        check_positive("dpi", args.dpi)
     loop = _loop(args)
     if args.lockstep and args.linear:
         raise OcModInputError("lockstep", "batches simulations; it does not apply to --linear")
@@ -289,7 +294,8 @@ def _cmd_tdm(args: argparse.Namespace) -> int:
             if theory is not None:  # a loop unstable without delay has no point to draw
                 theory = [t for t in theory if t["tdm_s"] is not None]
             fig = plot_tdm_curve([] if args.linear else rows, linear=theory)
-            fig.savefig(stage.path(args.plot), dpi=110)
+            fig.savefig(stage.path(args.plot), dpi=check_positive(
+                "dpi", DPI if args.dpi is None else args.dpi))
     if args.json:
         print(jsonout.dumps(rows, indent=2))
     else:

@@ -8,11 +8,13 @@ from typing import Any
 
 from oc_mod import jsonout
 from oc_mod.analysis.optimal_adaptation import optimal_adaptation
+from oc_mod.app.front_plot import plot_optimal_front
 from oc_mod.app.loopspec import load_loop
-from oc_mod.app.plotting import plot_optimal_front
+from oc_mod.app.plotting import FORMATS
 from oc_mod.app.tables import parse_grid, print_rows
 from oc_mod.errors import OcModInputError
 from oc_mod.outputs import check_writable
+from oc_mod.validation import check_positive
 
 __all__ = ["run_optimal"]
 
@@ -33,11 +35,14 @@ def run_optimal(args: argparse.Namespace) -> int:
     """
     if args.plot:
         plot = Path(args.plot)
-        if plot.suffix.lower() != ".png":
-            raise OcModInputError("plot", f"must name a .png file, got {args.plot!r}")
+        if plot.suffix.lower().lstrip(".") not in FORMATS:
+            raise OcModInputError("plot", f"must name a .png, .svg or .pdf file, got "
+                                  f"{args.plot!r}")
         if plot.exists() and not args.force:
             raise OcModInputError("plot", f"{plot} exists; pass --force to overwrite it")
         check_writable(plot, "plot")
+    if args.dpi is not None:
+        check_positive("dpi", args.dpi)
     loop = load_loop(args.loop, a=args.a, b=args.b, theta_star=args.theta_star, am=args.am)
     rho: dict[str, Any] = {} if args.rho is None else {"rho": tuple(parse_grid(args.rho,
                                                                                "rho"))}
@@ -47,7 +52,8 @@ def run_optimal(args: argparse.Namespace) -> int:
               "multipliers": p.multipliers} for p in r.front]
     laws = [{**row, "tf": r.tf} for row in r.comparison()]  # beside the optimum and MRAC
     if args.plot:
-        plot_optimal_front([(loop.name, r)], args.plot)
+        plot_optimal_front([(loop.name, r)], args.plot,
+                           **({} if args.dpi is None else {"dpi": args.dpi}))
     if args.json:
         print(jsonout.dumps({"loop": loop.name, "tf": r.tf, "intervals": r.intervals,
                              "note": r.note, "front": front, "laws": laws}, indent=2))

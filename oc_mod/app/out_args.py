@@ -71,6 +71,6 @@ def check_plot_format(path: str) -> None:
 
     fmt = Path(path).suffix.lstrip(".").lower()
     supported = FigureCanvasBase.get_supported_filetypes()
-    if fmt not in supported:
+    if fmt not in supported:  # matplotlib writes more than the three the help names
         raise OcModInputError("plot", f"{path}: the extension must be one of "
                               f"{', '.join(sorted(supported))}")

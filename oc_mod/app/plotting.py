@@ -12,22 +12,32 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from oc_mod.analysis.optimal_adaptation import OptimalAdaptation
 from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS
 from oc_mod.loops.loop import AdaptiveLoop
 from oc_mod.sim.result import SimulationResult
+from oc_mod.validation import check_positive
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURES", "figures_of", "limits_of", "plot_figure", "plot_rate", "plot_tdm_curve",
-           "render_figures", "save_figures", "unit_of"]
+__all__ = ["DPI", "FIGURES", "FORMATS", "figures_of", "limits_of", "plot_figure", "plot_rate",
+           "plot_tdm_curve", "pyplot", "render_figures", "save_figures", "symbol", "unit_of"]
 
 
-def _pyplot() -> Any:
+#: The figure file formats the commands write.
+FORMATS = ("png", "svg", "pdf")
+#: The figures' default resolution, dots per inch (on screen; 300 for print).
+DPI = 110.0
+
+def pyplot() -> Any:
     """matplotlib.pyplot, imported on the first figure: the command line's start-up does
-    not pay for it (about 1 s of a refused command's time otherwise)."""
+    not pay for it (about 1 s of a refused command's time otherwise).
+
+    Returns
+    -------
+    module
+    """
     import matplotlib
 
     if "matplotlib.pyplot" not in sys.modules:  # a script or the CLI: files only, no window
@@ -59,7 +69,18 @@ _GREEK = set("alpha beta gamma delta epsilon eta theta kappa lambda mu nu xi rho
              "chi psi omega".split())
 
 
-def _symbol(name: str) -> str:
+def symbol(name: str) -> str:
+    """A parameter's name as mathtext where it is a Greek letter (``nu``: ``$\\nu$``).
+
+    Parameters
+    ----------
+    name : str
+        The name.
+
+    Returns
+    -------
+    str
+    """
     return f"$\\{name}$" if name in _GREEK else name
 
 
@@ -70,7 +91,7 @@ def _label(r: SimulationResult) -> str:
         return name
     extra = law.parameter_name
     gain = f", $\\Gamma$ = {law.gain:g}" if law.adapts else ""
-    return f"{name}{gain}" + (f", {_symbol(extra)} = {law.parameter:g}" if extra else "")
+    return f"{name}{gain}" + (f", {symbol(extra)} = {law.parameter:g}" if extra else "")
 
 
 def unit_of(res: SimulationResult, signal: str) -> str:
@@ -176,7 +197,7 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
     for r in results:
         ax.plot(r.t, r[signal], lw=1.1, label=_label(r) + ("" if r.stable else " (diverged)"))
     unit = unit_of(results[0], signal)
@@ -200,8 +221,9 @@ def plot_figure(results: Sequence[SimulationResult], signal: str, title: str,
     return fig
 
 
-def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[Path]:
-    """Write the figures of ``results`` (:func:`figures_of`) as PNG files into ``out``.
+def save_figures(results: Sequence[SimulationResult], out: str | Path, *,
+                 fmt: str = "png", dpi: float = DPI) -> list[Path]:
+    """Write the figures of ``results`` (:func:`figures_of`) into ``out``, one file each.
 
     Parameters
     ----------
@@ -209,17 +231,29 @@ def save_figures(results: Sequence[SimulationResult], out: str | Path) -> list[P
         The runs (one or several).
     out : str or pathlib.Path
         Existing folder.
+    fmt : {"png", "svg", "pdf"}, optional
+        File format.
+    dpi : float, optional
+        Resolution, dots per inch (of raster images; 300 for print).
 
     Returns
     -------
     list of pathlib.Path
+
+    Raises
+    ------
+    OcModInputError
+        ``fmt`` is not one of the three, or ``dpi`` is not positive.
     """
+    if fmt not in FORMATS:
+        raise OcModInputError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    dpi = check_positive("dpi", dpi)
     out = Path(out)
     paths = []
     for stem, fig in render_figures(results):
-        path = out / f"{stem}.png"
-        fig.savefig(path, dpi=110)
-        _pyplot().close(fig)
+        path = out / f"{stem}.{fmt}"
+        fig.savefig(path, dpi=dpi)
+        pyplot().close(fig)
         paths.append(path)
     return paths
 
@@ -270,7 +304,7 @@ def plot_weights(results: Sequence[SimulationResult]) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
     each = all("Theta" in r.signals and r.generic("Theta").shape[1] <= MAX_WEIGHT_LINES
                for r in results if r.law.adapts)
     for r in (r for r in results if r.law.adapts):
@@ -306,7 +340,7 @@ def plot_rate(results: Sequence[SimulationResult], j: int) -> Figure:
     name = loop.input_names[j]
     base = unit_of(results[0], name)
     unit = "1/s" if base in ("-", "") else f"{base}/s"
-    fig, ax = _pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(9.5, 4.2), layout="constrained")
     for r in results:
         if r.t.size > 1:
             rate = np.diff(r.generic("u")[:, j]) / r.dt  # the actuator state's rate over each step
@@ -347,7 +381,7 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _pyplot().subplots(figsize=(7, 4.2), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(7, 4.2), layout="constrained")
     gains: dict[float, list[dict]] = {}
     for r in rows:
         gains.setdefault(r["gamma"], []).append(r)
@@ -378,42 +412,3 @@ def plot_tdm_curve(rows: Sequence[dict], *, linear: Sequence[dict] | None = None
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
-
-def plot_optimal_front(results: Sequence[tuple[str, OptimalAdaptation]], out: str | Path
-                       ) -> Path:
-    """The penalised L2 optimum's front and the laws beside it, one panel per loop.
-
-    Parameters
-    ----------
-    results : sequence of (str, OptimalAdaptation)
-        A title and :func:`oc_mod.analysis.optimal_adaptation.optimal_adaptation`'s result.
-    out : str or pathlib.Path
-        The image to write.
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    fig, axes = _pyplot().subplots(1, len(results), figsize=(5.2 * len(results), 4.2),
-                                   squeeze=False)
-    for ax, (title, r) in zip(axes[0], results, strict=True):
-        ok = [p for p in r.front if p.success]  # a failed solve is never plotted
-        ax.loglog([p.effort for p in ok], [p.J_e for p in ok], "k-o",
-                  label="optimum (knows the command and the truth)")
-        kinds = {type(p.law): None for p in r.laws}  # each law of the grid, in its order
-        for kind, marker in zip(kinds, ("s", "^", "D", "v", "o"), strict=False):
-            pts = [p for p in r.laws if type(p.law) is kind]
-            grid = f" ($\\Gamma$, {_symbol(kind.parameter_name)} grid)" \
-                if kind.parameter_name else " ($\\Gamma$ grid)"
-            ax.loglog([p.effort for p in pts], [p.J_e for p in pts], marker, ls="none",
-                      label=kind.label + grid)
-        ax.set_xlabel("adaptation effort $\\int \\dot\\Theta^\\top \\dot\\Theta\\,dt$")
-        ax.set_ylabel("$J_e = \\int e^\\top Q\\, e\\,dt$")
-        ax.set_title(f"{title}, {r.tf:g} s")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, loc="lower left")  # the front falls to the right: empty there
-    fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    _pyplot().close(fig)
-    return out

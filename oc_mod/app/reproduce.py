@@ -23,7 +23,7 @@ from oc_mod.analysis.sweep import stop_pool, worker_init
 from oc_mod.analysis.theorems import theorem_grid
 from oc_mod.app.compare import compare, summary_markdown
 from oc_mod.app.loopspec import default_loop
-from oc_mod.app.plotting import plot_tdm_curve, save_figures
+from oc_mod.app.plotting import DPI, plot_tdm_curve, save_figures
 from oc_mod.app.provenance import StageTimer, provenance
 from oc_mod.app.report import check_output_dir, output_folder, prepare_output_dir
 from oc_mod.app.tables import write_table
@@ -144,7 +144,7 @@ def run_robustness(out: Path, *, executor: Executor | str = "process",
         write_table(fig16 + mrac, out / "fig16_tdm")
         write_table(linear, out / "fig16_linear_theory")
         plot_tdm_curve(fig16, linear=linear, points=mrac).savefig(out / "fig16_tdm.png",
-                                                                  dpi=110)
+                                                                  dpi=DPI)
     limits = []
     with timer.stage("gain limits of the four laws"):
         for kind in ("stability", "oscillation"):

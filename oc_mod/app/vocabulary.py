@@ -145,6 +145,10 @@ OPTIONS: dict[str, Option] = {o.flag: o for o in (
            None, {"metavar": "ADDRESS"}),
     Option("--out", "where to write"),
     Option("--plot", "draw figures"),
+    Option("--format", "the figures' file format in a --plot folder", None,
+           {"choices": ["png", "svg", "pdf"]}),
+    Option("--dpi", "the figures' resolution in dots per inch (raster images, and rasters "
+           "inside svg and pdf): 300 for print", None, {"metavar": "N"}),
     Option("--check", "regenerate into a temporary folder and compare"),
     Option("--force", "overwrite or write into outputs oc-mod did not make"),
     Option("--json", "print JSON for machines (tables are for people)"),

@@ -84,8 +84,8 @@ def weight_form(loop: AdaptiveLoop, law: Law | None) -> WeightForm | None:
     WeightForm or None
         None where the law has no weights, its flow is not affine in ``Theta`` (a
         projection), its adaptive signal is not ``Theta' Phi``, its update reads more than
-        Table 1's inputs, a damped law has a matrix gain, or the pieces do not reproduce
-        the loop's Functions.
+        Table 1's inputs, a damped law has a matrix gain, a piece reads the weights
+        themselves, or the pieces do not reproduce the loop's Functions.
     """
     law = as_law(law)
     memo = loop_memo(loop)
@@ -162,6 +162,14 @@ def _built(loop: AdaptiveLoop, law: Law) -> WeightForm | None:
                            ["y", "r", "h", "gamma", "param", "Phi", "v"], ["alpha", "g", "w"])
     form = WeightForm(basis=basis, core=core, record=record, step=step,
                       theta=states["Theta"], m=m, p=p, damped=flow.has_damping)
+    # the driver gives the pieces no weights (it need not keep them in every stage's state)
+    theta = y[states["Theta"]]
+    outs = [*core.call([y, r, u_p, gamma, param, v, Phi_s]), basis(y, r),
+            record(y, r, gamma, param, v, Phi_s, tsq)]
+    if step is not None:
+        outs += step.call([y, r, ca.SX.sym("h"), gamma, param, Phi_s, v])
+    if any(ca.depends_on(o, theta) for o in outs if o.numel()):
+        return None
     return form if _reproduces(form, fns, ny, loop.n_command) else None
 
 

@@ -22,6 +22,31 @@ _STEP = ("static inline void step(const vu* restrict s, const double* restrict R
 # sums are contiguous, so the compilers pack them in one vector); the outer products
 # column by column, the inner loop over the rows contiguous.
 _WEIGHT_LOOPS = """\
+#if W == 1
+/* one run: the four partial sums as one four-lane vector (each lane what a lane of the
+   lock-step version below adds, in its order) */
+typedef double v4 __attribute__((vector_size(32)));
+typedef double v4u __attribute__((vector_size(32), aligned(8)));
+static inline vd uad(const vu* restrict T, const vd* restrict Phi, vd* restrict v, int sq) {{
+  v4 q = {{0.0, 0.0, 0.0, 0.0}};
+  int i, j;
+  for (j = 0; j < {p}; ++j) {{
+    const double* t = T + {m} * j;
+    v4 a = {{0.0, 0.0, 0.0, 0.0}};
+    for (i = 0; i + 4 <= {m}; i += 4) a = a + *(const v4u*)(t + i) * *(const v4u*)(Phi + i);
+    for (; i < {m}; ++i) a[0] = a[0] + t[i] * Phi[i];
+    v[j] = (a[0] + a[1]) + (a[2] + a[3]);
+    if (sq) {{
+      for (i = 0; i + 4 <= {m}; i += 4) {{
+        v4 x = *(const v4u*)(t + i);
+        q = q + x * x;
+      }}
+      for (; i < {m}; ++i) q[0] = q[0] + t[i] * t[i];
+    }}
+  }}
+  return (q[0] + q[1]) + (q[2] + q[3]);
+}}
+#else
 static inline vd uad(const vu* restrict T, const vd* restrict Phi, vd* restrict v, int sq) {{
   vd q0 = splat(0.0), q1 = q0, q2 = q0, q3 = q0;
   int i, j;
@@ -48,6 +73,7 @@ static inline vd uad(const vu* restrict T, const vd* restrict Phi, vd* restrict 
   }}
   return (q0 + q1) + (q2 + q3);
 }}
+#endif
 /* the flow: kT = d T + g c' (d = 0 without damping) */
 static inline void flow(vd* restrict kT, const vd* restrict g, const vd* restrict c, vd d,
                         const vu* restrict T) {{
@@ -80,11 +106,30 @@ def _combine(dest: str, parts: StepParts, weights: list[tuple[int, str]]) -> str
     return "".join(out)
 
 
-def _stage_sums(parts: StepParts, ny: int, nr: int, nu: int, call: str) -> list[str]:
-    """Stages 2.. (their sums and ``call`` formatted with the stage, its column and its
-    delay weights' places) and the final sum into ``yi``."""
+def _still(parts: StepParts, ny: int, skip: range = range(0)) -> list[tuple[int, int]]:
+    """The rows of ``y`` no slope moves (outside ``skip``), as ranges."""
+    moving = {e for a, b in parts.moving for e in range(a, b)}
+    rows = [e for e in range(ny) if e not in moving and e not in skip]
+    out: list[tuple[int, int]] = []
+    for e in rows:
+        if out and out[-1][1] == e:
+            out[-1] = (out[-1][0], e + 1)
+        else:
+            out.append((e, e + 1))
+    return out
+
+
+def _copy(dest: str, src: str, ranges: list[tuple[int, int]]) -> str:
+    return "".join(f"  for (e = {a}; e < {b}; ++e) {dest}[e] = {src}[e];\n" for a, b in ranges)
+
+
+def _stage_sums(parts: StepParts, ny: int, nr: int, nu: int, call: str, final: str,
+                still: list[tuple[int, int]]) -> list[str]:
+    """Stages 2.. (their sums into ``yi`` and ``call`` formatted with the stage, its column
+    and its delay weights' places) and the final sum into ``final``; the ``still`` rows
+    (no slope moves them) copied from ``y0`` into ``yi`` once and into ``final``."""
     ns = len(set(parts.columns))
-    body = []
+    body = [_copy("yi", "y0", still)]
     for i in range(1, len(parts.columns)):
         ws = [(j, f"(splat({a!r}) * dt)") for j, a in enumerate(parts.A[i]) if a != 0.0]
         col = parts.columns[i]
@@ -92,7 +137,9 @@ def _stage_sums(parts: StepParts, ny: int, nr: int, nu: int, call: str) -> list[
         body.append(call.format(i=i, r=f"R + {col * nr}", d=f"D + {col * nu}",
                                 a=f"s[{ny + 3 + col}]", b=f"s[{ny + 3 + ns + col}]"))
     ws = [(j, f"(splat({bj!r}) * dt)") for j, bj in enumerate(parts.b) if bj != 0.0]
-    body.append(_combine("yi", parts, ws))
+    body.append(_combine(final, parts, ws))
+    if final != "yi":
+        body.append(_copy(final, "y0", still))
     return body
 
 
@@ -137,14 +184,11 @@ def parts_step(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, i
             f"  const vd dt = s[{ny + 2}];\n", "  long e;\n",
             "  const vu* y0 = %s;\n" % ("(const vu*)y0b" if split else "s"),
             "  first(s, R, D, y0b, k[0], out, uk);\n"]
-    if parts.n_moving < ny:
-        body.append(f"  for (e = 0; e < {ny}; ++e) yi[e] = y0[e];  /* rows no slope moves */\n")
     body += _stage_sums(parts, ny, nr, nu, f"  stage(yi, {{r}}, {{d}}, uk, s[{ny}], "
-                        f"s[{ny + 1}], {{a}}, {{b}}, k[{{i}}]);\n")
+                        f"s[{ny + 1}], {{a}}, {{b}}, k[{{i}}]);\n", "yi" if split else "sn",
+                        _still(parts, ny))
     if parts.tail is not None:
         body.append(f"  tail(yi, R + {parts.tail_column * nr}, s[{ny}], s[{ny + 1}], dt, sn);\n")
-    else:
-        body.append(f"  for (e = 0; e < {ny}; ++e) sn[e] = yi[e];\n")
     body.append(f"  for (e = {ny}; e < {ny + 3 + 2 * ns}; ++e) sn[e] = s[e];\n")
     return src + _STEP + "".join(body) + "}\n"
 
@@ -186,29 +230,27 @@ def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, in
             "vd* restrict g", "vd* restrict w"],
             ("y[{j}]", "splat(R[{j}])", "gamma", "param", "dt", "Phi[{j}]", "v[{j}]"),
             ("alpha[0]", "g[{j}]", "w[{j}]"), helpers)
-        body = [f"  vd k[{nk}][{ny}], y0b[{ny}], yi[{ny}], Phi[{m}], v[{p}], g[{m}], w[{p}], "
-                "alpha = splat(1.0), tsq;\n",
-                f"  const vd dt = s[{ny + 2}];\n", "  long e;\n",
-                "  const vu* y0 = (const vu*)y0b;\n",
+        # the slopes read no weight (v is given), so the stages run on s's rows and the
+        # weights after the first half-step, T0, are kept apart for Theta' Phi
+        th = range(t0, t0 + m * p)
+        tail_r = f"R + {parts.tail_column * nr}"
+        body = [f"  vd k[{nk}][{ny}], yi[{ny}], T0[{m * p}], Phi[{m}], v[{p}], g[{m}], "
+                f"w[{p}], alpha = splat(1.0), tsq;\n",
+                f"  const vd dt = s[{ny + 2}];\n", "  long e;\n", "  const vu* y0 = s;\n",
                 f"  basis(s, R, Phi);\n  tsq = uad(s + {t0}, Phi, v, 1);\n",
                 "  first(s, R, Phi, v, tsq, out, uk, &alpha, g, w);\n",
-                f"  for (e = 0; e < {ny}; ++e) y0b[e] = s[e];\n",
-                f"  wstep((vu*)y0b + {t0}, s + {t0}, alpha, g, w);\n",
-                f"  uad(y0 + {t0}, Phi, v, 0);\n",
-                f"  stage(y0, R, D, uk, s[{ny}], s[{ny + 1}], s[{ny + 3 + parts.columns[0]}], "
-                f"s[{ny + 3 + ns + parts.columns[0]}], Phi, v, k[0]);\n",
-                f"  for (e = 0; e < {ny}; ++e) yi[e] = y0b[e];\n"]
+                f"  wstep((vu*)T0, s + {t0}, alpha, g, w);\n",
+                "  uad((const vu*)T0, Phi, v, 0);\n",
+                f"  stage(s, R, D, uk, s[{ny}], s[{ny + 1}], s[{ny + 3 + parts.columns[0]}], "
+                f"s[{ny + 3 + ns + parts.columns[0]}], Phi, v, k[0]);\n"]
         body += _stage_sums(parts, ny, nr, nu, (
-            f"  basis((const vu*)yi, {{r}}, Phi);\n  uad((const vu*)yi + {t0}, Phi, v, 0);\n"
+            "  basis((const vu*)yi, {r}, Phi);\n  uad((const vu*)T0, Phi, v, 0);\n"
             f"  stage((const vu*)yi, {{r}}, {{d}}, uk, s[{ny}], s[{ny + 1}], {{a}}, {{b}}, "
-            "Phi, v, k[{i}]);\n"))
-        tail_r = f"R + {parts.tail_column * nr}"
-        body += [f"  basis((const vu*)yi, {tail_r}, Phi);\n",
-                 f"  uad((const vu*)yi + {t0}, Phi, v, 0);\n",
-                 f"  tail((const vu*)yi, {tail_r}, s[{ny}], s[{ny + 1}], dt, Phi, v, &alpha, g, "
-                 "w);\n",
-                 f"  for (e = 0; e < {ny}; ++e) sn[e] = yi[e];\n",
-                 f"  wstep(sn + {t0}, (const vu*)yi + {t0}, alpha, g, w);\n"]
+            "Phi, v, k[{i}]);\n"), "sn", _still(parts, ny, th))
+        body += [f"  basis(sn, {tail_r}, Phi);\n",
+                 "  uad((const vu*)T0, Phi, v, 0);\n",
+                 f"  tail(sn, {tail_r}, s[{ny}], s[{ny + 1}], dt, Phi, v, &alpha, g, w);\n",
+                 f"  wstep(sn + {t0}, (const vu*)T0, alpha, g, w);\n"]
     else:
         src += c_function(parts.first, "first", [
             "const vu* restrict s", "const double* restrict R", "const vd* restrict D",
@@ -230,13 +272,11 @@ def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, in
                 f"  basis(s, R, Phi);\n  tsq = uad(s + {t0}, Phi, v, 1);\n",
                 "  first(s, R, D, Phi, v, tsq, k[0], g, c, &d, out, uk);\n",
                 f"  flow(k[0] + {t0}, g, c, d, s + {t0});\n"]
-        if parts.n_moving < ny:
-            body.append(f"  for (e = 0; e < {ny}; ++e) yi[e] = y0[e];\n")
         body += _stage_sums(parts, ny, nr, nu, (
             f"  basis((const vu*)yi, {{r}}, Phi);\n  uad((const vu*)yi + {t0}, Phi, v, 0);\n"
             f"  stage((const vu*)yi, {{r}}, {{d}}, uk, s[{ny}], s[{ny + 1}], {{a}}, {{b}}, "
             "Phi, v, k[{i}], g, c, &d);\n"
-            f"  flow(k[{{i}}] + {t0}, g, c, d, (const vu*)yi + {t0});\n"))
-        body.append(f"  for (e = 0; e < {ny}; ++e) sn[e] = yi[e];\n")
+            f"  flow(k[{{i}}] + {t0}, g, c, d, (const vu*)yi + {t0});\n"), "sn",
+            _still(parts, ny))
     body.append(f"  for (e = {ny}; e < {ny + 3 + 2 * ns}; ++e) sn[e] = s[e];\n")
     return src + _STEP + "".join(body) + "}\n"
