@@ -22,6 +22,7 @@ copyright = "2026, the oc_mod authors"
 extensions = [
     "myst_nb",  # Markdown (MyST) and notebooks, executed at build time
     "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",  # the API pages' tables of public names
     "sphinx.ext.napoleon",  # numpydoc-style docstrings
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
@@ -49,6 +50,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
+autosummary_generate = False  # the tables link to the objects on each area's page
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False

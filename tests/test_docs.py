@@ -40,7 +40,7 @@ def test_every_notebook_and_derivation_is_in_the_site():
 
 
 def test_the_api_reference_covers_every_public_module():
-    api = (ROOT / "docs" / "api.rst").read_text()
+    api = (ROOT / "docs" / "api_internals.rst").read_text()
     listed = set(re.findall(r"automodule:: (\S+)", api))
     public = {m.name for m in pkgutil.walk_packages(oc_mod.__path__, "oc_mod.")
               if "._" not in m.name and not m.ispkg} - {"oc_mod.app.commands"}
@@ -58,7 +58,7 @@ def site(tmp_path_factory):
 
 def test_docs_build_with_warnings_as_errors(site):
     assert (site / "docs" / "index.html").exists()
-    api = (site / "docs" / "api.html").read_text()
+    api = (site / "docs" / "api_internals.html").read_text()
     for name in ("simulate_sampled", "write_fmu", "add_option", "provenance",
                  "fast_limit_closed_loop"):
         assert name in api, name

@@ -88,7 +88,8 @@ def c_statements(f: ca.Function, reads: tuple[Place, ...], writes: tuple[Place, 
 
 
 def c_function(f: ca.Function, name: str, params: list[str], reads: tuple[Place, ...],
-               writes: tuple[Place, ...], helpers: dict[str, int]) -> str:
+               writes: tuple[Place, ...], helpers: dict[str, int],
+               qualifier: str = "static") -> str:
     """A static C function ``name(params)`` computing ``f`` (see :func:`c_statements`).
 
     Parameters
@@ -103,6 +104,8 @@ def c_function(f: ca.Function, name: str, params: list[str], reads: tuple[Place,
         As :func:`c_statements`.
     helpers : dict of str to int
         As :func:`c_statements`.
+    qualifier : str, optional
+        What precedes the declaration (``static``, or a macro of the caller's).
 
     Returns
     -------
@@ -112,7 +115,7 @@ def c_function(f: ca.Function, name: str, params: list[str], reads: tuple[Place,
     decl = ", ".join(f"a{j}" for j in range(n_w))
     body = "\n  ".join(lines)
     return (f"/* {f.name()}: {f.n_instructions()} instructions, {n_w} work vectors */\n"
-            f"static void {name}({', '.join(params)}) {{\n  vd {decl};\n  {body}\n}}\n\n")
+            f"{qualifier} void {name}({', '.join(params)}) {{\n  vd {decl};\n  {body}\n}}\n\n")
 
 
 def _at(place: Place, j: int) -> str:

@@ -11,7 +11,10 @@ from __future__ import annotations
 from oc_mod.sim.backends.c_ops import c_function
 from oc_mod.sim.step_parts import StepParts
 
-__all__ = ["parts_step"]
+__all__ = ["INLINE_LIMIT", "parts_step"]
+
+#: Largest step (SX instructions, each part times its calls) whose parts are inlined.
+INLINE_LIMIT = 2000
 
 _STEP = ("static inline void step(const vu* restrict s, const double* restrict R, "
          "const vd* restrict D,\n                        vu* restrict sn, vd* restrict out, "
@@ -159,8 +162,26 @@ def parts_step(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, i
     -------
     str
     """
+    # a small step's parts inlined where they are called: the calls then cost more than the
+    # code they share (a four-state loop ran 4-9 % slower as calls, 0-6 % faster inlined);
+    # a large one's kept as functions (the GTM's coupled step, inlined, 9 % slower)
+    # the first stage is in `first`, except in the weighted exact step's (after its T0)
+    own_first = parts.basis is not None and parts.tail is not None
+    calls = {parts.first: 1, parts.stage: len(parts.columns) - (not own_first)}
+    if parts.tail is not None:
+        calls[parts.tail] = 1
     if parts.basis is not None:
-        return _weighted(parts, ny, nr, nu, helpers)
+        calls[parts.basis] = len(parts.columns) + (parts.tail is not None)
+    size = sum(f.n_instructions() * n for f, n in calls.items())
+    part = ("static inline __attribute__((always_inline))" if size <= INLINE_LIMIT
+            else "static")
+    head = f"/* the parts: {size} instructions as inlined */\n#define PART {part}\n"
+    if parts.basis is not None:
+        return head + _weighted(parts, ny, nr, nu, helpers)
+    return head + _plain(parts, ny, nr, nu, helpers)
+
+
+def _plain(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, int]) -> str:
     nk = len(parts.columns)
     split = parts.tail is not None
     rows = parts.rows
@@ -168,17 +189,17 @@ def parts_step(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, i
         "const vu* restrict s", "const double* restrict R", "const vd* restrict D",
         "vd* restrict y0", "vd* restrict k", "vd* restrict out", "vd* restrict uk"],
         ("s[{j}]", "splat(R[{j}])", "D[{j}]"),
-        ("y0[{j}]", lambda j: f"k[{rows[j]}]", "out[{j} * TS]", "uk[{j}]"), helpers)
+        ("y0[{j}]", lambda j: f"k[{rows[j]}]", "out[{j} * TS]", "uk[{j}]"), helpers, "PART")
     src += c_function(parts.stage, "stage", [
         "const vd* restrict y", "const double* restrict R", "const vd* restrict D",
         "const vd* restrict u", "vd gamma", "vd param", "vd a", "vd b", "vd* restrict k"],
         ("y[{j}]", "splat(R[{j}])", "D[{j}]", "u[{j}]", "gamma", "param", "a", "b"),
-        (lambda j: f"k[{rows[j]}]",), helpers)
+        (lambda j: f"k[{rows[j]}]",), helpers, "PART")
     if parts.tail is not None:
         src += c_function(parts.tail, "tail", [
             "const vd* restrict y", "const double* restrict R", "vd gamma", "vd param",
             "vd dt", "vu* restrict sn"], ("y[{j}]", "splat(R[{j}])", "gamma", "param", "dt"),
-            ("sn[{j}]",), helpers)
+            ("sn[{j}]",), helpers, "PART")
     ns = len(set(parts.columns))
     body = [f"  vd k[{nk}][{ny}], yi[{ny}], y0b[{ny if split else 1}];\n",
             f"  const vd dt = s[{ny + 2}];\n", "  long e;\n",
@@ -205,7 +226,7 @@ def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, in
         else f"T[i + {m} * j] - g[i] * w[j]")
     src += c_function(parts.basis, "basis", [
         "const vu* restrict y", "const double* restrict R", "vd* restrict Phi"],
-        ("y[{j}]", "splat(R[{j}])"), ("Phi[{j}]",), helpers)
+        ("y[{j}]", "splat(R[{j}])"), ("Phi[{j}]",), helpers, "PART")
 
     def k_at(j: int) -> str:
         return f"k[{rows[j]}]"
@@ -216,20 +237,20 @@ def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, in
             "const vd* restrict v", "vd tsq", "vd* restrict out", "vd* restrict uk",
             "vd* restrict alpha", "vd* restrict g", "vd* restrict w"],
             ("s[{j}]", "splat(R[{j}])", "Phi[{j}]", "v[{j}]", "tsq"),
-            ("out[{j} * TS]", "uk[{j}]", "alpha[0]", "g[{j}]", "w[{j}]"), helpers)
+            ("out[{j} * TS]", "uk[{j}]", "alpha[0]", "g[{j}]", "w[{j}]"), helpers, "PART")
         src += c_function(parts.stage, "stage", [
             "const vu* restrict y", "const double* restrict R", "const vd* restrict D",
             "const vd* restrict u", "vd gamma", "vd param", "vd a", "vd b",
             "const vd* restrict Phi", "const vd* restrict v", "vd* restrict k"],
             ("y[{j}]", "splat(R[{j}])", "D[{j}]", "u[{j}]", "gamma", "param", "a", "b",
-             "Phi[{j}]", "v[{j}]"), (k_at,), helpers)
+             "Phi[{j}]", "v[{j}]"), (k_at,), helpers, "PART")
         assert parts.tail is not None
         src += c_function(parts.tail, "tail", [
             "const vu* restrict y", "const double* restrict R", "vd gamma", "vd param",
             "vd dt", "const vd* restrict Phi", "const vd* restrict v", "vd* restrict alpha",
             "vd* restrict g", "vd* restrict w"],
             ("y[{j}]", "splat(R[{j}])", "gamma", "param", "dt", "Phi[{j}]", "v[{j}]"),
-            ("alpha[0]", "g[{j}]", "w[{j}]"), helpers)
+            ("alpha[0]", "g[{j}]", "w[{j}]"), helpers, "PART")
         # the slopes read no weight (v is given), so the stages run on s's rows and the
         # weights after the first half-step, T0, are kept apart for Theta' Phi
         th = range(t0, t0 + m * p)
@@ -258,14 +279,14 @@ def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, in
             "vd* restrict g", "vd* restrict c", "vd* restrict d", "vd* restrict out",
             "vd* restrict uk"],
             ("s[{j}]", "splat(R[{j}])", "D[{j}]", "Phi[{j}]", "v[{j}]", "tsq"),
-            (k_at, "g[{j}]", "c[{j}]", "d[0]", "out[{j} * TS]", "uk[{j}]"), helpers)
+            (k_at, "g[{j}]", "c[{j}]", "d[0]", "out[{j} * TS]", "uk[{j}]"), helpers, "PART")
         src += c_function(parts.stage, "stage", [
             "const vu* restrict y", "const double* restrict R", "const vd* restrict D",
             "const vd* restrict u", "vd gamma", "vd param", "vd a", "vd b",
             "const vd* restrict Phi", "const vd* restrict v", "vd* restrict k",
             "vd* restrict g", "vd* restrict c", "vd* restrict d"],
             ("y[{j}]", "splat(R[{j}])", "D[{j}]", "u[{j}]", "gamma", "param", "a", "b",
-             "Phi[{j}]", "v[{j}]"), (k_at, "g[{j}]", "c[{j}]", "d[0]"), helpers)
+             "Phi[{j}]", "v[{j}]"), (k_at, "g[{j}]", "c[{j}]", "d[0]"), helpers, "PART")
         body = [f"  vd k[{nk}][{ny}], yi[{ny}], Phi[{m}], v[{p}], g[{m}], c[{p}], "
                 "d = splat(0.0), tsq;\n",
                 f"  const vd dt = s[{ny + 2}];\n", "  long e;\n", "  const vu* y0 = s;\n",
