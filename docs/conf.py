@@ -47,6 +47,23 @@ nb_execution_timeout = 900
 nb_execution_in_temp = True
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+
+def _kernel_profile() -> str:
+    """An IPython profile of the build's own for the notebooks' kernels: their start-up
+    notice (the TCP transport warning, once per notebook) is not the build's to print, and
+    the user's profile (start-up files, history) stays out of the build."""
+    import pathlib
+    import tempfile
+
+    root = pathlib.Path(tempfile.mkdtemp(prefix="oc-mod-docs-ipython-"))
+    (root / "profile_default").mkdir()
+    (root / "profile_default" / "ipython_kernel_config.py").write_text(
+        'c.IPKernelApp.log_level = "ERROR"\n')
+    return str(root)
+
+
+os.environ["IPYTHONDIR"] = _kernel_profile()
+
 autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"

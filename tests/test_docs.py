@@ -53,11 +53,14 @@ def site(tmp_path_factory):
     cmd = [sys.executable, *DOCS_COMMAND.split()[1:-1], str(out)]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
+    (out / "build.log").write_text(proc.stdout + proc.stderr)
     return out
 
 
 def test_docs_build_with_warnings_as_errors(site):
     assert (site / "docs" / "index.html").exists()
+    log = (site / "build.log").read_text()
+    assert "WARNING" not in log and "IPKernelApp" not in log, log[-2000:]
     api = (site / "docs" / "api_internals.html").read_text()
     for name in ("simulate_sampled", "write_fmu", "add_option", "provenance",
                  "fast_limit_closed_loop"):
@@ -78,6 +81,12 @@ def test_notebooks_are_executed_into_the_site_with_their_figures(site):
     assert figures["09_rohrs"] >= 1  # the gains of Rohrs' burst, drawn inline
     # 07 and 08 draw figures too (they showed none: MPLBACKEND=Agg and no inline backend)
     assert figures["07_python_control_mrac"] >= 1 and figures["08_optimal_adaptation"] >= 1
+    # every notebook that draws shows what it draws
+    for nb in NOTEBOOKS:
+        draws = any(c.cell_type == "code" and re.search(r"\bplt\.|\.plot\(|\bplot_\w+\(",
+                                                        c.source)
+                    for c in nbformat.read(nb, as_version=4).cells)
+        assert not draws or figures[nb.stem] >= 1, nb.name
     for img in (site / "_images").glob("*.png"):
         assert img.stat().st_size > 5000, img.name
     # nothing on stderr shown to the reader (a warning in a cell's output: tqdm's
@@ -110,6 +119,21 @@ def test_notebook_tables_and_figures_render_as_a_reader_sees_them(site):
             if src.startswith(("http:", "https:", "data:")):
                 continue
             assert (page.parent / src.split("#")[0]).resolve().is_file(), (page.name, src)
+
+
+def test_the_api_is_under_the_names_a_user_imports(site):
+    # oc_mod.simulate, oc_mod.AdaptiveLoop, ...: each public name has its entry on an area
+    # page; the modules behind them are on the internals page, which defines no targets
+    pages = {p.name: p.read_text() for p in (site / "docs").glob("api_*.html")}
+    internals = pages.pop("api_internals.html")
+    public = [n for n in oc_mod.__all__ if n != "__version__"]
+    for name in public:
+        assert any(f'id="oc_mod.{name}"' in html for html in pages.values()), name
+    assert 'id="oc_mod.sim.run.simulate"' not in internals
+    assert "oc_mod.sim.run.simulate" in internals  # documented there, out of the way
+    index = (site / "docs" / "api.html").read_text()
+    for page in pages:
+        assert page in index, page
 
 
 def test_the_site_uses_the_scientific_python_theme(site):

@@ -2,6 +2,8 @@
 
 import re
 
+import pytest
+
 
 def test_readme_python_blocks_run(root):
     text = (root / "README.md").read_text(encoding="utf-8")
@@ -40,3 +42,17 @@ def test_the_readme_set_up_is_at_most_30_lines(root):
     setup = text.split("## Set-up on a fresh machine\n", 1)[1].split("\n## ", 1)[0]
     assert len(setup.strip().splitlines()) <= 30
     assert "python3 -m venv .venv" in setup and " s " not in setup  # no timings in it
+
+
+GUIDE = ["your_own_loop", "laws", "simulation", "optimal_control", "codegen", "clusters"]
+
+
+@pytest.mark.parametrize("page", GUIDE)
+def test_each_user_guide_page_runs_and_checks_what_it_says(root, page):
+    # each page's Python, run as a reader would paste it: its asserts are its claims
+    text = (root / "docs" / f"{page}.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks and all("assert " in b for b in blocks), page
+    ns: dict = {}
+    for block in blocks:
+        exec(compile(block, f"{page}.md", "exec"), ns)

@@ -20,7 +20,6 @@ from oc_mod import (
     simulate_batch,
     two_state_loop,
 )
-from oc_mod.laws import MRAC as MRACLaw
 from oc_mod.loops.weight_form import weight_form
 from oc_mod.numerics import Numerics
 from oc_mod.sim.backends.emit import batch_source
@@ -115,7 +114,7 @@ def test_a_loop_without_the_structure_runs_its_parts_as_the_composed_step_bit_fo
         np.testing.assert_array_equal(cc[name], v, err_msg=name)
 
 
-class _Scaled(MRACLaw):
+class _Scaled(MRAC):
     """MRAC's row times ``1 + |Phi|^2``: affine in ``Theta``, and so at the derivation's
     probe ``Phi = [1; 0]`` twice MRAC's, but not MRAC's flow anywhere else."""
 
@@ -137,7 +136,7 @@ def test_pieces_that_do_not_reproduce_the_loop_are_not_used():
         np.testing.assert_array_equal(cc[name], v, err_msg=name)
 
 
-@pytest.mark.parametrize("law", LAWS + [MRAC(G2), OCM(G2, 0.3)], ids=lambda x: x.name)
+@pytest.mark.parametrize("law", [*LAWS, MRAC(G2), OCM(G2, 0.3)], ids=lambda x: x.name)
 def test_the_weight_step_as_an_outer_product_is_the_weight_step(law):
     # Theta_next = alpha Theta - g w' (w through v = Theta' Phi) against the closed form
     n, p = 2, 2

@@ -5,6 +5,7 @@ from oc_mod.analysis.adjoint_check import AdjointCheck, adjoint_along_run
 from oc_mod.analysis.delay_margin import LoopProbe, tdm_curve
 from oc_mod.analysis.delay_search import TDMResult
 from oc_mod.analysis.fast_adaptation import FastAdaptationAnalysis, analyze, is_spr
+from oc_mod.analysis.fast_limit_loop import fast_limit_closed_loop
 from oc_mod.analysis.finite_sweep import FiniteSweep, finite_horizon_sweep
 from oc_mod.analysis.gain_limit import GainLimit, gain_limit
 from oc_mod.analysis.lti import (
@@ -18,6 +19,7 @@ from oc_mod.analysis.theorems import TheoremTask, theorem_grid, theorem_rows
 
 __all__ = ["AdjointCheck", "FastAdaptationAnalysis", "FiniteSweep", "GainLimit", "LoopProbe",
            "OptimalAdaptation", "TDMResult", "TheoremTask", "adjoint_along_run", "analyze",
-           "fast_limit_curve", "fast_limit_margin", "finite_horizon_sweep", "gain_limit", "is_spr",
+           "fast_limit_closed_loop", "fast_limit_curve", "fast_limit_margin",
+           "finite_horizon_sweep", "gain_limit", "is_spr",
            "lti_delay_margin", "optimal_adaptation", "scalar_delay_margin", "tdm_curve",
            "theorem_grid", "theorem_rows"]
