@@ -81,8 +81,8 @@ html_theme = "pydata_sphinx_theme"
 html_title = f"oc_mod {release}"
 html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2,
                       "secondary_sidebar_items": ["page-toc"],
-                      # the page titles are long: three in the header, the rest under "More"
-                      "header_links_before_dropdown": 3}
+                      # the six sections in the header; each one's pages in the left sidebar
+                      "header_links_before_dropdown": 6}
 # the left sidebar: the section's pages (getting started, user guide, results, examples)
 html_sidebars = {"**": ["sidebar-nav-bs"]}
 html_static_path: list[str] = []

@@ -29,7 +29,8 @@ def test_the_readme_names_the_build_command():
 
 
 def test_every_notebook_and_derivation_is_in_the_site():
-    index = (ROOT / "docs" / "index.md").read_text()
+    # the front page's sections, and each section's pages
+    index = "".join(p.read_text() for p in sorted((ROOT / "docs").glob("*.md")))
     assert NOTEBOOKS
     for nb in NOTEBOOKS:
         assert f"../notebooks/{nb.stem}\n" in index, nb.name
@@ -130,7 +131,9 @@ def test_the_api_is_under_the_names_a_user_imports(site):
     for name in public:
         assert any(f'id="oc_mod.{name}"' in html for html in pages.values()), name
     assert 'id="oc_mod.sim.run.simulate"' not in internals
-    assert "oc_mod.sim.run.simulate" in internals  # documented there, out of the way
+    # documented there, out of the way: module path, then name
+    assert re.search(r'oc_mod\.sim\.run\.</span></span><span class="sig-name descname">'
+                     r'<span class="pre">simulate<', internals)
     index = (site / "docs" / "api.html").read_text()
     for page in pages:
         assert page in index, page
@@ -150,9 +153,15 @@ def test_the_site_has_a_path_in(site):
         assert section in index, section
     start = (site / "docs" / "getting_started.html").read_text()
     assert "A first loop in ten lines" in start and "reproduce" in start
-    # a left sidebar lists the section's pages
+    # a left sidebar lists the section's pages (it was empty while every page was a
+    # section of its own)
     page = (site / "docs" / "robustness.html").read_text()
-    assert "bd-sidebar-primary" in page and "your_own_law.html" in page
+    side = page.split('class="bd-sidebar-primary', 1)[1].split("</nav>", 1)[0]
+    for sibling in ("laws.html", "simulation.html", "theorems.html", "codegen.html"):
+        assert sibling in side, sibling
+    nb = (site / "notebooks" / "09_rohrs.html").read_text()
+    side = nb.split('class="bd-sidebar-primary', 1)[1].split("</nav>", 1)[0]
+    assert "01_derivation.html" in side
 
 
 def test_no_table_cell_shows_a_code_mark(site):
