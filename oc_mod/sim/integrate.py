@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.errors import OcModInputError
+from oc_mod.sim.step_mirror import mirror_step
 from oc_mod.sim.step_parts import StepParts, step_parts, weighted_parts
 from oc_mod.symbolic.runge_kutta import METHODS, STABILITY_LIMIT
 
@@ -124,6 +125,17 @@ class Stepper:
         if shaped is not None and (split is None or shaped.step is not None):
             return weighted_parts(shaped, method, self.stages, split is not None)
         return step_parts(rhs, out, method, split, self.stages)
+
+    @cached_property
+    def lockstep_step(self) -> ca.Function:
+        """What a lock-step library is emitted from as straight-line code: the one-run
+        library's operations in its order (:func:`oc_mod.sim.step_mirror.mirror_step`)
+        where the step has the weights' structure, else :attr:`step` (whose operations
+        the plain parts perform in the same order)."""
+        parts = self.parts
+        if parts is None or parts.basis is None:
+            return self.step
+        return mirror_step(parts, self.step)
 
     @property
     def n_out(self) -> int:

@@ -265,8 +265,10 @@ def batch_stepper(step: Stepper | ca.Function, width: int = 8, *,
         hit = kept.get(key)
         if hit is not None:
             return hit
-        parts = step.parts
-        step = step.step
+        # one run: the parts, as loops over arrays; several in lock-step: the same
+        # operations as straight-line code over vectors of runs
+        parts = step.parts if width == 1 else None
+        step = step.step if width == 1 else step.lockstep_step
     fn: ca.Function = step
     src = batch_source(fn, width, parts)
 

@@ -2,9 +2,9 @@
 side as one function called per Runge-Kutta stage, and the stage sums, ``Theta' Phi``, the
 weights' norm and their outer products as loops over arrays, which gcc and clang vectorise
 (the straight-line code of the whole step they do not). :func:`oc_mod.sim.backends.emit
-.batch_source` wraps it in the driver; ``vd`` is a plain double for one run or a GCC vector
-of runs in lock-step, the same code either way, so each lane computes what the single run
-computes."""
+.batch_source` wraps it in the driver. This is the one-run library (``vd`` a plain double);
+lock-step libraries are emitted as straight-line code from the same operations in the same
+order (:mod:`oc_mod.sim.step_mirror`), so each lane computes what the single run computes."""
 
 from __future__ import annotations
 
@@ -25,58 +25,52 @@ _STEP = ("static inline void step(const vu* restrict s, const double* restrict R
 # sums are contiguous, so the compilers pack them in one vector); the outer products
 # column by column, the inner loop over the rows contiguous.
 _WEIGHT_LOOPS = """\
-#if W == 1
-/* one run: the four partial sums as one four-lane vector (each lane what a lane of the
-   lock-step version below adds, in its order) */
 typedef double v4 __attribute__((vector_size(32)));
 typedef double v4u __attribute__((vector_size(32), aligned(8)));
+#define L4(p) (*(const v4u*)(p))
 static inline vd uad(const vu* restrict T, const vd* restrict Phi, vd* restrict v, int sq) {{
-  v4 q = {{0.0, 0.0, 0.0, 0.0}};
+  v4 q = {{0.0, 0.0, 0.0, 0.0}}, a, x;
   int i, j;
   for (j = 0; j < {p}; ++j) {{
     const double* t = T + {m} * j;
-    v4 a = {{0.0, 0.0, 0.0, 0.0}};
-    for (i = 0; i + 4 <= {m}; i += 4) a = a + *(const v4u*)(t + i) * *(const v4u*)(Phi + i);
-    for (; i < {m}; ++i) a[0] = a[0] + t[i] * Phi[i];
-    v[j] = (a[0] + a[1]) + (a[2] + a[3]);
+    a = L4(t) * L4(Phi);
     if (sq) {{
-      for (i = 0; i + 4 <= {m}; i += 4) {{
-        v4 x = *(const v4u*)(t + i);
+      x = L4(t);
+      q = j ? q + x * x : x * x;
+    }}
+    for (i = 4; i + 4 <= {m}; i += 4) {{
+      a = a + L4(t + i) * L4(Phi + i);
+      if (sq) {{
+        x = L4(t + i);
         q = q + x * x;
       }}
-      for (; i < {m}; ++i) q[0] = q[0] + t[i] * t[i];
     }}
+    for (; i < {m}; ++i) {{
+      a[0] = a[0] + t[i] * Phi[i];
+      if (sq) q[0] = q[0] + t[i] * t[i];
+    }}
+    v[j] = (a[0] + a[1]) + (a[2] + a[3]);
   }}
   return (q[0] + q[1]) + (q[2] + q[3]);
 }}
-#else
+"""
+# fewer than four basis functions: one chain per column, and one for the squares
+_WEIGHT_CHAINS = """\
 static inline vd uad(const vu* restrict T, const vd* restrict Phi, vd* restrict v, int sq) {{
-  vd q0 = splat(0.0), q1 = q0, q2 = q0, q3 = q0;
+  vd q = 0.0, acc;
   int i, j;
   for (j = 0; j < {p}; ++j) {{
-    const vu* t = T + {m} * j;
-    vd a0 = splat(0.0), a1 = a0, a2 = a0, a3 = a0;
-    for (i = 0; i + 4 <= {m}; i += 4) {{
-      a0 = a0 + t[i] * Phi[i];
-      a1 = a1 + t[i + 1] * Phi[i + 1];
-      a2 = a2 + t[i + 2] * Phi[i + 2];
-      a3 = a3 + t[i + 3] * Phi[i + 3];
-    }}
-    for (; i < {m}; ++i) a0 = a0 + t[i] * Phi[i];
-    v[j] = (a0 + a1) + (a2 + a3);
-    if (sq) {{
-      for (i = 0; i + 4 <= {m}; i += 4) {{
-        q0 = q0 + t[i] * t[i];
-        q1 = q1 + t[i + 1] * t[i + 1];
-        q2 = q2 + t[i + 2] * t[i + 2];
-        q3 = q3 + t[i + 3] * t[i + 3];
-      }}
-      for (; i < {m}; ++i) q0 = q0 + t[i] * t[i];
-    }}
+    const double* t = T + {m} * j;
+    acc = t[0] * Phi[0];
+    for (i = 1; i < {m}; ++i) acc = acc + t[i] * Phi[i];
+    v[j] = acc;
+    if (sq)
+      for (i = 0; i < {m}; ++i) q = (j || i) ? q + t[i] * t[i] : t[i] * t[i];
   }}
-  return (q0 + q1) + (q2 + q3);
+  return q;
 }}
-#endif
+"""
+_WEIGHT_UPDATES = """\
 /* the flow: kT = d T + g c' (d = 0 without damping) */
 static inline void flow(vd* restrict kT, const vd* restrict g, const vd* restrict c, vd d,
                         const vu* restrict T) {{
@@ -176,7 +170,7 @@ def parts_step(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, i
     part = ("static inline __attribute__((always_inline))" if size <= INLINE_LIMIT
             else "static")
     head = f"/* the parts: {size} instructions as inlined */\n#define PART {part}\n"
-    if parts.basis is not None:
+    if parts.basis is not None:  # one run: the four-lane partial sums are its own vectors
         return head + _weighted(parts, ny, nr, nu, helpers)
     return head + _plain(parts, ny, nr, nu, helpers)
 
@@ -219,8 +213,9 @@ def _weighted(parts: StepParts, ny: int, nr: int, nu: int, helpers: dict[str, in
     t0, m, p = parts.weights
     split = parts.tail is not None
     rows, nk, ns = parts.rows, len(parts.columns), len(set(parts.columns))
-    src = _WEIGHT_LOOPS.format(
-        m=m, p=p, mp=m * p,
+    src = (_WEIGHT_LOOPS if m >= 4 else _WEIGHT_CHAINS).format(m=m, p=p)
+    src += _WEIGHT_UPDATES.format(
+        m=m, p=p,
         flow_expr=f"d * T[i + {m} * j] + g[i] * c[j]" if parts.damped else "g[i] * c[j]",
         step_expr=f"alpha * T[i + {m} * j] - g[i] * w[j]" if parts.damped
         else f"T[i + {m} * j] - g[i] * w[j]")
