@@ -149,7 +149,7 @@ def test_the_site_has_a_path_in(site):
     assert 'url=docs/index.html' in root and (site / "docs" / "index.html").exists()
     index = (site / "docs" / "index.html").read_text()
     for section in ("Getting started", "User guide", "The paper", "Examples", "Derivations",
-                    "Reference"):
+                    "API reference"):
         assert section in index, section
     start = (site / "docs" / "getting_started.html").read_text()
     assert "A first loop in ten lines" in start and "reproduce" in start
