@@ -59,3 +59,11 @@ def test_notebooks_use_public_names_and_no_checkout_paths():
                     assert node.attr in importlib.import_module("oc_mod").__all__ \
                         or node.attr in {p.split(".")[1] for p in PUBLIC_PACKAGES[1:]}, \
                         (path.name, node.attr)
+
+
+def test_every_notebook_is_numbered_as_its_file():
+    # the examples read in order: each title starts with the file's number (01-05 had none)
+    for path in NOTEBOOKS:
+        first = nbformat.read(path, as_version=4).cells[0]
+        assert first.cell_type == "markdown", path.name
+        assert first.source.startswith(f"# {path.name[:2]} - "), path.name
