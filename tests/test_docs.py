@@ -155,13 +155,14 @@ def test_the_site_has_a_path_in(site):
     assert "A first loop in ten lines" in start and "reproduce" in start
     # a left sidebar lists the section's pages (it was empty while every page was a
     # section of its own)
-    page = (site / "docs" / "robustness.html").read_text()
-    side = page.split('class="bd-sidebar-primary', 1)[1].split("</nav>", 1)[0]
+    def section_nav(html: str) -> str:  # the sidebar's section navigation
+        return html.split('<nav class="bd-docs-nav', 1)[1].split("</nav>", 1)[0]
+
+    side = section_nav((site / "docs" / "robustness.html").read_text())
     for sibling in ("laws.html", "simulation.html", "theorems.html", "codegen.html"):
         assert sibling in side, sibling
-    nb = (site / "notebooks" / "09_rohrs.html").read_text()
-    side = nb.split('class="bd-sidebar-primary', 1)[1].split("</nav>", 1)[0]
-    assert "01_derivation.html" in side
+    assert "01_derivation.html" in section_nav((site / "notebooks" / "09_rohrs.html"
+                                                ).read_text())
 
 
 def test_no_table_cell_shows_a_code_mark(site):
