@@ -290,10 +290,10 @@ int main(int argc, char** argv) {
 
 def gtm_instructions() -> tuple[int, dict[str, int], str]:
     """Instructions executed (``valgrind --tool=callgrind``: they do not depend on the
-    machine's speed or load) by the GTM's single run in the step library (its ``run``
-    alone, RK4 on the weights) and by plain_loop.c (its ``main``, one run), each built by
-    the step libraries' compiler at -O3 -march=native -ffp-contract=off; plain_loop.c
-    also by every other compiler present."""
+    machine's speed or load) by the GTM's single run in the step library as the compiled
+    run builds it (its ``run`` alone, RK4 on the weights) and by plain_loop.c (its
+    ``main``, one run), each built by the step libraries' compiler at -O3 -march=native
+    -ffp-contract=off; plain_loop.c also by every other compiler present."""
     import re
     import shutil
 
@@ -328,7 +328,8 @@ def gtm_instructions() -> tuple[int, dict[str, int], str]:
 
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
-        (d / "step.c").write_text(batch_source(h.step, 1))
+        # what the compiled run builds: the step from its parts
+        (d / "step.c").write_text(batch_source(h.step, 1, h.stepper.parts))
         (d / "driver.c").write_text(_DRIVER)
         np.asarray(S, dtype=float).tofile(d / "S.bin")
         R.tofile(d / "R.bin")

@@ -12,6 +12,7 @@ from oc_mod import (
     MRAC,
     OCM,
     EpsMod,
+    OcModInputError,
     Projected,
     SigmaMod,
     gtm_loop,
@@ -55,6 +56,10 @@ def test_the_gtm_step_is_emitted_with_its_weights_structure(ws):
     # the straight-line step emits every weight's update as a statement of its own; the
     # structured one as a loop: less C than the whole step's
     assert len(src) < 0.6 * len(batch_source(h.step, 1))
+    # the parts are one run's C; lock-step libraries come from the straight-line mirror
+    with pytest.raises(OcModInputError, match="parts"):
+        batch_source(h.step, 4, parts)
+    assert h.stepper.lockstep_step.n_instructions() <= h.step.n_instructions()
 
 
 @needs_cc

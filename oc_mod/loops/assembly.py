@@ -15,7 +15,7 @@ from oc_mod.loops.params import param_layout
 if TYPE_CHECKING:  # the loop type, for signatures only
     from oc_mod.loops.loop import AdaptiveLoop
 
-__all__ = ["ControllerExpressions", "closed_loop_rhs", "controller_expressions"]
+__all__ = ["ControllerExpressions", "closed_loop_rhs", "controller_expressions", "weight_rates"]
 
 
 class ControllerExpressions(NamedTuple):
@@ -117,3 +117,23 @@ def closed_loop_rhs(loop: AdaptiveLoop, states: dict[str, slice], y: ca.SX, r: c
     u_out = pos if na and act is not None and not act.ideal else uc_sat
     return ca.vertcat(*parts), uc, u_out, sensors
 
+
+def weight_rates(gamma: ca.SX, own: ca.SX, Phi: ca.SX, G: ca.SX | ca.DM) -> ca.SX:
+    """The weight flow's rates the stiffness estimate reads: ``[gamma a, gamma Phi' G Phi]``
+    (``own``, the first, is ``gamma a`` or a bound on the flow's own decay). ``G``'s largest
+    eigenvalue is 1, so ``gamma a`` bounds the decay.
+
+    Parameters
+    ----------
+    gamma, own : casadi.SX
+        The gain and the flow's own decay rate.
+    Phi : casadi.SX
+        The basis.
+    G : casadi.SX or casadi.DM
+        The gain's shape (``Gamma = gamma G``).
+
+    Returns
+    -------
+    casadi.SX, shape (2, 1)
+    """
+    return ca.vertcat(own, gamma * (Phi.T @ G @ Phi))

@@ -29,7 +29,7 @@ from oc_mod.errors import OcModInputError
 from oc_mod.laws import LAWS as _REGISTRY
 from oc_mod.laws import Law, as_law
 from oc_mod.limits import check_build_size
-from oc_mod.loops.assembly import closed_loop_rhs, controller_expressions
+from oc_mod.loops.assembly import closed_loop_rhs, controller_expressions, weight_rates
 from oc_mod.loops.params import controller_params, param_layout, weight_spectrum
 from oc_mod.memo import loop_memo
 from oc_mod.numerics import WEIGHT_STEPS as _WEIGHT_STEPS
@@ -94,8 +94,7 @@ def controller_function(loop: AdaptiveLoop, law: Law | None) -> ca.Function:
             own = q["gamma"] * a_term
         else:  # no affine flow to read it from: its own decay bounded by the Jacobian's norm
             own = ca.norm_fro(ca.jacobian(ca.vec(Theta_dot), ca.vec(Theta)))
-        # the weight flow's rates; G's largest eigenvalue is 1, so gamma a bounds the decay
-        rates = ca.vertcat(own, q["gamma"] * (Phi.T @ Gm @ Phi))
+        rates = weight_rates(q["gamma"], own, Phi, Gm)
         if law.exact_step:
             h = ca.SX.sym("h")
             shape = None if G is None else tuple(map(tuple, G.tolist()))

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from oc_mod.laws import Law, as_law
-from oc_mod.loops.assembly import closed_loop_rhs, controller_expressions
+from oc_mod.loops.assembly import closed_loop_rhs, controller_expressions, weight_rates
 from oc_mod.loops.functions import LoopFunctions, controller_params, loop_functions, loop_signals
 from oc_mod.memo import loop_memo
 from oc_mod.symbolic.weight_step import derive_weight_flow, weight_step_terms
@@ -114,7 +114,7 @@ def _built(loop: AdaptiveLoop, law: Law) -> WeightForm | None:
     g, c, d = -q["gamma"] * (ce.G @ Phi_s), c0 + L @ v, -q["gamma"] * a
     ctrl_in = [ce.xc, ce.sensors, ce.r, ce.p, v, Phi_s]
     # the stiffness estimate's rates (loop_signals), from the basis given
-    rates = ca.vertcat(q["gamma"] * a, q["gamma"] * (Phi_s.T @ ce.G @ Phi_s))
+    rates = weight_rates(q["gamma"], q["gamma"] * a, Phi_s, ce.G)
     ctrl_v = ca.Function("ctrl_v", ctrl_in,
                          [eq.uc, ce.uc_sat, ca.vertcat(eq.xc_dot, ca.SX.zeros(m * p)), g, c, d,
                           rates])
@@ -134,9 +134,9 @@ def _built(loop: AdaptiveLoop, law: Law) -> WeightForm | None:
     core = ca.Function("loop_core", core_in, [y_dot, uc, u_out, *held[:3]],
                        ["y", "r", "u_p", "gamma", "param", "v", "Phi"],
                        ["y_dot", "uc", "u_out", "g", "c", "d"])
-    Phi = ca.Function("phi", [ce.sensors, ce.r], [ce.Phi])(sensors, r)
-    if ca.depends_on(Phi, u_p):  # the basis would read the plant's input: no structure
+    if ca.depends_on(sensors, u_p):  # a measurement with feedthrough: no structure
         return None
+    Phi = ca.Function("phi", [ce.sensors, ce.r], [ce.Phi])(sensors, r)
     basis = ca.Function("loop_basis", [y, r], [Phi], ["y", "r"], ["Phi"])
     tsq = ca.SX.sym("tsq")
     uc_o, u_o = core(y, r, ca.SX.zeros(p), gamma, param, v, Phi_s)[1:3]
@@ -156,9 +156,8 @@ def _built(loop: AdaptiveLoop, law: Law) -> WeightForm | None:
                    q["R"])
         at = ca.Function("terms", [*ctrl_in, h], list(tw))
         xcf = y[states["xc"].start:states["Theta"].stop]
-        sens0 = closed_loop_rhs(loop, states, y, r, ca.SX.zeros(p), pp, ctrl)[3]
         step = ca.Function("loop_weight_step", [y, r, h, gamma, param, Phi_s, v],
-                           list(at(xcf, sens0, r, pp, v, Phi_s, h)),
+                           list(at(xcf, sensors, r, pp, v, Phi_s, h)),
                            ["y", "r", "h", "gamma", "param", "Phi", "v"], ["alpha", "g", "w"])
     form = WeightForm(basis=basis, core=core, record=record, step=step,
                       theta=states["Theta"], m=m, p=p, damped=flow.has_damping)

@@ -22,7 +22,7 @@ from oc_mod.symbolic.runge_kutta import METHODS
 if TYPE_CHECKING:  # the weights' structure, for signatures only
     from oc_mod.loops.weight_form import WeightForm
 
-__all__ = ["StepParts", "step_parts", "weighted_parts"]
+__all__ = ["StepParts", "row_ranges", "step_parts", "weighted_parts"]
 
 
 @dataclass(frozen=True)
@@ -77,13 +77,20 @@ class StepParts:
     damped: bool = False
     rows: tuple[int, ...] = ()
 
-    @property
-    def n_moving(self) -> int:
-        """Rows the slopes move."""
-        return sum(b - a for a, b in self.moving)
 
 
-def _ranges(rows: list[int]) -> tuple[tuple[int, int], ...]:
+def row_ranges(rows: list[int]) -> tuple[tuple[int, int], ...]:
+    """Sorted rows as ranges ``[start, stop)`` of consecutive rows.
+
+    Parameters
+    ----------
+    rows : list of int
+        Row indices, ascending.
+
+    Returns
+    -------
+    tuple of (int, int)
+    """
     out: list[tuple[int, int]] = []
     for r in rows:
         if out and out[-1][1] == r:
@@ -147,7 +154,7 @@ def step_parts(rhs: ca.Function, out: ca.Function, method: str,
         tail = ca.Function("step_tail", [yt, r, gt, pt, ht],
                            [ca.cse(split[1](yt, r, ht / 2, gt, pt))],
                            ["y", "r", "gamma", "param", "dt"], ["y_next"])
-    return StepParts(first=first, stage=stage, tail=tail, moving=_ranges(rows), A=A, b=b,
+    return StepParts(first=first, stage=stage, tail=tail, moving=row_ranges(rows), A=A, b=b,
                      columns=tuple(stages.index(ci) for ci in c),
                      tail_column=stages.index(1.0) if split else -1, rows=tuple(rows))
 
@@ -220,7 +227,7 @@ def weighted_parts(form: WeightForm, method: str, stages: tuple[float, ...],
                              list(form.step(yt, r, ht / 2, gt, pt, Phi, v)),
                              ["y", "r", "gamma", "param", "dt", "Phi", "v"],
                              ["alpha", "g", "w"])
-    return StepParts(first=first, stage=stage, tail=tail, moving=_ranges(moving), A=A, b=b,
+    return StepParts(first=first, stage=stage, tail=tail, moving=row_ranges(moving), A=A, b=b,
                      columns=tuple(stages.index(ci) for ci in c),
                      tail_column=stages.index(1.0) if split else -1, basis=form.basis,
                      weights=(th.start, m, p), damped=form.damped, rows=tuple(rows))

@@ -10,18 +10,18 @@ import casadi as ca
 
 from oc_mod.errors import OcModInputError
 
-__all__ = ["LANE1", "LANE2", "Place", "c_function", "c_statements"]
+__all__ = ["Place", "c_function", "c_statements"]
 
 #: Where an input is read or an output written: a template of ``j`` or a callable of it.
 Place = str | Callable[[int], str]
 
 # element-wise through libm (few in a step: the vector ops dominate)
-LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
+_LANE1 = {ca.OP_SQRT: "sqrt", ca.OP_TANH: "tanh", ca.OP_SIN: "sin", ca.OP_COS: "cos",
           ca.OP_TAN: "tan", ca.OP_EXP: "exp", ca.OP_LOG: "log", ca.OP_FABS: "fabs",
           ca.OP_ATAN: "atan", ca.OP_ASIN: "asin", ca.OP_ACOS: "acos", ca.OP_SINH: "sinh",
           ca.OP_COSH: "cosh", ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_ERF: "erf",
           ca.OP_EXPM1: "expm1", ca.OP_LOG1P: "log1p"}
-LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
+_LANE2 = {ca.OP_POW: "pow", ca.OP_CONSTPOW: "pow", ca.OP_ATAN2: "atan2", ca.OP_FMOD: "fmod"}
 _NZ = "!= splat(0.0)"
 #: Vector C of each operation on its arguments {0}, {1} (CasADi's meaning of each).
 _TEMPLATES = {
@@ -38,8 +38,8 @@ _TEMPLATES = {
     # CasADi's sign: -1, 1, and the argument itself at 0 and NaN (from d|x|/dx in a basis's
     # Jacobian, which a law may ask for)
     ca.OP_SIGN: "sel({0} < splat(0.0), splat(-1.0), sel({0} > splat(0.0), splat(1.0), {0}))",
-    **{op: f"v_{fn}({{0}})" for op, fn in LANE1.items()},
-    **{op: f"v_{fn}({{0}}, {{1}})" for op, fn in LANE2.items()},
+    **{op: f"v_{fn}({{0}})" for op, fn in _LANE1.items()},
+    **{op: f"v_{fn}({{0}}, {{1}})" for op, fn in _LANE2.items()},
 }
 
 
@@ -77,8 +77,8 @@ def c_statements(f: ca.Function, reads: tuple[Place, ...], writes: tuple[Place, 
         elif op == ca.OP_CONST:
             lines.append(f"a{o[0]} = splat({float(f.instruction_constant(k))!r});")
         elif op in _TEMPLATES:
-            if op in LANE1 or op in LANE2:
-                helpers[(LANE1 | LANE2)[op]] = 1 if op in LANE1 else 2
+            if op in _LANE1 or op in _LANE2:
+                helpers[(_LANE1 | _LANE2)[op]] = 1 if op in _LANE1 else 2
             args = [f"a{j}" for j in i]
             lines.append(f"a{o[0]} = {_TEMPLATES[op].format(*args)};")
         else:

@@ -94,6 +94,8 @@ def batch_source(step: ca.Function, width: int, parts: StepParts | None = None) 
     """
     if not (isinstance(width, int) and width >= 1 and width & (width - 1) == 0):
         raise OcModInputError("width", f"must be a power of two, got {width!r}")
+    if parts is not None and width != 1:  # lock-step: Stepper.lockstep_step, straight-line
+        raise OcModInputError("parts", f"are emitted for one run, got width {width}")
     if not step.is_a("SXFunction") or step.n_in() != 3 or step.n_out() != 3 or any(
             step.size2_in(i) != 1 or step.size2_out(i) != 1 for i in range(3)) \
             or step.size1_out(2) == 0 or step.size1_in(2) % step.size1_out(2):

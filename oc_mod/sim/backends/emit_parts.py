@@ -9,7 +9,7 @@ order (:mod:`oc_mod.sim.step_mirror`), so each lane computes what the single run
 from __future__ import annotations
 
 from oc_mod.sim.backends.c_ops import c_function
-from oc_mod.sim.step_parts import StepParts
+from oc_mod.sim.step_parts import StepParts, row_ranges
 
 __all__ = ["INLINE_LIMIT", "parts_step"]
 
@@ -106,14 +106,7 @@ def _combine(dest: str, parts: StepParts, weights: list[tuple[int, str]]) -> str
 def _still(parts: StepParts, ny: int, skip: range = range(0)) -> list[tuple[int, int]]:
     """The rows of ``y`` no slope moves (outside ``skip``), as ranges."""
     moving = {e for a, b in parts.moving for e in range(a, b)}
-    rows = [e for e in range(ny) if e not in moving and e not in skip]
-    out: list[tuple[int, int]] = []
-    for e in rows:
-        if out and out[-1][1] == e:
-            out[-1] = (out[-1][0], e + 1)
-        else:
-            out.append((e, e + 1))
-    return out
+    return list(row_ranges([e for e in range(ny) if e not in moving and e not in skip]))
 
 
 def _copy(dest: str, src: str, ranges: list[tuple[int, int]]) -> str:
